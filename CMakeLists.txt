@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.25)
+project(shoal VERSION 0.1.0 LANGUAGES CXX)
+
+# Layout (see README "Architecture"): kernels <- sim <- render <- app; tests and bench use anything.
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SHOAL_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(SHOAL_BUILD_BENCH "Build the Google Benchmark suites" ON)
+option(SHOAL_BUILD_RENDER "Build the EGL renderer, video and plots" ON)
+option(SHOAL_NATIVE "Compile for the host CPU (-march=native)" OFF)
+
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+
+# Determinism by construction: no fused multiply-add contraction, no fast-math (STYLE.md).
+add_library(shoal_options INTERFACE)
+target_compile_options(shoal_options INTERFACE
+  -ffp-contract=off -fno-fast-math -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+if(SHOAL_NATIVE)
+  target_compile_options(shoal_options INTERFACE -march=native)
+endif()
+
+# The git revision goes into run.json.
+execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+  OUTPUT_VARIABLE SHOAL_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT SHOAL_GIT_REVISION)
+  set(SHOAL_GIT_REVISION "unknown")
+endif()
+configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/shoal/version.hpp @ONLY)
+
+add_subdirectory(kernels)
+add_subdirectory(sim)
+if(SHOAL_BUILD_RENDER)
+  add_subdirectory(render)
+endif()
+add_subdirectory(app)
+
+if(SHOAL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SHOAL_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,6 @@
+add_executable(shoal main.cpp)
+target_link_libraries(shoal PRIVATE shoal_sim CLI11::CLI11 shoal_options)
+if(TARGET shoal_render)
+  target_link_libraries(shoal PRIVATE shoal_render)
+  target_compile_definitions(shoal PRIVATE SHOAL_HAVE_RENDER=1)
+endif()

@@ -1,0 +1,8 @@
+# Pure data-parallel functions over SoA views: no allocation, no I/O, no globals, no exceptions.
+add_library(shoal_kernels STATIC
+  chained_form.cpp
+  control.cpp
+  integrate.cpp
+)
+target_include_directories(shoal_kernels PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(shoal_kernels PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen shoal_options)

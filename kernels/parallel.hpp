@@ -1,0 +1,26 @@
+#pragma once
+// The one way kernels go parallel: a fixed block partition run by an OpenMP parallel for.
+#include <algorithm>
+#include <cstddef>
+
+namespace shoal::kernels {
+
+/// Items per block handed to one range call. Fixed, so any per-block partial result (a reduction)
+/// is combined in the same order whatever the thread count.
+inline constexpr std::size_t kBlock = 2048;
+
+/// Number of blocks that cover n items.
+constexpr std::size_t block_count(std::size_t n) { return (n + kBlock - 1) / kBlock; }
+
+/// Runs f(block, begin, end) for every block of [0, n) on the OpenMP team (static schedule).
+template <class F>
+void for_blocks(std::size_t n, F&& f) {
+  const auto nb = static_cast<std::ptrdiff_t>(block_count(n));
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t b = 0; b < nb; ++b) {
+    const std::size_t begin = static_cast<std::size_t>(b) * kBlock;
+    f(static_cast<std::size_t>(b), begin, std::min(n, begin + kBlock));
+  }
+}
+
+}  // namespace shoal::kernels

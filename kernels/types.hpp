@@ -1,0 +1,33 @@
+#pragma once
+// Small types every kernel family shares: agent modes, error flags, angle wrapping.
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+
+namespace shoal::kernels {
+
+/// What an agent is doing; stored as one byte per agent.
+enum class Mode : std::uint8_t {
+  kForage = 0,    ///< following the fish-prey reference (5.1), controller (5.31)
+  kEvade = 1,     ///< following a straight evasion line (4.25), controller (5.12)
+  kCaptured = 2,  ///< caught by the predator and removed from the loop (only if the scene asks)
+};
+
+/// Error flags a kernel sets per agent instead of throwing; sim turns them into one clear error.
+enum Flag : std::uint8_t {
+  kFlagNone = 0,
+  kFlagFlSingular = 1u << 0,   ///< feedback linearisation (5.2): |u1| fell below the guard speed
+  kFlagNonFinite = 1u << 1,    ///< a non-finite value was produced
+  kFlagNeighborOverflow = 1u << 2,  ///< a neighbour query hit its capacity
+};
+
+/// Wraps an angle to (-pi, pi], rad.
+inline double wrap_angle(double a) {
+  constexpr double kPi = std::numbers::pi;
+  constexpr double kTwoPi = 2.0 * std::numbers::pi;
+  if (a > -kPi && a <= kPi) return a;
+  a = std::remainder(a, kTwoPi);  // in [-pi, pi]
+  return a <= -kPi ? a + kTwoPi : a;
+}
+
+}  // namespace shoal::kernels

@@ -1,0 +1,1 @@
+# Renderer: EGL context, drawing, readback, encoding, plots. (being written)

@@ -1,0 +1,9 @@
+# The state, the fixed order of a step, scenes, random streams, metrics and run outputs.
+add_library(shoal_sim STATIC
+  fleet_state.cpp
+  scene.cpp
+  scene_schema.cpp
+)
+target_include_directories(shoal_sim PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
+target_link_libraries(shoal_sim PUBLIC shoal_kernels tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
+  OpenSSL::Crypto shoal_options)

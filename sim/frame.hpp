@@ -1,0 +1,31 @@
+#pragma once
+// What a renderer needs of one instant of a run. sim fills it; render/ reads it. Views point
+// into the live FleetState and are valid only during the observer call that receives them.
+#include <cstdint>
+#include <span>
+
+namespace shoal::sim {
+
+/// Agents per mode at one instant.
+struct ModeCounts {
+  std::int64_t forage = 0, evade = 0, captured = 0;
+};
+
+/// One instant of the run, as the renderer sees it.
+struct FrameView {
+  double t = 0;                          ///< simulated time, s
+  std::int64_t step = 0;                 ///< navigation step index
+  std::span<const double> x, y, theta;   ///< agent poses, m, rad
+  std::span<const std::uint8_t> mode;    ///< kernels::Mode per agent
+  std::span<const std::int32_t> neighbors;     ///< N_max entries per agent (-1 = none); may be empty
+  std::int32_t max_neighbors = 0;        ///< stride of `neighbors`
+  bool has_predator = false;
+  double predator_x = 0, predator_y = 0, predator_theta = 0;  ///< m, rad
+  bool has_food = false;
+  double food_x = 0, food_y = 0;         ///< m
+  double r_p = 0;                        ///< predator radius, m (rings at r_p and 2 r_p)
+  ModeCounts counts;
+  std::int64_t captures = 0;             ///< captures so far
+};
+
+}  // namespace shoal::sim

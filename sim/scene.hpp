@@ -1,0 +1,142 @@
+#pragma once
+// A scene: every parameter of a run, loaded from TOML (scenes/) and checked against one schema
+// (scene_schema.cpp) that also drives --set, run.json and docs/scene-reference.md.
+#include <cstdint>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace shoal::sim {
+
+/// A scene problem: the message names the file, the line (where there is one) and the key.
+class SceneError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// One agent given explicitly ([[agents]]): start pose and the reference it starts from.
+struct AgentInit {
+  double x = 0, y = 0;            ///< start position, m
+  double theta_deg = 0;           ///< start heading, degrees
+  double ref_x = 0, ref_y = 0;    ///< reference start (x_d, y_d), m
+  double ref_theta_deg = 0;       ///< reference heading theta_d, degrees
+  double ref_v = 0;               ///< reference speed v_d, m/s
+  double ref_w = 0;               ///< reference turn rate w_d, rad/s
+};
+
+/// All parameters of a run. Units are stated in scene_schema.cpp beside every key.
+struct SceneParams {
+  struct Scene {
+    std::string name = "unnamed";
+    std::string description;
+    std::int64_t seed = 1;
+    double duration = 10.0;     // s
+    double dt = 0.3;            // navigation step, s (Table 6.1)
+    std::int64_t substeps = 30; // control substeps per navigation step
+    std::string integrator = "zoh";
+  } scene;
+  struct Output {
+    std::int64_t every = 30;    // control substeps between agents.csv rows
+    bool agents = true;         // write agents.csv
+    std::int64_t agents_max = 100000;  // refuse agents.csv for more agents than this
+    bool plots = true;
+  } output;
+  struct Fleet {
+    std::string layout = "lattice";
+    std::int64_t count = 49;
+    double spacing = 4.0;       // m
+    double origin_x = 0.0, origin_y = 0.0;  // m, lattice's first corner
+    double jitter = 0.1;        // m
+    double heading_deg = 45.0;  // deg
+  } fleet;
+  std::vector<AgentInit> agents;  ///< [[agents]] when fleet.layout = "list"
+  struct Navigation {
+    bool enabled = true;
+    std::int64_t n_max = 6;
+    double range = 6.0;         // R, m
+    double spacing = 4.0;       // r, m
+    double r_p = 12.0;          // m
+    double mu = 1.0;
+    double mu_v = 0.5;
+    double alpha = 1.0, beta = 2.0, lambda = 0.5, gamma = 3.0;
+    double v_max = 1.0;         // m/s
+    double reunion_range = 24.0;  // m
+    std::string weights = "uniform";
+  } navigation;
+  struct Sensing {
+    double noise_u = 0.01;      // std dev of each component of the direction noise
+    double noise_d = 0.05;      // std dev of the distance noise, m
+  } sensing;
+  struct Food {
+    double x = 118.0, y = 118.0;  // m
+    double reach_radius = 20.0;   // m
+  } food;
+  struct Predator {
+    bool enabled = false;
+    double x = 50.0, y = 50.0;    // m
+    double theta_deg = -135.0;
+    double speed_factor = 1.5;    // c of (4.34)
+    double capture_radius = 1.0;  // m
+    bool remove_captured = false;
+  } predator;
+  struct Evasion {
+    double theta_c_deg = 90.0;
+    double speed = 1.0;           // v_e, m/s
+    double gamma2 = 0.8;
+  } evasion;
+  struct Control {
+    std::string law = "backstepping";
+    double k1 = 1.0, k2 = 20.0, k3 = 90.0;
+    double k4 = 0.5, k5 = 75.0, k6 = 20.0;
+    double a1 = 2.0, a2 = 1.0, a3 = 2.0, a4 = 1.0;
+    std::string fl_variant = "reference_velocity";
+    double fl_min_speed = 1e-3;   // m/s
+    bool limits = false;
+    double u1_max = 2.0, u2_max = 10.0, du1_max = 5.0, du2_max = 100.0;
+  } control;
+  struct Metrics {
+    double safety_distance = 1.0;  // m
+  } metrics;
+  struct Video {
+    std::int64_t width = 1280, height = 720;
+    std::int64_t fps = 30;
+    std::int64_t frames_per_step = 1;
+    std::string camera = "fit";
+    double xmin = -20, xmax = 140, ymin = -20, ymax = 140;  // m, for camera = "fixed"
+    bool trails = true;
+    std::int64_t trail_length = 40;   // frames
+    bool links = false;
+    std::int64_t msaa = 4;
+  } video;
+};
+
+/// A loaded, validated scene.
+struct Scene {
+  std::filesystem::path path;  ///< file it came from ("" when built in code)
+  std::string sha256;          ///< SHA-256 of the file's bytes, hex
+  SceneParams params;
+
+  /// Navigation steps in the run: duration / dt, rounded to the nearest integer.
+  std::int64_t steps() const;
+  /// Number of agents.
+  std::int64_t agent_count() const;
+  /// Control substep h = dt / substeps, s.
+  double h() const { return params.scene.dt / static_cast<double>(params.scene.substeps); }
+};
+
+/// Loads and validates a scene file, then applies the overrides ("key=value", same checks).
+/// Throws SceneError with one line naming the file, line and key.
+Scene load_scene(const std::filesystem::path& path, const std::vector<std::string>& overrides = {});
+
+/// Parses and validates scene text; `origin` names it in messages. Used by load_scene and the fuzzer.
+Scene parse_scene(std::string_view text, const std::string& origin,
+                  const std::vector<std::string>& overrides = {});
+
+/// Cross-key checks (ranges that depend on other keys, sizes); throws SceneError naming `origin`.
+void check_scene(const SceneParams& p, const std::string& origin);
+
+/// Bytes of memory a run of this scene needs, estimated from its agent count.
+std::uint64_t estimated_memory_bytes(const SceneParams& p);
+
+}  // namespace shoal::sim

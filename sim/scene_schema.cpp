@@ -1,0 +1,270 @@
+#include "sim/scene_schema.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <vector>
+
+namespace shoal::sim {
+namespace {
+
+
+// K(key, member, type, lo, hi, lo_open, choices, unit, doc)
+#define SHOAL_KEY(key, member, type, lo, hi, open, choices, unit, doc) \
+  KeySpec { key, type, lo, hi, open, choices, unit, doc, [](SceneParams& s) -> FieldRef { return &s.member; } }
+#define REAL(key, member, lo, hi, open, unit, doc) SHOAL_KEY(key, member, KeyType::kReal, lo, hi, open, "", unit, doc)
+#define INT(key, member, lo, hi, unit, doc) SHOAL_KEY(key, member, KeyType::kInt, lo, hi, false, "", unit, doc)
+#define BOOL(key, member, doc) SHOAL_KEY(key, member, KeyType::kBool, 0, 0, false, "", "", doc)
+#define TEXT(key, member, doc) SHOAL_KEY(key, member, KeyType::kString, 0, 0, false, "", "", doc)
+#define CHOICE(key, member, choices, doc) SHOAL_KEY(key, member, KeyType::kChoice, 0, 0, false, choices, "", doc)
+
+const std::vector<KeySpec>& table() {
+  static const std::vector<KeySpec> keys = {
+      TEXT("scene.name", scene.name, "name of the scene, used in summaries and plot titles"),
+      TEXT("scene.description", scene.description, "free text"),
+      INT("scene.seed", scene.seed, 0, 9.007199254740992e15, "1", "seed of the counter-based random streams"),
+      REAL("scene.duration", scene.duration, 0, 1e7, true, "s", "simulated time; steps = duration / dt rounded"),
+      REAL("scene.dt", scene.dt, 0, 100, true, "s", "navigation step Delta t (Table 6.1: 0.3)"),
+      INT("scene.substeps", scene.substeps, 1, 100000, "1", "control substeps per navigation step; h = dt / substeps"),
+      CHOICE("scene.integrator", scene.integrator, "zoh|rk4",
+             "zoh: controller held over h, plant on its exact arc; rk4: continuous closed loop, RK4"),
+
+      INT("output.every", output.every, 1, 1e12, "1", "control substeps between rows of agents.csv"),
+      BOOL("output.agents", output.agents, "write per-agent trajectories (agents.csv)"),
+      INT("output.agents_max", output.agents_max, 1, 1e12, "1",
+          "refuse to write agents.csv for more agents than this (guards the disk)"),
+      BOOL("output.plots", output.plots, "write PNG plots at the end of the run"),
+
+      CHOICE("fleet.layout", fleet.layout, "lattice|list", "lattice: square lattice of fleet.count agents; list: [[agents]]"),
+      INT("fleet.count", fleet.count, 1, 1e9, "1", "agents in the lattice (Table 6.1: 49)"),
+      REAL("fleet.spacing", fleet.spacing, 0, 1e6, true, "m", "lattice spacing (MODEL.md s8 [choice]: r)"),
+      REAL("fleet.origin_x", fleet.origin_x, -1e9, 1e9, false, "m", "x of the lattice's first corner"),
+      REAL("fleet.origin_y", fleet.origin_y, -1e9, 1e9, false, "m", "y of the lattice's first corner"),
+      REAL("fleet.jitter", fleet.jitter, 0, 1e6, false, "m", "half-width of the seeded uniform jitter of lattice positions"),
+      REAL("fleet.heading_deg", fleet.heading_deg, -360, 360, false, "deg", "initial heading of lattice agents"),
+
+      BOOL("navigation.enabled", navigation.enabled,
+           "run the fish-prey navigation; false: each agent tracks its [[agents]] reference (s6.1)"),
+      INT("navigation.n_max", navigation.n_max, 1, 32, "1", "max neighbours N_max besides the agent (Table 6.1: 6)"),
+      REAL("navigation.range", navigation.range, 0, 1e6, true, "m", "communication range R (Table 6.1: 6)"),
+      REAL("navigation.spacing", navigation.spacing, 0, 1e6, true, "m", "ideal spacing r of (4.19) (Table 6.1: 4)"),
+      REAL("navigation.r_p", navigation.r_p, 0, 1e6, true, "m", "predator radius r_p (Table 6.1: 12)"),
+      REAL("navigation.mu", navigation.mu, 0, 1, false, "1", "ATC step size mu of (4.4) (Table 6.1: 1)"),
+      REAL("navigation.mu_v", navigation.mu_v, 0, 1, false, "1", "group-velocity step size mu_v of (4.23) [choice]"),
+      REAL("navigation.alpha", navigation.alpha, 0, 1e6, false, "1", "weight alpha of (4.24) (Table 6.1: 1)"),
+      REAL("navigation.beta", navigation.beta, 0, 1e6, false, "1", "weight beta of (4.24) (Table 6.1: 2)"),
+      REAL("navigation.lambda", navigation.lambda, 0, 1, false, "1", "weight lambda of (4.24) (Table 6.1: 0.5)"),
+      REAL("navigation.gamma", navigation.gamma, 0, 1e6, false, "1/s", "weight gamma of (4.24) (Table 6.1: 3)"),
+      REAL("navigation.v_max", navigation.v_max, 0, 1e6, true, "m/s", "speed bound of the fish-prey velocity [choice]: 1"),
+      REAL("navigation.reunion_range", navigation.reunion_range, 0, 1e6, false, "m",
+           "search range of the reunion rule (4.14) [choice]: 2 r_p"),
+      CHOICE("navigation.weights", navigation.weights, "uniform|metropolis", "combination weights a_lk of (4.3)"),
+
+      REAL("sensing.noise_u", sensing.noise_u, 0, 10, false, "1", "std dev of each component of n^u in (4.7) [choice]"),
+      REAL("sensing.noise_d", sensing.noise_d, 0, 1e6, false, "m", "std dev of n^d in (4.7) [choice]"),
+
+      REAL("food.x", food.x, -1e9, 1e9, false, "m", "food (target) x (Table 6.1: 118)"),
+      REAL("food.y", food.y, -1e9, 1e9, false, "m", "food (target) y (Table 6.1: 118)"),
+      REAL("food.reach_radius", food.reach_radius, 0, 1e9, true, "m", "an agent this close to the food has reached it (metrics)"),
+
+      BOOL("predator.enabled", predator.enabled, "a predator chases the fleet (4.34)"),
+      REAL("predator.x", predator.x, -1e9, 1e9, false, "m", "predator start x (Table 6.1: 50 or -30)"),
+      REAL("predator.y", predator.y, -1e9, 1e9, false, "m", "predator start y (Table 6.1: 50 or -30)"),
+      REAL("predator.theta_deg", predator.theta_deg, -360, 360, false, "deg", "predator start heading"),
+      REAL("predator.speed_factor", predator.speed_factor, 0, 100, true, "1", "c of (4.34): predator speed c v_max [choice]: 1.5"),
+      REAL("predator.capture_radius", predator.capture_radius, 0, 1e6, false, "m", "capture distance [choice]: 1"),
+      BOOL("predator.remove_captured", predator.remove_captured, "captured agents leave the loop (else only counted)"),
+
+      REAL("evasion.theta_c_deg", evasion.theta_c_deg, 0, 180, false, "deg", "evasion angle theta_c of (4.28)-(4.31)"),
+      REAL("evasion.speed", evasion.speed, 0, 1e6, true, "m/s", "evasion speed v_e (the thesis's v~_d = 1)"),
+      REAL("evasion.gamma2", evasion.gamma2, 0, 1e6, false, "1/s", "potential-field weight gamma_2 of (5.30) (Table 6.1: 0.8)"),
+
+      CHOICE("control.law", control.law, "backstepping|feedback_linearization", "tracking law: (5.12)/(5.31) or (5.2)"),
+      REAL("control.k1", control.k1, 0, 1e6, true, "1/s", "backstepping gain k1 of (5.12), evasion (s6.1: 1)"),
+      REAL("control.k2", control.k2, 0, 1e6, true, "1/m^2", "backstepping gain k2 of (5.12), evasion (s6.1: 20)"),
+      REAL("control.k3", control.k3, 0, 1e6, true, "1/m", "backstepping gain k3 of (5.12), evasion (s6.1: 90)"),
+      REAL("control.k4", control.k4, 0, 1e6, true, "1/s", "backstepping gain k4 of (5.31), foraging (s6.3: 0.5)"),
+      REAL("control.k5", control.k5, 0, 1e6, true, "1/m^2", "backstepping gain k5 of (5.31), foraging (s6.3: 75)"),
+      REAL("control.k6", control.k6, 0, 1e6, true, "1/m", "backstepping gain k6 of (5.31), foraging (s6.3: 20)"),
+      REAL("control.a1", control.a1, 0, 1e6, true, "1/s", "feedback-linearisation gain a1 of (5.2) [choice]: 2"),
+      REAL("control.a2", control.a2, 0, 1e6, true, "1/s^2", "feedback-linearisation gain a2 of (5.2) [choice]: 1"),
+      REAL("control.a3", control.a3, 0, 1e6, true, "1/s", "feedback-linearisation gain a3 of (5.2) [choice]: 2"),
+      REAL("control.a4", control.a4, 0, 1e6, true, "1/s^2", "feedback-linearisation gain a4 of (5.2) [choice]: 1"),
+      CHOICE("control.fl_variant", control.fl_variant, "reference_velocity|literal",
+             "FL feedback: with the reference's velocity [choice] or (5.10) literally"),
+      REAL("control.fl_min_speed", control.fl_min_speed, 0, 1e6, true, "m/s",
+           "FL singularity guard: |u1| below this stops the run with an error"),
+      BOOL("control.limits", control.limits, "apply the input bounds of 5.4 (off in the s6.1 scenes)"),
+      REAL("control.u1_max", control.u1_max, 0, 1e6, true, "m/s", "bound on |u1|"),
+      REAL("control.u2_max", control.u2_max, 0, 1e6, true, "rad/s", "bound on |u2|"),
+      REAL("control.du1_max", control.du1_max, 0, 1e9, true, "m/s^2", "bound on |du1/dt|"),
+      REAL("control.du2_max", control.du2_max, 0, 1e9, true, "rad/s^2", "bound on |du2/dt|"),
+
+      REAL("metrics.safety_distance", metrics.safety_distance, 0, 1e6, false, "m", "pairs closer than this are counted"),
+
+      INT("video.width", video.width, 16, 7680, "px", "frame width"),
+      INT("video.height", video.height, 16, 4320, "px", "frame height"),
+      INT("video.fps", video.fps, 1, 240, "1/s", "frames per second of the video"),
+      INT("video.frames_per_step", video.frames_per_step, 1, 1000, "1", "frames per navigation step"),
+      CHOICE("video.camera", video.camera, "fixed|fit|follow", "fixed bounds, fit the fleet, or follow its centroid"),
+      REAL("video.xmin", video.xmin, -1e9, 1e9, false, "m", "left edge for camera = fixed"),
+      REAL("video.xmax", video.xmax, -1e9, 1e9, false, "m", "right edge for camera = fixed"),
+      REAL("video.ymin", video.ymin, -1e9, 1e9, false, "m", "bottom edge for camera = fixed"),
+      REAL("video.ymax", video.ymax, -1e9, 1e9, false, "m", "top edge for camera = fixed"),
+      BOOL("video.trails", video.trails, "draw fading trails"),
+      INT("video.trail_length", video.trail_length, 1, 10000, "1", "frames a trail lasts"),
+      BOOL("video.links", video.links, "draw neighbour links"),
+      INT("video.msaa", video.msaa, 1, 16, "1", "multisample count of the framebuffer"),
+  };
+  return keys;
+}
+
+#undef SHOAL_KEY
+#undef REAL
+#undef INT
+#undef BOOL
+#undef TEXT
+#undef CHOICE
+
+const std::vector<AgentKeySpec>& agent_table() {
+  static const std::vector<AgentKeySpec> keys = {
+      {"x", &AgentInit::x, "m", "start x"},
+      {"y", &AgentInit::y, "m", "start y"},
+      {"theta_deg", &AgentInit::theta_deg, "deg", "start heading"},
+      {"ref_x", &AgentInit::ref_x, "m", "reference start x_d"},
+      {"ref_y", &AgentInit::ref_y, "m", "reference start y_d"},
+      {"ref_theta_deg", &AgentInit::ref_theta_deg, "deg", "reference heading theta_d"},
+      {"ref_v", &AgentInit::ref_v, "m/s", "reference speed v_d (s6.1: 1)"},
+      {"ref_w", &AgentInit::ref_w, "rad/s", "reference turn rate w_d (s6.1: 0)"},
+  };
+  return keys;
+}
+
+std::string number_text(double v) {
+  char buf[64];
+  auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+bool choice_allowed(std::string_view choices, std::string_view value) {
+  std::size_t start = 0;
+  while (start <= choices.size()) {
+    std::size_t bar = choices.find('|', start);
+    if (bar == std::string_view::npos) bar = choices.size();
+    if (choices.substr(start, bar - start) == value) return true;
+    start = bar + 1;
+  }
+  return false;
+}
+
+}  // namespace
+
+std::span<const KeySpec> scene_keys() { return table(); }
+
+const KeySpec* find_key(std::string_view key) {
+  for (const KeySpec& k : table())
+    if (k.key == key) return &k;
+  return nullptr;
+}
+
+std::span<const AgentKeySpec> agent_keys() { return agent_table(); }
+
+std::string range_problem(const KeySpec& k, double v) {
+  if (!std::isfinite(v)) return "must be a finite number, got " + number_text(v);
+  const bool low = k.lo_open ? !(v > k.lo) : !(v >= k.lo);
+  if (low || v > k.hi) {
+    std::string r = "must be in ";
+    r += k.lo_open ? "(" : "[";
+    r += number_text(k.lo) + ", " + number_text(k.hi) + "], got " + number_text(v);
+    return r;
+  }
+  if (k.type == KeyType::kInt && std::trunc(v) != v) return "must be an integer, got " + number_text(v);
+  return {};
+}
+
+void set_from_string(const KeySpec& k, SceneParams& p, std::string_view value) {
+  const std::string where = "--set " + std::string(k.key) + "=" + std::string(value) + ": ";
+  FieldRef f = k.field(p);
+  switch (k.type) {
+    case KeyType::kBool:
+      if (value == "true") *std::get<bool*>(f) = true;
+      else if (value == "false") *std::get<bool*>(f) = false;
+      else throw SceneError(where + "expected true or false");
+      return;
+    case KeyType::kInt: {
+      std::int64_t v = 0;
+      auto r = std::from_chars(value.data(), value.data() + value.size(), v);
+      if (r.ec != std::errc() || r.ptr != value.data() + value.size()) throw SceneError(where + "expected an integer");
+      if (auto why = range_problem(k, static_cast<double>(v)); !why.empty()) throw SceneError(where + why);
+      *std::get<std::int64_t*>(f) = v;
+      return;
+    }
+    case KeyType::kReal: {
+      double v = 0;
+      auto r = std::from_chars(value.data(), value.data() + value.size(), v);
+      if (r.ec != std::errc() || r.ptr != value.data() + value.size()) throw SceneError(where + "expected a number");
+      if (auto why = range_problem(k, v); !why.empty()) throw SceneError(where + why);
+      *std::get<double*>(f) = v;
+      return;
+    }
+    case KeyType::kString:
+    case KeyType::kChoice: {
+      std::string_view s = value;
+      if (s.size() >= 2 && s.front() == '"' && s.back() == '"') s = s.substr(1, s.size() - 2);
+      if (k.type == KeyType::kChoice && !choice_allowed(k.choices, s))
+        throw SceneError(where + "must be one of " + std::string(k.choices));
+      *std::get<std::string*>(f) = std::string(s);
+      return;
+    }
+  }
+}
+
+std::string value_text(const KeySpec& k, SceneParams& p) {
+  FieldRef f = k.field(p);
+  switch (k.type) {
+    case KeyType::kBool: return *std::get<bool*>(f) ? "true" : "false";
+    case KeyType::kInt: return std::to_string(*std::get<std::int64_t*>(f));
+    case KeyType::kReal: return number_text(*std::get<double*>(f));
+    default: return "\"" + *std::get<std::string*>(f) + "\"";
+  }
+}
+
+std::string scene_reference_markdown() {
+  std::ostringstream o;
+  o << "# Scene reference\n\n"
+       "Generated from `sim/scene_schema.cpp` by `shoal keys --markdown`; a test checks that this\n"
+       "page matches the code. Every key is optional and has the default shown. Unknown keys,\n"
+       "wrong types, out-of-range or non-finite values are errors naming the file, line and key.\n";
+  SceneParams defaults;
+  std::string section;
+  for (const KeySpec& k : table()) {
+    const std::string_view sec = k.key.substr(0, k.key.find('.'));
+    if (sec != section) {
+      section = std::string(sec);
+      o << "\n## [" << section << "]\n\n| key | type | range | unit | default | meaning |\n|---|---|---|---|---|---|\n";
+    }
+    std::string type, range;
+    switch (k.type) {
+      case KeyType::kBool: type = "bool"; break;
+      case KeyType::kInt: type = "integer"; break;
+      case KeyType::kReal: type = "real"; break;
+      case KeyType::kString: type = "string"; break;
+      case KeyType::kChoice: type = "string"; break;
+    }
+    if (k.type == KeyType::kInt || k.type == KeyType::kReal)
+      range = std::string(k.lo_open ? "(" : "[") + number_text(k.lo) + ", " + number_text(k.hi) + "]";
+    else if (k.type == KeyType::kChoice) {
+      range = std::string(k.choices);
+      for (std::size_t i = 0; (i = range.find('|', i)) != std::string::npos; i += 3) range.replace(i, 1, ", ");
+    }
+    o << "| `" << k.key.substr(k.key.find('.') + 1) << "` | " << type << " | " << range << " | " << k.unit
+      << " | `" << value_text(k, defaults) << "` | " << k.doc << " |\n";
+  }
+  o << "\n## [[agents]]\n\nUsed when `fleet.layout = \"list\"`: one table per agent, every key required.\n\n"
+       "| key | unit | meaning |\n|---|---|---|\n";
+  for (const AgentKeySpec& a : agent_table()) o << "| `" << a.key << "` | " << a.unit << " | " << a.doc << " |\n";
+  return o.str();
+}
+
+}  // namespace shoal::sim
