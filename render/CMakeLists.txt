@@ -1,1 +1,18 @@
-# Renderer: EGL context, drawing, readback, encoding, plots. (being written)
+# Renderer: EGL context, drawing, readback, encoding, plots (docs/rendering.md).
+# Links EGL and GLESv2 only (glvnd dispatch libraries): no libGL/libGLX, so no X11 at run time.
+find_package(OpenGL REQUIRED COMPONENTS EGL)
+find_library(SHOAL_GLESV2_LIBRARY NAMES GLESv2 REQUIRED)
+find_path(SHOAL_GLES3_INCLUDE_DIR GLES3/gl3.h REQUIRED)
+find_path(SHOAL_STB_INCLUDE_DIR stb/stb_truetype.h REQUIRED)
+
+add_library(shoal_render STATIC
+  camera.cpp
+  egl_context.cpp
+  gl_util.cpp
+  renderer.cpp
+  readback.cpp
+  text_overlay.cpp
+)
+target_include_directories(shoal_render PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(shoal_render SYSTEM PRIVATE ${SHOAL_GLES3_INCLUDE_DIR} ${SHOAL_STB_INCLUDE_DIR})
+target_link_libraries(shoal_render PUBLIC shoal_sim PRIVATE OpenGL::EGL ${SHOAL_GLESV2_LIBRARY} OpenMP::OpenMP_CXX shoal_options)

@@ -1,0 +1,125 @@
+#pragma once
+// Draws one frame of a run from the SoA columns into an offscreen framebuffer: agents as
+// instanced oriented triangles coloured by mode, the predator with its r_p and 2 r_p rings, the
+// food, optional fading trails and neighbour links, and a text overlay.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "render/camera.hpp"
+#include "render/egl_context.hpp"
+#include "render/text_overlay.hpp"
+#include "sim/frame.hpp"
+#include "sim/scene.hpp"
+
+namespace shoal::render {
+
+/// An 8-bit RGBA colour.
+struct Rgba8 {
+  std::uint8_t r = 0, g = 0, b = 0, a = 255;
+  /// Equality, for tests.
+  friend bool operator==(const Rgba8&, const Rgba8&) = default;
+};
+
+/// The colours of a frame (tests check pixels against these).
+namespace palette {
+inline constexpr Rgba8 kBackground{16, 20, 28, 255};   ///< the plane
+inline constexpr Rgba8 kForage{70, 160, 255, 255};     ///< kernels::Mode::kForage
+inline constexpr Rgba8 kEvade{255, 165, 30, 255};      ///< kernels::Mode::kEvade
+inline constexpr Rgba8 kCaptured{130, 130, 130, 255};  ///< kernels::Mode::kCaptured
+inline constexpr Rgba8 kUnknown{255, 0, 255, 255};     ///< any other mode byte
+inline constexpr Rgba8 kPredator{240, 40, 40, 255};    ///< the predator's triangle
+inline constexpr Rgba8 kRingInner{240, 70, 70, 255};   ///< circle of radius r_p about the predator
+inline constexpr Rgba8 kRingOuter{170, 80, 120, 255};  ///< circle of radius 2 r_p
+inline constexpr Rgba8 kFood{80, 220, 100, 255};       ///< the food disc
+inline constexpr Rgba8 kLink{90, 110, 150, 160};       ///< neighbour links (blended)
+}  // namespace palette
+
+/// Trails are kept only up to this many agents (their history costs trail_length x 16 bytes each).
+inline constexpr std::size_t kMaxTrailAgents = 50000;
+/// Neighbour links are drawn only up to this many agents.
+inline constexpr std::size_t kMaxLinkAgents = 200000;
+
+/// What to draw; from SceneParams::Video, with the overlay switchable for tests.
+struct RenderOptions {
+  int width = 1280, height = 720;  ///< frame size, px (even, for yuv420p)
+  int msaa = 4;                    ///< samples per pixel; 0 or 1 = no multisampling
+  bool trails = true;              ///< fading trails of the last trail_length frames
+  int trail_length = 40;           ///< frames
+  bool links = false;              ///< lines to each agent's neighbours
+  bool overlay = true;             ///< time, step, agents per mode, captures
+  double spacing = 4.0;            ///< desired inter-agent distance r, m (sets the triangle size)
+  std::string title;               ///< first overlay line (the scene's name)
+};
+
+/// RenderOptions from a scene: video.* keys, navigation.spacing, scene.name.
+RenderOptions render_options(const sim::SceneParams& p);
+
+/// Owns a headless context and draws frames into a single-sample RGBA8 framebuffer whose first
+/// row in memory (glReadPixels order) is the image's top row.
+class Renderer {
+ public:
+  /// Creates the EGL context, framebuffers and shaders; throws RenderError.
+  Renderer(const RenderOptions& options, const sim::SceneParams::Video& camera);
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  /// Draws `f` and leaves the resolved image in framebuffer(). Also advances the trails.
+  void draw(const sim::FrameView& f);
+  /// Reads the last frame synchronously into `rgba` (width*height*4 bytes, top row first).
+  void read_pixels(std::vector<std::uint8_t>& rgba);
+  /// The resolved single-sample framebuffer object to read back from.
+  unsigned framebuffer() const { return resolve_fbo_; }
+  /// Frame width, px.
+  int width() const { return options_.width; }
+  /// Frame height, px.
+  int height() const { return options_.height; }
+  /// The view of the last frame drawn, m.
+  const ViewBounds& view() const { return view_; }
+  /// Where world point (x, y) m fell in the last frame: (column, row) px, row 0 at the top.
+  std::pair<double, double> to_pixel(double x, double y) const;
+  /// The overlay's box in the last frame (empty when the overlay is off).
+  const PixelRect& overlay_rect() const { return overlay_rect_; }
+  /// The context, for helpers (readback) that need it current.
+  EglContext& context() { return context_; }
+  /// Samples per pixel actually used (msaa clamped to GL_MAX_SAMPLES).
+  int samples() const { return samples_; }
+
+ private:
+  struct ShapeVertex {
+    float x, y;    // world position relative to the view centre, m
+    float ox, oy;  // offset in pixels, y up
+    Rgba8 color;
+  };
+  void update_trails(const sim::FrameView& f);
+  void build_shapes(const sim::FrameView& f, double cx, double cy);
+  void build_lines(const sim::FrameView& f, double cx, double cy);
+  void draw_shapes(unsigned mode, const std::vector<ShapeVertex>& v);
+
+  EglContext context_;  // first member: everything below needs it current
+  RenderOptions options_;
+  Camera camera_;
+  ViewBounds view_;
+  double ppm_ = 1;       // pixels per metre in the last frame
+  float agent_px_ = 8;   // triangle length, px
+  int samples_ = 0;
+  unsigned msaa_fbo_ = 0, msaa_rb_ = 0, resolve_fbo_ = 0, resolve_rb_ = 0;
+  unsigned agent_program_ = 0, shape_program_ = 0;
+  unsigned agent_vao_ = 0, agent_mesh_vbo_ = 0, agent_instance_vbo_ = 0;
+  unsigned shape_vao_ = 0, shape_vbo_ = 0;
+  int ua_scale_ = -1, ua_half_ = -1, ua_size_ = -1, ua_colors_ = -1;
+  int us_scale_ = -1, us_half_ = -1;
+  std::size_t instance_capacity_ = 0;
+  std::unique_ptr<TextOverlay> overlay_;
+  PixelRect overlay_rect_;
+  // Trails: history_[slot * trail_agents_ + i], slot = frame index mod trail_length.
+  std::vector<double> history_x_, history_y_;
+  std::size_t trail_agents_ = 0, trail_frames_ = 0, trail_head_ = 0;
+  bool trail_note_ = false, link_note_ = false;
+  std::vector<ShapeVertex> shapes_, lines_;
+};
+
+}  // namespace shoal::render

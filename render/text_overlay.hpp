@@ -1,0 +1,47 @@
+#pragma once
+// Text drawn into the frame: a TrueType font (stb_truetype) baked once into an R8 texture atlas,
+// then one textured quad per glyph over a translucent box.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace shoal::render {
+
+/// Environment variable overriding the overlay's TrueType font file.
+inline constexpr const char* kFontEnv = "SHOAL_FONT";
+/// The default font (Debian fonts-dejavu-core).
+inline constexpr const char* kDefaultFont = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+
+/// A pixel rectangle, origin top-left, y down.
+struct PixelRect {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+};
+
+/// Draws lines of ASCII text in the top-left corner of the current framebuffer. Needs a current
+/// GLES 3 context for its whole life.
+class TextOverlay {
+ public:
+  /// Loads and bakes the font at `pixel_height` px; throws RenderError if the font is unusable.
+  TextOverlay(const std::filesystem::path& font, float pixel_height);
+  ~TextOverlay();
+  TextOverlay(const TextOverlay&) = delete;
+  TextOverlay& operator=(const TextOverlay&) = delete;
+
+  /// Draws `lines` at the top-left of a width x height viewport; returns the box it covered.
+  PixelRect draw(const std::vector<std::string>& lines, int width, int height);
+  /// The box `lines` would cover, without drawing.
+  PixelRect measure(const std::vector<std::string>& lines) const;
+
+ private:
+  static constexpr int kAtlas = 512;  // atlas side, px: ASCII 32..126 fits up to ~48 px glyphs
+  float pixel_height_;
+  std::vector<std::uint8_t> glyphs_;  // stbtt_bakedchar[95], kept opaque to keep stb out of headers
+  unsigned texture_ = 0, program_ = 0, vao_ = 0, vbo_ = 0;
+  int u_viewport_ = -1, u_color_ = -1, u_mode_ = -1;
+};
+
+/// The font path the overlay uses: $SHOAL_FONT, else kDefaultFont.
+std::filesystem::path overlay_font_path();
+
+}  // namespace shoal::render
