@@ -2,7 +2,10 @@
 add_library(shoal_kernels STATIC
   chained_form.cpp
   control.cpp
+  grid.cpp
   integrate.cpp
+  neighbors.cpp
+  neighbors_reference.cpp
 )
 target_include_directories(shoal_kernels PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shoal_kernels PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen shoal_options)

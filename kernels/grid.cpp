@@ -1,0 +1,214 @@
+#include "kernels/grid.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <limits>
+
+#include "kernels/parallel.hpp"
+
+namespace shoal::kernels {
+
+std::size_t GridSizes::bytes() const {
+  return (table + 1) * sizeof(std::int32_t) +
+         entries * (3 * sizeof(std::int32_t) + 2 * sizeof(double) + sizeof(std::uint32_t) + sizeof(std::int32_t)) +
+         block_hist * sizeof(std::int32_t) + digit_start * sizeof(std::int32_t);
+}
+
+GridSizes grid_sizes(std::size_t n) {
+  GridSizes z;
+  // T >= n keeps the mean bucket load <= 1 whatever the spread; the power of two makes the hash a shift.
+  z.table = std::max(kMinTable, std::bit_ceil(n));
+  z.log2_table = std::countr_zero(z.table);
+  z.coarse_bits = std::min(kCoarseBits, z.log2_table);
+  z.entries = n;
+  z.block_hist = block_count(n) * (std::size_t{1} << z.coarse_bits);
+  z.digit_start = (std::size_t{1} << z.coarse_bits) + 1;
+  return z;
+}
+
+namespace {
+
+bool storage_fits(const GridSizes& z, const GridStorage& s) {
+  const std::size_t n = z.entries;
+  return s.start.size() >= z.table + 1 && s.id.size() >= n && s.x.size() >= n && s.y.size() >= n &&
+         s.cx.size() >= n && s.cy.size() >= n && s.bucket.size() >= n && s.order.size() >= n &&
+         s.block_hist.size() >= z.block_hist && s.digit_start.size() >= z.digit_start;
+}
+
+}  // namespace
+
+GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage& s) {
+  const std::size_t n = in.x.size();
+  const GridSizes z = grid_sizes(n);
+  GridView g;
+  g.cell = p.cell;
+  g.inv_cell = 1.0 / p.cell;
+  g.log2_table = z.log2_table;
+  const bool cell_ok = std::isfinite(p.cell) && p.cell > 0.0 && std::isfinite(g.inv_cell);
+  if (!cell_ok || in.y.size() != n || (!in.active.empty() && in.active.size() != n) || !storage_fits(z, s) ||
+      n > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max())) {
+    return g;  // ok == false, no entries
+  }
+
+  const double inv = g.inv_cell;
+  const int log2t = z.log2_table;
+  const std::size_t digits = std::size_t{1} << z.coarse_bits;
+  const int shift = log2t - z.coarse_bits;  // bucket >> shift = coarse digit
+  const bool masked = !in.active.empty();
+  const double* __restrict px = in.x.data();
+  const double* __restrict py = in.y.data();
+  const std::uint8_t* __restrict act = in.active.data();
+  std::uint32_t* __restrict bucket = s.bucket.data();
+  std::int32_t* __restrict hist = s.block_hist.data();
+  std::int32_t* __restrict dstart = s.digit_start.data();
+  std::int32_t* __restrict order = s.order.data();
+  const std::size_t nblocks = block_count(n);
+
+  // Pass 1a: bucket of every agent and a coarse-digit histogram per fixed block.
+  for_blocks(n, [&](std::size_t blk, std::size_t b, std::size_t e) {
+    std::int32_t* __restrict h = hist + blk * digits;
+    std::fill(h, h + digits, 0);
+    for (std::size_t i = b; i < e; ++i) {
+      if (masked && act[i] == 0) continue;
+      const std::uint32_t bk = cell_bucket(cell_coord(px[i], inv), cell_coord(py[i], inv), log2t);
+      bucket[i] = bk;
+      ++h[bk >> shift];
+    }
+  });
+
+  // Pass 1b: exclusive prefix sum in (digit, block) order, so block k's agents of digit d follow
+  // those of blocks < k: this is what makes the scatter stable. Column totals are independent per
+  // digit; the scan over digits is serial (at most 1024 values).
+  const auto nd = static_cast<std::ptrdiff_t>(digits);
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t d = 0; d < nd; ++d) {
+    std::int32_t t = 0;
+    for (std::size_t blk = 0; blk < nblocks; ++blk) t += hist[blk * digits + static_cast<std::size_t>(d)];
+    dstart[d + 1] = t;
+  }
+  dstart[0] = 0;
+  for (std::size_t d = 0; d < digits; ++d) dstart[d + 1] += dstart[d];
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t d = 0; d < nd; ++d) {
+    std::int32_t run = dstart[d];
+    for (std::size_t blk = 0; blk < nblocks; ++blk) {
+      std::int32_t& c = hist[blk * digits + static_cast<std::size_t>(d)];
+      const std::int32_t k = c;
+      c = run;
+      run += k;
+    }
+  }
+
+  // Pass 1c: scatter agent ids by coarse digit; within a block in id order, blocks in order.
+  for_blocks(n, [&](std::size_t blk, std::size_t b, std::size_t e) {
+    std::int32_t* __restrict cur = hist + blk * digits;
+    for (std::size_t i = b; i < e; ++i) {
+      if (masked && act[i] == 0) continue;
+      order[cur[bucket[i] >> shift]++] = static_cast<std::int32_t>(i);
+    }
+  });
+
+  // Pass 2: each coarse digit owns the buckets [d*F, (d+1)*F) and the entries [dstart[d],
+  // dstart[d+1]); a serial counting sort on the low bits finishes it. Digits share nothing, so the
+  // result does not depend on the schedule; dynamic balances a crowded digit.
+  const std::size_t per_digit = std::size_t{1} << shift;
+  std::int32_t* __restrict start = s.start.data();
+  std::int32_t* __restrict eid = s.id.data();
+  double* __restrict ex = s.x.data();
+  double* __restrict ey = s.y.data();
+  std::int32_t* __restrict ecx = s.cx.data();
+  std::int32_t* __restrict ecy = s.cy.data();
+#pragma omp parallel for schedule(dynamic, 16)
+  for (std::ptrdiff_t d = 0; d < nd; ++d) {
+    const std::size_t base = static_cast<std::size_t>(d) * per_digit;
+    const std::int32_t t0 = dstart[d], t1 = dstart[d + 1];
+    // start[b + 1] first counts bucket b, then holds its begin and is advanced as the scatter's
+    // cursor, ending at the end of b == the begin of b + 1: the final table, start[0] = 0.
+    std::int32_t* __restrict cnt = start + base + 1;
+    std::fill(cnt, cnt + per_digit, 0);
+    for (std::int32_t t = t0; t < t1; ++t) ++cnt[bucket[order[t]] - base];
+    std::int32_t run = t0;
+    for (std::size_t j = 0; j < per_digit; ++j) {
+      const std::int32_t k = cnt[j];
+      cnt[j] = run;
+      run += k;
+    }
+    for (std::int32_t t = t0; t < t1; ++t) {
+      const std::int32_t i = order[t];
+      const std::int32_t pos = cnt[bucket[i] - base]++;
+      eid[pos] = i;
+      ex[pos] = px[i];
+      ey[pos] = py[i];
+      ecx[pos] = cell_coord(px[i], inv);
+      ecy[pos] = cell_coord(py[i], inv);
+    }
+  }
+  start[0] = 0;
+
+  const auto m = static_cast<std::size_t>(dstart[digits]);
+  g.ok = true;
+  g.start = std::span<const std::int32_t>(s.start.data(), z.table + 1);
+  g.id = std::span<const std::int32_t>(s.id.data(), m);
+  g.x = std::span<const double>(s.x.data(), m);
+  g.y = std::span<const double>(s.y.data(), m);
+  g.cx = std::span<const std::int32_t>(s.cx.data(), m);
+  g.cy = std::span<const std::int32_t>(s.cy.data(), m);
+  return g;
+}
+
+std::int32_t nearest(const GridView& g, double qx, double qy, std::int32_t exclude_id) {
+  const auto n = static_cast<std::int32_t>(g.size());
+  if (n == 0) return -1;
+  const double* __restrict ex = g.x.data();
+  const double* __restrict ey = g.y.data();
+  const std::int32_t* __restrict eid = g.id.data();
+  double best_d2 = std::numeric_limits<double>::infinity();
+  std::int32_t best = -1;
+  auto test = [&](std::int32_t s) {
+    const std::int32_t id = eid[s];
+    if (id == exclude_id) return;
+    const double dx = ex[s] - qx;
+    const double dy = ey[s] - qy;
+    const double d2 = dx * dx + dy * dy;
+    // Lexicographic (d2, id): the answer does not depend on the visit order.
+    if (d2 < best_d2 || (d2 == best_d2 && (best < 0 || id < best))) {
+      best_d2 = d2;
+      best = id;
+    }
+  };
+  const std::int64_t cqx = cell_coord(qx, g.inv_cell), cqy = cell_coord(qy, g.inv_cell);
+  // Cell borders are fuzzy by a few ulps of the coordinates (q * inv_cell is rounded); the stop
+  // test below leaves this margin so a point just across a border is never missed.
+  const double qabs = std::fabs(qx) + std::fabs(qy);
+  const double budget = 4.0 * static_cast<double>(n) + 64.0;
+  const bool finite = std::isfinite(qx) && std::isfinite(qy);
+  for (std::int64_t k = 0; finite; ++k) {
+    const double side = static_cast<double>(2 * k + 1);
+    if (side * side > budget) break;  // rings now cost more than a full scan
+    if (k == 0) {
+      detail::scan_row(g, cqy, cqx, cqx, test);
+    } else {
+      detail::scan_row(g, cqy - k, cqx - k, cqx + k, test);
+      detail::scan_row(g, cqy + k, cqx - k, cqx + k, test);
+      for (std::int64_t cy = cqy - k + 1; cy <= cqy + k - 1; ++cy) {
+        detail::scan_row(g, cy, cqx - k, cqx - k, test);
+        detail::scan_row(g, cy, cqx + k, cqx + k, test);
+      }
+    }
+    // Every unvisited cell is at least k whole cells away from q's cell, so its points are at a
+    // distance >= k * cell (less the margin): a strictly nearer best can no longer change.
+    if (best >= 0) {
+      const double reach = static_cast<double>(k) * g.cell;
+      const double bound = reach - (qabs + reach + g.cell) * 1e-13;
+      if (bound > 0.0 && best_d2 < bound * bound) return best;
+    }
+  }
+  // Full scan: same lexicographic minimum, so the switch never changes the answer.
+  best_d2 = std::numeric_limits<double>::infinity();
+  best = -1;
+  for (std::int32_t s = 0; s < n; ++s) test(s);
+  return best;
+}
+
+}  // namespace shoal::kernels
