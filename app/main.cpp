@@ -1,1 +1,142 @@
-int main() { return 0; }
+// shoal: the command line. Parses arguments, loads the scene, runs it, prints one line on failure.
+#include <omp.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "shoal/version.hpp"
+#include "sim/output.hpp"
+#include "sim/run.hpp"
+#include "sim/scene.hpp"
+#include "sim/scene_schema.hpp"
+#include "sim/simulation.hpp"
+
+namespace fs = std::filesystem;
+using namespace shoal;
+
+namespace {
+
+// Progress on stderr: a bar with ETA on a terminal, a plain line every 10% otherwise.
+sim::ProgressFn make_progress(bool quiet) {
+  if (quiet) return {};
+  const bool tty = ::isatty(2) != 0;
+  return [tty, last_decile = -1](std::int64_t done, std::int64_t all, double wall) mutable {
+    const double frac = static_cast<double>(done) / static_cast<double>(all);
+    const double eta = done > 0 ? wall * (1.0 - frac) / frac : 0.0;
+    if (tty) {
+      const int width = 30, fill = static_cast<int>(frac * width);
+      std::fprintf(stderr, "\r[%.*s%*s] %3.0f%%  step %lld/%lld  %.1f s, ETA %.1f s", fill,
+                   "##############################", width - fill, "", 100.0 * frac, static_cast<long long>(done),
+                   static_cast<long long>(all), wall, eta);
+      if (done == all) std::fputc('\n', stderr);
+    } else {
+      const int decile = static_cast<int>(frac * 10.0);
+      if (decile != last_decile) {
+        last_decile = decile;
+        std::fprintf(stderr, "progress: %3.0f%% (step %lld/%lld, %.1f s elapsed, ETA %.1f s)\n", 100.0 * frac,
+                     static_cast<long long>(done), static_cast<long long>(all), wall, eta);
+      }
+    }
+  };
+}
+
+std::string joined(int argc, char** argv) {
+  std::string s;
+  for (int i = 0; i < argc; ++i) s += (i ? " " : "") + std::string(argv[i]);
+  return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"shoal: data-parallel simulator of nonholonomic UAV swarms (fish-prey navigation)"};
+  app.set_version_flag("--version", std::string("shoal ") + kVersion + " (" + kGitRevision + ")");
+  app.require_subcommand(1);
+
+  std::string scene_path;
+  std::vector<std::string> sets;
+  std::string out_dir, video_path, frames_dir;
+  int threads = 0;
+  bool force = false, no_plots = false, quiet = false;
+
+  CLI::App* run = app.add_subcommand("run", "run a scene and write its outputs into a folder");
+  run->add_option("scene", scene_path, "scene file (TOML)")->required();
+  run->add_option("--out", out_dir, "output folder (default: runs/<scene name>)");
+  run->add_option("--set", sets, "override a scene key, KEY=VALUE (repeatable; same checks as the file)");
+  run->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 1024));
+  run->add_flag("--force", force, "replace the results in a non-empty output folder");
+  run->add_option("--video", video_path, "write an MP4 video of the run");
+  run->add_option("--frames", frames_dir, "write the video frames as PNG files into this folder");
+  run->add_flag("--no-plots", no_plots, "do not write PNG plots");
+  run->add_flag("--quiet", quiet, "no progress output");
+
+  CLI::App* validate = app.add_subcommand("validate", "check a scene file and print its resolved size");
+  validate->add_option("scene", scene_path, "scene file (TOML)")->required();
+  validate->add_option("--set", sets, "override a scene key, KEY=VALUE");
+
+  bool markdown = false;
+  CLI::App* keys = app.add_subcommand("keys", "list every scene key with its type, range, unit and default");
+  keys->add_flag("--markdown", markdown, "print docs/scene-reference.md");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "shoal: error: %s (see shoal --help)\n", e.what());
+    return 2;
+  }
+
+  try {
+    if (*keys) {
+      if (markdown) {
+        std::cout << sim::scene_reference_markdown();
+      } else {
+        sim::SceneParams d;
+        for (const sim::KeySpec& k : sim::scene_keys())
+          std::cout << k.key << " = " << sim::value_text(k, d) << "  [" << k.unit << "] " << k.doc << "\n";
+      }
+      return 0;
+    }
+    const sim::Scene scene = sim::load_scene(scene_path, sets);
+    if (*validate) {
+      std::printf("%s: ok (%lld agents, %lld steps of %.3g s, %lld substeps each, about %llu MiB)\n",
+                  scene_path.c_str(), static_cast<long long>(scene.agent_count()),
+                  static_cast<long long>(scene.steps()), scene.params.scene.dt,
+                  static_cast<long long>(scene.params.scene.substeps),
+                  static_cast<unsigned long long>(sim::estimated_memory_bytes(scene.params) >> 20));
+      return 0;
+    }
+    if (threads > 0) omp_set_num_threads(threads);
+    sim::RunOptions opt;
+    opt.out_dir = out_dir.empty() ? fs::path("runs") / scene.params.scene.name : fs::path(out_dir);
+    opt.force = force;
+    opt.threads = threads > 0 ? threads : omp_get_max_threads();
+    opt.command_line = joined(argc, argv);
+    std::vector<sim::RunObserver*> observers;
+    if (!video_path.empty() || !frames_dir.empty()) {
+      std::fprintf(stderr, "shoal: error: --video/--frames: this build has no renderer\n");
+      return 1;
+    }
+    const sim::RunResult r = sim::run_scene(scene, opt, observers, make_progress(quiet));
+    (void)no_plots;
+    for (const std::string& line : sim::summary_lines(scene, r)) std::printf("%s\n", line.c_str());
+    std::printf("outputs: %s\n", opt.out_dir.string().c_str());
+    return 0;
+  } catch (const sim::SceneError& e) {
+    std::fprintf(stderr, "shoal: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "shoal: error: %s\n", e.what());
+    return 1;
+  }
+}

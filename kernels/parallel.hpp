@@ -16,7 +16,8 @@ constexpr std::size_t block_count(std::size_t n) { return (n + kBlock - 1) / kBl
 template <class F>
 void for_blocks(std::size_t n, F&& f) {
   const auto nb = static_cast<std::ptrdiff_t>(block_count(n));
-#pragma omp parallel for schedule(static)
+  // One block runs inline: an OpenMP region per call would dominate small fleets.
+#pragma omp parallel for schedule(static) if (nb > 1)
   for (std::ptrdiff_t b = 0; b < nb; ++b) {
     const std::size_t begin = static_cast<std::size_t>(b) * kBlock;
     f(static_cast<std::size_t>(b), begin, std::min(n, begin + kBlock));

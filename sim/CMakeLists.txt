@@ -1,6 +1,11 @@
 # The state, the fixed order of a step, scenes, random streams, metrics and run outputs.
 add_library(shoal_sim STATIC
   fleet_state.cpp
+  navigator.cpp
+  metrics.cpp
+  output.cpp
+  run.cpp
+  simulation.cpp
   scene.cpp
   scene_schema.cpp
 )

@@ -17,6 +17,7 @@ struct PredatorState {
   bool active = false;
   double x = 0, y = 0, theta = 0;            ///< pose, m, rad
   double u1 = 0, u2 = 0;                     ///< inputs, m/s, rad/s
+  double x3 = 0;                             ///< unused FL extension (keeps the control view uniform)
   double xd = 0, yd = 0, thetad = 0;         ///< reference of (4.34), m, rad
   double vd = 0, wd = 0;                     ///< reference speed and turn rate, m/s, rad/s
   std::int64_t target = -1;                  ///< id of the agent it chases

@@ -149,6 +149,9 @@ void check_scene(const SceneParams& p, const std::string& origin) {
   const double steps = std::round(p.scene.duration / p.scene.dt);
   if (steps < 1) throw SceneError(o + "scene.duration must be at least one scene.dt");
   if (steps > 1e9) throw SceneError(o + "scene.duration / scene.dt is more than 1e9 steps");
+  if (p.scene.substeps % p.video.frames_per_step != 0)
+    throw SceneError(o + "video.frames_per_step (" + std::to_string(p.video.frames_per_step) +
+                     ") must divide scene.substeps (" + std::to_string(p.scene.substeps) + ")");
   if (p.video.camera == "fixed" && (p.video.xmax <= p.video.xmin || p.video.ymax <= p.video.ymin))
     throw SceneError(o + "video.xmax/ymax must exceed video.xmin/ymin");
   const std::uint64_t need = estimated_memory_bytes(p);

@@ -147,6 +147,11 @@ std::string number_text(double v) {
   return std::string(buf, r.ptr);
 }
 
+// Integer keys show their bounds as integers (1000000000, not 1e+09).
+std::string bound_text(const KeySpec& k, double v) {
+  return k.type == KeyType::kInt ? std::to_string(static_cast<long long>(v)) : number_text(v);
+}
+
 bool choice_allowed(std::string_view choices, std::string_view value) {
   std::size_t start = 0;
   while (start <= choices.size()) {
@@ -176,7 +181,7 @@ std::string range_problem(const KeySpec& k, double v) {
   if (low || v > k.hi) {
     std::string r = "must be in ";
     r += k.lo_open ? "(" : "[";
-    r += number_text(k.lo) + ", " + number_text(k.hi) + "], got " + number_text(v);
+    r += bound_text(k, k.lo) + ", " + bound_text(k, k.hi) + "], got " + number_text(v);
     return r;
   }
   if (k.type == KeyType::kInt && std::trunc(v) != v) return "must be an integer, got " + number_text(v);
@@ -253,7 +258,7 @@ std::string scene_reference_markdown() {
       case KeyType::kChoice: type = "string"; break;
     }
     if (k.type == KeyType::kInt || k.type == KeyType::kReal)
-      range = std::string(k.lo_open ? "(" : "[") + number_text(k.lo) + ", " + number_text(k.hi) + "]";
+      range = std::string(k.lo_open ? "(" : "[") + bound_text(k, k.lo) + ", " + bound_text(k, k.hi) + "]";
     else if (k.type == KeyType::kChoice) {
       range = std::string(k.choices);
       for (std::size_t i = 0; (i = range.find('|', i)) != std::string::npos; i += 3) range.replace(i, 1, ", ");

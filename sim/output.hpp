@@ -1,0 +1,76 @@
+#pragma once
+// Run outputs that never look complete when they are not: every file is written under a
+// temporary name and renamed into place only when it is whole.
+#include <cstdio>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+namespace shoal::sim {
+
+/// An output could not be written; the message names the file and the cause.
+class OutputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// A file written to "<path>.partial" and renamed to <path> by commit(); removed if never committed.
+class AtomicFile {
+ public:
+  /// Opens "<path>.partial" for writing; throws OutputError naming the file.
+  explicit AtomicFile(std::filesystem::path path);
+  ~AtomicFile();
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+
+  /// Appends bytes (buffered); throws OutputError on a write error (disk full, I/O error).
+  void write(std::string_view bytes);
+  /// Flushes, syncs and renames into place; throws OutputError on failure.
+  void commit();
+  /// Removes the temporary file without committing.
+  void discard();
+  /// Final path of the file.
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  void fail(const char* what);
+  std::filesystem::path path_, partial_;
+  std::FILE* f_ = nullptr;
+  std::string buf_;
+};
+
+/// Rows of comma-separated values with shortest round-trip number formatting.
+class CsvWriter {
+ public:
+  /// Starts the file with its header line.
+  CsvWriter(std::filesystem::path path, std::string_view header);
+  /// Appends a number field (integers exactly, doubles shortest round-trip; NaN as an empty field).
+  CsvWriter& operator<<(double v);
+  /// Appends an integer field.
+  CsvWriter& operator<<(std::int64_t v);
+  /// Appends a field that is missing (empty).
+  CsvWriter& empty();
+  /// Ends the row.
+  void end_row();
+  /// Completes the file (see AtomicFile::commit).
+  void commit() { flush(); file_.commit(); }
+  /// Final path.
+  const std::filesystem::path& path() const { return file_.path(); }
+
+ private:
+  void sep();
+  void flush();
+  AtomicFile file_;
+  std::string row_;
+  bool first_ = true;
+};
+
+/// Makes `dir` ready for a run's outputs: created if missing; refused if it holds files and
+/// `force` is false. Throws OutputError with one line.
+void prepare_output_dir(const std::filesystem::path& dir, bool force);
+
+/// Writes a whole file atomically.
+void write_file_atomic(const std::filesystem::path& path, std::string_view bytes);
+
+}  // namespace shoal::sim

@@ -1,0 +1,57 @@
+#pragma once
+// A whole run: the simulation loop with its outputs (agents.csv, metrics.csv, predator.csv,
+// run.json) and the observers (video) that watch it.
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "sim/frame.hpp"
+#include "sim/metrics.hpp"
+#include "sim/scene.hpp"
+
+namespace shoal::sim {
+
+/// How to run a scene.
+struct RunOptions {
+  std::filesystem::path out_dir;  ///< folder for the outputs
+  bool force = false;             ///< allow a non-empty out_dir (its files are replaced)
+  int threads = 0;                ///< OpenMP threads recorded in run.json (the caller sets them)
+  std::string command_line;       ///< recorded in run.json
+};
+
+/// Something that watches the run frame by frame (the video recorder).
+class RunObserver {
+ public:
+  virtual ~RunObserver() = default;
+  /// One frame: at t = 0 and video.frames_per_step times per navigation step.
+  virtual void on_frame(const FrameView& f) = 0;
+  /// The run ended normally; complete the output.
+  virtual void finish() = 0;
+};
+
+/// Called after each navigation step with (steps done, steps in all, wall seconds so far).
+using ProgressFn = std::function<void(std::int64_t, std::int64_t, double)>;
+
+/// What a run ended with.
+struct RunResult {
+  std::int64_t steps = 0;
+  double wall_seconds = 0;
+  StepMetrics last;                 ///< metrics of the last step
+  double min_pair_dist = 0;         ///< minimum over the run, m (NaN if no pair came within R)
+  std::int64_t max_components = 0;  ///< maximum over the run
+  double reach_time = -1;           ///< first t with >= 90% of agents within reach, s (-1: never)
+  double min_predator_dist = 0;     ///< minimum over the run, m
+  std::vector<std::string> notes;   ///< extra summary lines (single-agent error samples)
+};
+
+/// Runs the scene to its end, writing every output atomically into options.out_dir. Throws
+/// SceneError, SimulationError or OutputError with one line; nothing half-written stays behind.
+RunResult run_scene(const Scene& scene, const RunOptions& options, const std::vector<RunObserver*>& observers,
+                    const ProgressFn& progress = {});
+
+/// Lines summarising a run for the terminal.
+std::vector<std::string> summary_lines(const Scene& scene, const RunResult& r);
+
+}  // namespace shoal::sim
