@@ -1,0 +1,49 @@
+#pragma once
+// H.264 MP4 through an ffmpeg child process fed raw RGBA frames on a pipe.
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "render/child_process.hpp"
+#include "render/output_file.hpp"
+
+namespace shoal::render {
+
+/// Environment variable naming the ffmpeg binary (default "ffmpeg" on PATH).
+inline constexpr const char* kFfmpegEnv = "SHOAL_FFMPEG";
+
+/// Encodes width x height RGBA frames (top row first) at `fps` to an H.264 yuv420p MP4
+/// (BT.709, faststart) at `path`, written as `path.partial` until finish().
+class VideoEncoder {
+ public:
+  /// Starts ffmpeg; throws RenderError for an odd size, an unwritable path or a missing ffmpeg.
+  VideoEncoder(const std::filesystem::path& path, int width, int height, int fps);
+  /// Kills ffmpeg and deletes the partial file unless finish() succeeded.
+  ~VideoEncoder();
+  VideoEncoder(const VideoEncoder&) = delete;
+  VideoEncoder& operator=(const VideoEncoder&) = delete;
+
+  /// Sends one frame (width*height*4 bytes); throws RenderError if ffmpeg has died.
+  void write_frame(std::span<const std::uint8_t> rgba);
+  /// Ends input, waits for ffmpeg, checks its exit status and renames the file into place.
+  void finish();
+  /// The ffmpeg command line (for run.json or messages).
+  const std::vector<std::string>& command() const { return argv_; }
+  /// Frames sent so far.
+  std::int64_t frames() const { return frames_; }
+
+ private:
+  int width_, height_;
+  std::vector<std::string> argv_;
+  std::unique_ptr<PartialFile> file_;
+  std::unique_ptr<ChildProcess> ffmpeg_;
+  std::int64_t frames_ = 0;
+};
+
+/// ffmpeg's arguments for encoding to `out` (no binary name first).
+std::vector<std::string> ffmpeg_arguments(const std::filesystem::path& out, int width, int height, int fps);
+
+}  // namespace shoal::render
