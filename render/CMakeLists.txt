@@ -12,6 +12,7 @@ add_library(shoal_render STATIC
   egl_context.cpp
   gl_util.cpp
   output_file.cpp
+  plots.cpp
   png_sequence.cpp
   renderer.cpp
   readback.cpp
