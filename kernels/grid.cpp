@@ -11,7 +11,7 @@ namespace shoal::kernels {
 
 std::size_t GridSizes::bytes() const {
   return (table + 1) * sizeof(std::int32_t) +
-         entries * (3 * sizeof(std::int32_t) + 2 * sizeof(double) + sizeof(std::uint32_t) + sizeof(std::int32_t)) +
+         entries * (4 * sizeof(std::int32_t) + 4 * sizeof(double) + sizeof(std::uint32_t)) +
          block_hist * sizeof(std::int32_t) + digit_start * sizeof(std::int32_t);
 }
 
@@ -23,7 +23,7 @@ GridSizes grid_sizes(std::size_t n) {
   z.coarse_bits = std::min(kCoarseBits, z.log2_table);
   z.entries = n;
   z.block_hist = block_count(n) * (std::size_t{1} << z.coarse_bits);
-  z.digit_start = (std::size_t{1} << z.coarse_bits) + 1;
+  z.digit_start = 2 * (std::size_t{1} << z.coarse_bits) + 1;  // offsets, then running cursors
   return z;
 }
 
@@ -32,7 +32,8 @@ namespace {
 bool storage_fits(const GridSizes& z, const GridStorage& s) {
   const std::size_t n = z.entries;
   return s.start.size() >= z.table + 1 && s.id.size() >= n && s.x.size() >= n && s.y.size() >= n &&
-         s.cx.size() >= n && s.cy.size() >= n && s.bucket.size() >= n && s.order.size() >= n &&
+         s.cx.size() >= n && s.cy.size() >= n && s.order.size() >= n && s.order_x.size() >= n &&
+         s.order_y.size() >= n && s.order_bucket.size() >= n &&
          s.block_hist.size() >= z.block_hist && s.digit_start.size() >= z.digit_start;
 }
 
@@ -59,53 +60,64 @@ GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage&
   const double* __restrict px = in.x.data();
   const double* __restrict py = in.y.data();
   const std::uint8_t* __restrict act = in.active.data();
-  std::uint32_t* __restrict bucket = s.bucket.data();
   std::int32_t* __restrict hist = s.block_hist.data();
   std::int32_t* __restrict dstart = s.digit_start.data();
   std::int32_t* __restrict order = s.order.data();
+  double* __restrict ox = s.order_x.data();
+  double* __restrict oy = s.order_y.data();
+  std::uint32_t* __restrict ob = s.order_bucket.data();
   const std::size_t nblocks = block_count(n);
 
-  // Pass 1a: bucket of every agent and a coarse-digit histogram per fixed block.
+  // Pass 1a: coarse-digit histogram of the buckets per fixed block.
   for_blocks(n, [&](std::size_t blk, std::size_t b, std::size_t e) {
     std::int32_t* __restrict h = hist + blk * digits;
     std::fill(h, h + digits, 0);
     for (std::size_t i = b; i < e; ++i) {
       if (masked && act[i] == 0) continue;
-      const std::uint32_t bk = cell_bucket(cell_coord(px[i], inv), cell_coord(py[i], inv), log2t);
-      bucket[i] = bk;
-      ++h[bk >> shift];
+      ++h[cell_bucket(cell_coord(px[i], inv), cell_coord(py[i], inv), log2t) >> shift];
     }
   });
 
   // Pass 1b: exclusive prefix sum in (digit, block) order, so block k's agents of digit d follow
-  // those of blocks < k: this is what makes the scatter stable. Column totals are independent per
-  // digit; the scan over digits is serial (at most 1024 values).
-  const auto nd = static_cast<std::ptrdiff_t>(digits);
-#pragma omp parallel for schedule(static)
-  for (std::ptrdiff_t d = 0; d < nd; ++d) {
-    std::int32_t t = 0;
-    for (std::size_t blk = 0; blk < nblocks; ++blk) t += hist[blk * digits + static_cast<std::size_t>(d)];
-    dstart[d + 1] = t;
+  // those of blocks < k: this is what makes the scatter stable. Both sweeps walk the block rows in
+  // memory order (a column walk strides 4 KiB per step and costs a cache miss per value); they are
+  // serial but short (about n / 2 additions).
+  std::int32_t* __restrict cursor = dstart + digits + 1;  // running cursor per digit
+  std::fill(cursor, cursor + digits, 0);
+  for (std::size_t blk = 0; blk < nblocks; ++blk) {
+    const std::int32_t* __restrict h = hist + blk * digits;
+#pragma omp simd
+    for (std::size_t d = 0; d < digits; ++d) cursor[d] += h[d];
   }
   dstart[0] = 0;
-  for (std::size_t d = 0; d < digits; ++d) dstart[d + 1] += dstart[d];
-#pragma omp parallel for schedule(static)
-  for (std::ptrdiff_t d = 0; d < nd; ++d) {
-    std::int32_t run = dstart[d];
-    for (std::size_t blk = 0; blk < nblocks; ++blk) {
-      std::int32_t& c = hist[blk * digits + static_cast<std::size_t>(d)];
-      const std::int32_t k = c;
-      c = run;
-      run += k;
+  for (std::size_t d = 0; d < digits; ++d) {
+    dstart[d + 1] = dstart[d] + cursor[d];
+    cursor[d] = dstart[d];
+  }
+  for (std::size_t blk = 0; blk < nblocks; ++blk) {
+    std::int32_t* __restrict h = hist + blk * digits;
+#pragma omp simd
+    for (std::size_t d = 0; d < digits; ++d) {
+      const std::int32_t k = h[d];
+      h[d] = cursor[d];
+      cursor[d] += k;
     }
   }
 
-  // Pass 1c: scatter agent ids by coarse digit; within a block in id order, blocks in order.
+  // Pass 1c: scatter by coarse digit, within a block in id order, blocks in order. The payload
+  // (id, position, bucket) travels along so that pass 2 reads it contiguously: gathering it by id
+  // there would cost a cache miss per value (ids are random within a digit). Recomputing the
+  // bucket is cheaper than storing it by id in 1a and reading it back.
   for_blocks(n, [&](std::size_t blk, std::size_t b, std::size_t e) {
     std::int32_t* __restrict cur = hist + blk * digits;
     for (std::size_t i = b; i < e; ++i) {
       if (masked && act[i] == 0) continue;
-      order[cur[bucket[i] >> shift]++] = static_cast<std::int32_t>(i);
+      const std::uint32_t bk = cell_bucket(cell_coord(px[i], inv), cell_coord(py[i], inv), log2t);
+      const std::int32_t pos = cur[bk >> shift]++;
+      order[pos] = static_cast<std::int32_t>(i);
+      ox[pos] = px[i];
+      oy[pos] = py[i];
+      ob[pos] = bk;
     }
   });
 
@@ -113,6 +125,7 @@ GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage&
   // dstart[d+1]); a serial counting sort on the low bits finishes it. Digits share nothing, so the
   // result does not depend on the schedule; dynamic balances a crowded digit.
   const std::size_t per_digit = std::size_t{1} << shift;
+  const auto nd = static_cast<std::ptrdiff_t>(digits);
   std::int32_t* __restrict start = s.start.data();
   std::int32_t* __restrict eid = s.id.data();
   double* __restrict ex = s.x.data();
@@ -127,7 +140,7 @@ GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage&
     // cursor, ending at the end of b == the begin of b + 1: the final table, start[0] = 0.
     std::int32_t* __restrict cnt = start + base + 1;
     std::fill(cnt, cnt + per_digit, 0);
-    for (std::int32_t t = t0; t < t1; ++t) ++cnt[bucket[order[t]] - base];
+    for (std::int32_t t = t0; t < t1; ++t) ++cnt[ob[t] - base];
     std::int32_t run = t0;
     for (std::size_t j = 0; j < per_digit; ++j) {
       const std::int32_t k = cnt[j];
@@ -135,13 +148,12 @@ GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage&
       run += k;
     }
     for (std::int32_t t = t0; t < t1; ++t) {
-      const std::int32_t i = order[t];
-      const std::int32_t pos = cnt[bucket[i] - base]++;
-      eid[pos] = i;
-      ex[pos] = px[i];
-      ey[pos] = py[i];
-      ecx[pos] = cell_coord(px[i], inv);
-      ecy[pos] = cell_coord(py[i], inv);
+      const std::int32_t pos = cnt[ob[t] - base]++;
+      eid[pos] = order[t];
+      ex[pos] = ox[t];
+      ey[pos] = oy[t];
+      ecx[pos] = cell_coord(ox[t], inv);
+      ecy[pos] = cell_coord(oy[t], inv);
     }
   }
   start[0] = 0;
@@ -178,8 +190,9 @@ std::int32_t nearest(const GridView& g, double qx, double qy, std::int32_t exclu
     }
   };
   const std::int64_t cqx = cell_coord(qx, g.inv_cell), cqy = cell_coord(qy, g.inv_cell);
-  // Cell borders are fuzzy by a few ulps of the coordinates (q * inv_cell is rounded); the stop
-  // test below leaves this margin so a point just across a border is never missed.
+  // Cell borders are fuzzy: q * inv_cell rounds by ulps of the coordinates and cell_coord rounds
+  // to 2^-22 cells; the stop test below leaves a margin for both so a point just across a border
+  // is never missed.
   const double qabs = std::fabs(qx) + std::fabs(qy);
   const double budget = 4.0 * static_cast<double>(n) + 64.0;
   const bool finite = std::isfinite(qx) && std::isfinite(qy);
@@ -200,7 +213,7 @@ std::int32_t nearest(const GridView& g, double qx, double qy, std::int32_t exclu
     // distance >= k * cell (less the margin): a strictly nearer best can no longer change.
     if (best >= 0) {
       const double reach = static_cast<double>(k) * g.cell;
-      const double bound = reach - (qabs + reach + g.cell) * 1e-13;
+      const double bound = reach - (qabs + reach + g.cell) * 1e-13 - g.cell * 1e-6;
       if (bound > 0.0 && best_d2 < bound * bound) return best;
     }
   }

@@ -25,7 +25,7 @@
 
 namespace shoal::kernels {
 
-/// Cell coordinates are clamped to [-kCellLimit, kCellLimit]: beyond about kCellLimit * cell (6.4e9 m
+/// Cell coordinates are clamped to [-kCellLimit, kCellLimit - 1]: beyond about kCellLimit * cell (6.4e9 m
 /// for 6 m cells) agents share border cells, which stays correct (clamping is monotone) but slow.
 inline constexpr std::int32_t kCellLimit = 1 << 30;
 
@@ -38,13 +38,19 @@ inline constexpr std::size_t kMinTable = 128;
 /// Most bits of the bucket index the first (parallel) sort pass splits on.
 inline constexpr int kCoarseBits = 10;
 
-/// Cell coordinate of a position (m) for cells of side 1 / inv_cell; NaN maps to -kCellLimit.
+/// Cell coordinate of a position (m) for cells of side 1 / inv_cell: about floor(v * inv_cell), clamped
+/// to [-kCellLimit, kCellLimit - 1]; NaN maps to -kCellLimit. Monotone in v.
 inline std::int32_t cell_coord(double v, double inv_cell) {
-  const double c = std::floor(v * inv_cell);
-  // Written so that NaN fails the first test and lands on the lower border.
-  if (!(c >= -static_cast<double>(kCellLimit))) return -kCellLimit;
-  if (c > static_cast<double>(kCellLimit)) return kCellLimit;
-  return static_cast<std::int32_t>(c);
+  constexpr double kLim = static_cast<double>(kCellLimit);
+  double c = v * inv_cell;
+  // Clamp first so the conversion is defined; NaN fails the first test and lands on the lower
+  // border. Truncating c + 2^30 >= 0 is a floor with no branch and no std::floor (which baseline
+  // x86-64, lacking SSE4.1 roundsd, expands into a slow sequence). The addition rounds c to
+  // 2^-22 cells, so borders may move by that much: harmless, because every query maps points and
+  // windows through this same monotone function, and nearest() allows for it in its stop test.
+  c = c >= -kLim ? c : -kLim;
+  c = c <= kLim - 1.0 ? c : kLim - 1.0;
+  return static_cast<std::int32_t>(c + kLim) - kCellLimit;
 }
 
 /// Bucket of cell (cx, cy) in a table of 2^log2_table buckets (log2_table >= 7).
@@ -63,7 +69,7 @@ struct GridSizes {
   std::size_t table = 0;        ///< buckets T = bit_ceil(n), at least kMinTable
   std::size_t entries = 0;      ///< n: one per point
   std::size_t block_hist = 0;   ///< block_count(n) * coarse digits
-  std::size_t digit_start = 0;  ///< coarse digits + 1
+  std::size_t digit_start = 0;  ///< 2 * coarse digits + 1
   int log2_table = 0;           ///< log2(table)
   int coarse_bits = 0;          ///< bits of the first sort pass
   /// Total scratch in bytes for the GridStorage spans at these sizes.
@@ -90,8 +96,9 @@ struct GridStorage {
   std::span<std::int32_t> id;           ///< entries: agent id of each sorted entry
   std::span<double> x, y;               ///< entries: position of each sorted entry, m
   std::span<std::int32_t> cx, cy;       ///< entries: cell coordinates of each sorted entry
-  std::span<std::uint32_t> bucket;      ///< entries: temporary, bucket of each agent by id
-  std::span<std::int32_t> order;        ///< entries: temporary, order after the first pass
+  std::span<std::int32_t> order;        ///< entries: temporary, agent ids after the first pass
+  std::span<double> order_x, order_y;   ///< entries: temporary, positions after the first pass, m
+  std::span<std::uint32_t> order_bucket;  ///< entries: temporary, buckets after the first pass
   std::span<std::int32_t> block_hist;   ///< block_hist: temporary, per-block coarse histograms
   std::span<std::int32_t> digit_start;  ///< digit_start: temporary, coarse digit offsets
 };

@@ -83,8 +83,8 @@ TEST(KernelsGrid, SizesArePowersOfTwoAndLinear) {
     EXPECT_EQ(z.table, std::size_t{1} << z.log2_table);
     EXPECT_EQ(z.entries, n);
   }
-  // About 46 bytes per agent at a million agents, however far apart they are.
-  EXPECT_LT(k::grid_sizes(1000000).bytes(), 48u * 1000000u);
+  // About 58 bytes per agent at a million agents, however far apart they are.
+  EXPECT_LT(k::grid_sizes(1000000).bytes(), 64u * 1000000u);
 }
 
 TEST(KernelsGrid, SortMatchesStableReferenceOnRandomInputs) {
