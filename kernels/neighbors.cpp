@@ -7,36 +7,138 @@
 
 namespace shoal::kernels {
 
+namespace {
+
+// Candidates gathered once per distinct query window and shared by the consecutive (sorted, so
+// mostly same-cell) queries that have the same window: the cell filter, the bucket lookups and the
+// scattered reads are paid once per cell instead of once per agent. About 20 candidates at the
+// fleet's density; a crowded window past this capacity takes the direct path instead.
+constexpr std::size_t kCandidates = 512;
+
+// Up to this many accepted candidates are ordered by counting ranks (quadratic but branch-free).
+constexpr std::size_t kRankSort = 24;
+
+struct Candidates {
+  double x[kCandidates], y[kCandidates];
+  std::int32_t id[kCandidates];
+  std::size_t n = 0;
+  bool valid = false;  // n entries hold the window below
+  std::int64_t x0 = 0, x1 = -1, y0 = 0, y1 = -1;
+};
+
+// (a_d2, a_id) < (b_d2, b_id) lexicographically.
+inline bool before(double a_d2, std::int32_t a_id, double b_d2, std::int32_t b_id) {
+  return a_d2 < b_d2 || (a_d2 == b_d2 && a_id < b_id);
+}
+
+// Keeps the n_max smallest (d2, id) of the offered candidates, sorted, in (d2s, row): the kept set
+// and its order are a function of the candidate set alone, not of the order it is offered in.
+struct TopK {
+  double* d2s;
+  std::int32_t* row;
+  std::size_t n_max, k = 0;
+  void offer(double d2, std::int32_t id) {
+    if (k == n_max && !before(d2, id, d2s[k - 1], row[k - 1])) return;
+    std::size_t j = k < n_max ? k++ : n_max - 1;
+    while (j > 0 && before(d2, id, d2s[j - 1], row[j - 1])) {
+      d2s[j] = d2s[j - 1];
+      row[j] = row[j - 1];
+      --j;
+    }
+    d2s[j] = d2;
+    row[j] = id;
+  }
+};
+
+}  // namespace
+
 void neighbors_range(const NeighborParams& p, const GridView& g, const NeighborView& v, std::size_t begin,
                      std::size_t end) {
   const std::size_t n_max = p.n_max;
-  if (n_max == 0 || n_max > kMaxNearest) return;
+  const double radius = p.radius;
+  if (n_max == 0 || n_max > kMaxNearest || !(radius >= 0.0)) {
+    // Nothing can be kept (the driver reports a bad n_max): leave well-formed empty rows.
+    for (std::size_t s = begin; s < end; ++s) {
+      const auto self = static_cast<std::size_t>(g.id[s]);
+      for (std::size_t j = 0; j < n_max && n_max <= kMaxNearest; ++j) v.neighbors[self * n_max + j] = -1;
+      v.count[self] = 0;
+    }
+    return;
+  }
+  const double r2 = radius * radius;
   const std::int32_t* __restrict eid = g.id.data();
   const double* __restrict ex = g.x.data();
   const double* __restrict ey = g.y.data();
   std::int32_t* __restrict out = v.neighbors.data();
   std::uint8_t* __restrict cnt = v.count.data();
   double d2s[kMaxNearest];
+  double d2c[kCandidates], sel_d2[kCandidates];
+  std::int32_t sel_id[kCandidates];
+  Candidates c;
   for (std::size_t s = begin; s < end; ++s) {
     const std::int32_t self = eid[s];
-    std::int32_t* __restrict row = out + static_cast<std::size_t>(self) * n_max;
-    std::size_t k = 0;
-    // Insertion into a row kept sorted by (d2, id): the kept set and its order are a function of
-    // the candidates alone, not of the order the cells are visited in.
-    for_each_within(g, ex[s], ey[s], p.radius, [&](std::int32_t id, double, double, double d2) {
-      if (id == self) return;
-      if (k == n_max && !(d2 < d2s[k - 1] || (d2 == d2s[k - 1] && id < row[k - 1]))) return;
-      std::size_t j = k < n_max ? k++ : n_max - 1;
-      while (j > 0 && (d2 < d2s[j - 1] || (d2 == d2s[j - 1] && id < row[j - 1]))) {
-        d2s[j] = d2s[j - 1];
-        row[j] = row[j - 1];
-        --j;
+    const double qx = ex[s], qy = ey[s];
+    TopK top{d2s, out + static_cast<std::size_t>(self) * n_max, n_max};
+    // The window for_each_within would use (same padding, same cell mapping).
+    const double px = detail::window_pad(qx, radius), py = detail::window_pad(qy, radius);
+    const std::int64_t x0 = cell_coord(qx - px, g.inv_cell), x1 = cell_coord(qx + px, g.inv_cell);
+    const std::int64_t y0 = cell_coord(qy - py, g.inv_cell), y1 = cell_coord(qy + py, g.inv_cell);
+    const bool small = (x1 - x0 + 1) * (y1 - y0 + 1) <= 64;
+    if (small && !(c.valid && x0 == c.x0 && x1 == c.x1 && y0 == c.y0 && y1 == c.y1)) {
+      c.n = 0;
+      c.valid = true;
+      c.x0 = x0, c.x1 = x1, c.y0 = y0, c.y1 = y1;
+      for (std::int64_t cy = y0; cy <= y1 && c.valid; ++cy) {
+        detail::scan_row(g, cy, x0, x1, [&](std::int32_t e) {
+          if (c.n == kCandidates) {
+            c.valid = false;
+            return;
+          }
+          c.x[c.n] = ex[e];
+          c.y[c.n] = ey[e];
+          c.id[c.n] = eid[e];
+          ++c.n;
+        });
       }
-      d2s[j] = d2;
-      row[j] = id;
-    });
-    for (std::size_t j = k; j < n_max; ++j) row[j] = -1;
-    cnt[self] = static_cast<std::uint8_t>(k);
+    }
+    if (small && c.valid) {
+      const std::size_t m = c.n;
+      // Same distance expression as for_each_within and the reference (no contraction).
+#pragma omp simd
+      for (std::size_t j = 0; j < m; ++j) {
+        const double dx = c.x[j] - qx;
+        const double dy = c.y[j] - qy;
+        d2c[j] = dx * dx + dy * dy;
+      }
+      // Branch-free compaction of the accepted candidates (the accept test is unpredictable).
+      std::size_t a = 0;
+      for (std::size_t j = 0; j < m; ++j) {
+        sel_d2[a] = d2c[j];
+        sel_id[a] = c.id[j];
+        a += static_cast<std::size_t>((d2c[j] <= r2) & (c.id[j] != self));
+      }
+      if (a <= kRankSort) {
+        // Few accepted: each one's rank is the count of those before it in (d2, id), a unique key
+        // (ids are unique), so ranks are a permutation; no data-dependent branch until the write.
+        for (std::size_t i = 0; i < a; ++i) {
+          std::size_t rank = 0;
+          for (std::size_t j = 0; j < a; ++j) {
+            rank += static_cast<std::size_t>((sel_d2[j] < sel_d2[i]) | ((sel_d2[j] == sel_d2[i]) & (sel_id[j] < sel_id[i])));
+          }
+          if (rank < n_max) top.row[rank] = sel_id[i];
+        }
+        top.k = a < n_max ? a : n_max;
+      } else {
+        for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
+      }
+    } else {
+      // Wide or crowded window: visit directly.
+      for_each_within(g, qx, qy, radius, [&](std::int32_t id, double, double, double d2) {
+        if (id != self) top.offer(d2, id);
+      });
+    }
+    for (std::size_t j = top.k; j < n_max; ++j) top.row[j] = -1;
+    cnt[self] = static_cast<std::uint8_t>(top.k);
   }
 }
 
