@@ -194,6 +194,7 @@ std::pair<double, double> Renderer::to_pixel(double x, double y) const {
 }
 
 void Renderer::update_trails(const sim::FrameView& f) {
+  if (!options_.trails) return;
   const std::size_t n = f.x.size();
   const auto length = static_cast<std::size_t>(std::max(options_.trail_length, 2));
   if (n > kMaxTrailAgents) {

@@ -12,7 +12,9 @@ std::vector<std::string> ffmpeg_arguments(const std::filesystem::path& out, int 
           "-framerate", std::to_string(fps), "-i", "pipe:0", "-an",
           // BT.709 limited range, converted and tagged alike, so players show the colours we drew.
           "-vf", "scale=out_color_matrix=bt709:out_range=tv,format=yuv420p",
-          "-c:v", "libx264", "-preset", "veryfast", "-crf", "18", "-pix_fmt", "yuv420p",
+          // ultrafast: on two shared cores the encoder, not drawing, bounds the frame rate; frames are
+          // flat colour and small shapes, which crf 18 keeps sharp even at this preset.
+          "-c:v", "libx264", "-preset", tool_path(kX264PresetEnv, "ultrafast"), "-crf", "18", "-pix_fmt", "yuv420p",
           "-colorspace", "bt709", "-color_primaries", "bt709", "-color_trc", "bt709", "-color_range", "tv",
           // moov atom first, so the file starts playing before it is fully downloaded.
           "-movflags", "+faststart", "-f", "mp4", "-y", out.string()};

@@ -15,6 +15,9 @@ namespace shoal::render {
 /// Environment variable naming the ffmpeg binary (default "ffmpeg" on PATH).
 inline constexpr const char* kFfmpegEnv = "SHOAL_FFMPEG";
 
+/// Environment variable overriding the x264 preset (default "ultrafast"; "veryfast" = smaller files).
+inline constexpr const char* kX264PresetEnv = "SHOAL_X264_PRESET";
+
 /// Encodes width x height RGBA frames (top row first) at `fps` to an H.264 yuv420p MP4
 /// (BT.709, faststart) at `path`, written as `path.partial` until finish().
 class VideoEncoder {
