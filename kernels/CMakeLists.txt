@@ -2,8 +2,10 @@
 add_library(shoal_kernels STATIC
   chained_form.cpp
   control.cpp
+  diffusion.cpp
   grid.cpp
   integrate.cpp
+  navigation.cpp
   neighbors.cpp
   neighbors_reference.cpp
 )

@@ -1,6 +1,7 @@
 # The state, the fixed order of a step, scenes, random streams, metrics and run outputs.
 add_library(shoal_sim STATIC
   fleet_state.cpp
+  grid_buffers.cpp
   navigator.cpp
   metrics.cpp
   output.cpp

@@ -7,6 +7,7 @@ void FleetState::resize(std::size_t agents, bool navigation) {
   for (Column<double>* c : {&x, &y, &theta, &u1, &u2, &x3, &xd, &yd, &thetad, &vd, &wd}) c->assign(n, 0.0);
   mode.assign(n, static_cast<std::uint8_t>(kernels::Mode::kForage));
   flags.assign(n, 0);
+  caught.assign(n, 0);
   const std::size_t m = navigation ? n : 0;
   for (Column<double>* c : {&wf_x, &wf_y, &wp_x, &wp_y, &wp_prev_x, &wp_prev_y, &vg_x, &vg_y, &v_x, &v_y, &delta_x,
                             &delta_y, &evade_x0, &evade_y0})
@@ -27,7 +28,7 @@ std::size_t FleetState::bytes() const {
                                   &wp_y, &wp_prev_x, &wp_prev_y, &vg_x, &vg_y, &v_x, &v_y, &delta_x, &delta_y,
                                   &evade_x0, &evade_y0})
     b += c->capacity() * sizeof(double);
-  return b + mode.capacity() + flags.capacity();
+  return b + mode.capacity() + flags.capacity() + caught.capacity();
 }
 
 }  // namespace shoal::sim

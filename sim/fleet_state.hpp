@@ -35,6 +35,7 @@ struct FleetState {
   Column<double> vd, wd;            ///< reference speed and turn rate, m/s, rad/s
   Column<std::uint8_t> mode;        ///< kernels::Mode
   Column<std::uint8_t> flags;       ///< kernels::Flag bits raised during the current step
+  Column<std::uint8_t> caught;      ///< 1 once the predator has come within its capture radius
   // Navigation (ch. 4); sized only when navigation is enabled
   Column<double> wf_x, wf_y;        ///< food estimate w^f_k (4.4), m
   Column<double> wp_x, wp_y;        ///< predator estimate w^p_k (4.4), m

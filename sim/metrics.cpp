@@ -5,6 +5,7 @@
 #include <numeric>
 #include <vector>
 
+#include "kernels/grid.hpp"
 #include "kernels/unicycle.hpp"
 
 namespace shoal::sim {
@@ -27,13 +28,23 @@ struct DisjointSets {
   }
 };
 
-// Calls f(i, j, d2) for every pair i < j of active agents closer than `range`, in (i, j) order.
-// TODO(grid): replace the O(N^2) loop by the cell-list range visit.
+// Calls f(i, j, d2) for every pair i < j of active agents closer than `range`: through the cell
+// list when the simulation has one, else by the plain double loop (small fleets).
 template <class F>
-void for_each_pair_within(const Simulation& sim, double range, F&& f) {
+void for_each_pair_within(Simulation& sim, double range, F&& f) {
   const FleetState& s = sim.state();
-  const double r2 = range * range;
   const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
+  const kernels::GridView g = sim.current_grid();
+  if (g.ok) {
+    for (std::size_t i = 0; i < s.n; ++i) {
+      if (s.mode[i] == captured) continue;
+      kernels::for_each_within(g, s.x[i], s.y[i], range, [&](std::int32_t j, double, double, double d2) {
+        if (static_cast<std::size_t>(j) > i && d2 < range * range) f(i, static_cast<std::size_t>(j), d2);
+      });
+    }
+    return;
+  }
+  const double r2 = range * range;
   for (std::size_t i = 0; i < s.n; ++i) {
     if (s.mode[i] == captured) continue;
     for (std::size_t j = i + 1; j < s.n; ++j) {
@@ -67,7 +78,7 @@ double spacing_error(const Simulation& sim) {
 
 // Pair metrics over all pairs closer than `range` among active agents: minimum distance, pairs
 // under the safety distance, and connected components.
-void pair_metrics(const Simulation& sim, StepMetrics& m) {
+void pair_metrics(Simulation& sim, StepMetrics& m) {
   const FleetState& s = sim.state();
   const SceneParams& p = sim.scene().params;
   const double range = p.navigation.range;
@@ -92,7 +103,7 @@ void pair_metrics(const Simulation& sim, StepMetrics& m) {
 
 }  // namespace
 
-StepMetrics compute_metrics(const Simulation& sim) {
+StepMetrics compute_metrics(Simulation& sim) {
   const FleetState& s = sim.state();
   const SceneParams& p = sim.scene().params;
   StepMetrics m;

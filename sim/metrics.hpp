@@ -29,8 +29,8 @@ inline constexpr std::string_view kMetricsHeader =
     "step,t,centroid_food_dist,reach_fraction,min_pair_dist,close_pairs,spacing_error,components,polarization,"
     "forage,evade,captured,min_predator_dist,captures,rms_zx,rms_zy,rms_ztheta";
 
-/// Computes the metrics of the simulation's current state. Sums run in agent order, so the result
-/// does not depend on the thread count.
-StepMetrics compute_metrics(const Simulation& sim);
+/// Computes the metrics of the simulation's current state (rebuilding its cell list on the current
+/// positions). Sums run in agent order, so the result does not depend on the thread count.
+StepMetrics compute_metrics(Simulation& sim);
 
 }  // namespace shoal::sim

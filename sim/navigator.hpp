@@ -1,11 +1,16 @@
 #pragma once
-// The navigation step of the fleet (thesis ch. 4): neighbours, sensing and ATC diffusion, the
-// fish-prey velocity, evasion decisions, the new references, and the predator's reference.
+// The navigation step of the fleet (thesis ch. 4), in its fixed order: cell list and neighbours,
+// sensing and ATC diffusion of the food and predator estimates, group velocity, the fish-prey
+// velocity with evasion decisions and new references, then the predator: captures and its
+// reference (4.34).
 #include <cstdint>
 #include <span>
 
+#include "kernels/diffusion.hpp"
+#include "kernels/navigation.hpp"
 #include "sim/column.hpp"
 #include "sim/fleet_state.hpp"
+#include "sim/grid_buffers.hpp"
 #include "sim/scene.hpp"
 
 namespace shoal::sim {
@@ -15,14 +20,33 @@ class Navigator {
  public:
   /// Sizes the scratch for n agents.
   Navigator(const SceneParams& p, std::size_t n);
-  /// Navigation step `step`: updates estimates, modes, fish-prey velocities and references in s.
+  /// Navigation step `step`: updates estimates, modes, fish-prey velocities and references in s;
+  /// counts new captures into `captures`.
   void navigate(FleetState& s, std::int64_t step, std::int64_t& captures);
   /// Neighbour lists of the last step: n_max entries per agent, -1 = none.
   std::span<const std::int32_t> neighbors() const { return neighbors_; }
+  /// Neighbour counts of the last step.
+  std::span<const std::uint8_t> counts() const { return count_; }
+  /// Cell-list scratch, free between navigation steps (metrics rebuild it on current positions).
+  GridBuffers& grid_buffers() { return grid_; }
+  /// Active mask of the last step (1 = not captured).
+  std::span<const std::uint8_t> active() const { return active_; }
+  /// Bytes of scratch held.
+  std::size_t bytes() const;
 
  private:
+  void diffuse(FleetState& s, std::int64_t step, const kernels::SensingParams& sp, Column<double>& wx,
+               Column<double>& wy);
+  void predator_step(FleetState& s, const kernels::GridView& g, std::int64_t& captures);
+
   const SceneParams& p_;
+  kernels::Weights weights_;
+  kernels::NavigationParams nav_;
+  GridBuffers grid_;
   Column<std::int32_t> neighbors_;
+  Column<std::uint8_t> count_, active_;
+  Column<double> psi_x_, psi_y_;   // intermediate psi of the diffusion pass running now
+  Column<double> vp_x_, vp_y_;     // predator velocity estimates (4.33)
 };
 
 }  // namespace shoal::sim

@@ -62,6 +62,7 @@ struct SceneParams {
     double alpha = 1.0, beta = 2.0, lambda = 0.5, gamma = 3.0;
     double v_max = 1.0;         // m/s
     double reunion_range = 24.0;  // m
+    double food_softening = 4.0;  // m
     std::string weights = "uniform";
   } navigation;
   struct Sensing {

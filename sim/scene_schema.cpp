@@ -59,6 +59,8 @@ const std::vector<KeySpec>& table() {
       REAL("navigation.v_max", navigation.v_max, 0, 1e6, true, "m/s", "speed bound of the fish-prey velocity [choice]: 1"),
       REAL("navigation.reunion_range", navigation.reunion_range, 0, 1e6, false, "m",
            "search range of the reunion rule (4.14) [choice]: 2 r_p"),
+      REAL("navigation.food_softening", navigation.food_softening, 0, 1e6, false, "m",
+           "(4.9) pull (w^f - x)/max(|w^f - x|, this) [choice]: 4 = r; 0 = the thesis's unit vector"),
       CHOICE("navigation.weights", navigation.weights, "uniform|metropolis", "combination weights a_lk of (4.3)"),
 
       REAL("sensing.noise_u", sensing.noise_u, 0, 10, false, "1", "std dev of each component of n^u in (4.7) [choice]"),

@@ -118,7 +118,7 @@ void Simulation::step(const SubstepHook& on_substep) {
   // 1. Navigation (ch. 4), once per Delta t: neighbours, sensing and diffusion, fish-prey velocity,
   //    evasion decisions, new references (5.1)/(4.25), predator reference (4.34).
   if (navigator_) {
-    navigator_->navigate(state_, step_, captures_);
+    navigator_->navigate(state_, step_index(), captures_);
     check_flags("navigation");
   }
   // 2. Control substeps (ch. 5): controller, plant, reference, at h = Delta t / substeps.
@@ -126,7 +126,6 @@ void Simulation::step(const SubstepHook& on_substep) {
     substep();
     if (on_substep) on_substep(*this);
   }
-  ++step_;
 }
 
 void Simulation::substep() {
@@ -164,17 +163,24 @@ void Simulation::check_flags(const char* phase) {
   for (std::size_t i = 0; i < s.n; ++i) {
     if (s.flags[i] != 0) {
       throw SimulationError(std::string(phase) + " failed at t = " + std::to_string(time()) + " s (navigation step " +
-                            std::to_string(step_) + "), agent " + std::to_string(i) + ": " + column_of(s.flags[i]));
+                            std::to_string(step_index()) + "), agent " + std::to_string(i) + ": " + column_of(s.flags[i]));
     }
   }
 }
+
+kernels::GridView Simulation::current_grid() {
+  if (!navigator_) return {};
+  return navigator_->grid_buffers().build(scene_.params.navigation.range, state_.x, state_.y, navigator_->active());
+}
+
+std::size_t Simulation::bytes() const { return state_.bytes() + (navigator_ ? navigator_->bytes() : 0); }
 
 FrameView Simulation::frame() const {
   const FleetState& s = state_;
   const SceneParams& p = scene_.params;
   FrameView f;
   f.t = time();
-  f.step = step_;
+  f.step = step_index();
   f.x = s.x;
   f.y = s.y;
   f.theta = s.theta;

@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "kernels/grid.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/frame.hpp"
 #include "sim/scene.hpp"
@@ -42,8 +43,9 @@ class Simulation {
   const Scene& scene() const { return scene_; }
   /// The state (read-only for callers).
   const FleetState& state() const { return state_; }
-  /// Navigation steps completed.
-  std::int64_t step_index() const { return step_; }
+  /// Navigation steps completed at the current time: substep_index / substeps (so a row written
+  /// after the last substep of step i already reads i + 1).
+  std::int64_t step_index() const { return substep_ / scene_.params.scene.substeps; }
   /// Control substeps completed since the start.
   std::int64_t substep_index() const { return substep_; }
   /// Simulated time, s: substep_index * h (never accumulated, so never drifts).
@@ -54,6 +56,11 @@ class Simulation {
   std::span<const std::int32_t> neighbors() const;
   /// The current instant for a renderer.
   FrameView frame() const;
+  /// Cell list of the current positions (cells of side R, captured agents left out), built into
+  /// the navigator's scratch for pair queries (metrics); ok == false without navigation.
+  kernels::GridView current_grid();
+  /// Bytes held by the state and the navigation scratch.
+  std::size_t bytes() const;
 
  private:
   void substep();
@@ -63,7 +70,6 @@ class Simulation {
   FleetState state_;
   kernels::ControlParams control_;
   double h_;
-  std::int64_t step_ = 0;
   std::int64_t substep_ = 0;
   std::int64_t captures_ = 0;
   std::unique_ptr<Navigator> navigator_;

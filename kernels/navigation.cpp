@@ -1,0 +1,199 @@
+#include "kernels/navigation.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "kernels/evasion.hpp"
+#include "kernels/parallel.hpp"
+#include "kernels/types.hpp"
+
+namespace shoal::kernels {
+namespace {
+
+// Unit vector of (x, y), or (0, 0) for a vector too short to have a direction.
+inline void unit(double x, double y, double& ux, double& uy) {
+  const double n = std::sqrt(x * x + y * y);
+  if (n > 1e-12) {
+    ux = x / n;
+    uy = y / n;
+  } else {
+    ux = uy = 0.0;
+  }
+}
+
+// Sides of (4.12) and Table 4.2 in the frame of unit heading (fx, fy).
+enum Side : unsigned { kFront = 1, kLeft = 2, kRight = 4 };
+inline unsigned sides_of(double fx, double fy, double dx, double dy) {
+  const double ahead = fx * dx + fy * dy;    // first coordinate of W(v)^T d
+  const double left = -fy * dx + fx * dy;    // second coordinate
+  return (ahead > 0 ? kFront : 0u) | (left > 0 ? kLeft : 0u) | (left < 0 ? kRight : 0u);
+}
+
+}  // namespace
+
+void potential_field(const NavigationView& v, std::size_t k, double spacing, double& dx, double& dy) {
+  const std::size_t c = v.count[k];
+  const std::int32_t* row = v.neighbors.data() + k * v.n_max;
+  double sx = 0, sy = 0;
+  std::size_t used = 0;
+  for (std::size_t j = 0; j < c; ++j) {
+    const auto l = static_cast<std::size_t>(row[j]);
+    const double ex = v.x[l] - v.x[k], ey = v.y[l] - v.y[k];
+    const double d = std::sqrt(ex * ex + ey * ey);
+    if (d < 1e-12) continue;  // [choice] coincident agents: no direction to push along
+    const double f = 1.0 - spacing / d;  // (4.19): attract beyond r, repel inside r
+    sx += f * ex;
+    sy += f * ey;
+    ++used;
+  }
+  // The thesis divides by |N_k| - 1, the number of others in N_k (here: those with a direction).
+  dx = used ? sx / static_cast<double>(used) : 0.0;
+  dy = used ? sy / static_cast<double>(used) : 0.0;
+}
+
+void reunion(const NavigationView& v, std::size_t k, double fx, double fy, double range, double sense, double& bx,
+             double& by) {
+  bx = by = 0.0;
+  if (range <= 0) return;
+  // Edges (Table 4.2) [choice, ours]: k is on its front / left / right edge when no agent within
+  // the communication range R lies on that side. Counting only the n_max agents of N_k would
+  // make agents in a dense group (more than n_max within R) "edges" towards group mates they
+  // merely do not combine with, and the reunion pull (weight lambda beta = 1 m/s) would then
+  // compress the group instead of reuniting fragments.
+  const auto self = static_cast<std::int32_t>(k);
+  unsigned covered = 0;
+  for_each_within(v.grid, v.x[k], v.y[k], sense, [&](std::int32_t id, double dx, double dy, double d2) {
+    if (id != self && d2 > 0) covered |= sides_of(fx, fy, dx, dy);
+  });
+  const unsigned edges = ~covered & (kFront | kLeft | kRight);
+  if (edges == 0) return;
+  // (4.14): on each edge, the nearest agent on that side (so not in N_k, and beyond R), by (d^2, id).
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  double best_d2[3] = {kInf, kInf, kInf};
+  std::int32_t best_id[3] = {-1, -1, -1};
+  double best_dx[3] = {0, 0, 0}, best_dy[3] = {0, 0, 0};
+  for_each_within(v.grid, v.x[k], v.y[k], range, [&](std::int32_t id, double dx, double dy, double d2) {
+    if (id == self || d2 <= 0) return;
+    const unsigned s = sides_of(fx, fy, dx, dy) & edges;
+    for (int b = 0; b < 3; ++b) {
+      if (!(s & (1u << b))) continue;
+      if (d2 < best_d2[b] || (d2 == best_d2[b] && id < best_id[b])) {
+        best_d2[b] = d2;
+        best_id[b] = id;
+        best_dx[b] = dx;
+        best_dy[b] = dy;
+      }
+    }
+  });
+  // (4.15): v^b is the mean of the unit vectors found.
+  int found = 0;
+  for (int b = 0; b < 3; ++b) {
+    if (best_id[b] < 0) continue;
+    const double d = std::sqrt(best_d2[b]);
+    bx += best_dx[b] / d;
+    by += best_dy[b] / d;
+    ++found;
+  }
+  if (found) {
+    bx /= found;
+    by /= found;
+  }
+}
+
+void navigation_range(const NavigationParams& p, const NavigationView& v, std::size_t begin, std::size_t end) {
+  const auto kForage = static_cast<std::uint8_t>(Mode::kForage);
+  const auto kEvade = static_cast<std::uint8_t>(Mode::kEvade);
+  for (std::size_t k = begin; k < end; ++k) {
+    if (v.mode[k] == static_cast<std::uint8_t>(Mode::kCaptured)) {
+      v.v_x[k] = v.v_y[k] = v.delta_x[k] = v.delta_y[k] = 0.0;
+      continue;
+    }
+    const double xk = v.x[k], yk = v.y[k];
+    double dx = 0, dy = 0;
+    potential_field(v, k, p.spacing, dx, dy);
+    v.delta_x[k] = dx;
+    v.delta_y[k] = dy;
+
+    // Distance to the predator as this agent estimates it.
+    const double rpx = xk - v.wp_x[k], rpy = yk - v.wp_y[k];
+    const double d_p = p.predator ? std::sqrt(rpx * rpx + rpy * rpy) : std::numeric_limits<double>::infinity();
+
+    if (d_p < p.r_p) {
+      // Area IV: evasion along a straight line (4.25)-(4.26) from the position where the danger was
+      // first sensed. A re-entry after leaving picks a new line [choice].
+      if (v.mode[k] != kEvade) {
+        const double th = evasion_heading(xk, yk, v.wp_x[k], v.wp_y[k], v.vp_x[k], v.vp_y[k], p.theta_c);
+        v.mode[k] = kEvade;
+        v.evade_x0[k] = xk;
+        v.evade_y0[k] = yk;
+        v.xd[k] = xk;
+        v.yd[k] = yk;
+        v.thetad[k] = th;
+        v.vd[k] = p.v_e;
+        v.wd[k] = 0.0;
+      }
+      // Its velocity, as the neighbours' group-velocity estimate (4.23) sees it [choice].
+      v.v_x[k] = p.v_e * std::cos(v.thetad[k]);
+      v.v_y[k] = p.v_e * std::sin(v.thetad[k]);
+      continue;
+    }
+    if (v.mode[k] == kEvade) {
+      // [choice, MODEL.md s5] out of danger: forage again, the reference restarting at the pose.
+      v.mode[k] = kForage;
+      v.xd[k] = xk;
+      v.yd[k] = yk;
+      v.thetad[k] = v.theta[k];
+    }
+
+    // Areas I-III (4.9)-(4.11).
+    double ax = 0, ay = 0;
+    if (d_p > 2.0 * p.r_p) {
+      // (4.9), softened [choice] within food_softening of the food, where the unit vector turns
+      // singular and makes agents that have arrived dither across the food point at full speed.
+      const double fx = v.wf_x[k] - xk, fy = v.wf_y[k] - yk;
+      const double scale = std::max(std::sqrt(fx * fx + fy * fy), p.food_softening);
+      if (scale > 1e-12) {
+        ax = fx / scale;
+        ay = fy / scale;
+      }
+    } else if (v.vp_x[k] * rpx + v.vp_y[k] * rpy <= 0) {
+      // Area III: the predator moves away; swim against its velocity. (Area II, advancing: 0.)
+      unit(-v.vp_x[k], -v.vp_y[k], ax, ay);
+    }
+    // Edges and reunion (4.12)-(4.15) in the frame of the current velocity, or of the heading
+    // while the agent has no velocity yet [choice].
+    double fx = 0, fy = 0;
+    unit(v.v_x[k], v.v_y[k], fx, fy);
+    if (fx == 0 && fy == 0) {
+      fx = std::cos(v.theta[k]);
+      fy = std::sin(v.theta[k]);
+    }
+    double bx = 0, by = 0;
+    reunion(v, k, fx, fy, p.reunion_range, p.range, bx, by);
+
+    // (4.24) with the switch I = 0 when v^a and v^b both vanish, then |v| <= v_max.
+    const double li = (ax != 0 || ay != 0 || bx != 0 || by != 0) ? p.lambda : 0.0;
+    double vx = li * (p.alpha * ax + p.beta * bx) + (1.0 - li) * v.vg_x[k] + p.gamma * dx;
+    double vy = li * (p.alpha * ay + p.beta * by) + (1.0 - li) * v.vg_y[k] + p.gamma * dy;
+    const double speed = std::sqrt(vx * vx + vy * vy);
+    if (speed > p.v_max) {
+      vx *= p.v_max / speed;
+      vy *= p.v_max / speed;
+    }
+    v.v_x[k] = vx;
+    v.v_y[k] = vy;
+
+    // Foraging reference (5.1) [choice, MODEL.md s7]: V_d = |v_k|, theta_d = atan2(v_k), and
+    // w_d turns the reference from its old heading to the new one over this step.
+    const double vd = std::min(speed, p.v_max);
+    const double th_new = vd > 1e-12 ? std::atan2(vy, vx) : v.thetad[k];
+    v.vd[k] = vd;
+    v.wd[k] = wrap_angle(th_new - v.thetad[k]) / p.dt;
+  }
+}
+
+void navigation(const NavigationParams& p, const NavigationView& v) {
+  for_blocks(v.x.size(), [&](std::size_t, std::size_t b, std::size_t e) { navigation_range(p, v, b, e); });
+}
+
+}  // namespace shoal::kernels
