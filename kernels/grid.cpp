@@ -68,13 +68,18 @@ GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage&
   std::uint32_t* __restrict ob = s.order_bucket.data();
   const std::size_t nblocks = block_count(n);
 
-  // Pass 1a: coarse-digit histogram of the buckets per fixed block.
+  // Pass 1a: bucket of every agent and a coarse-digit histogram per fixed block. The buckets are
+  // kept by id for 1c (the hash costs more than reading them back) in the entry array cx, which is
+  // free until pass 2 writes it; buckets are < 2^31, so the int32 holds them exactly.
+  std::int32_t* __restrict bucket = s.cx.data();
   for_blocks(n, [&](std::size_t blk, std::size_t b, std::size_t e) {
     std::int32_t* __restrict h = hist + blk * digits;
     std::fill(h, h + digits, 0);
     for (std::size_t i = b; i < e; ++i) {
       if (masked && act[i] == 0) continue;
-      ++h[cell_bucket(cell_coord(px[i], inv), cell_coord(py[i], inv), log2t) >> shift];
+      const std::uint32_t bk = cell_bucket(cell_coord(px[i], inv), cell_coord(py[i], inv), log2t);
+      bucket[i] = static_cast<std::int32_t>(bk);
+      ++h[bk >> shift];
     }
   });
 
@@ -106,13 +111,12 @@ GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage&
 
   // Pass 1c: scatter by coarse digit, within a block in id order, blocks in order. The payload
   // (id, position, bucket) travels along so that pass 2 reads it contiguously: gathering it by id
-  // there would cost a cache miss per value (ids are random within a digit). Recomputing the
-  // bucket is cheaper than storing it by id in 1a and reading it back.
+  // there would cost a cache miss per value (ids are random within a digit).
   for_blocks(n, [&](std::size_t blk, std::size_t b, std::size_t e) {
     std::int32_t* __restrict cur = hist + blk * digits;
     for (std::size_t i = b; i < e; ++i) {
       if (masked && act[i] == 0) continue;
-      const std::uint32_t bk = cell_bucket(cell_coord(px[i], inv), cell_coord(py[i], inv), log2t);
+      const auto bk = static_cast<std::uint32_t>(bucket[i]);
       const std::int32_t pos = cur[bk >> shift]++;
       order[pos] = static_cast<std::int32_t>(i);
       ox[pos] = px[i];
