@@ -68,99 +68,103 @@ GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage&
   std::uint32_t* __restrict ob = s.order_bucket.data();
   const std::size_t nblocks = block_count(n);
 
-  // Pass 1a: bucket of every agent and a coarse-digit histogram per fixed block. The buckets are
-  // kept by id for 1c (the hash costs more than reading them back) in the entry array cx, which is
-  // free until pass 2 writes it; buckets are < 2^31, so the int32 holds them exactly.
-  std::int32_t* __restrict bucket = s.cx.data();
-  for_blocks(n, [&](std::size_t blk, std::size_t b, std::size_t e) {
-    std::int32_t* __restrict h = hist + blk * digits;
-    std::fill(h, h + digits, 0);
-    for (std::size_t i = b; i < e; ++i) {
-      if (masked && act[i] == 0) continue;
-      const std::uint32_t bk = cell_bucket(cell_coord(px[i], inv), cell_coord(py[i], inv), log2t);
-      bucket[i] = static_cast<std::int32_t>(bk);
-      ++h[bk >> shift];
-    }
-  });
+  {  // The scope of `bucket`, which aliases s.cx (restrict pointers must not meet).
+    // Pass 1a: bucket of every agent and a coarse-digit histogram per fixed block. The buckets are
+    // kept by id for 1c (the hash costs more than reading them back) in the entry array cx, which is
+    // free until pass 2 writes it; buckets are < 2^31, so the int32 holds them exactly.
+    std::int32_t* __restrict bucket = s.cx.data();
+    for_blocks(n, [&](std::size_t blk, std::size_t b, std::size_t e) {
+      std::int32_t* __restrict h = hist + blk * digits;
+      std::fill(h, h + digits, 0);
+      for (std::size_t i = b; i < e; ++i) {
+        if (masked && act[i] == 0) continue;
+        const std::uint32_t bk = cell_bucket(cell_coord(px[i], inv), cell_coord(py[i], inv), log2t);
+        bucket[i] = static_cast<std::int32_t>(bk);
+        ++h[bk >> shift];
+      }
+    });
 
-  // Pass 1b: exclusive prefix sum in (digit, block) order, so block k's agents of digit d follow
-  // those of blocks < k: this is what makes the scatter stable. Both sweeps walk the block rows in
-  // memory order (a column walk strides 4 KiB per step and costs a cache miss per value); they are
-  // serial but short (about n / 2 additions).
-  std::int32_t* __restrict cursor = dstart + digits + 1;  // running cursor per digit
-  std::fill(cursor, cursor + digits, 0);
-  for (std::size_t blk = 0; blk < nblocks; ++blk) {
-    const std::int32_t* __restrict h = hist + blk * digits;
+    // Pass 1b: exclusive prefix sum in (digit, block) order, so block k's agents of digit d follow
+    // those of blocks < k: this is what makes the scatter stable. Both sweeps walk the block rows in
+    // memory order (a column walk strides 4 KiB per step and costs a cache miss per value); they are
+    // serial but short (about n / 2 additions).
+    std::int32_t* __restrict cursor = dstart + digits + 1;  // running cursor per digit
+    std::fill(cursor, cursor + digits, 0);
+    for (std::size_t blk = 0; blk < nblocks; ++blk) {
+      const std::int32_t* __restrict h = hist + blk * digits;
 #pragma omp simd
-    for (std::size_t d = 0; d < digits; ++d) cursor[d] += h[d];
-  }
-  dstart[0] = 0;
-  for (std::size_t d = 0; d < digits; ++d) {
-    dstart[d + 1] = dstart[d] + cursor[d];
-    cursor[d] = dstart[d];
-  }
-  for (std::size_t blk = 0; blk < nblocks; ++blk) {
-    std::int32_t* __restrict h = hist + blk * digits;
-#pragma omp simd
+      for (std::size_t d = 0; d < digits; ++d) cursor[d] += h[d];
+    }
+    dstart[0] = 0;
     for (std::size_t d = 0; d < digits; ++d) {
-      const std::int32_t k = h[d];
-      h[d] = cursor[d];
-      cursor[d] += k;
+      dstart[d + 1] = dstart[d] + cursor[d];
+      cursor[d] = dstart[d];
     }
-  }
+    for (std::size_t blk = 0; blk < nblocks; ++blk) {
+      std::int32_t* __restrict h = hist + blk * digits;
+#pragma omp simd
+      for (std::size_t d = 0; d < digits; ++d) {
+        const std::int32_t k = h[d];
+        h[d] = cursor[d];
+        cursor[d] += k;
+      }
+    }
 
-  // Pass 1c: scatter by coarse digit, within a block in id order, blocks in order. The payload
-  // (id, position, bucket) travels along so that pass 2 reads it contiguously: gathering it by id
-  // there would cost a cache miss per value (ids are random within a digit).
-  for_blocks(n, [&](std::size_t blk, std::size_t b, std::size_t e) {
-    std::int32_t* __restrict cur = hist + blk * digits;
-    for (std::size_t i = b; i < e; ++i) {
-      if (masked && act[i] == 0) continue;
-      const auto bk = static_cast<std::uint32_t>(bucket[i]);
-      const std::int32_t pos = cur[bk >> shift]++;
-      order[pos] = static_cast<std::int32_t>(i);
-      ox[pos] = px[i];
-      oy[pos] = py[i];
-      ob[pos] = bk;
-    }
-  });
+    // Pass 1c: scatter by coarse digit, within a block in id order, blocks in order. The payload
+    // (id, position, bucket) travels along so that pass 2 reads it contiguously: gathering it by id
+    // there would cost a cache miss per value (ids are random within a digit).
+    for_blocks(n, [&](std::size_t blk, std::size_t b, std::size_t e) {
+      std::int32_t* __restrict cur = hist + blk * digits;
+      for (std::size_t i = b; i < e; ++i) {
+        if (masked && act[i] == 0) continue;
+        const auto bk = static_cast<std::uint32_t>(bucket[i]);
+        const std::int32_t pos = cur[bk >> shift]++;
+        order[pos] = static_cast<std::int32_t>(i);
+        ox[pos] = px[i];
+        oy[pos] = py[i];
+        ob[pos] = bk;
+      }
+    });
+  }
 
   // Pass 2: each coarse digit owns the buckets [d*F, (d+1)*F) and the entries [dstart[d],
   // dstart[d+1]); a serial counting sort on the low bits finishes it. Digits share nothing, so the
   // result does not depend on the schedule; dynamic balances a crowded digit.
-  const std::size_t per_digit = std::size_t{1} << shift;
-  const auto nd = static_cast<std::ptrdiff_t>(digits);
-  std::int32_t* __restrict start = s.start.data();
-  std::int32_t* __restrict eid = s.id.data();
-  double* __restrict ex = s.x.data();
-  double* __restrict ey = s.y.data();
-  std::int32_t* __restrict ecx = s.cx.data();
-  std::int32_t* __restrict ecy = s.cy.data();
+  {
+    const std::size_t per_digit = std::size_t{1} << shift;
+    const auto nd = static_cast<std::ptrdiff_t>(digits);
+    std::int32_t* __restrict start = s.start.data();
+    std::int32_t* __restrict eid = s.id.data();
+    double* __restrict ex = s.x.data();
+    double* __restrict ey = s.y.data();
+    std::int32_t* __restrict ecx = s.cx.data();
+    std::int32_t* __restrict ecy = s.cy.data();
 #pragma omp parallel for schedule(dynamic, 16)
-  for (std::ptrdiff_t d = 0; d < nd; ++d) {
-    const std::size_t base = static_cast<std::size_t>(d) * per_digit;
-    const std::int32_t t0 = dstart[d], t1 = dstart[d + 1];
-    // start[b + 1] first counts bucket b, then holds its begin and is advanced as the scatter's
-    // cursor, ending at the end of b == the begin of b + 1: the final table, start[0] = 0.
-    std::int32_t* __restrict cnt = start + base + 1;
-    std::fill(cnt, cnt + per_digit, 0);
-    for (std::int32_t t = t0; t < t1; ++t) ++cnt[ob[t] - base];
-    std::int32_t run = t0;
-    for (std::size_t j = 0; j < per_digit; ++j) {
-      const std::int32_t k = cnt[j];
-      cnt[j] = run;
-      run += k;
+    for (std::ptrdiff_t d = 0; d < nd; ++d) {
+      const std::size_t base = static_cast<std::size_t>(d) * per_digit;
+      const std::int32_t t0 = dstart[d], t1 = dstart[d + 1];
+      // start[b + 1] first counts bucket b, then holds its begin and is advanced as the scatter's
+      // cursor, ending at the end of b == the begin of b + 1: the final table, start[0] = 0.
+      std::int32_t* __restrict cnt = start + base + 1;
+      std::fill(cnt, cnt + per_digit, 0);
+      for (std::int32_t t = t0; t < t1; ++t) ++cnt[ob[t] - base];
+      std::int32_t run = t0;
+      for (std::size_t j = 0; j < per_digit; ++j) {
+        const std::int32_t k = cnt[j];
+        cnt[j] = run;
+        run += k;
+      }
+      for (std::int32_t t = t0; t < t1; ++t) {
+        const std::int32_t pos = cnt[ob[t] - base]++;
+        eid[pos] = order[t];
+        ex[pos] = ox[t];
+        ey[pos] = oy[t];
+        ecx[pos] = cell_coord(ox[t], inv);
+        ecy[pos] = cell_coord(oy[t], inv);
+      }
     }
-    for (std::int32_t t = t0; t < t1; ++t) {
-      const std::int32_t pos = cnt[ob[t] - base]++;
-      eid[pos] = order[t];
-      ex[pos] = ox[t];
-      ey[pos] = oy[t];
-      ecx[pos] = cell_coord(ox[t], inv);
-      ecy[pos] = cell_coord(oy[t], inv);
-    }
+    start[0] = 0;
   }
-  start[0] = 0;
 
   const auto m = static_cast<std::size_t>(dstart[digits]);
   g.ok = true;

@@ -123,7 +123,8 @@ void neighbors_range(const NeighborParams& p, const GridView& g, const NeighborV
         for (std::size_t i = 0; i < a; ++i) {
           std::size_t rank = 0;
           for (std::size_t j = 0; j < a; ++j) {
-            rank += static_cast<std::size_t>((sel_d2[j] < sel_d2[i]) | ((sel_d2[j] == sel_d2[i]) & (sel_id[j] < sel_id[i])));
+            const bool ahead = (sel_d2[j] < sel_d2[i]) | ((sel_d2[j] == sel_d2[i]) & (sel_id[j] < sel_id[i]));
+            rank += static_cast<std::size_t>(ahead);
           }
           if (rank < n_max) top.row[rank] = sel_id[i];
         }
