@@ -22,18 +22,19 @@ namespace {
 // glReadPixels returns: frames come back in image order and need no flip before encoding.
 const char* kAgentVertex = R"(#version 300 es
 layout(location = 0) in vec2 a_local;   // triangle corner, in triangle lengths
-layout(location = 1) in vec4 a_agent;   // x, y relative to the view centre (m), theta (rad), mode
+layout(location = 1) in vec4 a_agent;   // x, y relative to the view centre (m), cos, sin of theta
+layout(location = 2) in uint a_mode;    // kernels::Mode, clamped to 3
 uniform float u_scale;                  // px per m
 uniform vec2 u_half;                    // half the frame size, px
 uniform float u_size;                   // triangle length, px
 uniform vec4 u_colors[4];
 out vec4 v_color;
 void main() {
-  float c = cos(a_agent.z), s = sin(a_agent.z);
+  float c = a_agent.z, s = a_agent.w;
   vec2 corner = u_size * vec2(c * a_local.x - s * a_local.y, s * a_local.x + c * a_local.y);
   vec2 p = a_agent.xy * u_scale + corner;
   gl_Position = vec4(p.x / u_half.x, -p.y / u_half.y, 0.0, 1.0);
-  v_color = u_colors[int(a_agent.w)];
+  v_color = u_colors[a_mode];
 }
 )";
 const char* kShapeVertex = R"(#version 300 es
@@ -59,6 +60,14 @@ void main() { o_color = v_color; }
 // The agent: a dart pointing along +x with its position inside it, near the centroid, so the
 // pixel at an agent's position is always the agent's colour.
 constexpr float kDart[] = {0.65f, 0.0f, -0.35f, 0.4f, -0.35f, -0.4f};
+
+// One agent as the GPU sees it (20 bytes).
+struct AgentInstance {
+  float x, y;   // relative to the view centre, m
+  float c, s;   // cos, sin of the heading
+  std::uint8_t mode;
+  std::uint8_t pad[3];
+};
 
 constexpr int kRingSegments = 128;
 constexpr float kRingHalfWidth = 1.25f;  // px
@@ -151,8 +160,12 @@ Renderer::Renderer(const RenderOptions& options, const sim::SceneParams::Video& 
   glGenBuffers(1, &agent_instance_vbo_);
   glBindBuffer(GL_ARRAY_BUFFER, agent_instance_vbo_);
   glEnableVertexAttribArray(1);
-  glVertexAttribPointer(1, 4, GL_FLOAT, GL_FALSE, 0, nullptr);
-  glVertexAttribDivisor(1, 1);  // one (x, y, theta, mode) per triangle instance
+  glVertexAttribPointer(1, 4, GL_FLOAT, GL_FALSE, sizeof(AgentInstance), nullptr);
+  glVertexAttribDivisor(1, 1);  // one agent per triangle instance
+  glEnableVertexAttribArray(2);
+  glVertexAttribIPointer(2, 1, GL_UNSIGNED_BYTE, sizeof(AgentInstance),
+                         reinterpret_cast<void*>(offsetof(AgentInstance, mode)));
+  glVertexAttribDivisor(2, 1);
 
   glGenVertexArrays(1, &shape_vao_);
   glBindVertexArray(shape_vao_);
@@ -357,13 +370,13 @@ void Renderer::draw(const sim::FrameView& f) {
     glUniform4fv(ua_colors_, 4, colors);
     glBindVertexArray(agent_vao_);
     glBindBuffer(GL_ARRAY_BUFFER, agent_instance_vbo_);
-    const auto bytes = static_cast<GLsizeiptr>(n * 4 * sizeof(float));
+    const auto bytes = static_cast<GLsizeiptr>(n * sizeof(AgentInstance));
     if (n > instance_capacity_) {
       instance_capacity_ = n;
       glBufferData(GL_ARRAY_BUFFER, bytes, nullptr, GL_STREAM_DRAW);
     }
     // Invalidate-on-map lets the driver hand us fresh memory instead of waiting on last frame's draw.
-    auto* dst = static_cast<float*>(
+    auto* dst = static_cast<AgentInstance*>(
         glMapBufferRange(GL_ARRAY_BUFFER, 0, bytes, GL_MAP_WRITE_BIT | GL_MAP_INVALIDATE_BUFFER_BIT));
     if (dst == nullptr) check_gl("glMapBufferRange(agent instances)");
     if (dst == nullptr) throw RenderError("GL: glMapBufferRange(agent instances) returned null");
@@ -374,10 +387,10 @@ void Renderer::draw(const sim::FrameView& f) {
     const auto count = static_cast<std::ptrdiff_t>(n);
 #pragma omp parallel for schedule(static) if (count > 65536)
     for (std::ptrdiff_t i = 0; i < count; ++i) {
-      dst[4 * i + 0] = static_cast<float>(x[i] - cx);
-      dst[4 * i + 1] = static_cast<float>(y[i] - cy);
-      dst[4 * i + 2] = static_cast<float>(th[i]);
-      dst[4 * i + 3] = static_cast<float>(mode != nullptr ? std::min<std::uint8_t>(mode[i], 3) : 0);
+      // cos/sin here, on all cores: llvmpipe runs vertex shaders on one thread.
+      dst[i] = {static_cast<float>(x[i] - cx), static_cast<float>(y[i] - cy), static_cast<float>(std::cos(th[i])),
+                static_cast<float>(std::sin(th[i])), mode != nullptr ? std::min<std::uint8_t>(mode[i], 3) : std::uint8_t{0},
+                {0, 0, 0}};
     }
     glUnmapBuffer(GL_ARRAY_BUFFER);
     glDrawArraysInstanced(GL_TRIANGLES, 0, 3, static_cast<GLsizei>(n));
