@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -15,11 +16,30 @@
 #include "sim/scene.hpp"
 #include "sim/scene_schema.hpp"
 #include "sim/simulation.hpp"
+#ifdef SHOAL_HAVE_RENDER
+#include "render/plots.hpp"
+#include "render/render_error.hpp"
+#include "render/video_recorder.hpp"
+#endif
 
 namespace fs = std::filesystem;
 using namespace shoal;
 
 namespace {
+
+#ifdef SHOAL_HAVE_RENDER
+// The video recorder as a run observer.
+class VideoObserver final : public sim::RunObserver {
+ public:
+  VideoObserver(const sim::SceneParams& p, const fs::path& mp4, const fs::path& frames) : rec_(p, mp4, frames) {}
+  void on_frame(const sim::FrameView& f) override { rec_.add_frame(f); }
+  void finish() override { rec_.finish(); }
+  std::int64_t frames() const { return rec_.frames(); }
+
+ private:
+  render::VideoRecorder rec_;
+};
+#endif
 
 // Progress on stderr: a bar with ETA on a terminal, a plain line every 10% otherwise.
 sim::ProgressFn make_progress(bool quiet) {
@@ -123,13 +143,34 @@ int main(int argc, char** argv) {
     opt.threads = threads > 0 ? threads : omp_get_max_threads();
     opt.command_line = joined(argc, argv);
     std::vector<sim::RunObserver*> observers;
+    const bool plots = scene.params.output.plots && !no_plots;
+#ifdef SHOAL_HAVE_RENDER
+    std::unique_ptr<VideoObserver> video;
+    if (!video_path.empty() && fs::exists(video_path) && !force)
+      throw sim::OutputError(video_path + ": file exists (use --force to replace it)");
     if (!video_path.empty() || !frames_dir.empty()) {
-      std::fprintf(stderr, "shoal: error: --video/--frames: this build has no renderer\n");
+      // The video may live in the output folder: check and create that first.
+      sim::prepare_output_dir(opt.out_dir, opt.force);
+      opt.dir_prepared = true;
+      video = std::make_unique<VideoObserver>(scene.params, video_path, frames_dir);
+      observers.push_back(video.get());
+    }
+#else
+    if (!video_path.empty() || !frames_dir.empty() || plots) {
+      std::fprintf(stderr, "shoal: error: --video/--frames/plots: this build has no renderer (use --no-plots)\n");
       return 1;
     }
+#endif
     const sim::RunResult r = sim::run_scene(scene, opt, observers, make_progress(quiet));
-    (void)no_plots;
     for (const std::string& line : sim::summary_lines(scene, r)) std::printf("%s\n", line.c_str());
+#ifdef SHOAL_HAVE_RENDER
+    if (video && !video_path.empty())
+      std::printf("video: %s (%lld frames)\n", video_path.c_str(), static_cast<long long>(video->frames()));
+    if (video && !frames_dir.empty()) std::printf("frames: %s\n", frames_dir.c_str());
+    if (plots) {
+      for (const fs::path& f : render::write_plots(opt.out_dir, scene.params)) std::printf("plot: %s\n", f.c_str());
+    }
+#endif
     std::printf("outputs: %s\n", opt.out_dir.string().c_str());
     return 0;
   } catch (const sim::SceneError& e) {

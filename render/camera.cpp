@@ -71,6 +71,19 @@ ViewBounds Camera::view(const sim::FrameView& f) const {
     ymin = std::min(ymin, f.y[i]);
     ymax = std::max(ymax, f.y[i]);
   }
+  // The predator and the food stay in view: the story of a thesis scene is between the three.
+  if (f.has_predator) {
+    xmin = std::min(xmin, f.predator_x);
+    xmax = std::max(xmax, f.predator_x);
+    ymin = std::min(ymin, f.predator_y);
+    ymax = std::max(ymax, f.predator_y);
+  }
+  if (f.has_food) {
+    xmin = std::min(xmin, f.food_x);
+    xmax = std::max(xmax, f.food_x);
+    ymin = std::min(ymin, f.food_y);
+    ymax = std::max(ymax, f.food_y);
+  }
   // A margin of 8 % of the extent (at least 3 m) keeps the outermost triangles and the predator's
   // inner ring on screen; a single agent still gets a 20 m window.
   const double extent = std::max({xmax - xmin, ymax - ymin, 20.0});

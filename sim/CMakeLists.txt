@@ -7,6 +7,7 @@ add_library(shoal_sim STATIC
   output.cpp
   run.cpp
   simulation.cpp
+  state_hash.cpp
   scene.cpp
   scene_schema.cpp
 )

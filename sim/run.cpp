@@ -80,7 +80,7 @@ RunResult run_scene(const Scene& scene, const RunOptions& options, const std::ve
                      " agents, more than output.agents_max = " + std::to_string(p.output.agents_max) +
                      "; set output.agents = false or raise output.agents_max");
   }
-  prepare_output_dir(options.out_dir, options.force);
+  if (!options.dir_prepared) prepare_output_dir(options.out_dir, options.force);
   const auto wall0 = std::chrono::steady_clock::now();
   auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
 

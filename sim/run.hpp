@@ -17,6 +17,7 @@ namespace shoal::sim {
 struct RunOptions {
   std::filesystem::path out_dir;  ///< folder for the outputs
   bool force = false;             ///< allow a non-empty out_dir (its files are replaced)
+  bool dir_prepared = false;      ///< the caller already ran prepare_output_dir (e.g. to put a video there)
   int threads = 0;                ///< OpenMP threads recorded in run.json (the caller sets them)
   std::string command_line;       ///< recorded in run.json
 };

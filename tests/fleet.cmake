@@ -1,0 +1,4 @@
+# The fleet: diffusion, navigation, evasion, the thesis fleet scenes, scale and determinism.
+shoal_add_test(test_kernels_evasion SOURCES test_kernels_evasion.cpp LABELS unit)
+shoal_add_test(test_kernels_diffusion SOURCES test_kernels_diffusion.cpp LABELS unit)
+shoal_add_test(test_kernels_navigation SOURCES test_kernels_navigation.cpp LABELS unit)

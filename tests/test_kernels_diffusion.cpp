@@ -1,0 +1,148 @@
+// ATC diffusion (4.4)-(4.7) and (4.23): against a plain reference, and its convergence.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "kernels/diffusion.hpp"
+#include "kernels/neighbors_reference.hpp"
+
+using namespace shoal::kernels;
+
+namespace {
+
+struct Net {
+  std::size_t n, n_max = 6;
+  std::vector<double> x, y, wx, wy, px, py;
+  std::vector<std::int32_t> nb;
+  std::vector<std::uint8_t> count, active;
+  Net(std::size_t side, double spacing, double radius) : n(side * side) {
+    for (std::size_t i = 0; i < n; ++i) {
+      x.push_back(static_cast<double>(i % side) * spacing);
+      y.push_back(static_cast<double>(i / side) * spacing);
+    }
+    wx.assign(n, 0);
+    wy.assign(n, 0);
+    px.assign(n, 0);
+    py.assign(n, 0);
+    nb.assign(n * n_max, -1);
+    count.assign(n, 0);
+    active.assign(n, 1);
+    neighbors_reference({x, y, {}}, radius, n_max, nb, count);
+  }
+  void iterate(const SensingParams& p, Weights w) {
+    adapt(p, {x, y, wx, wy, active, px, py});
+    combine(w, {nb, count, n_max, active, px, py, wx, wy});
+  }
+  double rms_error(double tx, double ty) const {
+    double s = 0;
+    for (std::size_t i = 0; i < n; ++i) s += (wx[i] - tx) * (wx[i] - tx) + (wy[i] - ty) * (wy[i] - ty);
+    return std::sqrt(s / static_cast<double>(n));
+  }
+};
+
+}  // namespace
+
+TEST(Diffusion, MatchesAPlainReferenceOnRandomInputs) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-30, 30);
+  for (Weights w : {Weights::kUniform, Weights::kMetropolis}) {
+    Net net(40, 3.0, 6.0);
+    for (std::size_t i = 0; i < net.n; ++i) {
+      net.x[i] += 0.5 * u(rng) / 30.0;
+      net.wx[i] = u(rng);
+      net.wy[i] = u(rng);
+    }
+    neighbors_reference({net.x, net.y, {}}, 6.0, net.n_max, net.nb, net.count);
+    const SensingParams p{7, 3, Stream::kFoodDirection, Stream::kFoodDistance, 0.05, 0.2, 0.8, 12.0, -4.0};
+    const std::vector<double> wx0 = net.wx, wy0 = net.wy;
+    net.iterate(p, w);
+    // Plain (4.5)-(4.7), (4.4) written out per agent.
+    std::vector<double> psx(net.n), psy(net.n);
+    for (std::size_t k = 0; k < net.n; ++k) {
+      const double ex = p.target_x - net.x[k], ey = p.target_y - net.y[k], r = std::hypot(ex, ey);
+      double n0, n1, nd, unused;
+      normal_pair(p.seed, k, p.step, p.direction_stream, n0, n1);
+      normal_pair(p.seed, k, p.step, p.distance_stream, nd, unused);
+      const double ux = ex / r + p.noise_u * n0, uy = ey / r + p.noise_u * n1;
+      const double dhat = r + p.noise_d * nd + ux * net.x[k] + uy * net.y[k];
+      const double e = dhat - (ux * wx0[k] + uy * wy0[k]);
+      psx[k] = wx0[k] + p.mu * ux * e;
+      psy[k] = wy0[k] + p.mu * uy * e;
+    }
+    for (std::size_t k = 0; k < net.n; ++k) {
+      const std::size_t ck = net.count[k];
+      double sx = 0, sy = 0, wsum = 0;
+      for (std::size_t j = 0; j < ck; ++j) {
+        const auto l = static_cast<std::size_t>(net.nb[k * 6 + j]);
+        const double a = w == Weights::kUniform ? 1.0 / static_cast<double>(ck + 1)
+                                                : 1.0 / static_cast<double>(std::max(ck, std::size_t{net.count[l]}) + 1);
+        sx += a * psx[l];
+        sy += a * psy[l];
+        wsum += a;
+      }
+      const double akk = w == Weights::kUniform ? 1.0 / static_cast<double>(ck + 1) : 1.0 - wsum;
+      EXPECT_NEAR(net.wx[k], sx + akk * psx[k], 1e-12);
+      EXPECT_NEAR(net.wy[k], sy + akk * psy[k], 1e-12);
+      EXPECT_GE(akk, 0.0);
+    }
+  }
+}
+
+TEST(Diffusion, ConvergesToTheTrueTargetWithoutNoise) {
+  for (Weights w : {Weights::kUniform, Weights::kMetropolis}) {
+    Net net(7, 4.0, 6.0);  // the thesis's 7 x 7 lattice, connected at R = 6
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> off(-10, 10);
+    for (std::size_t i = 0; i < net.n; ++i) {
+      net.wx[i] = 20 + off(rng);
+      net.wy[i] = 30 + off(rng);
+    }
+    const SensingParams p{1, 0, Stream::kFoodDirection, Stream::kFoodDistance, 0.0, 0.0, 1.0, 20.0, 30.0};
+    // The only fixed point is the target; with 3-6 neighbours whose directions to it differ by
+    // tens of degrees the error contracts by ~0.7% per iteration here.
+    const double e0 = net.rms_error(20, 30);
+    for (int i = 0; i < 4000; ++i) net.iterate(p, w);
+    EXPECT_GT(e0, 3.0);
+    EXPECT_LT(net.rms_error(20, 30), 1e-9);
+  }
+}
+
+TEST(Diffusion, StaysCloseToTheTargetWithNoise) {
+  Net net(7, 4.0, 6.0);
+  SensingParams p{9, 0, Stream::kFoodDirection, Stream::kFoodDistance, 0.01, 0.05, 1.0, 20.0, 30.0};
+  // Table 6.1: the estimates start at the truth; the noise then keeps them within a fraction of
+  // the spacing r = 4 m.
+  std::fill(net.wx.begin(), net.wx.end(), 20.0);
+  std::fill(net.wy.begin(), net.wy.end(), 30.0);
+  double worst = 0;
+  for (int i = 0; i < 400; ++i) {
+    p.step = static_cast<std::uint64_t>(i);
+    net.iterate(p, Weights::kUniform);
+    worst = std::max(worst, net.rms_error(20, 30));
+  }
+  EXPECT_LT(worst, 1.0);
+  EXPECT_GT(worst, 0.01);
+}
+
+TEST(Diffusion, GroupVelocityConsensusOnAStaticNetwork) {
+  // (4.23) with mu_v = 0.5 and fixed own velocities: v^g converges to a weighted mean of them.
+  Net net(7, 4.0, 6.0);
+  std::vector<double> vx(net.n), vy(net.n, 0.0), gx(net.n, 0.0), gy(net.n, 0.0);
+  for (std::size_t i = 0; i < net.n; ++i) vx[i] = i < 25 ? 1.0 : 0.0;
+  for (int it = 0; it < 500; ++it) {
+    group_adapt(0.5, {gx, gy, vx, vy, net.px, net.py});
+    combine(Weights::kUniform, {net.nb, net.count, net.n_max, net.active, net.px, net.py, gx, gy});
+  }
+  double mean = 0;
+  for (std::size_t i = 0; i < net.n; ++i) {
+    EXPECT_GE(gx[i], 0.0);
+    EXPECT_LE(gx[i], 1.0);
+    EXPECT_DOUBLE_EQ(gy[i], 0.0);
+    mean += gx[i] / static_cast<double>(net.n);
+  }
+  EXPECT_NEAR(mean, 25.0 / 49.0, 0.1);
+  EXPECT_LT(gx[24], 1.0 - 1e-3);  // a moving agent beside still ones is slowed by them
+  EXPECT_GT(gx[25], 1e-3);        // and a still one beside moving ones is carried
+}

@@ -1,0 +1,154 @@
+// The fish-prey navigation kernel (4.8)-(4.24), (4.25)-(4.31), (5.1) on hand-built cases, and its
+// independence of the cell-list layout.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "kernels/evasion.hpp"
+#include "kernels/navigation.hpp"
+#include "kernels/neighbors.hpp"
+#include "kernels/types.hpp"
+#include "sim/grid_buffers.hpp"
+
+using namespace shoal;
+using kernels::Mode;
+
+namespace {
+
+// A small fleet with every column the navigation kernel needs.
+struct Fleet {
+  std::size_t n, n_max = 6;
+  std::vector<double> x, y, th, wfx, wfy, wpx, wpy, vpx, vpy, vgx, vgy, vx, vy, dx, dy, xd, yd, thd, vd, wd, ex, ey;
+  std::vector<std::int32_t> nb;
+  std::vector<std::uint8_t> count, mode, active;
+  sim::GridBuffers buffers;
+  kernels::GridView grid;
+  explicit Fleet(std::size_t agents)
+      : n(agents), x(n), y(n), th(n), wfx(n, 118), wfy(n, 118), wpx(n, 1e6), wpy(n, 1e6), vpx(n), vpy(n), vgx(n),
+        vgy(n), vx(n), vy(n), dx(n), dy(n), xd(n), yd(n), thd(n), vd(n), wd(n), ex(n), ey(n), nb(n * 6, -1),
+        count(n), mode(n, 0), active(n, 1), buffers(n) {}
+  kernels::NavigationView view(double cell = 6.0, double range = 6.0) {
+    grid = buffers.build(cell, x, y, active);
+    kernels::neighbors({range, n_max}, grid, {nb, count, {}});
+    return {x, y, th, wfx, wfy, wpx, wpy, vpx, vpy, vgx, vgy, nb, count, n_max, grid, vx, vy, dx, dy, mode, xd, yd,
+            thd, vd, wd, ex, ey};
+  }
+};
+
+kernels::NavigationParams params(bool predator) {
+  kernels::NavigationParams p;
+  p.predator = predator;
+  return p;
+}
+
+}  // namespace
+
+TEST(Navigation, AreaIHeadsForTheFood) {
+  Fleet f(1);
+  kernels::navigation(params(false), f.view());
+  // (4.24) with no neighbour: lambda alpha unit(w^f - x) + (1 - lambda) v^g, v^g = 0.
+  const double u = 1.0 / std::sqrt(2.0);
+  EXPECT_NEAR(f.vx[0], 0.5 * u, 1e-15);
+  EXPECT_NEAR(f.vy[0], 0.5 * u, 1e-15);
+  EXPECT_NEAR(f.vd[0], 0.5, 1e-15);
+  EXPECT_NEAR(f.wd[0], (std::numbers::pi / 4) / 0.3, 1e-12);  // turn from theta_d = 0 to 45 deg in one step
+  EXPECT_EQ(f.mode[0], 0);
+}
+
+TEST(Navigation, AreasIIAndIIIDependOnThePredatorsMotion) {
+  Fleet f(1);
+  f.wpx[0] = 18;  // predator 18 m away, between r_p and 2 r_p
+  f.wpy[0] = 0;
+  f.vgx[0] = 0.2;
+  f.vpx[0] = -1;  // advancing on the agent: area II, v^a = 0 and I = 0, so v = v^g
+  kernels::navigation(params(true), f.view());
+  EXPECT_DOUBLE_EQ(f.vx[0], 0.2);
+  EXPECT_DOUBLE_EQ(f.vy[0], 0.0);
+  f.vpx[0] = 1;  // moving away: area III, v^a = -unit(v^p)
+  f.vx[0] = f.vy[0] = 0;
+  kernels::navigation(params(true), f.view());
+  EXPECT_DOUBLE_EQ(f.vx[0], 0.5 * -1.0 + 0.5 * 0.2);
+}
+
+TEST(Navigation, AreaIVStartsAStraightEvasionLineAndLeavesItOutOfDanger) {
+  Fleet f(1);
+  f.x[0] = 3;
+  f.y[0] = 4;
+  f.th[0] = 0.3;
+  f.wpx[0] = 0;
+  f.wpy[0] = -5;  // 9.5 m away, inside r_p = 12
+  f.vpx[0] = 0;
+  f.vpy[0] = 1.5;  // heading +y; the agent is to its right
+  kernels::navigation(params(true), f.view());
+  EXPECT_EQ(f.mode[0], static_cast<std::uint8_t>(Mode::kEvade));
+  EXPECT_DOUBLE_EQ(f.xd[0], 3);
+  EXPECT_DOUBLE_EQ(f.yd[0], 4);
+  EXPECT_DOUBLE_EQ(f.ex[0], 3);
+  EXPECT_NEAR(f.thd[0], 0.0, 1e-15);  // theta_p - theta_c = 90 - 90 deg: away to the right
+  EXPECT_DOUBLE_EQ(f.vd[0], 1.0);
+  EXPECT_DOUBLE_EQ(f.wd[0], 0.0);
+  // Still in danger next step: the line is kept.
+  f.xd[0] = 3.3;
+  kernels::navigation(params(true), f.view());
+  EXPECT_DOUBLE_EQ(f.xd[0], 3.3);
+  // Out of danger: foraging again, the reference restarting at the pose.
+  f.wpy[0] = -50;
+  f.x[0] = 5;
+  kernels::navigation(params(true), f.view());
+  EXPECT_EQ(f.mode[0], static_cast<std::uint8_t>(Mode::kForage));
+  EXPECT_DOUBLE_EQ(f.xd[0], 5);
+  EXPECT_DOUBLE_EQ(f.yd[0], 4);
+}
+
+TEST(Navigation, PotentialFieldRepelsInsideRAndAttractsBeyond) {
+  Fleet f(3);
+  f.x = {0, 2, -5};
+  f.y = {0, 0, 0};
+  kernels::NavigationView v = f.view();
+  double dx = 0, dy = 0;
+  kernels::potential_field(v, 0, 4.0, dx, dy);
+  // (4.19): mean of (1 - 4/2)(2, 0) and (1 - 4/5)(-5, 0) = ((-2) + (-1)) / 2.
+  EXPECT_DOUBLE_EQ(dx, -1.5);
+  EXPECT_DOUBLE_EQ(dy, 0.0);
+}
+
+TEST(Navigation, FrontEdgeReunitesWithTheNearestAgentAhead) {
+  Fleet f(3);
+  f.x = {0, 15, -3};
+  f.y = {0, 0, 0};
+  f.vx[0] = 1;  // moving along +x
+  kernels::NavigationView v = f.view();
+  double bx = 0, by = 0;
+  kernels::reunion(v, 0, 1, 0, 24, 6, bx, by);
+  EXPECT_DOUBLE_EQ(bx, 1.0);  // front edge: nearest ahead is agent 1; no one left or right
+  EXPECT_DOUBLE_EQ(by, 0.0);
+  kernels::reunion(v, 0, 1, 0, 10, 6, bx, by);  // agent 1 beyond the reunion range
+  EXPECT_DOUBLE_EQ(bx, 0.0);
+}
+
+TEST(Navigation, ResultsDoNotDependOnTheCellListLayout) {
+  // The same fleet with cells of 6, 2.5 and 17 m must give bitwise the same outputs: every query is
+  // exact and ordered by (distance, id), not by memory layout.
+  std::mt19937_64 rng(8);
+  std::uniform_real_distribution<double> u(0, 120), a(-3, 3), s(-1, 1);
+  std::vector<std::vector<double>> outs;
+  for (double cell : {6.0, 2.5, 17.0}) {
+    std::mt19937_64 r = rng;
+    Fleet f(3000);
+    for (std::size_t i = 0; i < f.n; ++i) {
+      f.x[i] = u(r), f.y[i] = u(r), f.th[i] = a(r), f.vx[i] = s(r), f.vy[i] = s(r), f.vgx[i] = s(r);
+      f.wpx[i] = 60 + s(r), f.wpy[i] = 60 + s(r), f.vpx[i] = s(r), f.vpy[i] = s(r);
+      f.mode[i] = i % 7 == 0 ? 1 : 0;
+    }
+    kernels::navigation(params(true), f.view(cell));
+    std::vector<double> o;
+    for (auto* c : {&f.vx, &f.vy, &f.dx, &f.dy, &f.xd, &f.yd, &f.thd, &f.vd, &f.wd}) o.insert(o.end(), c->begin(), c->end());
+    for (std::uint8_t m : f.mode) o.push_back(m);
+    outs.push_back(o);
+  }
+  EXPECT_EQ(outs[0], outs[1]);
+  EXPECT_EQ(outs[0], outs[2]);
+}
