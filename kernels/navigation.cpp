@@ -1,5 +1,6 @@
 #include "kernels/navigation.hpp"
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <limits>
 
@@ -21,12 +22,14 @@ inline void unit(double x, double y, double& ux, double& uy) {
   }
 }
 
-// Sides of (4.12) and Table 4.2 in the frame of unit heading (fx, fy).
+// Sides of Table 4.2: x^k_l = W(v)^T (x_l - x_k) (4.12) with the rotation W(v) of (4.13) for the
+// unit heading (fx, fy); first coordinate > 0 in front, second > 0 left, < 0 right.
 enum Side : unsigned { kFront = 1, kLeft = 2, kRight = 4 };
 inline unsigned sides_of(double fx, double fy, double dx, double dy) {
-  const double ahead = fx * dx + fy * dy;    // first coordinate of W(v)^T d
-  const double left = -fy * dx + fx * dy;    // second coordinate
-  return (ahead > 0 ? kFront : 0u) | (left > 0 ? kLeft : 0u) | (left < 0 ? kRight : 0u);
+  Eigen::Matrix2d w;
+  w << fx, -fy, fy, fx;
+  const Eigen::Vector2d local = w.transpose() * Eigen::Vector2d(dx, dy);
+  return (local(0) > 0 ? kFront : 0u) | (local(1) > 0 ? kLeft : 0u) | (local(1) < 0 ? kRight : 0u);
 }
 
 }  // namespace
