@@ -177,10 +177,11 @@ std::vector<std::string> summary_lines(const Scene& scene, const RunResult& r) {
                 static_cast<long long>(r.steps), m.t, r.wall_seconds);
   out.emplace_back(line);
   if (scene.params.navigation.enabled) {
+    char reached[32] = "never";
+    if (r.reach_time >= 0) std::snprintf(reached, sizeof reached, "t = %.1f s", r.reach_time);
     std::snprintf(line, sizeof line,
                   "food: centroid %.2f m away, %.1f%% of agents within %.0f m, 90%% reached at %s",
-                  m.centroid_food_dist, 100.0 * m.reach_fraction, scene.params.food.reach_radius,
-                  r.reach_time >= 0 ? (std::to_string(r.reach_time) + " s").c_str() : "never");
+                  m.centroid_food_dist, 100.0 * m.reach_fraction, scene.params.food.reach_radius, reached);
     out.emplace_back(line);
     std::snprintf(line, sizeof line,
                   "fleet: min separation %.3f m over the run, %lld pairs closer than %.2f m now, components %lld "
