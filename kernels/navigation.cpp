@@ -151,8 +151,8 @@ void navigation_range(const NavigationParams& p, const NavigationView& v, std::s
     // Areas I-III (4.9)-(4.11).
     double ax = 0, ay = 0;
     if (d_p > 2.0 * p.r_p) {
-      // (4.9), softened [choice] within food_softening of the food, where the unit vector turns
-      // singular and makes agents that have arrived dither across the food point at full speed.
+      // (4.9), softened [choice] within food_softening of the food: the unit vector's constant pull
+      // into one point packs the arrived fleet far tighter than r (and is singular at the food).
       const double fx = v.wf_x[k] - xk, fy = v.wf_y[k] - yk;
       const double scale = std::max(std::sqrt(fx * fx + fy * fy), p.food_softening);
       if (scale > 1e-12) {

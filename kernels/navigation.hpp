@@ -19,7 +19,7 @@ struct NavigationParams {
   double range = 6.0;          ///< communication range R, m (edges look this far)
   double alpha = 1.0, beta = 2.0, lambda = 0.5, gamma = 3.0;  ///< weights of (4.24)
   double v_max = 1.0;          ///< bound on |v_k|, m/s
-  double food_softening = 4.0; ///< (4.9) pull is (w^f - x) / max(|w^f - x|, this), m; 0 = unit vector
+  double food_softening = 20.0; ///< (4.9) pull is (w^f - x) / max(|w^f - x|, this), m; 0 = unit vector
   double v_e = 1.0;            ///< evasion speed, m/s
   double theta_c = 1.5707963267948966;  ///< evasion angle, rad
   bool predator = false;       ///< a predator exists (else every agent is in area I)

@@ -49,9 +49,7 @@ TEST(ThesisFleet, Forage49ReachesTheFoodAsOneGroup) {
   EXPECT_GE(st.last.reach_fraction, 0.9);
   EXPECT_EQ(st.max_components, 1);
   EXPECT_EQ(st.max_evading, 0);
-  // The issue asks for no pair closer than 1.0 m; with Table 6.1's gains the unicycle lag lets
-  // agents jostling at the food come to ~0.8 m (docs/model-readings.md). Guard against worse.
-  EXPECT_GT(st.min_pair, 0.6);
+  EXPECT_GE(st.min_pair, 1.0);  // no pair closer than 1 m, ever
   RecordProperty("min_pair_dist", std::to_string(st.min_pair));
 }
 
