@@ -2,6 +2,7 @@
 // independence of the cell-list layout.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -151,4 +152,68 @@ TEST(Navigation, ResultsDoNotDependOnTheCellListLayout) {
   }
   EXPECT_EQ(outs[0], outs[1]);
   EXPECT_EQ(outs[0], outs[2]);
+}
+
+TEST(Navigation, ReunionAndPotentialFieldMatchBruteForceOnRandomFleets) {
+  // Plain references: every other agent visited, no cell list.
+  std::mt19937_64 rng(21);
+  // Sparse enough (~1 agent within R, ~13 within 24 m) that most agents have edges and targets.
+  std::uniform_real_distribution<double> u(0, 200), a(-3.14159, 3.14159);
+  Fleet f(400);
+  int with_reunion = 0;
+  for (std::size_t i = 0; i < f.n; ++i) f.x[i] = u(rng), f.y[i] = u(rng);
+  kernels::NavigationView v = f.view();
+  for (std::size_t k = 0; k < f.n; ++k) {
+    const double th = a(rng), fx = std::cos(th), fy = std::sin(th);
+    // Sides of every agent within R, then the nearest per uncovered side within 24 m.
+    bool covered[3] = {false, false, false};
+    double best[3] = {1e300, 1e300, 1e300};
+    std::int64_t id[3] = {-1, -1, -1};
+    double bdx[3] = {0, 0, 0}, bdy[3] = {0, 0, 0};
+    for (std::size_t l = 0; l < f.n; ++l) {
+      if (l == k) continue;
+      const double dx = f.x[l] - f.x[k], dy = f.y[l] - f.y[k], d2 = dx * dx + dy * dy;
+      const double ahead = fx * dx + fy * dy, left = -fy * dx + fx * dy;
+      const bool side[3] = {ahead > 0, left > 0, left < 0};
+      if (d2 <= 36.0)
+        for (int s = 0; s < 3; ++s) covered[s] = covered[s] || side[s];
+      if (d2 <= 24.0 * 24.0)
+        for (int s = 0; s < 3; ++s)
+          if (side[s] && d2 < best[s]) best[s] = d2, id[s] = static_cast<std::int64_t>(l), bdx[s] = dx, bdy[s] = dy;
+    }
+    double rx = 0, ry = 0;
+    int found = 0;
+    for (int s = 0; s < 3; ++s) {
+      if (covered[s] || id[s] < 0) continue;
+      rx += bdx[s] / std::sqrt(best[s]);
+      ry += bdy[s] / std::sqrt(best[s]);
+      ++found;
+    }
+    if (found) rx /= found, ry /= found;
+    double bx = 0, by = 0;
+    kernels::reunion(v, k, fx, fy, 24.0, 6.0, bx, by);
+    ASSERT_NEAR(bx, rx, 1e-12) << k;
+    ASSERT_NEAR(by, ry, 1e-12) << k;
+    with_reunion += found > 0;
+    // (4.19) over the brute-force N_k: the n_max nearest within R by (d^2, id).
+    std::vector<std::pair<double, std::size_t>> near;
+    for (std::size_t l = 0; l < f.n; ++l) {
+      const double dx = f.x[l] - f.x[k], dy = f.y[l] - f.y[k], d2 = dx * dx + dy * dy;
+      if (l != k && d2 <= 36.0) near.push_back({d2, l});
+    }
+    std::sort(near.begin(), near.end());
+    if (near.size() > 6) near.resize(6);
+    double px = 0, py = 0;
+    for (auto [d2, l] : near) {
+      const double d = std::sqrt(d2);
+      px += (1 - 4.0 / d) * (f.x[l] - f.x[k]);
+      py += (1 - 4.0 / d) * (f.y[l] - f.y[k]);
+    }
+    if (!near.empty()) px /= static_cast<double>(near.size()), py /= static_cast<double>(near.size());
+    double dx = 0, dy = 0;
+    kernels::potential_field(v, k, 4.0, dx, dy);
+    ASSERT_NEAR(dx, px, 1e-12) << k;
+    ASSERT_NEAR(dy, py, 1e-12) << k;
+  }
+  EXPECT_GT(with_reunion, 200);
 }
