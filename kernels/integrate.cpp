@@ -1,9 +1,11 @@
 #include "kernels/integrate.hpp"
 
+#include <atomic>
 #include <cmath>
 
 #include "kernels/control_law.hpp"
 #include "kernels/parallel.hpp"
+#include "kernels/sincos.hpp"
 #include "kernels/unicycle.hpp"
 
 namespace shoal::kernels {
@@ -104,6 +106,147 @@ void closed_loop_rk4(const ControlParams& p, const ControlView& v, const PoseCol
   for_blocks(v.x.size(), [&](std::size_t, std::size_t b, std::size_t e) {
     closed_loop_rk4_range(p, v, out, b, e);
   });
+}
+
+namespace {
+
+// The arc factors of arc_step for phi = w h: sin(phi)/phi, (1 - cos(phi))/phi (Taylor below 1e-4,
+// as in arc_step), and the rotation (cos phi, sin phi) that advances the unit heading.
+struct ArcFactors {
+  double sinc, cosc, cp, sp;
+};
+inline ArcFactors arc_factors(double phi) {
+  ArcFactors f;
+  if (std::fabs(phi) <= 0.78) {
+    // No reduction needed: the fdlibm polynomials of sincos_poly give sin(phi)/phi and
+    // (1 - cos(phi))/phi directly, with no division and exact (1, 0) on a straight line.
+    const double z = phi * phi;
+    const double sr = 8.33333333332248946124e-03 +
+                      z * (-1.98412698298579493134e-04 +
+                           z * (2.75573137070700676789e-06 +
+                                z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)));
+    const double cr = z * (4.16666666666666019037e-02 +
+                           z * (-1.38888888888741095749e-03 +
+                                z * (2.48015872894767294178e-05 +
+                                     z * (-2.75573143513906633035e-07 +
+                                          z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))));
+    const double sp = -1.66666666666666324348e-01 + z * sr;  // sin = phi + phi z sp
+    const double hz = 0.5 * z, w = 1.0 - hz;                  // cos = 1 - z/2 + z cr
+    f.sinc = 1.0 + z * sp;
+    f.cosc = phi * (0.5 - cr);
+    f.sp = phi + (z * phi) * sp;
+    f.cp = w + (((1.0 - w) - hz) + z * cr);
+    return f;
+  }
+  sincos_poly(phi, f.sp, f.cp);
+  f.sinc = f.sp / phi;
+  f.cosc = (1.0 - f.cp) / phi;
+  return f;
+}
+
+}  // namespace
+
+int zoh_substeps_range(const ControlParams& p, const ZohView& v, int substeps, bool resync, std::size_t begin,
+                       std::size_t end) {
+  const bool has_delta = !v.delta_x.empty();
+  const InputLimits& lim = p.limits;
+  const double h = p.h;
+  const double du1 = lim.du1_max * h, du2 = lim.du2_max * h;
+  int first_flag = -1;
+  for (std::size_t i = begin; i < end; ++i) {
+    const auto mode = static_cast<Mode>(v.mode[i]);
+    double x = v.x[i], y = v.y[i], th = v.theta[i];
+    double xd = v.xd[i], yd = v.yd[i], thd = v.thetad[i];
+    double c, s, cd, sd;
+    if (resync) {
+      sincos_poly(th, s, c);
+      sincos_poly(thd, sd, cd);
+    } else {
+      c = v.cos_theta[i], s = v.sin_theta[i], cd = v.cos_thetad[i], sd = v.sin_thetad[i];
+    }
+    const double vd = v.vd[i], wd = v.wd[i];
+    // The reference's inputs are constant over the navigation step: its arc factors once per call.
+    const ArcFactors rf = arc_factors(wd * h);
+    const double phid = wd * h, dd = vd * h;
+    const bool captured = mode == Mode::kCaptured;
+    const BacksteppingGains& k = mode == Mode::kEvade ? p.evade : p.forage;
+    const bool push = mode == Mode::kEvade && has_delta;
+    const double pdx = push ? v.delta_x[i] : 0.0, pdy = push ? v.delta_y[i] : 0.0;
+    double u1 = v.u1[i], u2 = v.u2[i];
+    std::uint8_t flag = 0;
+    int k_sub = 0;
+    for (; k_sub < substeps; ++k_sub) {
+      // Controller (zero-order hold): control_range's backstepping with the trig as products.
+      double in1 = 0.0, in2 = 0.0;
+      if (!captured) {
+        const double ex = xd - x, ey = yd - y;
+        const double zx = c * ex + s * ey, zy = -s * ex + c * ey;
+        const double czt = cd * c + sd * s;  // cos(thetad - theta)
+        const double szt = sd * c - cd * s;  // sin(thetad - theta)
+        in1 = vd * czt + k.k1 * zx;                       // (5.12) / (5.31)
+        in2 = k.k2 * vd * zy + wd + k.k3 * vd * szt;
+        if (push) in1 += p.gamma2 * (pdx * c + pdy * s);  // (5.30), as in control_range
+        if (lim.enabled) {
+          in1 = clamp_to(in1, u1 - du1, u1 + du1);
+          in2 = clamp_to(in2, u2 - du2, u2 + du2);
+          in1 = clamp_to(in1, -lim.u1_max, lim.u1_max);
+          in2 = clamp_to(in2, -lim.u2_max, lim.u2_max);
+        }
+        if (!std::isfinite(in1) || !std::isfinite(in2)) flag |= kFlagNonFinite;
+      }
+      u1 = in1;
+      u2 = in2;
+      // Plant on its exact arc (arc_step), heading rotated by (cos phi, sin phi).
+      const double phi = u2 * h;
+      const ArcFactors f = arc_factors(phi);
+      const double d = u1 * h;
+      x = x + d * (c * f.sinc - s * f.cosc);
+      y = y + d * (s * f.sinc + c * f.cosc);
+      th = wrap_angle(th + phi);
+      const double cn = c * f.cp - s * f.sp, sn = s * f.cp + c * f.sp;
+      c = cn;
+      s = sn;
+      // Reference on its exact arc.
+      xd = xd + dd * (cd * rf.sinc - sd * rf.cosc);
+      yd = yd + dd * (sd * rf.sinc + cd * rf.cosc);
+      thd = wrap_angle(thd + phid);
+      const double cdn = cd * rf.cp - sd * rf.sp, sdn = sd * rf.cp + cd * rf.sp;
+      cd = cdn;
+      sd = sdn;
+      if (flag) break;
+    }
+    v.x[i] = x;
+    v.y[i] = y;
+    v.theta[i] = th;
+    v.cos_theta[i] = c;
+    v.sin_theta[i] = s;
+    v.xd[i] = xd;
+    v.yd[i] = yd;
+    v.thetad[i] = thd;
+    v.cos_thetad[i] = cd;
+    v.sin_thetad[i] = sd;
+    v.u1[i] = u1;
+    v.u2[i] = u2;
+    if (captured) v.x3[i] = 0.0;
+    if (flag) {
+      v.flags[i] |= flag;
+      if (first_flag < 0 || k_sub < first_flag) first_flag = k_sub;
+    }
+  }
+  return first_flag;
+}
+
+int zoh_substeps(const ControlParams& p, const ZohView& v, int substeps, bool resync) {
+  // A minimum is the same whatever order the blocks finish in.
+  std::atomic<int> first{-1};
+  for_blocks(v.x.size(), [&](std::size_t, std::size_t b, std::size_t e) {
+    const int f = zoh_substeps_range(p, v, substeps, resync, b, e);
+    if (f < 0) return;
+    int cur = first.load();
+    while ((cur < 0 || f < cur) && !first.compare_exchange_weak(cur, f)) {
+    }
+  });
+  return first.load();
 }
 
 }  // namespace shoal::kernels

@@ -7,6 +7,7 @@
 // at first order in h. Option: classical RK4 on the continuous closed loop (controller evaluated at
 // every stage, reference advanced exactly to the stage time), fourth order in h.
 #include <cstddef>
+#include <cstdint>
 #include <span>
 
 #include "kernels/control.hpp"
@@ -38,5 +39,35 @@ void closed_loop_rk4_range(const ControlParams& p, const ControlView& v, const P
 
 /// Runs closed_loop_rk4_range over all agents on the OpenMP team.
 void closed_loop_rk4(const ControlParams& p, const ControlView& v, const PoseColumns& out);
+
+/// Columns of the fused zero-order-hold substep (backstepping): the control and plant columns,
+/// writable references, and each heading kept as a unit vector (cos, sin) beside its angle.
+struct ZohView {
+  std::span<double> x, y, theta;                  ///< plant pose, m, rad
+  std::span<double> cos_theta, sin_theta;         ///< unit heading of the plant (resynced or carried)
+  std::span<double> xd, yd, thetad;               ///< reference pose (5.14), m, rad
+  std::span<double> cos_thetad, sin_thetad;       ///< unit heading of the reference
+  std::span<const double> vd, wd;                 ///< reference speed and turn rate, m/s, rad/s
+  std::span<const std::uint8_t> mode;             ///< Mode
+  std::span<const double> delta_x, delta_y;       ///< (5.29) potential field, m (may be empty)
+  std::span<double> u1, u2;                       ///< in: last held inputs; out: inputs of the last substep
+  std::span<double> x3;                           ///< zeroed for captured agents (as control_range does)
+  std::span<std::uint8_t> flags;                  ///< out: Flag bits are OR-ed in
+};
+
+/// `substeps` zero-order-hold substeps of h = p.h for agents [begin, end), each one the same loop
+/// as control_range (backstepping) + arc_range (plant) + arc_range (reference), with no trig in
+/// the loop: the headings are unit vectors rotated by (cos phi, sin phi), phi = w h, the
+/// reference's rotation computed once per call, and cos/sin of the heading error come from
+/// products. resync = true first sets the unit vectors from the angles (sincos_poly); false
+/// carries them from the columns (a call continuing a navigation step). An agent stops at the
+/// substep where it raises a flag. Returns the first flagged substep of the range (0-based), or
+/// -1. Preconditions: p.law == kBackstepping; spans of equal length (delta may be empty).
+int zoh_substeps_range(const ControlParams& p, const ZohView& v, int substeps, bool resync, std::size_t begin,
+                       std::size_t end);
+
+/// Runs zoh_substeps_range over all agents on the OpenMP team; returns the first flagged substep
+/// over all agents (a minimum, so independent of the thread count), or -1.
+int zoh_substeps(const ControlParams& p, const ZohView& v, int substeps, bool resync);
 
 }  // namespace shoal::kernels

@@ -33,6 +33,10 @@ struct FleetState {
   // Reference (5.14)
   Column<double> xd, yd, thetad;    ///< reference pose, m, rad
   Column<double> vd, wd;            ///< reference speed and turn rate, m/s, rad/s
+  // Unit headings (cos, sin) of theta and thetad for the fused substep kernel: derived state,
+  // resynced from the angles at the start of every navigation step (so never drifting), carried
+  // between the substeps of a step when they run one at a time.
+  Column<double> cos_theta, sin_theta, cos_thetad, sin_thetad;
   Column<std::uint8_t> mode;        ///< kernels::Mode
   Column<std::uint8_t> flags;       ///< kernels::Flag bits raised during the current step
   Column<std::uint8_t> caught;      ///< 1 once the predator has come within its capture radius
@@ -55,6 +59,8 @@ struct FleetState {
   kernels::ArcView plant_view();
   /// View moving the references along their arcs (5.14).
   kernels::ArcView reference_view();
+  /// View for the fused zero-order-hold substep kernel (kernels::zoh_substeps).
+  kernels::ZohView zoh_view();
 
   /// Bytes held by the columns.
   std::size_t bytes() const;

@@ -1,0 +1,44 @@
+// Neighbourhoods N_k (kernels/neighbors.hpp): the n_max = 6 nearest within R = 6 m of every agent
+// of a running fleet, with and without the cell-list build. items_per_second = agents per second.
+// The peers (brute force, nanoflann) are in bench_peers.cpp.
+#include "bench_support.hpp"
+
+namespace {
+
+using namespace shoal;
+
+constexpr double kRange = 6.0;
+constexpr std::size_t kNmax = 6;
+
+// The target's figure: build + query, as the navigation step runs them.
+void BM_NeighborsWithBuild(benchmark::State& st) {
+  const auto n = st.range(0);
+  const bench::Points pts(n);
+  bench::set_threads(st);
+  bench::NeighborScratch s(static_cast<std::size_t>(n), kNmax);
+  for (auto _ : st) {
+    const kernels::GridView g = s.build(pts, kRange);
+    s.query(g, kRange, kNmax);
+    benchmark::DoNotOptimize(s.rows.data());
+  }
+  bench::set_items(st);
+}
+BENCHMARK(BM_NeighborsWithBuild)->Apply([](auto* b) { bench::size_thread_args(b); });
+
+void BM_NeighborsQueryOnly(benchmark::State& st) {
+  const auto n = st.range(0);
+  const bench::Points pts(n);
+  bench::set_threads(st);
+  bench::NeighborScratch s(static_cast<std::size_t>(n), kNmax);
+  const kernels::GridView g = s.build(pts, kRange);
+  for (auto _ : st) {
+    s.query(g, kRange, kNmax);
+    benchmark::DoNotOptimize(s.rows.data());
+  }
+  bench::set_items(st);
+}
+BENCHMARK(BM_NeighborsQueryOnly)->Apply([](auto* b) { bench::size_thread_args(b); });
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,154 @@
+// The fast kernels against their plain references on random inputs: sincos_poly against libm,
+// the fused trig-free substep kernel (kernels::zoh_substeps) against control_range + arc_range
+// + arc_range (the reference path), all substeps at once against one at a time (bitwise), and
+// 1, 2 and 7 threads (bitwise).
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <tuple>
+#include <vector>
+
+#include "kernels/control.hpp"
+#include "kernels/integrate.hpp"
+#include "kernels/sincos.hpp"
+#include "kernels/types.hpp"
+
+using namespace shoal::kernels;
+
+namespace {
+
+struct Columns {
+  std::vector<double> x, y, th, ct, st, xd, yd, thd, cd, sd, vd, wd, dx, dy, u1, u2, x3;
+  std::vector<std::uint8_t> mode, flags;
+  explicit Columns(std::size_t n)
+      : x(n), y(n), th(n), ct(n), st(n), xd(n), yd(n), thd(n), cd(n), sd(n), vd(n), wd(n), dx(n), dy(n), u1(n),
+        u2(n), x3(n), mode(n), flags(n) {}
+  void random(std::uint64_t seed) {
+    std::mt19937_64 r(seed);
+    std::uniform_real_distribution<double> u(-5, 5), a(-3.1, 3.1), s(0.2, 1.5);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      x[i] = u(r), y[i] = u(r), th[i] = a(r), xd[i] = x[i] + 0.2 * u(r), yd[i] = y[i] + 0.2 * u(r);
+      thd[i] = th[i] + 0.1 * u(r), vd[i] = s(r);
+      wd[i] = 0.3 * u(r), dx[i] = 0.1 * u(r), dy[i] = 0.1 * u(r), u1[i] = s(r), u2[i] = 0.1 * u(r), x3[i] = s(r);
+      mode[i] = static_cast<std::uint8_t>(i % 3 == 0 ? Mode::kEvade : (i % 17 == 0 ? Mode::kCaptured : Mode::kForage));
+      flags[i] = 0;
+    }
+  }
+  ControlView control_view() { return {x, y, th, xd, yd, thd, vd, wd, mode, dx, dy, u1, u2, x3, flags}; }
+  ZohView zoh_view() { return {x, y, th, ct, st, xd, yd, thd, cd, sd, vd, wd, mode, dx, dy, u1, u2, x3, flags}; }
+  bool same_bits(const Columns& o) const {
+    for (const auto* c : {&x, &y, &th, &ct, &st, &xd, &yd, &thd, &cd, &sd, &u1, &u2, &x3}) {
+      const auto* d = &o.x + (c - &x);
+      if (std::memcmp(c->data(), d->data(), c->size() * sizeof(double)) != 0) return false;
+    }
+    return flags == o.flags;
+  }
+};
+
+ControlParams params(bool limits) {
+  ControlParams p;
+  p.h = 0.01;
+  p.limits.enabled = limits;
+  p.limits.u1_max = 2.0;
+  p.limits.u2_max = 10.0;
+  p.limits.du1_max = 5.0;
+  p.limits.du2_max = 100.0;
+  return p;
+}
+
+}  // namespace
+
+TEST(SincosPoly, AgreesWithLibmWithinTwoUlp) {
+  std::mt19937_64 r(7);
+  for (double scale : {1e-6, 1e-2, 0.5, 3.2, 40.0, 5e4}) {
+    std::uniform_real_distribution<double> u(-scale, scale);
+    for (int k = 0; k < 20000; ++k) {
+      const double x = u(r);
+      double s, c;
+      sincos_poly(x, s, c);
+      const double es = std::sin(x), ec = std::cos(x);
+      const auto ulp = [](double v) { v = std::fabs(v); return std::nextafter(v, 2.0 * v + 1.0) - v; };
+      EXPECT_LE(std::fabs(s - es), 2.0 * ulp(es)) << x;
+      EXPECT_LE(std::fabs(c - ec), 2.0 * ulp(ec)) << x;
+    }
+  }
+  double s, c;
+  sincos_poly(0.0, s, c);
+  EXPECT_EQ(s, 0.0);
+  EXPECT_EQ(c, 1.0);
+  sincos_poly(1e7, s, c);  // libm fallback
+  EXPECT_EQ(s, std::sin(1e7));
+}
+
+TEST(ZohSubsteps, MatchesTheReferenceKernelsOnRandomInputs) {
+  for (const auto& [limits, substeps, tol] : {std::tuple{false, 1, 1e-13}, {true, 1, 1e-13}, {false, 30, 1e-11},
+                                              {true, 30, 1e-8}}) {
+    const ControlParams p = params(limits);
+    Columns fast(3000), ref(3000);
+    fast.random(11);
+    ref.random(11);
+    ASSERT_EQ(zoh_substeps(p, fast.zoh_view(), substeps, true), -1);
+    for (int k = 0; k < substeps; ++k) {
+      control(p, ref.control_view());
+      arc({ref.x, ref.y, ref.th, ref.u1, ref.u2}, p.h);
+      arc({ref.xd, ref.yd, ref.thd, ref.vd, ref.wd}, p.h);
+    }
+    double worst = 0;
+    for (std::size_t i = 0; i < fast.x.size(); ++i) {
+      for (const auto& [a, b] : {std::pair{fast.x[i], ref.x[i]}, {fast.y[i], ref.y[i]}, {fast.xd[i], ref.xd[i]},
+                                 {fast.yd[i], ref.yd[i]}, {fast.u1[i], ref.u1[i]}, {fast.u2[i], ref.u2[i]}})
+        worst = std::max(worst, std::fabs(a - b) / std::max(1.0, std::fabs(b)));
+      worst = std::max(worst, std::fabs(wrap_angle(fast.th[i] - ref.th[i])));
+      worst = std::max(worst, std::fabs(wrap_angle(fast.thd[i] - ref.thd[i])));
+      // The carried unit heading stays the heading.
+      EXPECT_NEAR(fast.ct[i], std::cos(fast.th[i]), 1e-13);
+      EXPECT_NEAR(fast.st[i], std::sin(fast.th[i]), 1e-13);
+      EXPECT_EQ(fast.x3[i], ref.x3[i]);
+      EXPECT_EQ(fast.flags[i], ref.flags[i]);
+    }
+    // Only the last digits may differ (trig source and the carried unit vectors); over 30
+    // substeps the stiff loop (k3 v h = 0.9 per substep) amplifies them, most with saturation.
+    EXPECT_LT(worst, tol) << "limits " << limits << ", substeps " << substeps;
+  }
+}
+
+TEST(ZohSubsteps, AllAtOnceIsBitwiseOneAtATime) {
+  const ControlParams p = params(false);
+  Columns a(5000), b(5000);
+  a.random(3);
+  b.random(3);
+  zoh_substeps(p, a.zoh_view(), 30, true);
+  for (int k = 0; k < 30; ++k) zoh_substeps(p, b.zoh_view(), 1, k == 0);
+  EXPECT_TRUE(a.same_bits(b));
+}
+
+TEST(ZohSubsteps, BitwiseIdenticalAcrossThreadCounts) {
+  const ControlParams p = params(true);
+  Columns one(9000);
+  one.random(5);
+  omp_set_num_threads(1);
+  zoh_substeps(p, one.zoh_view(), 30, true);
+  for (int t : {2, 7}) {
+    Columns c(9000);
+    c.random(5);
+    omp_set_num_threads(t);
+    zoh_substeps(p, c.zoh_view(), 30, true);
+    EXPECT_TRUE(c.same_bits(one)) << t << " threads";
+  }
+  omp_set_num_threads(1);
+}
+
+TEST(ZohSubsteps, ReportsTheFirstFlaggedSubstep) {
+  const ControlParams p = params(false);
+  Columns c(100);
+  c.random(9);
+  c.mode[40] = static_cast<std::uint8_t>(Mode::kForage);
+  c.vd[40] = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(zoh_substeps(p, c.zoh_view(), 30, true), 0);
+  EXPECT_NE(c.flags[40] & kFlagNonFinite, 0);
+  EXPECT_EQ(c.flags[41], 0);
+}
