@@ -14,6 +14,27 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
+// The fused trig-free substep kernel covers the default loop: backstepping, zero-order hold.
+bool fused_substeps(const kernels::ControlParams& c, const SceneParams& p) {
+  return c.law == kernels::ControlLaw::kBackstepping && p.scene.integrator != "rk4";
+}
+
+// One control substep of the predator (4.34) on the plain kernels.
+void predator_substep(PredatorState& q, const kernels::ControlParams& control, double h) {
+  if (!q.active) return;
+  std::uint8_t mode = static_cast<std::uint8_t>(kernels::Mode::kEvade), flag = 0;
+  // [choice] the predator tracks its reference with the evasion gains (k1, k2, k3) of (5.12).
+  kernels::ControlParams pc = control;
+  pc.law = kernels::ControlLaw::kBackstepping;
+  pc.limits.enabled = false;
+  const kernels::ControlView qv{{&q.x, 1}, {&q.y, 1}, {&q.theta, 1}, {&q.xd, 1}, {&q.yd, 1}, {&q.thetad, 1},
+                                {&q.vd, 1}, {&q.wd, 1}, {&mode, 1}, {}, {}, {&q.u1, 1}, {&q.u2, 1},
+                                {&q.x3, 1}, {&flag, 1}};
+  kernels::control_range(pc, qv, 0, 1);
+  kernels::arc_range({{&q.x, 1}, {&q.y, 1}, {&q.theta, 1}, {&q.u1, 1}, {&q.u2, 1}}, h, 0, 1);
+  kernels::arc_range({{&q.xd, 1}, {&q.yd, 1}, {&q.thetad, 1}, {&q.vd, 1}, {&q.wd, 1}}, h, 0, 1);
+}
+
 std::string column_of(std::uint8_t flags) {
   if (flags & kernels::kFlagFlSingular) return "u1 (feedback linearisation singular: |u1| below control.fl_min_speed)";
   if (flags & kernels::kFlagNonFinite) return "a non-finite value";
@@ -122,7 +143,22 @@ void Simulation::step(const SubstepHook& on_substep) {
     check_flags("navigation");
   }
   // 2. Control substeps (ch. 5): controller, plant, reference, at h = Delta t / substeps.
-  for (std::int64_t k = 0; k < scene_.params.scene.substeps; ++k) {
+  const std::int64_t substeps = scene_.params.scene.substeps;
+  if (!on_substep && fused_substeps(control_, scene_.params)) {
+    // Nobody looks between substeps: each agent runs all of them while its columns sit in
+    // registers (the same arithmetic as substep() one at a time, so the same bits). Agents do not
+    // interact within a step, nor with the predator, which then runs its own substeps.
+    const int first = kernels::zoh_substeps(control_, state_.zoh_view(), static_cast<int>(substeps), true);
+    if (first >= 0) {
+      // The failing agent stopped at its flagged substep; report that time (other agents went on).
+      substep_ += first + 1;
+      check_flags("control");
+    }
+    for (std::int64_t k = 0; k < substeps; ++k) predator_substep(state_.predator, control_, h_);
+    substep_ += substeps;
+    return;
+  }
+  for (std::int64_t k = 0; k < substeps; ++k) {
     substep();
     if (on_substep) on_substep(*this);
   }
@@ -130,28 +166,22 @@ void Simulation::step(const SubstepHook& on_substep) {
 
 void Simulation::substep() {
   FleetState& s = state_;
-  kernels::ControlView cv = s.control_view();
-  if (scene_.params.scene.integrator == "rk4") {
-    kernels::closed_loop_rk4(control_, cv, {s.x, s.y, s.theta});
+  if (fused_substeps(control_, scene_.params)) {
+    // One fused pass, trig-free: the unit headings are resynced from the angles at the first
+    // substep of each navigation step and carried (rotated) through the others.
+    const bool resync = substep_ % scene_.params.scene.substeps == 0;
+    kernels::zoh_substeps(control_, s.zoh_view(), 1, resync);
   } else {
-    kernels::control(control_, cv);
-    kernels::arc(s.plant_view(), h_);
+    kernels::ControlView cv = s.control_view();
+    if (scene_.params.scene.integrator == "rk4") {
+      kernels::closed_loop_rk4(control_, cv, {s.x, s.y, s.theta});
+    } else {
+      kernels::control(control_, cv);
+      kernels::arc(s.plant_view(), h_);
+    }
+    kernels::arc(s.reference_view(), h_);
   }
-  kernels::arc(s.reference_view(), h_);
-  if (s.predator.active) {
-    PredatorState& q = s.predator;
-    std::uint8_t mode = static_cast<std::uint8_t>(kernels::Mode::kEvade), flag = 0;
-    // [choice] the predator tracks its reference with the evasion gains (k1, k2, k3) of (5.12).
-    kernels::ControlParams pc = control_;
-    pc.law = kernels::ControlLaw::kBackstepping;
-    pc.limits.enabled = false;
-    const kernels::ControlView qv{{&q.x, 1}, {&q.y, 1}, {&q.theta, 1}, {&q.xd, 1}, {&q.yd, 1}, {&q.thetad, 1},
-                                  {&q.vd, 1}, {&q.wd, 1}, {&mode, 1}, {}, {}, {&q.u1, 1}, {&q.u2, 1},
-                                  {&q.x3, 1}, {&flag, 1}};
-    kernels::control_range(pc, qv, 0, 1);
-    kernels::arc_range({{&q.x, 1}, {&q.y, 1}, {&q.theta, 1}, {&q.u1, 1}, {&q.u2, 1}}, h_, 0, 1);
-    kernels::arc_range({{&q.xd, 1}, {&q.yd, 1}, {&q.thetad, 1}, {&q.vd, 1}, {&q.wd, 1}}, h_, 0, 1);
-  }
+  predator_substep(s.predator, control_, h_);
   ++substep_;
   check_flags("control");
 }
