@@ -6,11 +6,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <csignal>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "shoal/version.hpp"
+#include "sim/checkpoint.hpp"
 #include "sim/output.hpp"
 #include "sim/run.hpp"
 #include "sim/scene.hpp"
@@ -83,6 +86,8 @@ int main(int argc, char** argv) {
   std::string out_dir, video_path, frames_dir;
   int threads = 0;
   bool force = false, no_plots = false, quiet = false;
+  std::int64_t checkpoint_every = 0;
+  std::string resume_dir;
 
   CLI::App* run = app.add_subcommand("run", "run a scene and write its outputs into a folder");
   run->add_option("scene", scene_path, "scene file (TOML)")->required();
@@ -94,6 +99,20 @@ int main(int argc, char** argv) {
   run->add_option("--frames", frames_dir, "write the video frames as PNG files into this folder");
   run->add_flag("--no-plots", no_plots, "do not write PNG plots");
   run->add_flag("--quiet", quiet, "no progress output");
+  run->add_option("--checkpoint-every", checkpoint_every,
+                  "write DIR/checkpoint.bin every K navigation steps (always written on SIGINT/SIGTERM)")
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{1000000000000}));
+
+  CLI::App* resume = app.add_subcommand("resume", "continue an interrupted run from DIR/checkpoint.bin");
+  resume->add_option("dir", resume_dir, "output folder of the interrupted run")->required();
+  resume->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 1024));
+  resume->add_option("--checkpoint-every", checkpoint_every, "checkpoint every K navigation steps")
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{1000000000000}));
+  resume->add_option("--video", video_path,
+                     "record the resumed part as a new MP4 (a video cannot be continued byte for byte)");
+  resume->add_flag("--force", force, "replace an existing --video file");
+  resume->add_flag("--no-plots", no_plots, "do not write PNG plots");
+  resume->add_flag("--quiet", quiet, "no progress output");
 
   CLI::App* validate = app.add_subcommand("validate", "check a scene file and print its resolved size");
   validate->add_option("scene", scene_path, "scene file (TOML)")->required();
@@ -127,7 +146,17 @@ int main(int argc, char** argv) {
       }
       return 0;
     }
-    const sim::Scene scene = sim::load_scene(scene_path, sets);
+    std::optional<sim::Checkpoint> checkpoint;
+    if (*resume) {
+      checkpoint = sim::read_checkpoint(fs::path(resume_dir) / sim::kCheckpointName);
+      if (checkpoint->git_revision != kGitRevision)
+        std::fprintf(stderr,
+                     "shoal: warning: the checkpoint was written by build %s, this is %s; the continuation is "
+                     "bitwise the same only with the same build\n",
+                     checkpoint->git_revision.c_str(), kGitRevision);
+    }
+    const sim::Scene scene = checkpoint ? checkpoint->scene(fs::path(resume_dir) / sim::kCheckpointName)
+                                        : sim::load_scene(scene_path, sets);
     if (*validate) {
       std::printf("%s: ok (%lld agents, %lld steps of %.3g s, %lld substeps each, about %llu MiB)\n",
                   scene_path.c_str(), static_cast<long long>(scene.agent_count()),
@@ -138,8 +167,14 @@ int main(int argc, char** argv) {
     }
     if (threads > 0) omp_set_num_threads(threads);
     sim::RunOptions opt;
-    opt.out_dir = out_dir.empty() ? fs::path("runs") / scene.params.scene.name : fs::path(out_dir);
+    opt.out_dir = checkpoint ? fs::path(resume_dir)
+                  : out_dir.empty() ? fs::path("runs") / scene.params.scene.name : fs::path(out_dir);
     opt.force = force;
+    opt.checkpoint_every = checkpoint_every;
+    if (checkpoint) {
+      opt.resume = &*checkpoint;
+      opt.dir_prepared = true;
+    }
     opt.threads = threads > 0 ? threads : omp_get_max_threads();
     opt.command_line = joined(argc, argv);
     std::vector<sim::RunObserver*> observers;
@@ -150,7 +185,7 @@ int main(int argc, char** argv) {
       throw sim::OutputError(video_path + ": file exists (use --force to replace it)");
     if (!video_path.empty() || !frames_dir.empty()) {
       // The video may live in the output folder: check and create that first.
-      sim::prepare_output_dir(opt.out_dir, opt.force);
+      if (!checkpoint) sim::prepare_output_dir(opt.out_dir, opt.force);
       opt.dir_prepared = true;
       video = std::make_unique<VideoObserver>(scene.params, video_path, frames_dir);
       observers.push_back(video.get());
@@ -161,8 +196,22 @@ int main(int argc, char** argv) {
       return 1;
     }
 #endif
+    sim::install_stop_handlers();
     const sim::RunResult r = sim::run_scene(scene, opt, observers, make_progress(quiet));
-    for (const std::string& line : sim::summary_lines(scene, r)) std::printf("%s\n", line.c_str());
+    if (r.status == sim::RunStatus::kFailed) {
+      std::fprintf(stderr, "shoal: error: %s\n", r.error.c_str());
+      return 1;
+    }
+    if (r.status == sim::RunStatus::kInterrupted) {
+      std::fprintf(stderr,
+                   "shoal: interrupted by %s after navigation step %lld of %lld; outputs are valid so far and "
+                   "%s holds a checkpoint (continue with: shoal resume %s)\n",
+                   r.signal == SIGTERM ? "SIGTERM" : "SIGINT", static_cast<long long>(r.steps),
+                   static_cast<long long>(r.total_steps), (opt.out_dir / sim::kCheckpointName).c_str(),
+                   opt.out_dir.c_str());
+    } else {
+      for (const std::string& line : sim::summary_lines(scene, r)) std::printf("%s\n", line.c_str());
+    }
 #ifdef SHOAL_HAVE_RENDER
     if (video && !video_path.empty())
       std::printf("video: %s (%lld frames)\n", video_path.c_str(), static_cast<long long>(video->frames()));
@@ -171,8 +220,12 @@ int main(int argc, char** argv) {
       for (const fs::path& f : render::write_plots(opt.out_dir, scene.params)) std::printf("plot: %s\n", f.c_str());
     }
 #endif
+    if (r.status == sim::RunStatus::kInterrupted) return 128 + r.signal;  // 130 SIGINT, 143 SIGTERM
     std::printf("outputs: %s\n", opt.out_dir.string().c_str());
     return 0;
+  } catch (const sim::CheckpointError& e) {
+    std::fprintf(stderr, "shoal: error: %s\n", e.what());
+    return 2;
   } catch (const sim::SceneError& e) {
     std::fprintf(stderr, "shoal: error: %s\n", e.what());
     return 2;

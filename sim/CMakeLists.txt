@@ -1,5 +1,6 @@
 # The state, the fixed order of a step, scenes, random streams, metrics and run outputs.
 add_library(shoal_sim STATIC
+  checkpoint.cpp
   fleet_state.cpp
   grid_buffers.cpp
   navigator.cpp
@@ -10,7 +11,12 @@ add_library(shoal_sim STATIC
   state_hash.cpp
   scene.cpp
   scene_schema.cpp
+  trajectory_writer.cpp
 )
+# agents.h5 (output.format = "hdf5"): Debian's libhdf5-dev.
+enable_language(C)  # FindHDF5 test-compiles a C program
+find_package(HDF5 REQUIRED COMPONENTS C)
 target_include_directories(shoal_sim PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(shoal_sim PUBLIC shoal_kernels tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
   OpenSSL::Crypto shoal_options)
+target_link_libraries(shoal_sim PRIVATE HDF5::HDF5)

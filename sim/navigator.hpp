@@ -35,6 +35,7 @@ class Navigator {
   std::size_t bytes() const;
 
  private:
+  friend struct CheckpointAccess;  // sim/checkpoint.cpp saves and restores the neighbour lists
   void diffuse(FleetState& s, std::int64_t step, const kernels::SensingParams& sp, Column<double>& wx,
                Column<double>& wy);
   void predator_step(FleetState& s, const kernels::GridView& g, std::int64_t& captures);

@@ -17,7 +17,44 @@ AtomicFile::AtomicFile(fs::path path) : path_(std::move(path)), partial_(path_.s
   buf_.reserve(1 << 20);
 }
 
+AtomicFile::AtomicFile(fs::path path, std::uint64_t keep)
+    : path_(std::move(path)), partial_(path_.string() + ".partial") {
+  std::error_code ec;
+  if (!fs::exists(partial_, ec)) {
+    if (!fs::exists(path_, ec)) throw OutputError(path_.string() + ": cannot resume: the file is missing");
+    fs::rename(path_, partial_, ec);
+    if (ec) throw OutputError(path_.string() + ": cannot resume: cannot rename to .partial: " + ec.message());
+  } else if (fs::exists(path_, ec)) {
+    throw OutputError(path_.string() + ": cannot resume: both it and its .partial exist; remove the stale one");
+  }
+  const std::uint64_t have = fs::file_size(partial_, ec);
+  if (ec || have < keep)
+    throw OutputError(partial_.string() + ": cannot resume: it has " + std::to_string(ec ? 0 : have) +
+                      " bytes, the checkpoint recorded " + std::to_string(keep));
+  f_ = std::fopen(partial_.c_str(), "r+b");
+  if (!f_) throw OutputError(partial_.string() + ": cannot reopen: " + std::strerror(errno));
+  keep_partial_ = true;  // the checkpoint refers to this file: never delete it
+  size_ = have;
+  truncate(keep);
+  buf_.reserve(1 << 20);
+}
+
 AtomicFile::~AtomicFile() { discard(); }
+
+void AtomicFile::flush() {
+  if (!f_) throw OutputError(path_.string() + ": write after close");
+  if (!buf_.empty() && std::fwrite(buf_.data(), 1, buf_.size(), f_) != buf_.size()) fail("write failed");
+  buf_.clear();
+  if (std::fflush(f_) != 0) fail("write failed");
+}
+
+void AtomicFile::truncate(std::uint64_t bytes) {
+  flush();
+  if (bytes > size_) throw OutputError(path_.string() + ": cannot extend by truncation");
+  if (::ftruncate(fileno(f_), static_cast<off_t>(bytes)) != 0) fail("truncate failed");
+  if (std::fseek(f_, static_cast<long>(bytes), SEEK_SET) != 0) fail("seek failed");
+  size_ = bytes;
+}
 
 void AtomicFile::fail(const char* what) {
   const int e = errno;
@@ -28,6 +65,7 @@ void AtomicFile::fail(const char* what) {
 void AtomicFile::write(std::string_view bytes) {
   if (!f_) throw OutputError(path_.string() + ": write after close");
   buf_.append(bytes);
+  size_ += bytes.size();
   if (buf_.size() >= (1u << 20)) {
     if (std::fwrite(buf_.data(), 1, buf_.size(), f_) != buf_.size()) fail("write failed");
     buf_.clear();
@@ -58,6 +96,13 @@ void AtomicFile::commit() {
 
 void AtomicFile::discard() {
   if (f_) {
+    if (keep_partial_) {
+      // Best effort: what is buffered goes out too; the checkpoint's length cuts it back anyway.
+      if (!buf_.empty()) (void)std::fwrite(buf_.data(), 1, buf_.size(), f_);
+      std::fclose(f_);
+      f_ = nullptr;
+      return;
+    }
     std::fclose(f_);
     f_ = nullptr;
     std::error_code ec;
@@ -69,6 +114,8 @@ CsvWriter::CsvWriter(fs::path path, std::string_view header) : file_(std::move(p
   file_.write(header);
   file_.write("\n");
 }
+
+CsvWriter::CsvWriter(fs::path path, std::uint64_t keep) : file_(std::move(path), keep) {}
 
 void CsvWriter::sep() {
   if (!first_) row_ += ',';

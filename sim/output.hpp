@@ -1,6 +1,7 @@
 #pragma once
 // Run outputs that never look complete when they are not: every file is written under a
 // temporary name and renamed into place only when it is whole.
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <stdexcept>
@@ -20,6 +21,10 @@ class AtomicFile {
  public:
   /// Opens "<path>.partial" for writing; throws OutputError naming the file.
   explicit AtomicFile(std::filesystem::path path);
+  /// Reopens an earlier run's file to continue it (resume): "<path>.partial" if it exists, else
+  /// <path> (renamed back to .partial so that it does not look complete while the run goes on),
+  /// cut back to `keep` bytes. Throws OutputError if neither exists or it is shorter than `keep`.
+  AtomicFile(std::filesystem::path path, std::uint64_t keep);
   ~AtomicFile();
   AtomicFile(const AtomicFile&) = delete;
   AtomicFile& operator=(const AtomicFile&) = delete;
@@ -28,8 +33,17 @@ class AtomicFile {
   void write(std::string_view bytes);
   /// Flushes, syncs and renames into place; throws OutputError on failure.
   void commit();
-  /// Removes the temporary file without committing.
+  /// Removes the temporary file without committing (or, after keep_partial_on_discard(), leaves
+  /// it under its .partial name for a later resume).
   void discard();
+  /// Bytes written so far (buffered ones included).
+  std::uint64_t size() const { return size_; }
+  /// Hands buffered bytes to the OS (so a checkpoint may record size()); throws OutputError.
+  void flush();
+  /// Cuts the file back to `bytes` (<= size()); throws OutputError.
+  void truncate(std::uint64_t bytes);
+  /// From now on a failed run leaves the .partial file in place: a checkpoint refers to it.
+  void keep_partial_on_discard() { keep_partial_ = true; }
   /// Final path of the file.
   const std::filesystem::path& path() const { return path_; }
 
@@ -38,6 +52,8 @@ class AtomicFile {
   std::filesystem::path path_, partial_;
   std::FILE* f_ = nullptr;
   std::string buf_;
+  std::uint64_t size_ = 0;
+  bool keep_partial_ = false;
 };
 
 /// Rows of comma-separated values with shortest round-trip number formatting.
@@ -45,6 +61,8 @@ class CsvWriter {
  public:
   /// Starts the file with its header line.
   CsvWriter(std::filesystem::path path, std::string_view header);
+  /// Continues an earlier run's file cut back to `keep` bytes (see AtomicFile).
+  CsvWriter(std::filesystem::path path, std::uint64_t keep);
   /// Appends a number field (integers exactly, doubles shortest round-trip; NaN as an empty field).
   CsvWriter& operator<<(double v);
   /// Appends an integer field.
@@ -57,6 +75,14 @@ class CsvWriter {
   void commit() { flush(); file_.commit(); }
   /// Final path.
   const std::filesystem::path& path() const { return file_.path(); }
+  /// Bytes of complete rows so far.
+  std::uint64_t size() const { return file_.size() + row_.size(); }
+  /// Hands complete rows to the OS (before a checkpoint records size()).
+  void sync() { flush(); file_.flush(); }
+  /// Cuts the file back to `bytes`, a size() taken earlier at a row boundary.
+  void truncate(std::uint64_t bytes) { flush(); file_.truncate(bytes); }
+  /// See AtomicFile::keep_partial_on_discard.
+  void keep_partial_on_discard() { file_.keep_partial_on_discard(); }
 
  private:
   void sep();

@@ -5,9 +5,12 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <toml++/toml.h>
 
+#include "sim/fleet_state.hpp"
+#include "sim/navigator.hpp"
 #include "sim/scene_schema.hpp"
 
 namespace shoal::sim {
@@ -82,6 +85,7 @@ void set_from_node(const KeySpec& k, SceneParams& p, const toml::node& n, const 
         }
         if (!ok) throw SceneError(where + "must be one of " + std::string(k.choices) + ", got \"" + v + "\"");
       }
+      if (auto why = text_problem(k, v); !why.empty()) throw SceneError(where + why);
       *std::get<std::string*>(f) = v;
       return;
     }
@@ -128,12 +132,36 @@ std::int64_t Scene::agent_count() const {
   return params.fleet.layout == "list" ? static_cast<std::int64_t>(params.agents.size()) : params.fleet.count;
 }
 
+std::uint64_t estimated_bytes_per_agent(const SceneParams& p) {
+  // Measured, not guessed: one agent's FleetState columns, and the navigation scratch (neighbour
+  // lists, diffusion, cell list) per agent of a small navigator, so a column added to either is
+  // counted. Plus the metrics' union-find (8 B) and the trajectory writer's row buffers (24 B).
+  FleetState one;
+  one.resize(1, p.navigation.enabled);
+  std::uint64_t b = one.bytes() + 32;
+  if (p.navigation.enabled) {
+    constexpr std::size_t kProbe = 1025;  // just above a power of two: the cell-list table is widest
+    const Navigator nav(p, kProbe);
+    b += (nav.bytes() + kProbe - 1) / kProbe;
+  }
+  return b;
+}
+
 std::uint64_t estimated_memory_bytes(const SceneParams& p) {
   const std::uint64_t n = p.fleet.layout == "list" ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
-  // Columns of FleetState and the navigation scratch (see FleetState::bytes_per_agent), plus a
-  // fixed allowance for the program itself.
-  constexpr std::uint64_t kPerAgent = 400;
-  return n * kPerAgent + (64ull << 20);
+  // Plus a fixed allowance for the program itself.
+  return n * estimated_bytes_per_agent(p) + (64ull << 20);
+}
+
+std::uint64_t estimated_trajectory_bytes(const SceneParams& p) {
+  if (!p.output.agents) return 0;
+  const std::uint64_t n = p.fleet.layout == "list" ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
+  const double substeps = std::round(p.scene.duration / p.scene.dt) * static_cast<double>(p.scene.substeps);
+  const double rows = (std::floor(substeps / static_cast<double>(p.output.every)) + 1.0) * static_cast<double>(n);
+  // agents.csv: 17 fields, about 300 characters a row; agents.h5: 13 doubles and a byte, uncompressed.
+  const double per_row = p.output.format == "hdf5" ? 105.0 : 300.0;
+  const double b = rows * per_row;
+  return b >= 1.8e19 ? std::numeric_limits<std::uint64_t>::max() : static_cast<std::uint64_t>(b);
 }
 
 void check_scene(const SceneParams& p, const std::string& origin) {
@@ -196,7 +224,7 @@ Scene parse_scene(std::string_view text, const std::string& origin, const std::v
   }
   for (const std::string& o : overrides) {
     const auto eq = o.find('=');
-    if (eq == std::string::npos) throw SceneError("--set " + o + ": expected KEY=VALUE");
+    if (eq == std::string::npos || eq == 0) throw SceneError("--set " + o + ": expected KEY=VALUE");
     const std::string key = o.substr(0, eq);
     const KeySpec* spec = find_key(key);
     if (!spec) throw SceneError("--set " + o + ": unknown key " + key);
@@ -204,6 +232,9 @@ Scene parse_scene(std::string_view text, const std::string& origin, const std::v
   }
   check_scene(p, origin);
   scene.sha256 = sha256_hex(text);
+  scene.text = std::string(text);
+  scene.origin = origin;
+  scene.overrides = overrides;
   return scene;
 }
 

@@ -39,7 +39,9 @@ struct SceneParams {
   struct Output {
     std::int64_t every = 30;    // control substeps between agents.csv rows
     bool agents = true;         // write agents.csv
-    std::int64_t agents_max = 100000;  // refuse agents.csv for more agents than this
+    std::int64_t agents_max = 100000;  // refuse agents.csv for more agents than this (format csv)
+    std::string format = "csv";  // agents.csv or agents.h5
+    std::int64_t deflate = 1;    // HDF5 deflate level, 0 = none
     bool plots = true;
   } output;
   struct Fleet {
@@ -62,7 +64,7 @@ struct SceneParams {
     double alpha = 1.0, beta = 2.0, lambda = 0.5, gamma = 3.0;
     double v_max = 1.0;         // m/s
     double reunion_range = 24.0;  // m
-    double food_softening = 4.0;  // m
+    double food_softening = 20.0;  // m
     std::string weights = "uniform";
   } navigation;
   struct Sensing {
@@ -116,6 +118,9 @@ struct SceneParams {
 struct Scene {
   std::filesystem::path path;  ///< file it came from ("" when built in code)
   std::string sha256;          ///< SHA-256 of the file's bytes, hex
+  std::string text;            ///< the scene file's bytes (kept for checkpoints)
+  std::string origin;          ///< the name used in messages (the path as given)
+  std::vector<std::string> overrides;  ///< the --set values applied, in order
   SceneParams params;
 
   /// Navigation steps in the run: duration / dt, rounded to the nearest integer.
@@ -137,7 +142,15 @@ Scene parse_scene(std::string_view text, const std::string& origin,
 /// Cross-key checks (ranges that depend on other keys, sizes); throws SceneError naming `origin`.
 void check_scene(const SceneParams& p, const std::string& origin);
 
-/// Bytes of memory a run of this scene needs, estimated from its agent count.
+/// Bytes of memory a run of this scene needs, estimated from its agent count and N_max (the
+/// state, the navigation scratch, the cell list and the metrics; checked against the real
+/// Simulation::bytes() by a test).
 std::uint64_t estimated_memory_bytes(const SceneParams& p);
+
+/// Bytes per agent of that estimate (excluding the fixed allowance for the program).
+std::uint64_t estimated_bytes_per_agent(const SceneParams& p);
+
+/// Bytes the per-agent trajectory file (agents.csv or agents.h5, uncompressed) will need.
+std::uint64_t estimated_trajectory_bytes(const SceneParams& p);
 
 }  // namespace shoal::sim

@@ -21,7 +21,8 @@ namespace {
 
 const std::vector<KeySpec>& table() {
   static const std::vector<KeySpec> keys = {
-      TEXT("scene.name", scene.name, "name of the scene, used in summaries and plot titles"),
+      TEXT("scene.name", scene.name,
+           "name of the scene (letters, digits, . _ -; at most 100): summaries, plot titles, runs/<name>"),
       TEXT("scene.description", scene.description, "free text"),
       INT("scene.seed", scene.seed, 0, 9.007199254740992e15, "1", "seed of the counter-based random streams"),
       REAL("scene.duration", scene.duration, 0, 1e7, true, "s", "simulated time; steps = duration / dt rounded"),
@@ -33,7 +34,10 @@ const std::vector<KeySpec>& table() {
       INT("output.every", output.every, 1, 1e12, "1", "control substeps between rows of agents.csv"),
       BOOL("output.agents", output.agents, "write per-agent trajectories (agents.csv)"),
       INT("output.agents_max", output.agents_max, 1, 1e12, "1",
-          "refuse to write agents.csv for more agents than this (guards the disk)"),
+          "refuse to write agents.csv for more agents than this (format csv; guards the disk)"),
+      CHOICE("output.format", output.format, "csv|hdf5",
+             "per-agent trajectories as agents.csv, or agents.h5 (chunked, compressed; docs/robustness.md)"),
+      INT("output.deflate", output.deflate, 0, 9, "1", "deflate level of agents.h5 (0 = uncompressed)"),
       BOOL("output.plots", output.plots, "write PNG plots at the end of the run"),
 
       CHOICE("fleet.layout", fleet.layout, "lattice|list", "lattice: square lattice of fleet.count agents; list: [[agents]]"),
@@ -60,7 +64,7 @@ const std::vector<KeySpec>& table() {
       REAL("navigation.reunion_range", navigation.reunion_range, 0, 1e6, false, "m",
            "search range of the reunion rule (4.14) [choice]: 2 r_p"),
       REAL("navigation.food_softening", navigation.food_softening, 0, 1e6, false, "m",
-           "(4.9) pull (w^f - x)/max(|w^f - x|, this) [choice]: 4 = r; 0 = the thesis's unit vector"),
+           "(4.9) pull (w^f - x)/max(|w^f - x|, this) [choice]: 20 = the reach radius; 0 = unit vector"),
       CHOICE("navigation.weights", navigation.weights, "uniform|metropolis", "combination weights a_lk of (4.3)"),
 
       REAL("sensing.noise_u", sensing.noise_u, 0, 10, false, "1", "std dev of each component of n^u in (4.7) [choice]"),
@@ -190,6 +194,19 @@ std::string range_problem(const KeySpec& k, double v) {
   return {};
 }
 
+std::string text_problem(const KeySpec& k, std::string_view v) {
+  if (k.key == "scene.name") {
+    // The name becomes the default output folder runs/<name>: no separators, no "..".
+    bool ok = !v.empty() && v.size() <= 100 && v != "." && v != "..";
+    for (char c : v)
+      ok = ok && ((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' || c == '_' ||
+                  c == '-');
+    if (!ok) return "must be 1 to 100 letters, digits, '.', '_' or '-' (not \".\" or \"..\")";
+  }
+  if (v.size() > 4096) return "longer than 4096 bytes";
+  return {};
+}
+
 void set_from_string(const KeySpec& k, SceneParams& p, std::string_view value) {
   const std::string where = "--set " + std::string(k.key) + "=" + std::string(value) + ": ";
   FieldRef f = k.field(p);
@@ -202,6 +219,7 @@ void set_from_string(const KeySpec& k, SceneParams& p, std::string_view value) {
     case KeyType::kInt: {
       std::int64_t v = 0;
       auto r = std::from_chars(value.data(), value.data() + value.size(), v);
+      if (r.ec == std::errc::result_out_of_range) throw SceneError(where + "integer out of range");
       if (r.ec != std::errc() || r.ptr != value.data() + value.size()) throw SceneError(where + "expected an integer");
       if (auto why = range_problem(k, static_cast<double>(v)); !why.empty()) throw SceneError(where + why);
       *std::get<std::int64_t*>(f) = v;
@@ -210,6 +228,7 @@ void set_from_string(const KeySpec& k, SceneParams& p, std::string_view value) {
     case KeyType::kReal: {
       double v = 0;
       auto r = std::from_chars(value.data(), value.data() + value.size(), v);
+      if (r.ec == std::errc::result_out_of_range) throw SceneError(where + "number out of range");
       if (r.ec != std::errc() || r.ptr != value.data() + value.size()) throw SceneError(where + "expected a number");
       if (auto why = range_problem(k, v); !why.empty()) throw SceneError(where + why);
       *std::get<double*>(f) = v;
@@ -221,6 +240,7 @@ void set_from_string(const KeySpec& k, SceneParams& p, std::string_view value) {
       if (s.size() >= 2 && s.front() == '"' && s.back() == '"') s = s.substr(1, s.size() - 2);
       if (k.type == KeyType::kChoice && !choice_allowed(k.choices, s))
         throw SceneError(where + "must be one of " + std::string(k.choices));
+      if (auto why = text_problem(k, s); !why.empty()) throw SceneError(where + why);
       *std::get<std::string*>(f) = std::string(s);
       return;
     }

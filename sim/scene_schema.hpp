@@ -47,6 +47,10 @@ std::span<const AgentKeySpec> agent_keys();
 /// Checks a number against a key's range; returns "" when fine, else the reason ("must be > 0").
 std::string range_problem(const KeySpec& k, double value);
 
+/// Checks a text value against its key's rule (scene.name: a safe folder name; scene.description:
+/// at most 4096 bytes); returns "" when fine, else the reason.
+std::string text_problem(const KeySpec& k, std::string_view value);
+
 /// Parses a --set value for key k and stores it; throws SceneError("--set key=value: reason").
 void set_from_string(const KeySpec& k, SceneParams& p, std::string_view value);
 

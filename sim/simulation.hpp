@@ -63,6 +63,7 @@ class Simulation {
   std::size_t bytes() const;
 
  private:
+  friend struct CheckpointAccess;  // sim/checkpoint.cpp saves and restores the counters and state
   void substep();
   void check_flags(const char* phase);
 

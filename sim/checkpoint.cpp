@@ -1,0 +1,389 @@
+#include "sim/checkpoint.hpp"
+
+#include <openssl/evp.h>
+
+#include <bit>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <type_traits>
+
+#include "shoal/version.hpp"
+#include "sim/navigator.hpp"
+#include "sim/output.hpp"
+#include "sim/scene_schema.hpp"
+#include "sim/simulation.hpp"
+
+namespace shoal::sim {
+
+namespace fs = std::filesystem;
+
+// The private parts of Simulation and Navigator that a checkpoint saves and restores.
+struct CheckpointAccess {
+  static std::int64_t& substep(Simulation& s) { return s.substep_; }
+  static std::int64_t& captures(Simulation& s) { return s.captures_; }
+  static FleetState& state(Simulation& s) { return s.state_; }
+  static Navigator* navigator(Simulation& s) { return s.navigator_.get(); }
+  static Column<std::int32_t>& neighbors(Navigator& n) { return n.neighbors_; }
+  static Column<std::uint8_t>& counts(Navigator& n) { return n.count_; }
+};
+
+namespace {
+
+static_assert(std::endian::native == std::endian::little, "checkpoints are little-endian");
+static_assert(std::is_trivially_copyable_v<StepMetrics>);
+// A field added to PredatorState must be added to predator_fields below (and this size).
+static_assert(sizeof(PredatorState) == 13 * 8, "PredatorState changed: update the checkpoint");
+static_assert(sizeof(kernels::TrackingError) == 3 * sizeof(double));
+
+constexpr char kMagic[8] = {'S', 'H', 'O', 'A', 'L', 'C', 'K', 'P'};
+constexpr std::size_t kHeader = 8 + 4 + 4 + 8;  // magic, version, reserved, payload length
+constexpr std::size_t kDigest = 32;             // SHA-256 of everything before it
+
+void sha256(std::string_view bytes, unsigned char out[kDigest]) {
+  unsigned int len = 0;
+  EVP_Digest(bytes.data(), bytes.size(), out, &len, EVP_sha256(), nullptr);
+}
+
+// Records: u16 name length, name, u64 value length, value bytes.
+class Writer {
+ public:
+  void raw(std::string_view name, const void* p, std::size_t n) {
+    const auto len = static_cast<std::uint16_t>(name.size());
+    const std::uint64_t size = n;
+    out_.append(reinterpret_cast<const char*>(&len), sizeof len);
+    out_.append(name);
+    out_.append(reinterpret_cast<const char*>(&size), sizeof size);
+    out_.append(static_cast<const char*>(p), n);
+  }
+  template <class T>
+  void scalar(std::string_view name, const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    raw(name, &v, sizeof v);
+  }
+  void text(std::string_view name, std::string_view s) { raw(name, s.data(), s.size()); }
+  template <class C>
+  void array(std::string_view name, const C& c) {
+    raw(name, c.data(), c.size() * sizeof(typename C::value_type));
+  }
+  std::string& bytes() { return out_; }
+
+ private:
+  std::string out_;
+};
+
+class Reader {
+ public:
+  Reader(std::string_view payload, const fs::path& file) : file_(file) {
+    std::size_t at = 0;
+    auto take = [&](std::size_t n) {
+      if (payload.size() - at < n) throw error("record runs past the end of the payload");
+      std::string_view v = payload.substr(at, n);
+      at += n;
+      return v;
+    };
+    while (at < payload.size()) {
+      std::uint16_t len = 0;
+      std::memcpy(&len, take(sizeof len).data(), sizeof len);
+      const std::string name(take(len));
+      std::uint64_t size = 0;
+      std::memcpy(&size, take(sizeof size).data(), sizeof size);
+      if (size > payload.size()) throw error("record " + name + " runs past the end of the payload");
+      if (!records_.emplace(name, take(static_cast<std::size_t>(size))).second)
+        throw error("record " + name + " appears twice");
+    }
+  }
+  CheckpointError error(const std::string& why) const {
+    return CheckpointError(file_.string() + ": not a usable checkpoint: " + why);
+  }
+  bool has(const std::string& name) const { return records_.count(name) != 0; }
+  std::string_view get(const std::string& name) const {
+    auto it = records_.find(name);
+    if (it == records_.end()) throw error("missing record " + name + " (written by another version of shoal?)");
+    used_.emplace(name);
+    return it->second;
+  }
+  template <class T>
+  T scalar(const std::string& name) const {
+    const std::string_view v = get(name);
+    if (v.size() != sizeof(T)) throw error("record " + name + " has the wrong size");
+    T out;
+    std::memcpy(&out, v.data(), sizeof out);
+    return out;
+  }
+  std::string text(const std::string& name) const { return std::string(get(name)); }
+  // Copies an array record into c, which must already hold `count` elements (count = -1: any).
+  template <class C>
+  void array(const std::string& name, C& c, std::size_t count) const {
+    using T = typename C::value_type;
+    const std::string_view v = get(name);
+    if (v.size() % sizeof(T) != 0) throw error("record " + name + " has the wrong size");
+    const std::size_t n = v.size() / sizeof(T);
+    if (count != static_cast<std::size_t>(-1) && n != count)
+      throw error("column " + name + " has " + std::to_string(n) + " entries, the scene needs " + std::to_string(count));
+    c.resize(n);
+    if (n) std::memcpy(c.data(), v.data(), v.size());
+  }
+  // Every record must have been read: an unknown one means another build wrote the file.
+  void check_all_used() const {
+    for (const auto& [name, v] : records_)
+      if (!used_.count(name)) throw error("unknown record " + name + " (written by another version of shoal?)");
+  }
+
+ private:
+  fs::path file_;
+  std::map<std::string, std::string_view> records_;
+  mutable std::set<std::string> used_;
+};
+
+std::vector<double> predator_fields(const PredatorState& q) {
+  return {q.x, q.y, q.theta, q.u1, q.u2, q.x3, q.xd, q.yd, q.thetad, q.vd, q.wd};
+}
+
+void set_predator_fields(PredatorState& q, const std::vector<double>& v) {
+  double* f[] = {&q.x, &q.y, &q.theta, &q.u1, &q.u2, &q.x3, &q.xd, &q.yd, &q.thetad, &q.vd, &q.wd};
+  for (std::size_t i = 0; i < std::size(f); ++i) *f[i] = v[i];
+}
+
+}  // namespace
+
+std::vector<StateColumn> state_columns(FleetState& s) {
+  return {
+      {"x", &s.x},           {"y", &s.y},           {"theta", &s.theta},         {"u1", &s.u1},
+      {"u2", &s.u2},         {"x3", &s.x3},         {"xd", &s.xd},               {"yd", &s.yd},
+      {"thetad", &s.thetad}, {"vd", &s.vd},         {"wd", &s.wd},
+      {"cos_theta", &s.cos_theta}, {"sin_theta", &s.sin_theta}, {"cos_thetad", &s.cos_thetad},
+      {"sin_thetad", &s.sin_thetad},                                                  {"mode", &s.mode},
+      {"flags", &s.flags},   {"caught", &s.caught}, {"wf_x", &s.wf_x},           {"wf_y", &s.wf_y},
+      {"wp_x", &s.wp_x},     {"wp_y", &s.wp_y},     {"wp_prev_x", &s.wp_prev_x}, {"wp_prev_y", &s.wp_prev_y},
+      {"vg_x", &s.vg_x},     {"vg_y", &s.vg_y},     {"v_x", &s.v_x},             {"v_y", &s.v_y},
+      {"delta_x", &s.delta_x}, {"delta_y", &s.delta_y}, {"evade_x0", &s.evade_x0}, {"evade_y0", &s.evade_y0},
+  };
+}
+
+std::size_t state_column_bytes(const FleetState& s) {
+  std::size_t b = 0;
+  for (const StateColumn& c : state_columns(const_cast<FleetState&>(s)))
+    std::visit([&](auto* col) { b += col->capacity() * sizeof(typename std::decay_t<decltype(*col)>::value_type); },
+               c.column);
+  return b;
+}
+
+std::string parameter_lines(const Scene& scene) {
+  SceneParams p = scene.params;
+  std::string out;
+  for (const KeySpec& k : scene_keys()) out += std::string(k.key) + "=" + value_text(k, p) + "\n";
+  char buf[64];
+  for (std::size_t i = 0; i < p.agents.size(); ++i) {
+    for (const AgentKeySpec& a : agent_keys()) {
+      std::snprintf(buf, sizeof buf, "%a", p.agents[i].*(a.field));
+      out += "agents[" + std::to_string(i) + "]." + std::string(a.key) + "=" + buf + "\n";
+    }
+  }
+  return out;
+}
+
+std::string checkpoint_bytes(const Simulation& sim, const RunProgress& progress, const std::string& command_line) {
+  Simulation& s = const_cast<Simulation&>(sim);  // read only; CheckpointAccess hands out references
+  const Scene& scene = sim.scene();
+  Writer w;
+  w.text("scene.text", scene.text);
+  w.text("scene.origin", scene.origin);
+  w.text("scene.sha256", scene.sha256);
+  std::string sets;
+  for (const std::string& o : scene.overrides) sets += o + '\n';
+  w.text("scene.overrides", sets);
+  w.text("scene.parameters", parameter_lines(scene));
+  w.text("build.git_revision", kGitRevision);
+  w.text("run.command_line", command_line);
+  w.scalar("sim.substep", CheckpointAccess::substep(s));
+  w.scalar("sim.captures", CheckpointAccess::captures(s));
+  FleetState& st = CheckpointAccess::state(s);
+  w.scalar("state.n", static_cast<std::uint64_t>(st.n));
+  for (const StateColumn& c : state_columns(st))
+    std::visit([&](auto* col) { w.array("column." + std::string(c.name), *col); }, c.column);
+  const std::uint8_t active = st.predator.active ? 1 : 0;
+  w.scalar("predator.active", active);
+  w.array("predator.fields", predator_fields(st.predator));
+  w.scalar("predator.target", st.predator.target);
+  if (Navigator* nav = CheckpointAccess::navigator(s)) {
+    w.array("navigator.neighbors", CheckpointAccess::neighbors(*nav));
+    w.array("navigator.counts", CheckpointAccess::counts(*nav));
+  }
+  w.scalar("run.min_pair_dist", progress.min_pair_dist);
+  w.scalar("run.min_predator_dist", progress.min_predator_dist);
+  w.scalar("run.max_components", progress.max_components);
+  w.scalar("run.reach_time", progress.reach_time);
+  w.scalar("run.last_metrics", progress.last);
+  w.scalar("run.wall_seconds", progress.wall_seconds);
+  w.scalar("run.samples", static_cast<std::uint64_t>(progress.samples.size()));
+  for (std::size_t i = 0; i < progress.samples.size(); ++i) w.array("run.sample." + std::to_string(i), progress.samples[i]);
+  w.scalar("run.outputs", static_cast<std::uint64_t>(progress.outputs.size()));
+  for (std::size_t i = 0; i < progress.outputs.size(); ++i) {
+    w.text("output." + std::to_string(i) + ".name", progress.outputs[i].first);
+    w.scalar("output." + std::to_string(i) + ".length", progress.outputs[i].second);
+  }
+
+  const std::string& payload = w.bytes();
+  std::string out(kMagic, sizeof kMagic);
+  const std::uint32_t version = kCheckpointVersion, reserved = 0;
+  const std::uint64_t length = payload.size();
+  out.append(reinterpret_cast<const char*>(&version), sizeof version);
+  out.append(reinterpret_cast<const char*>(&reserved), sizeof reserved);
+  out.append(reinterpret_cast<const char*>(&length), sizeof length);
+  out += payload;
+  unsigned char digest[kDigest];
+  sha256(out, digest);
+  out.append(reinterpret_cast<const char*>(digest), kDigest);
+  return out;
+}
+
+void write_checkpoint(const fs::path& path, const Simulation& sim, const RunProgress& progress,
+                      const std::string& command_line) {
+  write_file_atomic(path, checkpoint_bytes(sim, progress, command_line));
+}
+
+Checkpoint parse_checkpoint(std::string_view bytes, const fs::path& file) {
+  const std::string f = file.string();
+  if (bytes.size() < sizeof kMagic || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
+    throw CheckpointError(f + ": not a shoal checkpoint (wrong magic bytes)");
+  if (bytes.size() < kHeader + kDigest) throw CheckpointError(f + ": checkpoint is truncated");
+  std::uint32_t version = 0;
+  std::memcpy(&version, bytes.data() + 8, sizeof version);
+  if (version != kCheckpointVersion)
+    throw CheckpointError(f + ": checkpoint format version " + std::to_string(version) + ", this shoal reads version " +
+                          std::to_string(kCheckpointVersion));
+  std::uint64_t length = 0;
+  std::memcpy(&length, bytes.data() + 16, sizeof length);
+  if (length != bytes.size() - kHeader - kDigest)
+    throw CheckpointError(f + ": checkpoint is truncated or has trailing bytes (payload length " +
+                          std::to_string(length) + ", file has " + std::to_string(bytes.size()) + " bytes)");
+  unsigned char digest[kDigest];
+  sha256(bytes.substr(0, kHeader + length), digest);
+  if (std::memcmp(digest, bytes.data() + kHeader + length, kDigest) != 0)
+    throw CheckpointError(f + ": checkpoint checksum mismatch (the file is corrupt)");
+
+  const Reader r(bytes.substr(kHeader, static_cast<std::size_t>(length)), file);
+  Checkpoint c;
+  c.scene_text = r.text("scene.text");
+  c.scene_origin = r.text("scene.origin");
+  c.scene_sha256 = r.text("scene.sha256");
+  std::istringstream sets(r.text("scene.overrides"));
+  for (std::string line; std::getline(sets, line);) c.overrides.push_back(line);
+  c.parameters = r.text("scene.parameters");
+  c.git_revision = r.text("build.git_revision");
+  c.command_line = r.text("run.command_line");
+  c.substep = r.scalar<std::int64_t>("sim.substep");
+  c.captures = r.scalar<std::int64_t>("sim.captures");
+  if (c.substep < 0 || c.captures < 0) throw r.error("negative counters");
+  const auto n = r.scalar<std::uint64_t>("state.n");
+  c.state.n = static_cast<std::size_t>(n);
+  for (const StateColumn& col : state_columns(c.state))
+    std::visit([&](auto* v) { r.array("column." + std::string(col.name), *v, static_cast<std::size_t>(-1)); },
+               col.column);
+  c.state.predator.active = r.scalar<std::uint8_t>("predator.active") != 0;
+  std::vector<double> pf;
+  r.array("predator.fields", pf, predator_fields(c.state.predator).size());
+  set_predator_fields(c.state.predator, pf);
+  c.state.predator.target = r.scalar<std::int64_t>("predator.target");
+  if (r.has("navigator.neighbors")) {
+    r.array("navigator.neighbors", c.neighbors, static_cast<std::size_t>(-1));
+    r.array("navigator.counts", c.neighbor_counts, static_cast<std::size_t>(-1));
+  }
+  RunProgress& p = c.progress;
+  p.min_pair_dist = r.scalar<double>("run.min_pair_dist");
+  p.min_predator_dist = r.scalar<double>("run.min_predator_dist");
+  p.max_components = r.scalar<std::int64_t>("run.max_components");
+  p.reach_time = r.scalar<double>("run.reach_time");
+  p.last = r.scalar<StepMetrics>("run.last_metrics");
+  p.wall_seconds = r.scalar<double>("run.wall_seconds");
+  const auto samples = r.scalar<std::uint64_t>("run.samples");
+  if (samples > 1000) throw r.error("implausible sample count");
+  p.samples.resize(static_cast<std::size_t>(samples));
+  for (std::size_t i = 0; i < p.samples.size(); ++i)
+    r.array("run.sample." + std::to_string(i), p.samples[i], static_cast<std::size_t>(-1));
+  const auto outputs = r.scalar<std::uint64_t>("run.outputs");
+  if (outputs > 1000) throw r.error("implausible output count");
+  for (std::uint64_t i = 0; i < outputs; ++i) {
+    const std::string k = "output." + std::to_string(i);
+    p.outputs.emplace_back(r.text(k + ".name"), r.scalar<std::uint64_t>(k + ".length"));
+  }
+  r.check_all_used();
+  return c;
+}
+
+Checkpoint read_checkpoint(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    std::error_code ec;
+    if (!fs::exists(path, ec))
+      throw CheckpointError(path.string() + ": no checkpoint (the run completed, or never wrote one)");
+    throw CheckpointError(path.string() + ": cannot open checkpoint");
+  }
+  std::ostringstream buf;
+  buf << in.rdbuf();
+  if (in.bad()) throw CheckpointError(path.string() + ": cannot read checkpoint");
+  return parse_checkpoint(buf.str(), path);
+}
+
+Scene Checkpoint::scene(const fs::path& file) const {
+  Scene s;
+  try {
+    s = parse_scene(scene_text, scene_origin, overrides);
+  } catch (const SceneError& e) {
+    throw CheckpointError(file.string() + ": its scene no longer loads in this build: " + e.what());
+  }
+  s.path = scene_origin;
+  if (s.sha256 != scene_sha256) throw CheckpointError(file.string() + ": scene text does not match its SHA-256");
+  if (parameter_lines(s) != parameters)
+    throw CheckpointError(file.string() + ": the scene resolves to other parameters in this build (schema changed)");
+  return s;
+}
+
+std::uint64_t Checkpoint::output(const fs::path& file, std::string_view name) const {
+  for (const auto& [n, len] : progress.outputs)
+    if (n == name) return len;
+  throw CheckpointError(file.string() + ": records no length for output " + std::string(name));
+}
+
+void restore_simulation(Simulation& sim, const Checkpoint& c, const fs::path& file) {
+  const std::string f = file.string() + ": checkpoint does not fit its scene: ";
+  FleetState& st = CheckpointAccess::state(sim);
+  if (c.state.n != st.n)
+    throw CheckpointError(f + std::to_string(c.state.n) + " agents, the scene has " + std::to_string(st.n));
+  const std::int64_t substeps = sim.scene().params.scene.substeps;
+  if (c.substep % substeps != 0) throw CheckpointError(f + "not at a navigation-step boundary");
+  if (c.substep / substeps > sim.scene().steps()) throw CheckpointError(f + "past the end of the run");
+  FleetState& src = const_cast<FleetState&>(c.state);
+  const std::vector<StateColumn> from = state_columns(src), to = state_columns(st);
+  for (std::size_t i = 0; i < to.size(); ++i) {
+    std::visit(
+        [&](auto* dst) {
+          using C = std::decay_t<decltype(*dst)>;
+          const C* s = std::get<C*>(from[i].column);
+          if (s->size() != dst->size())
+            throw CheckpointError(f + "column " + std::string(to[i].name) + " has " + std::to_string(s->size()) +
+                                  " entries, the scene needs " + std::to_string(dst->size()));
+          *dst = *s;
+        },
+        to[i].column);
+  }
+  if (c.state.predator.active != st.predator.active) throw CheckpointError(f + "predator presence differs");
+  st.predator = c.state.predator;
+  CheckpointAccess::substep(sim) = c.substep;
+  CheckpointAccess::captures(sim) = c.captures;
+  if (Navigator* nav = CheckpointAccess::navigator(sim)) {
+    Column<std::int32_t>& nb = CheckpointAccess::neighbors(*nav);
+    Column<std::uint8_t>& cnt = CheckpointAccess::counts(*nav);
+    if (c.neighbors.size() != nb.size() || c.neighbor_counts.size() != cnt.size())
+      throw CheckpointError(f + "neighbour lists have the wrong size");
+    std::copy(c.neighbors.begin(), c.neighbors.end(), nb.begin());
+    std::copy(c.neighbor_counts.begin(), c.neighbor_counts.end(), cnt.begin());
+  } else if (!c.neighbors.empty()) {
+    throw CheckpointError(f + "has neighbour lists but the scene has no navigation");
+  }
+}
+
+}  // namespace shoal::sim

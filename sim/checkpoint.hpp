@@ -1,0 +1,102 @@
+#pragma once
+// Checkpoints: everything a run needs to continue bitwise as if it had never stopped (the fleet
+// state, the simulation's counters, the neighbour lists, the run loop's accumulators and the
+// byte lengths of the outputs), in one versioned, checksummed binary file. Format: docs/robustness.md.
+#include <cstdint>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include "kernels/unicycle.hpp"
+#include "sim/fleet_state.hpp"
+#include "sim/metrics.hpp"
+#include "sim/scene.hpp"
+
+namespace shoal::sim {
+
+/// A checkpoint that cannot be read or does not fit this build; the message names the file.
+class CheckpointError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Format version written into every checkpoint; a reader refuses any other.
+inline constexpr std::uint32_t kCheckpointVersion = 1;
+
+/// File name of a run's checkpoint inside its output folder.
+inline constexpr std::string_view kCheckpointName = "checkpoint.bin";
+
+/// One named column of FleetState.
+struct StateColumn {
+  std::string_view name;
+  std::variant<Column<double>*, Column<std::uint8_t>*> column;
+};
+
+/// Every column of `s`, in a fixed order. This is the one list that checkpoints, and the
+/// non-finite guard of the run loop, go through: a column added to FleetState must be added here
+/// (a unit test compares state_column_bytes with FleetState::bytes()).
+std::vector<StateColumn> state_columns(FleetState& s);
+
+/// Bytes of the columns state_columns lists (capacity times element size).
+std::size_t state_column_bytes(const FleetState& s);
+
+/// What the run loop has accumulated besides the simulation.
+struct RunProgress {
+  double min_pair_dist = 0;        ///< minimum so far, m (+inf before any pair)
+  double min_predator_dist = 0;    ///< minimum so far, m (+inf before any)
+  std::int64_t max_components = 0;
+  double reach_time = -1;          ///< s, -1 = not yet
+  StepMetrics last;                ///< metrics of the last completed step
+  std::vector<std::vector<kernels::TrackingError>> samples;  ///< single-agent error samples taken so far
+  std::vector<std::pair<std::string, std::uint64_t>> outputs;  ///< output file -> bytes (CSV) or frames (HDF5)
+  double wall_seconds = 0;         ///< wall time spent so far, s (not part of the trajectory)
+};
+
+/// A checkpoint read back and verified.
+struct Checkpoint {
+  std::string scene_text, scene_origin, scene_sha256;
+  std::vector<std::string> overrides;
+  std::string parameters;     ///< "key=value" lines of the resolved scene, to detect a changed schema
+  std::string git_revision;   ///< build that wrote it
+  std::string command_line;   ///< of the original run
+  std::int64_t substep = 0;   ///< control substeps completed
+  std::int64_t captures = 0;
+  FleetState state;
+  std::vector<std::int32_t> neighbors;
+  std::vector<std::uint8_t> neighbor_counts;
+  RunProgress progress;
+
+  /// The scene, parsed again from the embedded text and overrides; throws CheckpointError if it no
+  /// longer resolves to the same parameters in this build.
+  Scene scene(const std::filesystem::path& file) const;
+  /// The recorded length of an output (bytes or frames); throws CheckpointError if absent.
+  std::uint64_t output(const std::filesystem::path& file, std::string_view name) const;
+};
+
+/// The resolved parameters of a scene as "key=value" lines (every schema key, then the agents).
+std::string parameter_lines(const Scene& scene);
+
+/// Writes a checkpoint of `sim` and `progress` to `path` atomically (temporary name and rename).
+/// Throws OutputError naming the file on a write error.
+void write_checkpoint(const std::filesystem::path& path, const Simulation& sim, const RunProgress& progress,
+                      const std::string& command_line);
+
+/// Serialises a checkpoint to bytes (write_checkpoint writes exactly these).
+std::string checkpoint_bytes(const Simulation& sim, const RunProgress& progress, const std::string& command_line);
+
+/// Reads and verifies a checkpoint: magic, format version, checksum, every column present with
+/// the size the scene implies. Throws CheckpointError with one line naming the file.
+Checkpoint read_checkpoint(const std::filesystem::path& path);
+
+/// Parses checkpoint bytes (read_checkpoint on a file's contents); `file` names it in messages.
+Checkpoint parse_checkpoint(std::string_view bytes, const std::filesystem::path& file);
+
+/// Puts a checkpoint into a freshly built simulation of its scene; throws CheckpointError when
+/// the sizes do not match.
+void restore_simulation(Simulation& sim, const Checkpoint& c, const std::filesystem::path& file);
+
+}  // namespace shoal::sim

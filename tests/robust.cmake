@@ -1,0 +1,8 @@
+# Robust runs: checkpoints and resume, signals, full disks, malformed input, pinned state hashes,
+# and the replay of the fuzz corpus (fuzz/).
+find_package(HDF5 REQUIRED COMPONENTS C)
+shoal_add_test(test_robust_checkpoint SOURCES test_robust_checkpoint.cpp LABELS unit)
+shoal_add_test(test_robust_hashes SOURCES test_robust_hashes.cpp LABELS unit)
+shoal_add_test(test_robust_cli SOURCES test_robust_cli.cpp LABELS unit LIBS nlohmann_json::nlohmann_json HDF5::HDF5)
+add_dependencies(test_robust_cli shoal)
+add_subdirectory(${PROJECT_SOURCE_DIR}/fuzz ${CMAKE_BINARY_DIR}/fuzz)
