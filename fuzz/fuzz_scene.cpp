@@ -62,7 +62,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } catch (const sim::SceneError& e) {
     // Expected for bad input; the message must be one line naming the input.
     const std::string_view m = e.what();
-    if (m.find('\n') != std::string_view::npos) broken("multi-line error: " + std::string(m));
+    for (const char c : m)
+      if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) broken("control character in error: " + std::string(m));
     if (m.rfind("fuzz.toml", 0) != 0 && m.rfind("--set ", 0) != 0) broken("error names no input: " + std::string(m));
   }
   return 0;

@@ -190,7 +190,44 @@ void check_scene(const SceneParams& p, const std::string& origin) {
                      std::to_string(have >> 20) + " MiB");
 }
 
+namespace {
+
+// Error messages quote the input (a TOML parser's "saw '...'", a value that is not allowed): keep
+// them one line by escaping control characters (found by fuzz/fuzz_scene.cpp).
+std::string one_line(std::string_view m) {
+  std::string out;
+  for (const char c : m) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '\n') out += "\\n";
+    else if (c == '\r') out += "\\r";
+    else if (c == '\t') out += "\\t";
+    else if (u < 0x20 || u == 0x7f) {
+      static const char* hex = "0123456789abcdef";
+      out += "\\x";
+      out += hex[u >> 4];
+      out += hex[u & 15];
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+Scene parse_scene_text(std::string_view text, const std::string& origin, const std::vector<std::string>& overrides);
+
+}  // namespace
+
 Scene parse_scene(std::string_view text, const std::string& origin, const std::vector<std::string>& overrides) {
+  try {
+    return parse_scene_text(text, origin, overrides);
+  } catch (const SceneError& e) {
+    throw SceneError(one_line(e.what()));
+  }
+}
+
+namespace {
+
+Scene parse_scene_text(std::string_view text, const std::string& origin, const std::vector<std::string>& overrides) {
   toml::table root;
   try {
     root = toml::parse(text, origin);
@@ -237,6 +274,8 @@ Scene parse_scene(std::string_view text, const std::string& origin, const std::v
   scene.overrides = overrides;
   return scene;
 }
+
+}  // namespace
 
 Scene load_scene(const std::filesystem::path& path, const std::vector<std::string>& overrides) {
   std::ifstream in(path, std::ios::binary);

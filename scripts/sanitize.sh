@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# Sanitizer and fuzzing builds (docs/robustness.md). Each mode builds into its own folder.
+#   bash scripts/sanitize.sh asan          # unit tests under AddressSanitizer + UBSan (GCC, preset asan)
+#   bash scripts/sanitize.sh tsan          # clang-14 ThreadSanitizer + libomp + Archer: determinism test, fleet run
+#   bash scripts/sanitize.sh fuzz [SECS]   # clang-14 libFuzzer target over the scene loader, SECS seconds (60)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+jobs=$(nproc)
+mode=${1:-}
+
+case "$mode" in
+  asan)
+    cmake --preset asan >/dev/null
+    cmake --build build-asan -j"$jobs" --target test_sim_scene test_sim_tracking test_kernels_control \
+      test_kernels_integrate test_kernels_chained_form test_robust_checkpoint test_robust_hashes fuzz_replay
+    # The unit tests that run in-process (the CLI tests run the release binary and would not check it).
+    export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+    for t in test_sim_scene test_sim_tracking test_kernels_control test_kernels_integrate test_kernels_chained_form \
+             test_robust_checkpoint test_robust_hashes; do
+      build-asan/bin/$t --gtest_brief=1
+    done
+    build-asan/bin/fuzz_replay fuzz/corpus fuzz/regressions tests/corpus scenes
+    echo "sanitize asan: clean"
+    ;;
+  tsan)
+    archer=/usr/lib/llvm-14/lib/libarcher.so
+    [ -f "$archer" ] || { echo "sanitize tsan: $archer missing (apt-get install libomp-14-dev)" >&2; exit 1; }
+    # GCC's TSan does not understand libgomp's synchronisation and reports false races: build with
+    # clang and libomp, and let Archer (an OMPT tool) tell TSan about OpenMP's barriers and tasks.
+    CC=clang-14 CXX=clang++-14 cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DSHOAL_BUILD_BENCH=OFF -DSHOAL_BUILD_RENDER=OFF \
+      -DCMAKE_CXX_FLAGS="-fsanitize=thread -fno-omit-frame-pointer" \
+      -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" >/dev/null
+    cmake --build build-tsan -j"$jobs" --target test_robust_hashes shoal
+    export OMP_TOOL_LIBRARIES=$archer TSAN_OPTIONS="halt_on_error=1 ignore_noninstrumented_modules=1"
+    export ARCHER_OPTIONS="verbose=1"
+    build-tsan/bin/test_robust_hashes --gtest_brief=1
+    out=$(mktemp -d)
+    OMP_NUM_THREADS=4 build-tsan/bin/shoal run scenes/thesis/predator_q1_49.toml --out "$out/run" --quiet \
+      --no-plots --force --set scene.duration=6 --set fleet.count=400
+    rm -rf "$out"
+    echo "sanitize tsan: clean"
+    ;;
+  fuzz)
+    secs=${2:-60}
+    CC=clang-14 CXX=clang++-14 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSHOAL_FUZZ=ON \
+      -DSHOAL_BUILD_BENCH=OFF -DSHOAL_BUILD_RENDER=OFF \
+      -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined" \
+      -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
+    cmake --build build-fuzz -j"$jobs" --target fuzz_scene
+    # New inputs go to a scratch corpus; the seeds (real scenes, malformed scenes, regressions) stay
+    # read-only. A crash is written to build-fuzz/crash-*: add it to fuzz/regressions/.
+    work=build-fuzz/corpus
+    mkdir -p "$work"
+    build-fuzz/bin/fuzz_scene -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 -max_len=8192 \
+      -print_final_stats=1 -artifact_prefix=build-fuzz/ -dict=fuzz/toml.dict \
+      "$work" fuzz/corpus fuzz/regressions tests/corpus 2>&1 | tee build-fuzz/last-session.log | \
+      grep -E "^(#[0-9]+ +DONE|stat::number_of_executed_units|stat::peak_rss|==[0-9]+==ERROR|SUMMARY)" || true
+    if grep -q "ERROR\|deadly signal\|SUMMARY: " build-fuzz/last-session.log; then
+      echo "sanitize fuzz: the fuzzer found a crash (build-fuzz/last-session.log)" >&2
+      exit 1
+    fi
+    echo "sanitize fuzz: $secs s, no crash"
+    ;;
+  *)
+    echo "usage: bash scripts/sanitize.sh asan|tsan|fuzz [seconds]" >&2
+    exit 2
+    ;;
+esac
