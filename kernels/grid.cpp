@@ -139,7 +139,8 @@ GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage&
     double* __restrict ey = s.y.data();
     std::int32_t* __restrict ecx = s.cx.data();
     std::int32_t* __restrict ecy = s.cy.data();
-#pragma omp parallel for schedule(dynamic, 16)
+    // Small fleets stay on one thread: a parallel region would cost more than the sort.
+#pragma omp parallel for schedule(dynamic, 16) if (n > kBlock)
     for (std::ptrdiff_t d = 0; d < nd; ++d) {
       const std::size_t base = static_cast<std::size_t>(d) * per_digit;
       const std::int32_t t0 = dstart[d], t1 = dstart[d + 1];
