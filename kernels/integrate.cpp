@@ -1,7 +1,11 @@
 #include "kernels/integrate.hpp"
 
+#include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cmath>
+#include <limits>
+#include <numbers>
 
 #include "kernels/control_law.hpp"
 #include "kernels/parallel.hpp"
@@ -115,27 +119,33 @@ namespace {
 struct ArcFactors {
   double sinc, cosc, cp, sp;
 };
+constexpr double kSmallPhi = 0.78;
+// The |phi| <= 0.78 branch of arc_factors: no reduction needed, the fdlibm polynomials of
+// sincos_poly give sin(phi)/phi and (1 - cos(phi))/phi directly, with no division and exact (1, 0)
+// on a straight line. Branch-free, so the vectorised kernel runs it in every lane.
+inline void arc_factors_small(double phi, double& sinc, double& cosc, double& cp, double& sp) {
+  const double z = phi * phi;
+  const double sr = 8.33333333332248946124e-03 +
+                    z * (-1.98412698298579493134e-04 +
+                         z * (2.75573137070700676789e-06 +
+                              z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)));
+  const double cr = z * (4.16666666666666019037e-02 +
+                         z * (-1.38888888888741095749e-03 +
+                              z * (2.48015872894767294178e-05 +
+                                   z * (-2.75573143513906633035e-07 +
+                                        z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))));
+  const double sq = -1.66666666666666324348e-01 + z * sr;  // sin = phi + phi z sq
+  const double hz = 0.5 * z, w = 1.0 - hz;                  // cos = 1 - z/2 + z cr
+  sinc = 1.0 + z * sq;
+  cosc = phi * (0.5 - cr);
+  sp = phi + (z * phi) * sq;
+  cp = w + (((1.0 - w) - hz) + z * cr);
+}
+
 inline ArcFactors arc_factors(double phi) {
   ArcFactors f;
-  if (std::fabs(phi) <= 0.78) {
-    // No reduction needed: the fdlibm polynomials of sincos_poly give sin(phi)/phi and
-    // (1 - cos(phi))/phi directly, with no division and exact (1, 0) on a straight line.
-    const double z = phi * phi;
-    const double sr = 8.33333333332248946124e-03 +
-                      z * (-1.98412698298579493134e-04 +
-                           z * (2.75573137070700676789e-06 +
-                                z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)));
-    const double cr = z * (4.16666666666666019037e-02 +
-                           z * (-1.38888888888741095749e-03 +
-                                z * (2.48015872894767294178e-05 +
-                                     z * (-2.75573143513906633035e-07 +
-                                          z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))));
-    const double sp = -1.66666666666666324348e-01 + z * sr;  // sin = phi + phi z sp
-    const double hz = 0.5 * z, w = 1.0 - hz;                  // cos = 1 - z/2 + z cr
-    f.sinc = 1.0 + z * sp;
-    f.cosc = phi * (0.5 - cr);
-    f.sp = phi + (z * phi) * sp;
-    f.cp = w + (((1.0 - w) - hz) + z * cr);
+  if (std::fabs(phi) <= kSmallPhi) {
+    arc_factors_small(phi, f.sinc, f.cosc, f.cp, f.sp);
     return f;
   }
   sincos_poly(phi, f.sp, f.cp);
@@ -146,8 +156,8 @@ inline ArcFactors arc_factors(double phi) {
 
 }  // namespace
 
-int zoh_substeps_range(const ControlParams& p, const ZohView& v, int substeps, bool resync, std::size_t begin,
-                       std::size_t end) {
+int zoh_substeps_reference_range(const ControlParams& p, const ZohView& v, int substeps, bool resync,
+                                 std::size_t begin, std::size_t end) {
   const bool has_delta = !v.delta_x.empty();
   const InputLimits& lim = p.limits;
   const double h = p.h;
@@ -234,6 +244,282 @@ int zoh_substeps_range(const ControlParams& p, const ZohView& v, int substeps, b
     }
   }
   return first_flag;
+}
+
+namespace {
+
+// c ? a : b as a bit blend: GCC sinks an operand computed only for one arm into that arm, and
+// with -ftrapping-math it then will not if-convert the FP operation back out (the loop stays
+// scalar); a blend of bits uses both operands, so they stay unconditional.
+inline double select_bits(bool c, double a, double b) {
+  const std::uint64_t m = 0 - static_cast<std::uint64_t>(c);
+  return std::bit_cast<double>((std::bit_cast<std::uint64_t>(a) & m) | (std::bit_cast<std::uint64_t>(b) & ~m));
+}
+
+// wrap_angle for |a| <= kWrapNear, branch-free: there remainder(a, 2 pi) takes n in {-1, 0, 1},
+// and a -/+ 2 pi is exact (Sterbenz), so the result is bitwise wrap_angle's.
+constexpr double kWrapNear = 9.0;  // < 3 pi
+inline double wrap_near(double a) {
+  constexpr double kPi = std::numbers::pi, kTwoPi = 2.0 * std::numbers::pi;
+  // Both arms and both compares unconditionally: with -ftrapping-math GCC will not speculate an
+  // FP operation out of a branch, so a conditional one would keep the lane loop scalar.
+  const double down = a - kTwoPi, up = a + kTwoPi;
+  const bool above = a > kPi, below = a <= -kPi;
+  return select_bits(above, down, select_bits(below, up, a));
+}
+
+// clamp_to spelled as std::min(std::max(x, lo), hi) is defined: (hi < m) ? hi : m of (x < lo) ? lo : x,
+// as values, so the lane loop if-converts.
+inline double clamp_sel(double x, double lo, double hi) {
+  const double m = select_bits(x < lo, lo, x);
+  return select_bits(hi < m, hi, m);
+}
+
+// Agents per block of the vectorised kernel: one lane each, the same substep for all lanes in an
+// `omp simd` loop (two AVX2 vectors, four SSE2 ones, one AVX-512 one per column).
+constexpr int kLanes = 8;
+
+// The lanes of one block: every column a kLanes array, masks as 0.0 / 1.0 so the lane loop is
+// all doubles.
+struct alignas(64) Lanes {
+  double x[kLanes], y[kLanes], th[kLanes], c[kLanes], s[kLanes];
+  double xd[kLanes], yd[kLanes], thd[kLanes], cd[kLanes], sd[kLanes];
+  double u1[kLanes], u2[kLanes], vd[kLanes], wd[kLanes];
+  double k1[kLanes], k2[kLanes], k3[kLanes], pdx[kLanes], pdy[kLanes], push[kLanes], capt[kLanes];
+  double rsinc[kLanes], rcosc[kLanes], rcp[kLanes], rsp[kLanes], phid[kLanes], dd[kLanes];
+  double alive[kLanes], kflag[kLanes], in1[kLanes], in2[kLanes], rare[kLanes];
+};
+
+// zoh_substeps_reference_range for agents [i0, i0 + n), n <= kLanes, all lanes at once: the same
+// operations in the same order per lane (so bitwise the same results), with the branches turned
+// into selects. Lanes past n are captured dummies. The rare cases the lane loop does not cover
+// (|phi| > kSmallPhi, a heading beyond kWrapNear, NaN) are flagged per lane and that lane's plant
+// and reference are redone in scalar from the same inputs. An agent that raises a flag stops: its
+// lanes are no longer committed. Returns the first flagged substep, or -1.
+template <bool Limits>
+[[gnu::always_inline]] inline int zoh_block(const ControlParams& p, const ZohView& v, int substeps, bool resync,
+                                            std::size_t i0, std::size_t n, Lanes& L) {
+  const bool has_delta = !v.delta_x.empty();
+  const InputLimits& lim = p.limits;
+  const double h = p.h, gamma2 = p.gamma2;
+  const double du1 = lim.du1_max * h, du2 = lim.du2_max * h, u1_max = lim.u1_max, u2_max = lim.u2_max;
+  for (std::size_t l = 0; l < static_cast<std::size_t>(kLanes); ++l) {
+    if (l >= n) {  // a dummy lane: captured at the origin, nothing moves
+      L.x[l] = L.y[l] = L.th[l] = L.s[l] = L.xd[l] = L.yd[l] = L.thd[l] = L.sd[l] = 0.0;
+      L.c[l] = L.cd[l] = 1.0;
+      L.u1[l] = L.u2[l] = L.vd[l] = L.wd[l] = L.k1[l] = L.k2[l] = L.k3[l] = L.pdx[l] = L.pdy[l] = 0.0;
+      L.push[l] = 0.0;
+      L.capt[l] = 1.0;
+      L.rsinc[l] = L.rcp[l] = 1.0;
+      L.rcosc[l] = L.rsp[l] = L.phid[l] = L.dd[l] = 0.0;
+      L.alive[l] = 1.0;
+      L.kflag[l] = -1.0;
+      continue;
+    }
+    const std::size_t i = i0 + l;
+    const auto mode = static_cast<Mode>(v.mode[i]);
+    L.x[l] = v.x[i], L.y[l] = v.y[i], L.th[l] = v.theta[i];
+    L.xd[l] = v.xd[i], L.yd[l] = v.yd[i], L.thd[l] = v.thetad[i];
+    if (resync) {
+      sincos_poly(L.th[l], L.s[l], L.c[l]);
+      sincos_poly(L.thd[l], L.sd[l], L.cd[l]);
+    } else {
+      L.c[l] = v.cos_theta[i], L.s[l] = v.sin_theta[i], L.cd[l] = v.cos_thetad[i], L.sd[l] = v.sin_thetad[i];
+    }
+    L.vd[l] = v.vd[i], L.wd[l] = v.wd[i];
+    const ArcFactors rf = arc_factors(L.wd[l] * h);
+    L.rsinc[l] = rf.sinc, L.rcosc[l] = rf.cosc, L.rcp[l] = rf.cp, L.rsp[l] = rf.sp;
+    L.phid[l] = L.wd[l] * h, L.dd[l] = L.vd[l] * h;
+    const BacksteppingGains& k = mode == Mode::kEvade ? p.evade : p.forage;
+    L.k1[l] = k.k1, L.k2[l] = k.k2, L.k3[l] = k.k3;
+    const bool push = mode == Mode::kEvade && has_delta;
+    L.push[l] = push ? 1.0 : 0.0;
+    L.pdx[l] = push ? v.delta_x[i] : 0.0, L.pdy[l] = push ? v.delta_y[i] : 0.0;
+    L.capt[l] = mode == Mode::kCaptured ? 1.0 : 0.0;
+    L.u1[l] = v.u1[i], L.u2[l] = v.u2[i];
+    L.alive[l] = 1.0;
+    L.kflag[l] = -1.0;
+  }
+  constexpr double kMax = std::numeric_limits<double>::max();
+  for (int ks = 0; ks < substeps; ++ks) {
+    const double kd = static_cast<double>(ks);
+#pragma omp simd
+    for (int l = 0; l < kLanes; ++l) {
+      const double x = L.x[l], y = L.y[l], c = L.c[l], s = L.s[l];
+      const double xd = L.xd[l], yd = L.yd[l], cd = L.cd[l], sd = L.sd[l];
+      const double vd = L.vd[l], wd = L.wd[l];
+      // Controller: as zoh_substeps_reference_range.
+      const double ex = xd - x, ey = yd - y;
+      const double zx = c * ex + s * ey, zy = -s * ex + c * ey;
+      const double czt = cd * c + sd * s;
+      const double szt = sd * c - cd * s;
+      double in1 = vd * czt + L.k1[l] * zx;                       // (5.12) / (5.31)
+      double in2 = L.k2[l] * vd * zy + wd + L.k3[l] * vd * szt;
+      const double pushed = in1 + gamma2 * (L.pdx[l] * c + L.pdy[l] * s);  // (5.30)
+      in1 = select_bits(L.push[l] != 0.0, pushed, in1);
+      if constexpr (Limits) {
+        const double u1 = L.u1[l], u2 = L.u2[l];
+        in1 = clamp_sel(in1, u1 - du1, u1 + du1);
+        in2 = clamp_sel(in2, u2 - du2, u2 + du2);
+        in1 = clamp_sel(in1, -u1_max, u1_max);
+        in2 = clamp_sel(in2, -u2_max, u2_max);
+      }
+      const bool capt = L.capt[l] != 0.0;
+      // !isfinite(in1) || !isfinite(in2), as compares (NaN fails <=).
+      const bool nonfinite = !capt & !((std::fabs(in1) <= kMax) & (std::fabs(in2) <= kMax));
+      in1 = select_bits(capt, 0.0, in1);
+      in2 = select_bits(capt, 0.0, in2);
+      // Plant on its exact arc, heading rotated by (cos phi, sin phi).
+      const double phi = in2 * h;
+      double sinc, cosc, cp, sp;
+      arc_factors_small(phi, sinc, cosc, cp, sp);
+      const double d = in1 * h;
+      const double xn = x + d * (c * sinc - s * cosc);
+      const double yn = y + d * (s * sinc + c * cosc);
+      const double a = L.th[l] + phi;
+      const double thn = wrap_near(a);
+      const double cn = c * cp - s * sp, sn = s * cp + c * sp;
+      // Reference on its exact arc.
+      const double dd = L.dd[l];
+      const double xdn = xd + dd * (cd * L.rsinc[l] - sd * L.rcosc[l]);
+      const double ydn = yd + dd * (sd * L.rsinc[l] + cd * L.rcosc[l]);
+      const double ad = L.thd[l] + L.phid[l];
+      const double thdn = wrap_near(ad);
+      const double cdn = cd * L.rcp[l] - sd * L.rsp[l], sdn = sd * L.rcp[l] + cd * L.rsp[l];
+      const bool alive = L.alive[l] != 0.0;
+      const bool rare = alive & !((std::fabs(phi) <= kSmallPhi) & (std::fabs(a) <= kWrapNear) &
+                                  (std::fabs(ad) <= kWrapNear));
+      const bool commit = alive & !rare;
+      L.x[l] = select_bits(commit, xn, x);
+      L.y[l] = select_bits(commit, yn, y);
+      L.th[l] = select_bits(commit, thn, L.th[l]);
+      L.c[l] = select_bits(commit, cn, c);
+      L.s[l] = select_bits(commit, sn, s);
+      L.xd[l] = select_bits(commit, xdn, xd);
+      L.yd[l] = select_bits(commit, ydn, yd);
+      L.thd[l] = select_bits(commit, thdn, L.thd[l]);
+      L.cd[l] = select_bits(commit, cdn, cd);
+      L.sd[l] = select_bits(commit, sdn, sd);
+      L.u1[l] = select_bits(commit, in1, L.u1[l]);
+      L.u2[l] = select_bits(commit, in2, L.u2[l]);
+      L.in1[l] = in1;
+      L.in2[l] = in2;
+      L.rare[l] = select_bits(rare, 1.0, 0.0);
+      const bool flagged = alive & nonfinite;
+      L.kflag[l] = select_bits(flagged, kd, L.kflag[l]);
+      L.alive[l] = select_bits(flagged, 0.0, L.alive[l]);
+    }
+    double rare_count = 0.0;
+    for (int l = 0; l < kLanes; ++l) rare_count += L.rare[l];
+    if (rare_count == 0.0) continue;
+    for (int l = 0; l < kLanes; ++l) {  // the reference's plant and reference arcs, in scalar
+      if (L.rare[l] == 0.0) continue;
+      const double u1 = L.in1[l], u2 = L.in2[l], c = L.c[l], s = L.s[l], cd = L.cd[l], sd = L.sd[l];
+      L.u1[l] = u1;
+      L.u2[l] = u2;
+      const double phi = u2 * h;
+      const ArcFactors f = arc_factors(phi);
+      const double d = u1 * h;
+      L.x[l] = L.x[l] + d * (c * f.sinc - s * f.cosc);
+      L.y[l] = L.y[l] + d * (s * f.sinc + c * f.cosc);
+      L.th[l] = wrap_angle(L.th[l] + phi);
+      L.c[l] = c * f.cp - s * f.sp;
+      L.s[l] = s * f.cp + c * f.sp;
+      const double dd = L.dd[l];
+      L.xd[l] = L.xd[l] + dd * (cd * L.rsinc[l] - sd * L.rcosc[l]);
+      L.yd[l] = L.yd[l] + dd * (sd * L.rsinc[l] + cd * L.rcosc[l]);
+      L.thd[l] = wrap_angle(L.thd[l] + L.phid[l]);
+      L.cd[l] = cd * L.rcp[l] - sd * L.rsp[l];
+      L.sd[l] = sd * L.rcp[l] + cd * L.rsp[l];
+    }
+  }
+  int first_flag = -1;
+  for (std::size_t l = 0; l < n; ++l) {
+    const std::size_t i = i0 + l;
+    v.x[i] = L.x[l];
+    v.y[i] = L.y[l];
+    v.theta[i] = L.th[l];
+    v.cos_theta[i] = L.c[l];
+    v.sin_theta[i] = L.s[l];
+    v.xd[i] = L.xd[l];
+    v.yd[i] = L.yd[l];
+    v.thetad[i] = L.thd[l];
+    v.cos_thetad[i] = L.cd[l];
+    v.sin_thetad[i] = L.sd[l];
+    v.u1[i] = L.u1[l];
+    v.u2[i] = L.u2[l];
+    if (L.capt[l] != 0.0) v.x3[i] = 0.0;
+    if (L.kflag[l] >= 0.0) {
+      v.flags[i] |= kFlagNonFinite;
+      const int kf = static_cast<int>(L.kflag[l]);
+      if (first_flag < 0 || kf < first_flag) first_flag = kf;
+    }
+  }
+  return first_flag;
+}
+
+template <bool Limits>
+[[gnu::always_inline]] inline int zoh_blocks(const ControlParams& p, const ZohView& v, int substeps, bool resync,
+                                             std::size_t begin, std::size_t end) {
+  Lanes lanes;
+  int first_flag = -1;
+  for (std::size_t i = begin; i < end; i += kLanes) {
+    const std::size_t n = std::min<std::size_t>(kLanes, end - i);
+    const int f = zoh_block<Limits>(p, v, substeps, resync, i, n, lanes);
+    if (f >= 0 && (first_flag < 0 || f < first_flag)) first_flag = f;
+  }
+  return first_flag;
+}
+
+// One copy per instruction set: the same source, so the same operations in the same order; no FMA
+// is enabled (and -ffp-contract=off), so every copy gives the same bits.
+int zoh_range_sse2(const ControlParams& p, const ZohView& v, int substeps, bool resync, std::size_t begin,
+                   std::size_t end) {
+  return p.limits.enabled ? zoh_blocks<true>(p, v, substeps, resync, begin, end)
+                          : zoh_blocks<false>(p, v, substeps, resync, begin, end);
+}
+
+[[gnu::target("avx2")]] int zoh_range_avx2(const ControlParams& p, const ZohView& v, int substeps, bool resync,
+                                           std::size_t begin, std::size_t end) {
+  return p.limits.enabled ? zoh_blocks<true>(p, v, substeps, resync, begin, end)
+                          : zoh_blocks<false>(p, v, substeps, resync, begin, end);
+}
+
+[[gnu::target("avx512f")]] int zoh_range_avx512(const ControlParams& p, const ZohView& v, int substeps,
+                                                bool resync, std::size_t begin, std::size_t end) {
+  return p.limits.enabled ? zoh_blocks<true>(p, v, substeps, resync, begin, end)
+                          : zoh_blocks<false>(p, v, substeps, resync, begin, end);
+}
+
+SimdIsa best_isa() {
+  if (__builtin_cpu_supports("avx512f")) return SimdIsa::kAvx512;
+  if (__builtin_cpu_supports("avx2")) return SimdIsa::kAvx2;
+  return SimdIsa::kSse2;
+}
+
+}  // namespace
+
+bool simd_isa_supported(SimdIsa isa) {
+  switch (isa) {
+    case SimdIsa::kAvx2: return __builtin_cpu_supports("avx2") != 0;
+    case SimdIsa::kAvx512: return __builtin_cpu_supports("avx512f") != 0;
+    default: return true;
+  }
+}
+
+int zoh_substeps_range_isa(SimdIsa isa, const ControlParams& p, const ZohView& v, int substeps, bool resync,
+                           std::size_t begin, std::size_t end) {
+  if (isa == SimdIsa::kAuto) isa = best_isa();
+  switch (isa) {
+    case SimdIsa::kAvx512: return zoh_range_avx512(p, v, substeps, resync, begin, end);
+    case SimdIsa::kAvx2: return zoh_range_avx2(p, v, substeps, resync, begin, end);
+    default: return zoh_range_sse2(p, v, substeps, resync, begin, end);
+  }
+}
+
+int zoh_substeps_range(const ControlParams& p, const ZohView& v, int substeps, bool resync, std::size_t begin,
+                       std::size_t end) {
+  return zoh_substeps_range_isa(SimdIsa::kAuto, p, v, substeps, resync, begin, end);
 }
 
 int zoh_substeps(const ControlParams& p, const ZohView& v, int substeps, bool resync) {

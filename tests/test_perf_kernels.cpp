@@ -1,7 +1,8 @@
 // The fast kernels against their plain references on random inputs: sincos_poly against libm,
 // the fused trig-free substep kernel (kernels::zoh_substeps) against control_range + arc_range
 // + arc_range (the reference path), all substeps at once against one at a time (bitwise), and
-// 1, 2 and 7 threads (bitwise).
+// 1, 2 and 7 threads (bitwise); the vectorised substep kernel against its scalar reference loop
+// and every instruction-set copy against the others (bitwise), and the fast normal deviates.
 #include <gtest/gtest.h>
 #include <omp.h>
 
@@ -151,4 +152,72 @@ TEST(ZohSubsteps, ReportsTheFirstFlaggedSubstep) {
   EXPECT_EQ(zoh_substeps(p, c.zoh_view(), 30, true), 0);
   EXPECT_NE(c.flags[40] & kFlagNonFinite, 0);
   EXPECT_EQ(c.flags[41], 0);
+}
+
+namespace {
+
+// Inputs that reach every path of the vectorised kernel: large turn rates (|phi| > 0.78, the
+// scalar fix-up), unwrapped headings, non-finite inputs at a few agents, odd lengths (a partial
+// last block of lanes).
+void stress(Columns& c, std::uint64_t seed) {
+  c.random(seed);
+  std::mt19937_64 r(seed ^ 0x5eed);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (std::size_t i = 0; i < c.x.size(); ++i) {
+    if (u(r) < 0.05) c.wd[i] = 200.0 * (u(r) - 0.5);         // reference phi up to 1 rad
+    if (u(r) < 0.05) c.th[i] = 40.0 * (u(r) - 0.5);          // unwrapped plant heading
+    if (u(r) < 0.05) c.thd[i] = 40.0 * (u(r) - 0.5);
+    if (u(r) < 0.05) c.u2[i] = 300.0 * (u(r) - 0.5);
+    if (u(r) < 0.002) c.vd[i] = std::numeric_limits<double>::quiet_NaN();
+    if (u(r) < 0.002) c.xd[i] = std::numeric_limits<double>::infinity();
+  }
+  for (std::size_t i = 0; i < c.x.size(); ++i) {
+    double sn, cs;
+    sincos_poly(c.th[i], sn, cs);
+    c.ct[i] = cs, c.st[i] = sn;
+    sincos_poly(c.thd[i], sn, cs);
+    c.cd[i] = cs, c.sd[i] = sn;
+  }
+}
+
+ControlParams stiff_params(bool limits) {
+  ControlParams p = params(limits);
+  p.forage.k3 = 60.0;  // large turn rates: phi beyond the polynomial-only range
+  p.evade.k1 = 9.0;
+  p.gamma2 = 3.0;
+  return p;
+}
+
+}  // namespace
+
+TEST(ZohSubstepsSimd, BitwiseTheScalarReferenceForEveryIsa) {
+  for (const bool limits : {false, true})
+    for (const bool resync : {true, false})
+      for (const int substeps : {1, 7, 30})
+        for (const std::size_t n : {std::size_t{1}, std::size_t{5}, std::size_t{8}, std::size_t{13}, std::size_t{4099}}) {
+          const ControlParams p = stiff_params(limits);
+          Columns ref(n);
+          stress(ref, 100 + n);
+          const int want = zoh_substeps_reference_range(p, ref.zoh_view(), substeps, resync, 0, n);
+          for (const SimdIsa isa : {SimdIsa::kSse2, SimdIsa::kAvx2, SimdIsa::kAvx512, SimdIsa::kAuto}) {
+            if (!simd_isa_supported(isa)) continue;
+            Columns c(n);
+            stress(c, 100 + n);
+            EXPECT_EQ(zoh_substeps_range_isa(isa, p, c.zoh_view(), substeps, resync, 0, n), want);
+            EXPECT_TRUE(c.same_bits(ref)) << "isa " << static_cast<int>(isa) << " n " << n << " substeps "
+                                          << substeps << " limits " << limits << " resync " << resync;
+          }
+        }
+}
+
+TEST(ZohSubstepsSimd, BlockBoundariesDoNotMatter) {
+  // A range starting mid-block of lanes gives the same bits as the whole range.
+  const ControlParams p = stiff_params(true);
+  Columns whole(1000), parts(1000);
+  stress(whole, 77);
+  stress(parts, 77);
+  zoh_substeps_range(p, whole.zoh_view(), 30, true, 0, 1000);
+  for (const auto& [b, e] : {std::pair<std::size_t, std::size_t>{0, 3}, {3, 400}, {400, 401}, {401, 1000}})
+    zoh_substeps_range(p, parts.zoh_view(), 30, true, b, e);
+  EXPECT_TRUE(whole.same_bits(parts));
 }
