@@ -15,6 +15,7 @@
 
 #include "kernels/control.hpp"
 #include "kernels/integrate.hpp"
+#include "kernels/random.hpp"
 #include "kernels/sincos.hpp"
 #include "kernels/types.hpp"
 
@@ -220,4 +221,38 @@ TEST(ZohSubstepsSimd, BlockBoundariesDoNotMatter) {
   for (const auto& [b, e] : {std::pair<std::size_t, std::size_t>{0, 3}, {3, 400}, {400, 401}, {401, 1000}})
     zoh_substeps_range(p, parts.zoh_view(), 30, true, b, e);
   EXPECT_TRUE(whole.same_bits(parts));
+}
+
+TEST(LogPoly, AgreesWithLibmWithinOneUlpOnTheUniforms) {
+  std::mt19937_64 r(13);
+  const auto ulp = [](double v) { v = std::fabs(v); return std::nextafter(v, 2.0 * v + 1.0) - v; };
+  for (int k = 0; k < 200000; ++k) {
+    const double x = uniform01(r());
+    EXPECT_LE(std::fabs(log_poly(x) - std::log(x)), ulp(std::log(x))) << x;
+  }
+  for (const double x : {uniform01(0), uniform01(~0ull), 0.5, 0.70710678118654757, 1.0, 1e-300})
+    EXPECT_LE(std::fabs(log_poly(x) - std::log(x)), ulp(std::log(x))) << x;
+  EXPECT_EQ(log_poly(1.0), 0.0);
+}
+
+TEST(NormalPair, IsBoxMullerToWithinUlpsAndStandardNormal) {
+  // Against the libm Box-Muller it replaces (the reference), and moments of the deviates.
+  double sum = 0, sum2 = 0, sum4 = 0;
+  const int n = 200000;
+  for (int k = 0; k < n; ++k) {
+    double a, b;
+    normal_pair(42, static_cast<std::uint64_t>(k), 7, Stream::kFoodDirection, a, b);
+    const double u = uniform01(random_bits(42, static_cast<std::uint64_t>(k), 7, Stream::kFoodDirection, 0));
+    const double v = uniform01(random_bits(42, static_cast<std::uint64_t>(k), 7, Stream::kFoodDirection, 1));
+    const double rr = std::sqrt(-2.0 * std::log(u)), phi = 2.0 * std::numbers::pi * v;
+    EXPECT_NEAR(a, rr * std::cos(phi), 1e-14 * (1.0 + rr));
+    EXPECT_NEAR(b, rr * std::sin(phi), 1e-14 * (1.0 + rr));
+    for (const double z : {a, b}) sum += z, sum2 += z * z, sum4 += z * z * z * z;
+  }
+  const double m = 2.0 * n;
+  EXPECT_NEAR(sum / m, 0.0, 0.01);
+  EXPECT_NEAR(sum2 / m, 1.0, 0.01);
+  EXPECT_NEAR(sum4 / m, 3.0, 0.05);
+  // The prefix split is the same chain.
+  EXPECT_EQ(random_bits_from(random_prefix(1, 2, 3), Stream::kFoodDistance, 1), random_bits(1, 2, 3, Stream::kFoodDistance, 1));
 }
