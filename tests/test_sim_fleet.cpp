@@ -80,3 +80,23 @@ TEST(ScaleFleet, OneMillionAgentsRunAFewSteps) {
   EXPECT_GT(m.polarization, 0.5);  // the lattice sets off towards the food together
   EXPECT_EQ(m.forage, 1000000);
 }
+
+TEST(ThesisFleet, TwoUavsEvadeToOppositeSides) {
+  // s6.2: the predator passes between the two UAVs; each escapes perpendicular to its approach,
+  // to its own side, and the predator keeps after one of them.
+  sim::Simulation s(test::repo_scene("thesis/two_uav.toml"));
+  double heading[2] = {0, 0};
+  bool entered[2] = {false, false};
+  for (std::int64_t i = 0; i < s.scene().steps(); ++i) {
+    s.step();
+    for (std::size_t k = 0; k < 2; ++k) {
+      if (!entered[k] && s.state().mode[k] == static_cast<std::uint8_t>(Mode::kEvade)) {
+        entered[k] = true;
+        heading[k] = s.state().thetad[k];
+      }
+    }
+  }
+  ASSERT_TRUE(entered[0] && entered[1]);
+  EXPECT_GT(std::fabs(kernels::wrap_angle(heading[0] - heading[1])), 2.0);  // roughly opposite
+  EXPECT_GE(s.captures(), 1);
+}
