@@ -65,9 +65,27 @@ void reunion(const NavigationView& v, std::size_t k, double fx, double fy, doubl
   // compress the group instead of reuniting fragments.
   const auto self = static_cast<std::int32_t>(k);
   unsigned covered = 0;
-  for_each_within(v.grid, v.x[k], v.y[k], sense, [&](std::int32_t id, double dx, double dy, double d2) {
-    if (id != self && d2 > 0) covered |= sides_of(fx, fy, dx, dy);
-  });
+  // The rows of N_k are agents of this grid within R (MODEL.md s3), so their sides are a subset of
+  // what the range-R visit below finds: when they already cover all three sides, k has no edge and
+  // the visit (3 x 3 cells, about 20 candidates) cannot change that. Same dx, dy, d2 expressions
+  // as for_each_within (positions are those the grid copied), so the test is the visit's own.
+  const double sense2 = sense * sense;
+  {
+    const std::size_t c = v.count[k];
+    const std::int32_t* row = v.neighbors.data() + k * v.n_max;
+    const double xk = v.x[k], yk = v.y[k];
+    for (std::size_t j = 0; j < c; ++j) {
+      const auto l = static_cast<std::size_t>(row[j]);
+      const double dx = v.x[l] - xk, dy = v.y[l] - yk;
+      const double d2 = dx * dx + dy * dy;
+      if (l != k && d2 > 0 && d2 <= sense2) covered |= sides_of(fx, fy, dx, dy);
+    }
+  }
+  if (covered != (kFront | kLeft | kRight)) {
+    for_each_within(v.grid, v.x[k], v.y[k], sense, [&](std::int32_t id, double dx, double dy, double d2) {
+      if (id != self && d2 > 0) covered |= sides_of(fx, fy, dx, dy);
+    });
+  }
   const unsigned edges = ~covered & (kFront | kLeft | kRight);
   if (edges == 0) return;
   // (4.14): on each edge, the nearest agent on that side (so not in N_k, and beyond R), by (d^2, id).

@@ -74,6 +74,10 @@ void neighbors_range(const NeighborParams& p, const GridView& g, const NeighborV
   double d2s[kMaxNearest];
   double d2c[kCandidates], sel_d2[kCandidates];
   std::int32_t sel_id[kCandidates];
+  const std::int32_t* __restrict gstart = g.start.data();
+  const std::int32_t* __restrict ecx = g.cx.data();
+  const std::int32_t* __restrict ecy = g.cy.data();
+  std::int32_t ranked[kRankSort];
   Candidates c;
   for (std::size_t s = begin; s < end; ++s) {
     const std::int32_t self = eid[s];
@@ -88,18 +92,37 @@ void neighbors_range(const NeighborParams& p, const GridView& g, const NeighborV
       c.n = 0;
       c.valid = true;
       c.x0 = x0, c.x1 = x1, c.y0 = y0, c.y1 = y1;
+      // scan_row's runs (the same entries in the same order), copied branch-free: every entry of
+      // a run is written and kept only if its cell is in the window (a colliding tile's is not);
+      // the capacity is checked once per run. The filter almost always passes, and a branch on it
+      // and on the capacity per entry cost more than the copy.
+      std::size_t n = 0;
       for (std::int64_t cy = y0; cy <= y1 && c.valid; ++cy) {
-        detail::scan_row(g, cy, x0, x1, [&](std::int32_t e) {
-          if (c.n == kCandidates) {
+        const auto row = static_cast<std::int32_t>(cy);
+        std::int64_t cc = x0;
+        while (cc <= x1) {
+          const std::int64_t tile_end = (cc & ~static_cast<std::int64_t>(kTileSide - 1)) + (kTileSide - 1);
+          const std::int64_t ce = tile_end < x1 ? tile_end : x1;
+          const std::uint32_t b0 = cell_bucket(static_cast<std::int32_t>(cc), row, g.log2_table);
+          const std::uint32_t b1 = b0 + static_cast<std::uint32_t>(ce - cc);
+          const auto lo = static_cast<std::uint32_t>(cc), span = static_cast<std::uint32_t>(ce - cc);
+          const std::int32_t r0 = gstart[b0], r1 = gstart[b1 + 1];
+          if (n + static_cast<std::size_t>(r1 - r0) > kCandidates) {
             c.valid = false;
-            return;
+            break;
           }
-          c.x[c.n] = ex[e];
-          c.y[c.n] = ey[e];
-          c.id[c.n] = eid[e];
-          ++c.n;
-        });
+          for (std::int32_t e = r0; e < r1; ++e) {
+            c.x[n] = ex[e];
+            c.y[n] = ey[e];
+            c.id[n] = eid[e];
+            // cx in [lo, lo + span] as one unsigned test (wraps below lo).
+            const bool in = (ecy[e] == row) & (static_cast<std::uint32_t>(ecx[e]) - lo <= span);
+            n += static_cast<std::size_t>(in);
+          }
+          cc = ce + 1;
+        }
       }
+      c.n = n;
     }
     if (small && c.valid) {
       const std::size_t m = c.n;
@@ -126,9 +149,13 @@ void neighbors_range(const NeighborParams& p, const GridView& g, const NeighborV
             const bool ahead = (sel_d2[j] < sel_d2[i]) | ((sel_d2[j] == sel_d2[i]) & (sel_id[j] < sel_id[i]));
             rank += static_cast<std::size_t>(ahead);
           }
-          if (rank < n_max) top.row[rank] = sel_id[i];
+          ranked[rank] = sel_id[i];  // rank < a <= kRankSort
         }
+        // One pass over the row (a random place in memory: its store misses dominate), -1 padded.
         top.k = a < n_max ? a : n_max;
+        for (std::size_t j = 0; j < n_max; ++j) top.row[j] = j < top.k ? ranked[j] : -1;
+        cnt[self] = static_cast<std::uint8_t>(top.k);
+        continue;
       } else {
         for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
       }
