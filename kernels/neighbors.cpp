@@ -50,10 +50,9 @@ struct TopK {
   }
 };
 
-}  // namespace
-
-void neighbors_range(const NeighborParams& p, const GridView& g, const NeighborView& v, std::size_t begin,
-                     std::size_t end) {
+// The query of neighbors_range, inlined into one copy per instruction set (below).
+[[gnu::always_inline]] inline void query_range(const NeighborParams& p, const GridView& g, const NeighborView& v,
+                                               std::size_t begin, std::size_t end) {
   const std::size_t n_max = p.n_max;
   const double radius = p.radius;
   if (n_max == 0 || n_max > kMaxNearest || !(radius >= 0.0)) {
@@ -167,6 +166,41 @@ void neighbors_range(const NeighborParams& p, const GridView& g, const NeighborV
     }
     for (std::size_t j = top.k; j < n_max; ++j) top.row[j] = -1;
     cnt[self] = static_cast<std::uint8_t>(top.k);
+  }
+}
+
+// One copy per instruction set: the same source, so the same operations in the same order (only
+// compares, adds, subtracts and multiplies, no FMA enabled, -ffp-contract=off), hence the same
+// rows; the wider copies run the distance and rank loops 4 or 8 lanes wide instead of 2.
+void query_range_sse2(const NeighborParams& p, const GridView& g, const NeighborView& v, std::size_t begin,
+                      std::size_t end) {
+  query_range(p, g, v, begin, end);
+}
+
+[[gnu::target("avx2")]] void query_range_avx2(const NeighborParams& p, const GridView& g, const NeighborView& v,
+                                              std::size_t begin, std::size_t end) {
+  query_range(p, g, v, begin, end);
+}
+
+[[gnu::target("avx512f,avx512vl")]] void query_range_avx512(const NeighborParams& p, const GridView& g,
+                                                            const NeighborView& v, std::size_t begin,
+                                                            std::size_t end) {
+  query_range(p, g, v, begin, end);
+}
+
+}  // namespace
+
+void neighbors_range(const NeighborParams& p, const GridView& g, const NeighborView& v, std::size_t begin,
+                     std::size_t end) {
+  static const int isa = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") ? 2
+                         : __builtin_cpu_supports("avx2")                                        ? 1
+                                                                                                 : 0;
+  if (isa == 2) {
+    query_range_avx512(p, g, v, begin, end);
+  } else if (isa == 1) {
+    query_range_avx2(p, g, v, begin, end);
+  } else {
+    query_range_sse2(p, g, v, begin, end);
   }
 }
 
