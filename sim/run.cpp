@@ -236,9 +236,12 @@ RunResult run_scene(const Scene& scene, const RunOptions& options, const std::ve
     const FrameView f = sim.frame();
     for (RunObserver* o : observers) o->on_frame(f);
   }
-  // Only watch the substeps when something is recorded between them: without a hook the
-  // simulation may run every substep of an agent at once (the fused kernel).
-  const bool watch = agents || predator || !observers.empty() || !p.navigation.enabled;
+  // Only watch the substeps when something is recorded between navigation-step boundaries:
+  // without a hook the simulation may run every substep of an agent at once (the fused kernel),
+  // and what falls on a boundary is recorded after the step.
+  const bool rows_between = (agents || predator) && p.output.every % substeps != 0;
+  const bool frames_between = !observers.empty() && frame_every != substeps;
+  const bool watch = rows_between || frames_between || !p.navigation.enabled;
   const Simulation::SubstepHook hook = watch ? Simulation::SubstepHook(record) : Simulation::SubstepHook();
   const std::int64_t first = sim.step_index();
   for (std::int64_t i = first; i < steps; ++i) {
@@ -252,6 +255,7 @@ RunResult run_scene(const Scene& scene, const RunOptions& options, const std::ve
     const std::uint64_t predator_mark = predator ? predator->size() : 0;
     try {
       sim.step(hook);
+      if (!watch) record(sim);
       if (auto bad = find_non_finite(const_cast<FleetState&>(sim.state()))) {
         throw SimulationError("non-finite value in the state at navigation step " + std::to_string(i + 1) +
                               " (t = " + number(sim.time()) + " s): " +
