@@ -119,6 +119,17 @@ namespace {
 struct ArcFactors {
   double sinc, cosc, cp, sp;
 };
+// Moves a pose with unit heading (c, s) along its exact arc of length d turning by phi, given the
+// arc's factors: the plant and the reference advance by this same arithmetic.
+inline void advance_on_arc(double& x, double& y, double& th, double& c, double& s, double d, double phi,
+                           const ArcFactors& f) {
+  x = x + d * (c * f.sinc - s * f.cosc);
+  y = y + d * (s * f.sinc + c * f.cosc);
+  th = wrap_angle(th + phi);
+  const double cn = c * f.cp - s * f.sp, sn = s * f.cp + c * f.sp;
+  c = cn;
+  s = sn;
+}
 constexpr double kSmallPhi = 0.78;
 // The |phi| <= 0.78 branch of arc_factors: no reduction needed, the fdlibm polynomials of
 // sincos_poly give sin(phi)/phi and (1 - cos(phi))/phi directly, with no division and exact (1, 0)
@@ -209,20 +220,9 @@ int zoh_substeps_reference_range(const ControlParams& p, const ZohView& v, int s
       // Plant on its exact arc (arc_step), heading rotated by (cos phi, sin phi).
       const double phi = u2 * h;
       const ArcFactors f = arc_factors(phi);
-      const double d = u1 * h;
-      x = x + d * (c * f.sinc - s * f.cosc);
-      y = y + d * (s * f.sinc + c * f.cosc);
-      th = wrap_angle(th + phi);
-      const double cn = c * f.cp - s * f.sp, sn = s * f.cp + c * f.sp;
-      c = cn;
-      s = sn;
+      advance_on_arc(x, y, th, c, s, u1 * h, phi, f);
       // Reference on its exact arc.
-      xd = xd + dd * (cd * rf.sinc - sd * rf.cosc);
-      yd = yd + dd * (sd * rf.sinc + cd * rf.cosc);
-      thd = wrap_angle(thd + phid);
-      const double cdn = cd * rf.cp - sd * rf.sp, sdn = sd * rf.cp + cd * rf.sp;
-      cd = cdn;
-      sd = sdn;
+      advance_on_arc(xd, yd, thd, cd, sd, dd, phid, rf);
       if (flag) break;
     }
     v.x[i] = x;
