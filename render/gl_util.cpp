@@ -27,6 +27,14 @@ void check_gl(const char* step) {
 
 namespace {
 
+// A GL info log as one line, for a one-line error.
+std::string one_line(const char* log) {
+  std::string line(log);
+  for (char& c : line)
+    if (c == '\n') c = ' ';
+  return line;
+}
+
 GLuint compile(GLenum kind, const char* src, const std::string& name) {
   GLuint s = glCreateShader(kind);
   glShaderSource(s, 1, &src, nullptr);
@@ -37,10 +45,8 @@ GLuint compile(GLenum kind, const char* src, const std::string& name) {
     char log[1024] = {};
     glGetShaderInfoLog(s, sizeof log, nullptr, log);
     glDeleteShader(s);
-    std::string line(log);
-    for (char& c : line) if (c == '\n') c = ' ';
     throw RenderError("GL: compiling the " + std::string(kind == GL_VERTEX_SHADER ? "vertex" : "fragment") +
-                      " shader of '" + name + "' failed: " + line);
+                      " shader of '" + name + "' failed: " + one_line(log));
   }
   return s;
 }
@@ -68,9 +74,7 @@ unsigned make_program(const char* vertex_src, const char* fragment_src, const st
     char log[1024] = {};
     glGetProgramInfoLog(prog, sizeof log, nullptr, log);
     glDeleteProgram(prog);
-    std::string line(log);
-    for (char& c : line) if (c == '\n') c = ' ';
-    throw RenderError("GL: linking the program '" + name + "' failed: " + line);
+    throw RenderError("GL: linking the program '" + name + "' failed: " + one_line(log));
   }
   return prog;
 }
