@@ -14,8 +14,10 @@
 
 #include "shoal/version.hpp"
 #include "sim/checkpoint.hpp"
+#include "sim/memory_estimate.hpp"
 #include "sim/output.hpp"
 #include "sim/run.hpp"
+#include "sim/run_folder.hpp"
 #include "sim/scene.hpp"
 #include "sim/scene_schema.hpp"
 #include "sim/simulation.hpp"
@@ -34,15 +36,57 @@ namespace {
 // The video recorder as a run observer.
 class VideoObserver final : public sim::RunObserver {
  public:
-  VideoObserver(const sim::SceneParams& p, const fs::path& mp4, const fs::path& frames) : rec_(p, mp4, frames) {}
+  VideoObserver(const sim::SceneParams& p, const fs::path& mp4, const fs::path& frames)
+      : rec_(p, mp4, frames), mp4_(mp4), frames_dir_(frames) {}
+  bool wants_frames() const override { return true; }
   void on_frame(const sim::FrameView& f) override { rec_.add_frame(f); }
-  void finish() override { rec_.finish(); }
+  std::vector<sim::OutputFile> finish(sim::RunStatus) override {
+    rec_.finish();
+    std::vector<sim::OutputFile> files;
+    if (!mp4_.empty()) files.push_back({mp4_, "video"});
+    std::error_code ec;
+    if (!frames_dir_.empty())
+      for (const fs::directory_entry& e : fs::directory_iterator(frames_dir_, ec))
+        if (e.path().extension() == ".png") files.push_back({e.path(), "frame"});
+    return files;
+  }
   std::int64_t frames() const { return rec_.frames(); }
 
  private:
   render::VideoRecorder rec_;
+  fs::path mp4_, frames_dir_;
+};
+
+// The plots, drawn from the committed CSVs when the run ends (complete or interrupted).
+class PlotObserver final : public sim::RunObserver {
+ public:
+  PlotObserver(const fs::path& dir, const sim::SceneParams& p) : dir_(dir), p_(p) {}
+  bool wants_frames() const override { return false; }
+  std::vector<sim::OutputFile> finish(sim::RunStatus status) override {
+    std::vector<sim::OutputFile> files;
+    if (status == sim::RunStatus::kFailed) return files;
+    for (const fs::path& f : render::write_plots(dir_, p_)) files.push_back({f, "plot"});
+    return files;
+  }
+
+ private:
+  fs::path dir_;
+  const sim::SceneParams& p_;
 };
 #endif
+
+// Before a resume: the previous record's plots are out of date whatever happens next (they are
+// drawn again at the end when plots are on), and its video segments are carried into the new
+// record when they still exist.
+std::vector<sim::OutputFile> previous_files_for_resume(const fs::path& dir) {
+  std::vector<sim::OutputFile> keep;
+  for (const sim::OutputFile& f : sim::recorded_files(dir)) {
+    std::error_code ec;
+    if (f.role == "plot") fs::remove(f.path, ec);
+    else if ((f.role == "video" || f.role == "frame") && fs::exists(f.path, ec)) keep.push_back(f);
+  }
+  return keep;
+}
 
 // Progress on stderr: a bar with ETA on a terminal, a plain line every 10% otherwise.
 sim::ProgressFn make_progress(bool quiet) {
@@ -169,33 +213,39 @@ int main(int argc, char** argv) {
     sim::RunOptions opt;
     opt.out_dir = checkpoint ? fs::path(resume_dir)
                   : out_dir.empty() ? fs::path("runs") / scene.params.scene.name : fs::path(out_dir);
-    opt.force = force;
     opt.checkpoint_every = checkpoint_every;
-    if (checkpoint) {
-      opt.resume = &*checkpoint;
-      opt.dir_prepared = true;
-    }
+    opt.resume = checkpoint ? &*checkpoint : nullptr;
     opt.threads = threads > 0 ? threads : omp_get_max_threads();
     opt.command_line = joined(argc, argv);
-    std::vector<sim::RunObserver*> observers;
     const bool plots = scene.params.output.plots && !no_plots;
-#ifdef SHOAL_HAVE_RENDER
-    std::unique_ptr<VideoObserver> video;
-    if (!video_path.empty() && fs::exists(video_path) && !force)
-      throw sim::OutputError(video_path + ": file exists (use --force to replace it)");
-    if (!video_path.empty() || !frames_dir.empty()) {
-      // The video may live in the output folder: check and create that first.
-      if (!checkpoint) sim::prepare_output_dir(opt.out_dir, opt.force);
-      opt.dir_prepared = true;
-      video = std::make_unique<VideoObserver>(scene.params, video_path, frames_dir);
-      observers.push_back(video.get());
-    }
-#else
+#ifndef SHOAL_HAVE_RENDER
     if (!video_path.empty() || !frames_dir.empty() || plots) {
       std::fprintf(stderr, "shoal: error: --video/--frames/plots: this build has no renderer (use --no-plots)\n");
       return 1;
     }
 #endif
+    if (!video_path.empty() && fs::exists(video_path) && !force)
+      throw sim::OutputError(video_path + ": file exists (use --force to replace it)");
+    // The folder first (the video may live in it); a resume continues its folder as it is.
+    std::vector<sim::OutputFile> carried;  // a resumed video keeps its first segment
+    if (checkpoint) carried = previous_files_for_resume(opt.out_dir);
+    else
+      for (const std::string& note : sim::prepare_output_dir(opt.out_dir, force))
+        std::fprintf(stderr, "shoal: note: %s\n", note.c_str());
+    std::vector<sim::RunObserver*> observers;
+#ifdef SHOAL_HAVE_RENDER
+    std::unique_ptr<VideoObserver> video;
+    if (!video_path.empty() || !frames_dir.empty()) {
+      video = std::make_unique<VideoObserver>(scene.params, video_path, frames_dir);
+      observers.push_back(video.get());
+    }
+    std::unique_ptr<PlotObserver> plotter;
+    if (plots) {
+      plotter = std::make_unique<PlotObserver>(opt.out_dir, scene.params);
+      observers.push_back(plotter.get());
+    }
+#endif
+    opt.earlier_files = carried;
     sim::install_stop_handlers();
     const sim::RunResult r = sim::run_scene(scene, opt, observers, make_progress(quiet));
     if (r.status == sim::RunStatus::kFailed) {
@@ -216,10 +266,9 @@ int main(int argc, char** argv) {
     if (video && !video_path.empty())
       std::printf("video: %s (%lld frames)\n", video_path.c_str(), static_cast<long long>(video->frames()));
     if (video && !frames_dir.empty()) std::printf("frames: %s\n", frames_dir.c_str());
-    if (plots) {
-      for (const fs::path& f : render::write_plots(opt.out_dir, scene.params)) std::printf("plot: %s\n", f.c_str());
-    }
 #endif
+    for (const sim::OutputFile& f : r.files)
+      if (f.role == "plot") std::printf("plot: %s\n", f.path.c_str());
     if (r.status == sim::RunStatus::kInterrupted) return 128 + r.signal;  // 130 SIGINT, 143 SIGTERM
     std::printf("outputs: %s\n", opt.out_dir.string().c_str());
     return 0;

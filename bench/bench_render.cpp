@@ -65,7 +65,7 @@ shoal::sim::SceneParams hd_scene() {
   p.video.width = 1920;
   p.video.height = 1080;
   p.video.fps = 30;
-  p.video.camera = "fit";
+  p.video.camera = shoal::sim::CameraMode::kFit;
   p.video.trails = false;  // trails are capped at 50,000 agents; keep the three sizes comparable
   return p;
 }

@@ -19,6 +19,7 @@
 #include "kernels/neighbors.hpp"
 #include "sim/grid_buffers.hpp"
 #include "sim/metrics.hpp"
+#include "sim/cpu_backend.hpp"
 #include "sim/simulation.hpp"
 
 using namespace shoal;

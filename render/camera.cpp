@@ -9,15 +9,9 @@
 
 namespace shoal::render {
 
-CameraMode parse_camera_mode(const std::string& name) {
-  if (name == "fixed") return CameraMode::kFixed;
-  if (name == "fit") return CameraMode::kFit;
-  if (name == "follow") return CameraMode::kFollow;
-  throw RenderError("video.camera = '" + name + "' is not one of fixed, fit, follow");
-}
 
 Camera::Camera(const sim::SceneParams::Video& v, int width, int height)
-    : mode_(parse_camera_mode(v.camera)),
+    : mode_(v.camera),
       fixed_{v.xmin, v.xmax, v.ymin, v.ymax},
       width_(width),
       height_(height) {

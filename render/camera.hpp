@@ -17,11 +17,8 @@ struct ViewBounds {
   double cy() const { return 0.5 * (ymin + ymax); }
 };
 
-/// How the camera moves.
-enum class CameraMode { kFixed, kFit, kFollow };
-
-/// Parses video.camera ("fixed", "fit", "follow"); throws RenderError otherwise.
-CameraMode parse_camera_mode(const std::string& name);
+/// How the camera moves (video.camera).
+using sim::CameraMode;
 
 /// Picks the view of each frame; widens it to the frame's aspect so a metre is square on screen.
 class Camera {

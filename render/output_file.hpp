@@ -1,9 +1,13 @@
 #pragma once
-// Results appear complete or not at all: write under a temporary name beside the final one, then
-// rename on success; on abort, delete what was written.
+// Results appear complete or not at all: videos and plots go through sim::PartialPath, the one
+// temporary-name-then-rename protocol of every output, with the renderer's checks on top.
 #include <filesystem>
 
+#include "sim/partial_path.hpp"
+
 namespace shoal::render {
+
+using sim::partial_name;
 
 /// A file being written as `<final>.partial`; commit() renames it to the final name, the
 /// destructor removes it if commit() never ran. The parent folder must exist and be writable.
@@ -11,23 +15,16 @@ class PartialFile {
  public:
   /// Creates the temporary file (empty) to prove the folder is writable; throws RenderError.
   explicit PartialFile(std::filesystem::path final_path);
-  ~PartialFile();
-  PartialFile(const PartialFile&) = delete;
-  PartialFile& operator=(const PartialFile&) = delete;
 
   /// The temporary name to write to.
-  const std::filesystem::path& temp() const { return temp_; }
+  const std::filesystem::path& temp() const { return name_.temp(); }
   /// The name it will have.
-  const std::filesystem::path& final_path() const { return final_; }
+  const std::filesystem::path& final_path() const { return name_.final_path(); }
   /// Checks the temporary file is not empty and renames it; throws RenderError.
   void commit();
 
  private:
-  std::filesystem::path final_, temp_;
-  bool committed_ = false;
+  sim::PartialPath name_;
 };
-
-/// The temporary name for `final_path`: same folder, ".partial" appended.
-std::filesystem::path partial_name(const std::filesystem::path& final_path);
 
 }  // namespace shoal::render

@@ -1,14 +1,22 @@
 # The state, the fixed order of a step, scenes, random streams, metrics and run outputs.
 add_library(shoal_sim STATIC
+  backend.cpp
   checkpoint.cpp
+  cpu_backend.cpp
   fleet_state.cpp
+  initial_state.cpp
   grid_buffers.cpp
   navigator.cpp
+  memory_estimate.cpp
   metrics.cpp
   output.cpp
+  partial_path.cpp
   run.cpp
+  run_folder.cpp
+  run_outputs.cpp
   simulation.cpp
   state_hash.cpp
+  step_clock.cpp
   scene.cpp
   scene_schema.cpp
   trajectory_writer.cpp

@@ -2,7 +2,9 @@
 
 #include <openssl/evp.h>
 
+#include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -11,7 +13,6 @@
 #include <type_traits>
 
 #include "shoal/version.hpp"
-#include "sim/navigator.hpp"
 #include "sim/output.hpp"
 #include "sim/scene_schema.hpp"
 #include "sim/simulation.hpp"
@@ -20,17 +21,18 @@ namespace shoal::sim {
 
 namespace fs = std::filesystem;
 
-// The private parts of Simulation and Navigator that a checkpoint saves and restores.
-struct CheckpointAccess {
-  static std::int64_t& substep(Simulation& s) { return s.substep_; }
-  static std::int64_t& captures(Simulation& s) { return s.captures_; }
-  static FleetState& state(Simulation& s) { return s.state_; }
-  static Navigator* navigator(Simulation& s) { return s.navigator_.get(); }
-  static Column<std::int32_t>& neighbors(Navigator& n) { return n.neighbors_; }
-  static Column<std::uint8_t>& counts(Navigator& n) { return n.count_; }
-};
-
 namespace {
+
+std::vector<double> predator_fields(const PredatorState& q) {
+  std::vector<double> v;
+  PredatorState::for_each_field(q, [&](const ColumnInfo&, const double& x) { v.push_back(x); });
+  return v;
+}
+
+void set_predator_fields(PredatorState& q, const std::vector<double>& v) {
+  std::size_t i = 0;
+  PredatorState::for_each_field(q, [&](const ColumnInfo&, double& x) { x = v[i++]; });
+}
 
 static_assert(std::endian::native == std::endian::little, "checkpoints are little-endian");
 static_assert(std::is_trivially_copyable_v<StepMetrics>);
@@ -138,37 +140,14 @@ class Reader {
   mutable std::set<std::string> used_;
 };
 
-std::vector<double> predator_fields(const PredatorState& q) {
-  return {q.x, q.y, q.theta, q.u1, q.u2, q.x3, q.xd, q.yd, q.thetad, q.vd, q.wd};
-}
-
-void set_predator_fields(PredatorState& q, const std::vector<double>& v) {
-  double* f[] = {&q.x, &q.y, &q.theta, &q.u1, &q.u2, &q.x3, &q.xd, &q.yd, &q.thetad, &q.vd, &q.wd};
-  for (std::size_t i = 0; i < std::size(f); ++i) *f[i] = v[i];
-}
-
 }  // namespace
 
-std::vector<StateColumn> state_columns(FleetState& s) {
-  return {
-      {"x", &s.x},           {"y", &s.y},           {"theta", &s.theta},         {"u1", &s.u1},
-      {"u2", &s.u2},         {"x3", &s.x3},         {"xd", &s.xd},               {"yd", &s.yd},
-      {"thetad", &s.thetad}, {"vd", &s.vd},         {"wd", &s.wd},
-      {"cos_theta", &s.cos_theta}, {"sin_theta", &s.sin_theta}, {"cos_thetad", &s.cos_thetad},
-      {"sin_thetad", &s.sin_thetad},                                                  {"mode", &s.mode},
-      {"flags", &s.flags},   {"caught", &s.caught}, {"wf_x", &s.wf_x},           {"wf_y", &s.wf_y},
-      {"wp_x", &s.wp_x},     {"wp_y", &s.wp_y},     {"wp_prev_x", &s.wp_prev_x}, {"wp_prev_y", &s.wp_prev_y},
-      {"vg_x", &s.vg_x},     {"vg_y", &s.vg_y},     {"v_x", &s.v_x},             {"v_y", &s.v_y},
-      {"delta_x", &s.delta_x}, {"delta_y", &s.delta_y}, {"evade_x0", &s.evade_x0}, {"evade_y0", &s.evade_y0},
-  };
-}
-
-std::size_t state_column_bytes(const FleetState& s) {
-  std::size_t b = 0;
-  for (const StateColumn& c : state_columns(const_cast<FleetState&>(s)))
-    std::visit([&](auto* col) { b += col->capacity() * sizeof(typename std::decay_t<decltype(*col)>::value_type); },
-               c.column);
-  return b;
+void RunTotals::add(const StepMetrics& m) {
+  if (!std::isnan(m.min_pair_dist)) min_pair_dist = std::min(min_pair_dist, m.min_pair_dist);
+  if (!std::isnan(m.min_predator_dist)) min_predator_dist = std::min(min_predator_dist, m.min_predator_dist);
+  max_components = std::max(max_components, m.components);
+  if (reach_time < 0 && m.reach_fraction >= 0.9) reach_time = m.t;
+  last = m;
 }
 
 std::string parameter_lines(const Scene& scene) {
@@ -185,8 +164,7 @@ std::string parameter_lines(const Scene& scene) {
   return out;
 }
 
-std::string checkpoint_bytes(const Simulation& sim, const RunProgress& progress, const std::string& command_line) {
-  Simulation& s = const_cast<Simulation&>(sim);  // read only; CheckpointAccess hands out references
+std::string checkpoint_bytes(const Simulation& sim, const RunTotals& progress, const std::string& command_line) {
   const Scene& scene = sim.scene();
   Writer w;
   w.text("scene.text", scene.text);
@@ -198,19 +176,19 @@ std::string checkpoint_bytes(const Simulation& sim, const RunProgress& progress,
   w.text("scene.parameters", parameter_lines(scene));
   w.text("build.git_revision", kGitRevision);
   w.text("run.command_line", command_line);
-  w.scalar("sim.substep", CheckpointAccess::substep(s));
-  w.scalar("sim.captures", CheckpointAccess::captures(s));
-  FleetState& st = CheckpointAccess::state(s);
+  w.scalar("sim.substep", sim.substep_index());
+  w.scalar("sim.captures", sim.captures());
+  const FleetState& st = sim.state();
   w.scalar("state.n", static_cast<std::uint64_t>(st.n));
-  for (const StateColumn& c : state_columns(st))
-    std::visit([&](auto* col) { w.array("column." + std::string(c.name), *col); }, c.column);
+  FleetState::for_each_column(st, [&](const ColumnInfo& c, const auto& col) { w.array("column." + std::string(c.name), col); });
   const std::uint8_t active = st.predator.active ? 1 : 0;
   w.scalar("predator.active", active);
   w.array("predator.fields", predator_fields(st.predator));
   w.scalar("predator.target", st.predator.target);
-  if (Navigator* nav = CheckpointAccess::navigator(s)) {
-    w.array("navigator.neighbors", CheckpointAccess::neighbors(*nav));
-    w.array("navigator.counts", CheckpointAccess::counts(*nav));
+  if (sim.scene().params.navigation.enabled) {
+    const NeighborLists nb = sim.backend().neighbors();
+    w.array("navigator.neighbors", nb.ids);
+    w.array("navigator.counts", nb.counts);
   }
   w.scalar("run.min_pair_dist", progress.min_pair_dist);
   w.scalar("run.min_predator_dist", progress.min_predator_dist);
@@ -240,7 +218,7 @@ std::string checkpoint_bytes(const Simulation& sim, const RunProgress& progress,
   return out;
 }
 
-void write_checkpoint(const fs::path& path, const Simulation& sim, const RunProgress& progress,
+void write_checkpoint(const fs::path& path, const Simulation& sim, const RunTotals& progress,
                       const std::string& command_line) {
   write_file_atomic(path, checkpoint_bytes(sim, progress, command_line));
 }
@@ -280,9 +258,9 @@ Checkpoint parse_checkpoint(std::string_view bytes, const fs::path& file) {
   if (c.substep < 0 || c.captures < 0) throw r.error("negative counters");
   const auto n = r.scalar<std::uint64_t>("state.n");
   c.state.n = static_cast<std::size_t>(n);
-  for (const StateColumn& col : state_columns(c.state))
-    std::visit([&](auto* v) { r.array("column." + std::string(col.name), *v, static_cast<std::size_t>(-1)); },
-               col.column);
+  FleetState::for_each_column(c.state, [&](const ColumnInfo& col, auto& v) {
+    r.array("column." + std::string(col.name), v, static_cast<std::size_t>(-1));
+  });
   c.state.predator.active = r.scalar<std::uint8_t>("predator.active") != 0;
   std::vector<double> pf;
   r.array("predator.fields", pf, predator_fields(c.state.predator).size());
@@ -292,7 +270,7 @@ Checkpoint parse_checkpoint(std::string_view bytes, const fs::path& file) {
     r.array("navigator.neighbors", c.neighbors, static_cast<std::size_t>(-1));
     r.array("navigator.counts", c.neighbor_counts, static_cast<std::size_t>(-1));
   }
-  RunProgress& p = c.progress;
+  RunTotals& p = c.progress;
   p.min_pair_dist = r.scalar<double>("run.min_pair_dist");
   p.min_predator_dist = r.scalar<double>("run.min_predator_dist");
   p.max_components = r.scalar<std::int64_t>("run.max_components");
@@ -350,40 +328,27 @@ std::uint64_t Checkpoint::output(const fs::path& file, std::string_view name) co
 
 void restore_simulation(Simulation& sim, const Checkpoint& c, const fs::path& file) {
   const std::string f = file.string() + ": checkpoint does not fit its scene: ";
-  FleetState& st = CheckpointAccess::state(sim);
+  const FleetState& st = sim.state();
   if (c.state.n != st.n)
     throw CheckpointError(f + std::to_string(c.state.n) + " agents, the scene has " + std::to_string(st.n));
-  const std::int64_t substeps = sim.scene().params.scene.substeps;
-  if (c.substep % substeps != 0) throw CheckpointError(f + "not at a navigation-step boundary");
-  if (c.substep / substeps > sim.scene().steps()) throw CheckpointError(f + "past the end of the run");
-  FleetState& src = const_cast<FleetState&>(c.state);
-  const std::vector<StateColumn> from = state_columns(src), to = state_columns(st);
-  for (std::size_t i = 0; i < to.size(); ++i) {
-    std::visit(
-        [&](auto* dst) {
-          using C = std::decay_t<decltype(*dst)>;
-          const C* s = std::get<C*>(from[i].column);
-          if (s->size() != dst->size())
-            throw CheckpointError(f + "column " + std::string(to[i].name) + " has " + std::to_string(s->size()) +
-                                  " entries, the scene needs " + std::to_string(dst->size()));
-          *dst = *s;
-        },
-        to[i].column);
-  }
+  if (!sim.clock().at_step_start(c.substep)) throw CheckpointError(f + "not at a navigation-step boundary");
+  if (sim.clock().step_of(c.substep) > sim.clock().steps) throw CheckpointError(f + "past the end of the run");
+  // Every column of the checkpoint has the length this scene's columns have.
+  std::vector<std::size_t> sizes;
+  FleetState::for_each_column(st, [&](const ColumnInfo&, const auto& col) { sizes.push_back(col.size()); });
+  std::size_t i = 0;
+  FleetState::for_each_column(c.state, [&](const ColumnInfo& col, const auto& v) {
+    if (v.size() != sizes[i])
+      throw CheckpointError(f + "column " + std::string(col.name) + " has " + std::to_string(v.size()) +
+                            " entries, the scene needs " + std::to_string(sizes[i]));
+    ++i;
+  });
   if (c.state.predator.active != st.predator.active) throw CheckpointError(f + "predator presence differs");
-  st.predator = c.state.predator;
-  CheckpointAccess::substep(sim) = c.substep;
-  CheckpointAccess::captures(sim) = c.captures;
-  if (Navigator* nav = CheckpointAccess::navigator(sim)) {
-    Column<std::int32_t>& nb = CheckpointAccess::neighbors(*nav);
-    Column<std::uint8_t>& cnt = CheckpointAccess::counts(*nav);
-    if (c.neighbors.size() != nb.size() || c.neighbor_counts.size() != cnt.size())
-      throw CheckpointError(f + "neighbour lists have the wrong size");
-    std::copy(c.neighbors.begin(), c.neighbors.end(), nb.begin());
-    std::copy(c.neighbor_counts.begin(), c.neighbor_counts.end(), cnt.begin());
-  } else if (!c.neighbors.empty()) {
-    throw CheckpointError(f + "has neighbour lists but the scene has no navigation");
-  }
+  const NeighborLists nb = sim.backend().neighbors();
+  if (c.neighbors.size() != nb.ids.size() || c.neighbor_counts.size() != nb.counts.size())
+    throw CheckpointError(f + (nb.ids.empty() ? "has neighbour lists but the scene has no navigation"
+                                              : "neighbour lists have the wrong size"));
+  sim.restore(c.state, c.neighbors, c.neighbor_counts, c.substep, c.captures);
 }
 
 }  // namespace shoal::sim

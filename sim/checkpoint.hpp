@@ -4,6 +4,7 @@
 // byte lengths of the outputs), in one versioned, checksummed binary file. Format: docs/robustness.md.
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -13,6 +14,7 @@
 
 #include "kernels/unicycle.hpp"
 #include "sim/fleet_state.hpp"
+#include "sim/simulation.hpp"
 #include "sim/metrics.hpp"
 #include "sim/scene.hpp"
 
@@ -30,30 +32,22 @@ inline constexpr std::uint32_t kCheckpointVersion = 1;
 /// File name of a run's checkpoint inside its output folder.
 inline constexpr std::string_view kCheckpointName = "checkpoint.bin";
 
-/// One named column of FleetState.
-struct StateColumn {
-  std::string_view name;
-  std::variant<Column<double>*, Column<std::uint8_t>*> column;
-};
-
-/// Every column of `s`, in a fixed order. This is the one list that checkpoints, and the
-/// non-finite guard of the run loop, go through: a column added to FleetState must be added here
-/// (a unit test compares state_column_bytes with FleetState::bytes()).
-std::vector<StateColumn> state_columns(FleetState& s);
-
-/// Bytes of the columns state_columns lists (capacity times element size).
-std::size_t state_column_bytes(const FleetState& s);
-
-/// What the run loop has accumulated besides the simulation.
-struct RunProgress {
-  double min_pair_dist = 0;        ///< minimum so far, m (+inf before any pair)
-  double min_predator_dist = 0;    ///< minimum so far, m (+inf before any)
+/// What the run loop accumulates besides the simulation (the summary's figures), and what a
+/// checkpoint records of the outputs.
+struct RunTotals {
+  double min_pair_dist = kInfinity;      ///< minimum so far, m (+inf before any pair)
+  double min_predator_dist = kInfinity;  ///< minimum so far, m (+inf before any)
   std::int64_t max_components = 0;
-  double reach_time = -1;          ///< s, -1 = not yet
-  StepMetrics last;                ///< metrics of the last completed step
+  double reach_time = -1;          ///< first t with >= 90% of agents within reach, s; -1 = not yet
+  StepMetrics last;                ///< metrics of the last step that computed them
   std::vector<std::vector<kernels::TrackingError>> samples;  ///< single-agent error samples taken so far
   std::vector<std::pair<std::string, std::uint64_t>> outputs;  ///< output file -> bytes (CSV) or frames (HDF5)
   double wall_seconds = 0;         ///< wall time spent so far, s (not part of the trajectory)
+
+  /// Folds one step's metrics into the totals.
+  void add(const StepMetrics& m);
+
+  static constexpr double kInfinity = std::numeric_limits<double>::infinity();
 };
 
 /// A checkpoint read back and verified.
@@ -68,7 +62,7 @@ struct Checkpoint {
   FleetState state;
   std::vector<std::int32_t> neighbors;
   std::vector<std::uint8_t> neighbor_counts;
-  RunProgress progress;
+  RunTotals progress;
 
   /// The scene, parsed again from the embedded text and overrides; throws CheckpointError if it no
   /// longer resolves to the same parameters in this build.
@@ -82,11 +76,11 @@ std::string parameter_lines(const Scene& scene);
 
 /// Writes a checkpoint of `sim` and `progress` to `path` atomically (temporary name and rename).
 /// Throws OutputError naming the file on a write error.
-void write_checkpoint(const std::filesystem::path& path, const Simulation& sim, const RunProgress& progress,
+void write_checkpoint(const std::filesystem::path& path, const Simulation& sim, const RunTotals& totals,
                       const std::string& command_line);
 
 /// Serialises a checkpoint to bytes (write_checkpoint writes exactly these).
-std::string checkpoint_bytes(const Simulation& sim, const RunProgress& progress, const std::string& command_line);
+std::string checkpoint_bytes(const Simulation& sim, const RunTotals& totals, const std::string& command_line);
 
 /// Reads and verifies a checkpoint: magic, format version, checksum, every column present with
 /// the size the scene implies. Throws CheckpointError with one line naming the file.

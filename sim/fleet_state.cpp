@@ -1,19 +1,16 @@
 #include "sim/fleet_state.hpp"
 
+#include <type_traits>
+
 namespace shoal::sim {
 
 void FleetState::resize(std::size_t agents, bool navigation) {
   n = agents;
-  for (Column<double>* c : {&x, &y, &theta, &u1, &u2, &x3, &xd, &yd, &thetad, &vd, &wd, &cos_theta, &sin_theta,
-                            &cos_thetad, &sin_thetad})
-    c->assign(n, 0.0);
-  mode.assign(n, static_cast<std::uint8_t>(kernels::Mode::kForage));
-  flags.assign(n, 0);
-  caught.assign(n, 0);
-  const std::size_t m = navigation ? n : 0;
-  for (Column<double>* c : {&wf_x, &wf_y, &wp_x, &wp_y, &wp_prev_x, &wp_prev_y, &vg_x, &vg_y, &v_x, &v_y, &delta_x,
-                            &delta_y, &evade_x0, &evade_y0})
-    c->assign(m, 0.0);
+  static_assert(static_cast<int>(kernels::Mode::kForage) == 0, "zeroed mode column = forage");
+  for_each_column(*this, [&](const ColumnInfo& c, auto& col) {
+    using T = typename std::decay_t<decltype(col)>::value_type;
+    col.assign(c.tag == ColumnTag::kNavigation && !navigation ? 0 : n, T{});
+  });
 }
 
 kernels::ControlView FleetState::control_view() {
@@ -31,12 +28,10 @@ kernels::ZohView FleetState::zoh_view() {
 
 std::size_t FleetState::bytes() const {
   std::size_t b = 0;
-  for (const Column<double>* c : {&x, &y, &theta, &u1, &u2, &x3, &xd, &yd, &thetad, &vd, &wd, &cos_theta,
-                                  &sin_theta, &cos_thetad, &sin_thetad, &wf_x, &wf_y, &wp_x,
-                                  &wp_y, &wp_prev_x, &wp_prev_y, &vg_x, &vg_y, &v_x, &v_y, &delta_x, &delta_y,
-                                  &evade_x0, &evade_y0})
-    b += c->capacity() * sizeof(double);
-  return b + mode.capacity() + flags.capacity() + caught.capacity();
+  for_each_column(*this, [&](const ColumnInfo&, const auto& col) {
+    b += col.capacity() * sizeof(typename std::decay_t<decltype(col)>::value_type);
+  });
+  return b;
 }
 
 }  // namespace shoal::sim

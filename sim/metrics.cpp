@@ -56,11 +56,11 @@ struct Partial {
 
 // Per-agent sums of agents [b, e): modes, centroid, reach, polarisation, tracking errors, predator
 // distance, and the spacing error over the neighbour rows of the last navigation step.
-void agent_sums(const Simulation& sim, std::size_t b, std::size_t e, Partial& q) {
-  const FleetState& s = sim.state();
-  const SceneParams& p = sim.scene().params;
+void agent_sums(const MetricsInput& in, std::size_t b, std::size_t e, Partial& q) {
+  const FleetState& s = in.s;
+  const SceneParams& p = in.p;
   const double reach2 = p.food.reach_radius * p.food.reach_radius;
-  const auto nb = sim.neighbors();
+  const auto nb = in.neighbors;
   const std::size_t stride = nb.empty() ? 0 : nb.size() / s.n;
   const double r = p.navigation.spacing;
   for (std::size_t i = b; i < e; ++i) {
@@ -100,9 +100,10 @@ void agent_sums(const Simulation& sim, std::size_t b, std::size_t e, Partial& q)
 // Pairs i < j of active agents closer than R, for i in [b, e): minimum distance, pairs under the
 // safety distance, and joins for the components of the range-R graph.
 template <class Visit>
-void pairs_of(const Simulation& sim, const kernels::GridView& g, std::size_t b, std::size_t e, Visit&& visit) {
-  const FleetState& s = sim.state();
-  const double range = sim.scene().params.navigation.range, r2 = range * range;
+void pairs_of(const MetricsInput& in, std::size_t b, std::size_t e, Visit&& visit) {
+  const FleetState& s = in.s;
+  const kernels::GridView& g = in.grid;
+  const double range = in.p.navigation.range, r2 = range * range;
   const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
   for (std::size_t i = b; i < e; ++i) {
     if (s.mode[i] == captured) continue;
@@ -122,10 +123,9 @@ void pairs_of(const Simulation& sim, const kernels::GridView& g, std::size_t b, 
 
 }  // namespace
 
-StepMetrics compute_metrics(Simulation& sim) {
-  const FleetState& s = sim.state();
-  const SceneParams& p = sim.scene().params;
-  const kernels::GridView g = sim.current_grid();
+StepMetrics cpu_metrics(const MetricsInput& in) {
+  const FleetState& s = in.s;
+  const SceneParams& p = in.p;
   const double safety2 = p.metrics.safety_distance * p.metrics.safety_distance;
   const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
 
@@ -133,8 +133,8 @@ StepMetrics compute_metrics(Simulation& sim) {
   ConcurrentSets sets(s.n);
   kernels::for_blocks(s.n, [&](std::size_t blk, std::size_t b, std::size_t e) {
     Partial& q = part[blk];
-    agent_sums(sim, b, e, q);
-    pairs_of(sim, g, b, e, [&](std::size_t i, std::size_t j, double d2) {
+    agent_sums(in, b, e, q);
+    pairs_of(in, b, e, [&](std::size_t i, std::size_t j, double d2) {
       q.min_pair2 = std::min(q.min_pair2, d2);
       if (d2 < safety2) ++q.close;
       sets.join(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
@@ -158,8 +158,8 @@ StepMetrics compute_metrics(Simulation& sim) {
   }
 
   StepMetrics m;
-  m.step = sim.step_index();
-  m.t = sim.time();
+  m.step = in.step;
+  m.t = in.t;
   m.forage = t.forage;
   m.evade = t.evade;
   m.captured = t.captured;
@@ -175,7 +175,7 @@ StepMetrics compute_metrics(Simulation& sim) {
   m.rms_zy = t.active ? std::sqrt(t.zy2 / na) : kNaN;
   m.rms_ztheta = t.active ? std::sqrt(t.zt2 / na) : kNaN;
   m.min_predator_dist = s.predator.active ? std::sqrt(t.min_pred2) : kNaN;
-  m.captures = sim.captures();
+  m.captures = in.captures;
   m.spacing_error = t.spacing_pairs ? t.spacing_sum / static_cast<double>(t.spacing_pairs) : kNaN;
   m.close_pairs = t.close;
   m.components = t.roots;

@@ -1,9 +1,12 @@
 #pragma once
 // Metrics of one navigation step (MODEL.md s9), written as one row of metrics.csv.
 #include <cstdint>
+#include <span>
 #include <string_view>
 
-#include "sim/simulation.hpp"
+#include "kernels/grid.hpp"
+#include "sim/fleet_state.hpp"
+#include "sim/scene.hpp"
 
 namespace shoal::sim {
 
@@ -29,8 +32,26 @@ inline constexpr std::string_view kMetricsHeader =
     "step,t,centroid_food_dist,reach_fraction,min_pair_dist,close_pairs,spacing_error,components,polarization,"
     "forage,evade,captured,min_predator_dist,captures,rms_zx,rms_zy,rms_ztheta";
 
-/// Computes the metrics of the simulation's current state (rebuilding its cell list on the current
-/// positions). Sums run in agent order, so the result does not depend on the thread count.
+/// What the CPU metrics read: the state, the neighbour rows of the last navigation step and a
+/// cell list of the current positions (cells of side R, captured agents left out; ok == false
+/// without navigation: pairs then come from the plain double loop).
+struct MetricsInput {
+  const SceneParams& p;
+  const FleetState& s;
+  std::span<const std::int32_t> neighbors;  ///< stride n_max; may be empty
+  kernels::GridView grid;
+  std::int64_t step = 0;
+  double t = 0;                             ///< s
+  std::int64_t captures = 0;
+};
+
+/// The metrics of one instant on the CPU. Sums run over fixed blocks combined in block order, so
+/// the result does not depend on the thread count.
+StepMetrics cpu_metrics(const MetricsInput& in);
+
+class Simulation;
+/// The metrics of the simulation's current state (Simulation::metrics; kept for the tests and
+/// benchmarks that call it by this name).
 StepMetrics compute_metrics(Simulation& sim);
 
 }  // namespace shoal::sim

@@ -1,5 +1,6 @@
 #include "sim/navigator.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -10,7 +11,7 @@
 namespace shoal::sim {
 
 Navigator::Navigator(const SceneParams& p, std::size_t n) : p_(p), grid_(n) {
-  weights_ = p.navigation.weights == "metropolis" ? kernels::Weights::kMetropolis : kernels::Weights::kUniform;
+  weights_ = p.navigation.weights;
   nav_.dt = p.scene.dt;
   nav_.r_p = p.navigation.r_p;
   nav_.spacing = p.navigation.spacing;
@@ -38,6 +39,11 @@ Navigator::Navigator(const SceneParams& p, std::size_t n) : p_(p), grid_(n) {
 std::size_t Navigator::bytes() const {
   return grid_.bytes() + neighbors_.capacity() * 4 + count_.capacity() + active_.capacity() +
          (psi_x_.capacity() + psi_y_.capacity() + vp_x_.capacity() + vp_y_.capacity()) * sizeof(double);
+}
+
+void Navigator::restore(std::span<const std::int32_t> neighbors, std::span<const std::uint8_t> counts) {
+  std::copy(neighbors.begin(), neighbors.end(), neighbors_.begin());
+  std::copy(counts.begin(), counts.end(), count_.begin());
 }
 
 void Navigator::diffuse(FleetState& s, std::int64_t step, const kernels::SensingParams& sp, Column<double>& wx,

@@ -33,9 +33,10 @@ class Navigator {
   std::span<const std::uint8_t> active() const { return active_; }
   /// Bytes of scratch held.
   std::size_t bytes() const;
+  /// Puts back the neighbour lists of a checkpoint (sizes already checked against this fleet).
+  void restore(std::span<const std::int32_t> neighbors, std::span<const std::uint8_t> counts);
 
  private:
-  friend struct CheckpointAccess;  // sim/checkpoint.cpp saves and restores the neighbour lists
   void diffuse(FleetState& s, std::int64_t step, const kernels::SensingParams& sp, Column<double>& wx,
                Column<double>& wy);
   void predator_step(FleetState& s, const kernels::GridView& g, std::int64_t& captures);

@@ -11,29 +11,22 @@ namespace shoal::sim {
 
 namespace fs = std::filesystem;
 
-AtomicFile::AtomicFile(fs::path path) : path_(std::move(path)), partial_(path_.string() + ".partial") {
-  f_ = std::fopen(partial_.c_str(), "wb");
-  if (!f_) throw OutputError(path_.string() + ": cannot create file: " + std::strerror(errno));
+AtomicFile::AtomicFile(fs::path final_path) : name_(std::move(final_path)) {
+  f_ = std::fopen(name_.temp().c_str(), "wb");
+  if (!f_) throw OutputError(path().string() + ": cannot create file: " + std::strerror(errno));
   buf_.reserve(1 << 20);
 }
 
-AtomicFile::AtomicFile(fs::path path, std::uint64_t keep)
-    : path_(std::move(path)), partial_(path_.string() + ".partial") {
+AtomicFile::AtomicFile(fs::path final_path, std::uint64_t keep) : name_(std::move(final_path)) {
+  name_.adopt();  // the checkpoint refers to this file: never delete it
+  const fs::path& partial = name_.temp();
   std::error_code ec;
-  if (!fs::exists(partial_, ec)) {
-    if (!fs::exists(path_, ec)) throw OutputError(path_.string() + ": cannot resume: the file is missing");
-    fs::rename(path_, partial_, ec);
-    if (ec) throw OutputError(path_.string() + ": cannot resume: cannot rename to .partial: " + ec.message());
-  } else if (fs::exists(path_, ec)) {
-    throw OutputError(path_.string() + ": cannot resume: both it and its .partial exist; remove the stale one");
-  }
-  const std::uint64_t have = fs::file_size(partial_, ec);
+  const std::uint64_t have = fs::file_size(partial, ec);
   if (ec || have < keep)
-    throw OutputError(partial_.string() + ": cannot resume: it has " + std::to_string(ec ? 0 : have) +
+    throw OutputError(partial.string() + ": cannot resume: it has " + std::to_string(ec ? 0 : have) +
                       " bytes, the checkpoint recorded " + std::to_string(keep));
-  f_ = std::fopen(partial_.c_str(), "r+b");
-  if (!f_) throw OutputError(partial_.string() + ": cannot reopen: " + std::strerror(errno));
-  keep_partial_ = true;  // the checkpoint refers to this file: never delete it
+  f_ = std::fopen(partial.c_str(), "r+b");
+  if (!f_) throw OutputError(partial.string() + ": cannot reopen: " + std::strerror(errno));
   size_ = have;
   truncate(keep);
   buf_.reserve(1 << 20);
@@ -42,7 +35,7 @@ AtomicFile::AtomicFile(fs::path path, std::uint64_t keep)
 AtomicFile::~AtomicFile() { discard(); }
 
 void AtomicFile::flush() {
-  if (!f_) throw OutputError(path_.string() + ": write after close");
+  if (!f_) throw OutputError(path().string() + ": write after close");
   if (!buf_.empty() && std::fwrite(buf_.data(), 1, buf_.size(), f_) != buf_.size()) fail("write failed");
   buf_.clear();
   if (std::fflush(f_) != 0) fail("write failed");
@@ -50,7 +43,7 @@ void AtomicFile::flush() {
 
 void AtomicFile::truncate(std::uint64_t bytes) {
   flush();
-  if (bytes > size_) throw OutputError(path_.string() + ": cannot extend by truncation");
+  if (bytes > size_) throw OutputError(path().string() + ": cannot extend by truncation");
   if (::ftruncate(fileno(f_), static_cast<off_t>(bytes)) != 0) fail("truncate failed");
   if (std::fseek(f_, static_cast<long>(bytes), SEEK_SET) != 0) fail("seek failed");
   size_ = bytes;
@@ -59,11 +52,11 @@ void AtomicFile::truncate(std::uint64_t bytes) {
 void AtomicFile::fail(const char* what) {
   const int e = errno;
   discard();
-  throw OutputError(path_.string() + ": " + what + ": " + std::strerror(e));
+  throw OutputError(path().string() + ": " + what + ": " + std::strerror(e));
 }
 
 void AtomicFile::write(std::string_view bytes) {
-  if (!f_) throw OutputError(path_.string() + ": write after close");
+  if (!f_) throw OutputError(path().string() + ": write after close");
   buf_.append(bytes);
   size_ += bytes.size();
   if (buf_.size() >= (1u << 20)) {
@@ -73,41 +66,29 @@ void AtomicFile::write(std::string_view bytes) {
 }
 
 void AtomicFile::commit() {
-  if (!f_) throw OutputError(path_.string() + ": commit after close");
+  if (!f_) throw OutputError(path().string() + ": commit after close");
   if (!buf_.empty() && std::fwrite(buf_.data(), 1, buf_.size(), f_) != buf_.size()) fail("write failed");
   buf_.clear();
   if (std::fflush(f_) != 0) fail("write failed");
   if (::fsync(fileno(f_)) != 0 && errno != EINVAL) fail("sync failed");
-  if (std::fclose(f_) != 0) {
-    f_ = nullptr;
-    const int e = errno;
-    std::error_code ec;
-    fs::remove(partial_, ec);
-    throw OutputError(path_.string() + ": close failed: " + std::strerror(e));
-  }
+  std::FILE* f = f_;
   f_ = nullptr;
-  std::error_code ec;
-  fs::rename(partial_, path_, ec);
-  if (ec) {
-    fs::remove(partial_, ec);
-    throw OutputError(path_.string() + ": cannot rename into place: " + ec.message());
+  if (std::fclose(f) != 0) {
+    const int e = errno;
+    name_.discard();
+    throw OutputError(path().string() + ": close failed: " + std::strerror(e));
   }
+  name_.commit();
 }
 
 void AtomicFile::discard() {
-  if (f_) {
-    if (keep_partial_) {
-      // Best effort: what is buffered goes out too; the checkpoint's length cuts it back anyway.
-      if (!buf_.empty()) (void)std::fwrite(buf_.data(), 1, buf_.size(), f_);
-      std::fclose(f_);
-      f_ = nullptr;
-      return;
-    }
-    std::fclose(f_);
-    f_ = nullptr;
-    std::error_code ec;
-    fs::remove(partial_, ec);
-  }
+  if (!f_) return;
+  // With a kept name (a checkpoint refers to it) what is buffered goes out too, best effort: the
+  // checkpoint's length cuts it back anyway. Otherwise the temporary is removed.
+  if (!buf_.empty()) (void)std::fwrite(buf_.data(), 1, buf_.size(), f_);
+  std::fclose(f_);
+  f_ = nullptr;
+  name_.discard();
 }
 
 CsvWriter::CsvWriter(fs::path path, std::string_view header) : file_(std::move(path)) {
@@ -153,20 +134,6 @@ void CsvWriter::end_row() {
 void CsvWriter::flush() {
   file_.write(row_);
   row_.clear();
-}
-
-void prepare_output_dir(const fs::path& dir, bool force) {
-  std::error_code ec;
-  if (fs::exists(dir, ec)) {
-    if (!fs::is_directory(dir, ec)) throw OutputError(dir.string() + ": exists and is not a folder");
-    if (!fs::is_empty(dir, ec) && !force)
-      throw OutputError(dir.string() + ": folder exists and is not empty (use --force to overwrite its results)");
-  } else {
-    fs::create_directories(dir, ec);
-    if (ec) throw OutputError(dir.string() + ": cannot create output folder: " + ec.message());
-  }
-  if (::access(dir.c_str(), W_OK) != 0)
-    throw OutputError(dir.string() + ": output folder is not writable: " + std::strerror(errno));
 }
 
 void write_file_atomic(const fs::path& path, std::string_view bytes) {

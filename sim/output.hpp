@@ -8,6 +8,8 @@
 #include <string>
 #include <string_view>
 
+#include "sim/partial_path.hpp"
+
 namespace shoal::sim {
 
 /// An output could not be written; the message names the file and the cause.
@@ -43,17 +45,16 @@ class AtomicFile {
   /// Cuts the file back to `bytes` (<= size()); throws OutputError.
   void truncate(std::uint64_t bytes);
   /// From now on a failed run leaves the .partial file in place: a checkpoint refers to it.
-  void keep_partial_on_discard() { keep_partial_ = true; }
+  void keep_partial_on_discard() { name_.keep(); }
   /// Final path of the file.
-  const std::filesystem::path& path() const { return path_; }
+  const std::filesystem::path& path() const { return name_.final_path(); }
 
  private:
   void fail(const char* what);
-  std::filesystem::path path_, partial_;
+  PartialPath name_;
   std::FILE* f_ = nullptr;
   std::string buf_;
   std::uint64_t size_ = 0;
-  bool keep_partial_ = false;
 };
 
 /// Rows of comma-separated values with shortest round-trip number formatting.
@@ -91,10 +92,6 @@ class CsvWriter {
   std::string row_;
   bool first_ = true;
 };
-
-/// Makes `dir` ready for a run's outputs: created if missing; refused if it holds files and
-/// `force` is false. Throws OutputError with one line.
-void prepare_output_dir(const std::filesystem::path& dir, bool force);
 
 /// Writes a whole file atomically.
 void write_file_atomic(const std::filesystem::path& path, std::string_view bytes);

@@ -2,6 +2,7 @@
 
 #include <sys/statvfs.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -9,39 +10,41 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <type_traits>
 
 #include "kernels/unicycle.hpp"
 #include "shoal/version.hpp"
 #include "sim/checkpoint.hpp"
+#include "sim/memory_estimate.hpp"
 #include "sim/output.hpp"
+#include "sim/run_folder.hpp"
+#include "sim/run_outputs.hpp"
 #include "sim/scene_schema.hpp"
 #include "sim/simulation.hpp"
+#include "sim/step_clock.hpp"
 #include "sim/trajectory_writer.hpp"
 
 namespace shoal::sim {
+
+namespace fs = std::filesystem;
+
 namespace {
 
-constexpr std::string_view kPredatorHeader = "step,t,x,y,theta,xd,yd";
-
-void write_predator(CsvWriter& w, const Simulation& sim) {
-  const PredatorState& q = sim.state().predator;
-  w << sim.step_index() << sim.time() << q.x << q.y << q.theta << q.xd << q.yd;
-  w.end_row();
-}
-
-void write_metrics(CsvWriter& w, const StepMetrics& m) {
-  w << m.step << m.t << m.centroid_food_dist << m.reach_fraction << m.min_pair_dist << m.close_pairs
-    << m.spacing_error << m.components << m.polarization << m.forage << m.evade << m.captured
-    << m.min_predator_dist << m.captures << m.rms_zx << m.rms_zy << m.rms_ztheta;
-  w.end_row();
-}
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 nlohmann::ordered_json resolved_parameters(const Scene& scene) {
   SceneParams p = scene.params;
   nlohmann::ordered_json j;
   for (const KeySpec& k : scene_keys()) {
     FieldRef f = k.field(p);
-    std::visit([&](auto* v) { j[std::string(k.key)] = *v; }, f);
+    std::visit(
+        [&](auto v) {
+          if constexpr (std::is_same_v<decltype(v), ChoiceRef>)
+            j[std::string(k.key)] = std::string(choice_name(k.key, *v.index));
+          else
+            j[std::string(k.key)] = *v;
+        },
+        f);
   }
   nlohmann::ordered_json agents = nlohmann::ordered_json::array();
   for (const AgentInit& a : p.agents) {
@@ -53,45 +56,9 @@ nlohmann::ordered_json resolved_parameters(const Scene& scene) {
   return j;
 }
 
-// Times of the agent error samples of single-agent scenes (the t = 10, 20, 40 s).
-constexpr double kSampleTimes[] = {10.0, 20.0, 40.0};
-
 volatile std::sig_atomic_t g_stop = 0;
 
 extern "C" void on_stop_signal(int sig) { g_stop = sig; }
-
-// The first non-finite value of the state: lowest agent id, then the first column in
-// state_columns order (so the message does not depend on the thread count).
-struct NonFinite {
-  std::string column;
-  std::int64_t agent = -1;  // -1: the predator
-  double value = 0;
-};
-
-std::optional<NonFinite> find_non_finite(FleetState& s) {
-  std::optional<NonFinite> found;
-  for (const StateColumn& c : state_columns(s)) {
-    const auto* col = std::get_if<Column<double>*>(&c.column);
-    if (!col) continue;
-    const Column<double>& v = **col;
-    const std::size_t limit = found ? static_cast<std::size_t>(found->agent) : v.size();
-    for (std::size_t i = 0; i < std::min(limit, v.size()); ++i) {
-      if (!std::isfinite(v[i])) {
-        found = NonFinite{std::string(c.name), static_cast<std::int64_t>(i), v[i]};
-        break;
-      }
-    }
-  }
-  if (found) return found;
-  const PredatorState& q = s.predator;
-  if (q.active) {
-    const std::pair<const char*, double> f[] = {{"x", q.x},   {"y", q.y},   {"theta", q.theta}, {"u1", q.u1},
-                                                {"u2", q.u2}, {"xd", q.xd}, {"yd", q.yd},       {"thetad", q.thetad}};
-    for (const auto& [name, v] : f)
-      if (!std::isfinite(v)) return NonFinite{name, -1, v};
-  }
-  return std::nullopt;
-}
 
 std::string number(double v) {
   if (std::isnan(v)) return "nan";
@@ -128,211 +95,95 @@ int stop_signal() { return g_stop; }
 
 void request_stop(int signal) { g_stop = signal; }
 
-RunResult run_scene(const Scene& scene, const RunOptions& options, const std::vector<RunObserver*>& observers,
-                    const ProgressFn& progress) {
-  const SceneParams& p = scene.params;
-  const std::int64_t n = scene.agent_count();
-  const Checkpoint* resume = options.resume;
-  const std::filesystem::path checkpoint_path = options.out_dir / kCheckpointName;
-  if (!resume) {
-    if (p.output.agents && p.output.format == "csv" && n > p.output.agents_max) {
-      throw SceneError(scene.path.string() + ": output.agents: the fleet has " + std::to_string(n) +
-                       " agents, more than output.agents_max = " + std::to_string(p.output.agents_max) +
-                       "; set output.format = \"hdf5\", output.agents = false or raise output.agents_max");
-    }
-    if (!options.dir_prepared) prepare_output_dir(options.out_dir, options.force);
-    check_disk_space(scene, options.out_dir);
-  }
-  const double wall_before = resume ? resume->progress.wall_seconds : 0.0;
-  const auto wall0 = std::chrono::steady_clock::now();
-  auto wall = [&] {
-    return wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  };
 
-  Simulation sim(scene);
-  RunProgress acc;
-  acc.min_pair_dist = std::numeric_limits<double>::infinity();
-  acc.min_predator_dist = std::numeric_limits<double>::infinity();
-  acc.samples.resize(std::size(kSampleTimes));
-  std::unique_ptr<TrajectoryWriter> agents;
-  std::optional<CsvWriter> predator;
-  std::optional<CsvWriter> metrics;
-  const std::string agents_name = trajectory_file_name(p);
-  const auto state_n = static_cast<std::size_t>(n);
-  if (resume) {
-    restore_simulation(sim, *resume, checkpoint_path);
-    acc = resume->progress;
-    if (acc.samples.size() != std::size(kSampleTimes))
-      throw CheckpointError(checkpoint_path.string() + ": not a usable checkpoint: wrong number of error samples");
-    if (p.output.agents)
-      agents = make_trajectory_writer(p, state_n, options.out_dir, resume->output(checkpoint_path, agents_name));
-    if (sim.state().predator.active)
-      predator.emplace(options.out_dir / "predator.csv", resume->output(checkpoint_path, "predator.csv"));
-    metrics.emplace(options.out_dir / "metrics.csv", resume->output(checkpoint_path, "metrics.csv"));
-  } else {
-    if (p.output.agents) agents = make_trajectory_writer(p, state_n, options.out_dir, std::nullopt);
-    if (sim.state().predator.active) predator.emplace(options.out_dir / "predator.csv", kPredatorHeader);
-    metrics.emplace(options.out_dir / "metrics.csv", kMetricsHeader);
+namespace {
+
+// A step that produced a non-finite value (the numerical guard found it after the step).
+class NonFiniteState : public SimulationError {
+ public:
+  using SimulationError::SimulationError;
+};
+
+std::string where_in_state(const NonFinite& bad) {
+  return (bad.agent >= 0 ? "agent " + std::to_string(bad.agent) : std::string("the predator")) + ", column " +
+         bad.column + " = " + number(bad.value);
+}
+
+// The numerical guard at a step boundary: the first non-finite value stops the run.
+void guard(Simulation& sim) {
+  if (const auto bad = sim.backend().first_non_finite())
+    throw NonFiniteState("non-finite value in the state at navigation step " + std::to_string(sim.step_index()) +
+                         " (t = " + number(sim.time()) + " s): " + where_in_state(*bad));
+}
+
+// Wall time since the run (or the run it resumes) started, and the time of each part.
+class Stopwatch {
+ public:
+  explicit Stopwatch(double before) : before_(before), t0_(now()) {}
+  double wall() const { return before_ + seconds_since(t0_); }
+  // Runs f, adding its wall time to `part`.
+  template <class F>
+  auto time(double& part, F&& f) {
+    const auto t = now();
+    struct Add {
+      double& part;
+      std::chrono::steady_clock::time_point t;
+      ~Add() { part += seconds_since(t); }
+    } add{part, t};
+    return f();
   }
 
-  // Writes a checkpoint of the state after the last completed step; the outputs are handed to
-  // the OS first so that the lengths it records are on disk.
-  bool checkpointed = resume != nullptr;
-  auto checkpoint = [&] {
-    acc.outputs.clear();
-    if (agents) {
-      agents->sync();
-      acc.outputs.emplace_back(agents->name(), agents->position());
-    }
-    if (predator) {
-      predator->sync();
-      acc.outputs.emplace_back("predator.csv", predator->size());
-    }
-    metrics->sync();
-    acc.outputs.emplace_back("metrics.csv", metrics->size());
-    acc.wall_seconds = wall();
-    const std::string& cmd = resume ? resume->command_line : options.command_line;
-    write_checkpoint(checkpoint_path, sim, acc, cmd);
-    if (!checkpointed) {
-      // From now on a failure leaves the .partial files for a resume from this checkpoint.
-      if (agents) agents->keep_partial_on_discard();
-      if (predator) predator->keep_partial_on_discard();
-      metrics->keep_partial_on_discard();
-      checkpointed = true;
-    }
-  };
-
-  const std::int64_t substeps = p.scene.substeps;
-  const std::int64_t frame_every = substeps / p.video.frames_per_step;
-  const double h = scene.h();
-
-  auto record = [&](const Simulation& s) {
-    const std::int64_t k = s.substep_index();
-    if (agents && k % p.output.every == 0) agents->write(s);
-    if (predator && k % p.output.every == 0) write_predator(*predator, s);
-    if (!observers.empty() && k % frame_every == 0) {
-      const FrameView f = s.frame();
-      for (RunObserver* o : observers) o->on_frame(f);
-    }
-    if (!p.navigation.enabled) {
-      for (std::size_t j = 0; j < std::size(kSampleTimes); ++j) {
-        std::vector<kernels::TrackingError>& e = acc.samples[j];
-        if (e.empty() && std::fabs(s.time() - kSampleTimes[j]) < 0.5 * h) {
-          const FleetState& st = s.state();
-          for (std::size_t i = 0; i < st.n; ++i)
-            e.push_back(kernels::tracking_error({st.x[i], st.y[i], st.theta[i]}, st.xd[i], st.yd[i], st.thetad[i]));
-        }
-      }
-    }
-  };
-
-  RunResult r;
-  const std::int64_t steps = scene.steps();
-  r.total_steps = steps;
-  if (!resume) {
-    record(sim);
-  } else if (!observers.empty()) {
-    // A new video segment starts at the resumed instant (the CSVs already hold this row).
-    const FrameView f = sim.frame();
-    for (RunObserver* o : observers) o->on_frame(f);
+ private:
+  static std::chrono::steady_clock::time_point now() { return std::chrono::steady_clock::now(); }
+  static double seconds_since(std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double>(now() - t).count();
   }
-  // Only watch the substeps when something is recorded between navigation-step boundaries:
-  // without a hook the simulation may run every substep of an agent at once (the fused kernel),
-  // and what falls on a boundary is recorded after the step.
-  const bool rows_between = (agents || predator) && p.output.every % substeps != 0;
-  const bool frames_between = !observers.empty() && frame_every != substeps;
-  const bool watch = rows_between || frames_between || !p.navigation.enabled;
-  const Simulation::SubstepHook hook = watch ? Simulation::SubstepHook(record) : Simulation::SubstepHook();
-  const std::int64_t first = sim.step_index();
-  for (std::int64_t i = first; i < steps; ++i) {
-    if (g_stop != 0) {
-      r.status = RunStatus::kInterrupted;
-      r.signal = g_stop;
-      break;
-    }
-    // Where every output stands at this step boundary: a failing step is cut back to here.
-    const std::uint64_t agents_mark = agents ? agents->position() : 0;
-    const std::uint64_t predator_mark = predator ? predator->size() : 0;
-    try {
-      sim.step(hook);
-      if (!watch) record(sim);
-      if (auto bad = find_non_finite(const_cast<FleetState&>(sim.state()))) {
-        throw SimulationError("non-finite value in the state at navigation step " + std::to_string(i + 1) +
-                              " (t = " + number(sim.time()) + " s): " +
-                              (bad->agent >= 0 ? "agent " + std::to_string(bad->agent) : std::string("the predator")) +
-                              ", column " + bad->column + " = " + number(bad->value));
-      }
-    } catch (const SimulationError& e) {
-      std::string msg = e.what();
-      // A kernel's flag names the phase and agent; the guard adds the column where one is non-finite.
-      if (msg.rfind("non-finite value in the state", 0) != 0) {
-        if (auto bad = find_non_finite(const_cast<FleetState&>(sim.state())))
-          msg += " (column " + bad->column + " of " +
-                 (bad->agent >= 0 ? "agent " + std::to_string(bad->agent) : std::string("the predator")) + " = " +
-                 number(bad->value) + ")";
-      }
-      if (agents) agents->truncate(agents_mark);
-      if (predator) predator->truncate(predator_mark);
-      r.status = RunStatus::kFailed;
-      r.steps = i;
-      r.error = msg + "; outputs kept up to navigation step " + std::to_string(i);
-      break;
-    }
-    const StepMetrics m = compute_metrics(sim);
-    write_metrics(*metrics, m);
-    if (!std::isnan(m.min_pair_dist)) acc.min_pair_dist = std::min(acc.min_pair_dist, m.min_pair_dist);
-    if (!std::isnan(m.min_predator_dist)) acc.min_predator_dist = std::min(acc.min_predator_dist, m.min_predator_dist);
-    acc.max_components = std::max(acc.max_components, m.components);
-    if (acc.reach_time < 0 && m.reach_fraction >= 0.9) acc.reach_time = m.t;
-    acc.last = m;
-    if (progress) progress(i + 1, steps, wall());
-    if (options.checkpoint_every > 0 && (i + 1) % options.checkpoint_every == 0 && i + 1 < steps) checkpoint();
-  }
-  if (r.status != RunStatus::kFailed) r.steps = sim.step_index();
-  if (r.status == RunStatus::kInterrupted) checkpoint();
-  r.min_pair_dist = std::isfinite(acc.min_pair_dist) ? acc.min_pair_dist : std::numeric_limits<double>::quiet_NaN();
-  r.min_predator_dist =
-      std::isfinite(acc.min_predator_dist) ? acc.min_predator_dist : std::numeric_limits<double>::quiet_NaN();
-  r.max_components = acc.max_components;
-  r.reach_time = acc.reach_time;
-  r.last = acc.last;
+  double before_;
+  std::chrono::steady_clock::time_point t0_;
+};
 
-  for (std::size_t j = 0; j < std::size(kSampleTimes); ++j) {
-    const std::vector<kernels::TrackingError>& e = acc.samples[j];
+// The tracking error of every agent now: a single-agent scene's sample (s6.1 figures).
+std::vector<kernels::TrackingError> error_sample(const FleetState& st) {
+  std::vector<kernels::TrackingError> e;
+  for (std::size_t i = 0; i < st.n; ++i)
+    e.push_back(kernels::tracking_error({st.x[i], st.y[i], st.theta[i]}, st.xd[i], st.yd[i], st.thetad[i]));
+  return e;
+}
+
+std::vector<std::string> sample_notes(const StepClock& clock, const RunTotals& totals) {
+  std::vector<std::string> notes;
+  for (std::size_t j = 0; j < totals.samples.size(); ++j) {
+    const std::vector<kernels::TrackingError>& e = totals.samples[j];
     for (std::size_t i = 0; i < e.size() && i < 8; ++i) {
       char line[160];
       std::snprintf(line, sizeof line, "agent %zu at t = %4.0f s: |zx| = %.3e m, |zy| = %.3e m, |ztheta| = %.3e rad", i,
-                    kSampleTimes[j], std::fabs(e[i].zx), std::fabs(e[i].zy), std::fabs(e[i].ztheta));
-      r.notes.emplace_back(line);
+                    clock.sample_times[j], std::fabs(e[i].zx), std::fabs(e[i].zy), std::fabs(e[i].ztheta));
+      notes.emplace_back(line);
     }
   }
+  return notes;
+}
 
-  if (agents) agents->commit();
-  if (predator) predator->commit();
-  metrics->commit();
-  for (RunObserver* o : observers) o->finish();
-  r.wall_seconds = wall();
-  if (r.status == RunStatus::kComplete) {
-    std::error_code ec;
-    std::filesystem::remove(checkpoint_path, ec);
-  }
-
+nlohmann::ordered_json run_record(const Scene& scene, const RunOptions& o, const Simulation& sim, const RunResult& r,
+                                  std::int64_t first_step) {
+  const SceneParams& p = scene.params;
   nlohmann::ordered_json j;
   j["shoal_version"] = kVersion;
   j["git_revision"] = kGitRevision;
   j["scene_path"] = scene.path.string();
   j["scene_sha256"] = scene.sha256;
-  j["command_line"] = resume ? resume->command_line : options.command_line;
-  if (resume) {
-    j["resumed_from_step"] = first;
-    j["resume_command_line"] = options.command_line;
+  j["command_line"] = o.resume ? o.resume->command_line : o.command_line;
+  if (o.resume) {
+    j["resumed_from_step"] = first_step;
+    j["resume_command_line"] = o.command_line;
   }
   j["seed"] = p.scene.seed;
-  j["threads"] = options.threads;
-  j["agents"] = n;
-  j["steps"] = steps;
+  j["backend"] = std::string(sim.backend().name());
+  j["threads"] = o.threads;
+  j["agents"] = scene.agent_count();
+  j["steps"] = r.total_steps;
   j["steps_completed"] = r.steps;
-  j["simulated_seconds"] = r.status == RunStatus::kFailed ? static_cast<double>(r.steps) * p.scene.dt : sim.time();
+  j["simulated_seconds"] = sim.clock().time(r.steps * sim.clock().substeps);
   j["wall_seconds"] = r.wall_seconds;
   switch (r.status) {
     case RunStatus::kComplete: j["status"] = "complete"; break;
@@ -346,14 +197,190 @@ RunResult run_scene(const Scene& scene, const RunOptions& options, const std::ve
       j["error"] = r.error;
       break;
   }
-  nlohmann::ordered_json outs = nlohmann::ordered_json::array();
-  if (agents) outs.push_back(agents->name());
-  outs.push_back("metrics.csv");
-  if (predator) outs.push_back("predator.csv");
-  j["outputs"] = outs;
+  j["timing"] = {{"simulation", r.timing.simulation}, {"metrics", r.timing.metrics},
+                 {"writing", r.timing.writing},       {"rendering", r.timing.rendering},
+                 {"finishing", r.timing.finishing}};
+  // What the summary prints: NaN (no pair within R, no predator) and "never" become null.
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(); };
+  const StepMetrics& m = r.last;
+  j["summary"] = {{"reach_time", r.reach_time >= 0 ? nlohmann::ordered_json(r.reach_time) : nlohmann::ordered_json()},
+                  {"final_reach_fraction", num(m.reach_fraction)},
+                  {"final_centroid_food_dist", num(m.centroid_food_dist)},
+                  {"min_pair_dist", num(r.min_pair_dist)},
+                  {"max_components", r.max_components},
+                  {"min_predator_dist", num(r.min_predator_dist)},
+                  {"captures", m.captures},
+                  {"final_evade", m.evade},
+                  {"final_rms_zx", num(m.rms_zx)},
+                  {"final_rms_zy", num(m.rms_zy)},
+                  {"final_rms_ztheta", num(m.rms_ztheta)}};
   j["parameters"] = resolved_parameters(scene);
-  write_file_atomic(options.out_dir / "run.json", j.dump(2) + "\n");
-  return r;
+  return j;
+}
+
+// One run in progress: the simulation, its outputs and observers, the totals, and the clock
+// that says what is due when. run_scene below drives it; each member serves one kind of event.
+class Run {
+ public:
+  Run(const Scene& scene, const RunOptions& o, const std::vector<RunObserver*>& observers)
+      : scene_(scene), o_(o), observers_(observers), checkpoint_path_(o.out_dir / kCheckpointName),
+        sim_(scene), outputs_(prepare(scene, o, sim_)), totals_(o.resume ? o.resume->progress : RunTotals{}),
+        clock_(StepClock::of(scene, {.rows = outputs_.writes_rows(), .frames = wants_frames(observers),
+                                     .samples = !scene.params.navigation.enabled,
+                                     .checkpoint_every = o.checkpoint_every})),
+        watch_(totals_.wall_seconds), first_step_(sim_.step_index()) {
+    if (!o.resume) totals_.samples.resize(clock_.sample_at.size());
+    if (totals_.samples.size() != clock_.sample_at.size())
+      throw CheckpointError(checkpoint_path_.string() + ": not a usable checkpoint: wrong number of error samples");
+    r_.total_steps = clock_.steps;
+    mark_ = outputs_.mark();
+  }
+
+  bool done() const { return sim_.substep_index() >= clock_.total; }
+
+  // The first instant: every row at t = 0; a resumed run's CSVs already hold its row, and its
+  // video starts a new segment there.
+  void serve_first_instant() { serve(o_.resume ? clock_.due(sim_.substep_index()) & kEventFrame : clock_.due(0)); }
+
+  // At a navigation-step boundary: a stop request ends the loop; otherwise remember where every
+  // output stands (a failing step is cut back to here).
+  bool stop_requested() {
+    if (!clock_.at_step_start(sim_.substep_index())) return false;
+    if (g_stop != 0) {
+      r_.status = RunStatus::kInterrupted;
+      r_.signal = g_stop;
+      return true;
+    }
+    mark_ = outputs_.mark();
+    return false;
+  }
+
+  // Advances to the next substep with something due and serves it; false when the step failed.
+  bool advance_to_next_event() {
+    const std::int64_t next = clock_.next(sim_.substep_index());
+    const std::uint32_t due = clock_.due(next);
+    try {
+      watch_.time(time_().simulation, [&] { sim_.advance(next - sim_.substep_index()); });
+      serve(due);
+      if (due & kEventStepEnd) guard(sim_);
+    } catch (const SimulationError& e) {
+      fail(e, (next - 1) / clock_.substeps);
+      return false;
+    }
+    if (due & kEventMetrics) {
+      const StepMetrics m = watch_.time(time_().metrics, [&] { return sim_.metrics(); });
+      watch_.time(time_().writing, [&] { outputs_.write_metrics(m); });
+      totals_.add(m);
+    }
+    if ((due & kEventStepEnd) && progress_) progress_(sim_.step_index(), clock_.steps, watch_.wall());
+    if (due & kEventCheckpoint) checkpoint();
+    return true;
+  }
+
+  // Ends the run: checkpoint if interrupted, commit the outputs, let observers finish, record it.
+  RunResult finish() {
+    if (r_.status != RunStatus::kFailed) r_.steps = sim_.step_index();
+    if (r_.status == RunStatus::kInterrupted) checkpoint();
+    r_.min_pair_dist = std::isfinite(totals_.min_pair_dist) ? totals_.min_pair_dist : kNaN;
+    r_.min_predator_dist = std::isfinite(totals_.min_predator_dist) ? totals_.min_predator_dist : kNaN;
+    r_.max_components = totals_.max_components;
+    r_.reach_time = totals_.reach_time;
+    r_.last = totals_.last;
+    r_.notes = sample_notes(clock_, totals_);
+    r_.files = o_.earlier_files;
+    for (OutputFile& f : watch_.time(time_().writing, [&] { return outputs_.commit(); })) r_.files.push_back(std::move(f));
+    watch_.time(time_().finishing, [&] {
+      for (RunObserver* x : observers_)
+        for (OutputFile& f : x->finish(r_.status)) r_.files.push_back(std::move(f));
+    });
+    std::error_code ec;
+    if (r_.status == RunStatus::kComplete) fs::remove(checkpoint_path_, ec);
+    if (r_.status == RunStatus::kInterrupted) r_.files.push_back({checkpoint_path_, "checkpoint"});
+    r_.wall_seconds = watch_.wall();
+    watch_.time(time_().writing,
+                [&] { write_run_record(o_.out_dir, run_record(scene_, o_, sim_, r_, first_step_), r_.files); });
+    return r_;
+  }
+
+  void set_progress(const ProgressFn& f) { progress_ = f; }
+
+ private:
+  static bool wants_frames(const std::vector<RunObserver*>& obs) {
+    return std::any_of(obs.begin(), obs.end(), [](RunObserver* x) { return x->wants_frames(); });
+  }
+  // Before the outputs open: the disk check (a new run), or the checkpoint's state (a resume).
+  static RunOutputs prepare(const Scene& scene, const RunOptions& o, Simulation& sim) {
+    if (o.resume) restore_simulation(sim, *o.resume, o.out_dir / kCheckpointName);
+    else check_disk_space(scene, o.out_dir);
+    return RunOutputs(scene, o.out_dir, o.resume);
+  }
+  RunTiming& time_() { return r_.timing; }
+
+  // Serves the row, frame and sample events due at the current substep.
+  void serve(std::uint32_t due) {
+    if (due & kEventRow) watch_.time(time_().writing, [&] { outputs_.write_rows(sim_); });
+    if (due & kEventFrame)
+      watch_.time(time_().rendering, [&] {
+        const FrameView f = sim_.frame();
+        for (RunObserver* x : observers_)
+          if (x->wants_frames()) x->on_frame(f);
+      });
+    if (due & kEventSample) {
+      const auto at = std::find(clock_.sample_at.begin(), clock_.sample_at.end(), sim_.substep_index());
+      totals_.samples[static_cast<std::size_t>(at - clock_.sample_at.begin())] = error_sample(sim_.state());
+    }
+  }
+
+  void checkpoint() {
+    watch_.time(time_().writing, [&] {
+      totals_.outputs = outputs_.sync_for_checkpoint();
+      totals_.wall_seconds = watch_.wall();
+      write_checkpoint(checkpoint_path_, sim_, totals_, o_.resume ? o_.resume->command_line : o_.command_line);
+    });
+  }
+
+  // A step failed after `steps_done` complete steps: the outputs go back to the step before.
+  void fail(const SimulationError& e, std::int64_t steps_done) {
+    std::string msg = e.what();
+    // A kernel's flag names the phase and agent; the guard adds where the state is non-finite.
+    if (!dynamic_cast<const NonFiniteState*>(&e))
+      if (const auto bad = sim_.backend().first_non_finite())
+        msg += " (column " + bad->column + " of " +
+               (bad->agent >= 0 ? "agent " + std::to_string(bad->agent) : std::string("the predator")) + " = " +
+               number(bad->value) + ")";
+    outputs_.cut_back(mark_);
+    r_.status = RunStatus::kFailed;
+    r_.steps = steps_done;
+    r_.error = msg + "; outputs kept up to navigation step " + std::to_string(steps_done);
+  }
+
+  const Scene& scene_;
+  const RunOptions& o_;
+  const std::vector<RunObserver*>& observers_;
+  fs::path checkpoint_path_;
+  Simulation sim_;
+  RunOutputs outputs_;
+  RunTotals totals_;
+  StepClock clock_;
+  Stopwatch watch_;
+  std::int64_t first_step_;
+  RunOutputs::Lengths mark_;
+  ProgressFn progress_;
+  RunResult r_;
+};
+
+}  // namespace
+
+RunResult run_scene(const Scene& scene, const RunOptions& options, const std::vector<RunObserver*>& observers,
+                    const ProgressFn& progress) {
+  Run run(scene, options, observers);
+  run.set_progress(progress);
+  run.serve_first_instant();
+  while (!run.done()) {
+    if (run.stop_requested()) break;         // a signal, seen at a step boundary
+    if (!run.advance_to_next_event()) break;  // a failing step
+  }
+  return run.finish();
 }
 
 std::vector<std::string> summary_lines(const Scene& scene, const RunResult& r) {

@@ -9,8 +9,7 @@
 #include <sstream>
 #include <toml++/toml.h>
 
-#include "sim/fleet_state.hpp"
-#include "sim/navigator.hpp"
+#include "sim/memory_estimate.hpp"
 #include "sim/scene_schema.hpp"
 
 namespace shoal::sim {
@@ -74,17 +73,7 @@ void set_from_node(const KeySpec& k, SceneParams& p, const toml::node& n, const 
     case KeyType::kChoice: {
       if (!n.is_string()) throw wrong("a string");
       const std::string v = *n.value<std::string>();
-      if (k.type == KeyType::kChoice) {
-        bool ok = false;
-        std::string_view c = k.choices;
-        for (std::size_t s = 0; s <= c.size();) {
-          std::size_t e = c.find('|', s);
-          if (e == std::string_view::npos) e = c.size();
-          ok = ok || c.substr(s, e - s) == v;
-          s = e + 1;
-        }
-        if (!ok) throw SceneError(where + "must be one of " + std::string(k.choices) + ", got \"" + v + "\"");
-      }
+      if (k.type == KeyType::kChoice) return set_choice(k, p, v, where);
       if (auto why = text_problem(k, v); !why.empty()) throw SceneError(where + why);
       *std::get<std::string*>(f) = v;
       return;
@@ -129,50 +118,18 @@ std::int64_t Scene::steps() const {
 }
 
 std::int64_t Scene::agent_count() const {
-  return params.fleet.layout == "list" ? static_cast<std::int64_t>(params.agents.size()) : params.fleet.count;
-}
-
-std::uint64_t estimated_bytes_per_agent(const SceneParams& p) {
-  // Measured, not guessed: one agent's FleetState columns, and the navigation scratch (neighbour
-  // lists, diffusion, cell list) per agent of a small navigator, so a column added to either is
-  // counted. Plus the metrics' union-find (8 B) and the trajectory writer's row buffers (24 B).
-  FleetState one;
-  one.resize(1, p.navigation.enabled);
-  std::uint64_t b = one.bytes() + 32;
-  if (p.navigation.enabled) {
-    constexpr std::size_t kProbe = 1025;  // just above a power of two: the cell-list table is widest
-    const Navigator nav(p, kProbe);
-    b += (nav.bytes() + kProbe - 1) / kProbe;
-  }
-  return b;
-}
-
-std::uint64_t estimated_memory_bytes(const SceneParams& p) {
-  const std::uint64_t n = p.fleet.layout == "list" ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
-  // Plus a fixed allowance for the program itself.
-  return n * estimated_bytes_per_agent(p) + (64ull << 20);
-}
-
-std::uint64_t estimated_trajectory_bytes(const SceneParams& p) {
-  if (!p.output.agents) return 0;
-  const std::uint64_t n = p.fleet.layout == "list" ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
-  const double substeps = std::round(p.scene.duration / p.scene.dt) * static_cast<double>(p.scene.substeps);
-  const double rows = (std::floor(substeps / static_cast<double>(p.output.every)) + 1.0) * static_cast<double>(n);
-  // agents.csv: 17 fields, about 300 characters a row; agents.h5: 13 doubles and a byte, uncompressed.
-  const double per_row = p.output.format == "hdf5" ? 105.0 : 300.0;
-  const double b = rows * per_row;
-  return b >= 1.8e19 ? std::numeric_limits<std::uint64_t>::max() : static_cast<std::uint64_t>(b);
+  return params.fleet.layout == Layout::kList ? static_cast<std::int64_t>(params.agents.size()) : params.fleet.count;
 }
 
 void check_scene(const SceneParams& p, const std::string& origin) {
   const std::string o = origin + ": ";
-  if (p.fleet.layout == "list" && p.agents.empty())
+  if (p.fleet.layout == Layout::kList && p.agents.empty())
     throw SceneError(o + "fleet.layout = \"list\" needs at least one [[agents]] table");
-  if (p.fleet.layout == "lattice" && !p.agents.empty())
+  if (p.fleet.layout == Layout::kLattice && !p.agents.empty())
     throw SceneError(o + "[[agents]] given but fleet.layout = \"lattice\"; set fleet.layout = \"list\"");
   if (p.predator.enabled && !p.navigation.enabled)
     throw SceneError(o + "predator.enabled needs navigation.enabled");
-  if (p.scene.integrator == "rk4" && p.control.limits)
+  if (p.scene.integrator == Integrator::kRk4 && p.control.limits)
     throw SceneError(o + "control.limits needs scene.integrator = \"zoh\" (rate bounds are defined per held substep)");
   const double steps = std::round(p.scene.duration / p.scene.dt);
   if (steps < 1) throw SceneError(o + "scene.duration must be at least one scene.dt");
@@ -180,7 +137,7 @@ void check_scene(const SceneParams& p, const std::string& origin) {
   if (p.scene.substeps % p.video.frames_per_step != 0)
     throw SceneError(o + "video.frames_per_step (" + std::to_string(p.video.frames_per_step) +
                      ") must divide scene.substeps (" + std::to_string(p.scene.substeps) + ")");
-  if (p.video.camera == "fixed" && (p.video.xmax <= p.video.xmin || p.video.ymax <= p.video.ymin))
+  if (p.video.camera == CameraMode::kFixed && (p.video.xmax <= p.video.xmin || p.video.ymax <= p.video.ymin))
     throw SceneError(o + "video.xmax/ymax must exceed video.xmin/ymin");
   const std::uint64_t need = estimated_memory_bytes(p);
   const std::uint64_t have =
@@ -188,6 +145,13 @@ void check_scene(const SceneParams& p, const std::string& origin) {
   if (need > have)
     throw SceneError(o + "the fleet needs about " + std::to_string(need >> 20) + " MiB, more than this machine's " +
                      std::to_string(have >> 20) + " MiB");
+  if (p.output.agents && p.output.format == OutputFormat::kCsv) {
+    const std::uint64_t n = p.fleet.layout == Layout::kList ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
+    if (n > static_cast<std::uint64_t>(p.output.agents_max))
+      throw SceneError(o + "output.agents: the fleet has " + std::to_string(n) + " agents, more than output.agents_max = " +
+                       std::to_string(p.output.agents_max) +
+                       "; set output.format = \"hdf5\", output.agents = false or raise output.agents_max");
+  }
 }
 
 namespace {

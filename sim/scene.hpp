@@ -7,7 +7,22 @@
 #include <string>
 #include <vector>
 
+#include "kernels/control.hpp"
+#include "kernels/diffusion.hpp"
+
 namespace shoal::sim {
+
+// Scene choices, bound to enums when the scene is loaded (the schema maps each to its TOML
+// spelling, in declaration order), so no string is compared after load.
+
+/// scene.integrator: how a control substep advances the plant.
+enum class Integrator : std::uint8_t { kZoh = 0, kRk4 = 1 };
+/// output.format: agents.csv or agents.h5.
+enum class OutputFormat : std::uint8_t { kCsv = 0, kHdf5 = 1 };
+/// fleet.layout: a jittered lattice of fleet.count agents, or the [[agents]] list.
+enum class Layout : std::uint8_t { kLattice = 0, kList = 1 };
+/// video.camera: fixed bounds, fit the fleet, or follow its centroid.
+enum class CameraMode : std::uint8_t { kFixed = 0, kFit = 1, kFollow = 2 };
 
 /// A scene problem: the message names the file, the line (where there is one) and the key.
 class SceneError : public std::runtime_error {
@@ -34,18 +49,18 @@ struct SceneParams {
     double duration = 10.0;     // s
     double dt = 0.3;            // navigation step, s (Table 6.1)
     std::int64_t substeps = 30; // control substeps per navigation step
-    std::string integrator = "zoh";
+    Integrator integrator = Integrator::kZoh;
   } scene;
   struct Output {
     std::int64_t every = 30;    // control substeps between agents.csv rows
     bool agents = true;         // write agents.csv
     std::int64_t agents_max = 100000;  // refuse agents.csv for more agents than this (format csv)
-    std::string format = "csv";  // agents.csv or agents.h5
+    OutputFormat format = OutputFormat::kCsv;  // agents.csv or agents.h5
     std::int64_t deflate = 1;    // HDF5 deflate level, 0 = none
     bool plots = true;
   } output;
   struct Fleet {
-    std::string layout = "lattice";
+    Layout layout = Layout::kLattice;
     std::int64_t count = 49;
     double spacing = 4.0;       // m
     double origin_x = 0.0, origin_y = 0.0;  // m, lattice's first corner
@@ -65,7 +80,7 @@ struct SceneParams {
     double v_max = 1.0;         // m/s
     double reunion_range = 24.0;  // m
     double food_softening = 20.0;  // m
-    std::string weights = "uniform";
+    kernels::Weights weights = kernels::Weights::kUniform;
   } navigation;
   struct Sensing {
     double noise_u = 0.01;      // std dev of each component of the direction noise
@@ -89,11 +104,11 @@ struct SceneParams {
     double gamma2 = 0.8;
   } evasion;
   struct Control {
-    std::string law = "backstepping";
+    kernels::ControlLaw law = kernels::ControlLaw::kBackstepping;
     double k1 = 1.0, k2 = 20.0, k3 = 90.0;
     double k4 = 0.5, k5 = 75.0, k6 = 20.0;
     double a1 = 2.0, a2 = 1.0, a3 = 2.0, a4 = 1.0;
-    std::string fl_variant = "reference_velocity";
+    kernels::FlVariant fl_variant = kernels::FlVariant::kWithReferenceVelocity;
     double fl_min_speed = 1e-3;   // m/s
     bool limits = false;
     double u1_max = 2.0, u2_max = 10.0, du1_max = 5.0, du2_max = 100.0;
@@ -105,7 +120,7 @@ struct SceneParams {
     std::int64_t width = 1280, height = 720;
     std::int64_t fps = 30;
     std::int64_t frames_per_step = 1;
-    std::string camera = "fit";
+    CameraMode camera = CameraMode::kFit;
     double xmin = -20, xmax = 140, ymin = -20, ymax = 140;  // m, for camera = "fixed"
     bool trails = true;
     std::int64_t trail_length = 40;   // frames
@@ -139,18 +154,8 @@ Scene load_scene(const std::filesystem::path& path, const std::vector<std::strin
 Scene parse_scene(std::string_view text, const std::string& origin,
                   const std::vector<std::string>& overrides = {});
 
-/// Cross-key checks (ranges that depend on other keys, sizes); throws SceneError naming `origin`.
+/// Cross-key checks (ranges that depend on other keys, sizes, memory: sim/memory_estimate.hpp);
+/// throws SceneError naming `origin`.
 void check_scene(const SceneParams& p, const std::string& origin);
-
-/// Bytes of memory a run of this scene needs, estimated from its agent count and N_max (the
-/// state, the navigation scratch, the cell list and the metrics; checked against the real
-/// Simulation::bytes() by a test).
-std::uint64_t estimated_memory_bytes(const SceneParams& p);
-
-/// Bytes per agent of that estimate (excluding the fixed allowance for the program).
-std::uint64_t estimated_bytes_per_agent(const SceneParams& p);
-
-/// Bytes the per-agent trajectory file (agents.csv or agents.h5, uncompressed) will need.
-std::uint64_t estimated_trajectory_bytes(const SceneParams& p);
 
 }  // namespace shoal::sim

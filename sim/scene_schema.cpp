@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <type_traits>
 #include <vector>
 
 namespace shoal::sim {
@@ -17,7 +18,14 @@ namespace {
 #define INT(key, member, lo, hi, unit, doc) SHOAL_KEY(key, member, KeyType::kInt, lo, hi, false, "", unit, doc)
 #define BOOL(key, member, doc) SHOAL_KEY(key, member, KeyType::kBool, 0, 0, false, "", "", doc)
 #define TEXT(key, member, doc) SHOAL_KEY(key, member, KeyType::kString, 0, 0, false, "", "", doc)
-#define CHOICE(key, member, choices, doc) SHOAL_KEY(key, member, KeyType::kChoice, 0, 0, false, choices, "", doc)
+// A choice is an enum with std::uint8_t underneath, stored through its bytes (std::uint8_t may alias).
+#define CHOICE(key, member, choices, doc)                                                              \
+  KeySpec {                                                                                            \
+    key, KeyType::kChoice, 0, 0, false, choices, "", doc, [](SceneParams& s) -> FieldRef {             \
+      static_assert(sizeof(s.member) == 1 && std::is_enum_v<decltype(s.member)>, "choice: uint8 enum"); \
+      return ChoiceRef{reinterpret_cast<std::uint8_t*>(&s.member)};                                    \
+    }                                                                                                  \
+  }
 
 const std::vector<KeySpec>& table() {
   static const std::vector<KeySpec> keys = {
@@ -158,15 +166,16 @@ std::string bound_text(const KeySpec& k, double v) {
   return k.type == KeyType::kInt ? std::to_string(static_cast<long long>(v)) : number_text(v);
 }
 
-bool choice_allowed(std::string_view choices, std::string_view value) {
+// The i-th spelling of "a|b|c", or "" past the end.
+std::string_view nth_choice(std::string_view choices, int i) {
   std::size_t start = 0;
-  while (start <= choices.size()) {
+  for (int j = 0; start <= choices.size(); ++j) {
     std::size_t bar = choices.find('|', start);
     if (bar == std::string_view::npos) bar = choices.size();
-    if (choices.substr(start, bar - start) == value) return true;
+    if (j == i) return choices.substr(start, bar - start);
     start = bar + 1;
   }
-  return false;
+  return {};
 }
 
 }  // namespace
@@ -180,6 +189,25 @@ const KeySpec* find_key(std::string_view key) {
 }
 
 std::span<const AgentKeySpec> agent_keys() { return agent_table(); }
+
+int choice_index(const KeySpec& k, std::string_view value) {
+  for (int i = 0;; ++i) {
+    const std::string_view c = nth_choice(k.choices, i);
+    if (c.empty()) return -1;
+    if (c == value) return i;
+  }
+}
+
+void set_choice(const KeySpec& k, SceneParams& p, std::string_view value, const std::string& where) {
+  const int i = choice_index(k, value);
+  if (i < 0) throw SceneError(where + "must be one of " + std::string(k.choices) + ", got \"" + std::string(value) + "\"");
+  *std::get<ChoiceRef>(k.field(p)).index = static_cast<std::uint8_t>(i);
+}
+
+std::string_view choice_name(std::string_view key, std::uint8_t index) {
+  const KeySpec* k = find_key(key);
+  return k ? nth_choice(k->choices, index) : std::string_view{};
+}
 
 std::string range_problem(const KeySpec& k, double v) {
   if (!std::isfinite(v)) return "must be a finite number, got " + number_text(v);
@@ -238,8 +266,11 @@ void set_from_string(const KeySpec& k, SceneParams& p, std::string_view value) {
     case KeyType::kChoice: {
       std::string_view s = value;
       if (s.size() >= 2 && s.front() == '"' && s.back() == '"') s = s.substr(1, s.size() - 2);
-      if (k.type == KeyType::kChoice && !choice_allowed(k.choices, s))
-        throw SceneError(where + "must be one of " + std::string(k.choices));
+      if (k.type == KeyType::kChoice) {
+        if (choice_index(k, s) < 0) throw SceneError(where + "must be one of " + std::string(k.choices));
+        set_choice(k, p, s, where);
+        return;
+      }
       if (auto why = text_problem(k, s); !why.empty()) throw SceneError(where + why);
       *std::get<std::string*>(f) = std::string(s);
       return;
@@ -253,8 +284,10 @@ std::string value_text(const KeySpec& k, SceneParams& p) {
     case KeyType::kBool: return *std::get<bool*>(f) ? "true" : "false";
     case KeyType::kInt: return std::to_string(*std::get<std::int64_t*>(f));
     case KeyType::kReal: return number_text(*std::get<double*>(f));
-    default: return "\"" + *std::get<std::string*>(f) + "\"";
+    case KeyType::kChoice: return "\"" + std::string(nth_choice(k.choices, *std::get<ChoiceRef>(f).index)) + "\"";
+    case KeyType::kString: break;
   }
+  return "\"" + *std::get<std::string*>(f) + "\"";
 }
 
 std::string scene_reference_markdown() {

@@ -13,8 +13,14 @@ namespace shoal::sim {
 /// Type of a scene key's value.
 enum class KeyType { kBool, kInt, kReal, kString, kChoice };
 
+/// A choice key's enum (underlying type std::uint8_t): its value is the index of its spelling in
+/// KeySpec::choices.
+struct ChoiceRef {
+  std::uint8_t* index;
+};
+
 /// Where a key's value lives inside SceneParams.
-using FieldRef = std::variant<bool*, std::int64_t*, double*, std::string*>;
+using FieldRef = std::variant<bool*, std::int64_t*, double*, std::string*, ChoiceRef>;
 
 /// One scene key.
 struct KeySpec {
@@ -43,6 +49,15 @@ struct AgentKeySpec {
 
 /// The keys of one [[agents]] entry.
 std::span<const AgentKeySpec> agent_keys();
+
+/// The index of `value` among a choice key's spellings, or -1.
+int choice_index(const KeySpec& k, std::string_view value);
+
+/// Stores a choice by its spelling; throws SceneError("<where>must be one of a|b, got \"x\"").
+void set_choice(const KeySpec& k, SceneParams& p, std::string_view value, const std::string& where);
+
+/// The spelling of a choice enum value of key `key` ("zoh" for Integrator::kZoh).
+std::string_view choice_name(std::string_view key, std::uint8_t index);
 
 /// Checks a number against a key's range; returns "" when fine, else the reason ("must be > 0").
 std::string range_problem(const KeySpec& k, double value);

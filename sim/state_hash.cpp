@@ -1,6 +1,7 @@
 #include "sim/state_hash.hpp"
 
 #include <cstring>
+#include <type_traits>
 
 namespace shoal::sim {
 namespace {
@@ -23,17 +24,21 @@ struct Fnv {
 
 std::uint64_t state_hash(const FleetState& s) {
   Fnv f;
-  for (const Column<double>* c : {&s.x, &s.y, &s.theta, &s.u1, &s.u2, &s.x3, &s.xd, &s.yd, &s.thetad, &s.vd, &s.wd,
-                                  &s.wf_x, &s.wf_y, &s.wp_x, &s.wp_y, &s.wp_prev_x, &s.wp_prev_y, &s.vg_x, &s.vg_y,
-                                  &s.v_x, &s.v_y, &s.delta_x, &s.delta_y, &s.evade_x0, &s.evade_y0})
-    f.column(*c);
-  f.column(s.mode);
-  f.column(s.flags);
-  f.column(s.caught);
-  const PredatorState& q = s.predator;
-  const double pq[] = {q.x, q.y, q.theta, q.u1, q.u2, q.xd, q.yd, q.thetad, q.vd, q.wd};
-  f.bytes(pq, sizeof pq);
-  f.bytes(&q.target, sizeof q.target);
+  // Every column of the registry but the derived ones (unit headings are recomputed from the
+  // angles): the real-valued columns first, then the byte columns (the order the pinned hashes use).
+  auto columns_of = [&](auto type_tag) {
+    using Want = decltype(type_tag);
+    FleetState::for_each_column(s, [&](const ColumnInfo& c, const auto& col) {
+      if constexpr (std::is_same_v<typename std::decay_t<decltype(col)>::value_type, Want>)
+        if (c.tag != ColumnTag::kDerived) f.column(col);
+    });
+  };
+  columns_of(double{});
+  columns_of(std::uint8_t{});
+  PredatorState::for_each_field(s.predator, [&](const ColumnInfo& c, const double& v) {
+    if (c.tag != ColumnTag::kDerived) f.bytes(&v, sizeof v);
+  });
+  f.bytes(&s.predator.target, sizeof s.predator.target);
   return f.h;
 }
 

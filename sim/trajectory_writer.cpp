@@ -271,11 +271,11 @@ class Hdf5Trajectory final : public TrajectoryWriter {
 
 }  // namespace
 
-std::string trajectory_file_name(const SceneParams& p) { return p.output.format == "hdf5" ? "agents.h5" : "agents.csv"; }
+std::string trajectory_file_name(const SceneParams& p) { return p.output.format == OutputFormat::kHdf5 ? "agents.h5" : "agents.csv"; }
 
 std::unique_ptr<TrajectoryWriter> make_trajectory_writer(const SceneParams& p, std::size_t agents, const fs::path& dir,
                                                          std::optional<std::uint64_t> resume_at) {
-  if (p.output.format == "hdf5")
+  if (p.output.format == OutputFormat::kHdf5)
     return std::make_unique<Hdf5Trajectory>(dir, agents, static_cast<int>(p.output.deflate), resume_at);
   return std::make_unique<CsvTrajectory>(dir, resume_at);
 }

@@ -102,10 +102,10 @@ TEST(Integrator, TrajectorySatisfiesThePfaffianConstraint) {
   sim::Scene s = test::repo_scene("thesis/single_q1.toml", {"scene.duration=12"});
   sim::Simulation sim(s);
   std::vector<Pose> traj{{sim.state().x[0], sim.state().y[0], sim.state().theta[0]}};
-  auto rec = [&](const sim::Simulation& m) {
-    traj.push_back({m.state().x[0], m.state().y[0], m.state().theta[0]});
-  };
-  for (std::int64_t i = 0; i < s.steps(); ++i) sim.step(rec);
+  while (sim.substep_index() < s.steps() * s.params.scene.substeps) {
+    sim.advance(1);  // one substep at a time: the same bits as whole steps
+    traj.push_back({sim.state().x[0], sim.state().y[0], sim.state().theta[0]});
+  }
   double worst = 0, longest = 0;
   for (std::size_t k = 0; k + 1 < traj.size(); ++k) {
     const double mean = traj[k].theta + 0.5 * kernels::wrap_angle(traj[k + 1].theta - traj[k].theta);

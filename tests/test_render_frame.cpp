@@ -189,7 +189,7 @@ TEST_F(RenderFrame, LinksJoinNeighbours) {
 
 TEST_F(RenderFrame, FitCameraKeepsEveryAgentOnScreen) {
   auto p = test::fixed_scene();
-  p.video.camera = "fit";
+  p.video.camera = sim::CameraMode::kFit;
   test::ToyFleet fleet;
   fleet.add(-500, 200, 0, 0);
   fleet.add(300, -100, 0, 1);
@@ -207,7 +207,7 @@ TEST_F(RenderFrame, FitCameraKeepsEveryAgentOnScreen) {
 
 TEST_F(RenderFrame, FollowCameraCentresTheCentroid) {
   auto p = test::fixed_scene();
-  p.video.camera = "follow";
+  p.video.camera = sim::CameraMode::kFollow;
   test::ToyFleet fleet;
   fleet.add(1000, 2000, 0, 0);
   fleet.add(1010, 2010, 0, 0);

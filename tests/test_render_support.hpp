@@ -44,7 +44,7 @@ inline sim::SceneParams fixed_scene(int w = 320, int h = 240) {
   p.scene.name = "render test";
   p.video.width = w;
   p.video.height = h;
-  p.video.camera = "fixed";
+  p.video.camera = sim::CameraMode::kFixed;
   p.video.xmin = 0;
   p.video.xmax = 100;
   p.video.ymin = 0;

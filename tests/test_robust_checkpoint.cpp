@@ -3,9 +3,12 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <set>
 #include <string>
+#include <string_view>
 
 #include "sim/checkpoint.hpp"
+#include "sim/memory_estimate.hpp"
 #include "sim/scene_schema.hpp"
 #include "sim/simulation.hpp"
 #include "sim/state_hash.hpp"
@@ -24,8 +27,8 @@ std::string error_of(const std::string& bytes) {
   return "";
 }
 
-sim::RunProgress some_progress() {
-  sim::RunProgress p;
+sim::RunTotals some_progress() {
+  sim::RunTotals p;
   p.min_pair_dist = 1.25;
   p.min_predator_dist = 3.5;
   p.max_components = 4;
@@ -40,21 +43,36 @@ sim::RunProgress some_progress() {
 
 }  // namespace
 
-// Fails when a column is added to FleetState (and its bytes()) but not to sim/checkpoint.cpp.
-TEST(Checkpoint, ListsEveryColumnOfFleetState) {
+// Fails when a column is added to FleetState but not to its registry (for_each_column), which
+// every consumer (resize, bytes, checkpoints, hash, guard) iterates: the registry must visit
+// every Column member, each once, with a distinct name.
+TEST(Checkpoint, RegistryListsEveryColumnOfFleetState) {
+  sim::FleetState s;
+  std::set<const void*> seen;
+  std::set<std::string_view> names;
+  sim::FleetState::for_each_column(s, [&](const sim::ColumnInfo& c, auto& col) {
+    EXPECT_TRUE(seen.insert(&col).second) << c.name;
+    EXPECT_TRUE(names.insert(c.name).second) << c.name;
+  });
+  static_assert(sizeof(sim::Column<double>) == sizeof(sim::Column<std::uint8_t>));
+  const std::size_t members = (sizeof(sim::FleetState) - sizeof(s.n) - sizeof(s.predator)) / sizeof(sim::Column<double>);
+  EXPECT_EQ(seen.size(), members);
+  // Resize sizes what the registry lists: navigation columns only with navigation.
   for (bool nav : {false, true}) {
-    sim::FleetState s;
     s.resize(1000, nav);
-    EXPECT_EQ(sim::state_column_bytes(s), s.bytes()) << "navigation " << nav;
+    std::size_t bytes = 0;
+    sim::FleetState::for_each_column(s, [&](const sim::ColumnInfo& c, const auto& col) {
+      EXPECT_EQ(col.size(), c.tag == sim::ColumnTag::kNavigation && !nav ? 0u : 1000u) << c.name;
+      bytes += col.size() * sizeof(col[0]);
+    });
+    EXPECT_LE(bytes, s.bytes());
   }
-  sim::Simulation run(test::repo_scene("thesis/predator_q1_49.toml"));
-  EXPECT_EQ(sim::state_column_bytes(run.state()), run.state().bytes());
 }
 
 TEST(Checkpoint, RoundTripsEveryField) {
   sim::Simulation a(test::repo_scene("thesis/predator_q1_49.toml", {"scene.duration=30"}));
   for (int i = 0; i < 5; ++i) a.step();
-  const sim::RunProgress p = some_progress();
+  const sim::RunTotals p = some_progress();
   const std::string bytes = sim::checkpoint_bytes(a, p, "shoal run x");
   const sim::Checkpoint c = sim::parse_checkpoint(bytes, "ck.bin");
   EXPECT_EQ(c.substep, a.substep_index());

@@ -94,7 +94,7 @@ TEST(Scene, SetOverridesUseTheSameChecks) {
   const sim::Scene s = sim::parse_scene("", "x", {"scene.dt=0.5", "predator.enabled=true", "scene.integrator=rk4"});
   EXPECT_DOUBLE_EQ(s.params.scene.dt, 0.5);
   EXPECT_TRUE(s.params.predator.enabled);
-  EXPECT_EQ(s.params.scene.integrator, "rk4");
+  EXPECT_EQ(s.params.scene.integrator, sim::Integrator::kRk4);
 }
 
 TEST(Scene, RefusesFleetsThatCannotFitInMemory) {

@@ -19,7 +19,10 @@ kernels::TrackingError error_of(const sim::Simulation& s) {
 // Runs the scene to `t_end`, calling f after every substep.
 template <class F>
 void run_until(sim::Simulation& s, double t_end, F&& f) {
-  while (s.time() < t_end - 1e-9) s.step([&](const sim::Simulation& m) { f(m); });
+  while (s.time() < t_end - 1e-9) {
+    s.advance(1);
+    f(s);
+  }
 }
 
 }  // namespace

@@ -1,0 +1,83 @@
+#pragma once
+// The backend seam: what runs a step. The run loop (sim/run.cpp) and Simulation talk to the
+// fleet only through this interface; a backend owns the state wherever it lives (CPU memory
+// today; GPU buffers or the ranks of an MPI decomposition later) and hands it out as a read-only
+// FleetState (a readback for a backend whose state lives elsewhere). See docs/architecture.md.
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include "sim/fleet_state.hpp"
+#include "sim/metrics.hpp"
+#include "sim/scene.hpp"
+
+namespace shoal::sim {
+
+/// The lowest-id agent whose kernel raised a flag in the last call (kernels::Flag bits).
+struct FlaggedAgent {
+  std::size_t agent = 0;
+  std::uint8_t flags = 0;
+};
+
+/// The first non-finite value of the state: lowest agent id, then the registry's column order
+/// (so the report does not depend on the thread count or the backend).
+struct NonFinite {
+  std::string column;
+  std::int64_t agent = -1;  ///< -1: the predator
+  double value = 0;
+};
+
+/// The neighbour lists of the last navigation step (what checkpoints save and renderers draw).
+struct NeighborLists {
+  std::span<const std::int32_t> ids;      ///< n_max entries per agent, -1 = none
+  std::span<const std::uint8_t> counts;   ///< entries used per agent
+};
+
+/// Runs the steps of one scene. Implementations: CpuBackend (sim/cpu_backend.hpp).
+class Backend {
+ public:
+  virtual ~Backend() = default;
+
+  /// Name recorded in run.json ("cpu").
+  virtual std::string_view name() const = 0;
+
+  /// The navigation step (ch. 4) that opens navigation step `step`: neighbours, sensing and
+  /// diffusion, fish-prey velocities, evasion, new references, captures and the predator's
+  /// reference. Returns the captures it counted. Precondition: the scene has navigation.
+  virtual std::int64_t navigate(std::int64_t step) = 0;
+
+  /// Advances every agent and the predator by k control substeps of h (k >= 1, never past the end
+  /// of the navigation step); `first`: these open a navigation step. Returns the first of the k
+  /// substeps (0-based) in which an agent raised a flag (that agent stops there), or -1.
+  virtual int advance(int k, bool first) = 0;
+
+  /// The lowest-id agent with a flag raised, if any.
+  virtual std::optional<FlaggedAgent> first_flag() = 0;
+  /// The first non-finite value in the state (the numerical guard), if any.
+  virtual std::optional<NonFinite> first_non_finite() = 0;
+
+  /// The whole state, read-only, as of the last call (a readback where the state lives elsewhere).
+  virtual const FleetState& state() = 0;
+  /// The neighbour lists of the last navigation step (empty without navigation).
+  virtual NeighborLists neighbors() = 0;
+
+  /// Metrics of the current state (MODEL.md s9) at navigation step `step`, time t, with `captures`
+  /// so far; the result does not depend on the thread count.
+  virtual StepMetrics metrics(std::int64_t step, double t, std::int64_t captures) = 0;
+
+  /// Replaces the state and neighbour lists with a checkpoint's (sizes already checked).
+  virtual void restore(const FleetState& state, std::span<const std::int32_t> neighbor_ids,
+                       std::span<const std::uint8_t> neighbor_counts) = 0;
+
+  /// Bytes of memory the backend holds for the fleet.
+  virtual std::size_t bytes() const = 0;
+};
+
+/// The backend the scene asks for, with the scene's initial state.
+std::unique_ptr<Backend> make_backend(const Scene& scene);
+
+}  // namespace shoal::sim

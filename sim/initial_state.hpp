@@ -1,0 +1,11 @@
+#pragma once
+// The initial state of a scene (MODEL.md s8), the same for every backend.
+#include "sim/fleet_state.hpp"
+#include "sim/scene.hpp"
+
+namespace shoal::sim {
+
+/// Fills the initial state of a scene: [[agents]] or the jittered lattice, references, estimates.
+void initialize_fleet(const SceneParams& p, FleetState& s);
+
+}  // namespace shoal::sim

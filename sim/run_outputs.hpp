@@ -1,0 +1,68 @@
+#pragma once
+// The files a run writes as it goes: agents.csv or agents.h5, predator.csv and metrics.csv. One
+// object opens them (or reopens an interrupted run's, cut back to its checkpoint), writes rows,
+// marks where each stands at a step boundary, cuts back to a mark when a step fails, reports
+// lengths for checkpoints and renames everything into place at the end.
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "sim/metrics.hpp"
+#include "sim/output.hpp"
+#include "sim/scene.hpp"
+#include "sim/trajectory_writer.hpp"
+
+namespace shoal::sim {
+
+class Simulation;
+struct Checkpoint;
+
+/// Header line of predator.csv.
+inline constexpr std::string_view kPredatorHeader = "step,t,x,y,theta,xd,yd";
+
+/// A file a run wrote, as run.json lists it.
+struct OutputFile {
+  std::filesystem::path path;  ///< where it is
+  std::string role;            ///< trajectory, metrics, predator, video, frame, plot
+};
+
+/// The run's row outputs.
+class RunOutputs {
+ public:
+  /// Where every output stands (bytes, or frames for HDF5), at a step boundary.
+  using Lengths = std::vector<std::pair<std::string, std::uint64_t>>;
+
+  /// Opens the outputs the scene asks for in `dir`; with `resume`, continues its files cut back to
+  /// the lengths it recorded. Throws OutputError (or CheckpointError) naming the file.
+  RunOutputs(const Scene& scene, const std::filesystem::path& dir, const Checkpoint* resume);
+
+  /// True when rows (agents or predator) are written at all.
+  bool writes_rows() const { return agents_ != nullptr || predator_.has_value(); }
+  /// Appends the simulation's current instant to the trajectory and predator files.
+  void write_rows(const Simulation& sim);
+  /// Appends one row to metrics.csv.
+  void write_metrics(const StepMetrics& m);
+
+  /// Where every output stands now (what a failing step is cut back to).
+  Lengths mark() const;
+  /// Cuts every output back to an earlier mark().
+  void cut_back(const Lengths& mark);
+  /// Hands everything to the OS and returns the lengths, for a checkpoint; from the first call
+  /// on, a failed run leaves the .partial files for a resume from that checkpoint.
+  Lengths sync_for_checkpoint();
+  /// Completes every file and renames it into place; returns them.
+  std::vector<OutputFile> commit();
+
+ private:
+  std::filesystem::path dir_;
+  std::unique_ptr<TrajectoryWriter> agents_;
+  std::optional<CsvWriter> predator_;
+  std::optional<CsvWriter> metrics_;
+  bool kept_ = false;
+};
+
+}  // namespace shoal::sim
