@@ -136,7 +136,11 @@ int main(int argc, char** argv) {
   CLI::App* run = app.add_subcommand("run", "run a scene and write its outputs into a folder");
   run->add_option("scene", scene_path, "scene file (TOML)")->required();
   run->add_option("--out", out_dir, "output folder (default: runs/<scene name>)");
-  run->add_option("--set", sets, "override a scene key, KEY=VALUE (repeatable; same checks as the file)");
+  // Each --set takes exactly one value, so `run --set k=v SCENE` keeps SCENE as the scene.
+  run->add_option("--set", sets, "override a scene key, KEY=VALUE (repeatable; same checks as the file)")
+      ->allow_extra_args(false);
+  std::optional<std::int64_t> seed;
+  run->add_option("--seed", seed, "shortcut for --set scene.seed=N");
   run->add_option("--threads", threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 1024));
   run->add_flag("--force", force, "replace the results in a non-empty output folder");
   run->add_option("--video", video_path, "write an MP4 video of the run");
@@ -154,13 +158,17 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{1000000000000}));
   resume->add_option("--video", video_path,
                      "record the resumed part as a new MP4 (a video cannot be continued byte for byte)");
+  resume->add_option("--frames", frames_dir, "write the resumed part's video frames as PNG files into this folder");
   resume->add_flag("--force", force, "replace an existing --video file");
   resume->add_flag("--no-plots", no_plots, "do not write PNG plots");
   resume->add_flag("--quiet", quiet, "no progress output");
 
   CLI::App* validate = app.add_subcommand("validate", "check a scene file and print its resolved size");
   validate->add_option("scene", scene_path, "scene file (TOML)")->required();
-  validate->add_option("--set", sets, "override a scene key, KEY=VALUE");
+  validate->add_option("--set", sets, "override a scene key, KEY=VALUE")->allow_extra_args(false);
+  validate->add_option("--seed", seed, "shortcut for --set scene.seed=N");
+
+  CLI::App* help = app.add_subcommand("help", "print this help");
 
   bool markdown = false;
   CLI::App* keys = app.add_subcommand("keys", "list every scene key with its type, range, unit and default");
@@ -179,6 +187,11 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  if (*help) {
+    app.clear();  // otherwise CLI11 prints the help of the parsed subcommand, "help" itself
+    std::cout << app.help();
+    return 0;
+  }
   try {
     if (*keys) {
       if (markdown) {
@@ -199,11 +212,12 @@ int main(int argc, char** argv) {
                      "bitwise the same only with the same build\n",
                      checkpoint->git_revision.c_str(), kGitRevision);
     }
+    if (seed) sets.push_back("scene.seed=" + std::to_string(*seed));
     const sim::Scene scene = checkpoint ? checkpoint->scene(fs::path(resume_dir) / sim::kCheckpointName)
                                         : sim::load_scene(scene_path, sets);
     if (*validate) {
-      std::printf("%s: ok (%lld agents, %lld steps of %.3g s, %lld substeps each, about %llu MiB)\n",
-                  scene_path.c_str(), static_cast<long long>(scene.agent_count()),
+      std::printf("%s: ok (%lld agent%s, %lld steps of %.3g s, %lld substeps each, about %llu MiB)\n",
+                  scene_path.c_str(), static_cast<long long>(scene.agent_count()), scene.agent_count() == 1 ? "" : "s",
                   static_cast<long long>(scene.steps()), scene.params.scene.dt,
                   static_cast<long long>(scene.params.scene.substeps),
                   static_cast<unsigned long long>(sim::estimated_memory_bytes(scene.params) >> 20));

@@ -238,9 +238,11 @@ class Run {
 
   bool done() const { return sim_.substep_index() >= clock_.total; }
 
-  // The first instant: every row at t = 0; a resumed run's CSVs already hold its row, and its
-  // video starts a new segment there.
-  void serve_first_instant() { serve(o_.resume ? clock_.due(sim_.substep_index()) & kEventFrame : clock_.due(0)); }
+  // The first instant: every row and the metrics at t = 0. A resumed run's files already hold
+  // this instant, and so does the video segment before the stop (the new one starts after it).
+  void serve_first_instant() {
+    if (!o_.resume) serve(clock_.due(0));
+  }
 
   // At a navigation-step boundary: a stop request ends the loop; otherwise remember where every
   // output stands (a failing step is cut back to here).
@@ -261,17 +263,12 @@ class Run {
     const std::uint32_t due = clock_.due(next);
     try {
       watch_.time(time_().simulation, [&] { sim_.advance(next - sim_.substep_index()); });
-      serve(due);
       if (due & kEventStepEnd) guard(sim_);
     } catch (const SimulationError& e) {
       fail(e, (next - 1) / clock_.substeps);
       return false;
     }
-    if (due & kEventMetrics) {
-      const StepMetrics m = watch_.time(time_().metrics, [&] { return sim_.metrics(); });
-      watch_.time(time_().writing, [&] { outputs_.write_metrics(m); });
-      totals_.add(m);
-    }
+    serve(due);
     if ((due & kEventStepEnd) && progress_) progress_(sim_.step_index(), clock_.steps, watch_.wall());
     if (due & kEventCheckpoint) checkpoint();
     return true;
@@ -316,7 +313,7 @@ class Run {
   }
   RunTiming& time_() { return r_.timing; }
 
-  // Serves the row, frame and sample events due at the current substep.
+  // Serves the row, frame, sample and metrics events due at the current substep.
   void serve(std::uint32_t due) {
     if (due & kEventRow) watch_.time(time_().writing, [&] { outputs_.write_rows(sim_); });
     if (due & kEventFrame)
@@ -328,6 +325,11 @@ class Run {
     if (due & kEventSample) {
       const auto at = std::find(clock_.sample_at.begin(), clock_.sample_at.end(), sim_.substep_index());
       totals_.samples[static_cast<std::size_t>(at - clock_.sample_at.begin())] = error_sample(sim_.state());
+    }
+    if (due & kEventMetrics) {
+      const StepMetrics m = watch_.time(time_().metrics, [&] { return sim_.metrics(); });
+      watch_.time(time_().writing, [&] { outputs_.write_metrics(m); });
+      totals_.add(m);
     }
   }
 
@@ -387,21 +389,28 @@ std::vector<std::string> summary_lines(const Scene& scene, const RunResult& r) {
   std::vector<std::string> out;
   char line[256];
   const StepMetrics& m = r.last;
-  std::snprintf(line, sizeof line, "%s: %lld agents, %lld steps (%.1f s simulated) in %.2f s wall",
-                scene.params.scene.name.c_str(), static_cast<long long>(scene.agent_count()),
-                static_cast<long long>(r.steps), m.t, r.wall_seconds);
+  const auto count = [](long long n, const char* one, const char* many) {
+    return std::to_string(n) + " " + (n == 1 ? one : many);
+  };
+  std::snprintf(line, sizeof line, "%s: %s, %s (%.1f s simulated) in %.2f s wall", scene.params.scene.name.c_str(),
+                count(scene.agent_count(), "agent", "agents").c_str(), count(r.steps, "step", "steps").c_str(), m.t,
+                r.wall_seconds);
   out.emplace_back(line);
   if (scene.params.navigation.enabled) {
-    char reached[32] = "never";
-    if (r.reach_time >= 0) std::snprintf(reached, sizeof reached, "t = %.1f s", r.reach_time);
-    std::snprintf(line, sizeof line,
-                  "food: centroid %.2f m away, %.1f%% of agents within %.0f m, 90%% reached at %s",
+    char reached[48] = "90% of the fleet never reached it";
+    if (r.reach_time >= 0) std::snprintf(reached, sizeof reached, "90%% of the fleet there at t = %.1f s", r.reach_time);
+    std::snprintf(line, sizeof line, "food: centroid %.2f m away, %.1f%% of agents within %.0f m, %s",
                   m.centroid_food_dist, 100.0 * m.reach_fraction, scene.params.food.reach_radius, reached);
     out.emplace_back(line);
+    char separation[64];
+    if (std::isnan(r.min_pair_dist))
+      std::snprintf(separation, sizeof separation, "no two agents within %.0f m", scene.params.navigation.range);
+    else
+      std::snprintf(separation, sizeof separation, "min separation %.3f m", r.min_pair_dist);
     std::snprintf(line, sizeof line,
-                  "fleet: min separation %.3f m over the run, %lld pairs closer than %.2f m now, components %lld "
-                  "(max %lld), polarisation %.3f",
-                  r.min_pair_dist, static_cast<long long>(m.close_pairs), scene.params.metrics.safety_distance,
+                  "fleet: %s over the run, %lld pairs closer than %.2f m now, components %lld (max %lld), "
+                  "polarisation %.3f",
+                  separation, static_cast<long long>(m.close_pairs), scene.params.metrics.safety_distance,
                   static_cast<long long>(m.components), static_cast<long long>(r.max_components), m.polarization);
     out.emplace_back(line);
     if (scene.params.predator.enabled) {

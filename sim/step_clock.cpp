@@ -43,6 +43,7 @@ std::uint32_t StepClock::due(std::int64_t k) const {
   if (row_every > 0 && k % row_every == 0) e |= kEventRow;
   if (frame_every > 0 && k % frame_every == 0) e |= kEventFrame;
   if (std::binary_search(sample_at.begin(), sample_at.end(), k)) e |= kEventSample;
+  if (k == 0) e |= kEventMetrics;  // metrics.csv starts at t = 0, like agents.csv
   if (k > 0 && at_step_start(k)) {
     e |= kEventStepEnd | kEventMetrics;
     const std::int64_t step = step_of(k);

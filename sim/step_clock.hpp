@@ -16,7 +16,7 @@ enum Event : std::uint32_t {
   kEventFrame = 1u << 1,       ///< a video frame (video.frames_per_step per navigation step)
   kEventSample = 1u << 2,      ///< a single-agent tracking-error sample (t = 10, 20, 40 s)
   kEventStepEnd = 1u << 3,     ///< a navigation step ends: numerical guard, progress, stop requests
-  kEventMetrics = 1u << 4,     ///< a metrics.csv row (every step; at the step end)
+  kEventMetrics = 1u << 4,     ///< a metrics.csv row: at t = 0 and at every step end
   kEventCheckpoint = 1u << 5,  ///< a checkpoint (every K steps, not at the last one)
 };
 
@@ -51,7 +51,7 @@ struct StepClock {
   /// True at a navigation-step boundary.
   bool at_step_start(std::int64_t k) const { return k % substeps == 0; }
 
-  /// The events due at substep k (k > 0 for step events; at k = 0 only rows, frames, samples).
+  /// The events due at substep k (at k = 0: rows, frames, samples and metrics; no step end).
   std::uint32_t due(std::int64_t k) const;
   /// The first substep after k at which an event is due (at most the end of k's navigation step).
   std::int64_t next(std::int64_t k) const;

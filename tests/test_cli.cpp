@@ -97,5 +97,5 @@ TEST(Cli, UnwritableOutputFolderIsAClearError) {
 TEST(Cli, ValidatePrintsTheResolvedSize) {
   const Result r = shoal("validate " + kQ1);
   EXPECT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("ok (1 agents, 200 steps"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("ok (1 agent, 200 steps"), std::string::npos) << r.out;
 }

@@ -102,3 +102,28 @@ TEST(Outputs, ForceRemovesWhatThePreviousRecordListsAndNothingElse) {
   EXPECT_EQ(listed(record(d)), want);
   fs::remove_all(d);
 }
+
+TEST(Outputs, SetTakesOneValueSeedIsAShortcutAndHelpWorks) {
+  const fs::path d = fs::temp_directory_path() / ("shoal_outputs_set_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  // --set before the scene: the scene path is not swallowed as a second value.
+  Result r = shoal_cli("run --set scene.duration=3 --seed 7 " + scene("thesis/two_uav.toml") +
+                       " --quiet --no-plots --out " + d.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const nlohmann::json j = record(d);
+  EXPECT_EQ(j["seed"], 7);
+  EXPECT_EQ(j["steps"], 10);
+  // metrics.csv starts at t = 0, like agents.csv: 10 steps, 11 rows and the header.
+  std::ifstream m(d / "metrics.csv");
+  std::string line;
+  int rows = -1;
+  while (std::getline(m, line)) ++rows;
+  EXPECT_EQ(rows, 11);
+  r = shoal_cli("help");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.out.find("Subcommands:"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("resume"), std::string::npos) << r.out;
+  r = shoal_cli("validate " + scene("thesis/single_q1.toml"));
+  EXPECT_NE(r.out.find("ok (1 agent, "), std::string::npos) << r.out;
+  fs::remove_all(d);
+}

@@ -128,7 +128,7 @@ void expect_interrupted_outputs_valid(const fs::path& d, const fs::path& referen
   EXPECT_TRUE(fs::exists(d / "checkpoint.bin"));
   for (const auto& e : fs::directory_iterator(d)) EXPECT_NE(e.path().extension(), ".partial") << e.path();
   // Every CSV is complete up to the last step, and is a prefix of the uninterrupted run's file.
-  EXPECT_EQ(check_csv(d / "metrics.csv"), static_cast<std::size_t>(done));
+  EXPECT_EQ(check_csv(d / "metrics.csv"), static_cast<std::size_t>(done + 1));  // t = 0 and every step
   EXPECT_EQ(check_csv(d / "agents.csv"), static_cast<std::size_t>(49 * (done + 1)));
   EXPECT_EQ(check_csv(d / "predator.csv"), static_cast<std::size_t>(done + 1));
   for (const char* f : {"agents.csv", "metrics.csv", "predator.csv"}) {
@@ -299,7 +299,7 @@ TEST(RobustCli, NonFiniteStateStopsWithAgentStepAndColumn) {
   const std::int64_t kept = j["steps_completed"];
   EXPECT_NE(r.out.find("outputs kept up to navigation step " + std::to_string(kept)), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("(navigation step " + std::to_string(kept + 1) + ")"), std::string::npos) << r.out;
-  EXPECT_EQ(check_csv(d / "metrics.csv"), static_cast<std::size_t>(kept));
+  EXPECT_EQ(check_csv(d / "metrics.csv"), static_cast<std::size_t>(kept + 1));
   EXPECT_EQ(check_csv(d / "agents.csv"), static_cast<std::size_t>(kept + 1));
   const std::string agents = slurp(d / "agents.csv");
   EXPECT_EQ(agents.find("nan"), std::string::npos);
