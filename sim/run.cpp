@@ -422,6 +422,9 @@ std::vector<std::string> summary_lines(const Scene& scene, const RunResult& r) {
   std::snprintf(line, sizeof line, "tracking: rms zx %.3e m, zy %.3e m, ztheta %.3e rad", m.rms_zx, m.rms_zy,
                 m.rms_ztheta);
   out.emplace_back(line);
+  if (scene.params.metrics.every > 1)
+    out.emplace_back("metrics every " + std::to_string(scene.params.metrics.every) +
+                     " navigation steps (and the last): the figures above are over those steps");
   for (const std::string& n : r.notes) out.push_back(n);
   return out;
 }

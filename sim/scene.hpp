@@ -115,6 +115,7 @@ struct SceneParams {
   } control;
   struct Metrics {
     double safety_distance = 1.0;  // m
+    std::int64_t every = 1;        // navigation steps between metrics rows (and the last step)
   } metrics;
   struct Video {
     std::int64_t width = 1280, height = 720;

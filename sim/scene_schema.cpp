@@ -116,6 +116,8 @@ const std::vector<KeySpec>& table() {
       REAL("control.du2_max", control.du2_max, 0, 1e9, true, "rad/s^2", "bound on |du2/dt|"),
 
       REAL("metrics.safety_distance", metrics.safety_distance, 0, 1e6, false, "m", "pairs closer than this are counted"),
+      INT("metrics.every", metrics.every, 1, 1e9, "1",
+          "navigation steps between metrics.csv rows (t = 0 and the last step always); the summary covers those steps"),
 
       INT("video.width", video.width, 16, 7680, "px", "frame width"),
       INT("video.height", video.height, 16, 4320, "px", "frame height"),

@@ -25,6 +25,7 @@ StepClock StepClock::of(const Scene& scene, const ClockWatchers& w) {
   c.row_every = w.rows ? p.output.every : 0;
   c.frame_every = w.frames ? c.substeps / p.video.frames_per_step : 0;
   c.checkpoint_every = w.checkpoint_every;
+  c.metrics_every = p.metrics.every;
   if (w.samples) {
     for (const double t : kSampleTimes) {
       // The substep whose time is within half a substep of t (none when t is past the end).
@@ -45,8 +46,9 @@ std::uint32_t StepClock::due(std::int64_t k) const {
   if (std::binary_search(sample_at.begin(), sample_at.end(), k)) e |= kEventSample;
   if (k == 0) e |= kEventMetrics;  // metrics.csv starts at t = 0, like agents.csv
   if (k > 0 && at_step_start(k)) {
-    e |= kEventStepEnd | kEventMetrics;
+    e |= kEventStepEnd;
     const std::int64_t step = step_of(k);
+    if (step % metrics_every == 0 || step == steps) e |= kEventMetrics;
     if (checkpoint_every > 0 && step % checkpoint_every == 0 && step < steps) e |= kEventCheckpoint;
   }
   return e;

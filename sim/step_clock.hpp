@@ -16,7 +16,7 @@ enum Event : std::uint32_t {
   kEventFrame = 1u << 1,       ///< a video frame (video.frames_per_step per navigation step)
   kEventSample = 1u << 2,      ///< a single-agent tracking-error sample (t = 10, 20, 40 s)
   kEventStepEnd = 1u << 3,     ///< a navigation step ends: numerical guard, progress, stop requests
-  kEventMetrics = 1u << 4,     ///< a metrics.csv row: at t = 0 and at every step end
+  kEventMetrics = 1u << 4,     ///< a metrics.csv row: at t = 0, every metrics.every steps, the last step
   kEventCheckpoint = 1u << 5,  ///< a checkpoint (every K steps, not at the last one)
 };
 
@@ -38,6 +38,7 @@ struct StepClock {
   std::int64_t row_every = 0;     ///< substeps between rows (0: no rows)
   std::int64_t frame_every = 0;   ///< substeps between frames (0: no frames)
   std::int64_t checkpoint_every = 0;  ///< steps between checkpoints (0: none)
+  std::int64_t metrics_every = 1;     ///< steps between metrics rows (and always the last step)
   std::vector<std::int64_t> sample_at;  ///< substeps of the error samples, ascending
   std::vector<double> sample_times;     ///< their times, s (same order)
 

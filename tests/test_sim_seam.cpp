@@ -98,4 +98,14 @@ TEST(Seam, ClockListsEveryEventOnce) {
   const sim::StepClock bare = sim::StepClock::of(scene);
   EXPECT_EQ(bare.next(0), 33);
   EXPECT_EQ(bare.due(33), sim::kEventStepEnd | sim::kEventMetrics);
+  // metrics.every = 10: t = 0, steps 10, 20, ..., and the last step (155 is not a multiple).
+  const sim::StepClock thin = sim::StepClock::of(
+      test::repo_scene("thesis/single_q1.toml", {"metrics.every=10", "scene.duration=46.5"}));
+  ASSERT_EQ(thin.steps, 155);
+  std::int64_t metric_rows = 0;
+  for (std::int64_t k = 0; k <= thin.total; ++k) metric_rows += (thin.due(k) & sim::kEventMetrics) != 0;
+  EXPECT_EQ(metric_rows, 1 + 15 + 1);
+  EXPECT_EQ(thin.due(150 * 30) & sim::kEventMetrics, sim::kEventMetrics);
+  EXPECT_EQ(thin.due(151 * 30) & sim::kEventMetrics, 0u);
+  EXPECT_EQ(thin.due(155 * 30) & sim::kEventMetrics, sim::kEventMetrics);
 }
