@@ -139,26 +139,38 @@ void navigation_range(const NavigationParams& p, const NavigationView& v, std::s
     const double rpx = xk - v.wp_x[k], rpy = yk - v.wp_y[k];
     const double d_p = p.predator ? std::sqrt(rpx * rpx + rpy * rpy) : std::numeric_limits<double>::infinity();
 
-    if (d_p < p.r_p) {
-      // Area IV: evasion along a straight line (4.25)-(4.26) from the position where the danger was
-      // first sensed. A re-entry after leaving picks a new line [choice].
-      if (v.mode[k] != kEvade) {
-        const double th = evasion_heading(xk, yk, v.wp_x[k], v.wp_y[k], v.vp_x[k], v.vp_y[k], p.theta_c);
+    // Area IV with hysteresis [choice]: an agent enters at d_p < r_p and leaves at d_p >= r_p + margin.
+    const bool evading = v.mode[k] == kEvade;
+    if (d_p < p.r_p || (evading && d_p < p.r_p + p.exit_margin)) {
+      // The predator's heading for the side rule: its true orientation (Assumption 4) [choice], or
+      // the estimate (4.33) from the agent's own predator estimates.
+      double pvx = v.vp_x[k], pvy = v.vp_y[k];
+      if (p.side_from_truth) {
+        pvx = std::cos(p.predator_theta);
+        pvy = std::sin(p.predator_theta);
+      }
+      if (!evading) {
+        // Area IV: evasion along a straight line (4.25)-(4.26) from the position where the danger
+        // was first sensed. A re-entry after leaving picks a new line [choice].
         v.mode[k] = kEvade;
         v.evade_x0[k] = xk;
         v.evade_y0[k] = yk;
         v.xd[k] = xk;
         v.yd[k] = yk;
-        v.thetad[k] = th;
+        v.thetad[k] = evasion_heading(xk, yk, v.wp_x[k], v.wp_y[k], pvx, pvy, p.theta_c);
         v.vd[k] = p.v_e;
         v.wd[k] = 0.0;
+      } else if (p.replan) {
+        // [choice] theta_d(t): the heading is re-planned every navigation step while evading; the
+        // reference carries on from its current point (xd, yd) along the new heading.
+        v.thetad[k] = evasion_heading(xk, yk, v.wp_x[k], v.wp_y[k], pvx, pvy, p.theta_c);
       }
       // Its velocity, as the neighbours' group-velocity estimate (4.23) sees it [choice].
       v.v_x[k] = p.v_e * std::cos(v.thetad[k]);
       v.v_y[k] = p.v_e * std::sin(v.thetad[k]);
       continue;
     }
-    if (v.mode[k] == kEvade) {
+    if (evading) {
       // [choice, MODEL.md s5] out of danger: forage again, the reference restarting at the pose.
       v.mode[k] = kForage;
       v.xd[k] = xk;

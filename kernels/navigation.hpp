@@ -15,7 +15,7 @@ struct NavigationParams {
   double dt = 0.3;             ///< navigation step, s
   double r_p = 12.0;           ///< predator radius, m
   double spacing = 4.0;        ///< ideal spacing r of (4.19), m
-  double reunion_range = 24.0; ///< search range of (4.14), m
+  double reunion_range = 6.0;  ///< search range of (4.14), m [choice]: R
   double range = 6.0;          ///< communication range R, m (edges look this far)
   double alpha = 1.0, beta = 2.0, lambda = 0.5, gamma = 3.0;  ///< weights of (4.24)
   double v_max = 1.0;          ///< bound on |v_k|, m/s
@@ -23,6 +23,10 @@ struct NavigationParams {
   double v_e = 1.0;            ///< evasion speed, m/s
   double theta_c = 1.5707963267948966;  ///< evasion angle, rad
   bool predator = false;       ///< a predator exists (else every agent is in area I)
+  bool replan = true;          ///< [choice] theta_d(t) of (4.25) re-planned every step while evading (else fixed at entry)
+  bool side_from_truth = true; ///< [choice] side rule on the predator's orientation (Assumption 4), else on v^p (4.33)
+  double predator_theta = 0;   ///< predator's true orientation this step, rad (used when side_from_truth)
+  double exit_margin = 6.0;    ///< [choice] hysteresis: an evading agent leaves at d_p >= r_p + this, m
 };
 
 /// Columns the navigation kernel reads and writes. Reads positions and estimates of the agent

@@ -17,6 +17,8 @@ enum class Stream : std::uint32_t {
   kPredatorDirection = 3,
   kPredatorDistance = 4,
   kLayoutJitter = 5,
+  kTargetDirection = 6,  ///< the predator's measurement of its target (4.34)
+  kTargetDistance = 7,
 };
 
 /// SplitMix64's finaliser (Steele, Lea, Flood 2014): a bijective 64-bit mixer.

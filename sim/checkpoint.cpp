@@ -35,7 +35,7 @@ namespace {
 static_assert(std::endian::native == std::endian::little, "checkpoints are little-endian");
 static_assert(std::is_trivially_copyable_v<StepMetrics>);
 // A field added to PredatorState must be added to predator_fields below (and this size).
-static_assert(sizeof(PredatorState) == 13 * 8, "PredatorState changed: update the checkpoint");
+static_assert(sizeof(PredatorState) == 15 * 8, "PredatorState changed: update the checkpoint");
 static_assert(sizeof(kernels::TrackingError) == 3 * sizeof(double));
 
 constexpr char kMagic[8] = {'S', 'H', 'O', 'A', 'L', 'C', 'K', 'P'};
@@ -139,11 +139,11 @@ class Reader {
 };
 
 std::vector<double> predator_fields(const PredatorState& q) {
-  return {q.x, q.y, q.theta, q.u1, q.u2, q.x3, q.xd, q.yd, q.thetad, q.vd, q.wd};
+  return {q.x, q.y, q.theta, q.u1, q.u2, q.x3, q.xd, q.yd, q.thetad, q.vd, q.wd, q.wn_x, q.wn_y};
 }
 
 void set_predator_fields(PredatorState& q, const std::vector<double>& v) {
-  double* f[] = {&q.x, &q.y, &q.theta, &q.u1, &q.u2, &q.x3, &q.xd, &q.yd, &q.thetad, &q.vd, &q.wd};
+  double* f[] = {&q.x, &q.y, &q.theta, &q.u1, &q.u2, &q.x3, &q.xd, &q.yd, &q.thetad, &q.vd, &q.wd, &q.wn_x, &q.wn_y};
   for (std::size_t i = 0; i < std::size(f); ++i) *f[i] = v[i];
 }
 

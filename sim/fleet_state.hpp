@@ -21,6 +21,7 @@ struct PredatorState {
   double xd = 0, yd = 0, thetad = 0;         ///< reference of (4.34), m, rad
   double vd = 0, wd = 0;                     ///< reference speed and turn rate, m/s, rad/s
   std::int64_t target = -1;                  ///< id of the agent it chases
+  double wn_x = 0, wn_y = 0;                 ///< its estimate w^n of the target's position (4.34), m
 };
 
 /// The fleet's state, one entry per agent in every column.

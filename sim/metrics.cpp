@@ -51,6 +51,7 @@ class ConcurrentSets {
 struct Partial {
   double cx = 0, cy = 0, vx = 0, vy = 0, vsum = 0, zx2 = 0, zy2 = 0, zt2 = 0;
   double min_pred2 = kInf, min_pair2 = kInf, spacing_sum = 0;
+  std::int64_t in_band = 0;
   std::int64_t reached = 0, active = 0, forage = 0, evade = 0, captured = 0, close = 0, spacing_pairs = 0, roots = 0;
 };
 
@@ -62,7 +63,7 @@ void agent_sums(const Simulation& sim, std::size_t b, std::size_t e, Partial& q)
   const double reach2 = p.food.reach_radius * p.food.reach_radius;
   const auto nb = sim.neighbors();
   const std::size_t stride = nb.empty() ? 0 : nb.size() / s.n;
-  const double r = p.navigation.spacing;
+  const double r = p.navigation.spacing, eps = p.metrics.epsilon;
   for (std::size_t i = b; i < e; ++i) {
     const auto mode = static_cast<kernels::Mode>(s.mode[i]);
     if (mode == kernels::Mode::kCaptured) {
@@ -91,7 +92,9 @@ void agent_sums(const Simulation& sim, std::size_t b, std::size_t e, Partial& q)
     for (std::size_t j = 0; j < stride; ++j) {
       const std::int32_t l = nb[i * stride + j];
       if (l < 0) break;
-      q.spacing_sum += std::fabs(std::hypot(s.x[l] - s.x[i], s.y[l] - s.y[i]) - r);
+      const double err = std::fabs(std::hypot(s.x[l] - s.x[i], s.y[l] - s.y[i]) - r);
+      q.spacing_sum += err;
+      if (err <= eps) ++q.in_band;  // (4.16)/(5.28): r - eps <= |x_l - x_k| <= r + eps
       ++q.spacing_pairs;
     }
   }
@@ -150,7 +153,7 @@ StepMetrics compute_metrics(Simulation& sim) {
   Partial t;
   for (const Partial& q : part) {
     t.cx += q.cx, t.cy += q.cy, t.vx += q.vx, t.vy += q.vy, t.vsum += q.vsum;
-    t.zx2 += q.zx2, t.zy2 += q.zy2, t.zt2 += q.zt2, t.spacing_sum += q.spacing_sum;
+    t.zx2 += q.zx2, t.zy2 += q.zy2, t.zt2 += q.zt2, t.spacing_sum += q.spacing_sum, t.in_band += q.in_band;
     t.min_pred2 = std::min(t.min_pred2, q.min_pred2);
     t.min_pair2 = std::min(t.min_pair2, q.min_pair2);
     t.reached += q.reached, t.active += q.active, t.forage += q.forage, t.evade += q.evade;
@@ -177,6 +180,7 @@ StepMetrics compute_metrics(Simulation& sim) {
   m.min_predator_dist = s.predator.active ? std::sqrt(t.min_pred2) : kNaN;
   m.captures = sim.captures();
   m.spacing_error = t.spacing_pairs ? t.spacing_sum / static_cast<double>(t.spacing_pairs) : kNaN;
+  m.spacing_in_band = t.spacing_pairs ? static_cast<double>(t.in_band) / static_cast<double>(t.spacing_pairs) : kNaN;
   m.close_pairs = t.close;
   m.components = t.roots;
   // Pairs farther than R are not visited: with none closer the minimum is "more than R", NaN.

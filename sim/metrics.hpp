@@ -16,6 +16,7 @@ struct StepMetrics {
   double min_pair_dist = 0;           ///< minimum pairwise distance
   std::int64_t close_pairs = 0;       ///< pairs closer than metrics.safety_distance
   double spacing_error = 0;           ///< mean | |x_l - x_k| - r | over neighbour pairs
+  double spacing_in_band = 0;         ///< fraction of neighbour pairs with r - eps <= |x_l - x_k| <= r + eps (4.16)
   std::int64_t components = 0;        ///< connected components of the range-R graph
   double polarization = 0;            ///< |sum v_k| / sum |v_k|, v_k = u1 (cos, sin)
   std::int64_t forage = 0, evade = 0, captured = 0;  ///< agents per mode
@@ -26,7 +27,8 @@ struct StepMetrics {
 
 /// Header line of metrics.csv (matches the field order of StepMetrics).
 inline constexpr std::string_view kMetricsHeader =
-    "step,t,centroid_food_dist,reach_fraction,min_pair_dist,close_pairs,spacing_error,components,polarization,"
+    "step,t,centroid_food_dist,reach_fraction,min_pair_dist,close_pairs,spacing_error,spacing_in_band,components,"
+    "polarization,"
     "forage,evade,captured,min_predator_dist,captures,rms_zx,rms_zy,rms_ztheta";
 
 /// Computes the metrics of the simulation's current state (rebuilding its cell list on the current

@@ -8,6 +8,14 @@
 #include "kernels/parallel.hpp"
 
 namespace shoal::sim {
+namespace {
+
+// Scene choices read in one place each (the lead turns these strings into enums).
+bool evasion_replans(const SceneParams& p) { return p.evasion.heading == "replan"; }
+bool evasion_side_from_truth(const SceneParams& p) { return p.evasion.side_from == "truth"; }
+bool predator_chases_estimate(const SceneParams& p) { return p.predator.target_estimate == "atc"; }
+
+}  // namespace
 
 Navigator::Navigator(const SceneParams& p, std::size_t n) : p_(p), grid_(n) {
   weights_ = p.navigation.weights == "metropolis" ? kernels::Weights::kMetropolis : kernels::Weights::kUniform;
@@ -25,6 +33,9 @@ Navigator::Navigator(const SceneParams& p, std::size_t n) : p_(p), grid_(n) {
   nav_.v_e = p.evasion.speed;
   nav_.theta_c = p.evasion.theta_c_deg * std::numbers::pi / 180.0;
   nav_.predator = p.predator.enabled;
+  nav_.replan = evasion_replans(p);
+  nav_.side_from_truth = evasion_side_from_truth(p);
+  nav_.exit_margin = p.evasion.exit_margin;
   neighbors_.assign(n * static_cast<std::size_t>(p.navigation.n_max), -1);
   count_.assign(n, 0);
   active_.assign(n, 1);
@@ -86,21 +97,49 @@ void Navigator::navigate(FleetState& s, std::int64_t step, std::int64_t& capture
 
   // 4. Fish-prey velocity (4.8)-(4.24), evasion decisions (4.25)-(4.31), new references (5.1).
   const bool pred = s.predator.active;
-  const kernels::NavigationView nv{s.x, s.y, s.theta, s.wf_x, s.wf_y, s.wp_x, s.wp_y,
-                                   pred ? std::span<const double>(vp_x_) : std::span<const double>(psi_x_),
-                                   pred ? std::span<const double>(vp_y_) : std::span<const double>(psi_y_),
-                                   s.vg_x, s.vg_y, neighbors_, count_, n_max, g, s.v_x, s.v_y, s.delta_x,
-                                   s.delta_y, s.mode, s.xd, s.yd, s.thetad, s.vd, s.wd, s.evade_x0, s.evade_y0};
+  const kernels::NavigationView nv{
+      .x = s.x,
+      .y = s.y,
+      .theta = s.theta,
+      .wf_x = s.wf_x,
+      .wf_y = s.wf_y,
+      .wp_x = s.wp_x,
+      .wp_y = s.wp_y,
+      .vp_x = pred ? std::span<const double>(vp_x_) : std::span<const double>(psi_x_),
+      .vp_y = pred ? std::span<const double>(vp_y_) : std::span<const double>(psi_y_),
+      .vg_x = s.vg_x,
+      .vg_y = s.vg_y,
+      .neighbors = neighbors_,
+      .count = count_,
+      .n_max = n_max,
+      .grid = g,
+      .v_x = s.v_x,
+      .v_y = s.v_y,
+      .delta_x = s.delta_x,
+      .delta_y = s.delta_y,
+      .mode = s.mode,
+      .xd = s.xd,
+      .yd = s.yd,
+      .thetad = s.thetad,
+      .vd = s.vd,
+      .wd = s.wd,
+      .evade_x0 = s.evade_x0,
+      .evade_y0 = s.evade_y0,
+  };
+  // Assumption 4: every agent knows the enemy's orientation (used by the side rule when chosen).
+  nav_.predator_theta = pred ? s.predator.theta : 0.0;
   kernels::navigation(nav_, nv);
 
   // 5. The predator: captures, then its reference (4.34).
-  if (pred) predator_step(s, g, captures);
+  if (pred) predator_step(s, g, step, captures);
 }
 
-void Navigator::predator_step(FleetState& s, const kernels::GridView& g, std::int64_t& captures) {
+void Navigator::predator_step(FleetState& s, const kernels::GridView& g, std::int64_t step, std::int64_t& captures) {
   PredatorState& q = s.predator;
-  // [choice] it sees the true positions and chases the nearest active agent (ties by id).
+  // [choice] it finds the nearest active agent (ties by id) by the true positions: "it searches for
+  // the closest UAV and tracks only that node at a time".
   const std::int32_t target = kernels::nearest(g, q.x, q.y);
+  const bool retarget = target != q.target;
   q.target = target;
   // Captures: every agent within the capture radius counts once; removed only if the scene asks.
   kernels::for_each_within(g, q.x, q.y, p_.predator.capture_radius, [&](std::int32_t id, double, double, double) {
@@ -117,13 +156,42 @@ void Navigator::predator_step(FleetState& s, const kernels::GridView& g, std::in
   q.yd = q.y;
   q.vd = p_.predator.speed_factor * p_.navigation.v_max;
   q.wd = 0.0;
-  if (target >= 0) {
-    const auto t = static_cast<std::size_t>(target);
-    q.thetad = std::atan2(s.y[t] - q.y, s.x[t] - q.x);
-  } else {
+  if (target < 0) {
     q.thetad = q.theta;
     q.vd = 0.0;
+    return;
   }
+  const auto t = static_cast<std::size_t>(target);
+  if (!predator_chases_estimate(p_)) {
+    q.wn_x = s.x[t];
+    q.wn_y = s.y[t];
+  } else {
+    update_target_estimate(p_, step, s.x[t], s.y[t], retarget, q);
+  }
+  q.thetad = std::atan2(q.wn_y - q.y, q.wn_x - q.x);
+}
+
+void update_target_estimate(const SceneParams& p, std::int64_t step, double tx, double ty, bool restart,
+                            PredatorState& q) {
+  // [choice] w^n of (4.34): the predator is an ATC node (4.4) of its own, estimating its target's
+  // position from its measurements (4.5)-(4.7) with the scene's sensing noise on streams of its own.
+  // Alone in its network, the combine step is the identity (a = 1), so w^n is the adapt step:
+  // w^n <- w^n + mu u (d^ - u w^n). It corrects the estimate along the line of sight only; the
+  // component across it keeps its old value until the line of sight turns. On a new target the
+  // estimate restarts at the predator's own position, so the first step gives the fix x_p + d u.
+  if (restart) {
+    q.wn_x = q.x;
+    q.wn_y = q.y;
+  }
+  kernels::SensingParams sp{static_cast<std::uint64_t>(p.scene.seed), static_cast<std::uint64_t>(step),
+                            kernels::Stream::kTargetDirection, kernels::Stream::kTargetDistance, p.sensing.noise_u,
+                            p.sensing.noise_d, p.navigation.mu, tx, ty};
+  const double px[1] = {q.x}, py[1] = {q.y}, wx[1] = {q.wn_x}, wy[1] = {q.wn_y};
+  const std::uint8_t on[1] = {1};
+  double psi_x[1] = {0}, psi_y[1] = {0};
+  kernels::adapt_range(sp, {px, py, wx, wy, on, psi_x, psi_y}, 0, 1);
+  q.wn_x = psi_x[0];
+  q.wn_y = psi_y[0];
 }
 
 }  // namespace shoal::sim

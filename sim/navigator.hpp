@@ -15,6 +15,12 @@
 
 namespace shoal::sim {
 
+/// The predator's estimate w^n of its target (4.34) [choice]: one ATC adapt step (4.4) of its own
+/// measurement (4.5)-(4.7) of the target at (tx, ty), m, keyed by (scene seed, step); `restart`
+/// (a new target) starts it from the predator's position. Writes q.wn_x, q.wn_y.
+void update_target_estimate(const SceneParams& p, std::int64_t step, double tx, double ty, bool restart,
+                            PredatorState& q);
+
 /// Owns the scratch of the navigation kernels and runs them in the fixed order of a step.
 class Navigator {
  public:
@@ -38,7 +44,7 @@ class Navigator {
   friend struct CheckpointAccess;  // sim/checkpoint.cpp saves and restores the neighbour lists
   void diffuse(FleetState& s, std::int64_t step, const kernels::SensingParams& sp, Column<double>& wx,
                Column<double>& wy);
-  void predator_step(FleetState& s, const kernels::GridView& g, std::int64_t& captures);
+  void predator_step(FleetState& s, const kernels::GridView& g, std::int64_t step, std::int64_t& captures);
 
   const SceneParams& p_;
   kernels::Weights weights_;

@@ -31,7 +31,7 @@ void write_predator(CsvWriter& w, const Simulation& sim) {
 
 void write_metrics(CsvWriter& w, const StepMetrics& m) {
   w << m.step << m.t << m.centroid_food_dist << m.reach_fraction << m.min_pair_dist << m.close_pairs
-    << m.spacing_error << m.components << m.polarization << m.forage << m.evade << m.captured
+    << m.spacing_error << m.spacing_in_band << m.components << m.polarization << m.forage << m.evade << m.captured
     << m.min_predator_dist << m.captures << m.rms_zx << m.rms_zy << m.rms_ztheta;
   w.end_row();
 }

@@ -63,7 +63,7 @@ struct SceneParams {
     double mu_v = 0.5;
     double alpha = 1.0, beta = 2.0, lambda = 0.5, gamma = 3.0;
     double v_max = 1.0;         // m/s
-    double reunion_range = 24.0;  // m
+    double reunion_range = 6.0;   // m, = R
     double food_softening = 20.0;  // m
     std::string weights = "uniform";
   } navigation;
@@ -82,11 +82,15 @@ struct SceneParams {
     double speed_factor = 1.5;    // c of (4.34)
     double capture_radius = 1.0;  // m
     bool remove_captured = false;
+    std::string target_estimate = "atc";  // w^n of (4.34): "atc" | "truth"
   } predator;
   struct Evasion {
     double theta_c_deg = 90.0;
     double speed = 1.0;           // v_e, m/s
     double gamma2 = 0.8;
+    std::string heading = "replan";    // "replan" | "fixed"
+    std::string side_from = "truth";   // "truth" (Assumption 4) | "estimate" (4.33)
+    double exit_margin = 6.0;          // m: leave evasion at d_p >= r_p + this
   } evasion;
   struct Control {
     std::string law = "backstepping";
@@ -100,6 +104,7 @@ struct SceneParams {
   } control;
   struct Metrics {
     double safety_distance = 1.0;  // m
+    double epsilon = 0.4;          // m, epsilon of (4.16)/(5.28)
   } metrics;
   struct Video {
     std::int64_t width = 1280, height = 720;

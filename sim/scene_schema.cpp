@@ -62,7 +62,7 @@ const std::vector<KeySpec>& table() {
       REAL("navigation.gamma", navigation.gamma, 0, 1e6, false, "1/s", "weight gamma of (4.24) (Table 6.1: 3)"),
       REAL("navigation.v_max", navigation.v_max, 0, 1e6, true, "m/s", "speed bound of the fish-prey velocity [choice]: 1"),
       REAL("navigation.reunion_range", navigation.reunion_range, 0, 1e6, false, "m",
-           "search range of the reunion rule (4.14) [choice]: 2 r_p"),
+           "search range of the reunion rule (4.14) [choice]: R (24 = 2 r_p was the old reading)"),
       REAL("navigation.food_softening", navigation.food_softening, 0, 1e6, false, "m",
            "(4.9) pull (w^f - x)/max(|w^f - x|, this) [choice]: 20 = the reach radius; 0 = unit vector"),
       CHOICE("navigation.weights", navigation.weights, "uniform|metropolis", "combination weights a_lk of (4.3)"),
@@ -81,10 +81,18 @@ const std::vector<KeySpec>& table() {
       REAL("predator.speed_factor", predator.speed_factor, 0, 100, true, "1", "c of (4.34): predator speed c v_max [choice]: 1.5"),
       REAL("predator.capture_radius", predator.capture_radius, 0, 1e6, false, "m", "capture distance [choice]: 1"),
       BOOL("predator.remove_captured", predator.remove_captured, "captured agents leave the loop (else only counted)"),
+      CHOICE("predator.target_estimate", predator.target_estimate, "atc|truth",
+             "w^n of (4.34) [choice]: atc = the predator's own ATC (4.4) estimate of its target; truth = its position"),
 
       REAL("evasion.theta_c_deg", evasion.theta_c_deg, 0, 180, false, "deg", "evasion angle theta_c of (4.28)-(4.31)"),
       REAL("evasion.speed", evasion.speed, 0, 1e6, true, "m/s", "evasion speed v_e (the thesis's v~_d = 1)"),
       REAL("evasion.gamma2", evasion.gamma2, 0, 1e6, false, "1/s", "potential-field weight gamma_2 of (5.30) (Table 6.1: 0.8)"),
+      CHOICE("evasion.heading", evasion.heading, "replan|fixed",
+             "theta_d(t) of (4.25) [choice]: re-planned each step from the reference's point, or fixed at entry"),
+      CHOICE("evasion.side_from", evasion.side_from, "truth|estimate",
+             "theta_p of the side rule [choice]: predator's orientation (Assumption 4) or the estimate (4.33)"),
+      REAL("evasion.exit_margin", evasion.exit_margin, 0, 1e6, false, "m",
+           "hysteresis [choice]: an evading agent forages again at d_p >= r_p + this"),
 
       CHOICE("control.law", control.law, "backstepping|feedback_linearization", "tracking law: (5.12)/(5.31) or (5.2)"),
       REAL("control.k1", control.k1, 0, 1e6, true, "1/s", "backstepping gain k1 of (5.12), evasion (s6.1: 1)"),
@@ -108,6 +116,8 @@ const std::vector<KeySpec>& table() {
       REAL("control.du2_max", control.du2_max, 0, 1e9, true, "rad/s^2", "bound on |du2/dt|"),
 
       REAL("metrics.safety_distance", metrics.safety_distance, 0, 1e6, false, "m", "pairs closer than this are counted"),
+      REAL("metrics.epsilon", metrics.epsilon, 0, 1e6, false, "m",
+           "epsilon of (4.16)/(5.28): metrics count neighbour pairs within r +- this [choice]: 0.1 r"),
 
       INT("video.width", video.width, 16, 7680, "px", "frame width"),
       INT("video.height", video.height, 16, 4320, "px", "frame height"),

@@ -31,7 +31,7 @@ std::uint64_t state_hash(const FleetState& s) {
   f.column(s.flags);
   f.column(s.caught);
   const PredatorState& q = s.predator;
-  const double pq[] = {q.x, q.y, q.theta, q.u1, q.u2, q.xd, q.yd, q.thetad, q.vd, q.wd};
+  const double pq[] = {q.x, q.y, q.theta, q.u1, q.u2, q.xd, q.yd, q.thetad, q.vd, q.wd, q.wn_x, q.wn_y};
   f.bytes(pq, sizeof pq);
   f.bytes(&q.target, sizeof q.target);
   return f.h;
