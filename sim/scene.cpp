@@ -170,8 +170,7 @@ void check_scene(const SceneParams& p, const std::string& origin) {
     throw SceneError(o + "fleet.layout = \"list\" needs at least one [[agents]] table");
   if (p.fleet.layout == "lattice" && !p.agents.empty())
     throw SceneError(o + "[[agents]] given but fleet.layout = \"lattice\"; set fleet.layout = \"list\"");
-  if (p.predator.enabled && !p.navigation.enabled)
-    throw SceneError(o + "predator.enabled needs navigation.enabled");
+  // Without navigation a predator only flies past (s6.1, Fig. 6.1): straight along its start heading.
   if (p.scene.integrator == "rk4" && p.control.limits)
     throw SceneError(o + "control.limits needs scene.integrator = \"zoh\" (rate bounds are defined per held substep)");
   const double steps = std::round(p.scene.duration / p.scene.dt);

@@ -118,6 +118,8 @@ void initialize_fleet(const SceneParams& p, FleetState& s) {
     q.x = q.xd = p.predator.x;
     q.y = q.yd = p.predator.y;
     q.theta = q.thetad = kernels::wrap_angle(p.predator.theta_deg * kDeg);
+    // Without navigation (s6.1, Fig. 6.1) it flies past: straight on, at c v_max [choice].
+    if (!p.navigation.enabled) q.vd = p.predator.speed_factor * p.navigation.v_max;
   }
 }
 

@@ -83,7 +83,11 @@ TEST(Navigation, AreaIVStartsAStraightEvasionLineAndLeavesItOutOfDanger) {
   f.wpy[0] = -5;  // 9.5 m away, inside r_p = 12
   f.vpx[0] = 0;
   f.vpy[0] = 1.5;  // heading +y; the agent is to its right
-  kernels::navigation(params(true), f.view());
+  kernels::NavigationParams p = params(true);
+  p.side_from_truth = false;  // the side from the estimate (4.33)
+  p.replan = false;           // the line held from entry
+  p.exit_margin = 0.0;
+  kernels::navigation(p, f.view());
   EXPECT_EQ(f.mode[0], static_cast<std::uint8_t>(Mode::kEvade));
   EXPECT_DOUBLE_EQ(f.xd[0], 3);
   EXPECT_DOUBLE_EQ(f.yd[0], 4);
@@ -93,12 +97,12 @@ TEST(Navigation, AreaIVStartsAStraightEvasionLineAndLeavesItOutOfDanger) {
   EXPECT_DOUBLE_EQ(f.wd[0], 0.0);
   // Still in danger next step: the line is kept.
   f.xd[0] = 3.3;
-  kernels::navigation(params(true), f.view());
+  kernels::navigation(p, f.view());
   EXPECT_DOUBLE_EQ(f.xd[0], 3.3);
   // Out of danger: foraging again, the reference restarting at the pose.
   f.wpy[0] = -50;
   f.x[0] = 5;
-  kernels::navigation(params(true), f.view());
+  kernels::navigation(p, f.view());
   EXPECT_EQ(f.mode[0], static_cast<std::uint8_t>(Mode::kForage));
   EXPECT_DOUBLE_EQ(f.xd[0], 5);
   EXPECT_DOUBLE_EQ(f.yd[0], 4);
@@ -216,4 +220,76 @@ TEST(Navigation, ReunionAndPotentialFieldMatchBruteForceOnRandomFleets) {
     ASSERT_NEAR(dy, py, 1e-12) << k;
   }
   EXPECT_GT(with_reunion, 200);
+}
+
+TEST(Navigation, EvasionHeadingIsReplannedFromTheReferencesPointOrFixedAtEntry) {
+  // [choice] theta_d(t): re-planned every step while evading (default), or held from entry.
+  for (const bool replan : {true, false}) {
+    Fleet f(1);
+    f.x[0] = 3;
+    f.y[0] = 4;
+    f.wpx[0] = 0;
+    f.wpy[0] = -5;
+    kernels::NavigationParams p = params(true);
+    p.replan = replan;
+    p.predator_theta = std::numbers::pi / 2;  // heading +y, the agent to its right: theta_d = 0
+    kernels::navigation(p, f.view());
+    ASSERT_EQ(f.mode[0], static_cast<std::uint8_t>(Mode::kEvade));
+    EXPECT_NEAR(f.thd[0], 0.0, 1e-15);
+    // The predator turns to head +x (the agent now to its left): theta_d = 0 + 90 deg.
+    f.xd[0] = 3.3;
+    f.yd[0] = 4.1;
+    p.predator_theta = 0.0;
+    kernels::navigation(p, f.view());
+    EXPECT_EQ(f.mode[0], static_cast<std::uint8_t>(Mode::kEvade));
+    EXPECT_DOUBLE_EQ(f.xd[0], 3.3);  // the reference carries on from its current point
+    EXPECT_DOUBLE_EQ(f.yd[0], 4.1);
+    EXPECT_NEAR(f.thd[0], replan ? std::numbers::pi / 2 : 0.0, 1e-15) << replan;
+    EXPECT_NEAR(f.vx[0], std::cos(f.thd[0]), 1e-15);
+  }
+}
+
+TEST(Navigation, SideRuleUsesThePredatorsOrientationOrTheEstimate) {
+  // Predator at (0, -5), agent at (3, 4). The estimate (4.33) says it heads +y: the agent is to
+  // its right, theta_d = 90 - 90 = 0. Its true orientation is +x: the agent is to its left,
+  // theta_d = 0 + 90 deg (Assumption 4, the default).
+  for (const bool truth : {true, false}) {
+    Fleet f(1);
+    f.x[0] = 3;
+    f.y[0] = 4;
+    f.wpx[0] = 0;
+    f.wpy[0] = -5;
+    f.vpx[0] = 0;
+    f.vpy[0] = 1.5;
+    kernels::NavigationParams p = params(true);
+    p.side_from_truth = truth;
+    p.predator_theta = 0.0;
+    kernels::navigation(p, f.view());
+    EXPECT_NEAR(f.thd[0], truth ? std::numbers::pi / 2 : 0.0, 1e-15) << truth;
+  }
+}
+
+TEST(Navigation, LeavingEvasionHasAHysteresisBand) {
+  // Enter at d_p < r_p = 12; with exit_margin = 6 the agent still evades at 15 m and leaves at 18 m.
+  Fleet f(1);
+  f.wpx[0] = 0;
+  f.wpy[0] = -10;
+  kernels::NavigationParams p = params(true);
+  p.exit_margin = 6.0;
+  kernels::navigation(p, f.view());
+  ASSERT_EQ(f.mode[0], static_cast<std::uint8_t>(Mode::kEvade));
+  f.wpy[0] = -15;
+  kernels::navigation(p, f.view());
+  EXPECT_EQ(f.mode[0], static_cast<std::uint8_t>(Mode::kEvade));
+  f.wpy[0] = -18;
+  kernels::navigation(p, f.view());
+  EXPECT_EQ(f.mode[0], static_cast<std::uint8_t>(Mode::kForage));
+  // At 15 m, not evading, it does not enter; without a margin an evading agent leaves at 15 m.
+  f.wpy[0] = -15;
+  kernels::navigation(p, f.view());
+  EXPECT_EQ(f.mode[0], static_cast<std::uint8_t>(Mode::kForage));
+  f.mode[0] = static_cast<std::uint8_t>(Mode::kEvade);
+  p.exit_margin = 0.0;
+  kernels::navigation(p, f.view());
+  EXPECT_EQ(f.mode[0], static_cast<std::uint8_t>(Mode::kForage));
 }

@@ -104,8 +104,8 @@ TEST(Scene, RefusesFleetsThatCannotFitInMemory) {
 }
 
 TEST(Scene, CrossKeyRules) {
-  EXPECT_EQ(error_of("[navigation]\nenabled = false\n[predator]\nenabled = true\n"),
-            "bad.toml: predator.enabled needs navigation.enabled");
+  // A predator without navigation only flies past (s6.1, Fig. 6.1): allowed.
+  EXPECT_EQ(error_of("[navigation]\nenabled = false\n[predator]\nenabled = true\n"), "");
   EXPECT_NE(error_of("[scene]\nintegrator = \"rk4\"\n[control]\nlimits = true\n").find("control.limits needs"),
             std::string::npos);
   EXPECT_NE(error_of("[video]\nframes_per_step = 7\n").find("must divide scene.substeps"), std::string::npos);
