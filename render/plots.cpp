@@ -186,6 +186,19 @@ std::vector<Figure> single_agent_figures(const fs::path& run_dir, const sim::Sce
   for (std::size_t i = 0; i < ids.size(); ++i)
     traj += ", " + d + " index " + std::to_string(i) + " every ::0::0 using 2:3 with points pt 7 ps 1.5 lc " +
             std::to_string(i + 1) + (i == 0 ? " title 'start'" : " notitle");
+  // Figure 6.1: the approaching predator that triggers the evasion, where the scene has one.
+  const fs::path pred_csv = run_dir / "predator.csv";
+  if (p.predator.enabled && fs::exists(pred_csv)) {
+    CsvReader pc(pred_csv);
+    const std::size_t cx = pc.column("x"), cy = pc.column("y");
+    const fs::path pdat = scratch / "predator.dat";
+    std::ofstream out(pdat);
+    out.precision(10);
+    while (pc.next()) out << pc.get(cx) << ' ' << pc.get(cy) << '\n';
+    if (!out) throw RenderError("cannot write " + pdat.string());
+    traj += ", " + q(pdat.string()) + " using 1:2 with lines lw 1.5 lc rgb 'black' title 'predator', " +
+            q(pdat.string()) + " every ::0::0 using 1:2 with points pt 5 ps 1.5 lc rgb 'black' title 'predator start'";
+  }
   figs.push_back({run_dir / "plot_trajectory.png", preamble(1200, 1000) + traj + "\n"});
   // Figures 6.2-6.4: the chained-form tracking errors.
   figs.push_back({run_dir / "plot_errors.png",

@@ -6,11 +6,13 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <utility>
 
 #include "kernels/evasion.hpp"
 #include "kernels/unicycle.hpp"
 #include "kernels/types.hpp"
 #include "sim/metrics.hpp"
+#include "sim/scene.hpp"
 #include "sim/navigator.hpp"
 #include "sim/simulation.hpp"
 #include "support.hpp"
@@ -201,4 +203,24 @@ TEST(ScaleFleet, OneMillionAgentsRunAFewSteps) {
   EXPECT_GT(m.min_pair_dist, 1.0);
   EXPECT_GT(m.polarization, 0.5);  // the lattice sets off towards the food together
   EXPECT_EQ(m.forage, 1000000);
+}
+
+TEST(Metrics, EpsilonBandCountsNeighbourPairsWithinRPlusMinusEps) {
+  // (4.16)/(5.28): two agents 4.3 m apart (r = 4), side by side, heading the same way: after one
+  // step (no potential field: gamma = 0) they are still about 4.3 m apart, inside r +- 0.4 and
+  // outside r +- 0.1.
+  const std::string text =
+      "[scene]\nduration = 0.3\n[fleet]\nlayout = \"list\"\n"
+      "[[agents]]\nx = 0.0\ny = 0.0\ntheta_deg = 45.0\nref_x = 0.0\nref_y = 0.0\nref_theta_deg = 45.0\nref_v = 0.0\nref_w = 0.0\n"
+      "[[agents]]\nx = 3.0405591591021546\ny = -3.0405591591021546\ntheta_deg = 45.0\nref_x = 3.0405591591021546\n"
+      "ref_y = -3.0405591591021546\nref_theta_deg = 45.0\nref_v = 0.0\nref_w = 0.0\n";
+  for (const auto& [eps, want] : {std::pair{0.4, 1.0}, std::pair{0.1, 0.0}}) {
+    sim::Simulation s(sim::parse_scene(text, "eps.toml", {"metrics.epsilon=" + std::to_string(eps), "navigation.gamma=0"}));
+    s.step();
+    const sim::StepMetrics m = sim::compute_metrics(s);
+    const double d = std::hypot(s.state().x[1] - s.state().x[0], s.state().y[1] - s.state().y[0]);
+    ASSERT_NEAR(d, 4.3, 0.05);
+    EXPECT_NEAR(m.spacing_error, std::fabs(d - 4.0), 1e-12);
+    EXPECT_EQ(m.spacing_in_band, want) << eps;
+  }
 }
