@@ -37,7 +37,7 @@ void set_predator_fields(PredatorState& q, const std::vector<double>& v) {
 static_assert(std::endian::native == std::endian::little, "checkpoints are little-endian");
 static_assert(std::is_trivially_copyable_v<StepMetrics>);
 // A field added to PredatorState must be added to predator_fields below (and this size).
-static_assert(sizeof(PredatorState) == 13 * 8, "PredatorState changed: update the checkpoint");
+static_assert(sizeof(PredatorState) == 15 * 8, "PredatorState changed: update the checkpoint");
 static_assert(sizeof(kernels::TrackingError) == 3 * sizeof(double));
 
 constexpr char kMagic[8] = {'S', 'H', 'O', 'A', 'L', 'C', 'K', 'P'};

@@ -36,6 +36,7 @@ struct PredatorState {
   double xd = 0, yd = 0, thetad = 0;         ///< reference of (4.34), m, rad
   double vd = 0, wd = 0;                     ///< reference speed and turn rate, m/s, rad/s
   std::int64_t target = -1;                  ///< id of the agent it chases
+  double wn_x = 0, wn_y = 0;                 ///< its estimate w^n of the target's position (4.34), m
 
   /// The one list of the predator's real fields: f(ColumnInfo, double&) for each, in a fixed
   /// order (x3 is unused by the predator: tagged derived, so it is not hashed).
@@ -52,6 +53,8 @@ struct PredatorState {
     f(ColumnInfo{"thetad", ColumnTag::kReference}, q.thetad);
     f(ColumnInfo{"vd", ColumnTag::kReference}, q.vd);
     f(ColumnInfo{"wd", ColumnTag::kReference}, q.wd);
+    f(ColumnInfo{"wn_x", ColumnTag::kNavigation}, q.wn_x);
+    f(ColumnInfo{"wn_y", ColumnTag::kNavigation}, q.wn_y);
   }
 };
 

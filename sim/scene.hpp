@@ -21,6 +21,12 @@ enum class Integrator : std::uint8_t { kZoh = 0, kRk4 = 1 };
 enum class OutputFormat : std::uint8_t { kCsv = 0, kHdf5 = 1 };
 /// fleet.layout: a jittered lattice of fleet.count agents, or the [[agents]] list.
 enum class Layout : std::uint8_t { kLattice = 0, kList = 1 };
+/// predator.target_estimate: the predator chases its ATC estimate w^n (4.34) or the true position.
+enum class PredatorAim : std::uint8_t { kAtc = 0, kTruth = 1 };
+/// evasion.heading: the evasion heading re-planned every navigation step, or fixed at entry.
+enum class EvasionHeading : std::uint8_t { kReplan = 0, kFixed = 1 };
+/// evasion.side_from: the escape side from the predator's orientation (Assumption 4) or v^p (4.33).
+enum class EvasionSide : std::uint8_t { kTruth = 0, kEstimate = 1 };
 /// video.camera: fixed bounds, fit the fleet, or follow its centroid.
 enum class CameraMode : std::uint8_t { kFixed = 0, kFit = 1, kFollow = 2 };
 
@@ -78,7 +84,7 @@ struct SceneParams {
     double mu_v = 0.5;
     double alpha = 1.0, beta = 2.0, lambda = 0.5, gamma = 3.0;
     double v_max = 1.0;         // m/s
-    double reunion_range = 24.0;  // m
+    double reunion_range = 6.0;   // m, = R
     double food_softening = 20.0;  // m
     kernels::Weights weights = kernels::Weights::kUniform;
   } navigation;
@@ -97,11 +103,15 @@ struct SceneParams {
     double speed_factor = 1.5;    // c of (4.34)
     double capture_radius = 1.0;  // m
     bool remove_captured = false;
+    PredatorAim target_estimate = PredatorAim::kAtc;  // w^n of (4.34)
   } predator;
   struct Evasion {
     double theta_c_deg = 90.0;
     double speed = 1.0;           // v_e, m/s
     double gamma2 = 0.8;
+    EvasionHeading heading = EvasionHeading::kReplan;
+    EvasionSide side_from = EvasionSide::kTruth;
+    double exit_margin = 6.0;          // m: leave evasion at d_p >= r_p + this
   } evasion;
   struct Control {
     kernels::ControlLaw law = kernels::ControlLaw::kBackstepping;
@@ -116,6 +126,7 @@ struct SceneParams {
   struct Metrics {
     double safety_distance = 1.0;  // m
     std::int64_t every = 1;        // navigation steps between metrics rows (and the last step)
+    double epsilon = 0.4;          // m, epsilon of (4.16)/(5.28)
   } metrics;
   struct Video {
     std::int64_t width = 1280, height = 720;
