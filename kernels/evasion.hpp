@@ -3,6 +3,7 @@
 // by the literal quadrant table 4.3 (kept for the property test that compares the two).
 #include <cmath>
 
+#include "kernels/agent_math.hpp"
 #include "kernels/types.hpp"
 
 namespace shoal::kernels {
@@ -17,8 +18,8 @@ inline constexpr double kMinPredatorSpeed = 1e-9;
 /// is row 2 of table 4.3: theta_p + theta_c.
 inline double evasion_heading(double ax, double ay, double px, double py, double vx, double vy, double theta_c) {
   const double rx = ax - px, ry = ay - py;
-  if (std::hypot(vx, vy) < kMinPredatorSpeed) return wrap_angle(std::atan2(ry, rx) + theta_c);
-  const double theta_p = std::atan2(vy, vx);
+  if (hypot_poly(vx, vy) < kMinPredatorSpeed) return wrap_angle(atan2_poly(ry, rx) + theta_c);
+  const double theta_p = atan2_poly(vy, vx);
   const double cross = vx * ry - vy * rx;  // > 0: agent left of the predator's travel
   return wrap_angle(cross < 0 ? theta_p - theta_c : theta_p + theta_c);
 }

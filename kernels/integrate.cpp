@@ -479,38 +479,23 @@ int zoh_range_sse2(const ControlParams& p, const ZohView& v, int substeps, bool 
                           : zoh_blocks<false>(p, v, substeps, resync, begin, end);
 }
 
-[[gnu::target("avx2")]] int zoh_range_avx2(const ControlParams& p, const ZohView& v, int substeps, bool resync,
+SHOAL_TARGET_AVX2 int zoh_range_avx2(const ControlParams& p, const ZohView& v, int substeps, bool resync,
                                            std::size_t begin, std::size_t end) {
   return p.limits.enabled ? zoh_blocks<true>(p, v, substeps, resync, begin, end)
                           : zoh_blocks<false>(p, v, substeps, resync, begin, end);
 }
 
-[[gnu::target("avx512f")]] int zoh_range_avx512(const ControlParams& p, const ZohView& v, int substeps,
+SHOAL_TARGET_AVX512 int zoh_range_avx512(const ControlParams& p, const ZohView& v, int substeps,
                                                 bool resync, std::size_t begin, std::size_t end) {
   return p.limits.enabled ? zoh_blocks<true>(p, v, substeps, resync, begin, end)
                           : zoh_blocks<false>(p, v, substeps, resync, begin, end);
 }
 
-SimdIsa best_isa() {
-  if (__builtin_cpu_supports("avx512f")) return SimdIsa::kAvx512;
-  if (__builtin_cpu_supports("avx2")) return SimdIsa::kAvx2;
-  return SimdIsa::kSse2;
-}
-
 }  // namespace
-
-bool simd_isa_supported(SimdIsa isa) {
-  switch (isa) {
-    case SimdIsa::kAvx2: return __builtin_cpu_supports("avx2") != 0;
-    case SimdIsa::kAvx512: return __builtin_cpu_supports("avx512f") != 0;
-    default: return true;
-  }
-}
 
 int zoh_substeps_range_isa(SimdIsa isa, const ControlParams& p, const ZohView& v, int substeps, bool resync,
                            std::size_t begin, std::size_t end) {
-  if (isa == SimdIsa::kAuto) isa = best_isa();
-  switch (isa) {
+  switch (resolve_simd_isa(isa)) {
     case SimdIsa::kAvx512: return zoh_range_avx512(p, v, substeps, resync, begin, end);
     case SimdIsa::kAvx2: return zoh_range_avx2(p, v, substeps, resync, begin, end);
     default: return zoh_range_sse2(p, v, substeps, resync, begin, end);

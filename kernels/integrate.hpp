@@ -11,6 +11,7 @@
 #include <span>
 
 #include "kernels/control.hpp"
+#include "kernels/isa.hpp"
 
 namespace shoal::kernels {
 
@@ -70,19 +71,8 @@ int zoh_substeps_range(const ControlParams& p, const ZohView& v, int substeps, b
 /// over all agents (a minimum, so independent of the thread count), or -1.
 int zoh_substeps(const ControlParams& p, const ZohView& v, int substeps, bool resync);
 
-/// Instruction sets the vectorised substep kernel is compiled for (function multiversioning).
-enum class SimdIsa : std::uint8_t {
-  kAuto = 0,    ///< the widest one the CPU supports (what zoh_substeps_range uses)
-  kSse2 = 1,    ///< baseline x86-64
-  kAvx2 = 2,    ///< AVX2, no FMA
-  kAvx512 = 3,  ///< AVX-512F, no FMA
-};
-
-/// True when this CPU can run `isa` (kAuto and kSse2 always).
-bool simd_isa_supported(SimdIsa isa);
-
-/// zoh_substeps_range compiled for one instruction set (tests compare them bitwise). Precondition:
-/// simd_isa_supported(isa).
+/// zoh_substeps_range compiled for one instruction set (kernels/isa.hpp; tests compare them
+/// bitwise); an unsupported one runs the best supported copy.
 int zoh_substeps_range_isa(SimdIsa isa, const ControlParams& p, const ZohView& v, int substeps, bool resync,
                            std::size_t begin, std::size_t end);
 

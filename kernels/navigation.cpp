@@ -4,8 +4,10 @@
 #include <cmath>
 #include <limits>
 
+#include "kernels/agent_math.hpp"
 #include "kernels/evasion.hpp"
 #include "kernels/parallel.hpp"
+#include "kernels/sincos.hpp"
 #include "kernels/types.hpp"
 
 namespace shoal::kernels {
@@ -154,8 +156,10 @@ void navigation_range(const NavigationParams& p, const NavigationView& v, std::s
         v.wd[k] = 0.0;
       }
       // Its velocity, as the neighbours' group-velocity estimate (4.23) sees it [choice].
-      v.v_x[k] = p.v_e * std::cos(v.thetad[k]);
-      v.v_y[k] = p.v_e * std::sin(v.thetad[k]);
+      double sth, cth;
+      sincos_poly(v.thetad[k], sth, cth);
+      v.v_x[k] = p.v_e * cth;
+      v.v_y[k] = p.v_e * sth;
       continue;
     }
     if (v.mode[k] == kEvade) {
@@ -186,8 +190,7 @@ void navigation_range(const NavigationParams& p, const NavigationView& v, std::s
     double fx = 0, fy = 0;
     unit(v.v_x[k], v.v_y[k], fx, fy);
     if (fx == 0 && fy == 0) {
-      fx = std::cos(v.theta[k]);
-      fy = std::sin(v.theta[k]);
+      sincos_poly(v.theta[k], fy, fx);
     }
     double bx = 0, by = 0;
     reunion(v, k, fx, fy, p.reunion_range, p.range, bx, by);
@@ -207,7 +210,7 @@ void navigation_range(const NavigationParams& p, const NavigationView& v, std::s
     // Foraging reference (5.1) [choice, MODEL.md s7]: V_d = |v_k|, theta_d = atan2(v_k), and
     // w_d turns the reference from its old heading to the new one over this step.
     const double vd = std::min(speed, p.v_max);
-    const double th_new = vd > 1e-12 ? std::atan2(vy, vx) : v.thetad[k];
+    const double th_new = vd > 1e-12 ? atan2_poly(vy, vx) : v.thetad[k];
     v.vd[k] = vd;
     v.wd[k] = wrap_angle(th_new - v.thetad[k]) / p.dt;
   }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "kernels/isa.hpp"
 #include "kernels/parallel.hpp"
 #include "kernels/types.hpp"
 
@@ -177,12 +178,12 @@ void query_range_sse2(const NeighborParams& p, const GridView& g, const Neighbor
   query_range(p, g, v, begin, end);
 }
 
-[[gnu::target("avx2")]] void query_range_avx2(const NeighborParams& p, const GridView& g, const NeighborView& v,
+SHOAL_TARGET_AVX2 void query_range_avx2(const NeighborParams& p, const GridView& g, const NeighborView& v,
                                               std::size_t begin, std::size_t end) {
   query_range(p, g, v, begin, end);
 }
 
-[[gnu::target("avx512f,avx512vl")]] void query_range_avx512(const NeighborParams& p, const GridView& g,
+SHOAL_TARGET_AVX512 void query_range_avx512(const NeighborParams& p, const GridView& g,
                                                             const NeighborView& v, std::size_t begin,
                                                             std::size_t end) {
   query_range(p, g, v, begin, end);
@@ -190,18 +191,18 @@ void query_range_sse2(const NeighborParams& p, const GridView& g, const Neighbor
 
 }  // namespace
 
+void neighbors_range_isa(SimdIsa isa, const NeighborParams& p, const GridView& g, const NeighborView& v,
+                         std::size_t begin, std::size_t end) {
+  switch (resolve_simd_isa(isa)) {
+    case SimdIsa::kAvx512: query_range_avx512(p, g, v, begin, end); break;
+    case SimdIsa::kAvx2: query_range_avx2(p, g, v, begin, end); break;
+    default: query_range_sse2(p, g, v, begin, end); break;
+  }
+}
+
 void neighbors_range(const NeighborParams& p, const GridView& g, const NeighborView& v, std::size_t begin,
                      std::size_t end) {
-  static const int isa = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") ? 2
-                         : __builtin_cpu_supports("avx2")                                        ? 1
-                                                                                                 : 0;
-  if (isa == 2) {
-    query_range_avx512(p, g, v, begin, end);
-  } else if (isa == 1) {
-    query_range_avx2(p, g, v, begin, end);
-  } else {
-    query_range_sse2(p, g, v, begin, end);
-  }
+  neighbors_range_isa(SimdIsa::kAuto, p, g, v, begin, end);
 }
 
 void neighbors(const NeighborParams& p, const GridView& g, const NeighborView& v) {

@@ -7,6 +7,7 @@
 #include <span>
 
 #include "kernels/grid.hpp"
+#include "kernels/isa.hpp"
 
 namespace shoal::kernels {
 
@@ -32,6 +33,11 @@ struct NeighborView {
 /// then read the same cells). More than n_max candidates is normal: the nearest n_max are kept.
 void neighbors_range(const NeighborParams& p, const GridView& g, const NeighborView& v, std::size_t begin,
                      std::size_t end);
+
+/// neighbors_range compiled for one instruction set (kernels/isa.hpp; tests compare the copies
+/// bitwise); an unsupported one runs the best supported copy.
+void neighbors_range_isa(SimdIsa isa, const NeighborParams& p, const GridView& g, const NeighborView& v,
+                         std::size_t begin, std::size_t end);
 
 /// Fills every agent's row on the OpenMP team; agents absent from the grid (inactive) get count 0.
 /// Precondition: neighbors.size() >= count.size() * n_max, flags empty or count.size().

@@ -26,6 +26,11 @@ inline double wrap_angle(double a) {
   constexpr double kPi = std::numbers::pi;
   constexpr double kTwoPi = 2.0 * std::numbers::pi;
   if (a > -kPi && a <= kPi) return a;
+  // Within 9 rad (< 3 pi) remainder's quotient is -1 or 1 and a -/+ 2 pi is exact (Sterbenz), so
+  // this is remainder's result bit for bit, without the libm call (a - 2 pi > -pi for a > pi, and
+  // a = -pi, a tie that remainder rounds to 0, ends at pi either way; remainder(-2 pi) is -0).
+  if (a > kPi && a <= 9.0) return a - kTwoPi;
+  if (a <= -kPi && a >= -9.0) return a == -kTwoPi ? -0.0 : a + kTwoPi;  // remainder keeps a's sign
   a = std::remainder(a, kTwoPi);  // in [-pi, pi]
   return a <= -kPi ? a + kTwoPi : a;
 }

@@ -4,6 +4,7 @@
 #include <limits>
 #include <numbers>
 
+#include "kernels/agent_math.hpp"
 #include "kernels/neighbors.hpp"
 #include "kernels/parallel.hpp"
 
@@ -119,7 +120,7 @@ void Navigator::predator_step(FleetState& s, const kernels::GridView& g, std::in
   q.wd = 0.0;
   if (target >= 0) {
     const auto t = static_cast<std::size_t>(target);
-    q.thetad = std::atan2(s.y[t] - q.y, s.x[t] - q.x);
+    q.thetad = kernels::atan2_poly(s.y[t] - q.y, s.x[t] - q.x);
   } else {
     q.thetad = q.theta;
     q.vd = 0.0;

@@ -6,3 +6,4 @@ shoal_add_test(test_kernels_control SOURCES test_kernels_control.cpp LABELS unit
 shoal_add_test(test_sim_scene SOURCES test_sim_scene.cpp LABELS unit)
 shoal_add_test(test_cli SOURCES test_cli.cpp LABELS unit LIBS nlohmann_json::nlohmann_json)
 add_dependencies(test_cli shoal)
+shoal_add_test(test_kernels_agent_math SOURCES test_kernels_agent_math.cpp LABELS unit)

@@ -184,3 +184,36 @@ TEST(KernelsNeighbors, CapacityBeyondOneByteIsFlagged) {
   EXPECT_EQ(z.count, (std::vector<std::uint8_t>{0, 0}));
   EXPECT_EQ(z.flags, (std::vector<std::uint8_t>{0, 0}));
 }
+
+TEST(KernelsNeighbors, EveryIsaCopyMatchesTheReferenceOnAnySplit) {
+  // Random points, a lattice on cell borders (distance ties), coincident agents (d2 ties, broken by
+  // id), a crowded cell, and NaN positions; each copy of the query runs over ranges of odd sizes.
+  std::vector<double> x, y;
+  shoal::test::mixed_points(5, 6000, x, y);
+  for (int i = 0; i < 12; ++i)
+    for (int j = 0; j < 12; ++j) {
+      x.push_back(600.0 + 3.0 * i);
+      y.push_back(600.0 + 3.0 * j);
+    }
+  for (int i = 0; i < 30; ++i) {
+    x.push_back(-400.0);
+    y.push_back(-400.0);
+  }
+  std::mt19937_64 rng(6);
+  shoal::test::uniform_points(rng, 600, 900, 900, 5.9, 5.9, x, y);
+  x.push_back(std::nan(""));
+  y.push_back(1.0);
+  x.push_back(2.0);
+  y.push_back(std::nan(""));
+  const Rows want = reference_rows(x, y, 6.0, 6);
+  GridBuffers buf(x.size());
+  const auto g = buf.build(6.0, x, y, {});
+  for (const k::SimdIsa isa : {k::SimdIsa::kSse2, k::SimdIsa::kAvx2, k::SimdIsa::kAvx512, k::SimdIsa::kAuto}) {
+    if (!k::simd_isa_supported(isa)) continue;
+    Rows got(x.size(), 6);
+    for (std::size_t b = 0, step = 1; b < g.size(); b += step, step = step * 3 + 1)
+      k::neighbors_range_isa(isa, {6.0, 6}, g, got.view(), b, std::min(g.size(), b + step));
+    SCOPED_TRACE(static_cast<int>(isa));
+    expect_same(got, want, 6);
+  }
+}

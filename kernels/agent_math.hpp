@@ -1,0 +1,193 @@
+#ifndef SHOAL_KERNELS_AGENT_MATH_HPP
+#define SHOAL_KERNELS_AGENT_MATH_HPP
+// The elementary functions of the step with no libm call: atan, atan2, hypot and the reduced
+// sin/cos, one source for the CPU kernels (C++) and a GPU compute shader (GLSL 4.x with doubles,
+// `#include`d after GL_ARB_gpu_shader_fp64 / GL_ARB_gpu_shader_int64 as the shader needs).
+//
+// The function bodies are written in the common subset of the two languages: double arithmetic
+// (+ - * / and sqrt, all correctly rounded in IEEE 754), comparisons, if/else and ?:, no
+// pointers, no references (outputs through SHOAL_OUT), no std:: calls, no library tables, every
+// constant a decimal literal wrapped in SHOAL_D (GLSL needs the LF suffix or the literal is a
+// float). The few builtins they need (fabs, sign bit, NaN and infinity tests) are macros defined
+// per language in the preamble below. A value is then a pure function of the arguments on every
+// machine, thread count and backend, provided that:
+//  - C++ builds with -ffp-contract=off and no fast-math (the project's flags), and
+//  - the shader marks the results `precise` (or the whole function, e.g. by compiling with
+//    contraction off), because GLSL otherwise lets the compiler fuse a * b + c into an fma, and
+//    the GPU's double division and sqrt are the IEEE correctly rounded ones (NVIDIA's are).
+//
+// Sources: fdlibm's s_atan.c and e_atan2.c (Sun Microsystems 1993; their polynomial and its
+// interval split, the high-word tests turned into the equivalent comparisons on |x|) and
+// __kernel_sin / __kernel_cos (the same as kernels/sincos.hpp). Accuracy against glibc on random
+// inputs is stated and tested in tests/test_kernels_agent_math.cpp.
+
+#ifdef __cplusplus
+#include <cmath>
+#define SHOAL_FN inline
+#define SHOAL_D(x) x
+#define SHOAL_OUT(T) T&
+#define SHOAL_FABS(x) std::fabs(x)
+#define SHOAL_SIGNBIT(x) std::signbit(x)
+#define SHOAL_ISNAN(x) std::isnan(x)
+#define SHOAL_ISINF(x) std::isinf(x)
+#define SHOAL_SQRT_FN(x) std::sqrt(x)
+namespace shoal::kernels {
+#else
+#define SHOAL_FN
+#define SHOAL_D(x) x##LF
+#define SHOAL_OUT(T) out T
+#define SHOAL_FABS(x) abs(x)
+#define SHOAL_SIGNBIT(x) ((unpackDouble2x32(x).y & 0x80000000u) != 0u)
+#define SHOAL_ISNAN(x) isnan(x)
+#define SHOAL_ISINF(x) isinf(x)
+#define SHOAL_SQRT_FN(x) sqrt(x)
+#endif
+
+/// atan(x), rad, in [-pi/2, pi/2]; within 1 ulp of the true value (fdlibm's s_atan.c). NaN gives NaN.
+SHOAL_FN double atan_poly(double x) {
+  const double ax = SHOAL_FABS(x);
+  if (SHOAL_ISNAN(x)) return x + x;
+  if (ax >= SHOAL_D(7.3786976294838206464e+19)) {  // 2^66 and beyond (and infinity): pi/2
+    const double h = SHOAL_D(1.57079632679489655800e+00) + SHOAL_D(6.12323399573676603587e-17);
+    return SHOAL_SIGNBIT(x) ? -h : h;
+  }
+  if (ax < SHOAL_D(1.86264514923095703125e-09)) return x;  // 2^-29: atan(x) rounds to x
+  // The reduction of s_atan.c: t = ax mapped into |t| < 7/16 around a point c with known atan(c).
+  double t = x;
+  double hi = SHOAL_D(0.0), lo = SHOAL_D(0.0);
+  bool reduced = true;
+  if (ax < SHOAL_D(0.4375)) {
+    reduced = false;
+  } else if (ax < SHOAL_D(0.6875)) {  // c = 1/2
+    t = (SHOAL_D(2.0) * ax - SHOAL_D(1.0)) / (SHOAL_D(2.0) + ax);
+    hi = SHOAL_D(4.63647609000806093515e-01);
+    lo = SHOAL_D(2.26987774529616870924e-17);
+  } else if (ax < SHOAL_D(1.1875)) {  // c = 1
+    t = (ax - SHOAL_D(1.0)) / (ax + SHOAL_D(1.0));
+    hi = SHOAL_D(7.85398163397448278999e-01);
+    lo = SHOAL_D(3.06161699786838301793e-17);
+  } else if (ax < SHOAL_D(2.4375)) {  // c = 3/2
+    t = (ax - SHOAL_D(1.5)) / (SHOAL_D(1.0) + SHOAL_D(1.5) * ax);
+    hi = SHOAL_D(9.82793723247329054082e-01);
+    lo = SHOAL_D(1.39033110312309984516e-17);
+  } else {  // c = infinity
+    t = SHOAL_D(-1.0) / ax;
+    hi = SHOAL_D(1.57079632679489655800e+00);
+    lo = SHOAL_D(6.12323399573676603587e-17);
+  }
+  const double z = t * t;
+  const double w = z * z;
+  // Odd and even halves of the degree-11 polynomial in z (Horner in w).
+  const double s1 =
+      z * (SHOAL_D(3.33333333333329318027e-01) +
+           w * (SHOAL_D(1.42857142725034663711e-01) +
+                w * (SHOAL_D(9.09088713343650656196e-02) +
+                     w * (SHOAL_D(6.66107313738753120669e-02) +
+                          w * (SHOAL_D(4.97687799461593236017e-02) + w * SHOAL_D(1.62858201153657823623e-02))))));
+  const double s2 = w * (SHOAL_D(-1.99999999998764832476e-01) +
+                         w * (SHOAL_D(-1.11111104054623557880e-01) +
+                              w * (SHOAL_D(-7.69187620504482999495e-02) +
+                                   w * (SHOAL_D(-5.83357013379057348645e-02) +
+                                        w * SHOAL_D(-3.65315727442169155270e-02)))));
+  if (!reduced) return t - t * (s1 + s2);
+  const double r = hi - ((t * (s1 + s2) - lo) - t);
+  return SHOAL_SIGNBIT(x) ? -r : r;
+}
+
+/// atan2(y, x), rad, in [-pi, pi]: the angle of the vector (x, y); within 1 ulp of the true value
+/// (fdlibm's e_atan2.c), with C's special cases (signed zeros, infinities; NaN gives NaN).
+SHOAL_FN double atan2_poly(double y, double x) {
+  const double kPi = SHOAL_D(3.14159265358979311600e+00);
+  const double kPiLo = SHOAL_D(1.22464679914735317720e-16);
+  const double kPio2 = SHOAL_D(1.57079632679489655800e+00);
+  const double kPio4 = SHOAL_D(7.85398163397448278999e-01);
+  if (SHOAL_ISNAN(x) || SHOAL_ISNAN(y)) return x + y;
+  if (x == SHOAL_D(1.0)) return atan_poly(y);
+  const bool ny = SHOAL_SIGNBIT(y), nx = SHOAL_SIGNBIT(x);
+  if (y == SHOAL_D(0.0)) return nx ? (ny ? -kPi : kPi) : y;  // atan2(+-0, +-0 or x) keeps y's sign
+  if (x == SHOAL_D(0.0)) return ny ? -kPio2 : kPio2;
+  if (SHOAL_ISINF(x)) {
+    if (SHOAL_ISINF(y)) {
+      const double a = nx ? SHOAL_D(3.0) * kPio4 : kPio4;
+      return ny ? -a : a;
+    }
+    const double a = nx ? kPi : SHOAL_D(0.0);
+    return ny ? -a : a;
+  }
+  if (SHOAL_ISINF(y)) return ny ? -kPio2 : kPio2;
+  // |y / x| may overflow (atan gives pi/2) or underflow (then the angle is y / x, or pi for x < 0).
+  const double z = atan_poly(SHOAL_FABS(y / x));
+  if (!nx) return ny ? -z : z;
+  const double a = kPi - (z - kPiLo);
+  return ny ? -a : a;
+}
+
+/// sqrt(x^2 + y^2) without overflow or underflow in the squares (scaled by powers of two, which is
+/// exact); within about 1 ulp of the true value. An infinite argument gives +infinity (also with
+/// a NaN), otherwise a NaN gives NaN.
+SHOAL_FN double hypot_poly(double x, double y) {
+  const double a = SHOAL_FABS(x), b = SHOAL_FABS(y);
+  if (SHOAL_ISINF(a)) return a;
+  if (SHOAL_ISINF(b)) return b;
+  if (SHOAL_ISNAN(a) || SHOAL_ISNAN(b)) return a + b;
+  const double hi = a > b ? a : b;
+  double scale = SHOAL_D(1.0), down = SHOAL_D(1.0);
+  if (hi > SHOAL_D(3.2733906078961418700e+150)) {  // 2^500: squares could overflow
+    scale = SHOAL_D(4.1495155688809929586e+180);      // 2^600
+    down = SHOAL_D(2.4099198651028841177e-181);       // 2^-600
+  } else if (hi < SHOAL_D(3.0549363634996046820e-151)) {  // 2^-500: squares could underflow
+    scale = SHOAL_D(2.4099198651028841177e-181);
+    down = SHOAL_D(4.1495155688809929586e+180);
+  }
+  const double as = a * down, bs = b * down;
+  return SHOAL_SQRT_FN(as * as + bs * bs) * scale;
+}
+
+/// s = sin(r), c = cos(r) for |r| < 1e5 rad: the reduction by pi/2 and the fdlibm kernels that
+/// kernels/sincos.hpp had inline (the same operations, so the same bits), the quadrant taken from
+/// the rounded multiple as a double (no integer conversion). Within 1 ulp of glibc for |r| < 1e3,
+/// 2 ulp up to 1e5 (the three-piece pi/2 loses a bit for large multiples).
+SHOAL_FN void sincos_reduced(double r, SHOAL_OUT(double) s, SHOAL_OUT(double) c) {
+  const double kShift = SHOAL_D(6755399441055744.0);  // 1.5 * 2^52: x + kShift - kShift rounds
+  const double fn = (r * SHOAL_D(6.36619772367581382433e-01) + kShift) - kShift;
+  const double rr = (r - fn * SHOAL_D(1.57079632673412561417e+00)) - fn * SHOAL_D(6.07710050630396597660e-11);
+  const double y = rr - fn * SHOAL_D(2.02226624879595063154e-21);  // |y| <= pi/4 (plus a hair)
+  const double z = y * y;
+  const double sr = SHOAL_D(8.33333333332248946124e-03) +
+                    z * (SHOAL_D(-1.98412698298579493134e-04) +
+                         z * (SHOAL_D(2.75573137070700676789e-06) +
+                              z * (SHOAL_D(-2.50507602534068634195e-08) + z * SHOAL_D(1.58969099521155010221e-10))));
+  const double sy = y + (z * y) * (SHOAL_D(-1.66666666666666324348e-01) + z * sr);
+  const double cr =
+      z * (SHOAL_D(4.16666666666666019037e-02) +
+           z * (SHOAL_D(-1.38888888888741095749e-03) +
+                z * (SHOAL_D(2.48015872894767294178e-05) +
+                     z * (SHOAL_D(-2.75573143513906633035e-07) +
+                          z * (SHOAL_D(2.08757232129817482790e-09) + z * SHOAL_D(-1.13596475577881948265e-11))))));
+  const double hz = SHOAL_D(0.5) * z;
+  const double w = SHOAL_D(1.0) - hz;
+  const double cy = w + (((SHOAL_D(1.0) - w) - hz) + z * cr);
+  // Quadrant n mod 4 from fn (an integer in double, |fn| < 2^51): fn - 4 round(fn / 4) is exact
+  // and in {-2, ..., 2}.
+  double q = fn - SHOAL_D(4.0) * ((fn * SHOAL_D(0.25) + kShift) - kShift);
+  q = q < SHOAL_D(0.0) ? q + SHOAL_D(4.0) : q;
+  if (q == SHOAL_D(0.0)) {
+    s = sy;
+    c = cy;
+  } else if (q == SHOAL_D(1.0)) {
+    s = cy;
+    c = -sy;
+  } else if (q == SHOAL_D(2.0)) {
+    s = -sy;
+    c = -cy;
+  } else {
+    s = -cy;
+    c = sy;
+  }
+}
+
+#ifdef __cplusplus
+}  // namespace shoal::kernels
+#endif
+
+#endif  // SHOAL_KERNELS_AGENT_MATH_HPP
