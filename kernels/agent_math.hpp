@@ -7,14 +7,18 @@
 // The function bodies are written in the common subset of the two languages: double arithmetic
 // (+ - * / and sqrt, all correctly rounded in IEEE 754), comparisons, if/else and ?:, no
 // pointers, no references (outputs through SHOAL_OUT), no std:: calls, no library tables, every
-// constant a decimal literal wrapped in SHOAL_D (GLSL needs the LF suffix or the literal is a
-// float). The few builtins they need (fabs, sign bit, NaN and infinity tests) are macros defined
-// per language in the preamble below. A value is then a pure function of the arguments on every
+// constant a decimal literal wrapped in SHOAL_D. GLSL needs the LF suffix on a double literal (a
+// bare one is a float), and glslang cannot paste a suffix onto a number token, so a shader
+// includes this file after the one textual step `sed 's/SHOAL_D(\([^()]*\))/\1LF/g'` (checked
+// with glslangValidator 11 -V on a compute shader calling every function). The few builtins
+// they need (fabs, sqrt, sign bit, NaN and infinity tests) are macros defined per language in the
+// preamble below. A value is then a pure function of the arguments on every
 // machine, thread count and backend, provided that:
 //  - C++ builds with -ffp-contract=off and no fast-math (the project's flags), and
 //  - the shader marks the results `precise` (or the whole function, e.g. by compiling with
 //    contraction off), because GLSL otherwise lets the compiler fuse a * b + c into an fma, and
-//    the GPU's double division and sqrt are the IEEE correctly rounded ones (NVIDIA's are).
+//  - the GPU's double division and sqrt are the IEEE correctly rounded ones (GLSL and Vulkan do
+//    not require it: a backend must check its device against the C++ results bit for bit).
 //
 // Sources: fdlibm's s_atan.c and e_atan2.c (Sun Microsystems 1993; their polynomial and its
 // interval split, the high-word tests turned into the equivalent comparisons on |x|) and
@@ -34,7 +38,7 @@
 namespace shoal::kernels {
 #else
 #define SHOAL_FN
-#define SHOAL_D(x) x##LF
+#define SHOAL_D(x) x  // the sed step above has already written x as xLF
 #define SHOAL_OUT(T) out T
 #define SHOAL_FABS(x) abs(x)
 #define SHOAL_SIGNBIT(x) ((unpackDouble2x32(x).y & 0x80000000u) != 0u)

@@ -5,3 +5,4 @@ shoal_add_test(test_kernels_navigation SOURCES test_kernels_navigation.cpp LABEL
 shoal_add_test(test_sim_fleet SOURCES test_sim_fleet.cpp LABELS validation)
 shoal_add_test(test_sim_determinism SOURCES test_sim_determinism.cpp LABELS unit)
 add_dependencies(test_sim_determinism shoal)
+shoal_add_test(test_sim_metrics SOURCES test_sim_metrics.cpp LABELS unit)

@@ -1,0 +1,143 @@
+// sim/metrics.cpp against a plain O(N^2) recomputation of MODEL.md s9 on running fleets (counts,
+// components and the minimum pair distance exactly; the float sums to rounding), and bitwise the
+// same on 1, 2 and 7 threads.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+#include <vector>
+
+#include "kernels/types.hpp"
+#include "sim/metrics.hpp"
+#include "sim/simulation.hpp"
+#include "support.hpp"
+
+using namespace shoal;
+
+namespace {
+
+struct Plain {
+  std::int64_t close = 0, components = 0, forage = 0, evade = 0, captured = 0;
+  double min_pair = NAN, spacing = NAN, polarization = NAN, rms_zx = NAN, rms_ztheta = NAN, centroid = NAN;
+};
+
+std::int32_t root(std::vector<std::int32_t>& p, std::int32_t a) {
+  while (p[a] != a) a = p[a] = p[p[a]];
+  return a;
+}
+
+// The definitions, written out with libm and a double loop.
+Plain plain_metrics(const sim::Simulation& sim, const std::vector<std::uint8_t>& in_grid) {
+  const sim::FleetState& s = sim.state();
+  const sim::SceneParams& p = sim.scene().params;
+  const double r2 = p.navigation.range * p.navigation.range, safety2 = p.metrics.safety_distance * p.metrics.safety_distance;
+  const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
+  Plain m;
+  std::vector<std::int32_t> parent(s.n);
+  std::iota(parent.begin(), parent.end(), 0);
+  double min2 = INFINITY, sp = 0, vx = 0, vy = 0, vs = 0, zx2 = 0, zt2 = 0, cx = 0, cy = 0;
+  std::int64_t pairs = 0, active = 0;
+  const auto nb = sim.neighbors();
+  const std::size_t stride = nb.size() / s.n;
+  for (std::size_t i = 0; i < s.n; ++i) {
+    if (s.mode[i] == captured) {
+      ++m.captured;
+      continue;
+    }
+    ++active;
+    (s.mode[i] == static_cast<std::uint8_t>(kernels::Mode::kEvade) ? m.evade : m.forage) += 1;
+    cx += s.x[i];
+    cy += s.y[i];
+    vx += s.u1[i] * std::cos(s.theta[i]);
+    vy += s.u1[i] * std::sin(s.theta[i]);
+    vs += std::fabs(s.u1[i]);
+    const double zx = std::cos(s.theta[i]) * (s.xd[i] - s.x[i]) + std::sin(s.theta[i]) * (s.yd[i] - s.y[i]);
+    zx2 += zx * zx;
+    const double zt = kernels::wrap_angle(s.thetad[i] - s.theta[i]);
+    zt2 += zt * zt;
+    for (std::size_t j = 0; j < stride && nb[i * stride + j] >= 0; ++j) {
+      const auto l = static_cast<std::size_t>(nb[i * stride + j]);
+      sp += std::fabs(std::hypot(s.x[l] - s.x[i], s.y[l] - s.y[i]) - p.navigation.spacing);
+      ++pairs;
+    }
+    for (std::size_t j = i + 1; j < s.n; ++j) {
+      // The grid holds the agents active at the last navigation step (captured ones included).
+      if (!in_grid[j]) continue;
+      const double dx = s.x[j] - s.x[i], dy = s.y[j] - s.y[i], d2 = dx * dx + dy * dy;
+      if (d2 >= r2) continue;
+      min2 = std::min(min2, d2);
+      if (d2 < safety2) ++m.close;
+      parent[root(parent, static_cast<std::int32_t>(i))] = root(parent, static_cast<std::int32_t>(j));
+    }
+  }
+  for (std::size_t i = 0; i < s.n; ++i)
+    if (s.mode[i] != captured && root(parent, static_cast<std::int32_t>(i)) == static_cast<std::int32_t>(i)) ++m.components;
+  const double na = static_cast<double>(active);
+  m.min_pair = std::isfinite(min2) ? std::sqrt(min2) : NAN;
+  m.spacing = pairs ? sp / static_cast<double>(pairs) : NAN;
+  m.polarization = vs > 0 ? std::hypot(vx, vy) / vs : NAN;
+  m.rms_zx = std::sqrt(zx2 / na);
+  m.rms_ztheta = std::sqrt(zt2 / na);
+  m.centroid = std::hypot(cx / na - p.food.x, cy / na - p.food.y);
+  return m;
+}
+
+void expect_near_rel(double got, double want, const char* what) {
+  EXPECT_NEAR(got, want, 1e-12 * std::max(1.0, std::fabs(want))) << what;
+}
+
+void check(const std::string& scene, const std::vector<std::string>& sets, int steps) {
+  sim::Simulation s(test::repo_scene(scene, sets));
+  for (int k = 0; k < steps; ++k) {
+    // The cell list holds the agents active when the step began (captured ones included).
+    std::vector<std::uint8_t> in_grid(s.state().n);
+    for (std::size_t i = 0; i < in_grid.size(); ++i)
+      in_grid[i] = s.state().mode[i] != static_cast<std::uint8_t>(kernels::Mode::kCaptured);
+    s.step();
+    const Plain want = plain_metrics(s, in_grid);
+    const sim::StepMetrics got = sim::compute_metrics(s);
+    SCOPED_TRACE(scene + " step " + std::to_string(k));
+    EXPECT_EQ(got.close_pairs, want.close);
+    EXPECT_EQ(got.components, want.components);
+    EXPECT_EQ(got.forage, want.forage);
+    EXPECT_EQ(got.evade, want.evade);
+    EXPECT_EQ(got.captured, want.captured);
+    if (std::isnan(want.min_pair)) {
+      EXPECT_TRUE(std::isnan(got.min_pair_dist));
+    } else {
+      EXPECT_EQ(got.min_pair_dist, want.min_pair);
+    }
+    expect_near_rel(got.spacing_error, want.spacing, "spacing");
+    expect_near_rel(got.polarization, want.polarization, "polarization");
+    expect_near_rel(got.rms_zx, want.rms_zx, "rms_zx");
+    expect_near_rel(got.rms_ztheta, want.rms_ztheta, "rms_ztheta");
+    expect_near_rel(got.centroid_food_dist, want.centroid, "centroid");
+  }
+}
+
+TEST(SimMetrics, MatchThePlainDefinitions) {
+  check("thesis/forage_49.toml", {}, 5);
+  check("thesis/predator_q1_49.toml", {}, 5);
+  // A larger fleet of the scale scene: many blocks, pairs across block and tile borders.
+  check("scale/fleet_1m.toml", {"fleet.count=6000"}, 2);
+  // Captures with removal: captured agents drop out of the sums.
+  check("thesis/predator_q3_49.toml", {"predator.remove_captured=true", "predator.capture_radius=4.0"}, 8);
+}
+
+TEST(SimMetrics, BitwiseTheSameOnOneTwoAndSevenThreads) {
+  sim::Simulation s(test::repo_scene("scale/fleet_1m.toml", {"fleet.count=9000"}));
+  s.step();
+  s.step();
+  std::vector<sim::StepMetrics> m;
+  for (int t : {1, 2, 7}) {
+    omp_set_num_threads(t);
+    m.push_back(sim::compute_metrics(s));
+  }
+  omp_set_num_threads(omp_get_num_procs());
+  for (std::size_t k = 1; k < m.size(); ++k) EXPECT_EQ(std::memcmp(&m[0], &m[k], sizeof(sim::StepMetrics)), 0) << k;
+}
+
+}  // namespace
