@@ -3,11 +3,16 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <numeric>
+#include <span>
 #include <vector>
 
+#include "kernels/agent_math.hpp"
 #include "kernels/grid.hpp"
 #include "kernels/parallel.hpp"
+#include "kernels/sincos.hpp"
+#include "kernels/types.hpp"
 #include "kernels/unicycle.hpp"
 
 namespace shoal::sim {
@@ -21,7 +26,12 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // partition of a graph is unique, so the component count does not depend on the order of joins.
 class ConcurrentSets {
  public:
-  explicit ConcurrentSets(std::size_t n) : parent_(n) { std::iota(parent_.begin(), parent_.end(), 0); }
+  // Uninitialised storage, then every slot its own set in parallel (no zero fill first).
+  explicit ConcurrentSets(std::size_t n) : parent_(new std::int32_t[n]) {
+    kernels::for_blocks(n, [&](std::size_t, std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) parent_[i] = static_cast<std::int32_t>(i);
+    });
+  }
   std::int32_t find(std::int32_t a) {
     for (;;) {
       std::int32_t p = ref(a).load(std::memory_order_relaxed);
@@ -44,7 +54,7 @@ class ConcurrentSets {
 
  private:
   std::atomic_ref<std::int32_t> ref(std::int32_t i) { return std::atomic_ref<std::int32_t>(parent_[i]); }
-  std::vector<std::int32_t> parent_;
+  std::unique_ptr<std::int32_t[]> parent_;
 };
 
 // Per-block partial results, combined in block order so that sums are thread-count independent.
@@ -54,15 +64,13 @@ struct Partial {
   std::int64_t reached = 0, active = 0, forage = 0, evade = 0, captured = 0, close = 0, spacing_pairs = 0, roots = 0;
 };
 
-// Per-agent sums of agents [b, e): modes, centroid, reach, polarisation, tracking errors, predator
-// distance, and the spacing error over the neighbour rows of the last navigation step.
+// Per-agent sums of agents [b, e) (id order, so the agent's own columns stream): modes, centroid,
+// reach, polarisation, tracking errors, predator distance. The heading's cos and sin once, from
+// sincos_poly, for both the velocity and the tracking errors (5.15).
 void agent_sums(const Simulation& sim, std::size_t b, std::size_t e, Partial& q) {
   const FleetState& s = sim.state();
   const SceneParams& p = sim.scene().params;
   const double reach2 = p.food.reach_radius * p.food.reach_radius;
-  const auto nb = sim.neighbors();
-  const std::size_t stride = nb.empty() ? 0 : nb.size() / s.n;
-  const double r = p.navigation.spacing;
   for (std::size_t i = b; i < e; ++i) {
     const auto mode = static_cast<kernels::Mode>(s.mode[i]);
     if (mode == kernels::Mode::kCaptured) {
@@ -75,47 +83,83 @@ void agent_sums(const Simulation& sim, std::size_t b, std::size_t e, Partial& q)
     q.cy += s.y[i];
     const double fx = s.x[i] - p.food.x, fy = s.y[i] - p.food.y;
     if (fx * fx + fy * fy <= reach2) ++q.reached;
-    const double c = std::cos(s.theta[i]), sn = std::sin(s.theta[i]);
+    double sn, c;
+    kernels::sincos_poly(s.theta[i], sn, c);
     q.vx += s.u1[i] * c;
     q.vy += s.u1[i] * sn;
     q.vsum += std::fabs(s.u1[i]);
-    const kernels::TrackingError t = kernels::tracking_error({s.x[i], s.y[i], s.theta[i]}, s.xd[i], s.yd[i], s.thetad[i]);
-    q.zx2 += t.zx * t.zx;
-    q.zy2 += t.zy * t.zy;
-    q.zt2 += t.ztheta * t.ztheta;
+    const double ex = s.xd[i] - s.x[i], ey = s.yd[i] - s.y[i];
+    const double zx = c * ex + sn * ey, zy = -sn * ex + c * ey;
+    const double zt = kernels::wrap_angle(s.thetad[i] - s.theta[i]);
+    q.zx2 += zx * zx;
+    q.zy2 += zy * zy;
+    q.zt2 += zt * zt;
     if (s.predator.active) {
       const double dx = s.x[i] - s.predator.x, dy = s.y[i] - s.predator.y;
       q.min_pred2 = std::min(q.min_pred2, dx * dx + dy * dy);
     }
-    // MODEL.md s9: mean | |x_l - x_k| - r | over neighbour pairs, at the current positions.
-    for (std::size_t j = 0; j < stride; ++j) {
-      const std::int32_t l = nb[i * stride + j];
-      if (l < 0) break;
-      q.spacing_sum += std::fabs(std::hypot(s.x[l] - s.x[i], s.y[l] - s.y[i]) - r);
-      ++q.spacing_pairs;
-    }
   }
 }
 
-// Pairs i < j of active agents closer than R, for i in [b, e): minimum distance, pairs under the
-// safety distance, and joins for the components of the range-R graph.
+// MODEL.md s9: | |x_l - x_k| - r | summed over the neighbour rows (of the last navigation step, at
+// the current positions) of agent i.
+void spacing_of(const FleetState& s, std::span<const std::int32_t> nb, std::size_t stride, double r, std::size_t i,
+                Partial& q) {
+  for (std::size_t j = 0; j < stride; ++j) {
+    const std::int32_t l = nb[i * stride + j];
+    if (l < 0) break;
+    q.spacing_sum += std::fabs(kernels::hypot_poly(s.x[l] - s.x[i], s.y[l] - s.y[i]) - r);
+    ++q.spacing_pairs;
+  }
+}
+
+// Pairs of active agents closer than R, each once: for the grid entries [b, e) (sorted order, so
+// consecutive entries read the same cells), the partners in the entry's own cell row with a larger
+// sorted index and those in the rows above it in the window. Every point's window holds every
+// point within R of it (for_each_within's padding), so a pair in two rows is met from the lower
+// one and a pair in one row from its later entry: exactly once, half the distance tests of a full
+// window per entry. visit(k, t, d2) gets the two entries' sorted indices (cell order: the union-find
+// over them then touches nearby memory, where agent ids of neighbours are scattered).
 template <class Visit>
-void pairs_of(const Simulation& sim, const kernels::GridView& g, std::size_t b, std::size_t e, Visit&& visit) {
-  const FleetState& s = sim.state();
-  const double range = sim.scene().params.navigation.range, r2 = range * range;
+void grid_pairs(const FleetState& s, const kernels::GridView& g, double range, std::size_t b, std::size_t e,
+                Visit&& visit) {
+  const double r2 = range * range;
+  const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
+  const double* __restrict ex = g.x.data();
+  const double* __restrict ey = g.y.data();
+  const std::int32_t* __restrict eid = g.id.data();
+  for (std::size_t k = b; k < e; ++k) {
+    const auto i = static_cast<std::size_t>(eid[k]);
+    if (s.mode[i] == captured) continue;
+    const double qx = ex[k], qy = ey[k];
+    const double px = kernels::detail::window_pad(qx, range), py = kernels::detail::window_pad(qy, range);
+    const std::int64_t x0 = kernels::cell_coord(qx - px, g.inv_cell), x1 = kernels::cell_coord(qx + px, g.inv_cell);
+    const std::int64_t y1 = kernels::cell_coord(qy + py, g.inv_cell);
+    const std::int64_t own = g.cy[k];
+    const auto self = static_cast<std::int32_t>(k);
+    auto test = [&](std::int32_t t) {
+      const double dx = ex[t] - qx, dy = ey[t] - qy;
+      const double d2 = dx * dx + dy * dy;
+      if (d2 < r2) visit(k, static_cast<std::size_t>(t), d2);
+    };
+    kernels::detail::scan_row(g, own, x0, x1, [&](std::int32_t t) {
+      if (t > self) test(t);
+    });
+    for (std::int64_t cy = own + 1; cy <= y1; ++cy) kernels::detail::scan_row(g, cy, x0, x1, test);
+  }
+}
+
+// Without a cell list (no navigation): the plain double loop over agents [b, e), pairs i < j.
+template <class Visit>
+void plain_pairs(const FleetState& s, double range, std::size_t b, std::size_t e, Visit&& visit) {
+  const double r2 = range * range;
   const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
   for (std::size_t i = b; i < e; ++i) {
     if (s.mode[i] == captured) continue;
-    if (g.ok) {
-      kernels::for_each_within(g, s.x[i], s.y[i], range, [&](std::int32_t j, double, double, double d2) {
-        if (static_cast<std::size_t>(j) > i && d2 < r2) visit(i, static_cast<std::size_t>(j), d2);
-      });
-    } else {  // no cell list (no navigation): the plain double loop
-      for (std::size_t j = i + 1; j < s.n; ++j) {
-        if (s.mode[j] == captured) continue;
-        const double dx = s.x[j] - s.x[i], dy = s.y[j] - s.y[i], d2 = dx * dx + dy * dy;
-        if (d2 < r2) visit(i, j, d2);
-      }
+    for (std::size_t j = i + 1; j < s.n; ++j) {
+      if (s.mode[j] == captured) continue;
+      const double dx = s.x[j] - s.x[i], dy = s.y[j] - s.y[i], d2 = dx * dx + dy * dy;
+      if (d2 < r2) visit(i, j, d2);
     }
   }
 }
@@ -129,24 +173,47 @@ StepMetrics compute_metrics(Simulation& sim) {
   const double safety2 = p.metrics.safety_distance * p.metrics.safety_distance;
   const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
 
-  std::vector<Partial> part(kernels::block_count(s.n));
-  ConcurrentSets sets(s.n);
-  kernels::for_blocks(s.n, [&](std::size_t blk, std::size_t b, std::size_t e) {
-    Partial& q = part[blk];
-    agent_sums(sim, b, e, q);
-    pairs_of(sim, g, b, e, [&](std::size_t i, std::size_t j, double d2) {
+  const double range = p.navigation.range;
+  const auto nb = sim.neighbors();
+  const std::size_t stride = nb.empty() ? 0 : nb.size() / s.n;
+  const double spacing = p.navigation.spacing;
+  // Partials per block of agents (own columns, in id order) and per block of grid entries (pairs
+  // and neighbour rows, in cell order), each combined in block order: thread-count independent.
+  const std::size_t entries = g.ok ? g.size() : s.n;
+  std::vector<Partial> part(kernels::block_count(s.n)), pair_part(kernels::block_count(entries));
+  // Sets over grid entries (cell order) with a cell list, else over agent ids.
+  ConcurrentSets sets(entries);
+  kernels::for_blocks(s.n, [&](std::size_t blk, std::size_t b, std::size_t e) { agent_sums(sim, b, e, part[blk]); });
+  kernels::for_blocks(entries, [&](std::size_t blk, std::size_t b, std::size_t e) {
+    Partial& q = pair_part[blk];
+    auto visit = [&](std::size_t i, std::size_t j, double d2) {
       q.min_pair2 = std::min(q.min_pair2, d2);
       if (d2 < safety2) ++q.close;
       sets.join(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
-    });
+    };
+    if (g.ok) {
+      for (std::size_t k = b; k < e; ++k) {
+        const auto i = static_cast<std::size_t>(g.id[k]);
+        if (s.mode[i] != captured) spacing_of(s, nb, stride, spacing, i, q);
+      }
+      grid_pairs(s, g, range, b, e, visit);
+    } else {
+      for (std::size_t i = b; i < e; ++i)
+        if (s.mode[i] != captured) spacing_of(s, nb, stride, spacing, i, q);
+      plain_pairs(s, range, b, e, visit);
+    }
   });
   // Roots are counted after every join has finished.
-  kernels::for_blocks(s.n, [&](std::size_t blk, std::size_t b, std::size_t e) {
-    for (std::size_t i = b; i < e; ++i)
-      if (s.mode[i] != captured && sets.find(static_cast<std::int32_t>(i)) == static_cast<std::int32_t>(i))
-        ++part[blk].roots;
+  // A grid entry or agent counts when it is not captured; agents outside the grid are all captured.
+  kernels::for_blocks(entries, [&](std::size_t blk, std::size_t b, std::size_t e) {
+    for (std::size_t k = b; k < e; ++k) {
+      const std::size_t i = g.ok ? static_cast<std::size_t>(g.id[k]) : k;
+      if (s.mode[i] != captured && sets.find(static_cast<std::int32_t>(k)) == static_cast<std::int32_t>(k))
+        ++pair_part[blk].roots;
+    }
   });
 
+  part.insert(part.end(), pair_part.begin(), pair_part.end());
   Partial t;
   for (const Partial& q : part) {
     t.cx += q.cx, t.cy += q.cy, t.vx += q.vx, t.vy += q.vy, t.vsum += q.vsum;
@@ -165,12 +232,12 @@ StepMetrics compute_metrics(Simulation& sim) {
   m.captured = t.captured;
   const double na = static_cast<double>(t.active);
   if (t.active > 0 && p.navigation.enabled) {
-    m.centroid_food_dist = std::hypot(t.cx / na - p.food.x, t.cy / na - p.food.y);
+    m.centroid_food_dist = kernels::hypot_poly(t.cx / na - p.food.x, t.cy / na - p.food.y);
     m.reach_fraction = static_cast<double>(t.reached) / static_cast<double>(s.n);
   } else {
     m.centroid_food_dist = m.reach_fraction = kNaN;
   }
-  m.polarization = t.vsum > 0 ? std::hypot(t.vx, t.vy) / t.vsum : kNaN;
+  m.polarization = t.vsum > 0 ? kernels::hypot_poly(t.vx, t.vy) / t.vsum : kNaN;
   m.rms_zx = t.active ? std::sqrt(t.zx2 / na) : kNaN;
   m.rms_zy = t.active ? std::sqrt(t.zy2 / na) : kNaN;
   m.rms_ztheta = t.active ? std::sqrt(t.zt2 / na) : kNaN;
