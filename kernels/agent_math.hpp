@@ -5,11 +5,11 @@
 // `#include`d after GL_ARB_gpu_shader_fp64 / GL_ARB_gpu_shader_int64 as the shader needs).
 //
 // The function bodies are written in the common subset of the two languages: double arithmetic
-// (+ - * / and sqrt, all correctly rounded in IEEE 754), comparisons, if/else and ?:, no
-// pointers, no references (outputs through SHOAL_OUT), no std:: calls, no library tables, every
-// constant a decimal literal wrapped in SHOAL_D. GLSL needs the LF suffix on a double literal (a
-// bare one is a float), and glslang cannot paste a suffix onto a number token, so a shader
-// includes this file after the one textual step `sed 's/SHOAL_D(\([^()]*\))/\1LF/g'` (checked
+// (+ - * / and sqrt, all correctly rounded in IEEE 754), comparisons, if/else, switch and ?:, an
+// int conversion and &, no pointers, no references (outputs through SHOAL_OUT), no std:: calls,
+// no library tables, every constant a decimal literal wrapped in SHOAL_D. GLSL needs the LF
+// suffix on a double literal (a bare one is a float), and glslang cannot paste a suffix onto a
+// number token, so a shader includes this file after the one textual step `sed 's/SHOAL_D(\([^()]*\))/\1LF/g'` (checked
 // with glslangValidator 11 -V on a compute shader calling every function). The few builtins
 // they need (fabs, sqrt, sign bit, NaN and infinity tests) are macros defined per language in the
 // preamble below. A value is then a pure function of the arguments on every
@@ -35,6 +35,7 @@
 #define SHOAL_ISNAN(x) std::isnan(x)
 #define SHOAL_ISINF(x) std::isinf(x)
 #define SHOAL_SQRT_FN(x) std::sqrt(x)
+#define SHOAL_INT(x) static_cast<int>(x)
 namespace shoal::kernels {
 #else
 #define SHOAL_FN
@@ -45,6 +46,7 @@ namespace shoal::kernels {
 #define SHOAL_ISNAN(x) isnan(x)
 #define SHOAL_ISINF(x) isinf(x)
 #define SHOAL_SQRT_FN(x) sqrt(x)
+#define SHOAL_INT(x) int(x)
 #endif
 
 /// atan(x), rad, in [-pi/2, pi/2]; within 1 ulp of the true value (fdlibm's s_atan.c). NaN gives NaN.
@@ -148,9 +150,8 @@ SHOAL_FN double hypot_poly(double x, double y) {
 }
 
 /// s = sin(r), c = cos(r) for |r| < 1e5 rad: the reduction by pi/2 and the fdlibm kernels that
-/// kernels/sincos.hpp had inline (the same operations, so the same bits), the quadrant taken from
-/// the rounded multiple as a double (no integer conversion). Within 1 ulp of glibc for |r| < 1e3,
-/// 2 ulp up to 1e5 (the three-piece pi/2 loses a bit for large multiples).
+/// kernels/sincos.hpp had inline (the same operations, so the same bits). Within 1 ulp of glibc
+/// for |r| < 1e3, 2 ulp up to 1e5 (the three-piece pi/2 loses a bit for large multiples).
 SHOAL_FN void sincos_reduced(double r, SHOAL_OUT(double) s, SHOAL_OUT(double) c) {
   const double kShift = SHOAL_D(6755399441055744.0);  // 1.5 * 2^52: x + kShift - kShift rounds
   const double fn = (r * SHOAL_D(6.36619772367581382433e-01) + kShift) - kShift;
@@ -171,22 +172,13 @@ SHOAL_FN void sincos_reduced(double r, SHOAL_OUT(double) s, SHOAL_OUT(double) c)
   const double hz = SHOAL_D(0.5) * z;
   const double w = SHOAL_D(1.0) - hz;
   const double cy = w + (((SHOAL_D(1.0) - w) - hz) + z * cr);
-  // Quadrant n mod 4 from fn (an integer in double, |fn| < 2^51): fn - 4 round(fn / 4) is exact
-  // and in {-2, ..., 2}.
-  double q = fn - SHOAL_D(4.0) * ((fn * SHOAL_D(0.25) + kShift) - kShift);
-  q = q < SHOAL_D(0.0) ? q + SHOAL_D(4.0) : q;
-  if (q == SHOAL_D(0.0)) {
-    s = sy;
-    c = cy;
-  } else if (q == SHOAL_D(1.0)) {
-    s = cy;
-    c = -sy;
-  } else if (q == SHOAL_D(2.0)) {
-    s = -sy;
-    c = -cy;
-  } else {
-    s = -cy;
-    c = sy;
+  // Quadrant: n mod 4 of the rounded multiple (|fn| < 2^16 here, so an int holds it; & 3 of a
+  // negative int is its residue mod 4 in two's complement, in C++ and GLSL alike).
+  switch (SHOAL_INT(fn) & 3) {
+    case 0: s = sy; c = cy; break;
+    case 1: s = cy; c = -sy; break;
+    case 2: s = -sy; c = -cy; break;
+    default: s = -cy; c = sy; break;
   }
 }
 

@@ -33,7 +33,8 @@ std::int32_t root(std::vector<std::int32_t>& p, std::int32_t a) {
 Plain plain_metrics(const sim::Simulation& sim, const std::vector<std::uint8_t>& in_grid) {
   const sim::FleetState& s = sim.state();
   const sim::SceneParams& p = sim.scene().params;
-  const double r2 = p.navigation.range * p.navigation.range, safety2 = p.metrics.safety_distance * p.metrics.safety_distance;
+  const double r2 = p.navigation.range * p.navigation.range;
+  const double safety2 = p.metrics.safety_distance * p.metrics.safety_distance;
   const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
   Plain m;
   std::vector<std::int32_t> parent(s.n);
@@ -74,7 +75,8 @@ Plain plain_metrics(const sim::Simulation& sim, const std::vector<std::uint8_t>&
     }
   }
   for (std::size_t i = 0; i < s.n; ++i)
-    if (s.mode[i] != captured && root(parent, static_cast<std::int32_t>(i)) == static_cast<std::int32_t>(i)) ++m.components;
+    if (s.mode[i] != captured && root(parent, static_cast<std::int32_t>(i)) == static_cast<std::int32_t>(i))
+      ++m.components;
   const double na = static_cast<double>(active);
   m.min_pair = std::isfinite(min2) ? std::sqrt(min2) : NAN;
   m.spacing = pairs ? sp / static_cast<double>(pairs) : NAN;
