@@ -263,7 +263,9 @@ inline double wrap_near(double a) {
   constexpr double kPi = std::numbers::pi, kTwoPi = 2.0 * std::numbers::pi;
   // Both arms and both compares unconditionally: with -ftrapping-math GCC will not speculate an
   // FP operation out of a branch, so a conditional one would keep the lane loop scalar.
-  const double down = a - kTwoPi, up = a + kTwoPi;
+  // up = a + 2 pi spelled -(-a - 2 pi): the same value (rounding is symmetric), but -0 for
+  // a = -2 pi, as remainder gives (wrap_angle(-2 pi) = -0, not +0).
+  const double down = a - kTwoPi, up = -(-a - kTwoPi);
   const bool above = a > kPi, below = a <= -kPi;
   return select_bits(above, down, select_bits(below, up, a));
 }

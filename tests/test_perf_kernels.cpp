@@ -211,6 +211,37 @@ TEST(ZohSubstepsSimd, BitwiseTheScalarReferenceForEveryIsa) {
         }
 }
 
+TEST(ZohSubstepsSimd, HeadingsOfExactlyMinusTwoPiWrapAsTheReference) {
+  // wrap_angle(-2 pi) is -0 (remainder keeps the sign); a turn of exactly zero (captured agents,
+  // a straight reference) must give the same signed zero in every copy. One substep: a second
+  // one adds +0 to the -0 and gives +0 in both.
+  const ControlParams p = stiff_params(true);
+  constexpr double kMinusTwoPi = -6.283185307179586;
+  for (const bool resync : {true, false}) {
+    auto setup = [&](Columns& c) {
+      c.random(5);
+      for (std::size_t i = 0; i < c.x.size(); ++i) {
+        c.th[i] = c.thd[i] = kMinusTwoPi;
+        c.wd[i] = 0.0;
+        if (i % 2 == 0) c.mode[i] = static_cast<std::uint8_t>(Mode::kCaptured);
+        double sn, cs;
+        sincos_poly(c.th[i], sn, cs);
+        c.ct[i] = c.cd[i] = cs, c.st[i] = c.sd[i] = sn;
+      }
+    };
+    Columns ref(11);
+    setup(ref);
+    zoh_substeps_reference_range(p, ref.zoh_view(), 1, resync, 0, 11);
+    for (const SimdIsa isa : {SimdIsa::kSse2, SimdIsa::kAvx2, SimdIsa::kAvx512}) {
+      if (!simd_isa_supported(isa)) continue;
+      Columns c(11);
+      setup(c);
+      zoh_substeps_range_isa(isa, p, c.zoh_view(), 1, resync, 0, 11);
+      EXPECT_TRUE(c.same_bits(ref)) << "isa " << static_cast<int>(isa) << " resync " << resync;
+    }
+  }
+}
+
 TEST(ZohSubstepsSimd, BlockBoundariesDoNotMatter) {
   // A range starting mid-block of lanes gives the same bits as the whole range.
   const ControlParams p = stiff_params(true);
