@@ -5,6 +5,7 @@
 #include <limits>
 #include <numbers>
 
+#include "kernels/agent_math.hpp"
 #include "kernels/neighbors.hpp"
 #include "kernels/parallel.hpp"
 
@@ -174,7 +175,7 @@ void Navigator::predator_step(FleetState& s, const kernels::GridView& g, std::in
   } else {
     update_target_estimate(p_, step, s.x[t], s.y[t], retarget, q);
   }
-  q.thetad = std::atan2(q.wn_y - q.y, q.wn_x - q.x);
+  q.thetad = kernels::atan2_poly(q.wn_y - q.y, q.wn_x - q.x);
 }
 
 void update_target_estimate(const SceneParams& p, std::int64_t step, double tx, double ty, bool restart,
