@@ -16,7 +16,8 @@ add_library(shoal_sim STATIC
 # agents.h5 (output.format = "hdf5"): Debian's libhdf5-dev.
 enable_language(C)  # FindHDF5 test-compiles a C program
 find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(ZLIB REQUIRED)  # agents.h5 chunks are deflated on all cores (trajectory_writer.cpp)
 target_include_directories(shoal_sim PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(shoal_sim PUBLIC shoal_kernels tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
   OpenSSL::Crypto shoal_options)
-target_link_libraries(shoal_sim PRIVATE HDF5::HDF5)
+target_link_libraries(shoal_sim PRIVATE HDF5::HDF5 ZLIB::ZLIB)

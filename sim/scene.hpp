@@ -41,7 +41,7 @@ struct SceneParams {
     bool agents = true;         // write agents.csv
     std::int64_t agents_max = 100000;  // refuse agents.csv for more agents than this (format csv)
     std::string format = "csv";  // agents.csv or agents.h5
-    std::int64_t deflate = 1;    // HDF5 deflate level, 0 = none
+    std::int64_t deflate = 0;    // HDF5 deflate level, 0 = none (fastest; 1 shrinks agents.h5 ~1.6x at ~2x the write time)
     bool plots = true;
   } output;
   struct Fleet {

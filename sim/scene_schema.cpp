@@ -37,7 +37,8 @@ const std::vector<KeySpec>& table() {
           "refuse to write agents.csv for more agents than this (format csv; guards the disk)"),
       CHOICE("output.format", output.format, "csv|hdf5",
              "per-agent trajectories as agents.csv, or agents.h5 (chunked, compressed; docs/robustness.md)"),
-      INT("output.deflate", output.deflate, 0, 9, "1", "deflate level of agents.h5 (0 = uncompressed)"),
+      INT("output.deflate", output.deflate, 0, 9, "1",
+          "deflate level of agents.h5: 0 = uncompressed (fastest), 1 = about 1.6x smaller, about 2x the write time"),
       BOOL("output.plots", output.plots, "write PNG plots at the end of the run"),
 
       CHOICE("fleet.layout", fleet.layout, "lattice|list", "lattice: square lattice of fleet.count agents; list: [[agents]]"),

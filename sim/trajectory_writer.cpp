@@ -1,15 +1,21 @@
 #include "sim/trajectory_writer.hpp"
 
 #include <hdf5.h>
+#include <omp.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <array>
 #include <cerrno>
+#include <charconv>
+#include <cmath>
 #include <cstring>
 #include <vector>
 
 #include "kernels/unicycle.hpp"
+#include "shoal/version.hpp"
 #include "sim/output.hpp"
+#include "sim/scene_schema.hpp"
 #include "sim/simulation.hpp"
 
 namespace shoal::sim {
@@ -72,34 +78,91 @@ std::string hdf5_reason() {
 struct Dataset {
   const char* name;
   const char* units;
+  const char* doc;
   bool per_agent;  // shape (frames, agents), else (frames)
   hid_t type;      // H5T_NATIVE_DOUBLE, H5T_NATIVE_INT64 or H5T_NATIVE_UINT8
+  std::size_t size;  // bytes per element
   hid_t id = -1;
 };
 
-// agents.h5: datasets /t and /step of shape (frames), and one (frames, agents) dataset per column,
-// chunked one frame by up to 65536 agents, shuffled and deflated.
+// Agents per chunk (second dimension) and the chunk's target size in elements: a chunk of
+// 2^16 values (512 KiB of doubles) holds about a thousand frames of a 49-agent fleet and four
+// frames of 16384 agents, so both a small run (few chunks) and a huge one (bounded memory)
+// write big, compressible blocks.
+constexpr hsize_t kChunkAgents = 16384;
+constexpr hsize_t kChunkElements = hsize_t{1} << 16;
+constexpr hsize_t kMaxChunkFrames = 1024;
+
+// A byte buffer whose pages are touched only when written (no zero fill: page faults are what a
+// short run's HDF5 output costs most).
+struct Bytes {
+  std::unique_ptr<std::uint8_t[]> p;
+  std::size_t capacity = 0, size = 0;
+  void resize(std::size_t n) {
+    if (n > capacity) {
+      p.reset(new std::uint8_t[n]);
+      capacity = n;
+    }
+    size = n;
+  }
+  std::uint8_t* data() { return p.get(); }
+  const std::uint8_t* data() const { return p.get(); }
+};
+
+// HDF5's shuffle filter (H5Zshuffle.c): byte j of element i goes to j * count + i.
+void shuffle_bytes(const std::uint8_t* in, std::uint8_t* out, std::size_t count, std::size_t size) {
+  if (size == 1) {
+    std::memcpy(out, in, count);
+    return;
+  }
+  for (std::size_t i = 0; i < count; ++i)
+    for (std::size_t j = 0; j < size; ++j) out[j * count + i] = in[i * size + j];
+}
+
+// agents.h5: /t and /step of shape (frames); one (frames, agents) dataset per column, chunked
+// (chunk_frames, chunk_agents), shuffled and deflated; /id and /z (agents) for XDMF readers.
+// Frames are buffered per chunk row; full chunks are filtered on all cores (the same shuffle and
+// zlib stream HDF5's own filters make, so any reader decodes them) and written with
+// H5Dwrite_chunk. A checkpoint (sync) writes the partial chunk row padded and keeps it in the
+// buffer; the next write of that row replaces it.
 class Hdf5Trajectory final : public TrajectoryWriter {
  public:
-  Hdf5Trajectory(const fs::path& dir, std::size_t agents, int deflate, std::optional<std::uint64_t> resume_at)
-      : path_(dir / "agents.h5"), partial_(path_.string() + ".partial"), n_(agents) {
+  Hdf5Trajectory(const fs::path& dir, std::size_t agents, int deflate, std::uint64_t expected_frames,
+                 std::optional<std::uint64_t> resume_at)
+      : path_(dir / "agents.h5"), partial_(path_.string() + ".partial"), xmf_(dir / "agents.xmf"), n_(agents) {
     // No library shutdown at exit: after a failed write (full disk) HDF5 1.10 keeps the file it
     // could not close in its table and crashes closing it again at exit. Every file is closed here.
     H5dont_atexit();
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become OutputError, not stderr noise
     const hid_t f64 = H5T_NATIVE_DOUBLE, i64 = H5T_NATIVE_INT64, u8 = H5T_NATIVE_UINT8;
-    sets_ = {{{"t", "s", false, f64},         {"step", "1", false, i64},    {"x", "m", true, f64},
-              {"y", "m", true, f64},          {"theta", "rad", true, f64},  {"u1", "m/s", true, f64},
-              {"u2", "rad/s", true, f64},     {"xd", "m", true, f64},       {"yd", "m", true, f64},
-              {"thetad", "rad", true, f64},   {"vd", "m/s", true, f64},     {"wd", "rad/s", true, f64},
-              {"zx", "m", true, f64},         {"zy", "m", true, f64},       {"ztheta", "rad", true, f64},
-              {"mode", "0 forage, 1 evade, 2 captured", true, u8}}};
+    sets_ = {{{"t", "s", "simulated time of the frame", false, f64, 8},
+              {"step", "1", "navigation steps completed at t", false, i64, 8},
+              {"x", "m", "position x", true, f64, 8},
+              {"y", "m", "position y", true, f64, 8},
+              {"theta", "rad", "heading", true, f64, 8},
+              {"u1", "m/s", "control input: forward speed", true, f64, 8},
+              {"u2", "rad/s", "control input: turn rate", true, f64, 8},
+              {"xd", "m", "reference position x_d", true, f64, 8},
+              {"yd", "m", "reference position y_d", true, f64, 8},
+              {"thetad", "rad", "reference heading theta_d", true, f64, 8},
+              {"vd", "m/s", "reference speed v_d", true, f64, 8},
+              {"wd", "rad/s", "reference turn rate w_d", true, f64, 8},
+              {"zx", "m", "tracking error along the heading (5.15)", true, f64, 8},
+              {"zy", "m", "tracking error across the heading (5.15)", true, f64, 8},
+              {"ztheta", "rad", "heading error theta_d - theta, wrapped (5.15)", true, f64, 8},
+              {"mode", "1", "agent mode (see the legend attribute)", true, u8, 1}}};
     if (resume_at) {
       reopen(*resume_at);
     } else {
-      create(deflate);
+      level_ = deflate;
+      chunk_agents_ = std::max<hsize_t>(1, std::min<hsize_t>(n_, kChunkAgents));
+      // No longer than the run: a short run's chunks are not mostly padding.
+      chunk_frames_ = std::clamp<hsize_t>(kChunkElements / chunk_agents_, 1, kMaxChunkFrames);
+      chunk_frames_ = std::max<hsize_t>(1, std::min<hsize_t>(chunk_frames_, expected_frames));
+      create();
     }
-    row_.resize(n_);
+    allocate();
+    if (resume_at) load_partial_row();
   }
   ~Hdf5Trajectory() override {
     close();
@@ -110,49 +173,62 @@ class Hdf5Trajectory final : public TrajectoryWriter {
   }
 
   void write(const Simulation& sim) override {
-    const FleetState& s = sim.state();
-    const hsize_t f = frames_;
-    for (Dataset& d : sets_) {
-      const hsize_t dims[2] = {f + 1, n_};
-      check(H5Dset_extent(d.id, dims), "extend");
+    if (!attributes_written_) {
+      scene_attributes(sim.scene());
+      attributes_written_ = true;
     }
-    const double t = sim.time();
-    const std::int64_t step = sim.step_index();
-    write_row(sets_[0], &t);
-    write_row(sets_[1], &step);
+    const FleetState& s = sim.state();
+    const std::size_t slot = static_cast<std::size_t>(frames_ - row_start_);
+    times_[slot] = sim.time();
+    steps_[slot] = sim.step_index();
     const std::array<const Column<double>*, 10> cols = {&s.x, &s.y, &s.theta, &s.u1, &s.u2,
                                                         &s.xd, &s.yd, &s.thetad, &s.vd, &s.wd};
-    for (std::size_t c = 0; c < cols.size(); ++c) write_row(sets_[2 + c], cols[c]->data());
-    std::vector<double> zy(n_), zt(n_);
+    for (std::size_t c = 0; c < cols.size(); ++c) std::memcpy(frame_ptr(2 + c, slot), cols[c]->data(), n_ * 8);
+    auto* zx = reinterpret_cast<double*>(frame_ptr(12, slot));
+    auto* zy = reinterpret_cast<double*>(frame_ptr(13, slot));
+    auto* zt = reinterpret_cast<double*>(frame_ptr(14, slot));
     for (std::size_t i = 0; i < n_; ++i) {
       const kernels::TrackingError e =
           kernels::tracking_error({s.x[i], s.y[i], s.theta[i]}, s.xd[i], s.yd[i], s.thetad[i]);
-      row_[i] = e.zx;
+      zx[i] = e.zx;
       zy[i] = e.zy;
       zt[i] = e.ztheta;
     }
-    write_row(sets_[12], row_.data());
-    write_row(sets_[13], zy.data());
-    write_row(sets_[14], zt.data());
-    write_row(sets_[15], s.mode.data());
+    std::memcpy(frame_ptr(15, slot), s.mode.data(), n_);
     ++frames_;
+    if (frames_ - row_start_ == chunk_frames_) {
+      flush_row();
+      row_start_ = frames_;
+    }
   }
   std::uint64_t position() const override { return frames_; }
   void truncate(std::uint64_t frames) override {
-    for (Dataset& d : sets_) {
-      const hsize_t dims[2] = {frames, n_};
-      check(H5Dset_extent(d.id, dims), "truncate");
+    if (frames > frames_) throw OutputError(path_.string() + ": cannot extend by truncation");
+    if (frames >= row_start_) {
+      frames_ = frames;  // the buffered row is rewritten whole at its next flush
+    } else {
+      // Back into a chunk row already written: reload that row's frames into the buffer.
+      frames_ = frames;
+      row_start_ = frames - frames % chunk_frames_;
+      load_partial_row();
     }
-    frames_ = frames;
+    set_extent(frames_);
   }
-  void sync() override { check(H5Fflush(file_, H5F_SCOPE_GLOBAL), "flush"); }
+  void sync() override {
+    if (frames_ > row_start_) flush_row();
+    set_extent(frames_);
+    check(H5Fflush(file_, H5F_SCOPE_GLOBAL), "flush");
+  }
   void commit() override {
     sync();
+    std::vector<double> times(frames_);
+    read_rows(sets_[0], 0, frames_, times.data());
     if (close() < 0) fail("close");
     std::error_code ec;
     fs::rename(partial_, path_, ec);
     if (ec) throw OutputError(path_.string() + ": cannot rename into place: " + ec.message());
     committed_ = true;
+    write_xdmf(times);
   }
   void keep_partial_on_discard() override { keep_partial_ = true; }
   std::string name() const override { return "agents.h5"; }
@@ -169,35 +245,204 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     return id;
   }
 
-  void create(int deflate) {
+  // Frame `slot` of the buffered chunk row of per-agent dataset `d`.
+  std::uint8_t* frame_ptr(std::size_t d, std::size_t slot) {
+    return rows_[d].data() + slot * n_ * sets_[d].size;
+  }
+
+  void allocate() {
+    times_.assign(chunk_frames_, 0.0);
+    steps_.assign(chunk_frames_, 0);
+    rows_.resize(sets_.size());
+    for (std::size_t d = 0; d < sets_.size(); ++d)
+      if (sets_[d].per_agent) rows_[d].resize(chunk_frames_ * n_ * sets_[d].size);
+    scratch_.resize(2 * static_cast<std::size_t>(std::max(1, omp_get_max_threads())));
+  }
+
+  void set_extent(std::uint64_t frames) {
+    for (Dataset& d : sets_) {
+      const hsize_t dims[2] = {frames, n_};
+      check(H5Dset_extent(d.id, dims), "extend");
+    }
+  }
+
+  // Writes the buffered chunk row [row_start_, frames_) (padded to whole chunks).
+  void flush_row() {
+    const hsize_t count = frames_ - row_start_;
+    set_extent(frames_);
+    {  // /t and /step: ordinary hyperslab writes (HDF5 filters these small chunks itself)
+      const std::pair<Dataset*, const void*> small[] = {{&sets_[0], times_.data()}, {&sets_[1], steps_.data()}};
+      for (const auto& [d, data] : small) {
+        const hid_t file_space = checked(H5Dget_space(d->id), "dataspace");
+        const hsize_t start[1] = {row_start_}, cnt[1] = {count};
+        herr_t r = H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start, nullptr, cnt, nullptr);
+        const hid_t mem = H5Screate_simple(1, cnt, nullptr);
+        if (r >= 0 && mem >= 0) r = H5Dwrite(d->id, d->type, mem, file_space, H5P_DEFAULT, data);
+        const std::string why = r < 0 || mem < 0 ? hdf5_reason() : std::string();
+        if (mem >= 0) H5Sclose(mem);
+        H5Sclose(file_space);
+        if (!why.empty()) throw OutputError(path_.string() + ": HDF5 write failed: " + why);
+      }
+    }
+    // Per-agent columns: one task per (dataset, agent block), filtered in parallel, written in order.
+    const hsize_t blocks = (n_ + chunk_agents_ - 1) / chunk_agents_;
+    const std::size_t ntasks = (sets_.size() - 2) * blocks;
+    if (tasks_.size() != ntasks) tasks_ = std::vector<Bytes>(ntasks);  // kept between rows: no new pages per row
+    const auto nt = static_cast<std::ptrdiff_t>(ntasks);
+    const std::size_t elements = static_cast<std::size_t>(chunk_frames_ * chunk_agents_);
+    bool failed = false;
+    // Uncompressed chunks are gathered and written one at a time below: nothing to do in parallel.
+#pragma omp parallel for schedule(dynamic) if (n_ * count >= 4096 && level_ > 0)
+    for (std::ptrdiff_t k = 0; k < nt; ++k) {
+      Bytes& task = tasks_[static_cast<std::size_t>(k)];
+      Bytes& scratch = scratch_[2 * static_cast<std::size_t>(omp_get_thread_num())];
+      Bytes& shuffled = scratch_[2 * static_cast<std::size_t>(omp_get_thread_num()) + 1];
+      const std::size_t d = 2 + static_cast<std::size_t>(k) / blocks;
+      const hsize_t block = static_cast<hsize_t>(k) % blocks;
+      const std::size_t size = sets_[d].size;
+      const std::uint8_t* raw = nullptr;
+      if (blocks == 1) {
+        // One block spans every agent: the buffered row is the chunk, its unused frames zero.
+        std::memset(rows_[d].data() + count * n_ * size, 0, (chunk_frames_ - count) * n_ * size);
+        raw = rows_[d].data();
+      } else if (level_ > 0) {
+        raw = gather(d, block, count, scratch);
+      }
+      if (level_ <= 0) continue;
+      if (shuffle_) {
+        shuffled.resize(elements * size);
+        shuffle_bytes(raw, shuffled.data(), elements, size);
+        raw = shuffled.data();
+      }
+      uLongf out = compressBound(static_cast<uLong>(elements * size));
+      task.resize(out);
+      if (compress2(task.data(), &out, raw, static_cast<uLong>(elements * size), level_) != Z_OK) {
+#pragma omp atomic write
+        failed = true;
+      }
+      task.size = out;
+    }
+    if (failed) throw OutputError(path_.string() + ": zlib compression failed (out of memory)");
+    for (std::size_t k = 0; k < ntasks; ++k) {
+      const std::size_t d = 2 + k / blocks;
+      const hsize_t offset[2] = {row_start_, (k % blocks) * chunk_agents_};
+      const std::uint8_t* bytes = tasks_[k].data();
+      std::size_t size = tasks_[k].size;
+      if (level_ <= 0) {
+        size = elements * sets_[d].size;
+        bytes = blocks == 1 ? rows_[d].data() : gather(d, k % blocks, count, scratch_[0]);
+      }
+      const herr_t r = H5Dwrite_chunk(sets_[d].id, H5P_DEFAULT, 0, offset, size, bytes);
+      if (r < 0) throw OutputError(path_.string() + ": HDF5 write failed: " + hdf5_reason());
+    }
+  }
+
+  // Chunk (row, block) of per-agent dataset d copied out of the buffered row into `out`, zero
+  // padded past frames_ and past the last agent.
+  const std::uint8_t* gather(std::size_t d, hsize_t block, hsize_t count, Bytes& out) const {
+    const std::size_t size = sets_[d].size;
+    const std::size_t elements = static_cast<std::size_t>(chunk_frames_ * chunk_agents_);
+    out.resize(elements * size);
+    std::memset(out.data(), 0, elements * size);
+    const hsize_t a0 = block * chunk_agents_;
+    const hsize_t an = std::min<hsize_t>(chunk_agents_, n_ - a0);
+    for (hsize_t f = 0; f < count; ++f)
+      std::memcpy(out.data() + f * chunk_agents_ * size, rows_[d].data() + (f * n_ + a0) * size, an * size);
+    return out.data();
+  }
+
+  // Reads frames [first, first + count) of dataset d into `out` (frame-major).
+  void read_rows(Dataset& d, hsize_t first, hsize_t count, void* out) {
+    if (count == 0) return;
+    const hid_t file_space = checked(H5Dget_space(d.id), "dataspace");
+    const hsize_t start[2] = {first, 0}, cnt[2] = {count, n_};
+    const int rank = d.per_agent ? 2 : 1;
+    herr_t r = H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start, nullptr, cnt, nullptr);
+    const hid_t mem = H5Screate_simple(rank, cnt, nullptr);
+    if (r >= 0 && mem >= 0) r = H5Dread(d.id, d.type, mem, file_space, H5P_DEFAULT, out);
+    const std::string why = r < 0 || mem < 0 ? hdf5_reason() : std::string();
+    if (mem >= 0) H5Sclose(mem);
+    H5Sclose(file_space);
+    if (!why.empty()) throw OutputError(partial_.string() + ": HDF5 read failed: " + why);
+  }
+
+  // The frames [row_start_, frames_) already in the file, back into the buffer (resume, truncate).
+  void load_partial_row() {
+    const hsize_t count = frames_ - row_start_;
+    read_rows(sets_[0], row_start_, count, times_.data());
+    read_rows(sets_[1], row_start_, count, steps_.data());
+    for (std::size_t d = 2; d < sets_.size(); ++d) read_rows(sets_[d], row_start_, count, rows_[d].data());
+  }
+
+  hid_t make_dataset(const char* name, hid_t type, int rank, const hsize_t* dims, const hsize_t* maxdims,
+                     const hsize_t* chunk, bool filters) {
+    const hid_t space = checked(H5Screate_simple(rank, dims, maxdims), "dataspace");
+    const hid_t dcpl = checked(H5Pcreate(H5P_DATASET_CREATE), "property list");
+    check(H5Pset_chunk(dcpl, rank, chunk), "chunking");
+    if (filters && level_ > 0) {
+      check(H5Pset_shuffle(dcpl), "shuffle");
+      check(H5Pset_deflate(dcpl, static_cast<unsigned>(level_)), "deflate");
+    }
+    const hid_t id = H5Dcreate2(file_, name, type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+    H5Pclose(dcpl);
+    H5Sclose(space);
+    return checked(id, "dataset creation");
+  }
+
+  void create() {
     file_ = H5Fcreate(partial_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
     if (file_ < 0) throw OutputError(path_.string() + ": cannot create file: " + hdf5_reason());
+    shuffle_ = level_ > 0;
     for (Dataset& d : sets_) {
-      const int rank = d.per_agent ? 2 : 1;
       const hsize_t dims[2] = {0, n_}, maxdims[2] = {H5S_UNLIMITED, n_};
-      // One frame per chunk for the per-agent columns (a frame is written at once); 1024 frames
-      // per chunk for /t and /step.
-      const hsize_t chunk[2] = {d.per_agent ? hsize_t{1} : hsize_t{1024}, std::min<hsize_t>(n_, 65536)};
-      const hid_t space = checked(H5Screate_simple(rank, dims, maxdims), "dataspace");
-      const hid_t dcpl = checked(H5Pcreate(H5P_DATASET_CREATE), "property list");
-      check(H5Pset_chunk(dcpl, rank, chunk), "chunking");
-      if (deflate > 0) {
-        check(H5Pset_shuffle(dcpl), "shuffle");
-        check(H5Pset_deflate(dcpl, static_cast<unsigned>(deflate)), "deflate");
-      }
-      d.id = H5Dcreate2(file_, d.name, d.type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
-      H5Pclose(dcpl);
-      H5Sclose(space);
-      checked(d.id, "dataset creation");
+      const hsize_t chunk[2] = {d.per_agent ? chunk_frames_ : hsize_t{1024}, chunk_agents_};
+      d.id = make_dataset(d.name, d.type, d.per_agent ? 2 : 1, dims, maxdims, chunk, true);
       attribute(d.id, "units", d.units);
+      attribute(d.id, "description", d.doc);
     }
-    attribute(file_, "layout", "shoal agents.h5 v1: /t, /step (frames); /<column> (frames, agents)");
-    const std::int64_t agents = static_cast<std::int64_t>(n_);
-    const hid_t scalar = checked(H5Screate(H5S_SCALAR), "dataspace");
-    const hid_t a = checked(H5Acreate2(file_, "agents", H5T_NATIVE_INT64, scalar, H5P_DEFAULT, H5P_DEFAULT), "attribute");
-    check(H5Awrite(a, H5T_NATIVE_INT64, &agents), "attribute");
-    H5Aclose(a);
-    H5Sclose(scalar);
+    attribute(sets_[15].id, "legend", "0 forage, 1 evade, 2 captured");
+    // /id and /z: per-agent constants, so that XDMF readers get ids and a z = 0 plane.
+    {
+      const hsize_t dims[1] = {n_}, chunk[1] = {std::min<hsize_t>(std::max<hsize_t>(n_, 1), kChunkElements)};
+      std::vector<std::int64_t> ids(n_);
+      for (std::size_t i = 0; i < n_; ++i) ids[i] = static_cast<std::int64_t>(i);
+      const std::vector<double> zeros(n_, 0.0);
+      const hid_t id = make_dataset("id", H5T_NATIVE_INT64, 1, dims, dims, chunk, true);
+      const hid_t z = make_dataset("z", H5T_NATIVE_DOUBLE, 1, dims, dims, chunk, true);
+      herr_t r = n_ > 0 ? H5Dwrite(id, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, ids.data()) : 0;
+      if (r >= 0 && n_ > 0) r = H5Dwrite(z, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, zeros.data());
+      attribute(id, "units", "1");
+      attribute(id, "description", "agent id (the id column of agents.csv)");
+      attribute(z, "units", "m");
+      attribute(z, "description", "zeros: the model is planar; z for 3-D readers (agents.xmf)");
+      H5Dclose(id);
+      H5Dclose(z);
+      check(r, "write");
+    }
+    attribute(file_, "layout",
+              "shoal agents.h5 v2: /t, /step (frames); /<column> (frames, agents); /id, /z (agents); "
+              "agents.xmf describes it for ParaView and VisIt");
+    int_attribute(file_, "agents", static_cast<std::int64_t>(n_));
+    int_attribute(file_, "chunk_frames", static_cast<std::int64_t>(chunk_frames_));
+  }
+
+  // The run's provenance on the root group: the scene text, every resolved parameter, the seed.
+  void scene_attributes(const Scene& scene) {
+    SceneParams p = scene.params;
+    std::string params;
+    for (const KeySpec& k : scene_keys()) params += std::string(k.key) + " = " + value_text(k, p) + "\n";
+    std::string overrides;
+    for (const std::string& o : scene.overrides) overrides += o + "\n";
+    attribute(file_, "scene", scene.text.empty() ? " " : scene.text.c_str());
+    attribute(file_, "scene_path", scene.origin.empty() ? " " : scene.origin.c_str());
+    attribute(file_, "scene_sha256", scene.sha256.empty() ? " " : scene.sha256.c_str());
+    attribute(file_, "overrides", overrides.empty() ? " " : overrides.c_str());
+    attribute(file_, "parameters", params.c_str());
+    attribute(file_, "shoal_version", (std::string(kVersion) + " (" + kGitRevision + ")").c_str());
+    int_attribute(file_, "seed", p.scene.seed);
+    real_attribute(file_, "dt", p.scene.dt);
+    real_attribute(file_, "h", scene.h());
+    int_attribute(file_, "output_every", p.output.every);
   }
 
   void reopen(std::uint64_t frames) {
@@ -208,6 +453,7 @@ class Hdf5Trajectory final : public TrajectoryWriter {
       if (ec) throw OutputError(path_.string() + ": cannot resume: cannot rename to .partial: " + ec.message());
     }
     keep_partial_ = true;
+    attributes_written_ = true;
     file_ = H5Fopen(partial_.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
     if (file_ < 0) throw OutputError(partial_.string() + ": cannot resume: not a readable HDF5 file: " + hdf5_reason());
     for (Dataset& d : sets_) {
@@ -220,8 +466,83 @@ class Hdf5Trajectory final : public TrajectoryWriter {
       if (rank != (d.per_agent ? 2 : 1) || (d.per_agent && dims[1] != n_) || dims[0] < frames)
         throw OutputError(partial_.string() + ": cannot resume: /" + d.name + " has the wrong shape");
     }
+    // The chunk shape and filters are the file's, whatever the scene says now.
+    const hid_t dcpl = checked(H5Dget_create_plist(sets_[2].id), "property list");
+    hsize_t chunk[2] = {1, 1};
+    const int rank = H5Pget_chunk(dcpl, 2, chunk);
+    unsigned flags = 0, cd[4] = {0, 0, 0, 0};
+    std::size_t ncd = 4;
+    const bool deflate = H5Pget_filter_by_id2(dcpl, H5Z_FILTER_DEFLATE, &flags, &ncd, cd, 0, nullptr, nullptr) >= 0;
+    std::size_t nsh = 0;
+    shuffle_ = H5Pget_filter_by_id2(dcpl, H5Z_FILTER_SHUFFLE, &flags, &nsh, nullptr, 0, nullptr, nullptr) >= 0;
+    H5Pclose(dcpl);
+    H5Eclear2(H5E_DEFAULT);
+    if (rank != 2 || chunk[0] < 1 || chunk[1] < 1 || chunk[1] > n_ + kChunkAgents)
+      throw OutputError(partial_.string() + ": cannot resume: /x is not chunked as agents.h5 is");
+    chunk_frames_ = chunk[0];
+    chunk_agents_ = chunk[1];
+    level_ = deflate ? std::max(1, static_cast<int>(cd[0])) : 0;
     frames_ = frames;
-    truncate(frames);
+    row_start_ = frames - frames % chunk_frames_;
+    set_extent(frames);
+  }
+
+  // agents.xmf: one Uniform grid of n points per frame, in a temporal collection; each frame's
+  // geometry and fields are hyperslabs (row `frame`) of the (frames, agents) datasets. Streamed
+  // frame by frame into its .partial file.
+  void write_xdmf(const std::vector<double>& times) const {
+    AtomicFile out(xmf_);
+    const std::string n = std::to_string(n_), shape = std::to_string(frames_) + " " + n;
+    const std::string file = path_.filename().string();
+    std::string o;
+
+    o += "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n"
+         "<!-- shoal: the trajectory in agents.h5 as a time series of points (ParaView, VisIt). -->\n"
+         "<Xdmf Version=\"2.0\">\n <Domain>\n"
+         "  <Grid Name=\"agents\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+    // One frame's text, built once with \x01 where the frame index goes and \x02 for its time.
+    auto slab = [&](const std::string& indent, const Dataset& d) {
+      const bool u8 = d.size == 1;
+      return indent + "<DataItem ItemType=\"HyperSlab\" Dimensions=\"1 " + n + "\" Type=\"HyperSlab\">\n" + indent +
+             " <DataItem Dimensions=\"3 2\" Format=\"XML\">\x01 0 1 1 1 " + n + "</DataItem>\n" + indent +
+             " <DataItem Dimensions=\"" + shape + "\" NumberType=\"" +
+             (u8 ? "UChar\" Precision=\"1\"" : "Float\" Precision=\"8\"") + " Format=\"HDF\">" + file + ":/" +
+             d.name + "</DataItem>\n" + indent + "</DataItem>\n";
+    };
+    std::string t = "   <Grid Name=\"frame \x01\" GridType=\"Uniform\">\n    <Time Value=\"\x02\" />\n"
+                    "    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" + n +
+                    "\" NodesPerElement=\"1\" />\n    <Geometry GeometryType=\"X_Y_Z\">\n" + slab("     ", sets_[2]) +
+                    slab("     ", sets_[3]) + "     <DataItem Dimensions=\"" + n +
+                    "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" + file + ":/z</DataItem>\n    </Geometry>\n";
+    t += "    <Attribute Name=\"id\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"" + n +
+         "\" NumberType=\"Int\" Precision=\"8\" Format=\"HDF\">" + file + ":/id</DataItem>\n    </Attribute>\n";
+    for (std::size_t d = 4; d < sets_.size(); ++d)
+      t += "    <Attribute Name=\"" + std::string(sets_[d].name) + "\" AttributeType=\"Scalar\" Center=\"Node\">\n" +
+           slab("     ", sets_[d]) + "    </Attribute>\n";
+    t += "   </Grid>\n";
+    std::vector<std::pair<std::string, char>> pieces;  // text, then the marker after it (0 at the end)
+    for (std::size_t at = 0;;) {
+      const std::size_t m = t.find_first_of("\x01\x02", at);
+      pieces.emplace_back(t.substr(at, m == std::string::npos ? std::string::npos : m - at),
+                          m == std::string::npos ? '\0' : t[m]);
+      if (m == std::string::npos) break;
+      at = m + 1;
+    }
+    out.write(o);
+    o.clear();
+    char fbuf[32], tbuf[64];
+    for (std::uint64_t f = 0; f < frames_; ++f) {
+      const std::string_view fs(fbuf, static_cast<std::size_t>(std::to_chars(fbuf, fbuf + sizeof fbuf, f).ptr - fbuf));
+      const std::string_view ts(tbuf, static_cast<std::size_t>(std::to_chars(tbuf, tbuf + sizeof tbuf, times[f]).ptr - tbuf));
+      for (const auto& [text, marker] : pieces) {
+        out.write(text);
+        if (marker == '\x01') out.write(fs);
+        else if (marker == '\x02') out.write(ts);
+      }
+    }
+    o += "  </Grid>\n </Domain>\n</Xdmf>\n";
+    out.write(o);
+    out.commit();
   }
 
   void attribute(hid_t on, const char* name, const char* value) {
@@ -234,19 +555,19 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     H5Sclose(scalar);
     H5Tclose(type);
   }
-
-  void write_row(Dataset& d, const void* data) {
-    const hid_t file_space = checked(H5Dget_space(d.id), "dataspace");
-    const hsize_t start[2] = {frames_, 0}, count[2] = {1, d.per_agent ? n_ : 1};
-    herr_t r = H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start, nullptr, count, nullptr);
-    const hsize_t mem_dims[1] = {count[1]};
-    const hid_t mem = H5Screate_simple(1, mem_dims, nullptr);
-    if (r >= 0 && mem >= 0) r = H5Dwrite(d.id, d.type, mem, file_space, H5P_DEFAULT, data);
-    // Every HDF5 call clears the error stack: take the reason before closing the dataspaces.
-    const std::string why = r < 0 || mem < 0 ? hdf5_reason() : std::string();
-    if (mem >= 0) H5Sclose(mem);
-    H5Sclose(file_space);
-    if (!why.empty()) throw OutputError(path_.string() + ": HDF5 write failed: " + why);
+  void int_attribute(hid_t on, const char* name, std::int64_t v) {
+    const hid_t scalar = checked(H5Screate(H5S_SCALAR), "dataspace");
+    const hid_t a = checked(H5Acreate2(on, name, H5T_NATIVE_INT64, scalar, H5P_DEFAULT, H5P_DEFAULT), "attribute");
+    check(H5Awrite(a, H5T_NATIVE_INT64, &v), "attribute");
+    H5Aclose(a);
+    H5Sclose(scalar);
+  }
+  void real_attribute(hid_t on, const char* name, double v) {
+    const hid_t scalar = checked(H5Screate(H5S_SCALAR), "dataspace");
+    const hid_t a = checked(H5Acreate2(on, name, H5T_NATIVE_DOUBLE, scalar, H5P_DEFAULT, H5P_DEFAULT), "attribute");
+    check(H5Awrite(a, H5T_NATIVE_DOUBLE, &v), "attribute");
+    H5Aclose(a);
+    H5Sclose(scalar);
   }
 
   herr_t close() {
@@ -260,13 +581,20 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     return r;
   }
 
-  fs::path path_, partial_;
+  fs::path path_, partial_, xmf_;
   hsize_t n_;
   hid_t file_ = -1;
   std::array<Dataset, 16> sets_;
-  std::uint64_t frames_ = 0;
-  std::vector<double> row_;
-  bool committed_ = false, keep_partial_ = false;
+  hsize_t chunk_frames_ = 1, chunk_agents_ = 1;
+  int level_ = 0;
+  bool shuffle_ = false;
+  std::uint64_t frames_ = 0, row_start_ = 0;
+  std::vector<double> times_;
+  std::vector<std::int64_t> steps_;
+  std::vector<Bytes> rows_;     // per-agent datasets: the buffered chunk row, frame-major
+  std::vector<Bytes> tasks_;    // one filtered chunk per (dataset, agent block), kept between rows
+  std::vector<Bytes> scratch_;  // per thread: the gathered chunk and its shuffled bytes
+  bool committed_ = false, keep_partial_ = false, attributes_written_ = false;
 };
 
 }  // namespace
@@ -275,8 +603,13 @@ std::string trajectory_file_name(const SceneParams& p) { return p.output.format 
 
 std::unique_ptr<TrajectoryWriter> make_trajectory_writer(const SceneParams& p, std::size_t agents, const fs::path& dir,
                                                          std::optional<std::uint64_t> resume_at) {
-  if (p.output.format == "hdf5")
-    return std::make_unique<Hdf5Trajectory>(dir, agents, static_cast<int>(p.output.deflate), resume_at);
+  if (p.output.format == "hdf5") {
+    // Frames the run writes: every output.every control substeps, and t = 0.
+    const double substeps = std::round(p.scene.duration / p.scene.dt) * static_cast<double>(p.scene.substeps);
+    const double frames = std::floor(substeps / static_cast<double>(p.output.every)) + 1.0;
+    const auto expected = static_cast<std::uint64_t>(std::min(frames, 1e12));
+    return std::make_unique<Hdf5Trajectory>(dir, agents, static_cast<int>(p.output.deflate), expected, resume_at);
+  }
   return std::make_unique<CsvTrajectory>(dir, resume_at);
 }
 
