@@ -8,7 +8,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libssl-dev libnanoflann-dev
   libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri libstb-dev fonts-dejavu-core
-  ffmpeg gnuplot-nox valgrind libhdf5-dev
+  ffmpeg gnuplot-nox valgrind libhdf5-dev zlib1g-dev
+  python3 python3-numpy python3-pandas python3-h5py python3-matplotlib
 )
 
 missing=()
