@@ -180,6 +180,10 @@ void check_scene(const SceneParams& p, const std::string& origin) {
   if (p.scene.substeps % p.video.frames_per_step != 0)
     throw SceneError(o + "video.frames_per_step (" + std::to_string(p.video.frames_per_step) +
                      ") must divide scene.substeps (" + std::to_string(p.scene.substeps) + ")");
+  // The H.264 encoder's yuv420p halves the chroma planes (render/video_encoder.cpp): even sizes only.
+  if (p.video.width % 2 != 0 || p.video.height % 2 != 0)
+    throw SceneError(o + "video.width x video.height = " + std::to_string(p.video.width) + " x " +
+                     std::to_string(p.video.height) + ": the video encoder (H.264, yuv420p) needs both even");
   if (p.video.camera == "fixed" && (p.video.xmax <= p.video.xmin || p.video.ymax <= p.video.ymin))
     throw SceneError(o + "video.xmax/ymax must exceed video.xmin/ymin");
   const std::uint64_t need = estimated_memory_bytes(p);
@@ -238,6 +242,7 @@ Scene parse_scene_text(std::string_view text, const std::string& origin, const s
   }
   Scene scene;
   SceneParams& p = scene.params;
+  std::vector<std::pair<std::string, std::string>> given;  // (key, where it was set) for applicability checks
   for (const auto& [section, node] : root) {
     const std::string sec(section.str());
     if (sec == "agents") {
@@ -251,12 +256,14 @@ Scene parse_scene_text(std::string_view text, const std::string& origin, const s
     }
     bool known_section = false;
     for (const KeySpec& k : scene_keys()) known_section = known_section || k.key.starts_with(sec + ".");
-    if (!known_section) throw SceneError(at(origin, node.source()) + "[" + sec + "]: unknown section");
+    if (!known_section)
+      throw SceneError(at(origin, node.source()) + "[" + sec + "]: unknown section" + did_you_mean(sec, true));
     for (const auto& [key, value] : *t) {
       const std::string full = sec + "." + std::string(key.str());
       const KeySpec* spec = find_key(full);
-      if (!spec) throw SceneError(at(origin, value.source()) + full + ": unknown key");
+      if (!spec) throw SceneError(at(origin, value.source()) + full + ": unknown key" + did_you_mean(full));
       set_from_node(*spec, p, value, origin);
+      given.emplace_back(full, at(origin, value.source()));
     }
   }
   for (const std::string& o : overrides) {
@@ -264,8 +271,16 @@ Scene parse_scene_text(std::string_view text, const std::string& origin, const s
     if (eq == std::string::npos || eq == 0) throw SceneError("--set " + o + ": expected KEY=VALUE");
     const std::string key = o.substr(0, eq);
     const KeySpec* spec = find_key(key);
-    if (!spec) throw SceneError("--set " + o + ": unknown key " + key);
+    if (!spec) throw SceneError("--set " + o + ": unknown key " + key + did_you_mean(key));
     set_from_string(*spec, p, std::string_view(o).substr(eq + 1));
+    given.emplace_back(key, "--set " + o + ": ");
+  }
+  // A key the scene would silently ignore is an error, like a typo.
+  if (p.fleet.layout == "list") {
+    for (const auto& [key, where] : given)
+      if (key.starts_with("fleet.") && key != "fleet.layout")
+        throw SceneError(where + key + ": does not apply to fleet.layout = \"list\" (the fleet is the [[agents]] "
+                                       "tables); remove it or use fleet.layout = \"lattice\"");
   }
   check_scene(p, origin);
   scene.sha256 = sha256_hex(text);

@@ -1,5 +1,6 @@
 #include "sim/scene_schema.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <limits>
@@ -181,6 +182,51 @@ const KeySpec* find_key(std::string_view key) {
 }
 
 std::span<const AgentKeySpec> agent_keys() { return agent_table(); }
+
+namespace {
+
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+}  // namespace
+
+std::string did_you_mean(std::string_view key, bool sections) {
+  std::vector<std::string> names;
+  for (const KeySpec& k : table()) {
+    std::string n(sections ? k.key.substr(0, k.key.find('.')) : k.key);
+    if (names.empty() || names.back() != n) names.push_back(n);
+  }
+  // Close enough: a quarter of the name's length, 1 to 3 edits (k7 -> k1, contrl -> control).
+  const std::size_t limit = std::clamp<std::size_t>(key.size() / 4, 1, 3);
+  std::size_t best = limit + 1;
+  std::vector<std::string> near;
+  for (const std::string& n : names) {
+    const std::size_t d = edit_distance(key, n);
+    if (d < best) {
+      best = d;
+      near.clear();
+    }
+    if (d == best && near.size() < 3) near.push_back(n);
+  }
+  if (near.empty()) return {};
+  std::string out = " (did you mean ";
+  for (std::size_t i = 0; i < near.size(); ++i) {
+    out += (i == 0 ? "" : i + 1 == near.size() ? " or " : ", ") + (sections ? "[" + near[i] + "]" : near[i]);
+  }
+  return out + "?)";
+}
 
 std::string range_problem(const KeySpec& k, double v) {
   if (!std::isfinite(v)) return "must be a finite number, got " + number_text(v);

@@ -44,6 +44,10 @@ struct AgentKeySpec {
 /// The keys of one [[agents]] entry.
 std::span<const AgentKeySpec> agent_keys();
 
+/// The known keys nearest to a mistyped one (edit distance, at most three), as a message tail:
+/// " (did you mean control.k1?)", or "" when none is close. With `sections`, [section] names instead.
+std::string did_you_mean(std::string_view key, bool sections = false);
+
 /// Checks a number against a key's range; returns "" when fine, else the reason ("must be > 0").
 std::string range_problem(const KeySpec& k, double value);
 

@@ -47,8 +47,8 @@ TEST(Scene, ThesisSingleScenesCarryTheTable) {
 }
 
 TEST(Scene, RejectsUnknownKeysWithFileLineAndKey) {
-  EXPECT_EQ(error_of("[scene]\ndt = 0.3\n\n[control]\nk7 = 1.0\n"), "bad.toml:5: control.k7: unknown key");
-  EXPECT_EQ(error_of("[contrl]\nk1 = 1.0\n"), "bad.toml:1: [contrl]: unknown section");
+  EXPECT_EQ(error_of("[scene]\ndt = 0.3\n\n[control]\nk7 = 1.0\n"), "bad.toml:5: control.k7: unknown key (did you mean control.k1, control.k2 or control.k3?)");
+  EXPECT_EQ(error_of("[contrl]\nk1 = 1.0\n"), "bad.toml:1: [contrl]: unknown section (did you mean [control]?)");
   EXPECT_EQ(error_of("dt = 0.3\n"), "bad.toml:1: dt: keys belong in a [section]");
 }
 
@@ -87,7 +87,7 @@ TEST(Scene, SetOverridesUseTheSameChecks) {
   EXPECT_EQ(error_of("", {"scene.dt=-1"}), "--set scene.dt=-1: must be in (0, 100], got -1");
   EXPECT_EQ(error_of("", {"scene.dt=abc"}), "--set scene.dt=abc: expected a number");
   EXPECT_EQ(error_of("", {"scene.dt=nan"}), "--set scene.dt=nan: must be a finite number, got nan");
-  EXPECT_EQ(error_of("", {"control.k9=1"}), "--set control.k9=1: unknown key control.k9");
+  EXPECT_EQ(error_of("", {"control.k9=1"}), "--set control.k9=1: unknown key control.k9 (did you mean control.k1, control.k2 or control.k3?)");
   EXPECT_EQ(error_of("", {"scene.substeps=3.5"}), "--set scene.substeps=3.5: expected an integer");
   EXPECT_EQ(error_of("", {"control.law=pid"}), "--set control.law=pid: must be one of backstepping|feedback_linearization");
   EXPECT_EQ(error_of("", {"nonsense"}), "--set nonsense: expected KEY=VALUE");
@@ -118,3 +118,42 @@ TEST(Scene, ReferencePageMatchesTheCode) {
   EXPECT_EQ(text, sim::scene_reference_markdown())
       << "docs/scene-reference.md is stale: build/bin/shoal keys --markdown > docs/scene-reference.md";
 }
+
+namespace shoal {
+namespace {
+
+std::string scene_error(const std::string& text, const std::vector<std::string>& sets = {}) {
+  try {
+    sim::parse_scene(text, "s.toml", sets);
+  } catch (const sim::SceneError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// A mistyped key names the nearest known ones; one far from every key names none.
+TEST(SceneSuggest, UnknownKeysSuggestTheNearest) {
+  EXPECT_EQ(scene_error("[navigation]\nrp = 3\n"), "s.toml:2: navigation.rp: unknown key (did you mean navigation.r_p?)");
+  EXPECT_EQ(scene_error("", {"contrl.k1=2"}), "--set contrl.k1=2: unknown key contrl.k1 (did you mean control.k1?)");
+  EXPECT_EQ(scene_error("[scene]\nzzzzzz = 1\n"), "s.toml:2: scene.zzzzzz: unknown key");
+  EXPECT_EQ(scene_error("[vidoe]\nfps = 1\n"), "s.toml:1: [vidoe]: unknown section (did you mean [video]?)");
+}
+
+// Validation gaps: a video size the encoder cannot take, a key that does not apply to the scene.
+TEST(SceneSuggest, OddVideoSizeAndKeysThatDoNotApplyAreErrors) {
+  EXPECT_EQ(scene_error("[video]\nwidth = 1281\n"),
+            "s.toml: video.width x video.height = 1281 x 720: the video encoder (H.264, yuv420p) needs both even");
+  EXPECT_EQ(scene_error("", {"video.height=721"}).find("needs both even") != std::string::npos, true);
+  const std::string list = "[fleet]\nlayout = \"list\"\ncount = 10\n[[agents]]\nx = 0\ny = 0\ntheta_deg = 0\nref_x = 0\n"
+                           "ref_y = 0\nref_theta_deg = 0\nref_v = 1\nref_w = 0\n";
+  EXPECT_EQ(scene_error(list), "s.toml:3: fleet.count: does not apply to fleet.layout = \"list\" (the fleet is the "
+                               "[[agents]] tables); remove it or use fleet.layout = \"lattice\"");
+  std::string without = list;
+  without.erase(without.find("count = 10\n"), 11);
+  EXPECT_EQ(scene_error(without), "");
+  EXPECT_NE(scene_error(without, {"fleet.spacing=3"}).find("--set fleet.spacing=3: fleet.spacing: does not apply"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace shoal
