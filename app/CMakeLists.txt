@@ -1,4 +1,5 @@
-add_executable(shoal main.cpp)
+add_executable(shoal main.cpp commands_user.cpp)
+target_compile_definitions(shoal PRIVATE SHOAL_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes")
 target_link_libraries(shoal PRIVATE shoal_sim CLI11::CLI11 shoal_options)
 if(TARGET shoal_render)
   target_link_libraries(shoal PRIVATE shoal_render)

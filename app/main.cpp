@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "app/commands_user.hpp"
 #include "shoal/version.hpp"
 #include "sim/checkpoint.hpp"
 #include "sim/output.hpp"
@@ -122,8 +123,14 @@ int main(int argc, char** argv) {
   CLI::App* keys = app.add_subcommand("keys", "list every scene key with its type, range, unit and default");
   keys->add_flag("--markdown", markdown, "print docs/scene-reference.md");
 
+  app::add_user_commands(app);  // plot, render, new, scenes (app/commands_user.cpp)
+
   try {
     app.parse(argc, argv);
+    if (app::is_user_command(app)) return 0;  // done in its callback
+  } catch (const sim::SceneError& e) {
+    std::fprintf(stderr, "shoal: error: %s\n", e.what());
+    return 2;
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
@@ -133,6 +140,9 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     std::fprintf(stderr, "shoal: error: %s (see shoal --help)\n", e.what());
     return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "shoal: error: %s\n", e.what());
+    return 1;
   }
 
   try {

@@ -11,6 +11,8 @@
 #include <iostream>
 #include <limits>
 #include <map>
+#include <memory>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string_view>
@@ -18,6 +20,8 @@
 #include "render/child_process.hpp"
 #include "render/output_file.hpp"
 #include "render/render_error.hpp"
+#include "sim/trajectory_reader.hpp"
+#include "sim/trajectory_writer.hpp"
 
 namespace shoal::render {
 
@@ -139,8 +143,26 @@ std::string title_of(const sim::SceneParams& p, const std::string& what) {
 
 // ---- single-agent tracking: figures 6.1-6.7 ---------------------------------------------------
 
+// agents.csv of the run, or one exported into `scratch` from agents.h5 (single-agent runs are small).
+fs::path trajectory_csv(const fs::path& run_dir, const fs::path& scratch) {
+  if (fs::exists(run_dir / "agents.csv") || !fs::exists(run_dir / "agents.h5")) return run_dir / "agents.csv";
+  const std::unique_ptr<sim::TrajectoryReader> reader = sim::open_trajectory(run_dir);
+  const fs::path out_path = scratch / "agents.csv";
+  std::ofstream out(out_path);
+  out << sim::kAgentsHeader << '\n';
+  out.precision(17);
+  sim::TrajectoryFrame f;
+  while (reader->next(f))
+    for (std::size_t i = 0; i < f.size(); ++i)
+      out << f.step << ',' << f.t << ',' << i << ',' << f.x[i] << ',' << f.y[i] << ',' << f.theta[i] << ',' << f.u1[i]
+          << ',' << f.u2[i] << ',' << f.xd[i] << ',' << f.yd[i] << ',' << f.thetad[i] << ',' << f.vd[i] << ','
+          << f.wd[i] << ',' << f.zx[i] << ',' << f.zy[i] << ',' << f.ztheta[i] << ',' << int{f.mode[i]} << '\n';
+  if (!out) throw RenderError("cannot write " + out_path.string());
+  return out_path;
+}
+
 std::vector<Figure> single_agent_figures(const fs::path& run_dir, const sim::SceneParams& p, const fs::path& scratch) {
-  CsvReader csv(run_dir / "agents.csv");
+  CsvReader csv(trajectory_csv(run_dir, scratch));
   const char* names[] = {"t", "x", "y", "xd", "yd", "zx", "zy", "ztheta", "u1", "u2", "vd", "wd"};
   std::vector<std::size_t> cols;
   for (const char* n : names) cols.push_back(csv.column(n));
@@ -169,20 +191,23 @@ std::vector<Figure> single_agent_figures(const fs::path& run_dir, const sim::Sce
   std::vector<std::int64_t> ids;
   for (auto& [id, o] : blocks) ids.push_back(id);
   const std::string d = q(data.string());
-  auto curves = [&](int xcol, int ycol, const std::string& label, const std::string& style) {
+  // Agents in gnuplot's colours 1, 2, ...; a reference always in red, dashed: never the agent's colour.
+  auto curves = [&](int xcol, int ycol, const std::string& label, const std::string& style, bool reference = false) {
     std::string s;
     for (std::size_t i = 0; i < ids.size(); ++i) {
       const std::string name = ids.size() == 1 ? label : label + " " + std::to_string(ids[i]);
+      const std::string color = reference ? "rgb '#d62728'" : std::to_string(i + 1);
       s += (s.empty() ? "" : ", ") + d + " index " + std::to_string(i) + " using " + std::to_string(xcol) + ":" +
-           std::to_string(ycol) + " with lines " + style + " lc " + std::to_string(i + 1) + " title " + q(name);
+           std::to_string(ycol) + " with lines " + style + " lc " + color + " title " + q(name);
     }
     return s;
   };
+  const std::string time_axis = "set xrange [0:" + num(p.scene.duration) + "]\n";
   std::vector<Figure> figs;
   // Figure 6.1-style: the path in the plane against its reference, start marked.
   std::string traj = "set title " + title_of(p, "trajectory and reference") +
                      "\nset xlabel 'x [m]'\nset ylabel 'y [m]'\nset size ratio -1\nset key outside right top\nplot " +
-                     curves(2, 3, "agent", "lw 2") + ", " + curves(4, 5, "reference", "dt 2 lw 2");
+                     curves(2, 3, "agent", "lw 2") + ", " + curves(4, 5, "reference", "dt 2 lw 2", true);
   for (std::size_t i = 0; i < ids.size(); ++i)
     traj += ", " + d + " index " + std::to_string(i) + " every ::0::0 using 2:3 with points pt 7 ps 1.5 lc " +
             std::to_string(i + 1) + (i == 0 ? " title 'start'" : " notitle");
@@ -190,15 +215,15 @@ std::vector<Figure> single_agent_figures(const fs::path& run_dir, const sim::Sce
   // Figures 6.2-6.4: the chained-form tracking errors.
   figs.push_back({run_dir / "plot_errors.png",
                   preamble(1200, 1200) + "set multiplot layout 3,1 title " + title_of(p, "tracking errors") +
-                      "\nset xlabel 't [s]'\nset key right top\nset ylabel 'ζ_x [m]'\nplot " + curves(1, 6, "ζ_x", "lw 2") +
+                      "\nset xlabel 't [s]'\n" + time_axis + "set key right top\nset ylabel 'ζ_x [m]'\nplot " + curves(1, 6, "ζ_x", "lw 2") +
                       "\nset ylabel 'ζ_y [m]'\nplot " + curves(1, 7, "ζ_y", "lw 2") +
                       "\nset ylabel 'ζ_θ [rad]'\nplot " + curves(1, 8, "ζ_θ", "lw 2") + "\nunset multiplot\n"});
   // Figures 6.5-6.7: inputs against the reference velocities.
   figs.push_back({run_dir / "plot_inputs.png",
                   preamble(1200, 1000) + "set multiplot layout 2,1 title " + title_of(p, "control inputs") +
-                      "\nset xlabel 't [s]'\nset key right top\nset ylabel 'speed [m/s]'\nplot " + curves(1, 9, "u_1", "lw 2") +
-                      ", " + curves(1, 11, "v_d", "dt 2 lw 2") + "\nset ylabel 'turn rate [rad/s]'\nplot " +
-                      curves(1, 10, "u_2", "lw 2") + ", " + curves(1, 12, "w_d", "dt 2 lw 2") + "\nunset multiplot\n"});
+                      "\nset xlabel 't [s]'\n" + time_axis + "set key right top\nset ylabel 'speed [m/s]'\nplot " +
+                      curves(1, 9, "u_1", "lw 2") + ", " + curves(1, 11, "v_d", "dt 2 lw 2", true) + "\nset ylabel 'turn rate [rad/s]'\nplot " +
+                      curves(1, 10, "u_2", "lw 2") + ", " + curves(1, 12, "w_d", "dt 2 lw 2", true) + "\nunset multiplot\n"});
   return figs;
 }
 
@@ -223,84 +248,118 @@ PredatorTrack read_predator(const fs::path& path) {
 }
 
 std::vector<Figure> snapshot_figure(const fs::path& run_dir, const sim::SceneParams& p, const fs::path& scratch) {
-  const fs::path agents = run_dir / "agents.csv";
-  if (!fs::exists(agents)) {
-    std::cerr << "shoal: note: no agents.csv in " << run_dir.string() << " (not written for this run); "
+  if (!sim::has_trajectory(run_dir)) {
+    std::cerr << "shoal: note: no agents.csv or agents.h5 in " << run_dir.string() << " (not written for this run); "
               << "fleet snapshot plot skipped\n";
     return {};
   }
-  // Pass 1: which steps were written, and at what time.
-  std::map<std::int64_t, double> step_t;
-  {
-    CsvReader csv(agents);
-    const std::size_t cs = csv.column("step"), ct = csv.column("t");
-    while (csv.next()) step_t.emplace(static_cast<std::int64_t>(csv.get(cs)), csv.get(ct));
-  }
-  if (step_t.empty()) throw RenderError(agents.string() + " has no rows to plot");
-  std::vector<std::pair<std::int64_t, double>> all(step_t.begin(), step_t.end());
-  std::vector<std::pair<std::int64_t, double>> chosen;
-  const int k = std::min<int>(kSnapshots, static_cast<int>(all.size()));
+  const std::unique_ptr<sim::TrajectoryReader> reader = sim::open_trajectory(run_dir);
+  // Six instants spread over the frames written, first and last included.
+  const std::uint64_t frames = reader->frames();
+  if (frames == 0) throw RenderError(reader->path().string() + " has no rows to plot");
+  const int k = static_cast<int>(std::min<std::uint64_t>(kSnapshots, frames));
+  std::vector<std::uint64_t> chosen;
   for (int i = 0; i < k; ++i) {
-    const std::size_t idx = k == 1 ? 0 : static_cast<std::size_t>(std::llround(static_cast<double>(i) * static_cast<double>(all.size() - 1) / (k - 1)));
-    if (chosen.empty() || chosen.back().first != all[idx].first) chosen.push_back(all[idx]);
+    const auto idx = k == 1 ? 0
+                            : static_cast<std::uint64_t>(std::llround(static_cast<double>(i) *
+                                                                      static_cast<double>(frames - 1) / (k - 1)));
+    if (chosen.empty() || chosen.back() != idx) chosen.push_back(idx);
   }
-  // Pass 2: the chosen steps' rows, by mode.
-  std::map<std::int64_t, std::size_t> panel_of;
-  for (std::size_t i = 0; i < chosen.size(); ++i) panel_of[chosen[i].first] = i;
+  std::vector<double> times;
+  std::vector<std::int64_t> steps;
   std::vector<std::array<std::ostringstream, 3>> rows(chosen.size());
   std::vector<std::array<std::size_t, 3>> counts(chosen.size(), std::array<std::size_t, 3>{0, 0, 0});
+  // One range for every panel: shared, equal-aspect axes.
+  double xmin = std::numeric_limits<double>::infinity(), xmax = -xmin, ymin = xmin, ymax = -xmin;
   {
-    CsvReader csv(agents);
-    const std::size_t cs = csv.column("step"), cx = csv.column("x"), cy = csv.column("y"), cth = csv.column("theta"),
-                      cm = csv.column("mode");
     const double arrow = 0.6 * p.navigation.spacing;  // heading arrows of 0.6 r, m
-    while (csv.next()) {
-      const auto it = panel_of.find(static_cast<std::int64_t>(csv.get(cs)));
-      if (it == panel_of.end()) continue;
-      const double m = csv.get(cm);
-      const std::size_t mode = m >= 0 && m <= 2 ? static_cast<std::size_t>(m) : 0;
-      const double th = csv.get(cth);
-      std::ostringstream& o = rows[it->second][mode];
-      o.precision(9);
-      o << csv.get(cx) << ' ' << csv.get(cy) << ' ' << arrow * std::cos(th) << ' ' << arrow * std::sin(th) << '\n';
-      ++counts[it->second][mode];
+    sim::TrajectoryFrame f;
+    std::size_t next = 0;
+    for (std::uint64_t frame = 0; next < chosen.size() && reader->next(f); ++frame) {
+      if (frame != chosen[next]) continue;
+      times.push_back(f.t);
+      steps.push_back(f.step);
+      for (std::size_t i = 0; i < f.size(); ++i) {
+        const std::size_t mode = f.mode[i] <= 2 ? f.mode[i] : 0;
+        std::ostringstream& o = rows[next][mode];
+        o.precision(9);
+        o << f.x[i] << ' ' << f.y[i] << ' ' << arrow * std::cos(f.theta[i]) << ' ' << arrow * std::sin(f.theta[i]) << '\n';
+        ++counts[next][mode];
+        xmin = std::min(xmin, f.x[i]);
+        xmax = std::max(xmax, f.x[i]);
+        ymin = std::min(ymin, f.y[i]);
+        ymax = std::max(ymax, f.y[i]);
+      }
+      ++next;
     }
   }
   const PredatorTrack pred = read_predator(run_dir / "predator.csv");
+  if (p.navigation.enabled) {
+    xmin = std::min(xmin, p.food.x);
+    xmax = std::max(xmax, p.food.x);
+    ymin = std::min(ymin, p.food.y);
+    ymax = std::max(ymax, p.food.y);
+  }
+  auto predator_at = [&](std::int64_t step) -> std::optional<std::size_t> {
+    const auto it = std::upper_bound(pred.step.begin(), pred.step.end(), step);
+    if (!p.predator.enabled || it == pred.step.begin()) return std::nullopt;
+    return static_cast<std::size_t>(it - pred.step.begin()) - 1;
+  };
+  for (std::int64_t s : steps) {
+    if (auto j = predator_at(s)) {
+      xmin = std::min(xmin, pred.x[*j] - p.navigation.r_p);
+      xmax = std::max(xmax, pred.x[*j] + p.navigation.r_p);
+      ymin = std::min(ymin, pred.y[*j] - p.navigation.r_p);
+      ymax = std::max(ymax, pred.y[*j] + p.navigation.r_p);
+    }
+  }
+  const double pad = 0.05 * std::max({xmax - xmin, ymax - ymin, 10.0});
   const fs::path data = scratch / "snapshots.dat";
   std::ofstream out(data);
   int index = 0;
-  std::string script = preamble(1800, 1250) + "set multiplot layout 2,3 title " +
-                       title_of(p, "fleet snapshots") + "\nset size ratio -1\nset xlabel 'x [m]'\nset ylabel 'y [m]'\n";
+  std::string script = preamble(1800, 1250) + "set multiplot layout 2,3 title " + title_of(p, "fleet snapshots") +
+                       "\nset size ratio -1\nset xlabel 'x [m]'\nset ylabel 'y [m]'\nset offsets 0, 0, 0, 0\n" +
+                       "set xrange [" + num(xmin - pad) + ":" + num(xmax + pad) + "]\nset yrange [" + num(ymin - pad) +
+                       ":" + num(ymax + pad) + "]\n";
+  // The legend (first panel) lists every mode present in any panel.
+  std::array<bool, 3> present{false, false, false};
+  for (const auto& c : counts)
+    for (std::size_t m = 0; m < 3; ++m) present[m] = present[m] || c[m] > 0;
+  std::size_t n_max = 0;
+  for (const auto& c : counts) n_max = std::max(n_max, c[0] + c[1] + c[2]);
+  const std::string style = n_max <= kArrowAgents ? "using 1:2:3:4 with vectors head filled size screen 0.006,20 lw 1.2"
+                                                  : "using 1:2 with points pt 7 ps 0.3";
   for (std::size_t i = 0; i < chosen.size(); ++i) {
     std::string plot;
-    const std::size_t n = counts[i][0] + counts[i][1] + counts[i][2];
     for (std::size_t m = 0; m < 3; ++m) {
-      if (counts[i][m] == 0) continue;
+      if (counts[i][m] == 0) {
+        // A mode absent here but present elsewhere still gets its legend entry in the first panel.
+        if (i == 0 && present[m])
+          plot += std::string(plot.empty() ? "" : ", ") + "NaN with points pt 7 lc rgb '" + kModeColors[m] + "' title '" +
+                  kModeNames[m] + "'";
+        continue;
+      }
       out << rows[i][m].str() << "\n\n";
-      const std::string style = n <= kArrowAgents
-                                    ? "using 1:2:3:4 with vectors head filled size screen 0.006,20 lw 1.2"
-                                    : "using 1:2 with points pt 7 ps 0.3";
       plot += std::string(plot.empty() ? "" : ", ") + q(data.string()) + " index " + std::to_string(index++) + " " + style +
               " lc rgb '" + kModeColors[m] + "' title '" + kModeNames[m] + "'";
     }
     std::string objects;
     // The predator at this step (the last row at or before it), with its r_p and 2 r_p circles.
-    const auto it = std::upper_bound(pred.step.begin(), pred.step.end(), chosen[i].first);
-    if (p.predator.enabled && it != pred.step.begin()) {
-      const std::size_t j = static_cast<std::size_t>(it - pred.step.begin()) - 1;
-      out << pred.x[j] << ' ' << pred.y[j] << "\n\n\n";
+    if (auto j = predator_at(steps[i])) {
+      out << pred.x[*j] << ' ' << pred.y[*j] << "\n\n\n";
       plot += ", " + q(data.string()) + " index " + std::to_string(index++) +
               " using 1:2 with points pt 9 ps 2.5 lc rgb '#d62728' title 'predator'";
       for (int ring = 1; ring <= 2; ++ring)
-        objects += "set object " + std::to_string(ring) + " circle at " + num(pred.x[j]) + "," + num(pred.y[j]) +
+        objects += "set object " + std::to_string(ring) + " circle at " + num(pred.x[*j]) + "," + num(pred.y[*j]) +
                    " size " + num(ring * p.navigation.r_p) + " fs empty border lc rgb '#d62728' dt " +
                    std::to_string(ring) + " front\n";
     }
-    out << p.food.x << ' ' << p.food.y << "\n\n\n";
-    plot += ", " + q(data.string()) + " index " + std::to_string(index++) +
-            " using 1:2 with points pt 5 ps 2 lc rgb '#2ca02c' title 'food'";
-    script += objects + "set title " + q("t = " + num(std::round(chosen[i].second * 100) / 100) + " s") + "\n" +
+    if (p.navigation.enabled) {
+      out << p.food.x << ' ' << p.food.y << "\n\n\n";
+      plot += ", " + q(data.string()) + " index " + std::to_string(index++) +
+              " using 1:2 with points pt 5 ps 2 lc rgb '#2ca02c' title 'food'";
+    }
+    script += objects + "set title " + q("t = " + num(std::round(times[i] * 100) / 100) + " s") + "\n" +
               (i == 0 ? "set key top left\n" : "unset key\n") + "plot " + plot + "\nunset object 1\nunset object 2\n";
   }
   script += "unset multiplot\n";
@@ -319,7 +378,8 @@ std::vector<Figure> metrics_figure(const fs::path& run_dir, const sim::ScenePara
   };
   std::string s = preamble(1600, p.predator.enabled ? 1700 : 1300) + "set datafile separator ','\n" +
                   "set multiplot layout " + (p.predator.enabled ? "4" : "3") + ",2 title " +
-                  title_of(p, "fleet metrics") + "\nset xlabel 't [s]'\nset key right top\n";
+                  title_of(p, "fleet metrics") + "\nset xlabel 't [s]'\nset xrange [0:" + num(p.scene.duration) +
+                  "]\nset key right top\n";
   s += "set ylabel 'distance [m]'\nplot " + line("centroid_food_dist", "centroid to food") + "\n";
   s += "set ylabel 'fraction'\nset yrange [0:1.05]\nplot " + line("reach_fraction", "reached food") + ", " +
        line("polarization", "polarization") + "\nset autoscale y\n";

@@ -11,6 +11,7 @@ add_library(shoal_sim STATIC
   state_hash.cpp
   scene.cpp
   scene_schema.cpp
+  trajectory_reader.cpp
   trajectory_writer.cpp
 )
 # agents.h5 (output.format = "hdf5"): Debian's libhdf5-dev.

@@ -17,6 +17,8 @@ struct FrameView {
   std::int64_t step = 0;                 ///< navigation step index
   std::span<const double> x, y, theta;   ///< agent poses, m, rad
   std::span<const std::uint8_t> mode;    ///< kernels::Mode per agent
+  std::span<const double> u1;            ///< forward speed per agent, m/s (colour by speed; may be empty)
+  std::span<const double> xd, yd;        ///< reference positions, m (colour by tracking error; may be empty)
   std::span<const std::int32_t> neighbors;     ///< N_max entries per agent (-1 = none); may be empty
   std::int32_t max_neighbors = 0;        ///< stride of `neighbors`
   bool has_predator = false;

@@ -111,6 +111,7 @@ struct SceneParams {
     std::int64_t trail_length = 40;   // frames
     bool links = false;
     std::int64_t msaa = 4;
+    std::string color_by = "mode";  // mode | speed | tracking_error | heading
   } video;
 };
 

@@ -124,6 +124,8 @@ const std::vector<KeySpec>& table() {
       INT("video.trail_length", video.trail_length, 1, 10000, "1", "frames a trail lasts"),
       BOOL("video.links", video.links, "draw neighbour links"),
       INT("video.msaa", video.msaa, 1, 16, "1", "multisample count of the framebuffer"),
+      CHOICE("video.color_by", video.color_by, "mode|speed|tracking_error|heading",
+             "agent colour: mode (legend), or speed u1 / tracking error |(zx, zy)| / heading on a colour bar"),
   };
   return keys;
 }

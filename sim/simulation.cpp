@@ -215,6 +215,9 @@ FrameView Simulation::frame() const {
   f.y = s.y;
   f.theta = s.theta;
   f.mode = s.mode;
+  f.u1 = s.u1;
+  f.xd = s.xd;
+  f.yd = s.yd;
   f.neighbors = neighbors();
   f.max_neighbors = navigator_ ? static_cast<std::int32_t>(p.navigation.n_max) : 0;
   f.has_predator = s.predator.active;

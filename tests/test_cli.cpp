@@ -35,6 +35,11 @@ fs::path temp_dir(const std::string& name) {
 
 const std::string kQ1 = std::string(SHOAL_SOURCE_DIR) + "/scenes/thesis/single_q1.toml";
 
+std::string slurp_text(const fs::path& f) {
+  std::ifstream in(f);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
 }  // namespace
 
 TEST(Cli, HelpAndVersion) {
@@ -98,4 +103,64 @@ TEST(Cli, ValidatePrintsTheResolvedSize) {
   const Result r = shoal("validate " + kQ1);
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("ok (1 agents, 200 steps"), std::string::npos) << r.out;
+}
+
+// shoal plot redraws a finished run's plots from CSV or HDF5, also after --no-plots.
+TEST(Cli, PlotRedrawsFromCsvAndHdf5) {
+  const std::string predator = std::string(SHOAL_SOURCE_DIR) + "/scenes/thesis/predator_q1_49.toml";
+  for (const std::string format : {"csv", "hdf5"}) {
+    const fs::path d = temp_dir("plot_" + format);
+    ASSERT_EQ(shoal("run " + predator + " --quiet --no-plots --out " + d.string() +
+                    " --set scene.duration=6 --set output.format=" + format).code, 0);
+    EXPECT_FALSE(fs::exists(d / "plot_snapshots.png"));
+    const Result r = shoal("plot " + d.string());
+    EXPECT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("plot: " + (d / "plot_snapshots.png").string()), std::string::npos) << r.out;
+    EXPECT_GT(fs::file_size(d / "plot_snapshots.png"), 10000u);
+    EXPECT_GT(fs::file_size(d / "plot_metrics.png"), 10000u);
+    fs::remove_all(d);
+  }
+  const Result missing = shoal("plot /nonexistent/run");
+  EXPECT_EQ(missing.code, 2);
+  EXPECT_EQ(missing.out, "shoal: error: /nonexistent/run/run.json: cannot open (not a shoal run folder?)\n");
+}
+
+// shoal render re-renders a stored run without simulating; bad options are one line, exit 2.
+TEST(Cli, RenderReplaysAStoredRun) {
+  const fs::path d = temp_dir("render");
+  ASSERT_EQ(shoal("run " + kQ1 + " --quiet --no-plots --out " + d.string() + " --set scene.duration=3 "
+                  "--set output.format=hdf5 --set video.width=320 --set video.height=240").code, 0);
+  const Result r = shoal("render " + d.string() + " --video " + (d / "again.mp4").string() + " --camera fixed --color-by speed");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("(101 frames)"), std::string::npos) << r.out;  // single_q1 writes a row every 0.03 s
+  EXPECT_GT(fs::file_size(d / "again.mp4"), 1000u);
+  const Result again = shoal("render " + d.string() + " --video " + (d / "again.mp4").string());
+  EXPECT_EQ(again.code, 2);
+  EXPECT_NE(again.out.find("file exists (use --force"), std::string::npos) << again.out;
+  const Result bad = shoal("render " + d.string() + " --video " + (d / "x.mp4").string() + " --color-by colour");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_EQ(bad.out, "shoal: error: --color-by colour: must be one of mode|speed|tracking_error|heading\n");
+  EXPECT_FALSE(fs::exists(d / "x.mp4"));
+  fs::remove_all(d);
+}
+
+// shoal new writes a commented template that validates; shoal scenes lists the shipped scenes.
+TEST(Cli, NewAndScenes) {
+  const fs::path d = temp_dir("new");
+  fs::create_directories(d);
+  const fs::path scene = d / "my_swarm.toml";
+  Result r = shoal("new " + scene.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(slurp_text(scene).find("name = \"my_swarm\""), std::string::npos);
+  EXPECT_NE(slurp_text(scene).find("# k1 = 1 "), std::string::npos);
+  EXPECT_EQ(shoal("validate " + scene.string()).code, 0);
+  r = shoal("new " + scene.string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("file exists"), std::string::npos);
+  EXPECT_EQ(shoal("new " + (d / "bad name").string()).code, 2);
+  r = shoal("scenes");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.out.find("thesis/forage_49.toml"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Thesis s6.3.1: 49 UAVs foraging, no predator"), std::string::npos) << r.out;
+  fs::remove_all(d);
 }
