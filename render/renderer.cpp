@@ -23,18 +23,17 @@ namespace {
 const char* kAgentVertex = R"(#version 300 es
 layout(location = 0) in vec2 a_local;   // triangle corner, in triangle lengths
 layout(location = 1) in vec4 a_agent;   // x, y relative to the view centre (m), cos, sin of theta
-layout(location = 2) in uint a_mode;    // kernels::Mode, clamped to 3
+layout(location = 2) in vec4 a_color;   // by mode or by value, chosen on the CPU
 uniform float u_scale;                  // px per m
 uniform vec2 u_half;                    // half the frame size, px
 uniform float u_size;                   // triangle length, px
-uniform vec4 u_colors[4];
 out vec4 v_color;
 void main() {
   float c = a_agent.z, s = a_agent.w;
   vec2 corner = u_size * vec2(c * a_local.x - s * a_local.y, s * a_local.x + c * a_local.y);
   vec2 p = a_agent.xy * u_scale + corner;
   gl_Position = vec4(p.x / u_half.x, -p.y / u_half.y, 0.0, 1.0);
-  v_color = u_colors[a_mode];
+  v_color = a_color;
 }
 )";
 const char* kShapeVertex = R"(#version 300 es
@@ -65,8 +64,7 @@ constexpr float kDart[] = {0.65f, 0.0f, -0.35f, 0.4f, -0.35f, -0.4f};
 struct AgentInstance {
   float x, y;   // relative to the view centre, m
   float c, s;   // cos, sin of the heading
-  std::uint8_t mode;
-  std::uint8_t pad[3];
+  Rgba8 color;
 };
 
 constexpr int kRingSegments = 128;
@@ -82,13 +80,6 @@ Rgba8 mode_color(std::uint8_t m) {
   }
 }
 
-void set_color(float* out, Rgba8 c) {
-  out[0] = c.r / 255.0f;
-  out[1] = c.g / 255.0f;
-  out[2] = c.b / 255.0f;
-  out[3] = c.a / 255.0f;
-}
-
 std::string format(const char* fmt, auto... args) {
   char buf[256];
   std::snprintf(buf, sizeof buf, fmt, args...);
@@ -96,6 +87,32 @@ std::string format(const char* fmt, auto... args) {
 }
 
 }  // namespace
+
+ColorBy parse_color_by(const std::string& name) {
+  if (name == "mode") return ColorBy::kMode;
+  if (name == "speed") return ColorBy::kSpeed;
+  if (name == "tracking_error") return ColorBy::kTrackingError;
+  if (name == "heading") return ColorBy::kHeading;
+  throw RenderError("video.color_by = '" + name + "' is not one of mode, speed, tracking_error, heading");
+}
+
+Rgba8 ramp_color(double s, bool cyclic) {
+  // Linear: five stops of viridis (dark blue-violet to yellow), readable on the dark plane.
+  // Cyclic (heading): red, yellow, green, cyan, blue, magenta and back, so -pi and pi meet.
+  static constexpr std::uint8_t kLinear[5][3] = {{68, 1, 84}, {59, 82, 139}, {33, 145, 140}, {94, 201, 98}, {253, 231, 37}};
+  static constexpr std::uint8_t kCyclic[7][3] = {{230, 60, 60}, {230, 200, 50}, {80, 200, 80}, {60, 200, 220},
+                                                 {70, 100, 235}, {210, 80, 210}, {230, 60, 60}};
+  if (!std::isfinite(s)) s = 0;
+  s = std::clamp(s, 0.0, 1.0);
+  const int stops = cyclic ? 7 : 5;
+  const double at = s * (stops - 1);
+  const int k = std::min(static_cast<int>(at), stops - 2);
+  const double w = at - k;
+  const auto& a = cyclic ? kCyclic[k] : kLinear[k];
+  const auto& b = cyclic ? kCyclic[k + 1] : kLinear[k + 1];
+  auto mix = [w](std::uint8_t x, std::uint8_t y) { return static_cast<std::uint8_t>(std::lround(x + w * (y - x))); };
+  return {mix(a[0], b[0]), mix(a[1], b[1]), mix(a[2], b[2]), 255};
+}
 
 RenderOptions render_options(const sim::SceneParams& p) {
   RenderOptions o;
@@ -107,6 +124,10 @@ RenderOptions render_options(const sim::SceneParams& p) {
   o.links = p.video.links;
   o.spacing = p.navigation.spacing;
   o.title = p.scene.name;
+  o.color_by = parse_color_by(p.video.color_by);
+  // Bar tops: the fastest an agent is asked to go (forage or evade) plus a margin; one spacing r.
+  o.value_max = o.color_by == ColorBy::kSpeed ? 1.25 * std::max(p.navigation.v_max, p.evasion.speed)
+                                               : p.navigation.spacing;
   return o;
 }
 
@@ -145,7 +166,6 @@ Renderer::Renderer(const RenderOptions& options, const sim::SceneParams::Video& 
   ua_scale_ = glGetUniformLocation(agent_program_, "u_scale");
   ua_half_ = glGetUniformLocation(agent_program_, "u_half");
   ua_size_ = glGetUniformLocation(agent_program_, "u_size");
-  ua_colors_ = glGetUniformLocation(agent_program_, "u_colors");
   shape_program_ = make_program(kShapeVertex, kFlatFragment, "shapes");
   us_scale_ = glGetUniformLocation(shape_program_, "u_scale");
   us_half_ = glGetUniformLocation(shape_program_, "u_half");
@@ -163,8 +183,8 @@ Renderer::Renderer(const RenderOptions& options, const sim::SceneParams::Video& 
   glVertexAttribPointer(1, 4, GL_FLOAT, GL_FALSE, sizeof(AgentInstance), nullptr);
   glVertexAttribDivisor(1, 1);  // one agent per triangle instance
   glEnableVertexAttribArray(2);
-  glVertexAttribIPointer(2, 1, GL_UNSIGNED_BYTE, sizeof(AgentInstance),
-                         reinterpret_cast<void*>(offsetof(AgentInstance, mode)));
+  glVertexAttribPointer(2, 4, GL_UNSIGNED_BYTE, GL_TRUE, sizeof(AgentInstance),
+                        reinterpret_cast<void*>(offsetof(AgentInstance, color)));
   glVertexAttribDivisor(2, 1);
 
   glGenVertexArrays(1, &shape_vao_);
@@ -265,7 +285,7 @@ void Renderer::build_lines(const sim::FrameView& f, double cx, double cy) {
       // Fade linearly from 60 % opacity at the agent to nothing at trail_length frames back.
       const float alpha = 0.6f * (1.0f - static_cast<float>(age) / static_cast<float>(length - 1));
       for (std::size_t i = 0; i < trail_agents_; ++i) {
-        Rgba8 c = mode_color(f.mode.empty() ? 0 : f.mode[i]);
+        Rgba8 c = agent_color(f, i);
         c.a = static_cast<std::uint8_t>(std::lround(255.0f * alpha));
         lines_.push_back({fx(history_x_[a * trail_agents_ + i]), fy(history_y_[a * trail_agents_ + i]), 0, 0, c});
         lines_.push_back({fx(history_x_[b * trail_agents_ + i]), fy(history_y_[b * trail_agents_ + i]), 0, 0, c});
@@ -280,6 +300,26 @@ void Renderer::build_shapes(const sim::FrameView& f, double cx, double cy) {
     shapes_.push_back({static_cast<float>(x - cx), static_cast<float>(y - cy), ox, oy, c});
   };
   constexpr double kTwoPi = 2.0 * std::numbers::pi;
+  // A captured agent gets a white ring round its grey dart (up to kMaxCaptureRings of them).
+  if (f.counts.captured > 0 && f.counts.captured <= kMaxCaptureRings && !f.mode.empty()) {
+    const float ri = 0.75f * agent_px_, ro = ri + 1.5f;
+    constexpr int kSeg = 16;
+    const Rgba8 c{235, 235, 235, 255};
+    for (std::size_t i = 0; i < f.x.size(); ++i) {
+      if (f.mode[i] != static_cast<std::uint8_t>(kernels::Mode::kCaptured)) continue;
+      for (int k = 0; k < kSeg; ++k) {
+        const double a0 = kTwoPi * k / kSeg, a1 = kTwoPi * (k + 1) / kSeg;
+        const auto c0 = static_cast<float>(std::cos(a0)), s0 = static_cast<float>(std::sin(a0));
+        const auto c1 = static_cast<float>(std::cos(a1)), s1 = static_cast<float>(std::sin(a1));
+        push(f.x[i], f.y[i], ri * c0, ri * s0, c);
+        push(f.x[i], f.y[i], ro * c0, ro * s0, c);
+        push(f.x[i], f.y[i], ro * c1, ro * s1, c);
+        push(f.x[i], f.y[i], ri * c0, ri * s0, c);
+        push(f.x[i], f.y[i], ro * c1, ro * s1, c);
+        push(f.x[i], f.y[i], ri * c1, ri * s1, c);
+      }
+    }
+  }
   if (f.has_food) {
     for (int s = 0; s < 48; ++s) {
       const double a0 = kTwoPi * s / 48, a1 = kTwoPi * (s + 1) / 48;
@@ -328,6 +368,150 @@ void Renderer::draw_shapes(unsigned mode, const std::vector<ShapeVertex>& v) {
   glDrawArrays(mode, 0, static_cast<GLsizei>(v.size()));
 }
 
+Rgba8 Renderer::agent_color(const sim::FrameView& f, std::size_t i) const {
+  const std::uint8_t m = f.mode.empty() ? 0 : f.mode[i];
+  // Captured agents stay grey whatever the colouring: out of the game.
+  if (options_.color_by == ColorBy::kMode || m == static_cast<std::uint8_t>(kernels::Mode::kCaptured))
+    return mode_color(m);
+  switch (options_.color_by) {
+    case ColorBy::kSpeed:
+      if (f.u1.size() == f.x.size()) return ramp_color(std::fabs(f.u1[i]) / options_.value_max, false);
+      break;
+    case ColorBy::kTrackingError:
+      if (f.xd.size() == f.x.size() && f.yd.size() == f.x.size())
+        return ramp_color(std::hypot(f.xd[i] - f.x[i], f.yd[i] - f.y[i]) / options_.value_max, false);
+      break;
+    case ColorBy::kHeading: {
+      const double th = std::remainder(f.theta[i], 2.0 * std::numbers::pi);  // [-pi, pi]
+      return ramp_color((th + std::numbers::pi) / (2.0 * std::numbers::pi), true);
+    }
+    case ColorBy::kMode: break;
+  }
+  return mode_color(m);
+}
+
+namespace {
+
+// The largest 1, 2 or 5 x 10^k metres that is at most `max_m`.
+double nice_length(double max_m) {
+  if (!(max_m > 0)) return 0;
+  const double p = std::pow(10.0, std::floor(std::log10(max_m)));
+  for (double m : {5.0, 2.0, 1.0})
+    if (m * p <= max_m) return m * p;
+  return p;
+}
+
+std::string metres_text(double m) {
+  char buf[32];
+  if (m >= 1) std::snprintf(buf, sizeof buf, "%g m", m);
+  else std::snprintf(buf, sizeof buf, "%g cm", m * 100);
+  return buf;
+}
+
+}  // namespace
+
+// The overlay's lines; fills which line carries a swatch, the colour bar and the scale bar.
+std::vector<std::string> Renderer::overlay_lines(const sim::FrameView& f, double bar_metres) const {
+  std::vector<std::string> text;
+  if (!options_.title.empty()) text.push_back(options_.title);
+  text.push_back(format("t = %.2f s    step %lld", f.t, static_cast<long long>(f.step)));
+  // Counts beside their legend swatches; the same names as the plots' legends.
+  text.push_back(format("     foraging  %lld", static_cast<long long>(f.counts.forage)));
+  text.push_back(format("     evading   %lld", static_cast<long long>(f.counts.evade)));
+  text.push_back(format("     captured  %lld", static_cast<long long>(f.counts.captured)));
+  if (f.has_predator) {
+    text.push_back("     predator (rings r_p, 2 r_p)");
+    text.push_back(format("captures so far  %lld", static_cast<long long>(f.captures)));
+  }
+  if (f.has_food) text.push_back("     food");
+  switch (options_.color_by) {
+    case ColorBy::kMode: break;
+    case ColorBy::kSpeed: text.push_back("colour: speed u1"); break;
+    case ColorBy::kTrackingError: text.push_back("colour: tracking error |(zx, zy)|"); break;
+    case ColorBy::kHeading: text.push_back("colour: heading"); break;
+  }
+  if (options_.color_by != ColorBy::kMode) {
+    text.emplace_back();  // the colour bar
+    if (options_.color_by == ColorBy::kHeading) text.push_back("-180 deg      0      180 deg");
+    else text.push_back(format("0  ...  %.3g %s", options_.value_max, options_.color_by == ColorBy::kSpeed ? "m/s" : "m"));
+  }
+  text.emplace_back();  // the scale bar
+  text.push_back(metres_text(bar_metres));
+  return text;
+}
+
+// Swatches, colour bar and scale bar over the overlay box, in pixel coordinates (y down).
+void Renderer::build_legend(const std::vector<std::string>& lines, double, double) {
+  legend_.clear();
+  swatches_.clear();
+  const float W = static_cast<float>(options_.width), H = static_cast<float>(options_.height);
+  const float lh = static_cast<float>(overlay_->line_height()), pad = static_cast<float>(TextOverlay::padding());
+  // A rectangle from pixel (c0, r0) to (c1, r1), y down.
+  auto rect = [&](float c0, float r0, float c1, float r1, Rgba8 col) {
+    auto v = [&](float c, float r) { legend_.push_back({0, 0, c - 0.5f * W, 0.5f * H - r, col}); };
+    v(c0, r0), v(c1, r0), v(c1, r1), v(c0, r0), v(c1, r1), v(c0, r1);
+  };
+  auto line_row = [&](std::size_t i) { return pad + lh * (static_cast<float>(i) + 0.5f); };
+  const float sw = 0.3f * lh, sc = pad + 0.55f * lh;
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    const std::string& l = lines[i];
+    Rgba8 c{};
+    bool swatch = false;
+    if (l.rfind("     foraging", 0) == 0) swatch = options_.color_by == ColorBy::kMode, c = palette::kForage;
+    else if (l.rfind("     evading", 0) == 0) swatch = options_.color_by == ColorBy::kMode, c = palette::kEvade;
+    else if (l.rfind("     captured", 0) == 0) swatch = true, c = palette::kCaptured;
+    else if (l.rfind("     predator", 0) == 0) swatch = true, c = palette::kPredator;
+    else if (l == "     food") swatch = true, c = palette::kFood;
+    if (swatch) {
+      const float r = line_row(i);
+      rect(sc - sw, r - sw, sc + sw, r + sw, c);
+      swatches_.push_back({static_cast<int>(sc), static_cast<int>(r), c});
+    }
+  }
+  const float right = static_cast<float>(overlay_rect_.x1) - pad;
+  // The colour bar sits on the empty line before the last two (value labels, scale bar).
+  if (options_.color_by != ColorBy::kMode) {
+    const float r = line_row(lines.size() - 4);
+    constexpr int kSegments = 48;
+    for (int k = 0; k < kSegments; ++k) {
+      const float c0 = pad + (right - pad) * static_cast<float>(k) / kSegments;
+      const float c1 = pad + (right - pad) * static_cast<float>(k + 1) / kSegments;
+      rect(c0, r - 0.3f * lh, c1, r + 0.3f * lh,
+           ramp_color((k + 0.5) / kSegments, options_.color_by == ColorBy::kHeading));
+    }
+    swatches_.push_back({static_cast<int>(pad + 1), static_cast<int>(r), ramp_color(0.5 / kSegments, options_.color_by == ColorBy::kHeading)});
+    swatches_.push_back({static_cast<int>(right - 2), static_cast<int>(r),
+                         ramp_color(1.0 - 0.5 / kSegments, options_.color_by == ColorBy::kHeading)});
+  }
+  // The scale bar: scale_bar_.metres on screen, with end ticks.
+  const float r = line_row(lines.size() - 2);
+  const float len = static_cast<float>(scale_bar_.metres * ppm_);
+  const Rgba8 white{235, 235, 235, 255};
+  rect(pad, r - 1.5f, pad + len, r + 1.5f, white);
+  rect(pad, r - 0.35f * lh, pad + 2, r + 0.35f * lh, white);
+  rect(pad + len - 2, r - 0.35f * lh, pad + len, r + 0.35f * lh, white);
+  scale_bar_.row = static_cast<int>(r);
+  scale_bar_.col0 = static_cast<int>(pad);
+  scale_bar_.col1 = static_cast<int>(pad + len) - 1;
+}
+
+// The overlay strip is left of the picture: the camera's view is fitted into the rest of the
+// frame, so the overlay never covers an agent the camera frames.
+void Renderer::reserve_overlay_strip(const sim::FrameView& f) {
+  const PixelRect box = overlay_->measure(overlay_lines(f, 1000.0));
+  const double W = options_.width, H = options_.height;
+  const double strip = std::min(static_cast<double>(box.x1) + 8.0, 0.6 * W);
+  const ViewBounds v = view_;
+  const double ppm = std::min((W - strip) / (v.xmax - v.xmin), H / (v.ymax - v.ymin));
+  const double centre_col = strip + 0.5 * (W - strip);
+  view_.xmin = v.cx() - centre_col / ppm;
+  view_.xmax = view_.xmin + W / ppm;
+  view_.ymin = v.cy() - 0.5 * H / ppm;
+  view_.ymax = view_.ymin + H / ppm;
+  ppm_ = ppm;
+  scale_bar_.metres = nice_length((box.x1 - 2.0 * TextOverlay::padding()) / ppm);
+}
+
 void Renderer::draw(const sim::FrameView& f) {
   const std::size_t n = f.x.size();
   if (f.y.size() != n || f.theta.size() != n || (!f.mode.empty() && f.mode.size() != n))
@@ -336,6 +520,8 @@ void Renderer::draw(const sim::FrameView& f) {
   context_.make_current();
   view_ = camera_.view(f);
   ppm_ = camera_.pixels_per_metre(view_);
+  scale_bar_ = {};
+  if (overlay_) reserve_overlay_strip(f);
   // Triangle length: 0.35 of the desired spacing r on screen, kept between 6 and 16 px so a
   // million-agent field still shows every agent and a close-up does not show giant darts.
   agent_px_ = static_cast<float>(std::clamp(0.35 * options_.spacing * ppm_, 6.0, 16.0));
@@ -362,12 +548,6 @@ void Renderer::draw(const sim::FrameView& f) {
     glUniform1f(ua_scale_, static_cast<float>(ppm_));
     glUniform2f(ua_half_, 0.5f * static_cast<float>(options_.width), 0.5f * static_cast<float>(options_.height));
     glUniform1f(ua_size_, agent_px_);
-    float colors[16];
-    set_color(colors + 0, palette::kForage);
-    set_color(colors + 4, palette::kEvade);
-    set_color(colors + 8, palette::kCaptured);
-    set_color(colors + 12, palette::kUnknown);
-    glUniform4fv(ua_colors_, 4, colors);
     glBindVertexArray(agent_vao_);
     glBindBuffer(GL_ARRAY_BUFFER, agent_instance_vbo_);
     const auto bytes = static_cast<GLsizeiptr>(n * sizeof(AgentInstance));
@@ -383,27 +563,22 @@ void Renderer::draw(const sim::FrameView& f) {
     const double* __restrict x = f.x.data();
     const double* __restrict y = f.y.data();
     const double* __restrict th = f.theta.data();
-    const std::uint8_t* mode = f.mode.empty() ? nullptr : f.mode.data();
     const auto count = static_cast<std::ptrdiff_t>(n);
 #pragma omp parallel for schedule(static) if (count > 65536)
     for (std::ptrdiff_t i = 0; i < count; ++i) {
       // cos/sin here, on all cores: llvmpipe runs vertex shaders on one thread.
       dst[i] = {static_cast<float>(x[i] - cx), static_cast<float>(y[i] - cy), static_cast<float>(std::cos(th[i])),
-                static_cast<float>(std::sin(th[i])), mode != nullptr ? std::min<std::uint8_t>(mode[i], 3) : std::uint8_t{0},
-                {0, 0, 0}};
+                static_cast<float>(std::sin(th[i])), agent_color(f, static_cast<std::size_t>(i))};
     }
     glUnmapBuffer(GL_ARRAY_BUFFER);
     glDrawArraysInstanced(GL_TRIANGLES, 0, 3, static_cast<GLsizei>(n));
   }
 
   if (overlay_) {
-    std::vector<std::string> text;
-    if (!options_.title.empty()) text.push_back(options_.title);
-    text.push_back(format("t = %.2f s    step %lld", f.t, static_cast<long long>(f.step)));
-    text.push_back(format("forage %lld   evade %lld   captured %lld   captures %lld",
-                          static_cast<long long>(f.counts.forage), static_cast<long long>(f.counts.evade),
-                          static_cast<long long>(f.counts.captured), static_cast<long long>(f.captures)));
+    const std::vector<std::string> text = overlay_lines(f, scale_bar_.metres);
     overlay_rect_ = overlay_->draw(text, options_.width, options_.height);
+    build_legend(text, cx, cy);
+    draw_shapes(GL_TRIANGLES, legend_);
   }
   glBindVertexArray(0);
 

@@ -39,8 +39,19 @@ inline constexpr Rgba8 kLink{90, 110, 150, 160};       ///< neighbour links (ble
 
 /// Trails are kept only up to this many agents (their history costs trail_length x 16 bytes each).
 inline constexpr std::size_t kMaxTrailAgents = 50000;
+/// Captured agents are ringed only up to this many of them.
+inline constexpr std::int64_t kMaxCaptureRings = 10000;
 /// Neighbour links are drawn only up to this many agents.
 inline constexpr std::size_t kMaxLinkAgents = 200000;
+
+/// What colours the agents (video.color_by).
+enum class ColorBy { kMode, kSpeed, kTrackingError, kHeading };
+
+/// Parses video.color_by; throws RenderError for anything else.
+ColorBy parse_color_by(const std::string& name);
+
+/// The colour bar's colour at s in [0, 1] (a viridis-like ramp; heading uses a cyclic one).
+Rgba8 ramp_color(double s, bool cyclic);
 
 /// What to draw; from SceneParams::Video, with the overlay switchable for tests.
 struct RenderOptions {
@@ -49,7 +60,9 @@ struct RenderOptions {
   bool trails = true;              ///< fading trails of the last trail_length frames
   int trail_length = 40;           ///< frames
   bool links = false;              ///< lines to each agent's neighbours
-  bool overlay = true;             ///< time, step, agents per mode, captures
+  bool overlay = true;             ///< time, counts, legend or colour bar, scale bar (left of the agents)
+  ColorBy color_by = ColorBy::kMode;  ///< agent colouring
+  double value_max = 1;            ///< top of the colour bar: m/s (speed), m (tracking error)
   double spacing = 4.0;            ///< desired inter-agent distance r, m (sets the triangle size)
   std::string title;               ///< first overlay line (the scene's name)
 };
@@ -83,6 +96,22 @@ class Renderer {
   std::pair<double, double> to_pixel(double x, double y) const;
   /// The overlay's box in the last frame (empty when the overlay is off).
   const PixelRect& overlay_rect() const { return overlay_rect_; }
+  /// The scale bar of the last frame: its length, m, and where it lies, px (row, first and last column).
+  struct ScaleBar {
+    double metres = 0;
+    int row = 0, col0 = 0, col1 = 0;
+  };
+  /// The scale bar of the last frame (metres = 0 when the overlay is off).
+  const ScaleBar& scale_bar() const { return scale_bar_; }
+  /// The colour agent i of `f` is drawn in.
+  Rgba8 agent_color(const sim::FrameView& f, std::size_t i) const;
+  /// Legend swatches of the last frame: centre (col, row) px and colour.
+  struct Swatch {
+    int col = 0, row = 0;
+    Rgba8 color;
+  };
+  /// The legend swatches (mode colours, or the colour bar's ends) of the last frame.
+  const std::vector<Swatch>& swatches() const { return swatches_; }
   /// The context, for helpers (readback) that need it current.
   EglContext& context() { return context_; }
   /// Samples per pixel actually used (msaa clamped to GL_MAX_SAMPLES).
@@ -98,6 +127,9 @@ class Renderer {
   void build_shapes(const sim::FrameView& f, double cx, double cy);
   void build_lines(const sim::FrameView& f, double cx, double cy);
   void draw_shapes(unsigned mode, const std::vector<ShapeVertex>& v);
+  std::vector<std::string> overlay_lines(const sim::FrameView& f, double bar_metres) const;
+  void build_legend(const std::vector<std::string>& lines, double cx, double cy);
+  void reserve_overlay_strip(const sim::FrameView& f);
 
   EglContext context_;  // first member: everything below needs it current
   RenderOptions options_;
@@ -110,7 +142,7 @@ class Renderer {
   unsigned agent_program_ = 0, shape_program_ = 0;
   unsigned agent_vao_ = 0, agent_mesh_vbo_ = 0, agent_instance_vbo_ = 0;
   unsigned shape_vao_ = 0, shape_vbo_ = 0;
-  int ua_scale_ = -1, ua_half_ = -1, ua_size_ = -1, ua_colors_ = -1;
+  int ua_scale_ = -1, ua_half_ = -1, ua_size_ = -1;
   int us_scale_ = -1, us_half_ = -1;
   std::size_t instance_capacity_ = 0;
   std::unique_ptr<TextOverlay> overlay_;
@@ -119,7 +151,10 @@ class Renderer {
   std::vector<double> history_x_, history_y_;
   std::size_t trail_agents_ = 0, trail_frames_ = 0, trail_head_ = 0;
   bool trail_note_ = false, link_note_ = false;
-  std::vector<ShapeVertex> shapes_, lines_;
+  std::vector<ShapeVertex> shapes_, lines_, legend_;
+  ScaleBar scale_bar_;
+  std::vector<Swatch> swatches_;
+  int legend_first_line_ = 0;  // overlay line where the legend starts
 };
 
 }  // namespace shoal::render

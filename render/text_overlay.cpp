@@ -116,6 +116,8 @@ PixelRect TextOverlay::measure(const std::vector<std::string>& lines) const {
           static_cast<int>(line_h * static_cast<float>(lines.size())) + 2 * kPad};
 }
 
+int TextOverlay::line_height() const { return static_cast<int>(std::ceil(pixel_height_ * 1.2f)); }
+
 PixelRect TextOverlay::draw(const std::vector<std::string>& lines, int width, int height) {
   const auto* baked = reinterpret_cast<const stbtt_bakedchar*>(glyphs_.data());
   const PixelRect box = measure(lines);

@@ -32,6 +32,10 @@ class TextOverlay {
   PixelRect draw(const std::vector<std::string>& lines, int width, int height);
   /// The box `lines` would cover, without drawing.
   PixelRect measure(const std::vector<std::string>& lines) const;
+  /// Height of one line, px (line i's top is at padding() + i * line_height()).
+  int line_height() const;
+  /// Space between the box edge and the text, px.
+  static constexpr int padding() { return 6; }
 
  private:
   static constexpr int kAtlas = 512;  // atlas side, px: ASCII 32..126 fits up to ~48 px glyphs

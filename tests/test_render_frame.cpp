@@ -217,6 +217,90 @@ TEST_F(RenderFrame, FollowCameraCentresTheCentroid) {
   EXPECT_NEAR(renderer_->view().cy(), 2005, 1e-9);
 }
 
+TEST_F(RenderFrame, ColourBySpeedAndHeadingFollowTheRamp) {
+  auto p = test::fixed_scene();
+  p.video.color_by = "speed";
+  test::ToyFleet fleet;
+  fleet.add(20, 50, 0.0, 0);
+  fleet.add(80, 50, 0.0, 1);
+  fleet.add(50, 80, 0.0, 2);  // captured: grey whatever the colouring
+  const std::vector<double> u1 = {0.0, 100.0, 1.0};  // slowest, beyond the top of the bar
+  sim::FrameView v = fleet.view();
+  v.u1 = u1;
+  render::RenderOptions o = render::render_options(p);
+  o.overlay = false;
+  renderer_ = std::make_unique<render::Renderer>(o, p.video);
+  renderer_->draw(v);
+  std::vector<std::uint8_t> rgba;
+  renderer_->read_pixels(rgba);
+  EXPECT_EQ(at_world(rgba, 20, 50), render::ramp_color(0.0, false));
+  EXPECT_EQ(at_world(rgba, 80, 50), render::ramp_color(1.0, false));
+  EXPECT_EQ(at_world(rgba, 50, 80), render::palette::kCaptured);
+  EXPECT_NE(render::ramp_color(0.0, false), render::ramp_color(1.0, false));
+  // Heading: a cyclic ramp, so -pi and pi look the same; +-pi/2 differ.
+  p.video.color_by = "heading";
+  test::ToyFleet h;
+  h.add(20, 50, std::numbers::pi, 0);
+  h.add(50, 50, -std::numbers::pi, 0);
+  h.add(80, 50, std::numbers::pi / 2, 0);
+  const auto px = render(p, h);
+  EXPECT_EQ(color_distance(at_world(px, 20, 50), at_world(px, 50, 50)), 0);
+  EXPECT_GT(color_distance(at_world(px, 20, 50), at_world(px, 80, 50)), 60);
+}
+
+// The overlay lies left of the picture (the fitted view never puts an agent under it), holds a
+// swatch for every mode, the predator and the food, and a scale bar as long as it says.
+TEST_F(RenderFrame, LegendAndScaleBarBesideThePicture) {
+  auto p = test::fixed_scene(800, 450);
+  p.video.camera = "fit";
+  test::ToyFleet fleet;
+  for (int k = 0; k < 30; ++k) fleet.add(-40.0 + 3 * k, 10.0 * (k % 5), 0.3 * k, static_cast<std::uint8_t>(k % 3));
+  fleet.extra.has_predator = true;
+  fleet.extra.predator_x = -45;
+  fleet.extra.predator_y = 60;
+  fleet.extra.r_p = 12;
+  fleet.extra.has_food = true;
+  fleet.extra.food_x = 60;
+  fleet.extra.food_y = 70;
+  fleet.extra.counts = {10, 10, 10};
+  const auto rgba = render(p, fleet, /*overlay=*/true);
+  const render::PixelRect box = renderer_->overlay_rect();
+  for (std::size_t i = 0; i < fleet.x.size(); ++i) EXPECT_GT(renderer_->to_pixel(fleet.x[i], fleet.y[i]).first, box.x1 + 4) << i;
+  EXPECT_GT(renderer_->to_pixel(fleet.extra.predator_x - fleet.extra.r_p, 0).first, box.x1);
+  // One swatch per mode, predator and food, each drawn in its colour.
+  const std::vector<render::Rgba8> want = {render::palette::kForage, render::palette::kEvade, render::palette::kCaptured,
+                                           render::palette::kPredator, render::palette::kFood};
+  ASSERT_EQ(renderer_->swatches().size(), want.size());
+  for (std::size_t k = 0; k < want.size(); ++k) {
+    const auto& s = renderer_->swatches()[k];
+    EXPECT_EQ(s.color, want[k]) << k;
+    EXPECT_LE(color_distance(pixel(rgba, 800, s.col, s.row), want[k]), 8) << k;
+  }
+  // The scale bar: bright pixels along its row, its length the metres it names at this zoom.
+  const auto& bar = renderer_->scale_bar();
+  ASSERT_GT(bar.metres, 0);
+  const double ppm = renderer_->to_pixel(1, 0).first - renderer_->to_pixel(0, 0).first;
+  EXPECT_NEAR(bar.col1 - bar.col0 + 1, bar.metres * ppm, 2.0);
+  EXPECT_LT(bar.col1, box.x1);
+  for (int c = bar.col0; c <= bar.col1; ++c) EXPECT_GT(pixel(rgba, 800, c, bar.row).r, 200) << c;
+  const double lead = bar.metres / std::pow(10.0, std::floor(std::log10(bar.metres)));
+  EXPECT_TRUE(std::fabs(lead - 1) < 1e-9 || std::fabs(lead - 2) < 1e-9 || std::fabs(lead - 5) < 1e-9) << bar.metres;
+}
+
+TEST_F(RenderFrame, ColourBarEndsMatchTheRamp) {
+  auto p = test::fixed_scene(800, 450);
+  p.video.color_by = "tracking_error";
+  test::ToyFleet fleet;
+  fleet.add(50, 50, 0, 0);
+  const auto rgba = render(p, fleet, /*overlay=*/true);
+  // Captured swatch, then the colour bar's two ends (no mode swatches for forage and evade).
+  const auto& s = renderer_->swatches();
+  ASSERT_EQ(s.size(), 3u);
+  EXPECT_EQ(s[0].color, render::palette::kCaptured);
+  EXPECT_LE(color_distance(pixel(rgba, 800, s[1].col, s[1].row), render::ramp_color(0, false)), 12);
+  EXPECT_LE(color_distance(pixel(rgba, 800, s[2].col, s[2].row), render::ramp_color(1, false)), 12);
+}
+
 TEST_F(RenderFrame, MismatchedColumnsAreAClearError) {
   const auto p = test::fixed_scene();
   test::ToyFleet fleet;
