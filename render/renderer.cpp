@@ -523,8 +523,10 @@ void Renderer::draw(const sim::FrameView& f) {
   scale_bar_ = {};
   if (overlay_) reserve_overlay_strip(f);
   // Triangle length: 0.35 of the desired spacing r on screen, kept between 6 and 16 px so a
-  // million-agent field still shows every agent and a close-up does not show giant darts.
-  agent_px_ = static_cast<float>(std::clamp(0.35 * options_.spacing * ppm_, 6.0, 16.0));
+  // small fleet's darts stay visible and a close-up does not show giant darts. Big fleets seen
+  // whole go down to 3 px: overlapping 6 px darts merge into one blob, points keep the structure.
+  const double min_px = n > 5000 ? 3.0 : 6.0;
+  agent_px_ = static_cast<float>(std::clamp(0.35 * options_.spacing * ppm_, min_px, 16.0));
   const double cx = view_.cx(), cy = view_.cy();
 
   glBindFramebuffer(GL_FRAMEBUFFER, samples_ > 1 ? msaa_fbo_ : resolve_fbo_);
