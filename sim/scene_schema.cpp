@@ -44,7 +44,7 @@ const std::vector<KeySpec>& table() {
 
       CHOICE("fleet.layout", fleet.layout, "lattice|list", "lattice: square lattice of fleet.count agents; list: [[agents]]"),
       INT("fleet.count", fleet.count, 1, 1e9, "1", "agents in the lattice (Table 6.1: 49)"),
-      REAL("fleet.spacing", fleet.spacing, 0, 1e6, true, "m", "lattice spacing (MODEL.md s8 [choice]: r)"),
+      REAL("fleet.spacing", fleet.spacing, 0, 1e6, true, "m", "lattice spacing ([choice], docs/model-readings.md: r)"),
       REAL("fleet.origin_x", fleet.origin_x, -1e9, 1e9, false, "m", "x of the lattice's first corner"),
       REAL("fleet.origin_y", fleet.origin_y, -1e9, 1e9, false, "m", "y of the lattice's first corner"),
       REAL("fleet.jitter", fleet.jitter, 0, 1e6, false, "m", "half-width of the seeded uniform jitter of lattice positions"),
