@@ -348,6 +348,7 @@ RunResult run_scene(const Scene& scene, const RunOptions& options, const std::ve
   }
   nlohmann::ordered_json outs = nlohmann::ordered_json::array();
   if (agents) outs.push_back(agents->name());
+  if (agents && agents->name() == "agents.h5") outs.push_back("agents.xmf");  // its XDMF sidecar (issue 13)
   outs.push_back("metrics.csv");
   if (predator) outs.push_back("predator.csv");
   j["outputs"] = outs;

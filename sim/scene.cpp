@@ -139,6 +139,9 @@ std::uint64_t estimated_bytes_per_agent(const SceneParams& p) {
   FleetState one;
   one.resize(1, p.navigation.enabled);
   std::uint64_t b = one.bytes() + 32;
+  // agents.h5 keeps one chunk row in memory: 4 frames of 13 doubles and a byte per agent once the
+  // fleet fills a 16384-agent chunk (smaller fleets fit in the fixed allowance).
+  if (p.output.agents && p.output.format == "hdf5") b += 4 * (13 * 8 + 1);
   if (p.navigation.enabled) {
     constexpr std::size_t kProbe = 1025;  // just above a power of two: the cell-list table is widest
     const Navigator nav(p, kProbe);
