@@ -160,3 +160,23 @@ TEST(IoHdf5, FileCarriesSceneParametersSeedAndUnits) {
   H5Fclose(f);
   fs::remove_all(h5);
 }
+
+// A run stopped by the numerical guard cuts agents.h5 back to the step before, as agents.csv;
+// agents.xmf describes only the frames kept.
+TEST(IoHdf5, FailedRunKeepsTheSameFramesAsTheCsv) {
+  const std::string args = std::string(" run ") + SHOAL_SOURCE_DIR +
+                           "/scenes/thesis/single_q1.toml --no-plots --quiet --set scene.integrator=rk4 "
+                           "--set control.k1=1e6 --set scene.substeps=1 --set output.every=1";
+  const fs::path csv = temp_dir("nan_csv"), h5 = temp_dir("nan_h5");
+  ASSERT_EQ(sh(std::string(SHOAL_BINARY) + args + " --out " + csv.string() + " 2>&1").code, 1);
+  ASSERT_EQ(sh(std::string(SHOAL_BINARY) + args + " --out " + h5.string() + " --set output.format=hdf5 2>&1").code, 1);
+  const Result read = sh(std::string(SHOAL_XDMF_READER) + " " + h5.string());
+  ASSERT_EQ(read.code, 0) << read.out;
+  std::string a, b;
+  const auto got = numbers(read.out, a), want = numbers(slurp(csv / "agents.csv"), b);
+  ASSERT_EQ(got.size(), want.size());
+  ASSERT_GT(got.size(), 2u);
+  for (std::size_t r = 0; r < want.size(); ++r) EXPECT_EQ(got[r], want[r]) << "row " << r;
+  fs::remove_all(csv);
+  fs::remove_all(h5);
+}
