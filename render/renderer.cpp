@@ -509,6 +509,7 @@ void Renderer::reserve_overlay_strip(const sim::FrameView& f) {
   view_.ymin = v.cy() - 0.5 * H / ppm;
   view_.ymax = view_.ymin + H / ppm;
   ppm_ = ppm;
+  strip_px_ = static_cast<int>(std::ceil(strip));
   scale_bar_.metres = nice_length((box.x1 - 2.0 * TextOverlay::padding()) / ppm);
 }
 
@@ -539,6 +540,12 @@ void Renderer::draw(const sim::FrameView& f) {
   // Colour blends by alpha; destination alpha stays 1 so frames are opaque.
   glBlendFuncSeparate(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
 
+  // Nothing of the scene is drawn in the overlay's strip (a fixed camera may frame less than the
+  // fleet): the overlay never covers an agent.
+  if (overlay_) {
+    glEnable(GL_SCISSOR_TEST);
+    glScissor(strip_px_, 0, std::max(options_.width - strip_px_, 0), options_.height);
+  }
   update_trails(f);
   build_lines(f, cx, cy);
   draw_shapes(GL_LINES, lines_);
@@ -577,6 +584,7 @@ void Renderer::draw(const sim::FrameView& f) {
   }
 
   if (overlay_) {
+    glDisable(GL_SCISSOR_TEST);
     const std::vector<std::string> text = overlay_lines(f, scale_bar_.metres);
     overlay_rect_ = overlay_->draw(text, options_.width, options_.height);
     build_legend(text, cx, cy);

@@ -154,7 +154,7 @@ class Renderer {
   std::vector<ShapeVertex> shapes_, lines_, legend_;
   ScaleBar scale_bar_;
   std::vector<Swatch> swatches_;
-  int legend_first_line_ = 0;  // overlay line where the legend starts
+  int strip_px_ = 0;  // width of the overlay's strip at the left, px (nothing else is drawn there)
 };
 
 }  // namespace shoal::render

@@ -267,6 +267,11 @@ TEST_F(RenderFrame, LegendAndScaleBarBesideThePicture) {
   const render::PixelRect box = renderer_->overlay_rect();
   for (std::size_t i = 0; i < fleet.x.size(); ++i) EXPECT_GT(renderer_->to_pixel(fleet.x[i], fleet.y[i]).first, box.x1 + 4) << i;
   EXPECT_GT(renderer_->to_pixel(fleet.extra.predator_x - fleet.extra.r_p, 0).first, box.x1);
+  // Below the box, in the strip, nothing but the background, whatever the camera frames.
+  for (int r = box.y1 + 1; r < 450; ++r)
+    for (int c = 0; c < box.x1; ++c) {
+      ASSERT_EQ(pixel(rgba, 800, c, r), kBackground) << c << "," << r;
+    }
   // One swatch per mode, predator and food, each drawn in its colour.
   const std::vector<render::Rgba8> want = {render::palette::kForage, render::palette::kEvade, render::palette::kCaptured,
                                            render::palette::kPredator, render::palette::kFood};
@@ -285,6 +290,26 @@ TEST_F(RenderFrame, LegendAndScaleBarBesideThePicture) {
   for (int c = bar.col0; c <= bar.col1; ++c) EXPECT_GT(pixel(rgba, 800, c, bar.row).r, 200) << c;
   const double lead = bar.metres / std::pow(10.0, std::floor(std::log10(bar.metres)));
   EXPECT_TRUE(std::fabs(lead - 1) < 1e-9 || std::fabs(lead - 2) < 1e-9 || std::fabs(lead - 5) < 1e-9) << bar.metres;
+}
+
+// A fixed camera framing only part of the fleet: agents outside the view never show in the strip.
+TEST_F(RenderFrame, FixedCameraLeavesTheOverlayStripClear) {
+  auto p = test::fixed_scene(800, 450);
+  test::ToyFleet fleet;
+  for (int k = 0; k < 200; ++k) fleet.add(-300.0 + 3 * k, 50, 0, 0);  // far beyond both sides of [0, 100]
+  const auto rgba = render(p, fleet, /*overlay=*/true);
+  const render::PixelRect box = renderer_->overlay_rect();
+  int lit_right = 0;
+  for (int r = 0; r < 450; ++r)
+    for (int c = 0; c < 800; ++c) {
+      const bool in_strip = c < box.x1;
+      const render::Rgba8 px = pixel(rgba, 800, c, r);
+      if (in_strip && r > box.y1) {
+        ASSERT_EQ(px, kBackground) << c << "," << r;
+      }
+      if (!in_strip) lit_right += px != kBackground;
+    }
+  EXPECT_GT(lit_right, 100);
 }
 
 TEST_F(RenderFrame, ColourBarEndsMatchTheRamp) {
