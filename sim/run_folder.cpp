@@ -21,7 +21,7 @@ namespace {
 // Names shoal writes into a run folder itself, whether or not a run.json lists them (a run killed
 // before its record was written leaves these and their .partial files).
 const std::set<std::string>& own_names() {
-  static const std::set<std::string> names = {"agents.csv",       "agents.h5",          "metrics.csv",
+  static const std::set<std::string> names = {"agents.csv",       "agents.h5",          "agents.xmf",          "metrics.csv",
                                               "predator.csv",     std::string(kRunRecordName),
                                               std::string(kCheckpointName)};
   return names;

@@ -73,6 +73,7 @@ std::vector<OutputFile> RunOutputs::commit() {
   if (agents_) {
     agents_->commit();
     files.push_back({dir_ / agents_->name(), "trajectory"});
+    if (agents_->name() == "agents.h5") files.push_back({dir_ / "agents.xmf", "trajectory"});  // its XDMF sidecar
   }
   if (predator_) {
     predator_->commit();

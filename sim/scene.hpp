@@ -27,6 +27,8 @@ enum class PredatorAim : std::uint8_t { kAtc = 0, kTruth = 1 };
 enum class EvasionHeading : std::uint8_t { kReplan = 0, kFixed = 1 };
 /// evasion.side_from: the escape side from the predator's orientation (Assumption 4) or v^p (4.33).
 enum class EvasionSide : std::uint8_t { kTruth = 0, kEstimate = 1 };
+/// video.color_by: what an agent's colour shows.
+enum class ColorBy : std::uint8_t { kMode = 0, kSpeed = 1, kTrackingError = 2, kHeading = 3 };
 /// video.camera: fixed bounds, fit the fleet, or follow its centroid.
 enum class CameraMode : std::uint8_t { kFixed = 0, kFit = 1, kFollow = 2 };
 
@@ -62,7 +64,7 @@ struct SceneParams {
     bool agents = true;         // write agents.csv
     std::int64_t agents_max = 100000;  // refuse agents.csv for more agents than this (format csv)
     OutputFormat format = OutputFormat::kCsv;  // agents.csv or agents.h5
-    std::int64_t deflate = 1;    // HDF5 deflate level, 0 = none
+    std::int64_t deflate = 0;    // HDF5 deflate level, 0 = none (fastest; 1 shrinks agents.h5 ~1.6x at ~2x the write time)
     bool plots = true;
   } output;
   struct Fleet {
@@ -138,6 +140,7 @@ struct SceneParams {
     std::int64_t trail_length = 40;   // frames
     bool links = false;
     std::int64_t msaa = 4;
+    ColorBy color_by = ColorBy::kMode;
   } video;
 };
 

@@ -1,5 +1,6 @@
 #include "sim/scene_schema.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <limits>
@@ -45,12 +46,13 @@ const std::vector<KeySpec>& table() {
           "refuse to write agents.csv for more agents than this (format csv; guards the disk)"),
       CHOICE("output.format", output.format, "csv|hdf5",
              "per-agent trajectories as agents.csv, or agents.h5 (chunked, compressed; docs/robustness.md)"),
-      INT("output.deflate", output.deflate, 0, 9, "1", "deflate level of agents.h5 (0 = uncompressed)"),
+      INT("output.deflate", output.deflate, 0, 9, "1",
+          "deflate level of agents.h5: 0 = uncompressed (fastest), 1 = about 1.6x smaller, about 2x the write time"),
       BOOL("output.plots", output.plots, "write PNG plots at the end of the run"),
 
       CHOICE("fleet.layout", fleet.layout, "lattice|list", "lattice: square lattice of fleet.count agents; list: [[agents]]"),
       INT("fleet.count", fleet.count, 1, 1e9, "1", "agents in the lattice (Table 6.1: 49)"),
-      REAL("fleet.spacing", fleet.spacing, 0, 1e6, true, "m", "lattice spacing (MODEL.md s8 [choice]: r)"),
+      REAL("fleet.spacing", fleet.spacing, 0, 1e6, true, "m", "lattice spacing ([choice], docs/model-readings.md: r)"),
       REAL("fleet.origin_x", fleet.origin_x, -1e9, 1e9, false, "m", "x of the lattice's first corner"),
       REAL("fleet.origin_y", fleet.origin_y, -1e9, 1e9, false, "m", "y of the lattice's first corner"),
       REAL("fleet.jitter", fleet.jitter, 0, 1e6, false, "m", "half-width of the seeded uniform jitter of lattice positions"),
@@ -142,6 +144,8 @@ const std::vector<KeySpec>& table() {
       INT("video.trail_length", video.trail_length, 1, 10000, "1", "frames a trail lasts"),
       BOOL("video.links", video.links, "draw neighbour links"),
       INT("video.msaa", video.msaa, 1, 16, "1", "multisample count of the framebuffer"),
+      CHOICE("video.color_by", video.color_by, "mode|speed|tracking_error|heading",
+             "agent colour: mode (legend), or speed u1 / tracking error |(zx, zy)| / heading on a colour bar"),
   };
   return keys;
 }
@@ -219,6 +223,51 @@ void set_choice(const KeySpec& k, SceneParams& p, std::string_view value, const 
 std::string_view choice_name(std::string_view key, std::uint8_t index) {
   const KeySpec* k = find_key(key);
   return k ? nth_choice(k->choices, index) : std::string_view{};
+}
+
+namespace {
+
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+}  // namespace
+
+std::string did_you_mean(std::string_view key, bool sections) {
+  std::vector<std::string> names;
+  for (const KeySpec& k : table()) {
+    std::string n(sections ? k.key.substr(0, k.key.find('.')) : k.key);
+    if (names.empty() || names.back() != n) names.push_back(n);
+  }
+  // Close enough: a quarter of the name's length, 1 to 3 edits (k7 -> k1, contrl -> control).
+  const std::size_t limit = std::clamp<std::size_t>(key.size() / 4, 1, 3);
+  std::size_t best = limit + 1;
+  std::vector<std::string> near;
+  for (const std::string& n : names) {
+    const std::size_t d = edit_distance(key, n);
+    if (d < best) {
+      best = d;
+      near.clear();
+    }
+    if (d == best && near.size() < 3) near.push_back(n);
+  }
+  if (near.empty()) return {};
+  std::string out = " (did you mean ";
+  for (std::size_t i = 0; i < near.size(); ++i) {
+    out += (i == 0 ? "" : i + 1 == near.size() ? " or " : ", ") + (sections ? "[" + near[i] + "]" : near[i]);
+  }
+  return out + "?)";
 }
 
 std::string range_problem(const KeySpec& k, double v) {

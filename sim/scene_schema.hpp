@@ -59,6 +59,10 @@ void set_choice(const KeySpec& k, SceneParams& p, std::string_view value, const 
 /// The spelling of a choice enum value of key `key` ("zoh" for Integrator::kZoh).
 std::string_view choice_name(std::string_view key, std::uint8_t index);
 
+/// The known keys nearest to a mistyped one (edit distance, at most three), as a message tail:
+/// " (did you mean control.k1?)", or "" when none is close. With `sections`, [section] names instead.
+std::string did_you_mean(std::string_view key, bool sections = false);
+
 /// Checks a number against a key's range; returns "" when fine, else the reason ("must be > 0").
 std::string range_problem(const KeySpec& k, double value);
 
