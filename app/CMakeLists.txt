@@ -1,4 +1,4 @@
-add_executable(shoal main.cpp)
+add_executable(shoal main.cpp alloc.cpp)
 target_link_libraries(shoal PRIVATE shoal_sim CLI11::CLI11 shoal_options)
 if(TARGET shoal_render)
   target_link_libraries(shoal PRIVATE shoal_render)

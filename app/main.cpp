@@ -13,7 +13,9 @@
 #include <vector>
 
 #include "shoal/version.hpp"
+#include "sim/alloc_error.hpp"
 #include "sim/checkpoint.hpp"
+#include "sim/input_file.hpp"
 #include "sim/output.hpp"
 #include "sim/run.hpp"
 #include "sim/scene.hpp"
@@ -136,6 +138,12 @@ int main(int argc, char** argv) {
   }
 
   try {
+    // issue 15: a path with a control character is refused before anything is read or created.
+    for (const auto& [what, path] : {std::pair<const char*, const std::string*>{"scene", &scene_path},
+                                     {"--out", &out_dir}, {"--video", &video_path}, {"--frames", &frames_dir},
+                                     {"resume folder", &resume_dir}})
+      if (!path->empty())
+        if (const std::string why = sim::path_problem(what, *path); !why.empty()) throw sim::SceneError(why);
     if (*keys) {
       if (markdown) {
         std::cout << sim::scene_reference_markdown();
@@ -229,6 +237,11 @@ int main(int argc, char** argv) {
   } catch (const sim::SceneError& e) {
     std::fprintf(stderr, "shoal: error: %s\n", e.what());
     return 2;
+  } catch (const std::bad_alloc& e) {
+    // issue 15: say how much could not be allocated (sim::AllocationError) rather than "std::bad_alloc".
+    std::fprintf(stderr, "shoal: error: out of memory: %s (raise the memory limit, ulimit -v, or make the fleet "
+                 "smaller)\n", dynamic_cast<const sim::AllocationError*>(&e) ? e.what() : "an allocation failed");
+    return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "shoal: error: %s\n", e.what());
     return 1;

@@ -5,22 +5,15 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
 #include <iterator>
 
+#include "render/font_atlas.hpp"
 #include "render/gl_util.hpp"
 #include "render/render_error.hpp"
-
-// stb's implementations live only in this file, static, so no other library can clash with them.
-#define STBTT_STATIC
-#define STB_TRUETYPE_IMPLEMENTATION
-#include <stb/stb_truetype.h>
 
 namespace shoal::render {
 
 namespace {
-
-constexpr int kFirstChar = 32, kCharCount = 95;  // printable ASCII
 
 // One program for both the box (u_mode 0: flat colour) and the glyphs (u_mode 1: atlas coverage
 // as alpha). Pixel coordinates are y-down from the top-left; pixel row 0 maps to NDC y = -1,
@@ -58,16 +51,19 @@ std::filesystem::path overlay_font_path() {
 }
 
 TextOverlay::TextOverlay(const std::filesystem::path& font, float pixel_height)
-    : pixel_height_(std::clamp(pixel_height, 8.0f, 48.0f)),
-      glyphs_(sizeof(stbtt_bakedchar) * kCharCount) {
-  std::ifstream in(font, std::ios::binary);
-  if (!in) throw RenderError("overlay font " + font.string() + " cannot be read (install fonts-dejavu-core or set " + kFontEnv + ")");
-  const std::vector<unsigned char> ttf((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  std::vector<unsigned char> atlas(static_cast<std::size_t>(kAtlas) * kAtlas);
-  auto* baked = reinterpret_cast<stbtt_bakedchar*>(glyphs_.data());
-  const int rows = stbtt_BakeFontBitmap(ttf.data(), 0, pixel_height_, atlas.data(), kAtlas, kAtlas,
-                                        kFirstChar, kCharCount, baked);
-  if (rows == 0 || ttf.size() < 12) throw RenderError("overlay font " + font.string() + " is not a usable TrueType font");
+    : pixel_height_(std::clamp(pixel_height, 8.0f, 48.0f)) {
+  // Read as a regular file below a size limit and rasterised by FreeType, which validates it:
+  // a truncated or foreign file is one clear error, never a crash.
+  const std::string hint = std::string("install fonts-dejavu-core or set ") + kFontEnv + " to a TrueType font";
+  const std::vector<std::uint8_t> ttf = read_font_file(font, hint);
+  FontAtlas baked;
+  try {
+    baked = bake_font(ttf, pixel_height_, kAtlas, font.string());
+  } catch (const RenderError& e) {
+    throw RenderError(std::string(e.what()) + " (" + hint + ")");
+  }
+  glyphs_ = baked.glyphs;
+  const std::vector<std::uint8_t>& atlas = baked.pixels;
 
   glGenTextures(1, &texture_);
   glBindTexture(GL_TEXTURE_2D, texture_);
@@ -101,13 +97,12 @@ TextOverlay::~TextOverlay() {
 }
 
 PixelRect TextOverlay::measure(const std::vector<std::string>& lines) const {
-  const auto* baked = reinterpret_cast<const stbtt_bakedchar*>(glyphs_.data());
   float widest = 0;
   for (const std::string& line : lines) {
     float w = 0;
     for (char ch : line) {
-      const int c = static_cast<unsigned char>(ch) - kFirstChar;
-      if (c >= 0 && c < kCharCount) w += baked[c].xadvance;
+      const int c = static_cast<unsigned char>(ch) - FontAtlas::kFirstChar;
+      if (c >= 0 && c < FontAtlas::kCharCount) w += glyphs_[static_cast<std::size_t>(c)].xadvance;
     }
     widest = std::max(widest, w);
   }
@@ -117,7 +112,9 @@ PixelRect TextOverlay::measure(const std::vector<std::string>& lines) const {
 }
 
 PixelRect TextOverlay::draw(const std::vector<std::string>& lines, int width, int height) {
-  const auto* baked = reinterpret_cast<const stbtt_bakedchar*>(glyphs_.data());
+  FontAtlas layout;  // the glyph boxes only: quad() needs no pixels
+  layout.side = kAtlas;
+  layout.glyphs = glyphs_;
   const PixelRect box = measure(lines);
   std::vector<float> v;
   auto quad = [&v](float x0, float y0, float x1, float y1, float s0, float t0, float s1, float t1) {
@@ -132,11 +129,8 @@ PixelRect TextOverlay::draw(const std::vector<std::string>& lines, int width, in
     // stb's y is the baseline; put it about 0.95 em below the line's top.
     float x = kPad, y = kPad + line_h * static_cast<float>(i) + std::round(pixel_height_ * 0.95f);
     for (char ch : lines[i]) {
-      const int c = static_cast<unsigned char>(ch) - kFirstChar;
-      if (c < 0 || c >= kCharCount) continue;
-      stbtt_aligned_quad q;
-      stbtt_GetBakedQuad(baked, kAtlas, kAtlas, c, &x, &y, &q, 1);
-      quad(q.x0, q.y0, q.x1, q.y1, q.s0, q.t0, q.s1, q.t1);
+      GlyphQuad q{};
+      if (layout.quad(ch, &x, &y, &q)) quad(q.x0, q.y0, q.x1, q.y1, q.s0, q.t0, q.s1, q.t1);
     }
   }
   glUseProgram(program_);

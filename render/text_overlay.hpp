@@ -1,10 +1,13 @@
 #pragma once
-// Text drawn into the frame: a TrueType font (stb_truetype) baked once into an R8 texture atlas,
-// then one textured quad per glyph over a translucent box.
+// Text drawn into the frame: a TrueType font (FreeType, render/font_atlas.hpp) baked once into an
+// R8 texture atlas, then one textured quad per glyph over a translucent box.
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
+
+#include "render/font_atlas.hpp"
 
 namespace shoal::render {
 
@@ -22,7 +25,8 @@ struct PixelRect {
 /// GLES 3 context for its whole life.
 class TextOverlay {
  public:
-  /// Loads and bakes the font at `pixel_height` px; throws RenderError if the font is unusable.
+  /// Loads and bakes the font at `pixel_height` px; throws RenderError (one line naming the file)
+  /// if it is not a regular file, too large, or not a usable font.
   TextOverlay(const std::filesystem::path& font, float pixel_height);
   ~TextOverlay();
   TextOverlay(const TextOverlay&) = delete;
@@ -36,7 +40,7 @@ class TextOverlay {
  private:
   static constexpr int kAtlas = 512;  // atlas side, px: ASCII 32..126 fits up to ~48 px glyphs
   float pixel_height_;
-  std::vector<std::uint8_t> glyphs_;  // stbtt_bakedchar[95], kept opaque to keep stb out of headers
+  std::array<AtlasGlyph, FontAtlas::kCharCount> glyphs_{};
   unsigned texture_ = 0, program_ = 0, vao_ = 0, vbo_ = 0;
   int u_viewport_ = -1, u_color_ = -1, u_mode_ = -1;
 };

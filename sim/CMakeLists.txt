@@ -3,6 +3,7 @@ add_library(shoal_sim STATIC
   checkpoint.cpp
   fleet_state.cpp
   grid_buffers.cpp
+  input_file.cpp
   navigator.cpp
   metrics.cpp
   output.cpp

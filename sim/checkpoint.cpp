@@ -11,6 +11,7 @@
 #include <type_traits>
 
 #include "shoal/version.hpp"
+#include "sim/input_file.hpp"
 #include "sim/navigator.hpp"
 #include "sim/output.hpp"
 #include "sim/scene_schema.hpp"
@@ -315,17 +316,18 @@ Checkpoint parse_checkpoint(std::string_view bytes, const fs::path& file) {
 }
 
 Checkpoint read_checkpoint(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
+  // A regular file no larger than this machine's memory (a checkpoint linked to /dev/zero, a
+  // FIFO or a folder is refused at once, never read without limit or waited on).
+  std::string bytes;
+  try {
+    bytes = read_input_file(path, "checkpoint", physical_memory_bytes());
+  } catch (const InputFileError& e) {
     std::error_code ec;
-    if (!fs::exists(path, ec))
+    if (!fs::exists(fs::symlink_status(path, ec)))
       throw CheckpointError(path.string() + ": no checkpoint (the run completed, or never wrote one)");
-    throw CheckpointError(path.string() + ": cannot open checkpoint");
+    throw CheckpointError(e.what());
   }
-  std::ostringstream buf;
-  buf << in.rdbuf();
-  if (in.bad()) throw CheckpointError(path.string() + ": cannot read checkpoint");
-  return parse_checkpoint(buf.str(), path);
+  return parse_checkpoint(bytes, path);
 }
 
 Scene Checkpoint::scene(const fs::path& file) const {

@@ -6,6 +6,8 @@
 #include <span>
 #include <vector>
 
+#include "sim/alloc_error.hpp"
+
 namespace shoal::sim {
 
 /// Allocator giving 64-byte (cache line) aligned storage, so SIMD loops start on a boundary.
@@ -19,7 +21,7 @@ struct AlignedAllocator {
   T* allocate(std::size_t n) {
     const std::size_t bytes = ((n * sizeof(T) + kAlign - 1) / kAlign) * kAlign;
     void* p = std::aligned_alloc(kAlign, bytes == 0 ? kAlign : bytes);
-    if (!p) throw std::bad_alloc();
+    if (!p) throw AllocationError(bytes, "a column of the simulation state");
     return static_cast<T*>(p);
   }
   void deallocate(T* p, std::size_t) noexcept { std::free(p); }

@@ -3,13 +3,14 @@
 #include <openssl/evp.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
-#include <fstream>
+#include <initializer_list>
 #include <limits>
-#include <sstream>
 #include <toml++/toml.h>
 
 #include "sim/fleet_state.hpp"
+#include "sim/input_file.hpp"
 #include "sim/navigator.hpp"
 #include "sim/scene_schema.hpp"
 
@@ -59,7 +60,7 @@ void set_from_node(const KeySpec& k, SceneParams& p, const toml::node& n, const 
     case KeyType::kInt: {
       if (!n.is_integer()) throw wrong("an integer");
       const std::int64_t v = *n.value<std::int64_t>();
-      if (auto why = range_problem(k, static_cast<double>(v)); !why.empty()) throw SceneError(where + why);
+      if (auto why = integer_range_problem(k, v); !why.empty()) throw SceneError(where + why);
       *std::get<std::int64_t*>(f) = v;
       return;
     }
@@ -164,54 +165,69 @@ std::uint64_t estimated_trajectory_bytes(const SceneParams& p) {
   return b >= 1.8e19 ? std::numeric_limits<std::uint64_t>::max() : static_cast<std::uint64_t>(b);
 }
 
-void check_scene(const SceneParams& p, const std::string& origin) {
-  const std::string o = origin + ": ";
+void check_scene(const SceneParams& p, const std::string& origin) { check_scene(p, origin, KeyLocations{}); }
+
+void check_scene(const SceneParams& p, const std::string& origin, const KeyLocations& where) {
+  // A cross-key refusal names where the first of its keys that was given is: "file:line: " for
+  // a key of the file, "--set key=value: " for an override, the file alone when all are defaults.
+  auto at_key = [&](std::initializer_list<std::string_view> keys) -> std::string {
+    for (std::string_view k : keys) {
+      auto it = where.find(std::string(k));
+      if (it != where.end()) return it->second + ": ";
+    }
+    return origin + ": ";
+  };
   if (p.fleet.layout == "list" && p.agents.empty())
-    throw SceneError(o + "fleet.layout = \"list\" needs at least one [[agents]] table");
+    throw SceneError(at_key({"fleet.layout"}) + "fleet.layout = \"list\" needs at least one [[agents]] table");
   if (p.fleet.layout == "lattice" && !p.agents.empty())
-    throw SceneError(o + "[[agents]] given but fleet.layout = \"lattice\"; set fleet.layout = \"list\"");
+    throw SceneError(at_key({"agents", "fleet.layout"}) +
+                     "[[agents]] given but fleet.layout = \"lattice\"; set fleet.layout = \"list\"");
   if (p.predator.enabled && !p.navigation.enabled)
-    throw SceneError(o + "predator.enabled needs navigation.enabled");
+    throw SceneError(at_key({"predator.enabled", "navigation.enabled"}) + "predator.enabled needs navigation.enabled");
   if (p.scene.integrator == "rk4" && p.control.limits)
-    throw SceneError(o + "control.limits needs scene.integrator = \"zoh\" (rate bounds are defined per held substep)");
+    throw SceneError(at_key({"control.limits", "scene.integrator"}) +
+                     "control.limits needs scene.integrator = \"zoh\" (rate bounds are defined per held substep)");
   const double steps = std::round(p.scene.duration / p.scene.dt);
-  if (steps < 1) throw SceneError(o + "scene.duration must be at least one scene.dt");
-  if (steps > 1e9) throw SceneError(o + "scene.duration / scene.dt is more than 1e9 steps");
+  if (steps < 1)
+    throw SceneError(at_key({"scene.duration", "scene.dt"}) + "scene.duration must be at least one scene.dt");
+  if (steps > 1e9)
+    throw SceneError(at_key({"scene.duration", "scene.dt"}) + "scene.duration / scene.dt is more than 1e9 steps");
   if (p.scene.substeps % p.video.frames_per_step != 0)
-    throw SceneError(o + "video.frames_per_step (" + std::to_string(p.video.frames_per_step) +
-                     ") must divide scene.substeps (" + std::to_string(p.scene.substeps) + ")");
-  if (p.video.camera == "fixed" && (p.video.xmax <= p.video.xmin || p.video.ymax <= p.video.ymin))
-    throw SceneError(o + "video.xmax/ymax must exceed video.xmin/ymin");
+    throw SceneError(at_key({"video.frames_per_step", "scene.substeps"}) + "video.frames_per_step (" +
+                     std::to_string(p.video.frames_per_step) + ") must divide scene.substeps (" +
+                     std::to_string(p.scene.substeps) + ")");
+  // The renderer refuses empty bounds whatever the camera (render/camera.cpp): so does validate.
+  if (p.video.xmax <= p.video.xmin || p.video.ymax <= p.video.ymin)
+    throw SceneError(at_key({"video.xmax", "video.xmin", "video.ymax", "video.ymin", "video.camera"}) +
+                     "video.xmax/ymax must exceed video.xmin/ymin");
+  // The encoder needs an even frame (yuv420p); refused here so that validate and run agree.
+  if (p.video.width % 2 != 0 || p.video.height % 2 != 0)
+    throw SceneError(at_key({"video.width", "video.height"}) + "video.width and video.height must be even (got " +
+                     std::to_string(p.video.width) + "x" + std::to_string(p.video.height) + ")");
+  const std::uint64_t n = p.fleet.layout == "list" ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
+  if (p.output.agents && p.output.format == "csv" && n > static_cast<std::uint64_t>(p.output.agents_max))
+    throw SceneError(at_key({"fleet.count", "agents", "output.agents_max", "output.format", "output.agents"}) +
+                     "output.agents: the fleet has " + std::to_string(n) + " agents, more than output.agents_max = " +
+                     std::to_string(p.output.agents_max) +
+                     "; set output.format = \"hdf5\", output.agents = false or raise output.agents_max");
   const std::uint64_t need = estimated_memory_bytes(p);
-  const std::uint64_t have =
-      static_cast<std::uint64_t>(sysconf(_SC_PHYS_PAGES)) * static_cast<std::uint64_t>(sysconf(_SC_PAGE_SIZE));
+  const std::uint64_t have = physical_memory_bytes();
   if (need > have)
-    throw SceneError(o + "the fleet needs about " + std::to_string(need >> 20) + " MiB, more than this machine's " +
-                     std::to_string(have >> 20) + " MiB");
+    throw SceneError(at_key({"fleet.count", "agents", "navigation.n_max"}) + "the fleet needs about " +
+                     std::to_string(need >> 20) + " MiB, more than this machine's " + std::to_string(have >> 20) +
+                     " MiB");
+  const std::uint64_t limit = address_space_limit_bytes();
+  if (limit != 0 && need > limit)
+    throw SceneError(at_key({"fleet.count", "agents", "navigation.n_max"}) + "the fleet needs about " +
+                     std::to_string(need >> 20) + " MiB, more than the address-space limit (ulimit -v) of " +
+                     std::to_string(limit >> 20) + " MiB");
 }
 
 namespace {
 
 // Error messages quote the input (a TOML parser's "saw '...'", a value that is not allowed): keep
 // them one line by escaping control characters (found by fuzz/fuzz_scene.cpp).
-std::string one_line(std::string_view m) {
-  std::string out;
-  for (const char c : m) {
-    const auto u = static_cast<unsigned char>(c);
-    if (c == '\n') out += "\\n";
-    else if (c == '\r') out += "\\r";
-    else if (c == '\t') out += "\\t";
-    else if (u < 0x20 || u == 0x7f) {
-      static const char* hex = "0123456789abcdef";
-      out += "\\x";
-      out += hex[u >> 4];
-      out += hex[u & 15];
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
+std::string one_line(std::string_view m) { return escape_control(m); }
 
 Scene parse_scene_text(std::string_view text, const std::string& origin, const std::vector<std::string>& overrides);
 
@@ -227,7 +243,94 @@ Scene parse_scene(std::string_view text, const std::string& origin, const std::v
 
 namespace {
 
+// Bounds on the shape of the text, checked before toml++ parses it: its parser recurses once per
+// part of a dotted key and per nested array or inline table, so a 40,000-part key overflowed the
+// stack. Strings and comments are skipped; between two of = , [ ] { } and a newline there are
+// fewer than kMaxKeyParts dots and at most kMaxToken characters (every key of the schema has 2 parts).
+constexpr int kMaxKeyParts = 16;
+constexpr int kMaxNesting = 32;
+constexpr std::size_t kMaxToken = 1024;
+
+void check_toml_shape(std::string_view t, const std::string& origin) {
+  std::size_t line = 1, token = 0;
+  int dots = 0, depth = 0;
+  auto fail = [&](const std::string& why) { throw SceneError(origin + ":" + std::to_string(line) + ": " + why); };
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    const char c = t[i];
+    if (c == '#') {  // a comment, to the end of the line
+      while (i + 1 < t.size() && t[i + 1] != '\n') ++i;
+      continue;
+    }
+    if (c == '"' || c == '\'') {
+      const std::string_view triple = c == '"' ? std::string_view("\"\"\"") : std::string_view("'''");
+      const bool multi = t.substr(i, 3) == triple;
+      const bool escapes = c == '"';
+      i += multi ? 3 : 1;
+      for (; i < t.size(); ++i) {
+        if (t[i] == '\n') {
+          if (!multi) break;  // unterminated: toml++ reports it
+          ++line;
+        } else if (escapes && t[i] == '\\') {
+          if (i + 1 < t.size() && t[i + 1] == '\n') ++line;
+          ++i;
+        } else if (t[i] == c && (!multi || t.substr(i, 3) == triple)) {
+          if (multi) {
+            i += 2;
+            while (i + 1 < t.size() && t[i + 1] == c) ++i;  // up to two more quotes belong to the string
+          }
+          break;
+        }
+      }
+      if (i < t.size() && t[i] == '\n') {  // an unterminated string ended the line
+        ++line;
+        dots = 0;
+      }
+      token = 0;
+      continue;
+    }
+    switch (c) {
+      case '\n':
+        ++line;
+        [[fallthrough]];
+      case '=':
+      case ',':
+        dots = 0;
+        token = 0;
+        continue;
+      case '[':
+      case '{':
+        if (++depth > kMaxNesting)
+          fail("arrays, tables or inline tables nested more than " + std::to_string(kMaxNesting) +
+               " deep (not parsed)");
+        dots = 0;
+        token = 0;
+        continue;
+      case ']':
+      case '}':
+        depth = std::max(depth - 1, 0);
+        dots = 0;
+        token = 0;
+        continue;
+      case '.':
+        if (++dots >= kMaxKeyParts)
+          fail("a dotted key with more than " + std::to_string(kMaxKeyParts) + " parts (not parsed)");
+        break;
+      default:
+        break;
+    }
+    if (c != ' ' && c != '\t' && ++token > kMaxToken)
+      fail("a key or bare value longer than " + std::to_string(kMaxToken) + " characters (not parsed)");
+  }
+}
+
+// "file:line" of a node (the file alone when toml++ has no line for it).
+std::string line_of(const std::string& origin, const toml::source_region& src) {
+  if (src.begin.line == 0) return origin;
+  return origin + ":" + std::to_string(src.begin.line);
+}
+
 Scene parse_scene_text(std::string_view text, const std::string& origin, const std::vector<std::string>& overrides) {
+  check_toml_shape(text, origin);
   toml::table root;
   try {
     root = toml::parse(text, origin);
@@ -238,9 +341,11 @@ Scene parse_scene_text(std::string_view text, const std::string& origin, const s
   }
   Scene scene;
   SceneParams& p = scene.params;
+  KeyLocations where;  // key -> "file:line" or "--set key=value", for the cross-key checks
   for (const auto& [section, node] : root) {
     const std::string sec(section.str());
     if (sec == "agents") {
+      where["agents"] = line_of(origin, node.source());
       read_agents(node, p, origin);
       continue;
     }
@@ -257,17 +362,22 @@ Scene parse_scene_text(std::string_view text, const std::string& origin, const s
       const KeySpec* spec = find_key(full);
       if (!spec) throw SceneError(at(origin, value.source()) + full + ": unknown key");
       set_from_node(*spec, p, value, origin);
+      where[full] = line_of(origin, value.source());
     }
   }
   for (const std::string& o : overrides) {
+    // --set values are stored in checkpoints one per line: a control character (a newline above
+    // all) is refused here, when the run starts, instead of breaking its resume.
+    if (has_control_character(o)) throw SceneError("--set " + o + ": control characters are not allowed");
     const auto eq = o.find('=');
     if (eq == std::string::npos || eq == 0) throw SceneError("--set " + o + ": expected KEY=VALUE");
     const std::string key = o.substr(0, eq);
     const KeySpec* spec = find_key(key);
     if (!spec) throw SceneError("--set " + o + ": unknown key " + key);
     set_from_string(*spec, p, std::string_view(o).substr(eq + 1));
+    where[key] = "--set " + o;
   }
-  check_scene(p, origin);
+  check_scene(p, origin, where);
   scene.sha256 = sha256_hex(text);
   scene.text = std::string(text);
   scene.origin = origin;
@@ -278,12 +388,25 @@ Scene parse_scene_text(std::string_view text, const std::string& origin, const s
 }  // namespace
 
 Scene load_scene(const std::filesystem::path& path, const std::vector<std::string>& overrides) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw SceneError(path.string() + ": cannot open scene file");
-  std::ostringstream buf;
-  buf << in.rdbuf();
-  if (in.bad()) throw SceneError(path.string() + ": cannot read scene file");
-  Scene s = parse_scene(buf.str(), path.string(), overrides);
+  const std::string name = path.string();
+  if (const std::string why = path_problem("scene", name); !why.empty()) throw SceneError(why);
+  std::string text;
+  try {
+    text = read_input_file(path, "scene file", kSceneFileLimit);
+  } catch (const InputFileError& e) {
+    throw SceneError(e.what());
+  }
+  // An empty file (or one of blanks and comments only) would silently run the all-defaults scene.
+  bool any = false;
+  for (std::size_t i = 0; i < text.size() && !any; ++i) {
+    if (text[i] == '#') {
+      while (i < text.size() && text[i] != '\n') ++i;
+    } else if (text[i] != ' ' && text[i] != '\t' && text[i] != '\n' && text[i] != '\r') {
+      any = true;
+    }
+  }
+  if (!any) throw SceneError(name + ": scene file is empty (no keys; the all-defaults scene is not run)");
+  Scene s = parse_scene(text, name, overrides);
   s.path = path;
   return s;
 }

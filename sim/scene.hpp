@@ -3,6 +3,7 @@
 // (scene_schema.cpp) that also drives --set, run.json and docs/scene-reference.md.
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -139,8 +140,16 @@ Scene load_scene(const std::filesystem::path& path, const std::vector<std::strin
 Scene parse_scene(std::string_view text, const std::string& origin,
                   const std::vector<std::string>& overrides = {});
 
-/// Cross-key checks (ranges that depend on other keys, sizes); throws SceneError naming `origin`.
+/// Where each key was given: "file:line" for a key of the scene file, "--set key=value" for an
+/// override ("agents" for the [[agents]] array).
+using KeyLocations = std::map<std::string, std::string>;
+
+/// Cross-key checks (ranges that depend on other keys, sizes, the limits of this machine); throws
+/// SceneError naming `origin`.
 void check_scene(const SceneParams& p, const std::string& origin);
+
+/// The same, citing the line (or --set value) of the first involved key found in `where`.
+void check_scene(const SceneParams& p, const std::string& origin, const KeyLocations& where);
 
 /// Bytes of memory a run of this scene needs, estimated from its agent count and N_max (the
 /// state, the navigation scratch, the cell list and the metrics; checked against the real

@@ -194,6 +194,14 @@ std::string range_problem(const KeySpec& k, double v) {
   return {};
 }
 
+std::string integer_range_problem(const KeySpec& k, std::int64_t v) {
+  // Compared as integers: above 2^53 a double cannot tell 9007199254740993 from the bound
+  // 9007199254740992 (the seed's documented maximum), so the double check let it through.
+  const auto lo = static_cast<std::int64_t>(k.lo), hi = static_cast<std::int64_t>(k.hi);
+  if (v < lo || v > hi) return "must be in [" + bound_text(k, k.lo) + ", " + bound_text(k, k.hi) + "], got " + std::to_string(v);
+  return {};
+}
+
 std::string text_problem(const KeySpec& k, std::string_view v) {
   if (k.key == "scene.name") {
     // The name becomes the default output folder runs/<name>: no separators, no "..".
@@ -209,6 +217,9 @@ std::string text_problem(const KeySpec& k, std::string_view v) {
 
 void set_from_string(const KeySpec& k, SceneParams& p, std::string_view value) {
   const std::string where = "--set " + std::string(k.key) + "=" + std::string(value) + ": ";
+  // Overrides are kept one per line (checkpoints, run.json): no newline or other control character.
+  for (const char c : value)
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) throw SceneError(where + "control characters are not allowed");
   FieldRef f = k.field(p);
   switch (k.type) {
     case KeyType::kBool:
@@ -221,7 +232,7 @@ void set_from_string(const KeySpec& k, SceneParams& p, std::string_view value) {
       auto r = std::from_chars(value.data(), value.data() + value.size(), v);
       if (r.ec == std::errc::result_out_of_range) throw SceneError(where + "integer out of range");
       if (r.ec != std::errc() || r.ptr != value.data() + value.size()) throw SceneError(where + "expected an integer");
-      if (auto why = range_problem(k, static_cast<double>(v)); !why.empty()) throw SceneError(where + why);
+      if (auto why = integer_range_problem(k, v); !why.empty()) throw SceneError(where + why);
       *std::get<std::int64_t*>(f) = v;
       return;
     }

@@ -47,6 +47,9 @@ std::span<const AgentKeySpec> agent_keys();
 /// Checks a number against a key's range; returns "" when fine, else the reason ("must be > 0").
 std::string range_problem(const KeySpec& k, double value);
 
+/// Checks an integer against a kInt key's range exactly (as integers, not doubles); "" when fine.
+std::string integer_range_problem(const KeySpec& k, std::int64_t value);
+
 /// Checks a text value against its key's rule (scene.name: a safe folder name; scene.description:
 /// at most 4096 bytes); returns "" when fine, else the reason.
 std::string text_problem(const KeySpec& k, std::string_view value);
