@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "render/render_error.hpp"
+#include "sim/input_file.hpp"
 
 namespace shoal::render {
 
@@ -20,6 +21,7 @@ PartialFile::PartialFile(std::filesystem::path final_path)
     : final_(std::move(final_path)), temp_(partial_name(final_)) {
   if (final_.empty() || final_.filename().empty())
     throw RenderError("output path '" + final_.string() + "' names no file");
+  if (const std::string why = sim::path_problem("output", final_.string()); !why.empty()) throw RenderError(why);
   if (std::filesystem::is_directory(final_))
     throw RenderError("cannot write " + final_.string() + ": it is a directory");
   const int fd = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);

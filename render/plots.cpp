@@ -96,6 +96,26 @@ std::string q(const std::string& s) {
   return out + "'";
 }
 
+// A file of the run folder (ARG1) or of the scratch folder (ARG2) as a gnuplot expression. Paths
+// reach gnuplot as arguments (gnuplot -c script ARG1 ARG2), never as script text: a folder name
+// with a newline or a quote cannot end a string and run `system "..."`. Only the file's own name,
+// one of ours, is written into the script, and it is checked to be plain.
+std::string gp_file(const fs::path& run_dir, const fs::path& file) {
+  const std::string name = file.filename().string();
+  bool plain = !name.empty();
+  for (const char c : name)
+    plain = plain && ((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
+                      c == '_' || c == '-');
+  auto norm = [](const fs::path& p) {  // "runs/x/" and "runs/./x" name the folder "runs/x" too
+    fs::path n = p.lexically_normal();
+    return n.has_filename() ? n : n.parent_path();
+  };
+  const fs::path dir = norm(file.parent_path()), run = norm(run_dir);
+  const char* arg = dir == run ? "ARG1" : dir.parent_path() == run ? "ARG2" : nullptr;
+  if (!plain || arg == nullptr) throw RenderError("plots: " + file.string() + " is not a file the plot script may name");
+  return "(" + std::string(arg) + ".'/" + name + "')";
+}
+
 std::string num(double v) {
   std::ostringstream o;
   o.precision(10);
@@ -168,7 +188,7 @@ std::vector<Figure> single_agent_figures(const fs::path& run_dir, const sim::Sce
   }
   std::vector<std::int64_t> ids;
   for (auto& [id, o] : blocks) ids.push_back(id);
-  const std::string d = q(data.string());
+  const std::string d = gp_file(run_dir, data);
   auto curves = [&](int xcol, int ycol, const std::string& label, const std::string& style) {
     std::string s;
     for (std::size_t i = 0; i < ids.size(); ++i) {
@@ -281,7 +301,7 @@ std::vector<Figure> snapshot_figure(const fs::path& run_dir, const sim::ScenePar
       const std::string style = n <= kArrowAgents
                                     ? "using 1:2:3:4 with vectors head filled size screen 0.006,20 lw 1.2"
                                     : "using 1:2 with points pt 7 ps 0.3";
-      plot += std::string(plot.empty() ? "" : ", ") + q(data.string()) + " index " + std::to_string(index++) + " " + style +
+      plot += std::string(plot.empty() ? "" : ", ") + gp_file(run_dir, data) + " index " + std::to_string(index++) + " " + style +
               " lc rgb '" + kModeColors[m] + "' title '" + kModeNames[m] + "'";
     }
     std::string objects;
@@ -290,7 +310,7 @@ std::vector<Figure> snapshot_figure(const fs::path& run_dir, const sim::ScenePar
     if (p.predator.enabled && it != pred.step.begin()) {
       const std::size_t j = static_cast<std::size_t>(it - pred.step.begin()) - 1;
       out << pred.x[j] << ' ' << pred.y[j] << "\n\n\n";
-      plot += ", " + q(data.string()) + " index " + std::to_string(index++) +
+      plot += ", " + gp_file(run_dir, data) + " index " + std::to_string(index++) +
               " using 1:2 with points pt 9 ps 2.5 lc rgb '#d62728' title 'predator'";
       for (int ring = 1; ring <= 2; ++ring)
         objects += "set object " + std::to_string(ring) + " circle at " + num(pred.x[j]) + "," + num(pred.y[j]) +
@@ -298,7 +318,7 @@ std::vector<Figure> snapshot_figure(const fs::path& run_dir, const sim::ScenePar
                    std::to_string(ring) + " front\n";
     }
     out << p.food.x << ' ' << p.food.y << "\n\n\n";
-    plot += ", " + q(data.string()) + " index " + std::to_string(index++) +
+    plot += ", " + gp_file(run_dir, data) + " index " + std::to_string(index++) +
             " using 1:2 with points pt 5 ps 2 lc rgb '#2ca02c' title 'food'";
     script += objects + "set title " + q("t = " + num(std::round(chosen[i].second * 100) / 100) + " s") + "\n" +
               (i == 0 ? "set key top left\n" : "unset key\n") + "plot " + plot + "\nunset object 1\nunset object 2\n";
@@ -312,7 +332,7 @@ std::vector<Figure> metrics_figure(const fs::path& run_dir, const sim::ScenePara
   const fs::path path = run_dir / "metrics.csv";
   CsvReader csv(path);
   auto col = [&](const std::string& name) { return std::to_string(csv.column(name) + 1); };
-  const std::string d = q(path.string()) + " skip 1";
+  const std::string d = gp_file(run_dir, path) + " skip 1";
   const std::string t = col("t");
   auto line = [&](const std::string& name, const std::string& label, const std::string& style = "lw 2") {
     return d + " using " + t + ":" + col(name) + " with lines " + style + " title " + q(label);
@@ -361,7 +381,7 @@ std::vector<fs::path> write_plots(const fs::path& run_dir, const sim::SceneParam
   std::string script;
   for (const Figure& f : figs) {
     files.push_back(std::make_unique<PartialFile>(f.final_path));
-    script += "reset\nset output " + q(files.back()->temp().string()) + "\n" + f.commands + "unset output\n";
+    script += "reset\nset output " + gp_file(run_dir, files.back()->temp()) + "\n" + f.commands + "unset output\n";
   }
   const fs::path script_path = scratch.dir / "plots.gp";
   {
@@ -369,7 +389,13 @@ std::vector<fs::path> write_plots(const fs::path& run_dir, const sim::SceneParam
     out << script;
     if (!out) throw RenderError("cannot write " + script_path.string());
   }
-  run_checked({tool_path(kGnuplotEnv, "gnuplot"), script_path.string()}, "gnuplot");
+  // The folders as absolute paths: a name starting with '<' or '|' would be a pipe to gnuplot.
+  std::error_code ec;
+  const fs::path abs_run = fs::absolute(run_dir, ec);
+  if (ec) throw RenderError("plots: cannot resolve " + run_dir.string() + ": " + ec.message());
+  run_checked({tool_path(kGnuplotEnv, "gnuplot"), "-c", script_path.string(), abs_run.string(),
+               (abs_run / scratch.dir.filename()).string()},
+              "gnuplot");
   std::vector<fs::path> written;
   for (auto& f : files) {
     f->commit();

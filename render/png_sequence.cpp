@@ -4,6 +4,7 @@
 #include <string>
 
 #include "render/render_error.hpp"
+#include "sim/input_file.hpp"
 
 #define STB_IMAGE_WRITE_STATIC
 #define STB_IMAGE_WRITE_IMPLEMENTATION
@@ -28,6 +29,7 @@ std::string PngSequence::frame_name(std::int64_t k) {
 
 PngSequence::PngSequence(std::filesystem::path dir, int width, int height)
     : dir_(std::move(dir)), width_(width), height_(height) {
+  if (const std::string why = sim::path_problem("frames folder", dir_.string()); !why.empty()) throw RenderError(why);
   std::error_code ec;
   if (std::filesystem::exists(dir_, ec) && !(std::filesystem::is_directory(dir_, ec) && std::filesystem::is_empty(dir_, ec)))
     throw RenderError("frames folder " + dir_.string() + " exists and is not empty; not overwriting it");

@@ -4,6 +4,12 @@
 
 namespace shoal::render {
 
+std::string ffmpeg_file_url(const std::filesystem::path& out) {
+  std::error_code ec;
+  const std::filesystem::path abs = std::filesystem::absolute(out, ec);
+  return "file:" + (ec ? out : abs).string();
+}
+
 std::vector<std::string> ffmpeg_arguments(const std::filesystem::path& out, int width, int height, int fps) {
   return {"-hide_banner", "-loglevel", "error", "-nostats",
           // Input: raw frames on stdin. They arrive top row first (the renderer draws y-flipped),
@@ -17,7 +23,8 @@ std::vector<std::string> ffmpeg_arguments(const std::filesystem::path& out, int 
           "-c:v", "libx264", "-preset", tool_path(kX264PresetEnv, "ultrafast"), "-crf", "18", "-pix_fmt", "yuv420p",
           "-colorspace", "bt709", "-color_primaries", "bt709", "-color_trc", "bt709", "-color_range", "tv",
           // moov atom first, so the file starts playing before it is fully downloaded.
-          "-movflags", "+faststart", "-f", "mp4", "-y", out.string()};
+          // "file:" and an absolute path: a name like pipe:1.mp4 or rtmp://x is a file, never a protocol URL.
+          "-movflags", "+faststart", "-f", "mp4", "-y", ffmpeg_file_url(out)};
 }
 
 VideoEncoder::VideoEncoder(const std::filesystem::path& path, int width, int height, int fps)

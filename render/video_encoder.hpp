@@ -46,6 +46,9 @@ class VideoEncoder {
   std::int64_t frames_ = 0;
 };
 
+/// The output as ffmpeg must see it: "file:" and the absolute path (so "pipe:1.mp4" is a file).
+std::string ffmpeg_file_url(const std::filesystem::path& out);
+
 /// ffmpeg's arguments for encoding to `out` (no binary name first).
 std::vector<std::string> ffmpeg_arguments(const std::filesystem::path& out, int width, int height, int fps);
 

@@ -97,7 +97,8 @@ class Reader {
     }
   }
   CheckpointError error(const std::string& why) const {
-    return CheckpointError(file_.string() + ": not a usable checkpoint: " + why);
+    // Record names come from the file: escaped, so that the message stays one line.
+    return CheckpointError(escape_control(file_.string() + ": not a usable checkpoint: " + why));
   }
   bool has(const std::string& name) const { return records_.count(name) != 0; }
   std::string_view get(const std::string& name) const {
@@ -280,10 +281,18 @@ Checkpoint parse_checkpoint(std::string_view bytes, const fs::path& file) {
   c.captures = r.scalar<std::int64_t>("sim.captures");
   if (c.substep < 0 || c.captures < 0) throw r.error("negative counters");
   const auto n = r.scalar<std::uint64_t>("state.n");
+  if (n > (1ull << 32)) throw r.error("implausible agent count " + std::to_string(n));
   c.state.n = static_cast<std::size_t>(n);
   for (const StateColumn& col : state_columns(c.state))
-    std::visit([&](auto* v) { r.array("column." + std::string(col.name), *v, static_cast<std::size_t>(-1)); },
-               col.column);
+    std::visit(
+        [&](auto* v) {
+          r.array("column." + std::string(col.name), *v, static_cast<std::size_t>(-1));
+          // A column holds one entry per agent (or none: navigation columns of a tracking scene).
+          if (v->size() != n && !v->empty())
+            throw r.error("column " + std::string(col.name) + " has " + std::to_string(v->size()) +
+                          " entries for " + std::to_string(n) + " agents");
+        },
+        col.column);
   c.state.predator.active = r.scalar<std::uint8_t>("predator.active") != 0;
   std::vector<double> pf;
   r.array("predator.fields", pf, predator_fields(c.state.predator).size());
@@ -310,6 +319,11 @@ Checkpoint parse_checkpoint(std::string_view bytes, const fs::path& file) {
   for (std::uint64_t i = 0; i < outputs; ++i) {
     const std::string k = "output." + std::to_string(i);
     p.outputs.emplace_back(r.text(k + ".name"), r.scalar<std::uint64_t>(k + ".length"));
+    const std::string& name = p.outputs.back().first;
+    if (name != "agents.csv" && name != "agents.h5" && name != "metrics.csv" && name != "predator.csv")
+      throw r.error("unknown output " + name);
+    for (std::size_t j = 0; j + 1 < p.outputs.size(); ++j)
+      if (p.outputs[j].first == name) throw r.error("output " + name + " recorded twice");
   }
   r.check_all_used();
   return c;
@@ -372,6 +386,17 @@ void restore_simulation(Simulation& sim, const Checkpoint& c, const fs::path& fi
         },
         to[i].column);
   }
+  // Contents, not only sizes (a record can have a valid SHA-256 and still be wrong): modes,
+  // capture flags, the predator's target and every neighbour index must be in range.
+  for (std::size_t i = 0; i < st.n; ++i) {
+    if (st.mode[i] > 2) throw CheckpointError(f + "agent " + std::to_string(i) + " has mode " + std::to_string(st.mode[i]));
+    if (!st.caught.empty() && st.caught[i] > 1)
+      throw CheckpointError(f + "agent " + std::to_string(i) + " has a capture flag of " + std::to_string(st.caught[i]));
+  }
+  if (c.state.predator.target < -1 || c.state.predator.target >= static_cast<std::int64_t>(st.n))
+    throw CheckpointError(f + "the predator's target " + std::to_string(c.state.predator.target) + " is no agent");
+  for (const auto& e : c.progress.samples)
+    if (e.size() > st.n) throw CheckpointError(f + "more error samples than agents");
   if (c.state.predator.active != st.predator.active) throw CheckpointError(f + "predator presence differs");
   st.predator = c.state.predator;
   CheckpointAccess::substep(sim) = c.substep;
@@ -381,6 +406,18 @@ void restore_simulation(Simulation& sim, const Checkpoint& c, const fs::path& fi
     Column<std::uint8_t>& cnt = CheckpointAccess::counts(*nav);
     if (c.neighbors.size() != nb.size() || c.neighbor_counts.size() != cnt.size())
       throw CheckpointError(f + "neighbour lists have the wrong size");
+    const auto n_max = static_cast<std::size_t>(sim.scene().params.navigation.n_max);
+    for (std::size_t i = 0; i < c.neighbor_counts.size(); ++i) {
+      if (c.neighbor_counts[i] > n_max)
+        throw CheckpointError(f + "agent " + std::to_string(i) + " has " + std::to_string(c.neighbor_counts[i]) +
+                              " neighbours, more than navigation.n_max");
+      for (std::size_t j = 0; j < n_max && i * n_max + j < c.neighbors.size(); ++j) {
+        const std::int32_t v = c.neighbors[i * n_max + j];
+        if (v < -1 || v >= static_cast<std::int32_t>(st.n) || (j < c.neighbor_counts[i] && v < 0))
+          throw CheckpointError(f + "agent " + std::to_string(i) + " has a neighbour " + std::to_string(v) +
+                                " that is no agent");
+      }
+    }
     std::copy(c.neighbors.begin(), c.neighbors.end(), nb.begin());
     std::copy(c.neighbor_counts.begin(), c.neighbor_counts.end(), cnt.begin());
   } else if (!c.neighbors.empty()) {
