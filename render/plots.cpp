@@ -393,8 +393,10 @@ std::vector<fs::path> write_plots(const fs::path& run_dir, const sim::SceneParam
   std::error_code ec;
   const fs::path abs_run = fs::absolute(run_dir, ec);
   if (ec) throw RenderError("plots: cannot resolve " + run_dir.string() + ": " + ec.message());
-  run_checked({tool_path(kGnuplotEnv, "gnuplot"), "-c", script_path.string(), abs_run.string(),
-               (abs_run / scratch.dir.filename()).string()},
+  // The script too: gnuplot loads a name starting with '<' from a command.
+  const fs::path abs_scratch = abs_run / scratch.dir.filename();
+  run_checked({tool_path(kGnuplotEnv, "gnuplot"), "-c", (abs_scratch / script_path.filename()).string(),
+               abs_run.string(), abs_scratch.string()},
               "gnuplot");
   std::vector<fs::path> written;
   for (auto& f : files) {

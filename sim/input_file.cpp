@@ -24,7 +24,7 @@ const char* type_name(mode_t m) {
 }
 
 std::string mib(std::uint64_t b) {
-  if (b >= (1ull << 20)) return std::to_string(b >> 20) + " MiB";
+  if (b >= (1ull << 20) && b % (1ull << 20) == 0) return std::to_string(b >> 20) + " MiB";
   return std::to_string(b) + " bytes";
 }
 

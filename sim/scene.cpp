@@ -204,12 +204,6 @@ void check_scene(const SceneParams& p, const std::string& origin, const KeyLocat
   if (p.video.width % 2 != 0 || p.video.height % 2 != 0)
     throw SceneError(at_key({"video.width", "video.height"}) + "video.width and video.height must be even (got " +
                      std::to_string(p.video.width) + "x" + std::to_string(p.video.height) + ")");
-  const std::uint64_t n = p.fleet.layout == "list" ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
-  if (p.output.agents && p.output.format == "csv" && n > static_cast<std::uint64_t>(p.output.agents_max))
-    throw SceneError(at_key({"fleet.count", "agents", "output.agents_max", "output.format", "output.agents"}) +
-                     "output.agents: the fleet has " + std::to_string(n) + " agents, more than output.agents_max = " +
-                     std::to_string(p.output.agents_max) +
-                     "; set output.format = \"hdf5\", output.agents = false or raise output.agents_max");
   const std::uint64_t need = estimated_memory_bytes(p);
   const std::uint64_t have = physical_memory_bytes();
   if (need > have)
@@ -221,6 +215,12 @@ void check_scene(const SceneParams& p, const std::string& origin, const KeyLocat
     throw SceneError(at_key({"fleet.count", "agents", "navigation.n_max"}) + "the fleet needs about " +
                      std::to_string(need >> 20) + " MiB, more than the address-space limit (ulimit -v) of " +
                      std::to_string(limit >> 20) + " MiB");
+  const std::uint64_t n = p.fleet.layout == "list" ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
+  if (p.output.agents && p.output.format == "csv" && n > static_cast<std::uint64_t>(p.output.agents_max))
+    throw SceneError(at_key({"fleet.count", "agents", "output.agents_max", "output.format", "output.agents"}) +
+                     "output.agents: the fleet has " + std::to_string(n) + " agents, more than output.agents_max = " +
+                     std::to_string(p.output.agents_max) +
+                     "; set output.format = \"hdf5\", output.agents = false or raise output.agents_max");
 }
 
 namespace {
