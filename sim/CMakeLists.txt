@@ -2,6 +2,7 @@
 add_library(shoal_sim STATIC
   checkpoint.cpp
   fleet_state.cpp
+  folder_lock.cpp
   grid_buffers.cpp
   input_file.cpp
   navigator.cpp

@@ -75,7 +75,7 @@ TEST(Scene, RejectsSyntaxErrorsWithLineAndColumn) {
 }
 
 TEST(Scene, RejectsBadAgents) {
-  EXPECT_EQ(error_of("[fleet]\nlayout = \"list\"\n"), "bad.toml: fleet.layout = \"list\" needs at least one [[agents]] table");
+  EXPECT_EQ(error_of("[fleet]\nlayout = \"list\"\n"), "bad.toml:2: fleet.layout = \"list\" needs at least one [[agents]] table");
   const std::string agent = "[fleet]\nlayout = \"list\"\n[[agents]]\nx = 0\ny = 0\ntheta_deg = 0\nref_x = 0\nref_y = 0\n"
                             "ref_theta_deg = 0\nref_v = 1\n";
   EXPECT_EQ(error_of(agent), "bad.toml:3: agents[0].ref_w: missing");
@@ -105,7 +105,7 @@ TEST(Scene, RefusesFleetsThatCannotFitInMemory) {
 
 TEST(Scene, CrossKeyRules) {
   EXPECT_EQ(error_of("[navigation]\nenabled = false\n[predator]\nenabled = true\n"),
-            "bad.toml: predator.enabled needs navigation.enabled");
+            "bad.toml:4: predator.enabled needs navigation.enabled");
   EXPECT_NE(error_of("[scene]\nintegrator = \"rk4\"\n[control]\nlimits = true\n").find("control.limits needs"),
             std::string::npos);
   EXPECT_NE(error_of("[video]\nframes_per_step = 7\n").find("must divide scene.substeps"), std::string::npos);
