@@ -9,9 +9,8 @@
 #include <limits>
 #include <toml++/toml.h>
 
-#include "sim/fleet_state.hpp"
 #include "sim/input_file.hpp"
-#include "sim/navigator.hpp"
+#include "sim/memory_estimate.hpp"
 #include "sim/scene_schema.hpp"
 
 namespace shoal::sim {
@@ -75,17 +74,7 @@ void set_from_node(const KeySpec& k, SceneParams& p, const toml::node& n, const 
     case KeyType::kChoice: {
       if (!n.is_string()) throw wrong("a string");
       const std::string v = *n.value<std::string>();
-      if (k.type == KeyType::kChoice) {
-        bool ok = false;
-        std::string_view c = k.choices;
-        for (std::size_t s = 0; s <= c.size();) {
-          std::size_t e = c.find('|', s);
-          if (e == std::string_view::npos) e = c.size();
-          ok = ok || c.substr(s, e - s) == v;
-          s = e + 1;
-        }
-        if (!ok) throw SceneError(where + "must be one of " + std::string(k.choices) + ", got \"" + v + "\"");
-      }
+      if (k.type == KeyType::kChoice) return set_choice(k, p, v, where);
       if (auto why = text_problem(k, v); !why.empty()) throw SceneError(where + why);
       *std::get<std::string*>(f) = v;
       return;
@@ -130,39 +119,7 @@ std::int64_t Scene::steps() const {
 }
 
 std::int64_t Scene::agent_count() const {
-  return params.fleet.layout == "list" ? static_cast<std::int64_t>(params.agents.size()) : params.fleet.count;
-}
-
-std::uint64_t estimated_bytes_per_agent(const SceneParams& p) {
-  // Measured, not guessed: one agent's FleetState columns, and the navigation scratch (neighbour
-  // lists, diffusion, cell list) per agent of a small navigator, so a column added to either is
-  // counted. Plus the metrics' union-find (8 B) and the trajectory writer's row buffers (24 B).
-  FleetState one;
-  one.resize(1, p.navigation.enabled);
-  std::uint64_t b = one.bytes() + 32;
-  if (p.navigation.enabled) {
-    constexpr std::size_t kProbe = 1025;  // just above a power of two: the cell-list table is widest
-    const Navigator nav(p, kProbe);
-    b += (nav.bytes() + kProbe - 1) / kProbe;
-  }
-  return b;
-}
-
-std::uint64_t estimated_memory_bytes(const SceneParams& p) {
-  const std::uint64_t n = p.fleet.layout == "list" ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
-  // Plus a fixed allowance for the program itself.
-  return n * estimated_bytes_per_agent(p) + (64ull << 20);
-}
-
-std::uint64_t estimated_trajectory_bytes(const SceneParams& p) {
-  if (!p.output.agents) return 0;
-  const std::uint64_t n = p.fleet.layout == "list" ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
-  const double substeps = std::round(p.scene.duration / p.scene.dt) * static_cast<double>(p.scene.substeps);
-  const double rows = (std::floor(substeps / static_cast<double>(p.output.every)) + 1.0) * static_cast<double>(n);
-  // agents.csv: 17 fields, about 300 characters a row; agents.h5: 13 doubles and a byte, uncompressed.
-  const double per_row = p.output.format == "hdf5" ? 105.0 : 300.0;
-  const double b = rows * per_row;
-  return b >= 1.8e19 ? std::numeric_limits<std::uint64_t>::max() : static_cast<std::uint64_t>(b);
+  return params.fleet.layout == Layout::kList ? static_cast<std::int64_t>(params.agents.size()) : params.fleet.count;
 }
 
 void check_scene(const SceneParams& p, const std::string& origin) { check_scene(p, origin, KeyLocations{}); }
@@ -177,14 +134,14 @@ void check_scene(const SceneParams& p, const std::string& origin, const KeyLocat
     }
     return origin + ": ";
   };
-  if (p.fleet.layout == "list" && p.agents.empty())
+  if (p.fleet.layout == Layout::kList && p.agents.empty())
     throw SceneError(at_key({"fleet.layout"}) + "fleet.layout = \"list\" needs at least one [[agents]] table");
-  if (p.fleet.layout == "lattice" && !p.agents.empty())
+  if (p.fleet.layout == Layout::kLattice && !p.agents.empty())
     throw SceneError(at_key({"agents", "fleet.layout"}) +
                      "[[agents]] given but fleet.layout = \"lattice\"; set fleet.layout = \"list\"");
   if (p.predator.enabled && !p.navigation.enabled)
     throw SceneError(at_key({"predator.enabled", "navigation.enabled"}) + "predator.enabled needs navigation.enabled");
-  if (p.scene.integrator == "rk4" && p.control.limits)
+  if (p.scene.integrator == Integrator::kRk4 && p.control.limits)
     throw SceneError(at_key({"control.limits", "scene.integrator"}) +
                      "control.limits needs scene.integrator = \"zoh\" (rate bounds are defined per held substep)");
   const double steps = std::round(p.scene.duration / p.scene.dt);
@@ -215,8 +172,8 @@ void check_scene(const SceneParams& p, const std::string& origin, const KeyLocat
     throw SceneError(at_key({"fleet.count", "agents", "navigation.n_max"}) + "the fleet needs about " +
                      std::to_string(need >> 20) + " MiB, more than the address-space limit (ulimit -v) of " +
                      std::to_string(limit >> 20) + " MiB");
-  const std::uint64_t n = p.fleet.layout == "list" ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
-  if (p.output.agents && p.output.format == "csv" && n > static_cast<std::uint64_t>(p.output.agents_max))
+  const std::uint64_t n = p.fleet.layout == Layout::kList ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
+  if (p.output.agents && p.output.format == OutputFormat::kCsv && n > static_cast<std::uint64_t>(p.output.agents_max))
     throw SceneError(at_key({"fleet.count", "agents", "output.agents_max", "output.format", "output.agents"}) +
                      "output.agents: the fleet has " + std::to_string(n) + " agents, more than output.agents_max = " +
                      std::to_string(p.output.agents_max) +

@@ -417,7 +417,7 @@ std::string restore_error(const std::string& bytes) {
 TEST(RobustInput, CheckpointRecordsWithAValidChecksumButBadContentsAreRefused) {
   sim::Simulation a(test::repo_scene("thesis/predator_q1_49.toml", {"scene.duration=30"}));
   for (int i = 0; i < 3; ++i) a.step();
-  sim::RunProgress p;
+  sim::RunTotals p;
   p.samples.resize(3);
   p.outputs = {{"agents.csv", 100}, {"metrics.csv", 10}, {"predator.csv", 10}};
   const std::string good = sim::checkpoint_bytes(a, p, "shoal run");
