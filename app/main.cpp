@@ -15,6 +15,7 @@
 #include "shoal/version.hpp"
 #include "sim/alloc_error.hpp"
 #include "sim/checkpoint.hpp"
+#include "sim/folder_lock.hpp"
 #include "sim/input_file.hpp"
 #include "sim/memory_estimate.hpp"
 #include "sim/output.hpp"
@@ -235,6 +236,14 @@ int main(int argc, char** argv) {
     if (!video_path.empty() && fs::exists(video_path) && !force)
       throw sim::OutputError(video_path + ": file exists (use --force to replace it)");
     // The folder first (the video may live in it); a resume continues its folder as it is.
+    // issue 15: one process writes a folder. The lock is taken before the folder is checked or
+    // changed, and held until shoal exits; a second run or resume gets one line, exit 1.
+    std::optional<sim::FolderLock> lock;
+    {
+      std::error_code ec;
+      if (!checkpoint && !fs::exists(opt.out_dir, ec)) fs::create_directories(opt.out_dir, ec);
+      if (fs::is_directory(opt.out_dir, ec)) lock.emplace(opt.out_dir);
+    }
     std::vector<sim::OutputFile> carried;  // a resumed video keeps its first segment
     if (checkpoint) carried = previous_files_for_resume(opt.out_dir);
     else
@@ -255,6 +264,7 @@ int main(int argc, char** argv) {
 #endif
     opt.earlier_files = carried;
     sim::install_stop_handlers();
+    sim::set_stop_record_dir(opt.out_dir);
     const sim::RunResult r = sim::run_scene(scene, opt, observers, make_progress(quiet));
     if (r.status == sim::RunStatus::kFailed) {
       std::fprintf(stderr, "shoal: error: %s\n", r.error.c_str());

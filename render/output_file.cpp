@@ -17,9 +17,12 @@ PartialFile::PartialFile(std::filesystem::path final_path) : name_(std::move(fin
   if (f.empty() || f.filename().empty()) throw RenderError("output path '" + f.string() + "' names no file");
   if (const std::string why = sim::path_problem("output", f.string()); !why.empty()) throw RenderError(why);
   if (std::filesystem::is_directory(f)) throw RenderError("cannot write " + f.string() + ": it is a directory");
-  const int fd = ::open(temp().c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw RenderError("cannot write " + temp().string() + ": " + std::strerror(errno));
-  ::close(fd);
+  // Created afresh, never through a link planted at the .partial name (sim::PartialPath::open_fresh).
+  try {
+    ::close(name_.open_fresh());
+  } catch (const sim::OutputError& e) {
+    throw RenderError(e.what());
+  }
 }
 
 void PartialFile::commit() {

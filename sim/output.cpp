@@ -1,5 +1,6 @@
 #include "sim/output.hpp"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -12,8 +13,13 @@ namespace shoal::sim {
 namespace fs = std::filesystem;
 
 AtomicFile::AtomicFile(fs::path final_path) : name_(std::move(final_path)) {
-  f_ = std::fopen(name_.temp().c_str(), "wb");
-  if (!f_) throw OutputError(path().string() + ": cannot create file: " + std::strerror(errno));
+  const int fd = name_.open_fresh();  // never through a link planted at the .partial name
+  f_ = ::fdopen(fd, "wb");
+  if (!f_) {
+    const int e = errno;
+    ::close(fd);
+    throw OutputError(path().string() + ": cannot create file: " + std::strerror(e));
+  }
   buf_.reserve(1 << 20);
 }
 
@@ -25,8 +31,12 @@ AtomicFile::AtomicFile(fs::path final_path, std::uint64_t keep) : name_(std::mov
   if (ec || have < keep)
     throw OutputError(partial.string() + ": cannot resume: it has " + std::to_string(ec ? 0 : have) +
                       " bytes, the checkpoint recorded " + std::to_string(keep));
-  f_ = std::fopen(partial.c_str(), "r+b");
-  if (!f_) throw OutputError(partial.string() + ": cannot reopen: " + std::strerror(errno));
+  const int fd = ::open(partial.c_str(), O_RDWR | O_NOFOLLOW | O_CLOEXEC);  // a link there is refused
+  if (fd < 0 || !(f_ = ::fdopen(fd, "r+b"))) {
+    const int e = errno;
+    if (fd >= 0) ::close(fd);
+    throw OutputError(partial.string() + ": cannot reopen: " + std::strerror(e));
+  }
   size_ = have;
   truncate(keep);
   buf_.reserve(1 << 20);

@@ -1,5 +1,11 @@
 #include "sim/partial_path.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
 #include "sim/output.hpp"
 
 namespace shoal::sim {
@@ -31,10 +37,29 @@ void PartialPath::commit() {
   std::error_code ec;
   fs::rename(temp_, final_, ec);
   if (ec) {
+    // The rename's reason, taken before the cleanup overwrites ec ("cannot rename into place:
+    // Success" was the cleanup's result).
+    const std::string why = ec.message();
     fs::remove(temp_, ec);
-    throw OutputError(final_.string() + ": cannot rename into place: " + ec.message());
+    throw OutputError(final_.string() + ": cannot rename into place: " + why);
   }
   committed_ = true;
+}
+
+int PartialPath::open_fresh() const {
+  // Never through a link: whatever is at the temporary name (a stale .partial of a killed run, or
+  // a link planted there) is removed, itself and not its target, and the file is created anew;
+  // O_EXCL | O_NOFOLLOW refuse anything that appears between the two.
+  if (::unlink(temp_.c_str()) != 0 && errno != ENOENT) {
+    const int e = errno;
+    throw OutputError(temp_.string() + ": cannot remove the stale temporary file: " + std::strerror(e));
+  }
+  const int fd = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    const int e = errno;
+    throw OutputError(final_.string() + ": cannot create file: " + std::strerror(e));
+  }
+  return fd;
 }
 
 void PartialPath::discard() noexcept {

@@ -27,6 +27,10 @@ class PartialPath {
   /// .partial (so it does not look complete while the run goes on), and keeps it from then on.
   /// Throws OutputError if neither exists, or if both do.
   void adopt();
+  /// Creates the temporary afresh and returns its descriptor (write only): anything already at that
+  /// name is unlinked first, and it is opened O_CREAT | O_EXCL | O_NOFOLLOW, so a link planted there
+  /// is never followed. Throws OutputError with the errno's text.
+  int open_fresh() const;
   /// Renames the (synced, closed) temporary into place; throws OutputError with the cause.
   void commit();
   /// Removes the temporary now, unless committed or kept.

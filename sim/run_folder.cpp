@@ -1,5 +1,7 @@
 #include "sim/run_folder.hpp"
 
+#include "sim/folder_lock.hpp"
+
 #include <openssl/evp.h>
 #include <unistd.h>
 
@@ -76,7 +78,11 @@ std::vector<std::string> prepare_output_dir(const fs::path& dir, bool force) {
   std::vector<std::string> notes;
   if (fs::exists(dir, ec)) {
     if (!fs::is_directory(dir, ec)) throw OutputError(dir.string() + ": exists and is not a folder");
-    if (!fs::is_empty(dir, ec)) {
+    // The folder's lock file (sim/folder_lock.hpp, held by this process) is not a result.
+    bool holds_files = false;
+    for (const fs::directory_entry& e : fs::directory_iterator(dir, ec))
+      holds_files = holds_files || e.path().filename() != kLockName;
+    if (holds_files) {
       if (!force)
         throw OutputError(dir.string() + ": folder exists and is not empty (use --force to overwrite its results)");
       // Only what a shoal run wrote here goes: the files its record lists (inside this folder),
@@ -89,6 +95,7 @@ std::vector<std::string> prepare_output_dir(const fs::path& dir, bool force) {
       std::vector<std::string> left;
       for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
         const fs::path p = e.path().lexically_normal();
+        if (e.path().filename() == kLockName) continue;
         if (doomed.count(p) && !e.is_directory(ec)) {
           fs::remove(p, ec);
           if (ec) throw OutputError(p.string() + ": cannot remove the previous run's file: " + ec.message());

@@ -1,5 +1,7 @@
 #include "sim/trajectory_writer.hpp"
 
+#include <unistd.h>
+
 #include <hdf5.h>
 
 #include <algorithm>
@@ -170,7 +172,13 @@ class Hdf5Trajectory final : public TrajectoryWriter {
   }
 
   void create(int deflate) {
-    file_ = H5Fcreate(partial_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    // Never through a link planted at the .partial name: remove whatever is there (itself, not
+    // its target) and create exclusively (HDF5's EXCL is O_CREAT | O_EXCL, which follows no link).
+    if (::unlink(partial_.c_str()) != 0 && errno != ENOENT) {
+      const int e = errno;
+      throw OutputError(partial_.string() + ": cannot remove the stale temporary file: " + std::strerror(e));
+    }
+    file_ = H5Fcreate(partial_.c_str(), H5F_ACC_EXCL, H5P_DEFAULT, H5P_DEFAULT);
     if (file_ < 0) throw OutputError(path_.string() + ": cannot create file: " + hdf5_reason());
     for (Dataset& d : sets_) {
       const int rank = d.per_agent ? 2 : 1;

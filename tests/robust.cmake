@@ -13,3 +13,6 @@ if(TARGET shoal_render)
   target_link_libraries(test_robust_input PRIVATE shoal_render)
   target_compile_definitions(test_robust_input PRIVATE SHOAL_TEST_RENDER=1)
 endif()
+# Runs under a hostile operator (issue 15): repeated stop signals, two writers, planted links.
+shoal_add_test(test_robust_run SOURCES test_robust_run.cpp LABELS robust LIBS nlohmann_json::nlohmann_json)
+add_dependencies(test_robust_run shoal)
