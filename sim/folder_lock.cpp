@@ -18,23 +18,13 @@ FolderLock::FolderLock(const std::filesystem::path& dir) {
   }
   if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
     const int e = errno;
-    std::string holder;
-    char buf[32] = {};
-    if (::pread(fd_, buf, sizeof buf - 1, 0) > 0) {
-      std::string pid(buf);
-      pid = pid.substr(0, pid.find('\n'));
-      if (!pid.empty() && pid.find_first_not_of("0123456789") == std::string::npos) holder = " (pid " + pid + ")";
-    }
     ::close(fd_);
     fd_ = -1;
     if (e == EWOULDBLOCK)
-      throw FolderBusyError(dir.string() + ": another shoal is writing this folder" + holder +
-                            "; wait for it to end or use another --out");
+      throw FolderBusyError(dir.string() + ": another shoal is writing this folder; wait for it to end or use "
+                            "another --out");
     throw std::runtime_error(file.string() + ": cannot lock the folder: " + std::strerror(e));
   }
-  // Our pid, for the message a second process prints (best effort: the lock is what counts).
-  const std::string pid = std::to_string(::getpid()) + "\n";
-  if (::ftruncate(fd_, 0) == 0) (void)!::pwrite(fd_, pid.data(), pid.size(), 0);
 }
 
 FolderLock::~FolderLock() {

@@ -9,7 +9,7 @@
 
 namespace shoal::sim {
 
-/// Another process holds the folder's lock; what() is one line naming the folder (and its pid).
+/// Another process holds the folder's lock; what() is one line naming the folder.
 class FolderBusyError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;

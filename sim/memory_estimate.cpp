@@ -40,4 +40,33 @@ std::uint64_t estimated_trajectory_bytes(const SceneParams& p) {
   return b >= 1.8e19 ? std::numeric_limits<std::uint64_t>::max() : static_cast<std::uint64_t>(b);
 }
 
+namespace {
+
+std::uint64_t saturate(double b) {
+  return b >= 1.8e19 ? std::numeric_limits<std::uint64_t>::max() : static_cast<std::uint64_t>(b);
+}
+
+}  // namespace
+
+std::uint64_t OutputBytes::total() const {
+  std::uint64_t t = 0;
+  for (const std::uint64_t b : {trajectory, metrics, predator, checkpoint})
+    t = b > std::numeric_limits<std::uint64_t>::max() - t ? std::numeric_limits<std::uint64_t>::max() : t + b;
+  return t;
+}
+
+OutputBytes estimated_output_bytes(const SceneParams& p) {
+  OutputBytes o;
+  const std::uint64_t n = p.fleet.layout == Layout::kList ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
+  const double steps = std::round(p.scene.duration / p.scene.dt);
+  o.trajectory = estimated_trajectory_bytes(p);
+  o.metrics = saturate((steps + 1.0) * 300.0);
+  if (p.predator.enabled) {
+    const double rows = std::floor(steps * static_cast<double>(p.scene.substeps) / static_cast<double>(p.output.every)) + 1.0;
+    o.predator = saturate(rows * 140.0);
+  }
+  o.checkpoint = saturate(2.0 * static_cast<double>(n) * static_cast<double>(estimated_bytes_per_agent(p)));
+  return o;
+}
+
 }  // namespace shoal::sim

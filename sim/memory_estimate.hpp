@@ -18,4 +18,19 @@ std::uint64_t estimated_bytes_per_agent(const SceneParams& p);
 /// Bytes the per-agent trajectory file (agents.csv or agents.h5, uncompressed) will need.
 std::uint64_t estimated_trajectory_bytes(const SceneParams& p);
 
+/// Bytes every output of a run will need on disk (issue 15: the up-front check counted only the
+/// trajectory, and a 1e9-step run's metrics.csv alone would have needed 200 GB).
+struct OutputBytes {
+  std::uint64_t trajectory = 0;  ///< agents.csv or agents.h5 (estimated_trajectory_bytes)
+  std::uint64_t metrics = 0;     ///< metrics.csv: one row of about 300 characters per navigation step
+  std::uint64_t predator = 0;    ///< predator.csv: a row of about 140 characters with every trajectory row
+  std::uint64_t checkpoint = 0;  ///< checkpoint.bin, twice (the new one is written before the old goes)
+  /// All of them (saturating).
+  std::uint64_t total() const;
+};
+
+/// The disk a run of this scene needs, output by output (the video, written by the renderer, is
+/// not counted).
+OutputBytes estimated_output_bytes(const SceneParams& p);
+
 }  // namespace shoal::sim

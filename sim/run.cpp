@@ -141,14 +141,22 @@ std::string number(double v) {
 }
 
 void check_disk_space(const Scene& scene, const std::filesystem::path& dir) {
-  const std::uint64_t need = estimated_trajectory_bytes(scene.params);
+  // Every output, not only the trajectory (issue 15, class 10).
+  const OutputBytes o = estimated_output_bytes(scene.params);
+  const std::uint64_t need = o.total();
   struct statvfs fs {};
   if (need == 0 || ::statvfs(dir.c_str(), &fs) != 0) return;
   const std::uint64_t free = static_cast<std::uint64_t>(fs.f_bavail) * fs.f_frsize;
-  if (need > free)
-    throw OutputError((dir / trajectory_file_name(scene.params)).string() + ": would need about " +
-                      std::to_string(need >> 20) + " MiB, the disk has " + std::to_string(free >> 20) +
-                      " MiB free (raise output.every, set output.format = \"hdf5\" or output.agents = false)");
+  if (need > free) {
+    auto mib = [](std::uint64_t b) { return std::to_string(b >> 20) + " MiB"; };
+    std::string parts = scene.params.output.agents ? trajectory_file_name(scene.params) + " " + mib(o.trajectory) + ", " : "";
+    parts += "metrics.csv " + mib(o.metrics);
+    if (o.predator) parts += ", predator.csv " + mib(o.predator);
+    parts += ", checkpoints " + mib(o.checkpoint);
+    throw OutputError(dir.string() + ": the outputs would need about " + mib(need) + " (" + parts + "), the disk has " +
+                      mib(free) + " free (shorten scene.duration, raise output.every, set output.format = \"hdf5\" " +
+                      "or output.agents = false)");
+  }
 }
 
 }  // namespace

@@ -1,14 +1,54 @@
 #include "sim/run_outputs.hpp"
 
 #include "sim/checkpoint.hpp"
+#include "sim/partial_path.hpp"
 #include "sim/simulation.hpp"
 
 namespace shoal::sim {
+
+namespace {
+
+// Before a resume touches anything (issue 15, class 7): every output the checkpoint records is
+// there once (X or X.partial, not both), a regular file and not a link, and, for the CSVs, at
+// least as long as recorded. A refusal is a CheckpointError (exit 2) and leaves the folder exactly
+// as it was: nothing has been renamed or cut yet.
+void check_resume_outputs(const Scene& scene, const std::filesystem::path& dir, const Checkpoint& c) {
+  namespace fs = std::filesystem;
+  const SceneParams& p = scene.params;
+  const fs::path ck = dir / kCheckpointName;
+  std::vector<std::string> names;
+  if (p.output.agents) names.push_back(trajectory_file_name(p));
+  if (p.predator.enabled) names.emplace_back("predator.csv");
+  names.emplace_back("metrics.csv");
+  for (const std::string& name : names) {
+    const std::uint64_t recorded = c.output(ck, name);
+    const fs::path final_path = dir / name, temp = partial_name(final_path);
+    std::error_code ec;
+    const fs::file_status fs_final = fs::symlink_status(final_path, ec), fs_temp = fs::symlink_status(temp, ec);
+    const bool have_final = fs::exists(fs_final), have_temp = fs::exists(fs_temp);
+    const std::string refused = "; not resumed, the folder is left as it was";
+    if (have_final && have_temp)
+      throw CheckpointError(final_path.string() + ": both it and its .partial exist; remove the stale one" + refused);
+    if (!have_final && !have_temp) throw CheckpointError(final_path.string() + ": missing" + refused);
+    const fs::path& f = have_temp ? temp : final_path;
+    if (!fs::is_regular_file(have_temp ? fs_temp : fs_final))
+      throw CheckpointError(f.string() + ": not a regular file (a link, folder or device)" + refused);
+    if (name.size() > 4 && name.compare(name.size() - 4, 4, ".csv") == 0) {
+      const std::uint64_t have = fs::file_size(f, ec);
+      if (ec || have < recorded)
+        throw CheckpointError(f.string() + ": has " + std::to_string(ec ? 0 : have) + " bytes, the checkpoint " +
+                              "recorded " + std::to_string(recorded) + refused);
+    }
+  }
+}
+
+}  // namespace
 
 RunOutputs::RunOutputs(const Scene& scene, const std::filesystem::path& dir, const Checkpoint* resume) : dir_(dir) {
   const SceneParams& p = scene.params;
   const auto n = static_cast<std::size_t>(scene.agent_count());
   const std::filesystem::path ck = dir / kCheckpointName;
+  if (resume) check_resume_outputs(scene, dir, *resume);
   auto resume_at = [&](const std::string& name) -> std::optional<std::uint64_t> {
     if (!resume) return std::nullopt;
     return resume->output(ck, name);

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "kernels/unicycle.hpp"
+#include "sim/checkpoint.hpp"
 #include "sim/output.hpp"
 #include "sim/simulation.hpp"
 
@@ -210,24 +211,38 @@ class Hdf5Trajectory final : public TrajectoryWriter {
 
   void reopen(std::uint64_t frames) {
     std::error_code ec;
-    if (!fs::exists(partial_, ec)) {
-      if (!fs::exists(path_, ec)) throw OutputError(path_.string() + ": cannot resume: the file is missing");
-      fs::rename(path_, partial_, ec);
-      if (ec) throw OutputError(path_.string() + ": cannot resume: cannot rename to .partial: " + ec.message());
-    }
-    keep_partial_ = true;
-    file_ = H5Fopen(partial_.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
-    if (file_ < 0) throw OutputError(partial_.string() + ": cannot resume: not a readable HDF5 file: " + hdf5_reason());
+    // Checked where it lies before it is renamed (issue 15, class 7): a refused resume leaves the
+    // folder as it was, and is an input problem (exit 2).
+    const bool have_temp = fs::exists(partial_, ec);
+    const fs::path& at = have_temp ? partial_ : path_;
+    if (!have_temp && !fs::exists(path_, ec)) throw CheckpointError(path_.string() + ": cannot resume: the file is missing");
+    file_ = H5Fopen(at.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    auto refuse = [&](const std::string& why) {
+      for (Dataset& d : sets_)
+        if (d.id >= 0) {
+          H5Dclose(d.id);
+          d.id = -1;
+        }
+      if (file_ >= 0) H5Fclose(file_);
+      file_ = -1;
+      return CheckpointError(at.string() + ": cannot resume: " + why + "; not resumed, the folder is left as it was");
+    };
+    if (file_ < 0) throw refuse("not a readable HDF5 file: " + hdf5_reason());
     for (Dataset& d : sets_) {
       d.id = H5Dopen2(file_, d.name, H5P_DEFAULT);
-      if (d.id < 0) throw OutputError(partial_.string() + ": cannot resume: no dataset /" + d.name);
+      if (d.id < 0) throw refuse(std::string("no dataset /") + d.name);
       const hid_t space = H5Dget_space(d.id);
       hsize_t dims[2] = {0, 0};
       const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
       H5Sclose(space);
       if (rank != (d.per_agent ? 2 : 1) || (d.per_agent && dims[1] != n_) || dims[0] < frames)
-        throw OutputError(partial_.string() + ": cannot resume: /" + d.name + " has the wrong shape");
+        throw refuse(std::string("/") + d.name + " has the wrong shape or fewer frames than the checkpoint recorded");
     }
+    if (!have_temp) {
+      fs::rename(path_, partial_, ec);  // the open file follows the rename
+      if (ec) throw refuse("cannot rename to .partial: " + ec.message());
+    }
+    keep_partial_ = true;
     frames_ = frames;
     truncate(frames);
   }

@@ -10,6 +10,8 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
@@ -134,8 +136,8 @@ TEST(RobustRun, TwoProcessesCannotWriteOneFolder) {
     const Result r = run_shoal(second);
     EXPECT_EQ(r.code, 1) << second[0] << "\n" << r.out;
     EXPECT_EQ(lines(r.out), 1u) << r.out;
-    EXPECT_EQ(r.out, "shoal: error: " + d.string() + ": another shoal is writing this folder (pid " +
-                         std::to_string(a) + "); wait for it to end or use another --out\n");
+    EXPECT_EQ(r.out, "shoal: error: " + d.string() +
+                         ": another shoal is writing this folder; wait for it to end or use another --out\n");
   }
   kill(a, SIGINT);
   ASSERT_EQ(wait_exit(a), 130) << slurp(d.string() + ".log");
@@ -214,6 +216,82 @@ TEST(RobustRun, LinksPlantedAtTemporaryNamesAreNotFollowed) {
     }
     fs::remove_all(d);
     fs::remove(victim);
+    fs::remove(d.string() + ".log");
+  }
+}
+
+// Class 10: the up-front disk check counts every output: a 1e9-step run whose metrics.csv alone
+// would need about 280 GiB is refused before it starts, naming each output's share.
+TEST(RobustRun, DiskCheckCountsEveryOutput) {
+  const fs::path d = temp_dir("disk");
+  for (const std::vector<std::string>& sets :
+       {std::vector<std::string>{"output.agents=false"}, std::vector<std::string>{"output.format=hdf5"}}) {
+    std::vector<std::string> args = {"run", kPredator, "--out", d.string(), "--no-plots", "--quiet", "--force",
+                                     "--set", "scene.duration=1e7", "--set", "scene.dt=0.01"};
+    for (const std::string& s : sets) args.insert(args.end(), {"--set", s});
+    const Result r = run_shoal(args);
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_EQ(lines(r.out), 1u) << r.out;
+    EXPECT_EQ(r.out.rfind("shoal: error: " + d.string() + ": the outputs would need about ", 0), 0u) << r.out;
+    EXPECT_NE(r.out.find("metrics.csv 286102 MiB"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("predator.csv "), std::string::npos) << r.out;
+    EXPECT_FALSE(fs::exists(d / "metrics.csv.partial"));
+  }
+  fs::remove_all(d);
+}
+
+namespace {
+
+// Every entry of a folder: name, type, size and bytes (what "left exactly as found" compares).
+std::map<std::string, std::string> snapshot(const fs::path& d) {
+  std::map<std::string, std::string> m;
+  for (const auto& e : fs::directory_iterator(d)) {
+    const auto st = e.symlink_status();
+    m[e.path().filename().string()] = std::to_string(static_cast<int>(st.type())) + ":" +
+                                      (fs::is_regular_file(st) ? slurp(e.path()) : std::string());
+  }
+  return m;
+}
+
+}  // namespace
+
+// Class 7: a resume that is refused (an output cut shorter than its checkpoint says, a missing
+// one, both X and X.partial, an HDF5 file that is not one) exits 2 and leaves the folder exactly
+// as it was found: nothing renamed, nothing cut.
+TEST(RobustRun, ARefusedResumeLeavesTheFolderAsFound) {
+  for (const std::string& format : {std::string("csv"), std::string("hdf5")}) {
+    const fs::path d = temp_dir("refused_" + format);
+    std::vector<std::string> args = long_run(d);
+    args.insert(args.end(), {"--set", "output.format=" + format});
+    const pid_t pid = spawn(args, d.string() + ".log");
+    ASSERT_TRUE(wait_for(pid, d / "checkpoint.bin"));
+    kill(pid, SIGINT);
+    ASSERT_EQ(wait_exit(pid), 130) << slurp(d.string() + ".log");
+    const std::string traj = format == "csv" ? "agents.csv" : "agents.h5";
+    const std::vector<std::pair<std::string, std::function<void()>>> damage = {
+        {"truncated", [&] { fs::resize_file(d / traj, format == "csv" ? 1000 : 200); }},
+        {"metrics truncated", [&] { fs::resize_file(d / "metrics.csv", 10); }},
+        {"missing", [&] { fs::rename(d / "predator.csv", d / "predator.csv.moved"); }},
+        {"both", [&] { fs::copy_file(d / "metrics.csv", d / "metrics.csv.partial"); }},
+    };
+    const auto pristine = snapshot(d);
+    for (const auto& [what, harm] : damage) {
+      const fs::path saved = d.string() + ".saved";
+      fs::remove_all(saved);
+      fs::copy(d, saved, fs::copy_options::recursive);
+      harm();
+      const auto before = snapshot(d);
+      const Result r = run_shoal({"resume", d.string(), "--no-plots", "--quiet"});
+      EXPECT_EQ(r.code, 2) << format << " " << what << "\n" << r.out;
+      EXPECT_EQ(lines(r.out), 1u) << r.out;
+      EXPECT_NE(r.out.find("not resumed, the folder is left as it was"), std::string::npos) << r.out;
+      EXPECT_TRUE(snapshot(d) == before) << format << " " << what << ": the refused resume changed the folder";
+      fs::remove_all(d);
+      fs::rename(saved, d);
+    }
+    EXPECT_TRUE(snapshot(d) == pristine);
+    EXPECT_EQ(run_shoal({"resume", d.string(), "--no-plots", "--quiet"}).code, 0);
+    fs::remove_all(d);
     fs::remove(d.string() + ".log");
   }
 }
