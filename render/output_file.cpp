@@ -21,7 +21,7 @@ PartialFile::PartialFile(std::filesystem::path final_path) : name_(std::move(fin
   try {
     ::close(name_.open_fresh());
   } catch (const sim::OutputError& e) {
-    throw RenderError(e.what());
+    throw RenderError(std::string("cannot write ") + e.what());
   }
 }
 

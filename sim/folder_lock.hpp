@@ -2,7 +2,8 @@
 // An exclusive lock on a run's output folder: `shoal run` and `shoal resume` hold it for their
 // whole life, so that a second process writing the same folder is refused with one line instead of
 // silently replacing the first's outputs. flock(2) on DIR/.shoal.lock: the kernel releases it when
-// the process ends, however it ends (a SIGKILL leaves no stale lock). docs/robustness.md.
+// the process ends, however it ends (a SIGKILL leaves the file, never a held lock); a process that
+// created the file removes it when it lets go. docs/robustness.md.
 #include <filesystem>
 #include <stdexcept>
 #include <string>
@@ -31,6 +32,8 @@ class FolderLock {
 
  private:
   int fd_ = -1;
+  bool created_ = false;  // this process created the lock file (and removes it again)
+  std::filesystem::path file_;
 };
 
 }  // namespace shoal::sim

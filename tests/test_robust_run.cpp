@@ -106,10 +106,17 @@ TEST(RobustRun, ASecondStopSignalIsAbsorbed) {
     kill(pid, first);
     std::this_thread::sleep_for(std::chrono::microseconds(200));  // distinct deliveries
     kill(pid, second);
-    ASSERT_EQ(wait_exit(pid), code) << slurp(d.string() + ".log");
+    const int got = wait_exit(pid);
     const auto j = nlohmann::json::parse(std::ifstream(d / "run.json"));
     EXPECT_EQ(j["status"], "interrupted");
-    EXPECT_EQ(j["signal"], name);
+    if (first == second) {
+      EXPECT_EQ(got, code) << slurp(d.string() + ".log");
+      EXPECT_EQ(j["signal"], name);
+    } else {
+      // Both pending at once (a loaded machine), the kernel delivers the lower number first: the
+      // stop is the first one handled, the other is absorbed.
+      EXPECT_EQ(got, j["signal"] == "SIGINT" ? 130 : 143) << slurp(d.string() + ".log");
+    }
     EXPECT_TRUE(fs::exists(d / "checkpoint.bin"));
     for (const auto& e : fs::directory_iterator(d)) EXPECT_NE(e.path().extension(), ".partial") << e.path();
     const Result r = run_shoal({"resume", d.string(), "--no-plots", "--quiet", "--threads", "2"});
@@ -123,7 +130,9 @@ TEST(RobustRun, ASecondStopSignalIsAbsorbed) {
 // one line and exit 1, and the first goes on to valid outputs.
 TEST(RobustRun, TwoProcessesCannotWriteOneFolder) {
   const fs::path d = temp_dir("lock");
-  const pid_t a = spawn(long_run(d), d.string() + ".log");
+  std::vector<std::string> args = long_run(d);
+  args[9] = "scene.duration=3000";  // long enough for the two resumes below to overlap
+  const pid_t a = spawn(args, d.string() + ".log");
   ASSERT_TRUE(wait_for(a, d / "metrics.csv.partial"));
   for (const std::vector<std::string>& second :
        {std::vector<std::string>{"run", kPredator, "--out", d.string(), "--no-plots", "--quiet", "--force"},
@@ -142,18 +151,22 @@ TEST(RobustRun, TwoProcessesCannotWriteOneFolder) {
   kill(a, SIGINT);
   ASSERT_EQ(wait_exit(a), 130) << slurp(d.string() + ".log");
   EXPECT_EQ(nlohmann::json::parse(std::ifstream(d / "run.json"))["status"], "interrupted");
-  // Two resumes at once: the second is refused, the first completes.
+  // Two resumes at once: the second is refused, the first completes. (The first runs on until
+  // it is stopped: the second starts once the first holds the lock.)
   const pid_t r1 = spawn({"resume", d.string(), "--no-plots", "--quiet", "--threads", "1"}, d.string() + ".log1");
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_TRUE(wait_for(r1, d / "metrics.csv.partial"));
+  ASSERT_TRUE(wait_for(r1, d / ".shoal.lock"));
   const Result r2 = run_shoal({"resume", d.string(), "--no-plots", "--quiet"});
+  kill(r1, SIGINT);
   const int c1 = wait_exit(r1);
-  EXPECT_EQ(c1, 0) << slurp(d.string() + ".log1");
-  if (c1 == 0 && r2.code != 0) {
+  EXPECT_TRUE(c1 == 130 || c1 == 0) << slurp(d.string() + ".log1");
+  if (r2.code != 0) {
     EXPECT_EQ(r2.code, 1) << r2.out;
     EXPECT_NE(r2.out.find("another shoal is writing this folder"), std::string::npos) << r2.out;
   } else {
     ADD_FAILURE() << "the second resume was not refused: " << r2.out;
   }
+  EXPECT_EQ(run_shoal({"resume", d.string(), "--no-plots", "--quiet"}).code, 0);
   EXPECT_EQ(nlohmann::json::parse(std::ifstream(d / "run.json"))["status"], "complete");
   fs::remove_all(d);
   for (const char* s : {".log", ".log1"}) fs::remove(d.string() + s);
