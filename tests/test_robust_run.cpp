@@ -197,6 +197,7 @@ TEST(RobustRun, LinksPlantedAtTemporaryNamesAreNotFollowed) {
     const fs::path d = temp_dir("links_" + format), victim = d.string() + ".victim";
     std::ofstream(victim) << "precious\n";
     std::vector<std::string> args = long_run(d);
+    args[9] = "scene.duration=6000";  // still running when it is stopped below
     args.insert(args.end(), {"--set", "output.format=" + format});
     const pid_t pid = spawn(args, d.string() + ".log");
     ASSERT_TRUE(wait_for(pid, d / "metrics.csv.partial"));
