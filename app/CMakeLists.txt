@@ -1,4 +1,4 @@
-add_executable(shoal main.cpp commands_user.cpp)
+add_executable(shoal main.cpp commands_user.cpp alloc.cpp)
 target_compile_definitions(shoal PRIVATE SHOAL_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes")
 target_link_libraries(shoal PRIVATE shoal_sim CLI11::CLI11 shoal_options)
 if(TARGET shoal_render)

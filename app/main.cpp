@@ -14,7 +14,10 @@
 
 #include "app/commands_user.hpp"
 #include "shoal/version.hpp"
+#include "sim/alloc_error.hpp"
 #include "sim/checkpoint.hpp"
+#include "sim/folder_lock.hpp"
+#include "sim/input_file.hpp"
 #include "sim/memory_estimate.hpp"
 #include "sim/output.hpp"
 #include "sim/run.hpp"
@@ -203,6 +206,12 @@ int main(int argc, char** argv) {
     return 0;
   }
   try {
+    // issue 15: a path with a control character is refused before anything is read or created.
+    for (const auto& [what, path] : {std::pair<const char*, const std::string*>{"scene", &scene_path},
+                                     {"--out", &out_dir}, {"--video", &video_path}, {"--frames", &frames_dir},
+                                     {"resume folder", &resume_dir}})
+      if (!path->empty())
+        if (const std::string why = sim::path_problem(what, *path); !why.empty()) throw sim::SceneError(why);
     if (*keys) {
       if (markdown) {
         std::cout << sim::scene_reference_markdown();
@@ -251,6 +260,14 @@ int main(int argc, char** argv) {
     if (!video_path.empty() && fs::exists(video_path) && !force)
       throw sim::OutputError(video_path + ": file exists (use --force to replace it)");
     // The folder first (the video may live in it); a resume continues its folder as it is.
+    // issue 15: one process writes a folder. The lock is taken before the folder is checked or
+    // changed, and held until shoal exits; a second run or resume gets one line, exit 1.
+    std::optional<sim::FolderLock> lock;
+    {
+      std::error_code ec;
+      if (!checkpoint && !fs::exists(opt.out_dir, ec)) fs::create_directories(opt.out_dir, ec);
+      if (fs::is_directory(opt.out_dir, ec)) lock.emplace(opt.out_dir);
+    }
     std::vector<sim::OutputFile> carried;  // a resumed video keeps its first segment
     if (checkpoint) carried = previous_files_for_resume(opt.out_dir);
     else
@@ -271,6 +288,7 @@ int main(int argc, char** argv) {
 #endif
     opt.earlier_files = carried;
     sim::install_stop_handlers();
+    sim::set_stop_record_dir(opt.out_dir);
     const sim::RunResult r = sim::run_scene(scene, opt, observers, make_progress(quiet));
     if (r.status == sim::RunStatus::kFailed) {
       std::fprintf(stderr, "shoal: error: %s\n", r.error.c_str());
@@ -302,6 +320,11 @@ int main(int argc, char** argv) {
   } catch (const sim::SceneError& e) {
     std::fprintf(stderr, "shoal: error: %s\n", e.what());
     return 2;
+  } catch (const std::bad_alloc& e) {
+    // issue 15: say how much could not be allocated (sim::AllocationError) rather than "std::bad_alloc".
+    std::fprintf(stderr, "shoal: error: out of memory: %s (raise the memory limit, ulimit -v, or make the fleet "
+                 "smaller)\n", dynamic_cast<const sim::AllocationError*>(&e) ? e.what() : "an allocation failed");
+    return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "shoal: error: %s\n", e.what());
     return 1;

@@ -4,8 +4,10 @@ add_library(shoal_sim STATIC
   checkpoint.cpp
   cpu_backend.cpp
   fleet_state.cpp
+  folder_lock.cpp
   initial_state.cpp
   grid_buffers.cpp
+  input_file.cpp
   navigator.cpp
   memory_estimate.cpp
   metrics.cpp

@@ -13,6 +13,7 @@
 #include <type_traits>
 
 #include "shoal/version.hpp"
+#include "sim/input_file.hpp"
 #include "sim/output.hpp"
 #include "sim/scene_schema.hpp"
 #include "sim/simulation.hpp"
@@ -98,7 +99,8 @@ class Reader {
     }
   }
   CheckpointError error(const std::string& why) const {
-    return CheckpointError(file_.string() + ": not a usable checkpoint: " + why);
+    // Record names come from the file: escaped, so that the message stays one line.
+    return CheckpointError(escape_control(file_.string() + ": not a usable checkpoint: " + why));
   }
   bool has(const std::string& name) const { return records_.count(name) != 0; }
   std::string_view get(const std::string& name) const {
@@ -257,9 +259,14 @@ Checkpoint parse_checkpoint(std::string_view bytes, const fs::path& file) {
   c.captures = r.scalar<std::int64_t>("sim.captures");
   if (c.substep < 0 || c.captures < 0) throw r.error("negative counters");
   const auto n = r.scalar<std::uint64_t>("state.n");
+  if (n > (1ull << 32)) throw r.error("implausible agent count " + std::to_string(n));
   c.state.n = static_cast<std::size_t>(n);
   FleetState::for_each_column(c.state, [&](const ColumnInfo& col, auto& v) {
     r.array("column." + std::string(col.name), v, static_cast<std::size_t>(-1));
+    // A column holds one entry per agent (or none: navigation columns of a tracking scene).
+    if (v.size() != n && !v.empty())
+      throw r.error("column " + std::string(col.name) + " has " + std::to_string(v.size()) + " entries for " +
+                    std::to_string(n) + " agents");
   });
   c.state.predator.active = r.scalar<std::uint8_t>("predator.active") != 0;
   std::vector<double> pf;
@@ -287,23 +294,29 @@ Checkpoint parse_checkpoint(std::string_view bytes, const fs::path& file) {
   for (std::uint64_t i = 0; i < outputs; ++i) {
     const std::string k = "output." + std::to_string(i);
     p.outputs.emplace_back(r.text(k + ".name"), r.scalar<std::uint64_t>(k + ".length"));
+    const std::string& name = p.outputs.back().first;
+    if (name != "agents.csv" && name != "agents.h5" && name != "metrics.csv" && name != "predator.csv")
+      throw r.error("unknown output " + name);
+    for (std::size_t j = 0; j + 1 < p.outputs.size(); ++j)
+      if (p.outputs[j].first == name) throw r.error("output " + name + " recorded twice");
   }
   r.check_all_used();
   return c;
 }
 
 Checkpoint read_checkpoint(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
+  // A regular file no larger than this machine's memory (a checkpoint linked to /dev/zero, a
+  // FIFO or a folder is refused at once, never read without limit or waited on).
+  std::string bytes;
+  try {
+    bytes = read_input_file(path, "checkpoint", physical_memory_bytes());
+  } catch (const InputFileError& e) {
     std::error_code ec;
-    if (!fs::exists(path, ec))
+    if (!fs::exists(fs::symlink_status(path, ec)))
       throw CheckpointError(path.string() + ": no checkpoint (the run completed, or never wrote one)");
-    throw CheckpointError(path.string() + ": cannot open checkpoint");
+    throw CheckpointError(e.what());
   }
-  std::ostringstream buf;
-  buf << in.rdbuf();
-  if (in.bad()) throw CheckpointError(path.string() + ": cannot read checkpoint");
-  return parse_checkpoint(buf.str(), path);
+  return parse_checkpoint(bytes, path);
 }
 
 Scene Checkpoint::scene(const fs::path& file) const {
@@ -343,11 +356,36 @@ void restore_simulation(Simulation& sim, const Checkpoint& c, const fs::path& fi
                             " entries, the scene needs " + std::to_string(sizes[i]));
     ++i;
   });
+  // Contents, not only sizes (a record can have a valid SHA-256 and still be wrong): modes,
+  // capture flags, the predator's target and every neighbour index must be in range.
+  for (std::size_t k = 0; k < c.state.n && k < c.state.mode.size(); ++k)
+    if (c.state.mode[k] > 2)
+      throw CheckpointError(f + "agent " + std::to_string(k) + " has mode " + std::to_string(c.state.mode[k]));
+  for (std::size_t k = 0; k < c.state.caught.size(); ++k)
+    if (c.state.caught[k] > 1)
+      throw CheckpointError(f + "agent " + std::to_string(k) + " has a capture flag of " +
+                            std::to_string(c.state.caught[k]));
+  if (c.state.predator.target < -1 || c.state.predator.target >= static_cast<std::int64_t>(st.n))
+    throw CheckpointError(f + "the predator's target " + std::to_string(c.state.predator.target) + " is no agent");
+  for (const auto& e : c.progress.samples)
+    if (e.size() > st.n) throw CheckpointError(f + "more error samples than agents");
   if (c.state.predator.active != st.predator.active) throw CheckpointError(f + "predator presence differs");
   const NeighborLists nb = sim.backend().neighbors();
   if (c.neighbors.size() != nb.ids.size() || c.neighbor_counts.size() != nb.counts.size())
     throw CheckpointError(f + (nb.ids.empty() ? "has neighbour lists but the scene has no navigation"
                                               : "neighbour lists have the wrong size"));
+  const auto n_max = static_cast<std::size_t>(sim.scene().params.navigation.n_max);
+  for (std::size_t k = 0; k < c.neighbor_counts.size(); ++k) {
+    if (c.neighbor_counts[k] > n_max)
+      throw CheckpointError(f + "agent " + std::to_string(k) + " has " + std::to_string(c.neighbor_counts[k]) +
+                            " neighbours, more than navigation.n_max");
+    for (std::size_t j = 0; j < n_max && k * n_max + j < c.neighbors.size(); ++j) {
+      const std::int32_t v = c.neighbors[k * n_max + j];
+      if (v < -1 || v >= static_cast<std::int32_t>(st.n) || (j < c.neighbor_counts[k] && v < 0))
+        throw CheckpointError(f + "agent " + std::to_string(k) + " has a neighbour " + std::to_string(v) +
+                              " that is no agent");
+    }
+  }
   sim.restore(c.state, c.neighbors, c.neighbor_counts, c.substep, c.captures);
 }
 

@@ -1,5 +1,7 @@
 #include "sim/trajectory_writer.hpp"
 
+#include <unistd.h>
+
 #include <hdf5.h>
 #include <omp.h>
 #include <zlib.h>
@@ -14,6 +16,7 @@
 
 #include "kernels/unicycle.hpp"
 #include "shoal/version.hpp"
+#include "sim/checkpoint.hpp"
 #include "sim/output.hpp"
 #include "sim/scene_schema.hpp"
 #include "sim/simulation.hpp"
@@ -390,7 +393,13 @@ class Hdf5Trajectory final : public TrajectoryWriter {
   }
 
   void create() {
-    file_ = H5Fcreate(partial_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    // Never through a link planted at the .partial name: remove whatever is there (itself, not
+    // its target) and create exclusively (HDF5's EXCL is O_CREAT | O_EXCL, which follows no link).
+    if (::unlink(partial_.c_str()) != 0 && errno != ENOENT) {
+      const int e = errno;
+      throw OutputError(partial_.string() + ": cannot remove the stale temporary file: " + std::strerror(e));
+    }
+    file_ = H5Fcreate(partial_.c_str(), H5F_ACC_EXCL, H5P_DEFAULT, H5P_DEFAULT);
     if (file_ < 0) throw OutputError(path_.string() + ": cannot create file: " + hdf5_reason());
     shuffle_ = level_ > 0;
     for (Dataset& d : sets_) {
@@ -447,24 +456,32 @@ class Hdf5Trajectory final : public TrajectoryWriter {
 
   void reopen(std::uint64_t frames) {
     std::error_code ec;
-    if (!fs::exists(partial_, ec)) {
-      if (!fs::exists(path_, ec)) throw OutputError(path_.string() + ": cannot resume: the file is missing");
-      fs::rename(path_, partial_, ec);
-      if (ec) throw OutputError(path_.string() + ": cannot resume: cannot rename to .partial: " + ec.message());
-    }
-    keep_partial_ = true;
-    attributes_written_ = true;
-    file_ = H5Fopen(partial_.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
-    if (file_ < 0) throw OutputError(partial_.string() + ": cannot resume: not a readable HDF5 file: " + hdf5_reason());
+    // Checked where it lies before it is renamed (issue 15, class 7): a refused resume leaves the
+    // folder as it was, and is an input problem (exit 2).
+    const bool have_temp = fs::exists(partial_, ec);
+    const fs::path& at = have_temp ? partial_ : path_;
+    if (!have_temp && !fs::exists(path_, ec)) throw CheckpointError(path_.string() + ": cannot resume: the file is missing");
+    file_ = H5Fopen(at.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    auto refuse = [&](const std::string& why) {
+      for (Dataset& d : sets_)
+        if (d.id >= 0) {
+          H5Dclose(d.id);
+          d.id = -1;
+        }
+      if (file_ >= 0) H5Fclose(file_);
+      file_ = -1;
+      return CheckpointError(at.string() + ": cannot resume: " + why + "; not resumed, the folder is left as it was");
+    };
+    if (file_ < 0) throw refuse("not a readable HDF5 file: " + hdf5_reason());
     for (Dataset& d : sets_) {
       d.id = H5Dopen2(file_, d.name, H5P_DEFAULT);
-      if (d.id < 0) throw OutputError(partial_.string() + ": cannot resume: no dataset /" + d.name);
+      if (d.id < 0) throw refuse(std::string("no dataset /") + d.name);
       const hid_t space = H5Dget_space(d.id);
       hsize_t dims[2] = {0, 0};
       const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
       H5Sclose(space);
       if (rank != (d.per_agent ? 2 : 1) || (d.per_agent && dims[1] != n_) || dims[0] < frames)
-        throw OutputError(partial_.string() + ": cannot resume: /" + d.name + " has the wrong shape");
+        throw refuse(std::string("/") + d.name + " has the wrong shape or fewer frames than the checkpoint recorded");
     }
     // The chunk shape and filters are the file's, whatever the scene says now.
     const hid_t dcpl = checked(H5Dget_create_plist(sets_[2].id), "property list");
@@ -478,10 +495,16 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     H5Pclose(dcpl);
     H5Eclear2(H5E_DEFAULT);
     if (rank != 2 || chunk[0] < 1 || chunk[1] < 1 || chunk[1] > n_ + kChunkAgents)
-      throw OutputError(partial_.string() + ": cannot resume: /x is not chunked as agents.h5 is");
+      throw refuse("/x is not chunked as agents.h5 is");
     chunk_frames_ = chunk[0];
     chunk_agents_ = chunk[1];
     level_ = deflate ? std::max(1, static_cast<int>(cd[0])) : 0;
+    if (!have_temp) {
+      fs::rename(path_, partial_, ec);  // the open file follows the rename
+      if (ec) throw refuse("cannot rename to .partial: " + ec.message());
+    }
+    keep_partial_ = true;
+    attributes_written_ = true;
     frames_ = frames;
     row_start_ = frames - frames % chunk_frames_;
     set_extent(frames);

@@ -75,7 +75,7 @@ TEST(Scene, RejectsSyntaxErrorsWithLineAndColumn) {
 }
 
 TEST(Scene, RejectsBadAgents) {
-  EXPECT_EQ(error_of("[fleet]\nlayout = \"list\"\n"), "bad.toml: fleet.layout = \"list\" needs at least one [[agents]] table");
+  EXPECT_EQ(error_of("[fleet]\nlayout = \"list\"\n"), "bad.toml:2: fleet.layout = \"list\" needs at least one [[agents]] table");
   const std::string agent = "[fleet]\nlayout = \"list\"\n[[agents]]\nx = 0\ny = 0\ntheta_deg = 0\nref_x = 0\nref_y = 0\n"
                             "ref_theta_deg = 0\nref_v = 1\n";
   EXPECT_EQ(error_of(agent), "bad.toml:3: agents[0].ref_w: missing");
@@ -142,8 +142,8 @@ TEST(SceneSuggest, UnknownKeysSuggestTheNearest) {
 // Validation gaps: a video size the encoder cannot take, a key that does not apply to the scene.
 TEST(SceneSuggest, OddVideoSizeAndKeysThatDoNotApplyAreErrors) {
   EXPECT_EQ(scene_error("[video]\nwidth = 1281\n"),
-            "s.toml: video.width x video.height = 1281 x 720: the video encoder (H.264, yuv420p) needs both even");
-  EXPECT_EQ(scene_error("", {"video.height=721"}).find("needs both even") != std::string::npos, true);
+            "s.toml:2: video.width and video.height must be even (got 1281x720)");
+  EXPECT_EQ(scene_error("", {"video.height=721"}).find("must be even") != std::string::npos, true);
   const std::string list = "[fleet]\nlayout = \"list\"\ncount = 10\n[[agents]]\nx = 0\ny = 0\ntheta_deg = 0\nref_x = 0\n"
                            "ref_y = 0\nref_theta_deg = 0\nref_v = 1\nref_w = 0\n";
   EXPECT_EQ(scene_error(list), "s.toml:3: fleet.count: does not apply to fleet.layout = \"list\" (the fleet is the "
