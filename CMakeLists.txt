@@ -14,6 +14,7 @@ endif()
 option(SHOAL_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SHOAL_BUILD_BENCH "Build the Google Benchmark suites" ON)
 option(SHOAL_BUILD_RENDER "Build the EGL renderer, video and plots" ON)
+option(SHOAL_WITH_MPI "Use MPI (Open MPI) for shoal sweep when it is installed" ON)
 option(SHOAL_NATIVE "Compile for the host CPU (-march=native)" OFF)
 
 find_package(OpenMP REQUIRED COMPONENTS CXX)

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "app/sweep.hpp"
 #include "shoal/version.hpp"
 #include "sim/checkpoint.hpp"
 #include "sim/output.hpp"
@@ -80,6 +81,7 @@ int main(int argc, char** argv) {
   CLI::App app{"shoal: data-parallel simulator of nonholonomic UAV swarms (fish-prey navigation)"};
   app.set_version_flag("--version", std::string("shoal ") + kVersion + " (" + kGitRevision + ")");
   app.require_subcommand(1);
+  shoal::app::add_sweep_command(app);  // shoal sweep PLAN.toml (app/sweep.cpp)
 
   std::string scene_path;
   std::vector<std::string> sets;

@@ -15,6 +15,7 @@ add_library(shoal_render STATIC
   plots.cpp
   png_sequence.cpp
   renderer.cpp
+  sweep_plots.cpp
   readback.cpp
   text_overlay.cpp
   video_encoder.cpp

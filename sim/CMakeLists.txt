@@ -11,6 +11,8 @@ add_library(shoal_sim STATIC
   state_hash.cpp
   scene.cpp
   scene_schema.cpp
+  sweep_plan.cpp
+  sweep_summary.cpp
   trajectory_writer.cpp
 )
 # agents.h5 (output.format = "hdf5"): Debian's libhdf5-dev.
