@@ -170,6 +170,7 @@ struct Finished {
   int exit_code = -1;     // 128 + signal when killed; -2: not started (the sweep was stopping)
   double wall = 0;        // s
   std::string error;      // its last error line
+  int rank = 0;           // the MPI rank that ran it
 };
 
 /// What every member needs to know about the sweep.
@@ -225,7 +226,7 @@ class Pool {
       ch.log_from = fs::exists(c_.log_path(m), ec) ? fs::file_size(c_.log_path(m), ec) : 0;
       ch.pid = spawn(member_argv(c_, m, a), c_.env, c_.log_path(m));
     } catch (const std::exception& e) {
-      failed_.push_back({m, 1, 0.0, e.what()});
+      failed_.push_back({m, 1, 0.0, e.what(), 0});
       return;
     }
     running_.push_back(ch);
@@ -246,7 +247,8 @@ class Pool {
       f.member = running_[i].member;
       f.exit_code = r < 0 ? 127 : WIFEXITED(st) ? WEXITSTATUS(st) : 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
       f.wall = std::chrono::duration<double>(Clock::now() - running_[i].start).count();
-      if (f.exit_code != 0) f.error = last_error_line(c_.log_path(f.member), running_[i].log_from);
+      if (f.exit_code != 0 && f.exit_code != 130 && f.exit_code != 143)
+        f.error = last_error_line(c_.log_path(f.member), running_[i].log_from);
       done.push_back(std::move(f));
       running_.erase(running_.begin() + static_cast<std::ptrdiff_t>(i));
     }
@@ -290,9 +292,11 @@ const char* status_of_exit(int code) {
 
 void report(const Context& c, const Finished& f, std::size_t done, std::size_t all) {
   if (c.quiet) return;
-  std::fprintf(stderr, "sweep: %s %s in %.1f s (%zu/%zu)%s%s\n",
+  const std::string where = f.rank > 0 ? " on rank " + std::to_string(f.rank) : std::string();
+  std::fprintf(stderr, "sweep: %s %s in %.1f s%s (%zu/%zu)%s%s\n",
                sim::member_name(f.member, static_cast<std::int64_t>(c.plan.members.size())).c_str(),
-               status_of_exit(f.exit_code), f.wall, done, all, f.error.empty() ? "" : ": ", f.error.c_str());
+               status_of_exit(f.exit_code), f.wall, where.c_str(), done, all, f.error.empty() ? "" : ": ",
+               f.error.c_str());
 }
 
 // ---- the sweep folder --------------------------------------------------------------------------
@@ -545,7 +549,7 @@ int run_rank0(const Context& c, const Todo& todo, int jobs, int ranks, std::map<
     }
     while (probe(kTagReady, from)) {
       const Msg m = recv(from, kTagReady);
-      if (m.member >= 0) record(Finished{m.member, m.exit_code, m.wall, m.error});
+      if (m.member >= 0) record(Finished{m.member, m.exit_code, m.wall, m.error, from});
       if (stopping == 0 && next < todo.size()) {
         send(make_msg(nullptr, todo[next].first, todo[next].second), from, kTagAssign);
         ++next;
@@ -593,7 +597,7 @@ void run_worker(const Context& c, int jobs) {
         --open;
         closed = open == 0;
       } else if (stopping != 0) {
-        Finished f{m.member, -2, 0.0, ""};
+        Finished f{m.member, -2, 0.0, "", 0};
         send(make_msg(&f, 0, Action::kSkip), 0, kTagReady);
         ++waiting;
       } else {
