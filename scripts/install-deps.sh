@@ -9,6 +9,7 @@ packages=(
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libssl-dev libnanoflann-dev
   libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri libstb-dev fonts-dejavu-core
   ffmpeg gnuplot-nox valgrind libhdf5-dev
+  libopenmpi-dev openmpi-bin
 )
 
 missing=()

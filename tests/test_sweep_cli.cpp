@@ -225,7 +225,7 @@ TEST(SweepCli, FailedMemberIsRecordedAndTheOthersGoOn) {
   EXPECT_NE(r.out.find("2 of 3 members complete"), std::string::npos) << r.out;
   const std::string runs = slurp(d / "s" / "runs.csv");
   EXPECT_NE(runs.find("\n0,member-0000,1,1,complete,0,"), std::string::npos) << runs;
-  EXPECT_NE(runs.find("\n1,member-0001,1000000,1,failed,1,"), std::string::npos) << runs;
+  EXPECT_NE(runs.find("\n1,member-0001,1e+06,1,failed,1,"), std::string::npos) << runs;
   EXPECT_NE(runs.find("\n2,member-0002,2,1,complete,0,"), std::string::npos) << runs;
   EXPECT_NE(runs.find("control failed at t = "), std::string::npos) << runs;
   const auto j = nlohmann::json::parse(std::ifstream(d / "s" / "member-0001" / "run.json"));
