@@ -28,6 +28,7 @@ TEST(Scene, EveryRepositorySceneLoads) {
   int count = 0;
   for (const auto& e : std::filesystem::recursive_directory_iterator(std::string(SHOAL_SOURCE_DIR) + "/scenes")) {
     if (e.path().extension() != ".toml") continue;
+    if (e.path().parent_path().filename() == "sweeps") continue;  // sweep plans: test_sweep_plan
     EXPECT_NO_THROW(sim::load_scene(e.path())) << e.path();
     ++count;
   }

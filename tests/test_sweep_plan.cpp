@@ -56,6 +56,19 @@ TEST(SweepPlan, GridTimesZipTimesSeedsInFileOrder) {
   EXPECT_EQ(member_name(7, 123456), "member-000007");
 }
 
+TEST(SweepPlan, EveryRepositoryPlanLoads) {
+  int count = 0;
+  for (const auto& e : fs::directory_iterator(fs::path(SHOAL_SOURCE_DIR) / "scenes" / "sweeps")) {
+    if (e.path().extension() != ".toml") continue;
+    EXPECT_NO_THROW(load_sweep_plan(e.path())) << e.path();
+    ++count;
+  }
+  EXPECT_GE(count, 1);
+  const SweepPlan p = load_sweep_plan(fs::path(SHOAL_SOURCE_DIR) / "scenes" / "sweeps" / "predator_speed.toml");
+  EXPECT_EQ(p.members.size(), 24u);
+  EXPECT_EQ(p.checkpoint_every, 100);
+}
+
 TEST(SweepPlan, KeysMaySpellTheirSectionThreeWays) {
   const SweepPlan a = parse(kHead + "[grid]\npredator.speed_factor = [1.2, 2]\n");
   const SweepPlan b = parse(kHead + "[grid.predator]\nspeed_factor = [1.2, 2]\n");
