@@ -336,9 +336,11 @@ void prepare_sweep_dir(const Context& c, int& lock_fd) {
       throw Refusal{2, c.out.string() + ": its members ran another version of " + c.plan.scene.string() +
                            " (the base scene changed); use another --out"};
   }
-  sim::prepare_output_dir(c.out, true);
+  // The sweep folder holds no run outputs of its own (only member folders): create it, check it.
   fs::create_directories(c.out / "logs", ec);
-  if (ec) throw sim::OutputError((c.out / "logs").string() + ": cannot create: " + ec.message());
+  if (ec) throw sim::OutputError(c.out.string() + ": cannot create the sweep folder: " + ec.message());
+  if (::access(c.out.c_str(), W_OK) != 0)
+    throw sim::OutputError(c.out.string() + ": sweep folder is not writable: " + std::strerror(errno));
   lock_fd = ::open((c.out / ".lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (lock_fd < 0 || ::flock(lock_fd, LOCK_EX | LOCK_NB) != 0)
     throw Refusal{1, c.out.string() + ": another shoal sweep is running in this folder"};
