@@ -83,7 +83,7 @@ std::vector<double> member_metrics(const fs::path& metrics_csv) {
     if (it == header.end()) throw OutputError(metrics_csv.string() + ": no column " + std::string(name));
     return static_cast<std::size_t>(it - header.begin());
   };
-  const std::size_t c_t = col("t"), c_reach = col("reach_fraction"), c_pair = col("min_pair_dist"),
+  const std::size_t c_step = col("step"), c_t = col("t"), c_reach = col("reach_fraction"), c_pair = col("min_pair_dist"),
                     c_cap = col("captures"), c_pred = col("min_predator_dist"), c_food = col("centroid_food_dist"),
                     c_pol = col("polarization"), c_spacing = col("spacing_error"), c_comp = col("components"),
                     c_zx = col("rms_zx"), c_zy = col("rms_zy"), c_zt = col("rms_ztheta");
@@ -106,7 +106,8 @@ std::vector<double> member_metrics(const fs::path& metrics_csv) {
   }
   if (rows == 0) throw OutputError(metrics_csv.string() + ": no rows");
   const std::vector<std::string_view> last = split(last_line);
-  return {rows,
+  // Navigation steps completed: the last row's step (rows may be every metrics.every steps).
+  return {parse(last[c_step]),
           reach_time,
           parse(last[c_cap]),
           min_sep,

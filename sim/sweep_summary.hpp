@@ -14,9 +14,10 @@
 namespace shoal::sim {
 
 /// Names of the summary metrics, the columns of runs.csv after the member's status, in order.
-/// steps: rows of metrics.csv; reach_time: first t with reach_fraction >= 0.9, s; captures: at the
+/// steps: the last row's step (navigation steps completed); reach_time: first t with reach_fraction >= 0.9, s; captures: at the
 /// end; min_separation, min_predator_dist: minima over the run, m; final_*: the last row's value;
-/// max_components: maximum over the run.
+/// max_components: maximum over the run. Minima, maxima and the reach time are taken over the rows
+/// metrics.csv holds (every navigation step, or every metrics.every steps where that key exists).
 inline constexpr std::array<std::string_view, 13> kSweepMetrics = {
     "steps",           "reach_time",          "captures",           "min_separation",       "min_predator_dist",
     "final_reach_fraction", "final_centroid_dist", "final_polarization", "final_spacing_error", "max_components",
