@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <csignal>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "app/commands_user.hpp"
+#include "app/sweep.hpp"
 #include "shoal/version.hpp"
 #include "sim/alloc_error.hpp"
 #include "sim/checkpoint.hpp"
@@ -128,6 +130,7 @@ int main(int argc, char** argv) {
   CLI::App app{"shoal: data-parallel simulator of nonholonomic UAV swarms (fish-prey navigation)"};
   app.set_version_flag("--version", std::string("shoal ") + kVersion + " (" + kGitRevision + ")");
   app.require_subcommand(1);
+  shoal::app::add_sweep_command(app);  // shoal sweep PLAN.toml (app/sweep.cpp)
 
   std::string scene_path;
   std::vector<std::string> sets;
@@ -241,6 +244,15 @@ int main(int argc, char** argv) {
                   static_cast<long long>(scene.params.scene.substeps),
                   static_cast<unsigned long long>(sim::estimated_memory_bytes(scene.params) >> 20));
       return 0;
+    }
+    // One run split over MPI ranks (domain decomposition) is not built yet: every rank would run
+    // the whole scene into the same folder. Refused, not attempted.
+    if (const char* ranks = std::getenv("OMPI_COMM_WORLD_SIZE"); ranks && std::atoi(ranks) > 1) {
+      std::fprintf(stderr,
+                   "shoal: error: %s under mpirun with %s ranks: one run split over ranks is not supported yet "
+                   "(run it without mpirun; ensembles go over ranks with shoal sweep)\n",
+                   *resume ? "resume" : "run", ranks);
+      return 1;
     }
     if (threads > 0) omp_set_num_threads(threads);
     sim::RunOptions opt;

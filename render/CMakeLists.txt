@@ -19,6 +19,7 @@ add_library(shoal_render STATIC
   png_sequence.cpp
   renderer.cpp
   replay.cpp
+  sweep_plots.cpp
   readback.cpp
   text_overlay.cpp
   video_encoder.cpp

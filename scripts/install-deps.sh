@@ -10,6 +10,7 @@ packages=(
   libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri libstb-dev libfreetype-dev fonts-dejavu-core
   ffmpeg gnuplot-nox valgrind libhdf5-dev zlib1g-dev
   python3 python3-numpy python3-pandas python3-h5py python3-matplotlib
+  libopenmpi-dev openmpi-bin
 )
 
 missing=()

@@ -22,6 +22,8 @@ add_library(shoal_sim STATIC
   scene.cpp
   scene_schema.cpp
   trajectory_reader.cpp
+  sweep_plan.cpp
+  sweep_summary.cpp
   trajectory_writer.cpp
 )
 # agents.h5 (output.format = "hdf5"): Debian's libhdf5-dev.
