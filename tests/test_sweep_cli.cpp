@@ -148,7 +148,7 @@ bool wait_for(const fs::path& f, pid_t pid) {
 }
 
 // Four members of 2000 navigation steps: long enough to be interrupted midway.
-const std::string kLong = "seeds = [1, 2]\n[set]\nscene.duration = 600.0\n[grid]\npredator.speed_factor = [1.2, 2.0]\n";
+const std::string kLong = "seeds = [1, 2]\n[set]\nscene.duration = 1200.0\n[grid]\npredator.speed_factor = [1.2, 2.0]\n";
 
 // After an interrupted sweep: at least one member stopped with a checkpoint, and every member
 // folder either complete, interrupted (valid so far, with a checkpoint) or absent.
