@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
 project(shoal VERSION 0.1.0 LANGUAGES CXX)
 
-# Layout (see README "Architecture"): kernels <- sim <- render <- app; tests and bench use anything.
+# Layout (see README "Architecture"): kernels <- sim <- gpu <- render <- app; tests and bench use anything.
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
@@ -14,6 +14,18 @@ endif()
 option(SHOAL_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SHOAL_BUILD_BENCH "Build the Google Benchmark suites" ON)
 option(SHOAL_BUILD_RENDER "Build the EGL renderer, video and plots" ON)
+# The GPU compute layer (gpu/): OpenGL 4.3 compute shaders in fp64 through EGL. On by default where
+# the EGL and desktop GL headers and libraries are found (Debian: libegl-dev, libopengl-dev, libgl-dev).
+find_path(SHOAL_GLCOREARB_INCLUDE_DIR GL/glcorearb.h)
+find_path(SHOAL_EGL_INCLUDE_DIR EGL/egl.h)
+find_library(SHOAL_OPENGL_LIBRARY NAMES OpenGL)
+find_library(SHOAL_EGL_LIBRARY NAMES EGL)
+if(SHOAL_GLCOREARB_INCLUDE_DIR AND SHOAL_EGL_INCLUDE_DIR AND SHOAL_OPENGL_LIBRARY AND SHOAL_EGL_LIBRARY)
+  set(SHOAL_GPU_DEFAULT ON)
+else()
+  set(SHOAL_GPU_DEFAULT OFF)
+endif()
+option(SHOAL_BUILD_GPU "Build the GPU compute layer (EGL + OpenGL 4.3 fp64 compute shaders)" ${SHOAL_GPU_DEFAULT})
 option(SHOAL_NATIVE "Compile for the host CPU (-march=native)" OFF)
 
 find_package(OpenMP REQUIRED COMPONENTS CXX)
@@ -41,6 +53,9 @@ configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/shoal/version.
 
 add_subdirectory(kernels)
 add_subdirectory(sim)
+if(SHOAL_BUILD_GPU)
+  add_subdirectory(gpu)
+endif()
 if(SHOAL_BUILD_RENDER)
   add_subdirectory(render)
 endif()

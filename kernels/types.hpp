@@ -19,6 +19,7 @@ enum Flag : std::uint8_t {
   kFlagFlSingular = 1u << 0,   ///< feedback linearisation (5.2): |u1| fell below the guard speed
   kFlagNonFinite = 1u << 1,    ///< a non-finite value was produced
   kFlagNeighborOverflow = 1u << 2,  ///< a neighbour query hit its capacity
+  kFlagBeyondPoly = 1u << 3,  ///< GPU only: an argument past the polynomials (sin/cos |x| >= 1e5 rad) has no bitwise copy of the CPU's libm result
 };
 
 /// Wraps an angle to (-pi, pi], rad.

@@ -7,7 +7,7 @@ packages=(
   libeigen3-dev libomp-14-dev clang-14 libclang-rt-14-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libssl-dev libnanoflann-dev
-  libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri libstb-dev fonts-dejavu-core
+  libegl-dev libgles-dev libopengl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri libstb-dev fonts-dejavu-core
   ffmpeg gnuplot-nox valgrind libhdf5-dev
 )
 

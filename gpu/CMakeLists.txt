@@ -1,0 +1,29 @@
+# The GPU compute layer: an EGL desktop-GL 4.3 core context, compute shaders in double precision
+# (gpu/shaders/*.comp, shared code in *.glsl), device buffers and one driver per kernel family.
+# The shaders are embedded in the library at build time, so a binary needs no source tree.
+set(SHOAL_GPU_SHADERS
+  shaders/common.glsl
+  shaders/random.glsl
+  shaders/zoh_substeps.comp
+)
+list(TRANSFORM SHOAL_GPU_SHADERS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE SHOAL_GPU_SHADER_PATHS)
+set(SHOAL_GPU_EMBEDDED ${CMAKE_CURRENT_BINARY_DIR}/shaders_embedded.cpp)
+add_custom_command(
+  OUTPUT ${SHOAL_GPU_EMBEDDED}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${SHOAL_GPU_EMBEDDED} -DROOT=${PROJECT_SOURCE_DIR}
+          "-DFILES=${SHOAL_GPU_SHADER_PATHS}" -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_shaders.cmake
+  DEPENDS ${SHOAL_GPU_SHADER_PATHS} ${CMAKE_CURRENT_SOURCE_DIR}/embed_shaders.cmake
+  COMMENT "Embedding the GPU compute shaders"
+  VERBATIM)
+
+add_library(shoal_gpu STATIC
+  buffer.cpp
+  gl_compute_context.cpp
+  shader.cpp
+  zoh_substeps.cpp
+  ${SHOAL_GPU_EMBEDDED}
+)
+target_include_directories(shoal_gpu PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(shoal_gpu SYSTEM PRIVATE ${SHOAL_GLCOREARB_INCLUDE_DIR} ${SHOAL_EGL_INCLUDE_DIR})
+# libOpenGL (glvnd) exports the GL 4.5 core entry points; libEGL makes the context. No GLX, no X11.
+target_link_libraries(shoal_gpu PUBLIC shoal_sim PRIVATE ${SHOAL_EGL_LIBRARY} ${SHOAL_OPENGL_LIBRARY} shoal_options)

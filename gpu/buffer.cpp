@@ -1,0 +1,106 @@
+#include "gpu/buffer.hpp"
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "gpu/gl.hpp"
+#include "gpu/gpu_error.hpp"
+
+namespace shoal::gpu {
+
+namespace {
+
+void check(const char* step, std::size_t bytes) {
+  const GLenum e = glGetError();
+  if (e == GL_OUT_OF_MEMORY)
+    throw GpuError(std::string("gpu: ") + step + " of " + std::to_string(bytes) + " bytes failed (GL_OUT_OF_MEMORY)");
+  if (e != GL_NO_ERROR) throw GpuError(std::string("gpu: ") + step + " failed (GL error " + std::to_string(e) + ")");
+}
+
+}  // namespace
+
+ColumnBuffer::ColumnBuffer(std::size_t columns, std::size_t stride, std::size_t elem_bytes) {
+  reshape(columns, stride, elem_bytes);
+}
+
+ColumnBuffer::~ColumnBuffer() {
+  if (id_ != 0) glDeleteBuffers(1, &id_);
+}
+
+ColumnBuffer::ColumnBuffer(ColumnBuffer&& o) noexcept
+    : id_(std::exchange(o.id_, 0)), columns_(o.columns_), stride_(o.stride_), elem_(o.elem_) {}
+
+ColumnBuffer& ColumnBuffer::operator=(ColumnBuffer&& o) noexcept {
+  if (this != &o) {
+    if (id_ != 0) glDeleteBuffers(1, &id_);
+    id_ = std::exchange(o.id_, 0);
+    columns_ = o.columns_, stride_ = o.stride_, elem_ = o.elem_;
+  }
+  return *this;
+}
+
+void ColumnBuffer::reshape(std::size_t columns, std::size_t stride, std::size_t elem_bytes) {
+  if (id_ != 0 && columns == columns_ && stride == stride_ && elem_bytes == elem_) return;
+  if (id_ == 0) glGenBuffers(1, &id_);
+  columns_ = columns, stride_ = stride, elem_ = elem_bytes;
+  const std::size_t bytes = columns * stride * elem_bytes;
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, id_);
+  glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(bytes > 0 ? bytes : elem_bytes), nullptr,
+               GL_DYNAMIC_COPY);
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+  check("glBufferData", bytes);
+}
+
+void ColumnBuffer::upload_raw(std::size_t c, const void* data, std::size_t bytes) {
+  if (c >= columns_ || bytes > stride_ * elem_) throw GpuError("gpu: upload past the end of a column buffer");
+  if (bytes == 0) return;
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, id_);
+  glBufferSubData(GL_SHADER_STORAGE_BUFFER, static_cast<GLintptr>(c * stride_ * elem_), static_cast<GLsizeiptr>(bytes),
+                  data);
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+  check("glBufferSubData", bytes);
+}
+
+void ColumnBuffer::download_raw(std::size_t c, void* data, std::size_t bytes) const {
+  if (c >= columns_ || bytes > stride_ * elem_) throw GpuError("gpu: download past the end of a column buffer");
+  if (bytes == 0) return;
+  glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, id_);
+  glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, static_cast<GLintptr>(c * stride_ * elem_), static_cast<GLsizeiptr>(bytes),
+                     data);
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+  check("glGetBufferSubData", bytes);
+}
+
+void ColumnBuffer::upload(std::size_t c, std::span<const double> v) { upload_raw(c, v.data(), v.size_bytes()); }
+void ColumnBuffer::upload(std::size_t c, std::span<const std::int32_t> v) { upload_raw(c, v.data(), v.size_bytes()); }
+void ColumnBuffer::upload(std::size_t c, std::span<const std::uint32_t> v) { upload_raw(c, v.data(), v.size_bytes()); }
+void ColumnBuffer::download(std::size_t c, std::span<double> v) const { download_raw(c, v.data(), v.size_bytes()); }
+void ColumnBuffer::download(std::size_t c, std::span<std::int32_t> v) const { download_raw(c, v.data(), v.size_bytes()); }
+void ColumnBuffer::download(std::size_t c, std::span<std::uint32_t> v) const { download_raw(c, v.data(), v.size_bytes()); }
+
+void ColumnBuffer::upload_bytes(std::size_t c, std::span<const std::uint8_t> v) {
+  std::vector<std::uint32_t> words((v.size() + 3) / 4, 0u);
+  for (std::size_t i = 0; i < v.size(); ++i) words[i / 4] |= static_cast<std::uint32_t>(v[i]) << (8 * (i % 4));
+  upload(c, std::span<const std::uint32_t>(words));
+}
+
+void ColumnBuffer::download_bytes(std::size_t c, std::span<std::uint8_t> out) const {
+  std::vector<std::uint32_t> words((out.size() + 3) / 4, 0u);
+  download(c, std::span<std::uint32_t>(words));
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = static_cast<std::uint8_t>(words[i / 4] >> (8 * (i % 4)));
+}
+
+void ColumnBuffer::fill32(std::size_t c, std::uint32_t pattern) {
+  if (c >= columns_ || elem_ != 4) throw GpuError("gpu: fill32 needs a 4-byte column buffer");
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, id_);
+  glClearBufferSubData(GL_SHADER_STORAGE_BUFFER, GL_R32UI, static_cast<GLintptr>(c * stride_ * 4),
+                       static_cast<GLsizeiptr>(stride_ * 4), GL_RED_INTEGER, GL_UNSIGNED_INT, &pattern);
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+  check("glClearBufferSubData", stride_ * 4);
+}
+
+void ColumnBuffer::bind(unsigned binding) const { glBindBufferBase(GL_SHADER_STORAGE_BUFFER, binding, id_); }
+
+}  // namespace shoal::gpu

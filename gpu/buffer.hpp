@@ -1,0 +1,61 @@
+#pragma once
+// Device memory for the compute kernels: a shader storage buffer holding `columns` structure-of-
+// arrays columns of one element type, each `stride` elements long (n rounded up to kColumnAlign),
+// so one binding carries several columns and a shader addresses column c of item i as
+// data[c * stride + i]. Byte columns (modes, flags) are packed four to a 32-bit word.
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+namespace shoal::gpu {
+
+/// Columns are padded to a multiple of this many elements (keeps every column 256-byte aligned).
+inline constexpr std::size_t kColumnAlign = 64;
+
+/// Elements per column for n items.
+constexpr std::size_t column_stride(std::size_t n) { return (n + kColumnAlign - 1) / kColumnAlign * kColumnAlign; }
+
+/// A GL buffer of `columns` columns of `elem_bytes`-byte elements, `stride` elements each. Owns
+/// the GL buffer object; movable, not copyable. Needs a current GlComputeContext.
+class ColumnBuffer {
+ public:
+  ColumnBuffer() = default;
+  /// Allocates columns x stride elements of elem_bytes (contents undefined until uploaded).
+  ColumnBuffer(std::size_t columns, std::size_t stride, std::size_t elem_bytes);
+  ~ColumnBuffer();
+  ColumnBuffer(ColumnBuffer&& o) noexcept;
+  ColumnBuffer& operator=(ColumnBuffer&& o) noexcept;
+  ColumnBuffer(const ColumnBuffer&) = delete;
+  ColumnBuffer& operator=(const ColumnBuffer&) = delete;
+
+  /// Resizes (reallocating only when the shape changes).
+  void reshape(std::size_t columns, std::size_t stride, std::size_t elem_bytes);
+  /// Copies host values into column c (values.size() <= stride).
+  void upload(std::size_t c, std::span<const double> values);
+  void upload(std::size_t c, std::span<const std::int32_t> values);
+  void upload(std::size_t c, std::span<const std::uint32_t> values);
+  /// Packs bytes four to a word into column c of a 4-byte buffer (stride counts words).
+  void upload_bytes(std::size_t c, std::span<const std::uint8_t> values);
+  /// Fills column c with one 32-bit pattern (e.g. 0, or 0xffffffff for -1 ids).
+  void fill32(std::size_t c, std::uint32_t pattern);
+  /// Copies column c back to the host (waits for the kernels that wrote it).
+  void download(std::size_t c, std::span<double> out) const;
+  void download(std::size_t c, std::span<std::int32_t> out) const;
+  void download(std::size_t c, std::span<std::uint32_t> out) const;
+  /// Unpacks bytes of column c of a 4-byte buffer.
+  void download_bytes(std::size_t c, std::span<std::uint8_t> out) const;
+  /// Binds the whole buffer to shader storage binding point `binding`.
+  void bind(unsigned binding) const;
+  /// Elements per column.
+  std::size_t stride() const { return stride_; }
+  /// The GL buffer object.
+  unsigned id() const { return id_; }
+
+ private:
+  void upload_raw(std::size_t c, const void* data, std::size_t bytes);
+  void download_raw(std::size_t c, void* data, std::size_t bytes) const;
+  unsigned id_ = 0;
+  std::size_t columns_ = 0, stride_ = 0, elem_ = 0;
+};
+
+}  // namespace shoal::gpu

@@ -1,0 +1,142 @@
+// Shared fp64 code of the compute kernels: the GLSL copies of kernels/types.hpp (wrap_angle),
+// kernels/sincos.hpp (sincos_poly) and kernels/control_law.hpp (clamp_to), operation for
+// operation. Every double is `precise` (no contraction into fma, no reassociation) and every
+// constant carries `lf` (a literal without it is a float). tests/test_gpu_kernels.cpp checks each
+// kernel bitwise against its CPU kernel.
+//
+// The CPU kernels call libm in three places the GPU has no copy of: std::sin/std::cos for
+// |x| >= 1e5 in sincos_poly and std::remainder in wrap_angle. remainder is exact in IEEE
+// arithmetic, so remainder_two_pi below reproduces it bit for bit (for |a| < kWrapExactLimit); a
+// sine of an argument past 1e5 cannot be matched, so those arguments (and angles past the exact
+// remainder's range) set g_beyond_poly, which the kernels turn into kFlagBeyondPoly.
+
+const double kPi = 3.141592653589793lf;     // std::numbers::pi
+const double kTwoPi = 6.283185307179586lf;  // 2 pi, exact doubling of kPi
+const double kSincosPolyLimit = 1.0e5lf;
+const double kWrapExactLimit = 1.0e15lf;
+const uint kFlagNonFinite = 2u;
+const uint kFlagBeyondPoly = 8u;
+
+/// Set by a function that met an argument outside the range the GPU reproduces bitwise.
+bool g_beyond_poly = false;
+
+/// The item this invocation works on: 1D dispatches overflow into y (ComputeProgram::dispatch);
+/// LOCAL_SIZE is the work-group size every program is compiled with.
+uint item_index() {
+  return gl_GlobalInvocationID.y * (gl_NumWorkGroups.x * uint(LOCAL_SIZE)) + gl_GlobalInvocationID.x;
+}
+
+/// NaN and finiteness from the bits, so no compiler's NaN assumptions reach them.
+bool is_nan(double x) {
+  const uvec2 b = unpackDouble2x32(x);
+  return (b.y & 0x7ff00000u) == 0x7ff00000u && ((b.y & 0x000fffffu) | b.x) != 0u;
+}
+bool is_finite(double x) { return (unpackDouble2x32(x).y & 0x7ff00000u) != 0x7ff00000u; }
+
+/// std::min(std::max(x, lo), hi) as the C++ library defines it (NaN x stays NaN).
+double clamp_to(double x, double lo, double hi) {
+  precise double m = (x < lo) ? lo : x;
+  precise double r = (hi < m) ? hi : m;
+  return r;
+}
+
+/// The exact product a b = p + e (Dekker's split; exact without fma for |a b| < 2^996).
+void two_prod(double a, double b, out double p, out double e) {
+  precise double pp = a * b;
+  precise double ta = 134217729.0lf * a;
+  precise double ah = ta - (ta - a);
+  precise double al = a - ah;
+  precise double tb = 134217729.0lf * b;
+  precise double bh = tb - (tb - b);
+  precise double bl = b - bh;
+  precise double ee = ((ah * bh - pp) + ah * bl + al * bh) + al * bl;
+  p = pp;
+  e = ee;
+}
+
+/// a - n 2pi, exact (the value is representable: |a - n 2pi| <= pi and a, n 2pi share a binade).
+double minus_multiple(double a, double n) {
+  double p, e;
+  two_prod(n, kTwoPi, p, e);
+  precise double r = (a - p) - e;
+  return r;
+}
+
+/// std::remainder(a, 2pi) bit for bit for finite |a| < kWrapExactLimit: the IEEE remainder, with
+/// n = a / 2pi rounded to nearest (ties to even) and the exact subtraction above.
+double remainder_two_pi(double a) {
+  precise double q = a / kTwoPi;
+  precise double n = roundEven(q);
+  precise double r = minus_multiple(a, n);
+  // The rounded quotient can miss the nearest integer by one near a half: step to it.
+  if (r > kPi) {
+    n = n + 1.0lf;
+    r = minus_multiple(a, n);
+  } else if (r < -kPi) {
+    n = n - 1.0lf;
+    r = minus_multiple(a, n);
+  }
+  // |r| == pi is a tie: IEEE takes the even n.
+  if ((r == kPi || r == -kPi) && mod(n, 2.0lf) != 0.0lf) {
+    n = r > 0.0lf ? n + 1.0lf : n - 1.0lf;
+    r = minus_multiple(a, n);
+  }
+  if (r == 0.0lf) r = a < 0.0lf ? -r : r;  // an exact zero keeps the sign of a, as remainder's does
+  return r;
+}
+
+/// kernels::wrap_angle: wraps to (-pi, pi], rad.
+double wrap_angle(double a) {
+  if (!is_nan(a) && a > -kPi && a <= kPi) return a;
+  if (!is_finite(a)) {
+    precise double nan_value = a - a;  // remainder(inf or NaN, 2pi) is NaN
+    return nan_value;
+  }
+  if (abs(a) >= kWrapExactLimit) g_beyond_poly = true;
+  precise double r = remainder_two_pi(a);
+  precise double up = r + kTwoPi;
+  return r <= -kPi ? up : r;
+}
+
+/// kernels::sincos_poly: s = sin(x), c = cos(x), x in rad (Cody-Waite by pi/2, fdlibm kernels).
+void sincos_poly(double x, out double s, out double c) {
+  if (is_nan(x) || !(abs(x) < kSincosPolyLimit)) {
+    // libm's sin/cos of NaN or infinity is NaN (x - x); a finite |x| >= 1e5 has no copy here.
+    if (is_finite(x)) g_beyond_poly = true;
+    precise double nan_value = x - x;
+    s = nan_value;
+    c = nan_value;
+    return;
+  }
+  const double kInvPio2 = 6.36619772367581382433e-01lf;
+  const double kPio2_1 = 1.57079632673412561417e+00lf;
+  const double kPio2_2 = 6.07710050630396597660e-11lf;
+  const double kPio2_2t = 2.02226624879595063154e-21lf;
+  const double kShift = 6755399441055744.0lf;
+  precise double fn = (x * kInvPio2 + kShift) - kShift;
+  const int n = int(fn);
+  precise double r = (x - fn * kPio2_1) - fn * kPio2_2;
+  precise double y = r - fn * kPio2_2t;
+  precise double z = y * y;
+  const double S1 = -1.66666666666666324348e-01lf, S2 = 8.33333333332248946124e-03lf,
+               S3 = -1.98412698298579493134e-04lf, S4 = 2.75573137070700676789e-06lf,
+               S5 = -2.50507602534068634195e-08lf, S6 = 1.58969099521155010221e-10lf;
+  precise double sr = S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)));
+  precise double sy = y + (z * y) * (S1 + z * sr);
+  const double C1 = 4.16666666666666019037e-02lf, C2 = -1.38888888888741095749e-03lf,
+               C3 = 2.48015872894767294178e-05lf, C4 = -2.75573143513906633035e-07lf,
+               C5 = 2.08757232129817482790e-09lf, C6 = -1.13596475577881948265e-11lf;
+  precise double cr = z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+  precise double hz = 0.5lf * z;
+  precise double w = 1.0lf - hz;
+  precise double cy = w + (((1.0lf - w) - hz) + z * cr);
+  switch (n & 3) {
+    case 0: s = sy; c = cy; break;
+    case 1: s = cy; c = -sy; break;
+    case 2: s = -sy; c = -cy; break;
+    default: s = -cy; c = sy; break;
+  }
+}
+
+/// Reads byte i of a byte column packed four to a word.
+#define SHOAL_BYTE(words, base, i) ((words[(base) + ((i) >> 2)] >> (((i) & 3u) * 8u)) & 0xffu)

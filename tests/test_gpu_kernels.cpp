@@ -1,0 +1,251 @@
+// The GPU compute kernels (gpu/) against their CPU kernels on random inputs, bitwise: workgroup
+// boundaries (sizes around multiples of the local size), every mode, rate limits, large turns,
+// unwrapped headings, NaN and infinity. Bitwise means the same 64 bits, except that two NaNs count
+// as equal whatever their payloads (IEEE leaves NaN payloads to the hardware; a NaN state is a
+// flagged error either way). Without a usable GL 4.3 fp64 context every test skips with the
+// reason; SHOAL_REQUIRE_GPU=1 makes that a failure instead (CI on llvmpipe sets it).
+#include <gtest/gtest.h>
+
+#include <bit>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "gpu/gl_compute_context.hpp"
+#include "gpu/gpu_error.hpp"
+#include "gpu/shader.hpp"
+#include "gpu/zoh_substeps.hpp"
+#include "kernels/integrate.hpp"
+#include "kernels/sincos.hpp"
+#include "kernels/types.hpp"
+
+using namespace shoal;
+using namespace shoal::kernels;
+
+namespace {
+
+// One context for the whole binary (creating one costs tens of milliseconds on llvmpipe).
+gpu::GlComputeContext* context(std::string& why) {
+  static std::unique_ptr<gpu::GlComputeContext> ctx;
+  static std::string error;
+  static bool tried = false;
+  if (!tried) {
+    tried = true;
+    try {
+      ctx = std::make_unique<gpu::GlComputeContext>();
+    } catch (const gpu::GpuError& e) {
+      error = e.what();
+    }
+  }
+  why = error;
+  return ctx.get();
+}
+
+#define SHOAL_NEED_GPU()                                                                        \
+  std::string why_;                                                                             \
+  gpu::GlComputeContext* ctx = context(why_);                                                   \
+  if (ctx == nullptr) {                                                                         \
+    const char* req = std::getenv("SHOAL_REQUIRE_GPU");                                         \
+    if (req != nullptr && std::string(req) == "1") FAIL() << "SHOAL_REQUIRE_GPU=1 but " << why_; \
+    GTEST_SKIP() << why_;                                                                       \
+  }                                                                                             \
+  ctx->make_current()
+
+bool same(double a, double b) {
+  if (std::isnan(a) && std::isnan(b)) return true;
+  return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
+}
+
+// Index of the first entry that differs, or -1.
+long first_difference(const std::vector<double>& a, const std::vector<double>& b) {
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (!same(a[i], b[i])) return static_cast<long>(i);
+  return -1;
+}
+
+struct Columns {
+  std::vector<double> x, y, th, ct, st, xd, yd, thd, cd, sd, vd, wd, dx, dy, u1, u2, x3;
+  std::vector<std::uint8_t> mode, flags;
+  explicit Columns(std::size_t n)
+      : x(n), y(n), th(n), ct(n), st(n), xd(n), yd(n), thd(n), cd(n), sd(n), vd(n), wd(n), dx(n), dy(n), u1(n),
+        u2(n), x3(n), mode(n), flags(n) {}
+  // The stress inputs of tests/test_perf_kernels.cpp: large turn rates (|phi| > 0.78), unwrapped
+  // headings, NaN and infinity at a few agents, every mode.
+  void stress(std::uint64_t seed) {
+    std::mt19937_64 r(seed);
+    std::uniform_real_distribution<double> u(-5, 5), a(-3.1, 3.1), s(0.2, 1.5), p(0, 1);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      x[i] = u(r), y[i] = u(r), th[i] = a(r), xd[i] = x[i] + 0.2 * u(r), yd[i] = y[i] + 0.2 * u(r);
+      thd[i] = th[i] + 0.1 * u(r), vd[i] = s(r);
+      wd[i] = 0.3 * u(r), dx[i] = 0.1 * u(r), dy[i] = 0.1 * u(r), u1[i] = s(r), u2[i] = 0.1 * u(r), x3[i] = s(r);
+      mode[i] = static_cast<std::uint8_t>(i % 3 == 0 ? Mode::kEvade : (i % 17 == 0 ? Mode::kCaptured : Mode::kForage));
+      flags[i] = static_cast<std::uint8_t>(i % 29 == 0 ? kFlagNeighborOverflow : 0);
+      if (p(r) < 0.05) wd[i] = 200.0 * (p(r) - 0.5);
+      if (p(r) < 0.05) th[i] = 40.0 * (p(r) - 0.5);
+      if (p(r) < 0.05) thd[i] = 40.0 * (p(r) - 0.5);
+      if (p(r) < 0.05) u2[i] = 300.0 * (p(r) - 0.5);
+      if (p(r) < 0.01) th[i] = 1.8e5 * (p(r) - 0.5);  // the exact-remainder path of wrap_angle (|theta| < 1e5)
+      if (p(r) < 0.002) vd[i] = std::numeric_limits<double>::quiet_NaN();
+      if (p(r) < 0.002) xd[i] = std::numeric_limits<double>::infinity();
+    }
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      double sn, cs;
+      sincos_poly(th[i], sn, cs);
+      ct[i] = cs, st[i] = sn;
+      sincos_poly(thd[i], sn, cs);
+      cd[i] = cs, sd[i] = sn;
+    }
+  }
+  ZohView zoh_view() { return {x, y, th, ct, st, xd, yd, thd, cd, sd, vd, wd, mode, dx, dy, u1, u2, x3, flags}; }
+  // Empty string when every written column matches o, else the first column and agent that differ.
+  std::string compare(const Columns& o) const {
+    const char* names[] = {"x", "y", "theta", "cos", "sin", "xd", "yd", "thetad", "cosd", "sind", "u1", "u2", "x3"};
+    const std::vector<double>* mine[] = {&x, &y, &th, &ct, &st, &xd, &yd, &thd, &cd, &sd, &u1, &u2, &x3};
+    const std::vector<double>* theirs[] = {&o.x, &o.y, &o.th, &o.ct, &o.st, &o.xd, &o.yd, &o.thd, &o.cd, &o.sd,
+                                           &o.u1, &o.u2, &o.x3};
+    for (std::size_t c = 0; c < 13; ++c) {
+      const long i = first_difference(*mine[c], *theirs[c]);
+      if (i >= 0) {
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "%s[%ld]: %.17g vs %.17g", names[c], i, (*mine[c])[static_cast<std::size_t>(i)],
+                      (*theirs[c])[static_cast<std::size_t>(i)]);
+        return buf;
+      }
+    }
+    for (std::size_t i = 0; i < flags.size(); ++i)
+      if (flags[i] != o.flags[i]) return "flags[" + std::to_string(i) + "]";
+    return "";
+  }
+};
+
+ControlParams stiff_params(bool limits) {
+  ControlParams p;
+  p.h = 0.01;
+  p.limits.enabled = limits;
+  p.limits.u1_max = 2.0;
+  p.limits.u2_max = 10.0;
+  p.limits.du1_max = 5.0;
+  p.limits.du2_max = 100.0;
+  p.forage.k3 = 60.0;  // large turn rates: phi beyond the polynomial-only range
+  p.evade.k1 = 9.0;
+  p.gamma2 = 3.0;
+  return p;
+}
+
+}  // namespace
+
+TEST(GpuContext, IsDesktopGl43WithFp64) {
+  SHOAL_NEED_GPU();
+  EXPECT_FALSE(ctx->renderer().empty());
+  EXPECT_NE(ctx->version().find("Core Profile"), std::string::npos) << ctx->version();
+  EXPECT_TRUE(ctx->has_extension("GL_ARB_gpu_shader_fp64"));
+  EXPECT_GE(ctx->limits().max_compute_ssbo_blocks, 8);
+  std::printf("gpu: %s, %s, GL %s\n", ctx->device().c_str(), ctx->renderer().c_str(), ctx->version().c_str());
+}
+
+TEST(GpuShader, ACompileErrorNamesTheFileAndLine) {
+  SHOAL_NEED_GPU();
+  const std::string text = "#version 430\nlayout(local_size_x = 1) in;\nvoid main() {\n  undeclared_thing = 1;\n}\n";
+  try {
+    gpu::ComputeProgram::from_text("gpu/shaders/broken.comp", text);
+    FAIL() << "a broken shader compiled";
+  } catch (const gpu::GpuError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("gpu/shaders/broken.comp:4:"), std::string::npos) << what;
+    EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+  }
+}
+
+TEST(GpuShader, IncludesKeepTheLineNumbersOfTheirOwnFile) {
+  std::vector<std::string> files;
+  const std::string text = gpu::preprocess("zoh_substeps.comp", {"LOCAL_SIZE 64"}, files);
+  ASSERT_EQ(files.size(), 2u);
+  EXPECT_EQ(files[0], "gpu/shaders/zoh_substeps.comp");
+  EXPECT_EQ(files[1], "gpu/shaders/common.glsl");
+  EXPECT_NE(text.find("#define LOCAL_SIZE 64\n#line 2 0\n"), std::string::npos);
+  EXPECT_NE(text.find("#line 1 1\n"), std::string::npos);
+  // The driver's "1:20(3): error" becomes common.glsl:20, NVIDIA's "0(7) : error" the .comp's line 7.
+  EXPECT_EQ(gpu::describe_log("1:20(3): error: x", files), "gpu/shaders/common.glsl:20: error: x");
+  EXPECT_EQ(gpu::describe_log("0(7) : error C1008: y", files), "gpu/shaders/zoh_substeps.comp:7: error C1008: y");
+  EXPECT_THROW(gpu::preprocess("no_such.comp", {}, files), gpu::GpuError);
+}
+
+TEST(GpuZoh, BitwiseTheCpuKernelOnStressInputs) {
+  SHOAL_NEED_GPU();
+  gpu::ZohKernel kernel(*ctx);
+  for (const bool limits : {false, true})
+    for (const bool resync : {true, false})
+      for (const int substeps : {1, 7, 30})
+        for (const std::size_t n : {std::size_t{1}, std::size_t{127}, std::size_t{128}, std::size_t{129},
+                                    std::size_t{1000}, std::size_t{4099}}) {
+          const ControlParams p = stiff_params(limits);
+          Columns cpu(n), gpu(n);
+          cpu.stress(100 + n);
+          gpu.stress(100 + n);
+          const int want = zoh_substeps_reference_range(p, cpu.zoh_view(), substeps, resync, 0, n);
+          const int got = kernel(p, gpu.zoh_view(), substeps, resync);
+          EXPECT_EQ(got, want) << "n " << n;
+          EXPECT_EQ(gpu.compare(cpu), "") << "n " << n << " substeps " << substeps << " limits " << limits
+                                          << " resync " << resync;
+        }
+}
+
+TEST(GpuZoh, EqualsTheVectorisedDriverOnAThesisLikeFleet) {
+  // Ordinary inputs (no stress): the driver the simulation runs, 30 substeps, one flag-free call.
+  SHOAL_NEED_GPU();
+  gpu::ZohKernel kernel(*ctx);
+  const std::size_t n = 20000;
+  Columns cpu(n), gpu(n);
+  std::mt19937_64 r(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (Columns* c : {&cpu, &gpu}) {
+    c->stress(1);
+    for (std::size_t i = 0; i < n; ++i) {  // calm the stress values down again
+      c->wd[i] = 0.3 * std::sin(static_cast<double>(i)), c->vd[i] = 0.5, c->xd[i] = c->x[i] + 0.1;
+      c->th[i] = kernels::wrap_angle(c->th[i]), c->u2[i] = 0.1;
+    }
+  }
+  ControlParams p;
+  p.h = 0.01;
+  EXPECT_EQ(zoh_substeps(p, cpu.zoh_view(), 30, true), kernel(p, gpu.zoh_view(), 30, true));
+  EXPECT_EQ(gpu.compare(cpu), "");
+}
+
+TEST(GpuZoh, ReportsTheFirstFlaggedSubstepAndStopsThatAgent) {
+  SHOAL_NEED_GPU();
+  gpu::ZohKernel kernel(*ctx);
+  const std::size_t n = 300;
+  Columns cpu(n), gpu(n);
+  for (Columns* c : {&cpu, &gpu}) {
+    c->stress(9);
+    for (std::size_t i = 0; i < n; ++i) c->vd[i] = 0.5, c->xd[i] = 0.0, c->wd[i] = 0.1;
+    c->mode[200] = static_cast<std::uint8_t>(Mode::kForage);
+    c->vd[200] = std::numeric_limits<double>::infinity();
+  }
+  const ControlParams p = stiff_params(false);
+  EXPECT_EQ(zoh_substeps_reference_range(p, cpu.zoh_view(), 30, true, 0, n), 0);
+  EXPECT_EQ(kernel(p, gpu.zoh_view(), 30, true), 0);
+  EXPECT_NE(gpu.flags[200] & kFlagNonFinite, 0);
+  EXPECT_EQ(gpu.compare(cpu), "");
+}
+
+TEST(GpuZoh, AnArgumentBeyondThePolynomialsIsFlaggedNotSilentlyDifferent) {
+  // The CPU's sincos_poly hands |x| >= 1e5 to libm, which the GPU has no copy of: the GPU kernel
+  // raises kFlagBeyondPoly for that agent instead of returning other bits.
+  SHOAL_NEED_GPU();
+  gpu::ZohKernel kernel(*ctx);
+  Columns c(3);
+  c.stress(3);
+  for (std::size_t i = 0; i < 3; ++i) c.flags[i] = 0, c.mode[i] = static_cast<std::uint8_t>(Mode::kForage);
+  c.wd[1] = 2e7;  // phi_d = 2e5 rad per substep
+  ControlParams p;
+  EXPECT_EQ(kernel(p, c.zoh_view(), 5, true), 0);
+  EXPECT_EQ(c.flags[0], 0);
+  EXPECT_NE(c.flags[1] & kFlagBeyondPoly, 0);
+  EXPECT_EQ(c.flags[2], 0);
+}
