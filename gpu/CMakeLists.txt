@@ -5,6 +5,8 @@ set(SHOAL_GPU_SHADERS
   shaders/common.glsl
   shaders/random.glsl
   shaders/zoh_substeps.comp
+  shaders/adapt.comp
+  shaders/combine.comp
 )
 list(TRANSFORM SHOAL_GPU_SHADERS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE SHOAL_GPU_SHADER_PATHS)
 set(SHOAL_GPU_EMBEDDED ${CMAKE_CURRENT_BINARY_DIR}/shaders_embedded.cpp)
@@ -18,6 +20,7 @@ add_custom_command(
 
 add_library(shoal_gpu STATIC
   buffer.cpp
+  diffusion.cpp
   gl_compute_context.cpp
   shader.cpp
   zoh_substeps.cpp

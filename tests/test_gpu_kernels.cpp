@@ -16,11 +16,14 @@
 #include <string>
 #include <vector>
 
+#include "gpu/diffusion.hpp"
 #include "gpu/gl_compute_context.hpp"
 #include "gpu/gpu_error.hpp"
 #include "gpu/shader.hpp"
 #include "gpu/zoh_substeps.hpp"
+#include "kernels/diffusion.hpp"
 #include "kernels/integrate.hpp"
+#include "kernels/neighbors_reference.hpp"
 #include "kernels/sincos.hpp"
 #include "kernels/types.hpp"
 
@@ -248,4 +251,80 @@ TEST(GpuZoh, AnArgumentBeyondThePolynomialsIsFlaggedNotSilentlyDifferent) {
   EXPECT_EQ(c.flags[0], 0);
   EXPECT_NE(c.flags[1] & kFlagBeyondPoly, 0);
   EXPECT_EQ(c.flags[2], 0);
+}
+
+namespace {
+
+// A fleet for the diffusion kernels: random positions (a few on the target, a few NaN), random
+// estimates, an active mask with gaps, and brute-force neighbour rows.
+struct Fleet {
+  std::size_t n, n_max;
+  std::vector<double> x, y, wx, wy, px, py;
+  std::vector<std::int32_t> rows;
+  std::vector<std::uint8_t> count, active;
+  Fleet(std::size_t agents, std::size_t row, std::uint64_t seed) : n(agents), n_max(row) {
+    std::mt19937_64 r(seed);
+    std::uniform_real_distribution<double> u(-30, 30), p(0, 1);
+    const double side = 3.0 * std::sqrt(static_cast<double>(n));
+    std::uniform_real_distribution<double> pos(0, side);
+    for (std::size_t i = 0; i < n; ++i) {
+      x.push_back(pos(r)), y.push_back(pos(r)), wx.push_back(u(r)), wy.push_back(u(r));
+      active.push_back(p(r) < 0.9 ? 1 : 0);
+      if (i % 97 == 5) x[i] = 12.0, y[i] = -4.0;  // on the target: dist = 0
+    }
+    if (n > 50) x[41] = std::numeric_limits<double>::quiet_NaN();
+    px.assign(n, 0.0), py.assign(n, 0.0);
+    rows.assign(n * n_max, -1), count.assign(n, 0);
+    if (n_max > 0) neighbors_reference({x, y, active}, 6.0, n_max, rows, count);
+  }
+};
+
+}  // namespace
+
+TEST(GpuDiffusion, AdaptIsBitwiseTheCpuKernel) {
+  SHOAL_NEED_GPU();
+  gpu::DiffusionKernels kernels(*ctx);
+  for (const std::size_t n : {std::size_t{1}, std::size_t{127}, std::size_t{129}, std::size_t{5000}})
+    for (const auto& [nu, nd] : {std::pair{0.05, 0.2}, {0.0, 0.3}, {0.1, 0.0}, {0.0, 0.0}}) {
+      Fleet cpu(n, 6, 11 + n), gpu(n, 6, 11 + n);
+      const SensingParams p{0x9e3779b97f4a7c15ull + n, 1ull << 40 | 3, Stream::kPredatorDirection,
+                            Stream::kPredatorDistance, nu, nd, 0.8, 12.0, -4.0};
+      adapt(p, {cpu.x, cpu.y, cpu.wx, cpu.wy, cpu.active, cpu.px, cpu.py});
+      kernels(p, AdaptView{gpu.x, gpu.y, gpu.wx, gpu.wy, gpu.active, gpu.px, gpu.py});
+      EXPECT_EQ(first_difference(cpu.px, gpu.px), -1) << "n " << n << " noise " << nu << " " << nd;
+      EXPECT_EQ(first_difference(cpu.py, gpu.py), -1) << "n " << n << " noise " << nu << " " << nd;
+    }
+}
+
+TEST(GpuDiffusion, NormalsAreBitwiseTheCpuNormals) {
+  // Unit noise on both streams, many agents, three seeds and steps (one past 2^32): psi carries
+  // the normals of every agent, so every branch of log_poly and sincos_poly is exercised.
+  SHOAL_NEED_GPU();
+  gpu::DiffusionKernels kernels(*ctx);
+  const std::size_t n = 20000;
+  Fleet cpu(n, 0, 3), gpu(n, 0, 3);
+  for (std::uint64_t step : {0ull, 1ull, 12345678901ull}) {
+    const SensingParams p{step * 31 + 1, step, Stream::kFoodDirection, Stream::kFoodDistance, 1.0, 1.0, 1.0, 1.0, 0.0};
+    adapt(p, {cpu.x, cpu.y, cpu.wx, cpu.wy, cpu.active, cpu.px, cpu.py});
+    kernels(p, AdaptView{gpu.x, gpu.y, gpu.wx, gpu.wy, gpu.active, gpu.px, gpu.py});
+    EXPECT_EQ(first_difference(cpu.px, gpu.px), -1) << step;
+    EXPECT_EQ(first_difference(cpu.py, gpu.py), -1) << step;
+  }
+}
+
+TEST(GpuDiffusion, CombineIsBitwiseTheCpuKernel) {
+  SHOAL_NEED_GPU();
+  gpu::DiffusionKernels kernels(*ctx);
+  for (const Weights w : {Weights::kUniform, Weights::kMetropolis})
+    for (const std::size_t n_max : {std::size_t{1}, std::size_t{6}, std::size_t{13}})
+      for (const std::size_t n : {std::size_t{1}, std::size_t{128}, std::size_t{3001}}) {
+        Fleet cpu(n, n_max, 5 + n), gpu(n, n_max, 5 + n);
+        std::mt19937_64 r(n);
+        std::uniform_real_distribution<double> u(-30, 30);
+        for (std::size_t i = 0; i < n; ++i) cpu.px[i] = gpu.px[i] = u(r), cpu.py[i] = gpu.py[i] = u(r);
+        combine(w, {cpu.rows, cpu.count, n_max, cpu.active, cpu.px, cpu.py, cpu.wx, cpu.wy});
+        kernels(w, CombineView{gpu.rows, gpu.count, n_max, gpu.active, gpu.px, gpu.py, gpu.wx, gpu.wy});
+        EXPECT_EQ(first_difference(cpu.wx, gpu.wx), -1) << "n " << n << " n_max " << n_max;
+        EXPECT_EQ(first_difference(cpu.wy, gpu.wy), -1) << "n " << n << " n_max " << n_max;
+      }
 }

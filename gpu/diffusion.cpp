@@ -1,0 +1,75 @@
+#include "gpu/diffusion.hpp"
+
+#include <cstdint>
+#include <string>
+
+#include "gpu/gl_compute_context.hpp"
+
+namespace shoal::gpu {
+
+void DiffusionBuffers::reshape(std::size_t agents, std::size_t row_length) {
+  n = agents;
+  n_max = row_length;
+  const std::size_t s = column_stride(agents), w = column_stride((agents + 3) / 4);
+  position.reshape(2, s, 8);
+  estimate.reshape(2, s, 8);
+  psi.reshape(2, s, 8);
+  active.reshape(1, w, 4);
+  rows.reshape(1, column_stride(agents * row_length), 4);
+  counts.reshape(1, w, 4);
+}
+
+namespace {
+
+std::vector<std::string> local_size() { return {"LOCAL_SIZE " + std::to_string(DiffusionKernels::kLocalSize)}; }
+
+}  // namespace
+
+DiffusionKernels::DiffusionKernels(GlComputeContext& ctx)
+    : adapt_((ctx.make_current(), "adapt.comp"), local_size()), combine_("combine.comp", local_size()) {}
+
+void DiffusionKernels::adapt(const kernels::SensingParams& p, DiffusionBuffers& b) const {
+  const ComputeProgram& g = adapt_;
+  g.set("n", static_cast<std::uint32_t>(b.n));
+  g.set("stride", static_cast<std::uint32_t>(b.position.stride()));
+  g.set_u64("seed", p.seed);
+  g.set_u64("step", p.step);
+  g.set("direction_stream", static_cast<std::uint32_t>(p.direction_stream));
+  g.set("distance_stream", static_cast<std::uint32_t>(p.distance_stream));
+  g.set("noise_u", p.noise_u), g.set("noise_d", p.noise_d), g.set("mu", p.mu);
+  g.set("target_x", p.target_x), g.set("target_y", p.target_y);
+  b.position.bind(0), b.estimate.bind(1), b.active.bind(2), b.psi.bind(3);
+  g.dispatch(b.n, kLocalSize);
+}
+
+void DiffusionKernels::combine(kernels::Weights w, DiffusionBuffers& b) const {
+  const ComputeProgram& g = combine_;
+  g.set("n", static_cast<std::uint32_t>(b.n));
+  g.set("stride", static_cast<std::uint32_t>(b.psi.stride()));
+  g.set("n_max", static_cast<std::uint32_t>(b.n_max));
+  g.set("metropolis", static_cast<std::int32_t>(w == kernels::Weights::kMetropolis));
+  b.rows.bind(0), b.counts.bind(1), b.active.bind(2), b.psi.bind(3), b.estimate.bind(4);
+  g.dispatch(b.n, kLocalSize);
+}
+
+void DiffusionKernels::operator()(const kernels::SensingParams& p, const kernels::AdaptView& v) {
+  scratch_.reshape(v.x.size(), scratch_.n_max);
+  scratch_.position.upload(0, v.x), scratch_.position.upload(1, v.y);
+  scratch_.estimate.upload(0, v.wx), scratch_.estimate.upload(1, v.wy);
+  scratch_.active.upload_bytes(0, v.active);
+  adapt(p, scratch_);
+  scratch_.psi.download(0, v.psi_x), scratch_.psi.download(1, v.psi_y);
+}
+
+void DiffusionKernels::operator()(kernels::Weights w, const kernels::CombineView& v) {
+  scratch_.reshape(v.wx.size(), v.n_max);
+  scratch_.rows.upload(0, v.neighbors);
+  scratch_.counts.upload_bytes(0, v.count);
+  scratch_.active.upload_bytes(0, v.active);
+  scratch_.psi.upload(0, v.psi_x), scratch_.psi.upload(1, v.psi_y);
+  scratch_.estimate.upload(0, std::span<const double>(v.wx)), scratch_.estimate.upload(1, std::span<const double>(v.wy));
+  combine(w, scratch_);
+  scratch_.estimate.download(0, v.wx), scratch_.estimate.download(1, v.wy);
+}
+
+}  // namespace shoal::gpu

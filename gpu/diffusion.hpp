@@ -1,0 +1,45 @@
+#pragma once
+// Adapt-then-combine diffusion (4.4) on the GPU: kernels::adapt_range and kernels::combine_range as
+// compute shaders (gpu/shaders/adapt.comp, combine.comp), bitwise the CPU kernels' results.
+#include <cstddef>
+
+#include "gpu/buffer.hpp"
+#include "gpu/shader.hpp"
+#include "kernels/diffusion.hpp"
+
+namespace shoal::gpu {
+
+class GlComputeContext;
+
+/// Device columns of one estimate's diffusion: positions (x, y), the estimate (wx, wy), the
+/// intermediate psi (psi_x, psi_y), the active bytes, the neighbour rows and their counts.
+struct DiffusionBuffers {
+  std::size_t n = 0, n_max = 0;
+  ColumnBuffer position, estimate, psi, active, rows, counts;
+  /// Shapes every buffer for n agents and rows of n_max.
+  void reshape(std::size_t agents, std::size_t row_length);
+};
+
+/// The compiled adapt and combine programs. Need a current GlComputeContext for their whole life.
+class DiffusionKernels {
+ public:
+  /// Compiles gpu/shaders/adapt.comp and combine.comp.
+  explicit DiffusionKernels(GlComputeContext& ctx);
+  /// psi from (x, w) for every agent, as kernels::adapt on the CPU. Precondition: b uploaded.
+  void adapt(const kernels::SensingParams& p, DiffusionBuffers& b) const;
+  /// w from psi and the rows, as kernels::combine on the CPU. Precondition: b uploaded.
+  void combine(kernels::Weights w, DiffusionBuffers& b) const;
+  /// Uploads v, runs adapt, downloads psi: the CPU driver's signature, for tests.
+  void operator()(const kernels::SensingParams& p, const kernels::AdaptView& v);
+  /// Uploads v, runs combine, downloads w: the CPU driver's signature, for tests.
+  void operator()(kernels::Weights w, const kernels::CombineView& v);
+
+  /// Invocations per work group.
+  static constexpr unsigned kLocalSize = 128;
+
+ private:
+  ComputeProgram adapt_, combine_;
+  DiffusionBuffers scratch_;
+};
+
+}  // namespace shoal::gpu
