@@ -7,6 +7,13 @@ set(SHOAL_GPU_SHADERS
   shaders/zoh_substeps.comp
   shaders/adapt.comp
   shaders/combine.comp
+  shaders/grid.glsl
+  shaders/grid_histogram.comp
+  shaders/grid_scan.comp
+  shaders/grid_scatter.comp
+  shaders/grid_order.comp
+  shaders/knn.comp
+  shaders/nearest.comp
 )
 list(TRANSFORM SHOAL_GPU_SHADERS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE SHOAL_GPU_SHADER_PATHS)
 set(SHOAL_GPU_EMBEDDED ${CMAKE_CURRENT_BINARY_DIR}/shaders_embedded.cpp)
@@ -22,6 +29,7 @@ add_library(shoal_gpu STATIC
   buffer.cpp
   diffusion.cpp
   gl_compute_context.cpp
+  grid.cpp
   shader.cpp
   zoh_substeps.cpp
   ${SHOAL_GPU_EMBEDDED}

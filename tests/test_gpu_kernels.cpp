@@ -18,14 +18,18 @@
 
 #include "gpu/diffusion.hpp"
 #include "gpu/gl_compute_context.hpp"
+#include "gpu/grid.hpp"
 #include "gpu/gpu_error.hpp"
 #include "gpu/shader.hpp"
 #include "gpu/zoh_substeps.hpp"
 #include "kernels/diffusion.hpp"
+#include "kernels/grid.hpp"
 #include "kernels/integrate.hpp"
+#include "kernels/neighbors.hpp"
 #include "kernels/neighbors_reference.hpp"
 #include "kernels/sincos.hpp"
 #include "kernels/types.hpp"
+#include "kernels_grid_support.hpp"
 
 using namespace shoal;
 using namespace shoal::kernels;
@@ -327,4 +331,159 @@ TEST(GpuDiffusion, CombineIsBitwiseTheCpuKernel) {
         EXPECT_EQ(first_difference(cpu.wx, gpu.wx), -1) << "n " << n << " n_max " << n_max;
         EXPECT_EQ(first_difference(cpu.wy, gpu.wy), -1) << "n " << n << " n_max " << n_max;
       }
+}
+
+namespace {
+
+// Point sets for the grid tests: the mixed layout of the CPU grid tests (cell borders, coincident
+// points, a crowded cell, far strays, points exactly R apart), plus NaN and infinite positions.
+void grid_points(std::uint64_t seed, std::size_t n, std::vector<double>& x, std::vector<double>& y,
+                 std::vector<std::uint8_t>& active) {
+  test::mixed_points(seed, n, x, y);
+  active.assign(n, 1);
+  std::mt19937_64 r(seed);
+  std::uniform_real_distribution<double> p(0, 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (p(r) < 0.1) active[i] = 0;
+    if (i % 1009 == 7) x[i] = std::numeric_limits<double>::quiet_NaN();
+    if (i % 1013 == 8) y[i] = -std::numeric_limits<double>::infinity();
+  }
+}
+
+std::string compare_grid(const kernels::GridView& g, const gpu::GridKernels::HostGrid& h) {
+  if (g.ok != h.ok) return "ok differs";
+  if (!g.ok) return h.id.empty() ? "" : "a failed GPU grid has entries";  // the CPU view has no table then
+  if (!std::equal(g.start.begin(), g.start.end(), h.start.begin(), h.start.end())) return "start differs";
+  if (!std::equal(g.id.begin(), g.id.end(), h.id.begin(), h.id.end())) return "id differs";
+  if (!std::equal(g.cx.begin(), g.cx.end(), h.cx.begin(), h.cx.end())) return "cx differs";
+  if (!std::equal(g.cy.begin(), g.cy.end(), h.cy.begin(), h.cy.end())) return "cy differs";
+  for (std::size_t s = 0; s < g.size(); ++s)
+    if (!same(g.x[s], h.x[s]) || !same(g.y[s], h.y[s])) return "position of entry " + std::to_string(s) + " differs";
+  return "";
+}
+
+}  // namespace
+
+TEST(GpuGrid, BuildIsTheCpuCellListEntryForEntry) {
+  SHOAL_NEED_GPU();
+  gpu::GridKernels kernels(*ctx);
+  for (const std::size_t n : {std::size_t{0}, std::size_t{1}, std::size_t{127}, std::size_t{128}, std::size_t{129},
+                              std::size_t{2049}, std::size_t{40000}})
+    for (const bool masked : {false, true}) {
+      std::vector<double> x, y;
+      std::vector<std::uint8_t> active;
+      grid_points(21 + n, n, x, y, active);
+      if (!masked) active.clear();
+      test::GridBuffers cpu(n);
+      const kernels::GridView g = cpu.build(6.0, x, y, active);
+      const auto h = kernels.build({6.0}, {x, y, active});
+      EXPECT_EQ(compare_grid(g, h), "") << "n " << n << " masked " << masked;
+      EXPECT_EQ(h.id.size(), g.size());
+    }
+}
+
+TEST(GpuGrid, OneCrowdedCellAndAnInvalidCellSize) {
+  SHOAL_NEED_GPU();
+  gpu::GridKernels kernels(*ctx);
+  const std::size_t n = 3000;
+  std::vector<double> x(n, 1.5), y(n, 2.5);  // every agent on one point: one bucket, ties everywhere
+  for (std::size_t i = 0; i < n; i += 3) x[i] = 6.0;  // and a third on the next cell's edge
+  test::GridBuffers cpu(n);
+  EXPECT_EQ(compare_grid(cpu.build(6.0, x, y), kernels.build({6.0}, {x, y, {}})), "");
+  for (const double bad : {0.0, -1.0, std::numeric_limits<double>::quiet_NaN()}) {
+    const auto h = kernels.build({bad}, {x, y, {}});
+    EXPECT_FALSE(h.ok);
+    EXPECT_TRUE(h.id.empty());
+    EXPECT_EQ(compare_grid(cpu.build(bad, x, y), h), "");
+  }
+}
+
+TEST(GpuNeighbors, RowsAreTheCpuRows) {
+  SHOAL_NEED_GPU();
+  gpu::GridKernels kernels(*ctx);
+  for (const std::size_t n : {std::size_t{1}, std::size_t{129}, std::size_t{5000}, std::size_t{30000}})
+    for (const std::size_t n_max : {std::size_t{1}, std::size_t{6}, std::size_t{20}})
+      for (const double radius : {6.0, 13.0}) {
+        std::vector<double> x, y;
+        std::vector<std::uint8_t> active;
+        grid_points(31 + n, n, x, y, active);
+        test::GridBuffers cpu_grid(n);
+        const kernels::GridView g = cpu_grid.build(radius, x, y, active);
+        std::vector<std::int32_t> cpu_rows(n * n_max, 7), gpu_rows(n * n_max, 7);
+        std::vector<std::uint8_t> cpu_count(n, 9), gpu_count(n, 9);
+        kernels::neighbors({radius, n_max}, g, {cpu_rows, cpu_count, {}});
+        kernels.neighbors({radius, n_max}, radius, {x, y, active}, {gpu_rows, gpu_count, {}});
+        EXPECT_EQ(cpu_rows, gpu_rows) << "n " << n << " n_max " << n_max << " radius " << radius;
+        EXPECT_EQ(cpu_count, gpu_count) << "n " << n << " n_max " << n_max << " radius " << radius;
+      }
+}
+
+TEST(GpuNeighbors, TiesAtTheSameDistanceGoByIdAndTheEdgeIsInclusive) {
+  SHOAL_NEED_GPU();
+  gpu::GridKernels kernels(*ctx);
+  // A 12 x 12 lattice of spacing 3 m: every agent has 4 neighbours at exactly 3 m and 4 at 3 sqrt 2,
+  // and the lattice straddles cell borders (multiples of 6 m) on every line.
+  std::vector<double> x, y;
+  for (int i = 0; i < 144; ++i) x.push_back(3.0 * (i % 12) - 18.0), y.push_back(3.0 * (i / 12) - 18.0);
+  for (const std::size_t n_max : {std::size_t{3}, std::size_t{6}}) {
+    test::GridBuffers cpu_grid(x.size());
+    const kernels::GridView g = cpu_grid.build(6.0, x, y);
+    std::vector<std::int32_t> cpu_rows(x.size() * n_max), gpu_rows(x.size() * n_max);
+    std::vector<std::uint8_t> cpu_count(x.size()), gpu_count(x.size());
+    kernels::neighbors({6.0, n_max}, g, {cpu_rows, cpu_count, {}});
+    kernels.neighbors({6.0, n_max}, 6.0, {x, y, {}}, {gpu_rows, gpu_count, {}});
+    EXPECT_EQ(cpu_rows, gpu_rows);
+    EXPECT_EQ(cpu_count, gpu_count);
+  }
+}
+
+TEST(GpuNeighbors, TheCasesWithoutAQueryMatchTheCpuDriver) {
+  SHOAL_NEED_GPU();
+  gpu::GridKernels kernels(*ctx);
+  std::vector<double> x, y;
+  std::vector<std::uint8_t> active;
+  grid_points(3, 500, x, y, active);
+  for (const auto& [radius, n_max] : {std::pair{-1.0, std::size_t{6}}, {std::nan(""), std::size_t{6}},
+                                      {6.0, std::size_t{0}}, {6.0, std::size_t{300}}}) {
+    test::GridBuffers cpu_grid(x.size());
+    const kernels::GridView g = cpu_grid.build(6.0, x, y, active);
+    const std::size_t row = std::min<std::size_t>(n_max, 255);
+    std::vector<std::int32_t> cpu_rows(x.size() * row, 7), gpu_rows(x.size() * row, 7);
+    std::vector<std::uint8_t> cpu_count(x.size(), 9), gpu_count(x.size(), 9), cpu_flags(x.size(), 0),
+        gpu_flags(x.size(), 0);
+    kernels::neighbors({radius, n_max}, g, {cpu_rows, cpu_count, cpu_flags});
+    kernels.neighbors({radius, n_max}, 6.0, {x, y, active}, {gpu_rows, gpu_count, gpu_flags});
+    EXPECT_EQ(cpu_rows, gpu_rows) << radius << " " << n_max;
+    EXPECT_EQ(cpu_count, gpu_count) << radius << " " << n_max;
+    EXPECT_EQ(cpu_flags, gpu_flags) << radius << " " << n_max;
+  }
+}
+
+TEST(GpuNearest, IsTheCpuNearestWithIdTieBreak) {
+  SHOAL_NEED_GPU();
+  gpu::GridKernels kernels(*ctx);
+  std::mt19937_64 r(17);
+  std::uniform_real_distribution<double> u(-400, 400);
+  for (const std::size_t n : {std::size_t{1}, std::size_t{128}, std::size_t{129}, std::size_t{20000}}) {
+    std::vector<double> x, y;
+    std::vector<std::uint8_t> active;
+    grid_points(41 + n, n, x, y, active);
+    test::GridBuffers cpu_grid(n);
+    const kernels::GridView g = cpu_grid.build(6.0, x, y, active);
+    for (int q = 0; q < 20; ++q) {
+      const std::size_t pick = static_cast<std::size_t>(q) * 7919 % n;
+      // Queries at random places, on agents (distance 0, duplicates tie by id), and NaN.
+      const double qx = q % 3 == 0 ? x[pick] : (q == 19 ? std::nan("") : u(r));
+      const double qy = q % 3 == 0 ? y[pick] : u(r);
+      const std::int32_t exclude = q % 2 == 0 ? static_cast<std::int32_t>(pick) : -1;
+      EXPECT_EQ(kernels::nearest(g, qx, qy, exclude), kernels.nearest({x, y, active}, qx, qy, exclude))
+          << "n " << n << " q " << q;
+    }
+  }
+  // Every agent on one spot: the smallest active id wins.
+  std::vector<double> x(1000, 3.0), y(1000, 3.0);
+  std::vector<std::uint8_t> active(1000, 1);
+  active[0] = active[1] = 0;
+  EXPECT_EQ(kernels.nearest({x, y, active}, 0.0, 0.0), 2);
+  EXPECT_EQ(kernels.nearest({x, y, active}, 0.0, 0.0, 2), 3);
 }
