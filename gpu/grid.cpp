@@ -91,6 +91,7 @@ void GridKernels::build(double cell, GridBuffers& b, bool masked) {
   histogram_.dispatch(b.n, kLocalSize);
   scan(b.start, b.table + 1, 0, b);
   scatter_.set("n", static_cast<std::uint32_t>(b.n));
+  scatter_.set("reverse", static_cast<std::int32_t>(reverse_staging_));
   b.bucket_of.bind(2), b.start.bind(3), b.cursor.bind(4), b.staged.bind(5);
   scatter_.dispatch(b.n, kLocalSize);
   order_.set("table", static_cast<std::uint32_t>(b.table));

@@ -77,10 +77,16 @@ class GridKernels {
   /// Uploads in and runs nearest.
   std::int32_t nearest(const kernels::GridInput& in, double qx, double qy, std::int32_t exclude_id = -1);
 
+  /// Test hook: stage each bucket's agents back to front in the scatter pass. On a driver that
+  /// happens to run the atomics in id order (llvmpipe mostly does), this is how a test shows that
+  /// the final order comes from the rank pass and not from the atomics.
+  void set_reverse_staging(bool on) { reverse_staging_ = on; }
+
   /// Invocations per work group.
   static constexpr unsigned kLocalSize = 128;
 
  private:
+  bool reverse_staging_ = false;
   void upload(const kernels::GridInput& in);
   void scan(ColumnBuffer& data, std::size_t len, std::size_t level, GridBuffers& b);
   const ComputeProgram& knn_program(std::size_t n_max);

@@ -376,9 +376,13 @@ TEST(GpuGrid, BuildIsTheCpuCellListEntryForEntry) {
       if (!masked) active.clear();
       test::GridBuffers cpu(n);
       const kernels::GridView g = cpu.build(6.0, x, y, active);
-      const auto h = kernels.build({6.0}, {x, y, active});
-      EXPECT_EQ(compare_grid(g, h), "") << "n " << n << " masked " << masked;
-      EXPECT_EQ(h.id.size(), g.size());
+      for (const bool reverse : {false, true}) {
+        kernels.set_reverse_staging(reverse);
+        const auto h = kernels.build({6.0}, {x, y, active});
+        EXPECT_EQ(compare_grid(g, h), "") << "n " << n << " masked " << masked << " reverse " << reverse;
+        EXPECT_EQ(h.id.size(), g.size());
+      }
+      kernels.set_reverse_staging(false);
     }
 }
 
@@ -390,6 +394,9 @@ TEST(GpuGrid, OneCrowdedCellAndAnInvalidCellSize) {
   for (std::size_t i = 0; i < n; i += 3) x[i] = 6.0;  // and a third on the next cell's edge
   test::GridBuffers cpu(n);
   EXPECT_EQ(compare_grid(cpu.build(6.0, x, y), kernels.build({6.0}, {x, y, {}})), "");
+  kernels.set_reverse_staging(true);
+  EXPECT_EQ(compare_grid(cpu.build(6.0, x, y), kernels.build({6.0}, {x, y, {}})), "");
+  kernels.set_reverse_staging(false);
   for (const double bad : {0.0, -1.0, std::numeric_limits<double>::quiet_NaN()}) {
     const auto h = kernels.build({bad}, {x, y, {}});
     EXPECT_FALSE(h.ok);

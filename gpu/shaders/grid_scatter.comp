@@ -12,11 +12,13 @@ layout(std430, binding = 4) buffer Cursor { uint cursor[]; };          // table,
 layout(std430, binding = 5) writeonly buffer Staged { uint staged[]; };
 
 uniform uint n;
+uniform int reverse;  // a test hook: stage each bucket back to front (the final order must not change)
 
 void main() {
   const uint i = item_index();
   if (i >= n) return;
   const uint b = bucket_of[i];
   if (b == 0xffffffffu) return;
-  staged[start[b] + atomicAdd(cursor[b], 1u)] = i;
+  const uint k = atomicAdd(cursor[b], 1u);
+  staged[reverse != 0 ? start[b + 1u] - 1u - k : start[b] + k] = i;
 }
