@@ -10,3 +10,4 @@ endfunction()
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/kernels.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/render.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/gpu.cmake OPTIONAL)

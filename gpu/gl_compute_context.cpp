@@ -236,6 +236,8 @@ void GlComputeContext::make_current() {
     throw GpuError(std::string("gpu: eglMakeCurrent failed (") + egl_error_name(eglGetError()) + ")");
 }
 
+void GlComputeContext::finish() { glFinish(); }
+
 bool GlComputeContext::has_extension(const std::string& name) const {
   GLint n = 0;
   glGetIntegerv(GL_NUM_EXTENSIONS, &n);

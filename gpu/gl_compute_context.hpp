@@ -40,6 +40,8 @@ class GlComputeContext {
 
   /// Makes this context current on the calling thread (cheap when it already is).
   void make_current();
+  /// Waits until every command issued so far has completed (glFinish), e.g. to time a kernel.
+  void finish();
   /// Which platform and device was chosen, e.g. "device 0 (EGL_MESA_device_software)".
   const std::string& device() const { return device_; }
   /// GL_RENDERER, e.g. "llvmpipe (LLVM 15.0.6, 256 bits)".

@@ -1,0 +1,258 @@
+// The GPU compute kernels (gpu/) beside their CPU kernels, on the same running fleet of the scale
+// scene: each Gpu benchmark keeps its columns on the device (uploaded once, as a GPU backend
+// would) and waits for the kernel to finish (glFinish, or the readback of a result); each Cpu
+// benchmark is the CPU driver at the given thread count. items_per_second as in the CPU suites:
+// agents per second (agent-substeps for the substeps). On a machine without a GL 4.3 fp64 context
+// the Gpu benchmarks report the reason as an error and the Cpu ones still run.
+#include <memory>
+#include <string>
+
+#include "bench_support.hpp"
+#include "gpu/diffusion.hpp"
+#include "gpu/gl_compute_context.hpp"
+#include "gpu/gpu_error.hpp"
+#include "gpu/grid.hpp"
+#include "gpu/zoh_substeps.hpp"
+#include "kernels/diffusion.hpp"
+#include "kernels/integrate.hpp"
+
+namespace {
+
+using namespace shoal;
+
+constexpr double kRange = 6.0;
+constexpr std::size_t kNmax = 6;
+
+gpu::GlComputeContext* context(std::string& why) {
+  static std::unique_ptr<gpu::GlComputeContext> ctx;
+  static std::string error;
+  static bool tried = false;
+  if (!tried) {
+    tried = true;
+    try {
+      ctx = std::make_unique<gpu::GlComputeContext>();
+    } catch (const gpu::GpuError& e) {
+      error = e.what();
+    }
+  }
+  why = error;
+  if (ctx) ctx->make_current();
+  return ctx.get();
+}
+
+#define SHOAL_NEED_GPU(st)          \
+  std::string why_;                 \
+  gpu::GlComputeContext* ctx = context(why_); \
+  if (ctx == nullptr) {             \
+    (st).SkipWithError(why_.c_str()); \
+    return;                         \
+  }
+
+// Sizes of this suite: 1e4 to 1e6 (llvmpipe runs the GPU kernels on the same two cores).
+void sizes(benchmark::internal::Benchmark* b, bool threads) {
+  for (std::int64_t n : {10000, 100000, 1000000}) {
+    if (threads) {
+      for (std::int64_t t : {1, 2}) b->Args({n, t});
+    } else {
+      b->Args({n, 0});
+    }
+  }
+  b->ArgNames({"n", "threads"});
+  b->UseRealTime();
+  b->Unit(benchmark::kMillisecond);
+}
+void cpu_sizes(benchmark::internal::Benchmark* b) { sizes(b, true); }
+void gpu_sizes(benchmark::internal::Benchmark* b) { sizes(b, false); }
+
+struct ControlFixture {
+  sim::FleetState s;
+  kernels::ControlParams p;
+  explicit ControlFixture(std::int64_t n) {
+    sim::Simulation& simulation = bench::cached_simulation(n);
+    s = simulation.state();
+    p = sim::control_params(simulation.scene().params);
+  }
+};
+
+// --- the fused control substeps: 30 per call, a navigation step's worth ---------------------------
+
+void BM_Cpu_ZohFused30(benchmark::State& st) {
+  ControlFixture f(st.range(0));
+  bench::set_threads(st);
+  for (auto _ : st) {
+    kernels::zoh_substeps(f.p, f.s.zoh_view(), 30, true);
+    benchmark::DoNotOptimize(f.s.x.data());
+  }
+  bench::set_items(st, 30.0);
+}
+BENCHMARK(BM_Cpu_ZohFused30)->Apply(cpu_sizes);
+
+void BM_Gpu_ZohFused30(benchmark::State& st) {
+  SHOAL_NEED_GPU(st);
+  ControlFixture f(st.range(0));
+  gpu::ZohKernel kernel(*ctx);
+  gpu::ZohBuffers b;
+  b.upload(f.s.zoh_view());
+  for (auto _ : st) benchmark::DoNotOptimize(kernel.run(f.p, b, 30, true, true));  // reads the flag back
+  bench::set_items(st, 30.0);
+}
+BENCHMARK(BM_Gpu_ZohFused30)->Apply(gpu_sizes);
+
+void BM_Gpu_ZohUploadDownload(benchmark::State& st) {
+  // What keeping the state on the device saves: the substep columns there and back once.
+  SHOAL_NEED_GPU(st);
+  ControlFixture f(st.range(0));
+  gpu::ZohBuffers b;
+  for (auto _ : st) {
+    b.upload(f.s.zoh_view());
+    b.download(f.s.zoh_view());
+  }
+  bench::set_items(st);
+}
+BENCHMARK(BM_Gpu_ZohUploadDownload)->Apply(gpu_sizes);
+
+// --- ATC adapt + combine of one estimate -----------------------------------------------------------
+
+struct DiffusionFixture {
+  bench::Points pts;
+  bench::NeighborScratch s;
+  std::vector<double> wx, wy, px, py;
+  kernels::SensingParams sp{1, 0, kernels::Stream::kFoodDirection, kernels::Stream::kFoodDistance, 0.01, 0.05,
+                            1.0, 118.0, 118.0};
+  explicit DiffusionFixture(std::int64_t n)
+      : pts(n), s(static_cast<std::size_t>(n), kNmax), wx(pts.x.size(), 100.0), wy(pts.x.size(), 100.0),
+        px(pts.x.size()), py(pts.x.size()) {
+    s.query(s.build(pts, kRange), kRange, kNmax);
+  }
+};
+
+void BM_Cpu_AdaptCombine(benchmark::State& st) {
+  DiffusionFixture f(st.range(0));
+  bench::set_threads(st);
+  for (auto _ : st) {
+    ++f.sp.step;
+    kernels::adapt(f.sp, {f.pts.x, f.pts.y, f.wx, f.wy, f.pts.active, f.px, f.py});
+    kernels::combine(kernels::Weights::kUniform, {f.s.rows, f.s.count, kNmax, f.pts.active, f.px, f.py, f.wx, f.wy});
+    benchmark::DoNotOptimize(f.wx.data());
+  }
+  bench::set_items(st);
+}
+BENCHMARK(BM_Cpu_AdaptCombine)->Apply(cpu_sizes);
+
+void BM_Gpu_AdaptCombine(benchmark::State& st) {
+  SHOAL_NEED_GPU(st);
+  DiffusionFixture f(st.range(0));
+  gpu::DiffusionKernels k(*ctx);
+  gpu::DiffusionBuffers b;
+  b.reshape(f.pts.x.size(), kNmax);
+  b.position.upload(0, std::span<const double>(f.pts.x)), b.position.upload(1, std::span<const double>(f.pts.y));
+  b.estimate.upload(0, std::span<const double>(f.wx)), b.estimate.upload(1, std::span<const double>(f.wy));
+  b.active.upload_bytes(0, f.pts.active);
+  b.rows.upload(0, std::span<const std::int32_t>(f.s.rows));
+  b.counts.upload_bytes(0, f.s.count);
+  for (auto _ : st) {
+    ++f.sp.step;
+    k.adapt(f.sp, b);
+    k.combine(kernels::Weights::kUniform, b);
+    ctx->finish();
+  }
+  bench::set_items(st);
+}
+BENCHMARK(BM_Gpu_AdaptCombine)->Apply(gpu_sizes);
+
+// --- cell list, k-nearest query, nearest agent -----------------------------------------------------
+
+void BM_Cpu_GridBuild(benchmark::State& st) {
+  const bench::Points pts(st.range(0));
+  bench::set_threads(st);
+  bench::NeighborScratch s(pts.x.size(), kNmax);
+  for (auto _ : st) benchmark::DoNotOptimize(s.build(pts, kRange).size());
+  bench::set_items(st);
+}
+BENCHMARK(BM_Cpu_GridBuild)->Apply(cpu_sizes);
+
+struct GpuGridFixture {
+  gpu::GridKernels k;
+  gpu::GridBuffers b;
+  gpu::NeighborBuffers rows;
+  GpuGridFixture(gpu::GlComputeContext& ctx, const bench::Points& pts) : k(ctx) {
+    b.reshape(pts.x.size());
+    b.position.upload(0, std::span<const double>(pts.x)), b.position.upload(1, std::span<const double>(pts.y));
+    b.active.upload_bytes(0, pts.active);
+  }
+};
+
+void BM_Gpu_GridBuild(benchmark::State& st) {
+  SHOAL_NEED_GPU(st);
+  const bench::Points pts(st.range(0));
+  GpuGridFixture f(*ctx, pts);
+  for (auto _ : st) {
+    f.k.build(kRange, f.b, true);
+    ctx->finish();
+  }
+  bench::set_items(st);
+}
+BENCHMARK(BM_Gpu_GridBuild)->Apply(gpu_sizes);
+
+void BM_Cpu_NeighborsWithBuild(benchmark::State& st) {
+  const bench::Points pts(st.range(0));
+  bench::set_threads(st);
+  bench::NeighborScratch s(pts.x.size(), kNmax);
+  for (auto _ : st) {
+    s.query(s.build(pts, kRange), kRange, kNmax);
+    benchmark::DoNotOptimize(s.rows.data());
+  }
+  bench::set_items(st);
+}
+BENCHMARK(BM_Cpu_NeighborsWithBuild)->Apply(cpu_sizes);
+
+void BM_Gpu_NeighborsWithBuild(benchmark::State& st) {
+  SHOAL_NEED_GPU(st);
+  const bench::Points pts(st.range(0));
+  GpuGridFixture f(*ctx, pts);
+  for (auto _ : st) {
+    f.k.build(kRange, f.b, true);
+    f.k.neighbors({kRange, kNmax}, f.b, f.rows);
+    ctx->finish();
+  }
+  bench::set_items(st);
+}
+BENCHMARK(BM_Gpu_NeighborsWithBuild)->Apply(gpu_sizes);
+
+void BM_Gpu_NeighborsQueryOnly(benchmark::State& st) {
+  SHOAL_NEED_GPU(st);
+  const bench::Points pts(st.range(0));
+  GpuGridFixture f(*ctx, pts);
+  f.k.build(kRange, f.b, true);
+  for (auto _ : st) {
+    f.k.neighbors({kRange, kNmax}, f.b, f.rows);
+    ctx->finish();
+  }
+  bench::set_items(st);
+}
+BENCHMARK(BM_Gpu_NeighborsQueryOnly)->Apply(gpu_sizes);
+
+void BM_Cpu_Nearest(benchmark::State& st) {
+  // One query (the predator's) on the CPU cell list: rings of cells, O(local density).
+  const bench::Points pts(st.range(0));
+  bench::set_threads(st);
+  bench::NeighborScratch s(pts.x.size(), kNmax);
+  const kernels::GridView g = s.build(pts, kRange);
+  for (auto _ : st) benchmark::DoNotOptimize(kernels::nearest(g, 50.0, 50.0));
+  bench::set_items(st);
+}
+BENCHMARK(BM_Cpu_Nearest)->Apply(cpu_sizes);
+
+void BM_Gpu_Nearest(benchmark::State& st) {
+  // One query as a full argmin over the agents (O(n) work, two dispatches, one readback).
+  SHOAL_NEED_GPU(st);
+  const bench::Points pts(st.range(0));
+  GpuGridFixture f(*ctx, pts);
+  for (auto _ : st) benchmark::DoNotOptimize(f.k.nearest(f.b, true, 50.0, 50.0));
+  bench::set_items(st);
+}
+BENCHMARK(BM_Gpu_Nearest)->Apply(gpu_sizes);
+
+}  // namespace
+
+BENCHMARK_MAIN();
