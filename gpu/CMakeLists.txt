@@ -7,6 +7,7 @@ set(SHOAL_GPU_SHADERS
   shaders/zoh_substeps.comp
   shaders/adapt.comp
   shaders/combine.comp
+  shaders/group_adapt.comp
   shaders/grid.glsl
   shaders/grid_histogram.comp
   shaders/grid_scan.comp

@@ -17,6 +17,7 @@ void DiffusionBuffers::reshape(std::size_t agents, std::size_t row_length) {
   active.reshape(1, w, 4);
   rows.reshape(1, column_stride(agents * row_length), 4);
   counts.reshape(1, w, 4);
+  velocity.reshape(2, s, 8);
 }
 
 namespace {
@@ -26,7 +27,26 @@ std::vector<std::string> local_size() { return {"LOCAL_SIZE " + std::to_string(D
 }  // namespace
 
 DiffusionKernels::DiffusionKernels(GlComputeContext& ctx)
-    : adapt_((ctx.make_current(), "adapt.comp"), local_size()), combine_("combine.comp", local_size()) {}
+    : adapt_((ctx.make_current(), "adapt.comp"), local_size()),
+      combine_("combine.comp", local_size()),
+      group_adapt_("group_adapt.comp", local_size()) {}
+
+void DiffusionKernels::group_adapt(double mu_v, DiffusionBuffers& b) const {
+  const ComputeProgram& g = group_adapt_;
+  g.set("n", static_cast<std::uint32_t>(b.n));
+  g.set("stride", static_cast<std::uint32_t>(b.estimate.stride()));
+  g.set("mu_v", mu_v);
+  b.estimate.bind(0), b.velocity.bind(1), b.psi.bind(3);
+  g.dispatch(b.n, kLocalSize);
+}
+
+void DiffusionKernels::operator()(double mu_v, const kernels::GroupAdaptView& v) {
+  scratch_.reshape(v.vg_x.size(), scratch_.n_max);
+  scratch_.estimate.upload(0, v.vg_x), scratch_.estimate.upload(1, v.vg_y);
+  scratch_.velocity.upload(0, v.v_x), scratch_.velocity.upload(1, v.v_y);
+  group_adapt(mu_v, scratch_);
+  scratch_.psi.download(0, v.psi_x), scratch_.psi.download(1, v.psi_y);
+}
 
 void DiffusionKernels::adapt(const kernels::SensingParams& p, DiffusionBuffers& b) const {
   const ComputeProgram& g = adapt_;

@@ -12,23 +12,28 @@ namespace shoal::gpu {
 class GlComputeContext;
 
 /// Device columns of one estimate's diffusion: positions (x, y), the estimate (wx, wy), the
-/// intermediate psi (psi_x, psi_y), the active bytes, the neighbour rows and their counts.
+/// intermediate psi (psi_x, psi_y), the active bytes, the neighbour rows and their counts; for
+/// the group velocity (4.23), `estimate` holds v^g and `velocity` the own velocities v.
 struct DiffusionBuffers {
   std::size_t n = 0, n_max = 0;
-  ColumnBuffer position, estimate, psi, active, rows, counts;
+  ColumnBuffer position, estimate, psi, active, rows, counts, velocity;
   /// Shapes every buffer for n agents and rows of n_max.
   void reshape(std::size_t agents, std::size_t row_length);
 };
 
-/// The compiled adapt and combine programs. Need a current GlComputeContext for their whole life.
+/// The compiled adapt, combine and group-adapt programs. Need a current GlComputeContext for their whole life.
 class DiffusionKernels {
  public:
-  /// Compiles gpu/shaders/adapt.comp and combine.comp.
+  /// Compiles gpu/shaders/adapt.comp, combine.comp and group_adapt.comp.
   explicit DiffusionKernels(GlComputeContext& ctx);
   /// psi from (x, w) for every agent, as kernels::adapt on the CPU. Precondition: b uploaded.
   void adapt(const kernels::SensingParams& p, DiffusionBuffers& b) const;
   /// w from psi and the rows, as kernels::combine on the CPU. Precondition: b uploaded.
   void combine(kernels::Weights w, DiffusionBuffers& b) const;
+  /// psi from (v^g, v) for every agent, as kernels::group_adapt (4.23). Precondition: b uploaded.
+  void group_adapt(double mu_v, DiffusionBuffers& b) const;
+  /// Uploads v, runs group_adapt, downloads psi: the CPU driver's signature, for tests.
+  void operator()(double mu_v, const kernels::GroupAdaptView& v);
   /// Uploads v, runs adapt, downloads psi: the CPU driver's signature, for tests.
   void operator()(const kernels::SensingParams& p, const kernels::AdaptView& v);
   /// Uploads v, runs combine, downloads w: the CPU driver's signature, for tests.
@@ -38,7 +43,7 @@ class DiffusionKernels {
   static constexpr unsigned kLocalSize = 128;
 
  private:
-  ComputeProgram adapt_, combine_;
+  ComputeProgram adapt_, combine_, group_adapt_;
   DiffusionBuffers scratch_;
 };
 

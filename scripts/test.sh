@@ -7,7 +7,8 @@ cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 cmake --preset release >/dev/null
 cmake --build build -j"$(nproc)"
-ctest --test-dir build --output-on-failure -j"$(nproc)" --timeout 900
+# The GPU kernel tests must run here (Mesa llvmpipe is installed above), not skip.
+SHOAL_REQUIRE_GPU="${SHOAL_REQUIRE_GPU:-1}" ctest --test-dir build --output-on-failure -j"$(nproc)" --timeout 900
 if [ "${SHOAL_TEST_QUICK:-0}" != 1 ]; then
   bash scripts/sanitize.sh asan
   bash scripts/sanitize.sh fuzz 60

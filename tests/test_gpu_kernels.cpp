@@ -155,6 +155,51 @@ TEST(GpuContext, IsDesktopGl43WithFp64) {
   std::printf("gpu: %s, %s, GL %s\n", ctx->device().c_str(), ctx->renderer().c_str(), ctx->version().c_str());
 }
 
+TEST(GpuContext, MemoryInfoIsSaneWherePresent) {
+  SHOAL_NEED_GPU();
+  const auto info = ctx->memory_info();
+  if (!info) {
+    EXPECT_FALSE(ctx->has_extension("GL_NVX_gpu_memory_info"));
+    EXPECT_FALSE(ctx->has_extension("GL_ATI_meminfo"));
+    return;
+  }
+  EXPECT_GT(info->free_kib, 0) << info->source;
+  if (info->total_kib > 0) EXPECT_LE(info->free_kib, info->total_kib) << info->source;
+}
+
+TEST(GpuContext, ARefusalIsOneLineNamingTheDevice) {
+  SHOAL_NEED_GPU();
+  ::setenv(gpu::kEglDeviceEnv, "99", 1);
+  try {
+    gpu::GlComputeContext other;
+    ADD_FAILURE() << "device 99 gave a context";
+  } catch (const gpu::GpuError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("SHOAL_EGL_DEVICE=99"), std::string::npos) << what;
+    EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+  }
+  ::setenv(gpu::kEglDeviceEnv, "x1", 1);
+  EXPECT_THROW(gpu::GlComputeContext{}, gpu::GpuError);
+  ::unsetenv(gpu::kEglDeviceEnv);
+  ctx->make_current();
+}
+
+TEST(GpuContext, MesaSurfacelessIsTheFallbackPlatform) {
+  SHOAL_NEED_GPU();
+  ::setenv(gpu::kEglDeviceEnv, "surfaceless", 1);
+  std::string device;
+  try {
+    gpu::GlComputeContext other;
+    device = other.device();
+  } catch (const gpu::GpuError& e) {
+    device = e.what();
+  }
+  ::unsetenv(gpu::kEglDeviceEnv);
+  ctx->make_current();
+  if (device.find("surfaceless") == std::string::npos) FAIL() << device;
+  EXPECT_EQ(device, "Mesa surfaceless platform");
+}
+
 TEST(GpuShader, ACompileErrorNamesTheFileAndLine) {
   SHOAL_NEED_GPU();
   const std::string text = "#version 430\nlayout(local_size_x = 1) in;\nvoid main() {\n  undeclared_thing = 1;\n}\n";
@@ -313,6 +358,24 @@ TEST(GpuDiffusion, NormalsAreBitwiseTheCpuNormals) {
     kernels(p, AdaptView{gpu.x, gpu.y, gpu.wx, gpu.wy, gpu.active, gpu.px, gpu.py});
     EXPECT_EQ(first_difference(cpu.px, gpu.px), -1) << step;
     EXPECT_EQ(first_difference(cpu.py, gpu.py), -1) << step;
+  }
+}
+
+TEST(GpuDiffusion, GroupAdaptIsBitwiseTheCpuKernel) {
+  SHOAL_NEED_GPU();
+  gpu::DiffusionKernels kernels(*ctx);
+  for (const std::size_t n : {std::size_t{1}, std::size_t{129}, std::size_t{7000}}) {
+    std::mt19937_64 r(n);
+    std::uniform_real_distribution<double> u(-3, 3);
+    std::vector<double> gx(n), gy(n), vx(n), vy(n), cpu_x(n), cpu_y(n), gpu_x(n), gpu_y(n);
+    for (std::size_t i = 0; i < n; ++i) gx[i] = u(r), gy[i] = u(r), vx[i] = u(r), vy[i] = u(r);
+    gx[0] = std::numeric_limits<double>::quiet_NaN();
+    for (const double mu_v : {0.0, 0.3, 1.0}) {
+      group_adapt(mu_v, {gx, gy, vx, vy, cpu_x, cpu_y});
+      kernels(mu_v, GroupAdaptView{gx, gy, vx, vy, gpu_x, gpu_y});
+      EXPECT_EQ(first_difference(cpu_x, gpu_x), -1) << n << " " << mu_v;
+      EXPECT_EQ(first_difference(cpu_y, gpu_y), -1) << n << " " << mu_v;
+    }
   }
 }
 
