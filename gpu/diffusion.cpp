@@ -62,13 +62,16 @@ void DiffusionKernels::adapt(const kernels::SensingParams& p, DiffusionBuffers& 
   g.dispatch(b.n, kLocalSize);
 }
 
-void DiffusionKernels::combine(kernels::Weights w, DiffusionBuffers& b) const {
+void DiffusionKernels::combine(kernels::Weights w, DiffusionBuffers& b) const { combine(w, b, b.rows, b.counts, b.n_max); }
+
+void DiffusionKernels::combine(kernels::Weights w, DiffusionBuffers& b, const ColumnBuffer& rows,
+                               const ColumnBuffer& counts, std::size_t n_max) const {
   const ComputeProgram& g = combine_;
   g.set("n", static_cast<std::uint32_t>(b.n));
   g.set("stride", static_cast<std::uint32_t>(b.psi.stride()));
-  g.set("n_max", static_cast<std::uint32_t>(b.n_max));
+  g.set("n_max", static_cast<std::uint32_t>(n_max));
   g.set("metropolis", static_cast<std::int32_t>(w == kernels::Weights::kMetropolis));
-  b.rows.bind(0), b.counts.bind(1), b.active.bind(2), b.psi.bind(3), b.estimate.bind(4);
+  rows.bind(0), counts.bind(1), b.active.bind(2), b.psi.bind(3), b.estimate.bind(4);
   g.dispatch(b.n, kLocalSize);
 }
 

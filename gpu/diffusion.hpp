@@ -30,6 +30,10 @@ class DiffusionKernels {
   void adapt(const kernels::SensingParams& p, DiffusionBuffers& b) const;
   /// w from psi and the rows, as kernels::combine on the CPU. Precondition: b uploaded.
   void combine(kernels::Weights w, DiffusionBuffers& b) const;
+  /// combine with rows and counts from elsewhere on the device (e.g. GridKernels::neighbors'
+  /// NeighborBuffers), rows of n_max ids per agent.
+  void combine(kernels::Weights w, DiffusionBuffers& b, const ColumnBuffer& rows, const ColumnBuffer& counts,
+               std::size_t n_max) const;
   /// psi from (v^g, v) for every agent, as kernels::group_adapt (4.23). Precondition: b uploaded.
   void group_adapt(double mu_v, DiffusionBuffers& b) const;
   /// Uploads v, runs group_adapt, downloads psi: the CPU driver's signature, for tests.

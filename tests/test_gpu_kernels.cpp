@@ -6,6 +6,7 @@
 // reason; SHOAL_REQUIRE_GPU=1 makes that a failure instead (CI on llvmpipe sets it).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdlib>
@@ -29,6 +30,8 @@
 #include "kernels/neighbors_reference.hpp"
 #include "kernels/sincos.hpp"
 #include "kernels/types.hpp"
+#include "sim/simulation.hpp"
+#include "support.hpp"
 #include "kernels_grid_support.hpp"
 
 using namespace shoal;
@@ -69,7 +72,8 @@ bool same(double a, double b) {
 }
 
 // Index of the first entry that differs, or -1.
-long first_difference(const std::vector<double>& a, const std::vector<double>& b) {
+template <class A, class B>
+long first_difference(const A& a, const B& b) {
   for (std::size_t i = 0; i < a.size(); ++i)
     if (!same(a[i], b[i])) return static_cast<long>(i);
   return -1;
@@ -164,7 +168,9 @@ TEST(GpuContext, MemoryInfoIsSaneWherePresent) {
     return;
   }
   EXPECT_GT(info->free_kib, 0) << info->source;
-  if (info->total_kib > 0) EXPECT_LE(info->free_kib, info->total_kib) << info->source;
+  if (info->total_kib > 0) {
+    EXPECT_LE(info->free_kib, info->total_kib) << info->source;
+  }
 }
 
 TEST(GpuContext, ARefusalIsOneLineNamingTheDevice) {
@@ -556,4 +562,91 @@ TEST(GpuNearest, IsTheCpuNearestWithIdTieBreak) {
   active[0] = active[1] = 0;
   EXPECT_EQ(kernels.nearest({x, y, active}, 0.0, 0.0), 2);
   EXPECT_EQ(kernels.nearest({x, y, active}, 0.0, 0.0, 2), 3);
+}
+
+TEST(GpuChain, ThePerceptionStagesOfAFleetStepStayOnTheDeviceAndMatchTheCpu) {
+  // A running fleet of the scale scene (10k agents, predator on): the cell list, the rows, the
+  // food and predator diffusion and 30 substeps, chained on the device with no readback between
+  // the stages, against the CPU kernels on the same state.
+  SHOAL_NEED_GPU();
+  sim::Scene scene = test::repo_scene("scale/fleet_10k.toml");
+  sim::Simulation simulation(scene);
+  for (int i = 0; i < 3; ++i) simulation.step();
+  sim::FleetState s = simulation.state();
+  const sim::SceneParams& p = scene.params;
+  const std::size_t n = s.n, n_max = static_cast<std::size_t>(p.navigation.n_max);
+  const double range = p.navigation.range;
+  std::vector<std::uint8_t> active(n);
+  for (std::size_t i = 0; i < n; ++i) active[i] = s.mode[i] != static_cast<std::uint8_t>(Mode::kCaptured);
+  const Weights w = p.navigation.weights == "metropolis" ? Weights::kMetropolis : Weights::kUniform;
+  const auto seed = static_cast<std::uint64_t>(p.scene.seed);
+  const SensingParams food{seed, 4, Stream::kFoodDirection, Stream::kFoodDistance, p.sensing.noise_u,
+                           p.sensing.noise_d, p.navigation.mu, p.food.x, p.food.y};
+  const SensingParams pred{seed, 4, Stream::kPredatorDirection, Stream::kPredatorDistance, p.sensing.noise_u,
+                           p.sensing.noise_d, p.navigation.mu, s.predator.x, s.predator.y};
+  // CPU.
+  test::GridBuffers grid(n);
+  const GridView g = grid.build(range, {s.x.begin(), s.x.end()}, {s.y.begin(), s.y.end()}, active);
+  std::vector<std::int32_t> rows(n * n_max);
+  std::vector<std::uint8_t> count(n);
+  neighbors({range, n_max}, g, {rows, count, {}});
+  std::vector<double> psi_x(n), psi_y(n), wf_x(s.wf_x.begin(), s.wf_x.end()), wf_y(s.wf_y.begin(), s.wf_y.end()),
+      wp_x(s.wp_x.begin(), s.wp_x.end()), wp_y(s.wp_y.begin(), s.wp_y.end());
+  adapt(food, {s.x, s.y, wf_x, wf_y, active, psi_x, psi_y});
+  combine(w, {rows, count, n_max, active, psi_x, psi_y, wf_x, wf_y});
+  adapt(pred, {s.x, s.y, wp_x, wp_y, active, psi_x, psi_y});
+  combine(w, {rows, count, n_max, active, psi_x, psi_y, wp_x, wp_y});
+  sim::FleetState cpu_zoh = s;
+  const ControlParams cp = sim::control_params(p);
+  const int cpu_first = zoh_substeps(cp, cpu_zoh.zoh_view(), 30, true);
+  // GPU: one upload, the stages back to back, then the readback.
+  gpu::GridKernels gk(*ctx);
+  gpu::DiffusionKernels dk(*ctx);
+  gpu::ZohKernel zk(*ctx);
+  gpu::GridBuffers gb;
+  gb.reshape(n);
+  gb.position.upload(0, std::span<const double>(s.x)), gb.position.upload(1, std::span<const double>(s.y));
+  gb.active.upload_bytes(0, active);
+  gpu::NeighborBuffers nb;
+  gpu::DiffusionBuffers food_b, pred_b;
+  for (gpu::DiffusionBuffers* b : {&food_b, &pred_b}) {
+    b->reshape(n, n_max);
+    b->position.upload(0, std::span<const double>(s.x)), b->position.upload(1, std::span<const double>(s.y));
+    b->active.upload_bytes(0, active);
+  }
+  food_b.estimate.upload(0, std::span<const double>(s.wf_x)), food_b.estimate.upload(1, std::span<const double>(s.wf_y));
+  pred_b.estimate.upload(0, std::span<const double>(s.wp_x)), pred_b.estimate.upload(1, std::span<const double>(s.wp_y));
+  sim::FleetState gpu_zoh = s;
+  gpu::ZohBuffers zb;
+  zb.upload(gpu_zoh.zoh_view());
+  gk.build(range, gb, true);
+  ASSERT_TRUE(gk.neighbors({range, n_max}, gb, nb));
+  dk.adapt(food, food_b);
+  dk.combine(w, food_b, nb.rows, nb.counts, n_max);
+  dk.adapt(pred, pred_b);
+  dk.combine(w, pred_b, nb.rows, nb.counts, n_max);
+  const int gpu_first = zk.run(cp, zb, 30, true, !gpu_zoh.delta_x.empty());
+  std::vector<std::int32_t> gpu_rows(n * n_max);
+  std::vector<std::uint8_t> gpu_count(n);
+  nb.rows.download(0, std::span<std::int32_t>(gpu_rows));
+  nb.counts.download_bytes(0, gpu_count);
+  std::vector<double> gx(n), gy(n), hx(n), hy(n);
+  food_b.estimate.download(0, std::span<double>(gx)), food_b.estimate.download(1, std::span<double>(gy));
+  pred_b.estimate.download(0, std::span<double>(hx)), pred_b.estimate.download(1, std::span<double>(hy));
+  zb.download(gpu_zoh.zoh_view());
+  // The inputs are a real step's: agents have neighbours, the estimates move, the fleet moves.
+  EXPECT_GT(std::count_if(count.begin(), count.end(), [](std::uint8_t c) { return c > 0; }), static_cast<long>(n / 2));
+  EXPECT_NE(first_difference(wf_x, s.wf_x), -1);
+  EXPECT_NE(first_difference(cpu_zoh.x, s.x), -1);
+  EXPECT_EQ(rows, gpu_rows);
+  EXPECT_EQ(count, gpu_count);
+  EXPECT_EQ(first_difference(wf_x, gx), -1);
+  EXPECT_EQ(first_difference(wf_y, gy), -1);
+  EXPECT_EQ(first_difference(wp_x, hx), -1);
+  EXPECT_EQ(first_difference(wp_y, hy), -1);
+  EXPECT_EQ(cpu_first, gpu_first);
+  for (const auto& [a, b] : {std::pair{&cpu_zoh.x, &gpu_zoh.x}, {&cpu_zoh.y, &gpu_zoh.y}, {&cpu_zoh.theta, &gpu_zoh.theta},
+                             {&cpu_zoh.xd, &gpu_zoh.xd}, {&cpu_zoh.u1, &gpu_zoh.u1}, {&cpu_zoh.u2, &gpu_zoh.u2}})
+    EXPECT_TRUE(std::equal(a->begin(), a->end(), b->begin(), [](double u, double v) { return same(u, v); }));
+  EXPECT_TRUE(std::equal(cpu_zoh.flags.begin(), cpu_zoh.flags.end(), gpu_zoh.flags.begin()));
 }
