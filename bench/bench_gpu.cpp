@@ -15,6 +15,7 @@
 #include "gpu/zoh_substeps.hpp"
 #include "kernels/diffusion.hpp"
 #include "kernels/integrate.hpp"
+#include "sim/cpu_backend.hpp"
 
 namespace {
 

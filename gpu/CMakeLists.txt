@@ -30,6 +30,7 @@ add_library(shoal_gpu STATIC
   buffer.cpp
   diffusion.cpp
   gl_compute_context.cpp
+  gpu_backend.cpp
   grid.cpp
   shader.cpp
   zoh_substeps.cpp

@@ -30,14 +30,28 @@
 #include "kernels/neighbors_reference.hpp"
 #include "kernels/sincos.hpp"
 #include "kernels/types.hpp"
+#include "sim/cpu_backend.hpp"
 #include "sim/simulation.hpp"
-#include "support.hpp"
 #include "kernels_grid_support.hpp"
 
 using namespace shoal;
 using namespace shoal::kernels;
 
 namespace {
+
+// The source tree and the CLI: compiled in, or from SHOAL_SOURCE_DIR / SHOAL_BINARY when set (the
+// device check runs these tests from a packed folder on another machine).
+[[maybe_unused]] std::string source_dir() {
+  const char* e = std::getenv("SHOAL_SOURCE_DIR");
+  return e != nullptr ? e : SHOAL_SOURCE_DIR;
+}
+[[maybe_unused]] std::string shoal_binary() {
+  const char* e = std::getenv("SHOAL_BINARY");
+  return e != nullptr ? e : SHOAL_BINARY;
+}
+[[maybe_unused]] sim::Scene scene_file(const std::string& rel, const std::vector<std::string>& sets = {}) {
+  return sim::load_scene(source_dir() + "/scenes/" + rel, sets);
+}
 
 // One context for the whole binary (creating one costs tens of milliseconds on llvmpipe).
 gpu::GlComputeContext* context(std::string& why) {
@@ -569,7 +583,7 @@ TEST(GpuChain, ThePerceptionStagesOfAFleetStepStayOnTheDeviceAndMatchTheCpu) {
   // food and predator diffusion and 30 substeps, chained on the device with no readback between
   // the stages, against the CPU kernels on the same state.
   SHOAL_NEED_GPU();
-  sim::Scene scene = test::repo_scene("scale/fleet_10k.toml");
+  sim::Scene scene = scene_file("scale/fleet_10k.toml");
   sim::Simulation simulation(scene);
   for (int i = 0; i < 3; ++i) simulation.step();
   sim::FleetState s = simulation.state();
@@ -578,7 +592,7 @@ TEST(GpuChain, ThePerceptionStagesOfAFleetStepStayOnTheDeviceAndMatchTheCpu) {
   const double range = p.navigation.range;
   std::vector<std::uint8_t> active(n);
   for (std::size_t i = 0; i < n; ++i) active[i] = s.mode[i] != static_cast<std::uint8_t>(Mode::kCaptured);
-  const Weights w = p.navigation.weights == "metropolis" ? Weights::kMetropolis : Weights::kUniform;
+  const Weights w = p.navigation.weights;
   const auto seed = static_cast<std::uint64_t>(p.scene.seed);
   const SensingParams food{seed, 4, Stream::kFoodDirection, Stream::kFoodDistance, p.sensing.noise_u,
                            p.sensing.noise_d, p.navigation.mu, p.food.x, p.food.y};

@@ -1,0 +1,25 @@
+#pragma once
+// The GPU backend (scene.backend = "gpu") for the scenes whose whole step this layer has on the
+// GPU: navigation off, no predator, backstepping on the zero-order hold. The substeps run in the
+// compute shader on device-resident columns; state() reads them back when asked (rows, frames,
+// checkpoints, metrics), and the metrics are computed on that readback by the CPU code, so every
+// output is the CPU backend's, byte for byte. Other scenes are refused before the run starts.
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "sim/backend.hpp"
+
+namespace shoal::gpu {
+
+/// Why the GPU backend cannot run scene p (one line), or nullopt when it can.
+std::optional<std::string> gpu_backend_refusal(const sim::SceneParams& p);
+
+/// Registers the GPU backend as scene.backend = "gpu" (sim::register_backend). Call once at start.
+void register_gpu_backend();
+
+/// Makes a GPU backend (the sim::BackendMaker). Throws GpuError (no GL 4.3 fp64 context) or
+/// sim::SceneError (a scene it does not run).
+std::unique_ptr<sim::Backend> make_gpu_backend(const sim::SceneParams& p, sim::FleetState initial);
+
+}  // namespace shoal::gpu
