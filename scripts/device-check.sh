@@ -11,7 +11,8 @@
 # libOpenGL and libGLdispatch come along: they find the vendor's EGL through its glvnd JSON file),
 # into PACK_DIR (default build/device-check). run sets LD_LIBRARY_PATH to PACK_DIR/lib and runs:
 #   test_gpu_kernels and test_gpu_backend with SHOAL_REQUIRE_GPU=1 (JUnit XML), then bench_gpu
-#   (JSON). OUT_DIR (default $OUT or ./device-check-out) gets check.log, the XML and the JSON.
+#   (JSON; SHOAL_BENCH_FILTER narrows it, e.g. for a smoke run on llvmpipe). OUT_DIR (default $OUT
+#   or ./device-check-out) gets check.log, the XML and the JSON.
 set -euo pipefail
 mode=${1:-}
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -32,7 +33,7 @@ case "$mode" in
       ldd "$b" | awk '/=> \// {print $3}'
     done | sort -u | while read -r lib; do
       case "$(basename "$lib")" in
-        libc.so*|libm.so*|libpthread.so*|libdl.so*|librt.so*|ld-linux*|libGLX*|libGL.so*) ;;
+        libc.so*|libm.so*|libpthread.so*|libdl.so*|librt.so*|libresolv.so*|ld-linux*|libGLX*|libGL.so*) ;;
         *) cp -L "$lib" "$pack/lib/" ;;
       esac
     done
@@ -58,7 +59,7 @@ case "$mode" in
       status=0
       timeout 120 "$pack/bin/test_gpu_kernels" --gtest_output="xml:$out/test_gpu_kernels.xml" || status=1
       timeout 90 "$pack/bin/test_gpu_backend" --gtest_output="xml:$out/test_gpu_backend.xml" || status=1
-      timeout 150 "$pack/bin/bench_gpu" --benchmark_filter='BM_Gpu_' --benchmark_repetitions=3 \
+      timeout 150 "$pack/bin/bench_gpu" --benchmark_filter="${SHOAL_BENCH_FILTER:-BM_Gpu_}" --benchmark_repetitions=3 \
         --benchmark_report_aggregates_only=true --benchmark_min_time=0.05 \
         --benchmark_out_format=json --benchmark_out="$out/bench_gpu.json" || status=1
       echo "device-check: status $status"
