@@ -11,6 +11,7 @@ namespace {
 std::string column_of(std::uint8_t flags) {
   if (flags & kernels::kFlagFlSingular) return "u1 (feedback linearisation singular: |u1| below control.fl_min_speed)";
   if (flags & kernels::kFlagNonFinite) return "a non-finite value";
+  if (flags & kernels::kFlagBeyondPoly) return "an angle past the GPU's polynomials (|x| >= 1e5 rad); use --backend cpu";
   return "flag " + std::to_string(flags);
 }
 
