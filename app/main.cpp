@@ -27,6 +27,9 @@
 #include "sim/scene.hpp"
 #include "sim/scene_schema.hpp"
 #include "sim/simulation.hpp"
+#ifdef SHOAL_HAVE_GPU
+#include "gpu/gpu_backend.hpp"
+#endif
 #ifdef SHOAL_HAVE_RENDER
 #include "render/plots.hpp"
 #include "render/render_error.hpp"
@@ -127,6 +130,9 @@ std::string joined(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+#ifdef SHOAL_HAVE_GPU
+  gpu::register_gpu_backend();  // scene.backend = "gpu"
+#endif
   CLI::App app{"shoal: data-parallel simulator of nonholonomic UAV swarms (fish-prey navigation)"};
   app.set_version_flag("--version", std::string("shoal ") + kVersion + " (" + kGitRevision + ")");
   app.require_subcommand(1);
@@ -154,6 +160,9 @@ int main(int argc, char** argv) {
   run->add_option("--frames", frames_dir, "write the video frames as PNG files into this folder");
   run->add_flag("--no-plots", no_plots, "do not write PNG plots");
   run->add_flag("--quiet", quiet, "no progress output");
+  std::string backend;
+  run->add_option("--backend", backend, "where the step runs: cpu or gpu (the same as --set scene.backend=...)")
+      ->check(CLI::IsMember({"cpu", "gpu"}));
   run->add_option("--checkpoint-every", checkpoint_every,
                   "write DIR/checkpoint.bin every K navigation steps (always written on SIGINT/SIGTERM)")
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{1000000000000}));
@@ -235,6 +244,7 @@ int main(int argc, char** argv) {
                      checkpoint->git_revision.c_str(), kGitRevision);
     }
     if (seed) sets.push_back("scene.seed=" + std::to_string(*seed));
+    if (!backend.empty()) sets.push_back("scene.backend=" + backend);
     const sim::Scene scene = checkpoint ? checkpoint->scene(fs::path(resume_dir) / sim::kCheckpointName)
                                         : sim::load_scene(scene_path, sets);
     if (*validate) {

@@ -1,13 +1,53 @@
 #include "sim/backend.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <type_traits>
+
 #include "sim/cpu_backend.hpp"
 #include "sim/initial_state.hpp"
 
 namespace shoal::sim {
 
+std::optional<NonFinite> find_non_finite(const FleetState& s) {
+  std::optional<NonFinite> found;
+  FleetState::for_each_column(s, [&](const ColumnInfo& c, const auto& col) {
+    if constexpr (std::is_same_v<typename std::decay_t<decltype(col)>::value_type, double>) {
+      // Only agents below the one found so far can come first.
+      const std::size_t limit = std::min(col.size(), found ? static_cast<std::size_t>(found->agent) : col.size());
+      for (std::size_t i = 0; i < limit; ++i) {
+        if (!std::isfinite(col[i])) {
+          found = NonFinite{std::string(c.name), static_cast<std::int64_t>(i), col[i]};
+          break;
+        }
+      }
+    }
+  });
+  if (found || !s.predator.active) return found;
+  PredatorState::for_each_field(s.predator, [&](const ColumnInfo& c, const double& v) {
+    if (!found && c.tag != ColumnTag::kDerived && !std::isfinite(v)) found = NonFinite{std::string(c.name), -1, v};
+  });
+  return found;
+}
+
+namespace {
+
+BackendMaker g_gpu_maker = nullptr;
+
+}  // namespace
+
+void register_backend(BackendKind kind, BackendMaker make) {
+  if (kind == BackendKind::kGpu) g_gpu_maker = make;
+}
+
 std::unique_ptr<Backend> make_backend(const Scene& scene) {
   FleetState initial;
   initialize_fleet(scene.params, initial);
+  if (scene.params.scene.backend == BackendKind::kGpu) {
+    if (g_gpu_maker == nullptr)
+      throw SceneError(scene.origin + ": scene.backend = \"gpu\" but this build has no GPU layer (SHOAL_BUILD_GPU=OFF)");
+    return g_gpu_maker(scene.params, std::move(initial));
+  }
   return std::make_unique<CpuBackend>(scene.params, std::move(initial));
 }
 

@@ -31,6 +31,10 @@ struct NonFinite {
   double value = 0;
 };
 
+/// The numerical guard on a state in host memory: the first non-finite value, lowest agent id
+/// first, then the registry's column order, then the predator's fields.
+std::optional<NonFinite> find_non_finite(const FleetState& s);
+
 /// The neighbour lists of the last navigation step (what checkpoints save and renderers draw).
 struct NeighborLists {
   std::span<const std::int32_t> ids;      ///< n_max entries per agent, -1 = none
@@ -77,7 +81,15 @@ class Backend {
   virtual std::size_t bytes() const = 0;
 };
 
-/// The backend the scene asks for, with the scene's initial state.
+/// Makes a backend other than the CPU one from the scene and its initial state; registered by a
+/// layer above sim (gpu/ registers the GPU backend), since sim cannot depend on it.
+using BackendMaker = std::unique_ptr<Backend> (*)(const SceneParams& p, FleetState initial);
+
+/// Registers the maker of scene.backend = `kind` (replacing an earlier one).
+void register_backend(BackendKind kind, BackendMaker make);
+
+/// The backend the scene asks for, with the scene's initial state. Throws SceneError when
+/// scene.backend names a backend this program was built or started without.
 std::unique_ptr<Backend> make_backend(const Scene& scene);
 
 }  // namespace shoal::sim

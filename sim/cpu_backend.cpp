@@ -7,8 +7,6 @@
 #include "sim/navigator.hpp"
 
 namespace shoal::sim {
-namespace {
-
 // One control substep of the predator (4.34) on the plain kernels.
 void predator_substep(PredatorState& q, const kernels::ControlParams& control, double h) {
   if (!q.active) return;
@@ -25,8 +23,6 @@ void predator_substep(PredatorState& q, const kernels::ControlParams& control, d
   kernels::arc_range({{&q.x, 1}, {&q.y, 1}, {&q.theta, 1}, {&q.u1, 1}, {&q.u2, 1}}, h, 0, 1);
   kernels::arc_range({{&q.xd, 1}, {&q.yd, 1}, {&q.thetad, 1}, {&q.vd, 1}, {&q.wd, 1}}, h, 0, 1);
 }
-
-}  // namespace
 
 kernels::ControlParams control_params(const SceneParams& p) {
   kernels::ControlParams c;
@@ -95,26 +91,7 @@ std::optional<FlaggedAgent> CpuBackend::first_flag() {
   return std::nullopt;
 }
 
-std::optional<NonFinite> CpuBackend::first_non_finite() {
-  std::optional<NonFinite> found;
-  FleetState::for_each_column(state_, [&](const ColumnInfo& c, const auto& col) {
-    if constexpr (std::is_same_v<typename std::decay_t<decltype(col)>::value_type, double>) {
-      // Only agents below the one found so far can come first.
-      const std::size_t limit = std::min(col.size(), found ? static_cast<std::size_t>(found->agent) : col.size());
-      for (std::size_t i = 0; i < limit; ++i) {
-        if (!std::isfinite(col[i])) {
-          found = NonFinite{std::string(c.name), static_cast<std::int64_t>(i), col[i]};
-          break;
-        }
-      }
-    }
-  });
-  if (found || !state_.predator.active) return found;
-  PredatorState::for_each_field(state_.predator, [&](const ColumnInfo& c, const double& v) {
-    if (!found && c.tag != ColumnTag::kDerived && !std::isfinite(v)) found = NonFinite{std::string(c.name), -1, v};
-  });
-  return found;
-}
+std::optional<NonFinite> CpuBackend::first_non_finite() { return find_non_finite(state_); }
 
 NeighborLists CpuBackend::neighbors() {
   if (!navigator_) return {};

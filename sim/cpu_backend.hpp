@@ -13,6 +13,10 @@ class Navigator;  // the fleet's navigation step (ch. 4), sim/navigator.hpp
 /// Builds the control kernel's parameters from a scene (gains, law, limits, h).
 kernels::ControlParams control_params(const SceneParams& p);
 
+/// One control substep of h seconds of the predator (4.34): backstepping with the evasion gains,
+/// plant and reference on their arcs (no-op when inactive).
+void predator_substep(PredatorState& q, const kernels::ControlParams& control, double h);
+
 /// Today's kernels on the CPU cores.
 class CpuBackend final : public Backend {
  public:

@@ -18,6 +18,8 @@ namespace shoal::sim {
 
 /// scene.integrator: how a control substep advances the plant.
 enum class Integrator : std::uint8_t { kZoh = 0, kRk4 = 1 };
+/// scene.backend: where the step runs (gpu: the compute shaders of gpu/, bitwise the CPU's).
+enum class BackendKind : std::uint8_t { kCpu = 0, kGpu = 1 };
 /// output.format: agents.csv or agents.h5.
 enum class OutputFormat : std::uint8_t { kCsv = 0, kHdf5 = 1 };
 /// fleet.layout: a jittered lattice of fleet.count agents, or the [[agents]] list.
@@ -59,6 +61,7 @@ struct SceneParams {
     double dt = 0.3;            // navigation step, s (Table 6.1)
     std::int64_t substeps = 30; // control substeps per navigation step
     Integrator integrator = Integrator::kZoh;
+    BackendKind backend = BackendKind::kCpu;
   } scene;
   struct Output {
     std::int64_t every = 30;    // control substeps between agents.csv rows

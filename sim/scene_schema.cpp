@@ -39,6 +39,8 @@ const std::vector<KeySpec>& table() {
       INT("scene.substeps", scene.substeps, 1, 100000, "1", "control substeps per navigation step; h = dt / substeps"),
       CHOICE("scene.integrator", scene.integrator, "zoh|rk4",
              "zoh: controller held over h, plant on its exact arc; rk4: continuous closed loop, RK4"),
+      CHOICE("scene.backend", scene.backend, "cpu|gpu",
+             "cpu: OpenMP/SIMD kernels; gpu: OpenGL 4.3 fp64 compute shaders, bitwise the cpu's (docs/gpu.md)"),
 
       INT("output.every", output.every, 1, 1e12, "1", "control substeps between rows of agents.csv"),
       BOOL("output.agents", output.agents, "write per-agent trajectories (agents.csv)"),

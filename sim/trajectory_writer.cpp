@@ -132,7 +132,8 @@ class Hdf5Trajectory final : public TrajectoryWriter {
  public:
   Hdf5Trajectory(const fs::path& dir, std::size_t agents, int deflate, std::uint64_t expected_frames,
                  std::optional<std::uint64_t> resume_at)
-      : path_(dir / "agents.h5"), partial_(path_.string() + ".partial"), xmf_(dir / "agents.xmf"), n_(agents) {
+      : name_(dir / "agents.h5"), path_(name_.final_path()), partial_(name_.temp()), xmf_(dir / "agents.xmf"),
+        n_(agents) {
     // No library shutdown at exit: after a failed write (full disk) HDF5 1.10 keeps the file it
     // could not close in its table and crashes closing it again at exit. Every file is closed here.
     H5dont_atexit();
@@ -167,13 +168,8 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     allocate();
     if (resume_at) load_partial_row();
   }
-  ~Hdf5Trajectory() override {
-    close();
-    if (!committed_ && !keep_partial_) {
-      std::error_code ec;
-      fs::remove(partial_, ec);
-    }
-  }
+  // The file is closed before name_ removes the temporary (unless committed or kept).
+  ~Hdf5Trajectory() override { close(); }
 
   void write(const Simulation& sim) override {
     if (!attributes_written_) {
@@ -227,13 +223,10 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     std::vector<double> times(frames_);
     read_rows(sets_[0], 0, frames_, times.data());
     if (close() < 0) fail("close");
-    std::error_code ec;
-    fs::rename(partial_, path_, ec);
-    if (ec) throw OutputError(path_.string() + ": cannot rename into place: " + ec.message());
-    committed_ = true;
+    name_.commit();
     write_xdmf(times);
   }
-  void keep_partial_on_discard() override { keep_partial_ = true; }
+  void keep_partial_on_discard() override { name_.keep(); }
   std::string name() const override { return "agents.h5"; }
 
  private:
@@ -503,7 +496,7 @@ class Hdf5Trajectory final : public TrajectoryWriter {
       fs::rename(path_, partial_, ec);  // the open file follows the rename
       if (ec) throw refuse("cannot rename to .partial: " + ec.message());
     }
-    keep_partial_ = true;
+    name_.keep();  // the checkpoint refers to it
     attributes_written_ = true;
     frames_ = frames;
     row_start_ = frames - frames % chunk_frames_;
@@ -604,7 +597,10 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     return r;
   }
 
-  fs::path path_, partial_, xmf_;
+  PartialPath name_;  // agents.h5 and its temporary (sim/partial_path.hpp)
+  const fs::path& path_;
+  const fs::path& partial_;
+  fs::path xmf_;
   hsize_t n_;
   hid_t file_ = -1;
   std::array<Dataset, 16> sets_;
@@ -617,7 +613,7 @@ class Hdf5Trajectory final : public TrajectoryWriter {
   std::vector<Bytes> rows_;     // per-agent datasets: the buffered chunk row, frame-major
   std::vector<Bytes> tasks_;    // one filtered chunk per (dataset, agent block), kept between rows
   std::vector<Bytes> scratch_;  // per thread: the gathered chunk and its shuffled bytes
-  bool committed_ = false, keep_partial_ = false, attributes_written_ = false;
+  bool attributes_written_ = false;
 };
 
 }  // namespace

@@ -1,0 +1,92 @@
+#include "gpu/gpu_backend.hpp"
+
+#include <cmath>
+#include <type_traits>
+
+#include "gpu/gl_compute_context.hpp"
+#include "gpu/gpu_error.hpp"
+#include "gpu/zoh_substeps.hpp"
+#include "sim/cpu_backend.hpp"
+
+namespace shoal::gpu {
+
+std::optional<std::string> gpu_backend_refusal(const sim::SceneParams& p) {
+  const std::string head = "scene.backend = \"gpu\" runs scenes with ";
+  if (p.navigation.enabled) return head + "navigation.enabled = false only (navigation is not on the GPU yet)";
+  if (p.control.law != kernels::ControlLaw::kBackstepping) return head + "control.law = \"backstepping\" only";
+  if (p.scene.integrator != sim::Integrator::kZoh) return head + "scene.integrator = \"zoh\" only";
+  return std::nullopt;
+}
+
+namespace {
+
+class GpuBackend final : public sim::Backend {
+ public:
+  GpuBackend(const sim::SceneParams& p, sim::FleetState initial)
+      : p_(p), state_(std::move(initial)), control_(sim::control_params(p)), zoh_(ctx_) {
+    buffers_.upload(state_.zoh_view());
+  }
+  ~GpuBackend() override { ctx_.make_current(); }
+
+  std::string_view name() const override { return "gpu"; }
+  std::int64_t navigate(std::int64_t) override {
+    throw GpuError("gpu: navigation is not on the GPU (the backend refuses such scenes)");
+  }
+  int advance(int k, bool first) override {
+    ctx_.make_current();
+    const int flagged = zoh_.run(control_, buffers_, k, first, !state_.delta_x.empty());
+    stale_ = true;
+    // Without navigation a predator only flies past (s6.1): one UAV that never meets the fleet's
+    // kernels, so its substeps run here on the host mirror, as the CPU backend runs them.
+    const int predator_substeps = flagged < 0 ? k : flagged + 1;
+    for (int i = 0; i < predator_substeps; ++i) sim::predator_substep(state_.predator, control_, control_.h);
+    return flagged;
+  }
+  std::optional<sim::FlaggedAgent> first_flag() override {
+    const sim::FleetState& s = state();
+    for (std::size_t i = 0; i < s.n; ++i)
+      if (s.flags[i] != 0) return sim::FlaggedAgent{i, s.flags[i]};
+    return std::nullopt;
+  }
+  std::optional<sim::NonFinite> first_non_finite() override { return sim::find_non_finite(state()); }
+  const sim::FleetState& state() override {
+    if (stale_) {
+      ctx_.make_current();
+      buffers_.download(state_.zoh_view());
+      stale_ = false;
+    }
+    return state_;
+  }
+  sim::NeighborLists neighbors() override { return {}; }
+  sim::StepMetrics metrics(std::int64_t step, double t, std::int64_t captures) override {
+    const sim::FleetState& s = state();
+    return sim::cpu_metrics({.p = p_, .s = s, .neighbors = {}, .grid = {}, .step = step, .t = t, .captures = captures});
+  }
+  void restore(const sim::FleetState& state, std::span<const std::int32_t>, std::span<const std::uint8_t>) override {
+    state_ = state;
+    ctx_.make_current();
+    buffers_.upload(state_.zoh_view());
+    stale_ = false;
+  }
+  std::size_t bytes() const override { return state_.bytes(); }
+
+ private:
+  const sim::SceneParams& p_;
+  GlComputeContext ctx_;
+  sim::FleetState state_;  // the host mirror: current after state(), restore() or construction
+  kernels::ControlParams control_;
+  ZohKernel zoh_;
+  ZohBuffers buffers_;
+  bool stale_ = false;
+};
+
+}  // namespace
+
+std::unique_ptr<sim::Backend> make_gpu_backend(const sim::SceneParams& p, sim::FleetState initial) {
+  if (const auto why = gpu_backend_refusal(p)) throw sim::SceneError(*why);
+  return std::make_unique<GpuBackend>(p, std::move(initial));
+}
+
+void register_gpu_backend() { sim::register_backend(sim::BackendKind::kGpu, &make_gpu_backend); }
+
+}  // namespace shoal::gpu

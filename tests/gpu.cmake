@@ -1,0 +1,8 @@
+# GPU compute kernels against their CPU kernels, bitwise, and the GPU backend against the CPU
+# backend (label unit). Without a usable GL 4.3 fp64 context the tests skip with the reason;
+# SHOAL_REQUIRE_GPU=1 turns a skip into a failure (scripts/test.sh sets it).
+if(TARGET shoal_gpu)
+  shoal_add_test(test_gpu_kernels SOURCES test_gpu_kernels.cpp LABELS unit LIBS shoal_gpu)
+  shoal_add_test(test_gpu_backend SOURCES test_gpu_backend.cpp LABELS unit LIBS shoal_gpu nlohmann_json::nlohmann_json)
+  add_dependencies(test_gpu_backend shoal)
+endif()
