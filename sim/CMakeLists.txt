@@ -21,6 +21,7 @@ add_library(shoal_sim STATIC
   step_clock.cpp
   scene.cpp
   scene_schema.cpp
+  sha256.cpp
   trajectory_reader.cpp
   sweep_plan.cpp
   sweep_summary.cpp

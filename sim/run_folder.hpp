@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/run_outputs.hpp"
+#include "sim/sha256.hpp"
 
 namespace shoal::sim {
 
@@ -27,9 +28,6 @@ std::vector<OutputFile> recorded_files(const std::filesystem::path& dir);
 
 /// One file of run.json's list: name (relative to the folder when inside it), role, bytes, SHA-256.
 nlohmann::ordered_json file_entry(const std::filesystem::path& dir, const OutputFile& f);
-
-/// Hex SHA-256 of a file's bytes; throws OutputError when it cannot be read.
-std::string file_sha256(const std::filesystem::path& path);
 
 /// Writes `record` as dir/run.json (atomically) after adding "files": every entry of `files`
 /// that exists, as file_entry() describes it.

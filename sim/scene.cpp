@@ -1,6 +1,5 @@
 #include "sim/scene.hpp"
 
-#include <openssl/evp.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -11,6 +10,7 @@
 
 #include "sim/input_file.hpp"
 #include "sim/memory_estimate.hpp"
+#include "sim/sha256.hpp"
 #include "sim/scene_schema.hpp"
 
 namespace shoal::sim {
@@ -21,18 +21,6 @@ std::string at(const std::string& origin, const toml::source_region& src) {
   return origin + ":" + std::to_string(src.begin.line) + ": ";
 }
 
-std::string sha256_hex(std::string_view bytes) {
-  unsigned char digest[EVP_MAX_MD_SIZE];
-  unsigned int len = 0;
-  EVP_Digest(bytes.data(), bytes.size(), digest, &len, EVP_sha256(), nullptr);
-  static const char* hex = "0123456789abcdef";
-  std::string out;
-  for (unsigned int i = 0; i < len; ++i) {
-    out += hex[digest[i] >> 4];
-    out += hex[digest[i] & 15];
-  }
-  return out;
-}
 
 const char* node_type_name(const toml::node& n) {
   switch (n.type()) {

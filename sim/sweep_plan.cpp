@@ -1,7 +1,5 @@
 #include "sim/sweep_plan.hpp"
 
-#include <openssl/evp.h>
-
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -11,6 +9,7 @@
 #include <toml++/toml.h>
 
 #include "sim/scene_schema.hpp"
+#include "sim/sha256.hpp"
 
 namespace shoal::sim {
 namespace {
@@ -22,18 +21,6 @@ std::string at(const std::string& origin, const toml::node& n) {
   return b.line == 0 ? origin + ": " : origin + ":" + std::to_string(b.line) + ": ";
 }
 
-std::string sha256_hex(std::string_view bytes) {
-  unsigned char digest[EVP_MAX_MD_SIZE];
-  unsigned int len = 0;
-  EVP_Digest(bytes.data(), bytes.size(), digest, &len, EVP_sha256(), nullptr);
-  static const char* hex = "0123456789abcdef";
-  std::string out;
-  for (unsigned int i = 0; i < len; ++i) {
-    out += hex[digest[i] >> 4];
-    out += hex[digest[i] & 15];
-  }
-  return out;
-}
 
 const char* type_name(const toml::node& n) {
   switch (n.type()) {
