@@ -8,6 +8,7 @@
 #include <sstream>
 #include <toml++/toml.h>
 
+#include "sim/input_file.hpp"
 #include "sim/scene_schema.hpp"
 #include "sim/sha256.hpp"
 
@@ -203,24 +204,7 @@ std::string point_label(const SweepPlan& plan, const SweepMember& m) {
 namespace {
 
 // Messages quote the plan's text: keep them one line (as sim::parse_scene does).
-std::string one_line(std::string_view m) {
-  std::string out;
-  for (const char c : m) {
-    const auto u = static_cast<unsigned char>(c);
-    if (c == '\n') out += "\\n";
-    else if (c == '\r') out += "\\r";
-    else if (c == '\t') out += "\\t";
-    else if (u < 0x20 || u == 0x7f) {
-      static const char* hex = "0123456789abcdef";
-      out += "\\x";
-      out += hex[u >> 4];
-      out += hex[u & 15];
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
+std::string one_line(std::string_view m) { return escape_control(m); }
 
 SweepPlan parse_plan_text(std::string_view text, const std::string& origin, const fs::path& dir);
 
