@@ -29,6 +29,7 @@
 #include "sim/simulation.hpp"
 #ifdef SHOAL_HAVE_GPU
 #include "gpu/gpu_backend.hpp"
+#include "gpu/preflight.hpp"
 #endif
 #ifdef SHOAL_HAVE_RENDER
 #include "render/plots.hpp"
@@ -255,6 +256,15 @@ int main(int argc, char** argv) {
                   static_cast<unsigned long long>(sim::estimated_memory_bytes(scene.params) >> 20));
       return 0;
     }
+#ifdef SHOAL_HAVE_GPU
+    // The GPU backend's refusals (scene, context, memory), one line each, before the folder is
+    // touched; the context made here is the one the backend and the renderer then share.
+    gpu::Preflight gpu_preflight;
+    if (scene.params.scene.backend == sim::BackendKind::kGpu) {
+      gpu_preflight = gpu::preflight(scene.params);
+      for (const std::string& note : gpu_preflight.notes) std::fprintf(stderr, "shoal: note: %s\n", note.c_str());
+    }
+#endif
     // One run split over MPI ranks (domain decomposition) is not built yet: every rank would run
     // the whole scene into the same folder. Refused, not attempted.
     if (const char* ranks = std::getenv("OMPI_COMM_WORLD_SIZE"); ranks && std::atoi(ranks) > 1) {

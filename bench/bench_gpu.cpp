@@ -9,7 +9,7 @@
 
 #include "bench_support.hpp"
 #include "gpu/diffusion.hpp"
-#include "gpu/gl_compute_context.hpp"
+#include "gpu/gl_context.hpp"
 #include "gpu/gpu_error.hpp"
 #include "gpu/grid.hpp"
 #include "gpu/zoh_substeps.hpp"
@@ -24,14 +24,14 @@ using namespace shoal;
 constexpr double kRange = 6.0;
 constexpr std::size_t kNmax = 6;
 
-gpu::GlComputeContext* context(std::string& why) {
-  static std::unique_ptr<gpu::GlComputeContext> ctx;
+gpu::GlContext* context(std::string& why) {
+  static std::unique_ptr<gpu::GlContext> ctx;
   static std::string error;
   static bool tried = false;
   if (!tried) {
     tried = true;
     try {
-      ctx = std::make_unique<gpu::GlComputeContext>();
+      ctx = std::make_unique<gpu::GlContext>();
     } catch (const gpu::GpuError& e) {
       error = e.what();
     }
@@ -43,7 +43,7 @@ gpu::GlComputeContext* context(std::string& why) {
 
 #define SHOAL_NEED_GPU(st)          \
   std::string why_;                 \
-  gpu::GlComputeContext* ctx = context(why_); \
+  gpu::GlContext* ctx = context(why_); \
   if (ctx == nullptr) {             \
     (st).SkipWithError(why_.c_str()); \
     return;                         \
@@ -176,7 +176,7 @@ struct GpuGridFixture {
   gpu::GridKernels k;
   gpu::GridBuffers b;
   gpu::NeighborBuffers rows;
-  GpuGridFixture(gpu::GlComputeContext& ctx, const bench::Points& pts) : k(ctx) {
+  GpuGridFixture(gpu::GlContext& ctx, const bench::Points& pts) : k(ctx) {
     b.reshape(pts.x.size());
     b.position.upload(0, std::span<const double>(pts.x)), b.position.upload(1, std::span<const double>(pts.y));
     b.active.upload_bytes(0, pts.active);

@@ -29,8 +29,9 @@ add_custom_command(
 add_library(shoal_gpu STATIC
   buffer.cpp
   diffusion.cpp
-  gl_compute_context.cpp
+  gl_context.cpp
   gpu_backend.cpp
+  preflight.cpp
   grid.cpp
   shader.cpp
   zoh_substeps.cpp

@@ -16,7 +16,7 @@ inline constexpr std::size_t kColumnAlign = 64;
 constexpr std::size_t column_stride(std::size_t n) { return (n + kColumnAlign - 1) / kColumnAlign * kColumnAlign; }
 
 /// A GL buffer of `columns` columns of `elem_bytes`-byte elements, `stride` elements each. Owns
-/// the GL buffer object; movable, not copyable. Needs a current GlComputeContext.
+/// the GL buffer object; movable, not copyable. Needs a current GlContext.
 class ColumnBuffer {
  public:
   ColumnBuffer() = default;

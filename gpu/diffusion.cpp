@@ -3,7 +3,7 @@
 #include <cstdint>
 #include <string>
 
-#include "gpu/gl_compute_context.hpp"
+#include "gpu/gl_context.hpp"
 
 namespace shoal::gpu {
 
@@ -26,7 +26,7 @@ std::vector<std::string> local_size() { return {"LOCAL_SIZE " + std::to_string(D
 
 }  // namespace
 
-DiffusionKernels::DiffusionKernels(GlComputeContext& ctx)
+DiffusionKernels::DiffusionKernels(GlContext& ctx)
     : adapt_((ctx.make_current(), "adapt.comp"), local_size()),
       combine_("combine.comp", local_size()),
       group_adapt_("group_adapt.comp", local_size()) {}

@@ -9,7 +9,7 @@
 
 namespace shoal::gpu {
 
-class GlComputeContext;
+class GlContext;
 
 /// Device columns of one estimate's diffusion: positions (x, y), the estimate (wx, wy), the
 /// intermediate psi (psi_x, psi_y), the active bytes, the neighbour rows and their counts; for
@@ -21,11 +21,11 @@ struct DiffusionBuffers {
   void reshape(std::size_t agents, std::size_t row_length);
 };
 
-/// The compiled adapt, combine and group-adapt programs. Need a current GlComputeContext for their whole life.
+/// The compiled adapt, combine and group-adapt programs. Need a current GlContext for their whole life.
 class DiffusionKernels {
  public:
   /// Compiles gpu/shaders/adapt.comp, combine.comp and group_adapt.comp.
-  explicit DiffusionKernels(GlComputeContext& ctx);
+  explicit DiffusionKernels(GlContext& ctx);
   /// psi from (x, w) for every agent, as kernels::adapt on the CPU. Precondition: b uploaded.
   void adapt(const kernels::SensingParams& p, DiffusionBuffers& b) const;
   /// w from psi and the rows, as kernels::combine on the CPU. Precondition: b uploaded.

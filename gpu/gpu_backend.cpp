@@ -3,7 +3,7 @@
 #include <cmath>
 #include <type_traits>
 
-#include "gpu/gl_compute_context.hpp"
+#include "gpu/gl_context.hpp"
 #include "gpu/gpu_error.hpp"
 #include "gpu/zoh_substeps.hpp"
 #include "sim/cpu_backend.hpp"
@@ -18,22 +18,35 @@ std::optional<std::string> gpu_backend_refusal(const sim::SceneParams& p) {
   return std::nullopt;
 }
 
+std::vector<std::pair<std::string, std::string>> describe_context(const GlContext& ctx) {
+  return {{"gl_renderer", ctx.renderer()},
+          {"gl_version", ctx.version()},
+          {"gl_vendor", ctx.vendor()},
+          {"egl_vendor", ctx.egl_vendor()},
+          {"egl_device", ctx.device()}};
+}
+
 namespace {
 
 class GpuBackend final : public sim::Backend {
  public:
   GpuBackend(const sim::SceneParams& p, sim::FleetState initial)
-      : p_(p), state_(std::move(initial)), control_(sim::control_params(p)), zoh_(ctx_) {
+      : p_(p),
+        ctx_(shared_context(ContextNeeds::kCompute)),
+        state_(std::move(initial)),
+        control_(sim::control_params(p)),
+        zoh_(*ctx_) {
     buffers_.upload(state_.zoh_view());
   }
-  ~GpuBackend() override { ctx_.make_current(); }
+  ~GpuBackend() override { ctx_->make_current(); }
 
   std::string_view name() const override { return "gpu"; }
+  std::vector<std::pair<std::string, std::string>> describe() const override { return describe_context(*ctx_); }
   std::int64_t navigate(std::int64_t) override {
     throw GpuError("gpu: navigation is not on the GPU (the backend refuses such scenes)");
   }
   int advance(int k, bool first) override {
-    ctx_.make_current();
+    ctx_->make_current();
     const int flagged = zoh_.run(control_, buffers_, k, first, !state_.delta_x.empty());
     stale_ = true;
     // Without navigation a predator only flies past (s6.1): one UAV that never meets the fleet's
@@ -51,7 +64,7 @@ class GpuBackend final : public sim::Backend {
   std::optional<sim::NonFinite> first_non_finite() override { return sim::find_non_finite(state()); }
   const sim::FleetState& state() override {
     if (stale_) {
-      ctx_.make_current();
+      ctx_->make_current();
       buffers_.download(state_.zoh_view());
       stale_ = false;
     }
@@ -64,7 +77,7 @@ class GpuBackend final : public sim::Backend {
   }
   void restore(const sim::FleetState& state, std::span<const std::int32_t>, std::span<const std::uint8_t>) override {
     state_ = state;
-    ctx_.make_current();
+    ctx_->make_current();
     buffers_.upload(state_.zoh_view());
     stale_ = false;
   }
@@ -72,7 +85,7 @@ class GpuBackend final : public sim::Backend {
 
  private:
   const sim::SceneParams& p_;
-  GlComputeContext ctx_;
+  std::shared_ptr<GlContext> ctx_;  // the process's one context (the renderer draws in it too)
   sim::FleetState state_;  // the host mirror: current after state(), restore() or construction
   kernels::ControlParams control_;
   ZohKernel zoh_;

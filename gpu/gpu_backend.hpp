@@ -7,13 +7,21 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "sim/backend.hpp"
 
 namespace shoal::gpu {
 
+class GlContext;
+
 /// Why the GPU backend cannot run scene p (one line), or nullopt when it can.
 std::optional<std::string> gpu_backend_refusal(const sim::SceneParams& p);
+
+/// What run.json records of the context under "backend_device": GL_RENDERER, GL_VERSION, GL_VENDOR,
+/// EGL_VENDOR (the driver) and the EGL device, as (key, value) pairs.
+std::vector<std::pair<std::string, std::string>> describe_context(const GlContext& ctx);
 
 /// Registers the GPU backend as scene.backend = "gpu" (sim::register_backend). Call once at start.
 void register_gpu_backend();

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <string>
 
-#include "gpu/gl_compute_context.hpp"
+#include "gpu/gl_context.hpp"
 #include "gpu/gpu_error.hpp"
 #include "kernels/types.hpp"
 
@@ -51,7 +51,7 @@ void NeighborBuffers::reshape(std::size_t agents, std::size_t row_length) {
   counts.reshape(1, column_stride((agents + 3) / 4), 4);
 }
 
-GridKernels::GridKernels(GlComputeContext& ctx)
+GridKernels::GridKernels(GlContext& ctx)
     : histogram_((ctx.make_current(), "grid_histogram.comp"), defines()),
       scan_("grid_scan.comp", defines()),
       scatter_("grid_scatter.comp", defines()),

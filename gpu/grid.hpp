@@ -16,7 +16,7 @@
 
 namespace shoal::gpu {
 
-class GlComputeContext;
+class GlContext;
 
 /// Device columns of a GPU cell list over n agents: the inputs (positions, active bytes), the
 /// built grid (start table, entries' x, y and id, cx, cy) and the scratch of the build.
@@ -45,11 +45,11 @@ struct NeighborBuffers {
   void reshape(std::size_t agents, std::size_t row_length);
 };
 
-/// The grid, neighbour and nearest programs. Need a current GlComputeContext for their whole life.
+/// The grid, neighbour and nearest programs. Need a current GlContext for their whole life.
 class GridKernels {
  public:
   /// Compiles the grid and nearest programs (the neighbour query compiles per n_max on first use).
-  explicit GridKernels(GlComputeContext& ctx);
+  explicit GridKernels(GlContext& ctx);
 
   /// Builds the cell list of b's uploaded positions (all agents, or the active ones when masked)
   /// for cells of side `cell` (m); an invalid cell leaves an empty grid with b.ok == false, as the

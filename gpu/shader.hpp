@@ -29,7 +29,7 @@ std::string preprocess(const std::string& file, const std::vector<std::string>& 
 class ComputeProgram {
  public:
   /// Compiles and links gpu/shaders/`file` with `defines`; throws GpuError with the file and
-  /// line of the first error from the driver's log. Needs a current GlComputeContext.
+  /// line of the first error from the driver's log. Needs a current GlContext.
   explicit ComputeProgram(const std::string& file, const std::vector<std::string>& defines = {});
   /// Compiles `text` (already preprocessed), naming it `name` in errors; for tests.
   static ComputeProgram from_text(const std::string& name, const std::string& text);

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "gpu/gl.hpp"
-#include "gpu/gl_compute_context.hpp"
+#include "gpu/gl_context.hpp"
 #include "gpu/gpu_error.hpp"
 
 namespace shoal::gpu {
@@ -50,7 +50,7 @@ void ZohBuffers::download(const kernels::ZohView& v) const {
   flags.download_bytes(0, v.flags);
 }
 
-ZohKernel::ZohKernel(GlComputeContext& ctx)
+ZohKernel::ZohKernel(GlContext& ctx)
     : program_((ctx.make_current(), "zoh_substeps.comp"), {"LOCAL_SIZE " + std::to_string(kLocalSize)}) {}
 
 int ZohKernel::run(const kernels::ControlParams& p, ZohBuffers& b, int substeps, bool resync, bool has_delta) const {

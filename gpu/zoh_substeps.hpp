@@ -9,7 +9,7 @@
 
 namespace shoal::gpu {
 
-class GlComputeContext;
+class GlContext;
 
 /// Device columns of the substep kernel, grouped by binding: the plant (x, y, theta, cos, sin),
 /// the reference (xd, yd, thetad, cos, sin), its drive (vd, wd, delta_x, delta_y), the inputs
@@ -25,11 +25,11 @@ struct ZohBuffers {
   void download(const kernels::ZohView& v) const;
 };
 
-/// The compiled substep program. Needs a current GlComputeContext for its whole life.
+/// The compiled substep program. Needs a current GlContext for its whole life.
 class ZohKernel {
  public:
   /// Compiles gpu/shaders/zoh_substeps.comp.
-  explicit ZohKernel(GlComputeContext& ctx);
+  explicit ZohKernel(GlContext& ctx);
   /// `substeps` substeps of p.h for every agent in b (as kernels::zoh_substeps on the CPU): returns
   /// the first flagged substep over all agents, or -1. Reads the result back (a sync point).
   /// Preconditions: p.law == kBackstepping; b uploaded.

@@ -1,8 +1,13 @@
-# Renderer: EGL context, drawing, readback, encoding, plots (docs/rendering.md).
-# Links EGL and GLESv2 only (glvnd dispatch libraries): no libGL/libGLX, so no X11 at run time.
-# Not FindOpenGL: its OpenGL::EGL target drags in libOpenGL, which an ES context does not need.
+# Renderer: drawing, readback, encoding, plots (docs/rendering.md). It draws in shoal's one GL
+# context, made by gpu/gl_context.cpp (a desktop GL 4.3 core context, shared with the GPU backend).
+# The drawing code keeps the GLES 3 API (its declarations from GLES3/gl3.h) and `#version 300 es`
+# shaders, core in GL 4.3 through ARB_ES3_compatibility; the calls resolve against glvnd's
+# libOpenGL, as gpu/'s do (every GLES 3.0 entry point is a GL 4.3 one). No libGL/libGLX, no X11.
+if(NOT TARGET shoal_gpu)
+  message(FATAL_ERROR "the renderer draws in gpu/'s EGL context: it needs SHOAL_BUILD_GPU=ON "
+                      "(EGL/egl.h, GL/glcorearb.h, libOpenGL; Debian libegl-dev libopengl-dev libgl-dev)")
+endif()
 find_library(SHOAL_EGL_LIBRARY NAMES EGL REQUIRED)
-find_library(SHOAL_GLESV2_LIBRARY NAMES GLESv2 REQUIRED)
 find_path(SHOAL_GLES3_INCLUDE_DIR GLES3/gl3.h REQUIRED)
 find_path(SHOAL_STB_INCLUDE_DIR stb/stb_image_write.h REQUIRED)
 # The overlay font is read by FreeType (Debian libfreetype-dev), which validates the file.
@@ -27,4 +32,4 @@ add_library(shoal_render STATIC
 )
 target_include_directories(shoal_render PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(shoal_render SYSTEM PRIVATE ${SHOAL_GLES3_INCLUDE_DIR} ${SHOAL_STB_INCLUDE_DIR})
-target_link_libraries(shoal_render PUBLIC shoal_sim PRIVATE ${SHOAL_EGL_LIBRARY} ${SHOAL_GLESV2_LIBRARY} Freetype::Freetype OpenMP::OpenMP_CXX shoal_options)
+target_link_libraries(shoal_render PUBLIC shoal_sim shoal_gpu PRIVATE ${SHOAL_EGL_LIBRARY} ${SHOAL_OPENGL_LIBRARY} Freetype::Freetype OpenMP::OpenMP_CXX shoal_options)

@@ -10,6 +10,8 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include "sim/fleet_state.hpp"
 #include "sim/metrics.hpp"
@@ -48,6 +50,9 @@ class Backend {
 
   /// Name recorded in run.json ("cpu").
   virtual std::string_view name() const = 0;
+  /// What run.json records about where the step runs, as (key, value) pairs in order, under
+  /// "backend_device" (the GPU backend: GL_RENDERER, GL_VERSION, the driver); none by default.
+  virtual std::vector<std::pair<std::string, std::string>> describe() const { return {}; }
 
   /// The navigation step (ch. 4) that opens navigation step `step`: neighbours, sensing and
   /// diffusion, fish-prey velocities, evasion, new references, captures and the predator's

@@ -281,6 +281,8 @@ nlohmann::ordered_json run_record(const Scene& scene, const RunOptions& o, const
   }
   j["seed"] = p.scene.seed;
   j["backend"] = std::string(sim.backend().name());
+  if (const auto device = sim.backend().describe(); !device.empty())
+    for (const auto& [key, value] : device) j["backend_device"][key] = value;
   j["threads"] = o.threads;
   j["agents"] = scene.agent_count();
   j["steps"] = r.total_steps;

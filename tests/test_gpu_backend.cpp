@@ -18,8 +18,9 @@
 #include <sstream>
 #include <string>
 
-#include "gpu/gl_compute_context.hpp"
+#include "gpu/gl_context.hpp"
 #include "gpu/gpu_backend.hpp"
+#include "gpu/preflight.hpp"
 #include "gpu/gpu_error.hpp"
 #include "sim/simulation.hpp"
 
@@ -48,7 +49,7 @@ std::string gpu_unavailable() {
   if (!tried) {
     tried = true;
     try {
-      gpu::GlComputeContext probe;
+      gpu::GlContext probe;
     } catch (const gpu::GpuError& e) {
       why = e.what();
     }
@@ -109,6 +110,17 @@ TEST(GpuBackend, ThesisScenesWriteTheCpuBackendsFilesByteForByte) {
       ASSERT_EQ(r.code, 0) << name << " " << backend << ": " << r.out;
       const auto j = nlohmann::json::parse(std::ifstream(d / "run.json"));
       EXPECT_EQ(j["backend"], backend);
+      // run.json says which GL implementation ran the gpu backend (and nothing of the sort for cpu).
+      if (std::string(backend) == "gpu") {
+        for (const char* key : {"gl_renderer", "gl_version", "gl_vendor", "egl_vendor", "egl_device"}) {
+          ASSERT_TRUE(j["backend_device"].contains(key)) << key << " in " << j.dump();
+          EXPECT_FALSE(j["backend_device"][key].get<std::string>().empty()) << key;
+        }
+        EXPECT_NE(j["backend_device"]["gl_version"].get<std::string>().find("Core Profile"), std::string::npos)
+            << j["backend_device"].dump();
+      } else {
+        EXPECT_FALSE(j.contains("backend_device")) << j.dump();
+      }
     }
     for (const char* f : {"agents.csv", "metrics.csv"}) {
       const std::string cpu = slurp(root / name / "cpu" / f), gpu = slurp(root / name / "gpu" / f);
@@ -170,4 +182,68 @@ TEST(GpuBackend, ScenesItDoesNotRunAreRefusedWithOneLine) {
     EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
     fs::remove_all(d);
   }
+}
+
+namespace {
+
+// A refused run: exit code, one line, and the folder it would have written never made.
+void expect_refusal(const std::string& env, int code, const std::vector<std::string>& says) {
+  const fs::path d = fs::temp_directory_path() / ("shoal_gpu_preflight_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  std::vector<std::string> names;  // "A=1 B=2": set for the child only
+  std::istringstream words(env);
+  for (std::string w; words >> w;) {
+    const std::size_t eq = w.find('=');
+    names.push_back(w.substr(0, eq));
+    ::setenv(names.back().c_str(), w.substr(eq + 1).c_str(), 1);
+  }
+  const Result r = run_cli("run " + source_dir() + "/scenes/thesis/single_q1.toml --quiet --no-plots --backend gpu --out " +
+                           d.string());
+  for (const std::string& n : names) ::unsetenv(n.c_str());
+  EXPECT_EQ(r.code, code) << env << ": " << r.out;
+  for (const std::string& s : says) EXPECT_NE(r.out.find(s), std::string::npos) << env << ": wants '" << s << "' in " << r.out;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << env << ": " << r.out;
+  EXPECT_FALSE(fs::exists(d)) << env << ": the refused run made its folder";
+  fs::remove_all(d);
+}
+
+}  // namespace
+
+TEST(GpuBackend, NoSuchEglDeviceIsRefusedBeforeTheRunStarts) {
+  SHOAL_NEED_GPU();
+  expect_refusal("SHOAL_EGL_DEVICE=99", 1, {"SHOAL_EGL_DEVICE=99", "EGL device(s) found"});
+}
+
+TEST(GpuBackend, NoGl43ContextIsRefusedNamingTheDevicesTried) {
+  SHOAL_NEED_GPU();
+  // Mesa's own override caps the version llvmpipe offers: no 4.3 core context on any device.
+  expect_refusal("MESA_GL_VERSION_OVERRIDE=3.3", 1,
+                 {"no usable OpenGL 4.3 core context with fp64", "EGL device 0", "Mesa surfaceless platform"});
+}
+
+TEST(GpuBackend, NoFp64IsRefusedNamingTheDevicesTried) {
+  SHOAL_NEED_GPU();
+  // Mesa's extension override hides GL_ARB_gpu_shader_fp64 while the version stays 4.3.
+  expect_refusal("MESA_GL_VERSION_OVERRIDE=4.3 MESA_EXTENSION_OVERRIDE=-GL_ARB_gpu_shader_fp64", 1,
+                 {"lacks GL_ARB_gpu_shader_fp64", "EGL device 0"});
+}
+
+TEST(GpuBackend, TooLittleGpuMemoryIsRefusedWithTheEstimateAndWhatIsFree) {
+  SHOAL_NEED_GPU();
+  // The test hook stands in for GL_NVX_gpu_memory_info / GL_ATI_meminfo (llvmpipe has neither).
+  expect_refusal(std::string(gpu::kFakeFreeMemoryEnv) + "=0", 2,
+                 {"the fleet needs about 1 MiB of GPU memory, more than the 0 MiB free on", "(SHOAL_GPU_FREE_MIB (test hook))"});
+  // On llvmpipe the check uses the system's available memory: a thesis scene fits.
+  sim::SceneParams p = scene_file("thesis/single_q1.toml").params;
+  const std::string why_not = gpu_unavailable();
+  ASSERT_TRUE(why_not.empty()) << why_not;
+  const gpu::Preflight ok = gpu::preflight(p);
+  ASSERT_NE(ok.context, nullptr);
+  if (ok.context->is_software()) {
+    EXPECT_TRUE(ok.notes.empty()) << ok.notes.front();
+    const auto free = gpu::free_device_memory(*ok.context);
+    ASSERT_TRUE(free.has_value());
+    EXPECT_NE(free->source.find("MemAvailable"), std::string::npos) << free->source;
+  }
+  EXPECT_GT(gpu::estimated_device_bytes(p), 0u);
 }

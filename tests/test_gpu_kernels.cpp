@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "gpu/diffusion.hpp"
-#include "gpu/gl_compute_context.hpp"
+#include "gpu/gl_context.hpp"
 #include "gpu/grid.hpp"
 #include "gpu/gpu_error.hpp"
 #include "gpu/shader.hpp"
@@ -54,14 +54,14 @@ namespace {
 }
 
 // One context for the whole binary (creating one costs tens of milliseconds on llvmpipe).
-gpu::GlComputeContext* context(std::string& why) {
-  static std::unique_ptr<gpu::GlComputeContext> ctx;
+gpu::GlContext* context(std::string& why) {
+  static std::unique_ptr<gpu::GlContext> ctx;
   static std::string error;
   static bool tried = false;
   if (!tried) {
     tried = true;
     try {
-      ctx = std::make_unique<gpu::GlComputeContext>();
+      ctx = std::make_unique<gpu::GlContext>();
     } catch (const gpu::GpuError& e) {
       error = e.what();
     }
@@ -72,7 +72,7 @@ gpu::GlComputeContext* context(std::string& why) {
 
 #define SHOAL_NEED_GPU()                                                                        \
   std::string why_;                                                                             \
-  gpu::GlComputeContext* ctx = context(why_);                                                   \
+  gpu::GlContext* ctx = context(why_);                                                   \
   if (ctx == nullptr) {                                                                         \
     const char* req = std::getenv("SHOAL_REQUIRE_GPU");                                         \
     if (req != nullptr && std::string(req) == "1") FAIL() << "SHOAL_REQUIRE_GPU=1 but " << why_; \
@@ -191,7 +191,7 @@ TEST(GpuContext, ARefusalIsOneLineNamingTheDevice) {
   SHOAL_NEED_GPU();
   ::setenv(gpu::kEglDeviceEnv, "99", 1);
   try {
-    gpu::GlComputeContext other;
+    gpu::GlContext other;
     ADD_FAILURE() << "device 99 gave a context";
   } catch (const gpu::GpuError& e) {
     const std::string what = e.what();
@@ -199,7 +199,7 @@ TEST(GpuContext, ARefusalIsOneLineNamingTheDevice) {
     EXPECT_EQ(what.find('\n'), std::string::npos) << what;
   }
   ::setenv(gpu::kEglDeviceEnv, "x1", 1);
-  EXPECT_THROW(gpu::GlComputeContext{}, gpu::GpuError);
+  EXPECT_THROW(gpu::GlContext{}, gpu::GpuError);
   ::unsetenv(gpu::kEglDeviceEnv);
   ctx->make_current();
 }
@@ -209,7 +209,7 @@ TEST(GpuContext, MesaSurfacelessIsTheFallbackPlatform) {
   ::setenv(gpu::kEglDeviceEnv, "surfaceless", 1);
   std::string device;
   try {
-    gpu::GlComputeContext other;
+    gpu::GlContext other;
     device = other.device();
   } catch (const gpu::GpuError& e) {
     device = e.what();

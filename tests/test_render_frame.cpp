@@ -6,6 +6,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "gpu/gl_context.hpp"
+#include "gpu/gpu_error.hpp"
 #include "kernels/types.hpp"
 #include "render/render_error.hpp"
 #include "render/renderer.hpp"
@@ -356,6 +358,27 @@ TEST_F(RenderFrame, BadEglDeviceChoiceIsOneClearError) {
     if (std::string(e.what()).find("unavailable") == std::string::npos) throw;
     GTEST_SKIP() << e.what();  // not Mesa (e.g. NVIDIA's EGL alone)
   }
+}
+
+TEST_F(RenderFrame, DrawsInTheContextTheGpuBackendComputesIn) {
+  // One context computes and draws (gpu::shared_context): while the GPU backend holds it, the
+  // renderer takes that very context, a desktop GL 4.3 core one, and draws in it.
+  std::shared_ptr<gpu::GlContext> compute;
+  try {
+    compute = gpu::shared_context(gpu::ContextNeeds::kCompute);
+  } catch (const gpu::GpuError& e) {
+    GTEST_SKIP() << e.what();  // no fp64 here: the renderer alone is tested above
+  }
+  render::EglContext draw;
+  EXPECT_EQ(&draw.gl(), compute.get());
+  EXPECT_NE(draw.gl().version().find("Core Profile"), std::string::npos) << draw.gl().version();
+  const auto p = test::fixed_scene();
+  test::ToyFleet fleet;
+  fleet.add(20, 20, 0.0, 0);
+  const auto rgba = render(p, fleet);
+  EXPECT_EQ(&renderer_->context().gl(), compute.get());
+  EXPECT_EQ(at_world(rgba, 20, 20), render::palette::kForage);
+  EXPECT_EQ(at_world(rgba, 50, 40), kBackground);
 }
 
 }  // namespace

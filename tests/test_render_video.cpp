@@ -213,10 +213,11 @@ TEST_F(RenderVideo, NonEmptyFramesFolderIsNotOverwritten) {
 }
 
 TEST(RenderLinking, NoWindowSystemLibraries) {
-  // Linked through glvnd's libEGL and libGLESv2 only: nothing of X11, XCB, Wayland or GLX.
+  // Linked through glvnd's libEGL and libOpenGL only (the one desktop GL context of gpu/, which
+  // the renderer draws in): nothing of X11, XCB, Wayland or GLX.
   const std::string libs = capture("ldd /proc/" + std::to_string(getpid()) + "/exe");
   ASSERT_NE(libs.find("libEGL.so.1"), std::string::npos) << libs;
-  EXPECT_NE(libs.find("libGLESv2.so.2"), std::string::npos) << libs;
+  EXPECT_NE(libs.find("libOpenGL.so.0"), std::string::npos) << libs;
   for (const char* bad : {"libX11", "libxcb", "libwayland", "libGLX", "libGL.so"})
     EXPECT_EQ(libs.find(bad), std::string::npos) << bad << " in\n" << libs;
 }

@@ -1,4 +1,4 @@
-#include "gpu/gl_compute_context.hpp"
+#include "gpu/gl_context.hpp"
 
 #include <EGL/egl.h>
 #include <EGL/eglext.h>
@@ -14,9 +14,7 @@
 
 namespace shoal::gpu {
 
-namespace {
-
-const char* egl_error_name(EGLint code) {
+const char* egl_error_name(int code) {
   switch (code) {
     case EGL_SUCCESS: return "EGL_SUCCESS";
     case EGL_NOT_INITIALIZED: return "EGL_NOT_INITIALIZED";
@@ -30,12 +28,18 @@ const char* egl_error_name(EGLint code) {
     case EGL_BAD_PARAMETER: return "EGL_BAD_PARAMETER";
     case EGL_CONTEXT_LOST: return "EGL_CONTEXT_LOST";
     case EGL_BAD_DEVICE_EXT: return "EGL_BAD_DEVICE_EXT";
+    case EGL_BAD_CURRENT_SURFACE: return "EGL_BAD_CURRENT_SURFACE";
+    case EGL_BAD_SURFACE: return "EGL_BAD_SURFACE";
+    case EGL_BAD_NATIVE_PIXMAP: return "EGL_BAD_NATIVE_PIXMAP";
+    case EGL_BAD_NATIVE_WINDOW: return "EGL_BAD_NATIVE_WINDOW";
     default: return "unknown EGL error";
   }
 }
 
-// EGL displays are per-device singletons shared with the renderer's context: count our users and
-// terminate only with the last one (eglTerminate would destroy another user's context).
+namespace {
+
+// EGL displays are per-device singletons: two contexts on one device share one EGLDisplay, and
+// eglTerminate would destroy the other's context. Count users and terminate with the last one.
 std::mutex g_mutex;
 std::map<EGLDisplay, int> g_users;
 
@@ -67,64 +71,103 @@ void unref(EGLDisplay dpy) {
   }
 }
 
-// Tries one display: a GL 4.3 core context, current, with compute and fp64. On failure returns
-// the reason (and leaves nothing behind) so the caller can try the next device.
-EGLContext try_display(EGLDisplay dpy, std::string& why) {
-  auto egl_failed = [&](const std::string& step) {
-    why = step + " failed (" + egl_error_name(eglGetError()) + ")";
-    return EGL_NO_CONTEXT;
-  };
-  if (eglInitialize(dpy, nullptr, nullptr) != EGL_TRUE) return egl_failed("eglInitialize");
-  {
-    std::lock_guard lock(g_mutex);
-    ++g_users[dpy];
-  }
-  if (eglBindAPI(EGL_OPENGL_API) != EGL_TRUE) {
-    egl_failed("eglBindAPI(EGL_OPENGL_API)");
-    unref(dpy);
-    return EGL_NO_CONTEXT;
-  }
-  const char* exts = eglQueryString(dpy, EGL_EXTENSIONS);
-  if (!listed(exts, "EGL_KHR_surfaceless_context") || !listed(exts, "EGL_KHR_no_config_context")) {
-    why = "no EGL_KHR_surfaceless_context / EGL_KHR_no_config_context";
-    unref(dpy);
-    return EGL_NO_CONTEXT;
-  }
-  const EGLint attribs[] = {EGL_CONTEXT_MAJOR_VERSION, 4, EGL_CONTEXT_MINOR_VERSION, 3,
-                            EGL_CONTEXT_OPENGL_PROFILE_MASK, EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
-  EGLContext ctx = eglCreateContext(dpy, EGL_NO_CONFIG_KHR, EGL_NO_CONTEXT, attribs);
-  if (ctx == EGL_NO_CONTEXT) {
-    egl_failed("eglCreateContext(OpenGL 4.3 core)");
-    unref(dpy);
-    return EGL_NO_CONTEXT;
-  }
-  if (eglMakeCurrent(dpy, EGL_NO_SURFACE, EGL_NO_SURFACE, ctx) != EGL_TRUE) {
-    egl_failed("eglMakeCurrent");
-    eglDestroyContext(dpy, ctx);
-    unref(dpy);
-    return EGL_NO_CONTEXT;
-  }
-  GLint major = 0, minor = 0;
-  glGetIntegerv(GL_MAJOR_VERSION, &major);
-  glGetIntegerv(GL_MINOR_VERSION, &minor);
+struct Attempt {
+  EGLContext context = EGL_NO_CONTEXT;
+  EGLSurface surface = EGL_NO_SURFACE;
   bool fp64 = false;
+  std::string why;  // the step that failed, when context is EGL_NO_CONTEXT
+};
+
+bool gl_lists(std::string_view name) {
   GLint n = 0;
   glGetIntegerv(GL_NUM_EXTENSIONS, &n);
   for (GLint i = 0; i < n; ++i) {
     const auto* e = reinterpret_cast<const char*>(glGetStringi(GL_EXTENSIONS, static_cast<GLuint>(i)));
-    if (e != nullptr && std::string_view(e) == "GL_ARB_gpu_shader_fp64") fp64 = true;
+    if (e != nullptr && std::string_view(e) == name) return true;
   }
+  return false;
+}
+
+// Tries one display: a GL 4.3 core context, current (fp64 too for kCompute). On failure returns
+// the reason (and leaves nothing behind) so the caller can try the next device.
+Attempt try_display(EGLDisplay dpy, ContextNeeds needs) {
+  Attempt a;
+  auto egl_failed = [&](const std::string& step) {
+    a.why = step + " failed (" + egl_error_name(eglGetError()) + ")";
+  };
+  if (eglInitialize(dpy, nullptr, nullptr) != EGL_TRUE) {
+    egl_failed("eglInitialize");
+    return a;
+  }
+  {
+    std::lock_guard lock(g_mutex);
+    ++g_users[dpy];
+  }
+  auto give_up = [&] {
+    if (a.context != EGL_NO_CONTEXT) {
+      eglMakeCurrent(dpy, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+      if (a.surface != EGL_NO_SURFACE) eglDestroySurface(dpy, a.surface);
+      eglDestroyContext(dpy, a.context);
+    }
+    a.context = EGL_NO_CONTEXT;
+    a.surface = EGL_NO_SURFACE;
+    unref(dpy);
+    return a;
+  };
+  if (eglBindAPI(EGL_OPENGL_API) != EGL_TRUE) {
+    egl_failed("eglBindAPI(EGL_OPENGL_API)");
+    return give_up();
+  }
+  const char* exts = eglQueryString(dpy, EGL_EXTENSIONS);
+  const bool surfaceless = listed(exts, "EGL_KHR_surfaceless_context");
+  const bool no_config = surfaceless && listed(exts, "EGL_KHR_no_config_context");
+  EGLConfig config = EGL_NO_CONFIG_KHR;
+  if (!no_config) {
+    // Drawing goes into our own framebuffer objects, so the config only has to allow desktop GL
+    // (and a pbuffer where surfaceless contexts are not supported).
+    const EGLint attribs[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_SURFACE_TYPE,
+                              surfaceless ? 0 : EGL_PBUFFER_BIT, EGL_NONE};
+    EGLint n = 0;
+    if (eglChooseConfig(dpy, attribs, &config, 1, &n) != EGL_TRUE || n < 1) {
+      if (eglGetError() == EGL_SUCCESS) a.why = "eglChooseConfig found no desktop-GL config";
+      else egl_failed("eglChooseConfig");
+      return give_up();
+    }
+  }
+  const EGLint attribs[] = {EGL_CONTEXT_MAJOR_VERSION, 4, EGL_CONTEXT_MINOR_VERSION, 3,
+                            EGL_CONTEXT_OPENGL_PROFILE_MASK, EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
+  a.context = eglCreateContext(dpy, config, EGL_NO_CONTEXT, attribs);
+  if (a.context == EGL_NO_CONTEXT) {
+    egl_failed("eglCreateContext(OpenGL 4.3 core)");
+    return give_up();
+  }
+  if (!surfaceless) {
+    const EGLint pb[] = {EGL_WIDTH, 1, EGL_HEIGHT, 1, EGL_NONE};
+    a.surface = eglCreatePbufferSurface(dpy, config, pb);
+    if (a.surface == EGL_NO_SURFACE) {
+      egl_failed("eglCreatePbufferSurface");
+      return give_up();
+    }
+  }
+  if (eglMakeCurrent(dpy, a.surface, a.surface, a.context) != EGL_TRUE) {
+    egl_failed("eglMakeCurrent");
+    return give_up();
+  }
+  GLint major = 0, minor = 0;
+  glGetIntegerv(GL_MAJOR_VERSION, &major);
+  glGetIntegerv(GL_MINOR_VERSION, &minor);
+  a.fp64 = gl_lists("GL_ARB_gpu_shader_fp64");
   const auto* version = reinterpret_cast<const char*>(glGetString(GL_VERSION));
   const std::string v = version != nullptr ? version : "(null)";
-  if (major * 10 + minor < 43 || !fp64) {
-    why = major * 10 + minor < 43 ? "GL_VERSION " + v + " is below 4.3 (no compute shaders)"
-                                  : "GL_VERSION " + v + " lacks GL_ARB_gpu_shader_fp64";
-    eglMakeCurrent(dpy, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
-    eglDestroyContext(dpy, ctx);
-    unref(dpy);
-    return EGL_NO_CONTEXT;
+  if (major * 10 + minor < 43) {
+    a.why = "GL_VERSION " + v + " is below 4.3 (no compute shaders)";
+    return give_up();
   }
-  return ctx;
+  if (needs == ContextNeeds::kCompute && !a.fp64) {
+    a.why = "GL_VERSION " + v + " lacks GL_ARB_gpu_shader_fp64";
+    return give_up();
+  }
+  return a;
 }
 
 std::string device_name(EGLDeviceEXT dev, PFNEGLQUERYDEVICESTRINGEXTPROC query_string) {
@@ -143,8 +186,9 @@ std::string gl_string(GLenum name) {
 
 }  // namespace
 
-GlComputeContext::GlComputeContext() {
-  const std::string prefix = "gpu: no usable OpenGL 4.3 core context with fp64";
+GlContext::GlContext(ContextNeeds needs) {
+  const std::string prefix = needs == ContextNeeds::kCompute ? "gpu: no usable OpenGL 4.3 core context with fp64"
+                                                              : "gpu: no usable OpenGL 4.3 core context";
   const char* client = eglQueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS);
   if (client == nullptr) throw GpuError(prefix + ": EGL has no client extensions (no EGL 1.5 / EGL_EXT_client_extensions)");
   auto get_platform_display = load<PFNEGLGETPLATFORMDISPLAYEXTPROC>("eglGetPlatformDisplayEXT");
@@ -194,18 +238,22 @@ GlComputeContext::GlComputeContext() {
                                               : ": no EGL device and no Mesa surfaceless platform"));
   std::string tried;
   for (const Candidate& c : candidates) {
-    std::string why;
-    EGLContext ctx = c.display == EGL_NO_DISPLAY ? EGL_NO_CONTEXT : try_display(c.display, why);
-    if (c.display == EGL_NO_DISPLAY) why = "eglGetPlatformDisplayEXT failed";
-    if (ctx != EGL_NO_CONTEXT) {
+    Attempt a;
+    if (c.display == EGL_NO_DISPLAY) a.why = "eglGetPlatformDisplayEXT failed";
+    else a = try_display(c.display, needs);
+    if (a.context != EGL_NO_CONTEXT) {
       display_ = c.display;
-      context_ = ctx;
+      context_ = a.context;
+      surface_ = a.surface;
+      fp64_ = a.fp64;
       device_ = c.description;
       break;
     }
-    tried += (tried.empty() ? "" : "; ") + c.description + ": " + why;
+    tried += (tried.empty() ? "" : "; ") + c.description + ": " + a.why;
   }
   if (context_ == nullptr) throw GpuError(prefix + ": " + tried);
+  const char* egl_vendor = eglQueryString(static_cast<EGLDisplay>(display_), EGL_VENDOR);
+  egl_vendor_ = egl_vendor != nullptr ? egl_vendor : "?";
   renderer_ = gl_string(GL_RENDERER);
   version_ = gl_string(GL_VERSION);
   vendor_ = gl_string(GL_VENDOR);
@@ -218,37 +266,35 @@ GlComputeContext::GlComputeContext() {
   glGetIntegerv(GL_SHADER_STORAGE_BUFFER_OFFSET_ALIGNMENT, &limits_.ssbo_offset_alignment);
 }
 
-GlComputeContext::~GlComputeContext() { release(); }
+GlContext::~GlContext() { release(); }
 
-void GlComputeContext::release() {
+void GlContext::release() {
   if (context_ == nullptr) return;
   auto* dpy = static_cast<EGLDisplay>(display_);
   if (eglGetCurrentContext() == context_) eglMakeCurrent(dpy, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+  if (surface_ != nullptr) eglDestroySurface(dpy, static_cast<EGLSurface>(surface_));
   eglDestroyContext(dpy, static_cast<EGLContext>(context_));
   context_ = nullptr;
   unref(dpy);
 }
 
-void GlComputeContext::make_current() {
+void GlContext::make_current() {
   if (eglGetCurrentContext() == context_) return;
-  if (eglMakeCurrent(static_cast<EGLDisplay>(display_), EGL_NO_SURFACE, EGL_NO_SURFACE,
-                     static_cast<EGLContext>(context_)) != EGL_TRUE)
+  auto* surface = static_cast<EGLSurface>(surface_);
+  if (eglMakeCurrent(static_cast<EGLDisplay>(display_), surface, surface, static_cast<EGLContext>(context_)) !=
+      EGL_TRUE)
     throw GpuError(std::string("gpu: eglMakeCurrent failed (") + egl_error_name(eglGetError()) + ")");
 }
 
-void GlComputeContext::finish() { glFinish(); }
+void GlContext::finish() { glFinish(); }
 
-bool GlComputeContext::has_extension(const std::string& name) const {
-  GLint n = 0;
-  glGetIntegerv(GL_NUM_EXTENSIONS, &n);
-  for (GLint i = 0; i < n; ++i) {
-    const auto* e = reinterpret_cast<const char*>(glGetStringi(GL_EXTENSIONS, static_cast<GLuint>(i)));
-    if (e != nullptr && name == e) return true;
-  }
-  return false;
+bool GlContext::has_extension(const std::string& name) const { return gl_lists(name); }
+
+bool GlContext::is_software() const {
+  return renderer_.find("llvmpipe") != std::string::npos || renderer_.find("softpipe") != std::string::npos;
 }
 
-std::optional<MemoryInfo> GlComputeContext::memory_info() const {
+std::optional<MemoryInfo> GlContext::memory_info() const {
   // Tokens of the two extensions (not in glcorearb.h).
   constexpr GLenum kNvxDedicated = 0x9047, kNvxAvailable = 0x9049, kAtiVboFree = 0x87FB;
   if (has_extension("GL_NVX_gpu_memory_info")) {
@@ -263,6 +309,26 @@ std::optional<MemoryInfo> GlComputeContext::memory_info() const {
     return MemoryInfo{v[0], 0, "GL_ATI_meminfo"};
   }
   return std::nullopt;
+}
+
+}  // namespace shoal::gpu
+
+namespace shoal::gpu {
+
+std::shared_ptr<GlContext> shared_context(ContextNeeds needs) {
+  static std::mutex mutex;
+  static std::weak_ptr<GlContext> live;
+  std::lock_guard lock(mutex);
+  if (std::shared_ptr<GlContext> ctx = live.lock()) {
+    if (needs == ContextNeeds::kCompute && !ctx->has_fp64())
+      throw GpuError("gpu: no usable OpenGL 4.3 core context with fp64: " + ctx->device() + ": GL_VERSION " +
+                     ctx->version() + " lacks GL_ARB_gpu_shader_fp64");
+    ctx->make_current();
+    return ctx;
+  }
+  auto ctx = std::make_shared<GlContext>(needs);
+  live = ctx;
+  return ctx;
 }
 
 }  // namespace shoal::gpu
