@@ -14,20 +14,26 @@ namespace {
 
 constexpr const char* kShaderDir = "gpu/shaders/";
 
-const char* find_source(const std::string& file) {
-  const std::string name = kShaderDir + file;
-  for (const ShaderSource& s : embedded_shaders())
-    if (name == s.name) return s.text;
+// The embedded file `file` names: under gpu/shaders/, else a path from the source root (the
+// shared C++/GLSL headers, e.g. "kernels/agent_math.hpp"). Sets `name` to the path found.
+const char* find_source(const std::string& file, std::string& name) {
+  for (const std::string& candidate : {kShaderDir + file, file})
+    for (const ShaderSource& s : embedded_shaders())
+      if (candidate == s.name) {
+        name = candidate;
+        return s.text;
+      }
   return nullptr;
 }
 
 // Appends `file` to out with its includes expanded (each file once), numbering it in `files`.
 void expand(const std::string& file, std::string& out, std::vector<std::string>& files, bool top,
             const std::vector<std::string>& defines) {
-  const char* text = find_source(file);
+  std::string name;
+  const char* text = find_source(file, name);
   if (text == nullptr) throw GpuError("gpu: no shader file " + std::string(kShaderDir) + file);
   const int number = static_cast<int>(files.size());
-  files.push_back(kShaderDir + file);
+  files.push_back(name);
   std::istringstream in(text);
   std::string line;
   int line_no = 0;
@@ -35,12 +41,14 @@ void expand(const std::string& file, std::string& out, std::vector<std::string>&
   while (std::getline(in, line)) {
     ++line_no;
     std::smatch m;
-    if (line.find("#include") != std::string::npos) {
+    static const std::regex directive_re(R"re(^\s*#\s*include\b.*)re");
+    if (std::regex_match(line, directive_re)) {
       if (!std::regex_match(line, m, include_re))
         throw GpuError("gpu: " + files[static_cast<std::size_t>(number)] + ":" + std::to_string(line_no) +
                        ": malformed #include (want #include \"name.glsl\")");
       const std::string inc = m[1].str();
-      if (std::find(files.begin(), files.end(), kShaderDir + inc) == files.end()) {
+      std::string inc_name;
+      if (find_source(inc, inc_name) == nullptr || std::find(files.begin(), files.end(), inc_name) == files.end()) {
         expand(inc, out, files, false, defines);
       }
       out += "#line " + std::to_string(line_no + 1) + " " + std::to_string(number) + "\n";

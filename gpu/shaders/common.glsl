@@ -1,6 +1,8 @@
-// Shared fp64 code of the compute kernels: the GLSL copies of kernels/types.hpp (wrap_angle),
-// kernels/sincos.hpp (sincos_poly) and kernels/control_law.hpp (clamp_to), operation for
-// operation. Every double is `precise` (no contraction into fma, no reassociation) and every
+// Shared fp64 code of the compute kernels. The elementary functions (atan_poly, atan2_poly,
+// hypot_poly, sincos_reduced) are kernels/agent_math.hpp itself, included below: one source for
+// C++ and GLSL (gpu/embed_shaders.cmake writes its SHOAL_D(x) literals as xLF). Here: the GLSL
+// versions of kernels/types.hpp (wrap_angle, whose CPU side is std::remainder) and
+// kernels/control_law.hpp (clamp_to, std::min/std::max), operation for operation. Every double is `precise` (no contraction into fma, no reassociation) and every
 // constant carries `lf` (a literal without it is a float). tests/test_gpu_kernels.cpp checks each
 // kernel bitwise against its CPU kernel.
 //
@@ -9,6 +11,8 @@
 // arithmetic, so remainder_two_pi below reproduces it bit for bit (for |a| < kWrapExactLimit); a
 // sine of an argument past 1e5 cannot be matched, so those arguments (and angles past the exact
 // remainder's range) set g_beyond_poly, which the kernels turn into kFlagBeyondPoly.
+
+#include "kernels/agent_math.hpp"
 
 const double kPi = 3.141592653589793lf;     // std::numbers::pi
 const double kTwoPi = 6.283185307179586lf;  // 2 pi, exact doubling of kPi
@@ -98,7 +102,8 @@ double wrap_angle(double a) {
   return r <= -kPi ? up : r;
 }
 
-/// kernels::sincos_poly: s = sin(x), c = cos(x), x in rad (Cody-Waite by pi/2, fdlibm kernels).
+/// kernels::sincos_poly: s = sin(x), c = cos(x), x in rad. The polynomial path is
+/// sincos_reduced of kernels/agent_math.hpp, the very file the CPU kernels include.
 void sincos_poly(double x, out double s, out double c) {
   if (is_nan(x) || !(abs(x) < kSincosPolyLimit)) {
     // libm's sin/cos of NaN or infinity is NaN (x - x); a finite |x| >= 1e5 has no copy here.
@@ -108,34 +113,12 @@ void sincos_poly(double x, out double s, out double c) {
     c = nan_value;
     return;
   }
-  const double kInvPio2 = 6.36619772367581382433e-01lf;
-  const double kPio2_1 = 1.57079632673412561417e+00lf;
-  const double kPio2_2 = 6.07710050630396597660e-11lf;
-  const double kPio2_2t = 2.02226624879595063154e-21lf;
-  const double kShift = 6755399441055744.0lf;
-  precise double fn = (x * kInvPio2 + kShift) - kShift;
-  const int n = int(fn);
-  precise double r = (x - fn * kPio2_1) - fn * kPio2_2;
-  precise double y = r - fn * kPio2_2t;
-  precise double z = y * y;
-  const double S1 = -1.66666666666666324348e-01lf, S2 = 8.33333333332248946124e-03lf,
-               S3 = -1.98412698298579493134e-04lf, S4 = 2.75573137070700676789e-06lf,
-               S5 = -2.50507602534068634195e-08lf, S6 = 1.58969099521155010221e-10lf;
-  precise double sr = S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)));
-  precise double sy = y + (z * y) * (S1 + z * sr);
-  const double C1 = 4.16666666666666019037e-02lf, C2 = -1.38888888888741095749e-03lf,
-               C3 = 2.48015872894767294178e-05lf, C4 = -2.75573143513906633035e-07lf,
-               C5 = 2.08757232129817482790e-09lf, C6 = -1.13596475577881948265e-11lf;
-  precise double cr = z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
-  precise double hz = 0.5lf * z;
-  precise double w = 1.0lf - hz;
-  precise double cy = w + (((1.0lf - w) - hz) + z * cr);
-  switch (n & 3) {
-    case 0: s = sy; c = cy; break;
-    case 1: s = cy; c = -sy; break;
-    case 2: s = -sy; c = -cy; break;
-    default: s = -cy; c = sy; break;
-  }
+  // precise on the results makes every operation that contributes to them exact (no fma), inside
+  // the included functions too: the GLSL rules of `precise` follow the value, not the scope.
+  precise double ps, pc;
+  sincos_reduced(x, ps, pc);
+  s = ps;
+  c = pc;
 }
 
 /// Reads byte i of a byte column packed four to a word.
