@@ -247,3 +247,27 @@ TEST(GpuBackend, TooLittleGpuMemoryIsRefusedWithTheEstimateAndWhatIsFree) {
   }
   EXPECT_GT(gpu::estimated_device_bytes(p), 0u);
 }
+
+TEST(GpuBackend, VideoFramesAreTheCpuBackendsFrames) {
+  SHOAL_NEED_GPU();
+  // The renderer draws in the GPU backend's context (gpu::shared_context); the frames of a thesis
+  // scene are the CPU backend's, byte for byte (PNG files of the same pixels).
+  const fs::path root = fs::temp_directory_path() / ("shoal_gpu_frames_" + std::to_string(::getpid()));
+  for (const char* backend : {"cpu", "gpu"}) {
+    const fs::path d = root / backend;
+    const Result r = run_cli("run " + source_dir() + "/scenes/thesis/single_q3.toml --quiet --no-plots --force --set " +
+                             "scene.duration=4 --out " + d.string() + " --frames " + (d / "frames").string() +
+                             " --backend " + backend);
+    if (r.out.find("this build has no renderer") != std::string::npos) GTEST_SKIP() << r.out;
+    ASSERT_EQ(r.code, 0) << backend << ": " << r.out;
+  }
+  std::size_t frames = 0;
+  for (const auto& e : fs::directory_iterator(root / "cpu" / "frames")) {
+    const fs::path other = root / "gpu" / "frames" / e.path().filename();
+    ASSERT_TRUE(fs::exists(other)) << other;
+    EXPECT_TRUE(slurp(e.path()) == slurp(other)) << e.path().filename() << " differs between the backends";
+    ++frames;
+  }
+  EXPECT_GE(frames, 4u);
+  fs::remove_all(root);
+}
