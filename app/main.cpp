@@ -49,6 +49,7 @@ class VideoObserver final : public sim::RunObserver {
   VideoObserver(const sim::SceneParams& p, const fs::path& mp4, const fs::path& frames)
       : rec_(p, mp4, frames), mp4_(mp4), frames_dir_(frames) {}
   bool wants_frames() const override { return true; }
+  bool draws_from_device() const override { return rec_.draws_from_device(); }
   void on_frame(const sim::FrameView& f) override { rec_.add_frame(f); }
   std::vector<sim::OutputFile> finish(sim::RunStatus) override {
     rec_.finish();

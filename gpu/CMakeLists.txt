@@ -15,6 +15,7 @@ set(SHOAL_GPU_SHADERS
   shaders/grid_order.comp
   shaders/knn.comp
   shaders/nearest.comp
+  shaders/frame_instances.comp
 )
 list(TRANSFORM SHOAL_GPU_SHADERS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE SHOAL_GPU_SHADER_PATHS)
 # C++ headers in the common subset of C++ and GLSL, included by the shaders as they are.

@@ -3,7 +3,9 @@
 #include <cmath>
 #include <type_traits>
 
+#include "gpu/gl.hpp"
 #include "gpu/gl_context.hpp"
+#include "gpu/shader.hpp"
 #include "gpu/gpu_error.hpp"
 #include "gpu/zoh_substeps.hpp"
 #include "sim/cpu_backend.hpp"
@@ -28,20 +30,41 @@ std::vector<std::pair<std::string, std::string>> describe_context(const GlContex
 
 namespace {
 
-class GpuBackend final : public sim::Backend {
+class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
  public:
   GpuBackend(const sim::SceneParams& p, sim::FleetState initial)
       : p_(p),
         ctx_(shared_context(ContextNeeds::kCompute)),
         state_(std::move(initial)),
         control_(sim::control_params(p)),
-        zoh_(*ctx_) {
+        zoh_(*ctx_),
+        frame_("frame_instances.comp", {"LOCAL_SIZE " + std::to_string(kFrameLocalSize)}) {
     buffers_.upload(state_.zoh_view());
   }
   ~GpuBackend() override { ctx_->make_current(); }
 
   std::string_view name() const override { return "gpu"; }
-  std::vector<std::pair<std::string, std::string>> describe() const override { return describe_context(*ctx_); }
+  std::vector<std::pair<std::string, std::string>> describe() const override {
+    auto d = describe_context(*ctx_);
+    d.emplace_back("frames_drawn_from_device", std::to_string(device_frames_));
+    return d;
+  }
+  const sim::DeviceAgents* device_agents() override { return this; }
+  const sim::FleetState& host_state() override { return state_; }  // poses as of the last readback
+  void write_instances(unsigned buffer, double cx, double cy, const std::uint32_t colors[4]) const override {
+    ctx_->make_current();
+    frame_.set("n", static_cast<std::uint32_t>(buffers_.n));
+    frame_.set("stride", static_cast<std::uint32_t>(buffers_.plant.stride()));
+    frame_.set("cx", cx);
+    frame_.set("cy", cy);
+    frame_.set("color0", colors[0]), frame_.set("color1", colors[1]);
+    frame_.set("color2", colors[2]), frame_.set("color_other", colors[3]);
+    buffers_.plant.bind(0), buffers_.modes.bind(1);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, buffer);
+    frame_.dispatch(buffers_.n, kFrameLocalSize);
+    glMemoryBarrier(GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT);  // the draw reads what the dispatch wrote
+    ++device_frames_;
+  }
   std::int64_t navigate(std::int64_t) override {
     throw GpuError("gpu: navigation is not on the GPU (the backend refuses such scenes)");
   }
@@ -91,6 +114,9 @@ class GpuBackend final : public sim::Backend {
   ZohKernel zoh_;
   ZohBuffers buffers_;
   bool stale_ = false;
+  static constexpr unsigned kFrameLocalSize = 128;
+  ComputeProgram frame_;               // gpu/shaders/frame_instances.comp
+  mutable std::int64_t device_frames_ = 0;
 };
 
 }  // namespace

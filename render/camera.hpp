@@ -30,6 +30,8 @@ class Camera {
   /// Pixels per metre of view `b` in this frame size.
   double pixels_per_metre(const ViewBounds& b) const { return width_ / (b.xmax - b.xmin); }
 
+  /// The camera mode (fixed bounds need no agent positions).
+  CameraMode mode() const { return mode_; }
  private:
   ViewBounds fit_aspect(ViewBounds b) const;
   CameraMode mode_;

@@ -9,6 +9,7 @@
 #include <numbers>
 
 #include "kernels/types.hpp"
+#include "sim/backend.hpp"
 #include "render/gl_util.hpp"
 #include "render/render_error.hpp"
 
@@ -513,6 +514,11 @@ void Renderer::reserve_overlay_strip(const sim::FrameView& f) {
   scale_bar_.metres = nice_length((box.x1 - 2.0 * TextOverlay::padding()) / ppm);
 }
 
+bool Renderer::draws_from_device() const {
+  return camera_.mode() == CameraMode::kFixed && !options_.trails && !options_.links &&
+         options_.color_by == ColorBy::kMode;
+}
+
 void Renderer::draw(const sim::FrameView& f) {
   const std::size_t n = f.x.size();
   if (f.y.size() != n || f.theta.size() != n || (!f.mode.empty() && f.mode.size() != n))
@@ -564,6 +570,21 @@ void Renderer::draw(const sim::FrameView& f) {
       instance_capacity_ = n;
       glBufferData(GL_ARRAY_BUFFER, bytes, nullptr, GL_STREAM_DRAW);
     }
+    if (f.device != nullptr) {
+      // The GPU backend's state buffers fill the instances in this very context: no readback.
+      if (!draws_from_device()) throw RenderError("a frame with its poses on the device, for options that need them here");
+      const auto rgba = [](Rgba8 c) {
+        return static_cast<std::uint32_t>(c.r) | static_cast<std::uint32_t>(c.g) << 8 |
+               static_cast<std::uint32_t>(c.b) << 16 | static_cast<std::uint32_t>(c.a) << 24;
+      };
+      const std::uint32_t colors[4] = {rgba(mode_color(0)), rgba(mode_color(1)), rgba(mode_color(2)),
+                                       rgba(palette::kUnknown)};
+      f.device->write_instances(agent_instance_vbo_, cx, cy, colors);
+      context_.make_current();
+      glUseProgram(agent_program_);
+      glBindVertexArray(agent_vao_);
+      glDrawArraysInstanced(GL_TRIANGLES, 0, 3, static_cast<GLsizei>(n));
+    } else {
     // Invalidate-on-map lets the driver hand us fresh memory instead of waiting on last frame's draw.
     auto* dst = static_cast<AgentInstance*>(
         glMapBufferRange(GL_ARRAY_BUFFER, 0, bytes, GL_MAP_WRITE_BIT | GL_MAP_INVALIDATE_BUFFER_BIT));
@@ -581,6 +602,7 @@ void Renderer::draw(const sim::FrameView& f) {
     }
     glUnmapBuffer(GL_ARRAY_BUFFER);
     glDrawArraysInstanced(GL_TRIANGLES, 0, 3, static_cast<GLsizei>(n));
+    }
   }
 
   if (overlay_) {

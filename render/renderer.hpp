@@ -112,6 +112,9 @@ class Renderer {
   };
   /// The legend swatches (mode colours, or the colour bar's ends) of the last frame.
   const std::vector<Swatch>& swatches() const { return swatches_; }
+  /// True when these options draw nothing of the agents but their darts coloured by mode (fixed
+  /// camera, no trails, no links): then a frame's poses can stay on the device (FrameView::device).
+  bool draws_from_device() const;
   /// The context, for helpers (readback) that need it current.
   EglContext& context() { return context_; }
   /// Samples per pixel actually used (msaa clamped to GL_MAX_SAMPLES).

@@ -31,6 +31,8 @@ class VideoRecorder {
   void finish();
   /// Frames added so far.
   std::int64_t frames() const { return frames_; }
+  /// True when its renderer can draw frames whose poses stay on the device (Renderer::draws_from_device).
+  bool draws_from_device() const { return renderer_.draws_from_device(); }
   /// The renderer (tests, and the context's description for run.json).
   Renderer& renderer() { return renderer_; }
 

@@ -43,6 +43,17 @@ struct NeighborLists {
   std::span<const std::uint8_t> counts;   ///< entries used per agent
 };
 
+/// Agent poses that live in device memory (the GPU backend's state buffers), for a renderer that
+/// draws from there with no readback. The renderer and the backend share one GL context.
+class DeviceAgents {
+ public:
+  virtual ~DeviceAgents() = default;
+  /// Writes the n agents' instances {float x - cx, y - cy, cos theta, sin theta; RGBA8 colour of
+  /// the agent's mode (colors[0..2] for modes 0..2, colors[3] otherwise)} into the GL buffer
+  /// object `buffer` (20 bytes each; the caller sized it) of the current context, ready to draw.
+  virtual void write_instances(unsigned buffer, double cx, double cy, const std::uint32_t colors[4]) const = 0;
+};
+
 /// Runs the steps of one scene. Implementations: CpuBackend (sim/cpu_backend.hpp).
 class Backend {
  public:
@@ -82,6 +93,11 @@ class Backend {
   virtual void restore(const FleetState& state, std::span<const std::int32_t> neighbor_ids,
                        std::span<const std::uint8_t> neighbor_counts) = 0;
 
+  /// The agents' poses on a device, when they live there (the GPU backend); nullptr by default.
+  virtual const DeviceAgents* device_agents() { return nullptr; }
+  /// The host copy of the state without a readback: current in everything but what device_agents()
+  /// draws (mode, flags, the predator). The same as state() by default.
+  virtual const FleetState& host_state() { return state(); }
   /// Bytes of memory the backend holds for the fleet.
   virtual std::size_t bytes() const = 0;
 };

@@ -6,6 +6,8 @@
 
 namespace shoal::sim {
 
+class DeviceAgents;
+
 /// Agents per mode at one instant.
 struct ModeCounts {
   std::int64_t forage = 0, evade = 0, captured = 0;
@@ -28,6 +30,10 @@ struct FrameView {
   double r_p = 0;                        ///< predator radius, m (rings at r_p and 2 r_p)
   ModeCounts counts;
   std::int64_t captures = 0;             ///< captures so far
+  /// Set when the agents' poses are drawn from device memory (the GPU backend, an observer that
+  /// asked for it): then x, y, theta, u1, xd, yd hold the last readback, not this instant, and
+  /// the renderer fills its instances through `device` (sim/backend.hpp). mode and counts are current.
+  const DeviceAgents* device = nullptr;
 };
 
 }  // namespace shoal::sim

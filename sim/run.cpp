@@ -422,7 +422,11 @@ class Run {
     if (due & kEventRow) watch_.time(time_().writing, [&] { outputs_.write_rows(sim_); });
     if (due & kEventFrame)
       watch_.time(time_().rendering, [&] {
-        const FrameView f = sim_.frame();
+        // Poses straight from the device when every observer of frames can draw from there.
+        bool device = true;
+        for (RunObserver* x : observers_)
+          if (x->wants_frames()) device = device && x->draws_from_device();
+        const FrameView f = device ? sim_.device_frame() : sim_.frame();
         for (RunObserver* x : observers_)
           if (x->wants_frames()) x->on_frame(f);
       });

@@ -54,6 +54,9 @@ class RunObserver {
   virtual ~RunObserver() = default;
   /// True to receive frames: at t = 0 (or the resumed instant) and video.frames_per_step per step.
   virtual bool wants_frames() const = 0;
+  /// True when this observer draws frames whose poses stay on the device (FrameView::device),
+  /// so the backend need not read them back for it; false by default.
+  virtual bool draws_from_device() const { return false; }
   /// One frame.
   virtual void on_frame(const FrameView&) {}
   /// The run ended with `status`, its row outputs committed: complete this observer's own files

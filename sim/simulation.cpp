@@ -60,8 +60,17 @@ void Simulation::restore(const FleetState& state, std::span<const std::int32_t> 
 
 StepMetrics compute_metrics(Simulation& sim) { return sim.metrics(); }
 
-FrameView Simulation::frame() const {
-  const FleetState& s = state();
+FrameView Simulation::frame() const { return frame_of(state(), nullptr); }
+
+FrameView Simulation::device_frame() const {
+  const DeviceAgents* device = backend_->device_agents();
+  if (device == nullptr) return frame();
+  FrameView f = frame_of(backend_->host_state(), device);
+  // Capture rings are drawn at the agents' positions: such a frame needs the host poses.
+  return f.counts.captured > 0 ? frame() : f;
+}
+
+FrameView Simulation::frame_of(const FleetState& s, const DeviceAgents* device) const {
   const SceneParams& p = scene_.params;
   FrameView f;
   f.t = time();
@@ -91,6 +100,7 @@ FrameView Simulation::frame() const {
     }
   }
   f.captures = captures_;
+  f.device = device;
   return f;
 }
 

@@ -63,6 +63,9 @@ class Simulation {
   StepMetrics metrics() { return backend_->metrics(step_index(), time(), captures_); }
   /// The current instant for a renderer.
   FrameView frame() const;
+  /// The frame with the poses on the device where the backend keeps them there
+  /// (FrameView::device; no readback), else frame().
+  FrameView device_frame() const;
   /// Bytes held by the backend for the fleet.
   std::size_t bytes() const { return backend_->bytes(); }
 
@@ -71,6 +74,7 @@ class Simulation {
                std::span<const std::uint8_t> neighbor_counts, std::int64_t substep, std::int64_t captures);
 
  private:
+  FrameView frame_of(const FleetState& s, const DeviceAgents* device) const;
   void check_flags(const char* phase);
 
   Scene scene_;

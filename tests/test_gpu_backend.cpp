@@ -15,6 +15,7 @@
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <string>
 
@@ -250,24 +251,38 @@ TEST(GpuBackend, TooLittleGpuMemoryIsRefusedWithTheEstimateAndWhatIsFree) {
 
 TEST(GpuBackend, VideoFramesAreTheCpuBackendsFrames) {
   SHOAL_NEED_GPU();
-  // The renderer draws in the GPU backend's context (gpu::shared_context); the frames of a thesis
-  // scene are the CPU backend's, byte for byte (PNG files of the same pixels).
-  const fs::path root = fs::temp_directory_path() / ("shoal_gpu_frames_" + std::to_string(::getpid()));
-  for (const char* backend : {"cpu", "gpu"}) {
-    const fs::path d = root / backend;
-    const Result r = run_cli("run " + source_dir() + "/scenes/thesis/single_q3.toml --quiet --no-plots --force --set " +
-                             "scene.duration=4 --out " + d.string() + " --frames " + (d / "frames").string() +
-                             " --backend " + backend);
-    if (r.out.find("this build has no renderer") != std::string::npos) GTEST_SKIP() << r.out;
-    ASSERT_EQ(r.code, 0) << backend << ": " << r.out;
+  // The renderer draws in the GPU backend's context (gpu::shared_context). With a fixed camera,
+  // no trails and colours by mode it draws the agents straight from the state buffers (no
+  // readback; run.json counts those frames); otherwise from the readback. Either way the frames
+  // of a thesis scene are the CPU backend's, byte for byte (PNG files of the same pixels). No
+  // agents.csv and three frames a step: two of every three frames fall where the host copy is
+  // stale, so drawing from it instead of the device would show.
+  const std::string base = " --set scene.duration=3 --set output.agents=false --set video.frames_per_step=3";
+  for (const std::string& how : {std::string(" --set video.camera=fixed --set video.trails=false"), std::string()}) {
+    const bool device = !how.empty();
+    const fs::path root = fs::temp_directory_path() / ("shoal_gpu_frames_" + std::to_string(::getpid()));
+    for (const char* backend : {"cpu", "gpu"}) {
+      const fs::path d = root / backend;
+      const Result r = run_cli("run " + source_dir() + "/scenes/thesis/single_q3.toml --quiet --no-plots --force" + base +
+                               how + " --out " + d.string() + " --frames " + (d / "frames").string() + " --backend " +
+                               backend);
+      if (r.out.find("this build has no renderer") != std::string::npos) GTEST_SKIP() << r.out;
+      ASSERT_EQ(r.code, 0) << backend << ": " << r.out;
+    }
+    std::size_t frames = 0;
+    std::set<std::string> distinct;
+    for (const auto& e : fs::directory_iterator(root / "cpu" / "frames")) {
+      const fs::path other = root / "gpu" / "frames" / e.path().filename();
+      ASSERT_TRUE(fs::exists(other)) << other;
+      const std::string cpu = slurp(e.path());
+      EXPECT_TRUE(cpu == slurp(other)) << e.path().filename() << " differs between the backends (device " << device << ")";
+      distinct.insert(cpu);
+      ++frames;
+    }
+    EXPECT_GE(frames, 20u);
+    EXPECT_EQ(distinct.size(), frames) << "the agent should move from frame to frame";
+    const auto j = nlohmann::json::parse(std::ifstream(root / "gpu" / "run.json"));
+    EXPECT_EQ(j["backend_device"]["frames_drawn_from_device"], device ? std::to_string(frames) : "0") << how;
+    fs::remove_all(root);
   }
-  std::size_t frames = 0;
-  for (const auto& e : fs::directory_iterator(root / "cpu" / "frames")) {
-    const fs::path other = root / "gpu" / "frames" / e.path().filename();
-    ASSERT_TRUE(fs::exists(other)) << other;
-    EXPECT_TRUE(slurp(e.path()) == slurp(other)) << e.path().filename() << " differs between the backends";
-    ++frames;
-  }
-  EXPECT_GE(frames, 4u);
-  fs::remove_all(root);
 }
