@@ -215,8 +215,16 @@ TEST(GpuBackend, NoSuchEglDeviceIsRefusedBeforeTheRunStarts) {
   expect_refusal("SHOAL_EGL_DEVICE=99", 1, {"SHOAL_EGL_DEVICE=99", "EGL device(s) found"});
 }
 
+// Mesa's MESA_GL_VERSION_OVERRIDE / MESA_EXTENSION_OVERRIDE stand in for a GPU without GL 4.3 or
+// fp64; other drivers (the device check's NVIDIA) ignore them, so there these tests skip.
+bool mesa_driver() {
+  const auto ctx = gpu::shared_context(gpu::ContextNeeds::kCompute);
+  return ctx->version().find("Mesa") != std::string::npos;
+}
+
 TEST(GpuBackend, NoGl43ContextIsRefusedNamingTheDevicesTried) {
   SHOAL_NEED_GPU();
+  if (!mesa_driver()) GTEST_SKIP() << "needs Mesa's version override";
   // Mesa's own override caps the version llvmpipe offers: no 4.3 core context on any device.
   expect_refusal("MESA_GL_VERSION_OVERRIDE=3.3", 1,
                  {"no usable OpenGL 4.3 core context with fp64", "EGL device 0", "Mesa surfaceless platform"});
@@ -224,6 +232,7 @@ TEST(GpuBackend, NoGl43ContextIsRefusedNamingTheDevicesTried) {
 
 TEST(GpuBackend, NoFp64IsRefusedNamingTheDevicesTried) {
   SHOAL_NEED_GPU();
+  if (!mesa_driver()) GTEST_SKIP() << "needs Mesa's extension override";
   // Mesa's extension override hides GL_ARB_gpu_shader_fp64 while the version stays 4.3.
   expect_refusal("MESA_GL_VERSION_OVERRIDE=4.3 MESA_EXTENSION_OVERRIDE=-GL_ARB_gpu_shader_fp64", 1,
                  {"lacks GL_ARB_gpu_shader_fp64", "EGL device 0"});
