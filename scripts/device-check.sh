@@ -28,6 +28,12 @@ case "$mode" in
       cp "$build/bin/$b" "$pack/bin/"
     done
     cp -r "$root/scenes/." "$pack/scenes/"
+    # The test that the shaders embed kernels/agent_math.hpp as it is reads the header; the frame
+    # test's overlay needs its font (no Debian fonts there).
+    mkdir -p "$pack/kernels" "$pack/fonts"
+    cp "$root/kernels/agent_math.hpp" "$pack/kernels/"
+    font=/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
+    [ -f "$font" ] && cp "$font" "$pack/fonts/"
     # Every library ldd resolves, but the C runtime (always on the target) and the vendor's GL.
     for b in "$pack"/bin/*; do
       ldd "$b" | awk '/=> \// {print $3}'
@@ -50,6 +56,7 @@ case "$mode" in
     # The tests read the scenes and run the CLI from the pack; the benchmarks' scenes path is
     # compiled in, so where the source tree is absent it is made a link to the pack.
     export SHOAL_SOURCE_DIR="$pack" SHOAL_BINARY="$pack/bin/shoal"
+    [ -f "$pack/fonts/DejaVuSans.ttf" ] && export SHOAL_FONT="$pack/fonts/DejaVuSans.ttf"
     src=$(cat "$pack/source_dir")
     if [ ! -d "$src/scenes" ]; then mkdir -p "$(dirname "$src")" && ln -sfn "$pack" "$src"; fi
     log="$out/check.log"
