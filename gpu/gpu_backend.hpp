@@ -1,9 +1,11 @@
 #pragma once
 // The GPU backend (scene.backend = "gpu") for the scenes whose whole step this layer has on the
 // GPU: navigation off, no predator, backstepping on the zero-order hold. The substeps run in the
-// compute shader on device-resident columns; state() reads them back when asked (rows, frames,
-// checkpoints, metrics), and the metrics are computed on that readback by the CPU code, so every
-// output is the CPU backend's, byte for byte. Other scenes are refused before the run starts.
+// compute shader on device-resident columns; state() reads them back when asked (rows, frames
+// that need host poses, checkpoints, metrics), and the metrics are computed on that readback by
+// the CPU code, so every output is the CPU backend's, byte for byte. As sim::DeviceAgents it lets
+// the renderer, in the same GL context, draw the agents from the state buffers with no readback.
+// Other scenes are refused before the run starts (gpu/preflight.hpp).
 #include <memory>
 #include <optional>
 #include <string>
