@@ -29,6 +29,7 @@
 #include "sim/simulation.hpp"
 #ifdef SHOAL_HAVE_GPU
 #include "gpu/gpu_backend.hpp"
+#include "gpu/preflight.hpp"
 #endif
 #ifdef SHOAL_HAVE_RENDER
 #include "render/plots.hpp"
@@ -48,6 +49,7 @@ class VideoObserver final : public sim::RunObserver {
   VideoObserver(const sim::SceneParams& p, const fs::path& mp4, const fs::path& frames)
       : rec_(p, mp4, frames), mp4_(mp4), frames_dir_(frames) {}
   bool wants_frames() const override { return true; }
+  bool draws_from_device() const override { return rec_.draws_from_device(); }
   void on_frame(const sim::FrameView& f) override { rec_.add_frame(f); }
   std::vector<sim::OutputFile> finish(sim::RunStatus) override {
     rec_.finish();
@@ -255,6 +257,15 @@ int main(int argc, char** argv) {
                   static_cast<unsigned long long>(sim::estimated_memory_bytes(scene.params) >> 20));
       return 0;
     }
+#ifdef SHOAL_HAVE_GPU
+    // The GPU backend's refusals (scene, context, memory), one line each, before the folder is
+    // touched; the context made here is the one the backend and the renderer then share.
+    gpu::Preflight gpu_preflight;
+    if (scene.params.scene.backend == sim::BackendKind::kGpu) {
+      gpu_preflight = gpu::preflight(scene.params);
+      for (const std::string& note : gpu_preflight.notes) std::fprintf(stderr, "shoal: note: %s\n", note.c_str());
+    }
+#endif
     // One run split over MPI ranks (domain decomposition) is not built yet: every rank would run
     // the whole scene into the same folder. Refused, not attempted.
     if (const char* ranks = std::getenv("OMPI_COMM_WORLD_SIZE"); ranks && std::atoi(ranks) > 1) {

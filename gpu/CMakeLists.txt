@@ -15,8 +15,11 @@ set(SHOAL_GPU_SHADERS
   shaders/grid_order.comp
   shaders/knn.comp
   shaders/nearest.comp
+  shaders/frame_instances.comp
 )
 list(TRANSFORM SHOAL_GPU_SHADERS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE SHOAL_GPU_SHADER_PATHS)
+# C++ headers in the common subset of C++ and GLSL, included by the shaders as they are.
+list(APPEND SHOAL_GPU_SHADER_PATHS ${PROJECT_SOURCE_DIR}/kernels/agent_math.hpp)
 set(SHOAL_GPU_EMBEDDED ${CMAKE_CURRENT_BINARY_DIR}/shaders_embedded.cpp)
 add_custom_command(
   OUTPUT ${SHOAL_GPU_EMBEDDED}
@@ -29,8 +32,9 @@ add_custom_command(
 add_library(shoal_gpu STATIC
   buffer.cpp
   diffusion.cpp
-  gl_compute_context.cpp
+  gl_context.cpp
   gpu_backend.cpp
+  preflight.cpp
   grid.cpp
   shader.cpp
   zoh_substeps.cpp

@@ -1,19 +1,29 @@
 #pragma once
 // The GPU backend (scene.backend = "gpu") for the scenes whose whole step this layer has on the
 // GPU: navigation off, no predator, backstepping on the zero-order hold. The substeps run in the
-// compute shader on device-resident columns; state() reads them back when asked (rows, frames,
-// checkpoints, metrics), and the metrics are computed on that readback by the CPU code, so every
-// output is the CPU backend's, byte for byte. Other scenes are refused before the run starts.
+// compute shader on device-resident columns; state() reads them back when asked (rows, frames
+// that need host poses, checkpoints, metrics), and the metrics are computed on that readback by
+// the CPU code, so every output is the CPU backend's, byte for byte. As sim::DeviceAgents it lets
+// the renderer, in the same GL context, draw the agents from the state buffers with no readback.
+// Other scenes are refused before the run starts (gpu/preflight.hpp).
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "sim/backend.hpp"
 
 namespace shoal::gpu {
 
+class GlContext;
+
 /// Why the GPU backend cannot run scene p (one line), or nullopt when it can.
 std::optional<std::string> gpu_backend_refusal(const sim::SceneParams& p);
+
+/// What run.json records of the context under "backend_device": GL_RENDERER, GL_VERSION, GL_VENDOR,
+/// EGL_VENDOR (the driver) and the EGL device, as (key, value) pairs.
+std::vector<std::pair<std::string, std::string>> describe_context(const GlContext& ctx);
 
 /// Registers the GPU backend as scene.backend = "gpu" (sim::register_backend). Call once at start.
 void register_gpu_backend();
