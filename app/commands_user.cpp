@@ -118,7 +118,7 @@ void cmd_scenes() {
 
 void add_user_commands(CLI::App& app) {
   struct Args {
-    std::string dir, video, frames, camera, color_by, name;
+    std::string dir, video, frames, camera, color_by, draw, name;
     bool force = false;
   };
   auto a = std::make_shared<Args>();
@@ -137,9 +137,14 @@ void add_user_commands(CLI::App& app) {
   render->add_option("dir", a->dir, "output folder of the run")->required();
   render->add_option("--video", a->video, "write an MP4 video");
   render->add_option("--frames", a->frames, "write the frames as PNG files into this folder");
-  render->add_option("--camera", a->camera, "fixed, fit or follow (default: the run's video.camera)");
+  render->add_option("--camera", a->camera,
+                     "fixed, fit, follow (the centroid) or action (the predator and the agents near it) "
+                     "(default: the run's video.camera)");
   render->add_option("--color-by", a->color_by,
-                     "mode, speed, tracking_error or heading (default: the run's video.color_by)");
+                     "mode, speed, tracking_error, heading, food_estimate_error or predator_estimate_error "
+                     "(the estimate errors need a run with output.estimates = true; default: the run's video.color_by)");
+  render->add_option("--draw", a->draw,
+                     "auto, points or density (a density field for sub-pixel fleets; default: the run's video.draw)");
   render->add_flag("--force", a->force, "replace an existing --video file");
   render->callback([a] {
 #ifdef SHOAL_HAVE_RENDER
@@ -148,6 +153,7 @@ void add_user_commands(CLI::App& app) {
     o.frames_dir = a->frames;
     o.camera = a->camera;
     o.color_by = a->color_by;
+    o.draw = a->draw;
     o.force = a->force;
     const std::int64_t frames = render::render_run(a->dir, o);
     if (!o.mp4.empty()) std::printf("video: %s (%lld frames)\n", o.mp4.c_str(), static_cast<long long>(frames));

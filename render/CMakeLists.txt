@@ -10,6 +10,7 @@ find_package(Freetype REQUIRED)
 
 add_library(shoal_render STATIC
   camera.cpp
+  density.cpp
   child_process.cpp
   egl_context.cpp
   font_atlas.cpp

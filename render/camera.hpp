@@ -1,6 +1,7 @@
 #pragma once
-// Which part of the plane a frame shows: the scene's fixed bounds, the fleet's bounding box, or a
-// window of the fixed bounds' size that follows the fleet's centroid. Always the frame's aspect.
+// Which part of the plane a frame shows: the scene's fixed bounds, the fleet's bounding box, a
+// window of the fixed bounds' size that follows the fleet's centroid, or the action: the predator
+// and the agents near it, smoothed over simulated time. Always the frame's aspect.
 #include <string>
 
 #include "sim/frame.hpp"
@@ -25,14 +26,23 @@ class Camera {
  public:
   /// `v` gives the mode and the fixed bounds; width/height in pixels.
   Camera(const sim::SceneParams::Video& v, int width, int height);
-  /// The view for this frame.
-  ViewBounds view(const sim::FrameView& f) const;
+  /// The view for this frame (the action camera remembers the last view: call once per frame, in order).
+  ViewBounds view(const sim::FrameView& f);
+  /// The action camera's box of interest in the last frame, m: the predator (with its inner
+  /// ring) and every live agent evading or within 2 r_p of it; the view always contains it.
+  const ViewBounds& interest() const { return interest_; }
   /// Pixels per metre of view `b` in this frame size.
   double pixels_per_metre(const ViewBounds& b) const { return width_ / (b.xmax - b.xmin); }
 
  private:
   ViewBounds fit_aspect(ViewBounds b) const;
+  ViewBounds fit_view(const sim::FrameView& f) const;
+  ViewBounds action_view(const sim::FrameView& f);
   CameraMode mode_;
+  // The action camera's state: centre and half-height of the last view, m, and its time, s.
+  bool have_last_ = false;
+  double last_t_ = 0, last_cx_ = 0, last_cy_ = 0, last_hh_ = 0;
+  ViewBounds interest_;
   ViewBounds fixed_;
   double width_, height_;
 };

@@ -9,6 +9,7 @@
 #include <numbers>
 
 #include "kernels/types.hpp"
+#include "render/density.hpp"
 #include "render/gl_util.hpp"
 #include "render/render_error.hpp"
 
@@ -93,7 +94,10 @@ ColorBy parse_color_by(const std::string& name) {
   if (name == "speed") return ColorBy::kSpeed;
   if (name == "tracking_error") return ColorBy::kTrackingError;
   if (name == "heading") return ColorBy::kHeading;
-  throw RenderError("video.color_by = '" + name + "' is not one of mode, speed, tracking_error, heading");
+  if (name == "food_estimate_error") return ColorBy::kFoodEstimateError;
+  if (name == "predator_estimate_error") return ColorBy::kPredatorEstimateError;
+  throw RenderError("video.color_by = '" + name +
+                    "' is not one of mode, speed, tracking_error, heading, food_estimate_error, predator_estimate_error");
 }
 
 Rgba8 ramp_color(double s, bool cyclic) {
@@ -114,6 +118,8 @@ Rgba8 ramp_color(double s, bool cyclic) {
   return {mix(a[0], b[0]), mix(a[1], b[1]), mix(a[2], b[2]), 255};
 }
 
+double estimate_error_top(const sim::SceneParams& p) { return p.navigation.spacing; }
+
 RenderOptions render_options(const sim::SceneParams& p) {
   RenderOptions o;
   o.width = static_cast<int>(p.video.width);
@@ -125,9 +131,15 @@ RenderOptions render_options(const sim::SceneParams& p) {
   o.spacing = p.navigation.spacing;
   o.title = p.scene.name;
   o.color_by = p.video.color_by;
-  // Bar tops: the fastest an agent is asked to go (forage or evade) plus a margin; one spacing r.
-  o.value_max = o.color_by == ColorBy::kSpeed ? 1.25 * std::max(p.navigation.v_max, p.evasion.speed)
-                                               : p.navigation.spacing;
+  o.draw = p.video.draw;
+  // Bar tops: the fastest an agent is asked to go (forage or evade) plus a margin; one spacing r
+  // for the tracking error; for an estimate error kEstimateErrorTop (see renderer.hpp).
+  switch (o.color_by) {
+    case ColorBy::kSpeed: o.value_max = 1.25 * std::max(p.navigation.v_max, p.evasion.speed); break;
+    case ColorBy::kFoodEstimateError:
+    case ColorBy::kPredatorEstimateError: o.value_max = estimate_error_top(p); break;
+    default: o.value_max = p.navigation.spacing; break;
+  }
   return o;
 }
 
@@ -210,6 +222,7 @@ Renderer::Renderer(const RenderOptions& options, const sim::SceneParams::Video& 
 Renderer::~Renderer() {
   context_.make_current();
   overlay_.reset();
+  density_layer_.reset();
   const GLuint buffers[] = {agent_mesh_vbo_, agent_instance_vbo_, shape_vbo_};
   glDeleteBuffers(3, buffers);
   const GLuint vaos[] = {agent_vao_, shape_vao_};
@@ -385,6 +398,14 @@ Rgba8 Renderer::agent_color(const sim::FrameView& f, std::size_t i) const {
       const double th = std::remainder(f.theta[i], 2.0 * std::numbers::pi);  // [-pi, pi]
       return ramp_color((th + std::numbers::pi) / (2.0 * std::numbers::pi), true);
     }
+    case ColorBy::kFoodEstimateError:
+      if (f.has_food && f.wf_x.size() == f.x.size() && f.wf_y.size() == f.x.size())
+        return ramp_color(std::hypot(f.wf_x[i] - f.food_x, f.wf_y[i] - f.food_y) / options_.value_max, false);
+      break;
+    case ColorBy::kPredatorEstimateError:
+      if (f.has_predator && f.wp_x.size() == f.x.size() && f.wp_y.size() == f.x.size())
+        return ramp_color(std::hypot(f.wp_x[i] - f.predator_x, f.wp_y[i] - f.predator_y) / options_.value_max, false);
+      break;
     case ColorBy::kMode: break;
   }
   return mode_color(m);
@@ -411,7 +432,7 @@ std::string metres_text(double m) {
 }  // namespace
 
 // The overlay's lines; fills which line carries a swatch, the colour bar and the scale bar.
-std::vector<std::string> Renderer::overlay_lines(const sim::FrameView& f, double bar_metres) const {
+std::vector<std::string> Renderer::overlay_lines(const sim::FrameView& f, double bar_metres, bool density) const {
   std::vector<std::string> text;
   if (!options_.title.empty()) text.push_back(options_.title);
   text.push_back(format("t = %.2f s    step %lld", f.t, static_cast<long long>(f.step)));
@@ -424,16 +445,24 @@ std::vector<std::string> Renderer::overlay_lines(const sim::FrameView& f, double
     text.push_back(format("captures so far  %lld", static_cast<long long>(f.captures)));
   }
   if (f.has_food) text.push_back("     food");
-  switch (options_.color_by) {
-    case ColorBy::kMode: break;
-    case ColorBy::kSpeed: text.push_back("colour: speed u1"); break;
-    case ColorBy::kTrackingError: text.push_back("colour: tracking error |(zx, zy)|"); break;
-    case ColorBy::kHeading: text.push_back("colour: heading"); break;
-  }
-  if (options_.color_by != ColorBy::kMode) {
+  if (density) {
+    text.push_back("colour: density, agents per r^2");
     text.emplace_back();  // the colour bar
-    if (options_.color_by == ColorBy::kHeading) text.push_back("-180 deg      0      180 deg");
-    else text.push_back(format("0  ...  %.3g %s", options_.value_max, options_.color_by == ColorBy::kSpeed ? "m/s" : "m"));
+    text.push_back(format("0  ...  %.3g  (1 = spacing r)", kDensityTop));
+  } else {
+    switch (options_.color_by) {
+      case ColorBy::kMode: break;
+      case ColorBy::kSpeed: text.push_back("colour: speed u1"); break;
+      case ColorBy::kTrackingError: text.push_back("colour: tracking error |(zx, zy)|"); break;
+      case ColorBy::kHeading: text.push_back("colour: heading"); break;
+      case ColorBy::kFoodEstimateError: text.push_back("colour: food estimate error |w^f - food|"); break;
+      case ColorBy::kPredatorEstimateError: text.push_back("colour: predator estimate error |w^p - predator|"); break;
+    }
+    if (options_.color_by != ColorBy::kMode) {
+      text.emplace_back();  // the colour bar
+      if (options_.color_by == ColorBy::kHeading) text.push_back("-180 deg      0      180 deg");
+      else text.push_back(format("0  ...  %.3g %s", options_.value_max, options_.color_by == ColorBy::kSpeed ? "m/s" : "m"));
+    }
   }
   text.emplace_back();  // the scale bar
   text.push_back(metres_text(bar_metres));
@@ -457,8 +486,9 @@ void Renderer::build_legend(const std::vector<std::string>& lines, double, doubl
     const std::string& l = lines[i];
     Rgba8 c{};
     bool swatch = false;
-    if (l.rfind("     foraging", 0) == 0) swatch = options_.color_by == ColorBy::kMode, c = palette::kForage;
-    else if (l.rfind("     evading", 0) == 0) swatch = options_.color_by == ColorBy::kMode, c = palette::kEvade;
+    const bool by_mode = options_.color_by == ColorBy::kMode && !density_on_;
+    if (l.rfind("     foraging", 0) == 0) swatch = by_mode, c = palette::kForage;
+    else if (l.rfind("     evading", 0) == 0) swatch = by_mode, c = palette::kEvade;
     else if (l.rfind("     captured", 0) == 0) swatch = true, c = palette::kCaptured;
     else if (l.rfind("     predator", 0) == 0) swatch = true, c = palette::kPredator;
     else if (l == "     food") swatch = true, c = palette::kFood;
@@ -470,18 +500,17 @@ void Renderer::build_legend(const std::vector<std::string>& lines, double, doubl
   }
   const float right = static_cast<float>(overlay_rect_.x1) - pad;
   // The colour bar sits on the empty line before the last two (value labels, scale bar).
-  if (options_.color_by != ColorBy::kMode) {
+  if (options_.color_by != ColorBy::kMode || density_on_) {
+    const bool cyclic = options_.color_by == ColorBy::kHeading && !density_on_;
     const float r = line_row(lines.size() - 4);
     constexpr int kSegments = 48;
     for (int k = 0; k < kSegments; ++k) {
       const float c0 = pad + (right - pad) * static_cast<float>(k) / kSegments;
       const float c1 = pad + (right - pad) * static_cast<float>(k + 1) / kSegments;
-      rect(c0, r - 0.3f * lh, c1, r + 0.3f * lh,
-           ramp_color((k + 0.5) / kSegments, options_.color_by == ColorBy::kHeading));
+      rect(c0, r - 0.3f * lh, c1, r + 0.3f * lh, ramp_color((k + 0.5) / kSegments, cyclic));
     }
-    swatches_.push_back({static_cast<int>(pad + 1), static_cast<int>(r), ramp_color(0.5 / kSegments, options_.color_by == ColorBy::kHeading)});
-    swatches_.push_back({static_cast<int>(right - 2), static_cast<int>(r),
-                         ramp_color(1.0 - 0.5 / kSegments, options_.color_by == ColorBy::kHeading)});
+    swatches_.push_back({static_cast<int>(pad + 1), static_cast<int>(r), ramp_color(0.5 / kSegments, cyclic)});
+    swatches_.push_back({static_cast<int>(right - 2), static_cast<int>(r), ramp_color(1.0 - 0.5 / kSegments, cyclic)});
   }
   // The scale bar: scale_bar_.metres on screen, with end ticks.
   const float r = line_row(lines.size() - 2);
@@ -498,7 +527,11 @@ void Renderer::build_legend(const std::vector<std::string>& lines, double, doubl
 // The overlay strip is left of the picture: the camera's view is fitted into the rest of the
 // frame, so the overlay never covers an agent the camera frames.
 void Renderer::reserve_overlay_strip(const sim::FrameView& f) {
-  const PixelRect box = overlay_->measure(overlay_lines(f, 1000.0));
+  // The widest of the two legends (points or density): the choice is made after the zoom is known.
+  const PixelRect a = overlay_->measure(overlay_lines(f, 1000.0, false));
+  const PixelRect d = overlay_->measure(overlay_lines(f, 1000.0, true));
+  PixelRect box = a;
+  box.x1 = std::max(a.x1, d.x1);
   const double W = options_.width, H = options_.height;
   const double strip = std::min(static_cast<double>(box.x1) + 8.0, 0.6 * W);
   const ViewBounds v = view_;
@@ -523,6 +556,7 @@ void Renderer::draw(const sim::FrameView& f) {
   ppm_ = camera_.pixels_per_metre(view_);
   scale_bar_ = {};
   if (overlay_) reserve_overlay_strip(f);
+  density_on_ = choose_density();
   // Triangle length: 0.35 of the desired spacing r on screen, kept between 6 and 16 px so a
   // small fleet's darts stay visible and a close-up does not show giant darts. Big fleets seen
   // whole go down to 3 px: overlapping 6 px darts merge into one blob, points keep the structure.
@@ -546,13 +580,18 @@ void Renderer::draw(const sim::FrameView& f) {
     glEnable(GL_SCISSOR_TEST);
     glScissor(strip_px_, 0, std::max(options_.width - strip_px_, 0), options_.height);
   }
-  update_trails(f);
-  build_lines(f, cx, cy);
-  draw_shapes(GL_LINES, lines_);
+  if (density_on_) {
+    trail_frames_ = 0;  // a density field has no trails; they start again with points
+    draw_density(f);
+  } else {
+    update_trails(f);
+    build_lines(f, cx, cy);
+    draw_shapes(GL_LINES, lines_);
+  }
   build_shapes(f, cx, cy);
   draw_shapes(GL_TRIANGLES, shapes_);
 
-  if (n > 0) {
+  if (n > 0 && !density_on_) {
     glUseProgram(agent_program_);
     glUniform1f(ua_scale_, static_cast<float>(ppm_));
     glUniform2f(ua_half_, 0.5f * static_cast<float>(options_.width), 0.5f * static_cast<float>(options_.height));
@@ -585,7 +624,7 @@ void Renderer::draw(const sim::FrameView& f) {
 
   if (overlay_) {
     glDisable(GL_SCISSOR_TEST);
-    const std::vector<std::string> text = overlay_lines(f, scale_bar_.metres);
+    const std::vector<std::string> text = overlay_lines(f, scale_bar_.metres, density_on_);
     overlay_rect_ = overlay_->draw(text, options_.width, options_.height);
     build_legend(text, cx, cy);
     draw_shapes(GL_TRIANGLES, legend_);
@@ -600,6 +639,26 @@ void Renderer::draw(const sim::FrameView& f) {
   }
   glBindFramebuffer(GL_FRAMEBUFFER, resolve_fbo_);
   check_gl("drawing a frame");
+}
+
+// video.draw: density or points as asked; auto by how far apart agents at spacing r are on
+// screen (density below kDensityEnterPx, points again above kDensityLeavePx).
+bool Renderer::choose_density() const {
+  switch (options_.draw) {
+    case DrawMode::kDensity: return true;
+    case DrawMode::kPoints: return false;
+    case DrawMode::kAuto: break;
+  }
+  const double spacing_px = options_.spacing * ppm_;
+  return density_on_ ? !(spacing_px > kDensityLeavePx) : spacing_px < kDensityEnterPx;
+}
+
+void Renderer::draw_density(const sim::FrameView& f) {
+  if (!density_layer_) density_layer_ = std::make_unique<DensityLayer>();
+  const PixelMap m{options_.width, options_.height, view_.cx(), view_.cy(), ppm_};
+  density_grid_ = std::make_unique<DensityGrid>(
+      splat_density(f, m, density_cell_px(options_.spacing * ppm_), options_.spacing));
+  density_layer_->draw(*density_grid_, options_.width, options_.height);
 }
 
 void Renderer::read_pixels(std::vector<std::uint8_t>& rgba) {

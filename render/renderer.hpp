@@ -46,6 +46,11 @@ inline constexpr std::size_t kMaxLinkAgents = 200000;
 
 /// What colours the agents (video.color_by).
 using sim::ColorBy;
+/// How agents are drawn (video.draw).
+using sim::DrawMode;
+
+class DensityLayer;
+struct DensityGrid;
 
 /// Parses video.color_by; throws RenderError for anything else.
 ColorBy parse_color_by(const std::string& name);
@@ -62,10 +67,14 @@ struct RenderOptions {
   bool links = false;              ///< lines to each agent's neighbours
   bool overlay = true;             ///< time, counts, legend or colour bar, scale bar (left of the agents)
   ColorBy color_by = ColorBy::kMode;  ///< agent colouring
-  double value_max = 1;            ///< top of the colour bar: m/s (speed), m (tracking error)
+  DrawMode draw = DrawMode::kAuto;    ///< darts/points, density field, or by zoom
+  double value_max = 1;            ///< top of the colour bar: m/s (speed), m (tracking and estimate errors)
   double spacing = 4.0;            ///< desired inter-agent distance r, m (sets the triangle size)
   std::string title;               ///< first overlay line (the scene's name)
 };
+
+/// Top of the estimate-error colour bar, m: TBD.
+double estimate_error_top(const sim::SceneParams& p);
 
 /// RenderOptions from a scene: video.* keys, navigation.spacing, scene.name.
 RenderOptions render_options(const sim::SceneParams& p);
@@ -112,6 +121,12 @@ class Renderer {
   };
   /// The legend swatches (mode colours, or the colour bar's ends) of the last frame.
   const std::vector<Swatch>& swatches() const { return swatches_; }
+  /// Whether the last frame drew the fleet as a density field (video.draw, or auto by zoom).
+  bool drew_density() const { return density_on_; }
+  /// The density field of the last frame (null unless drew_density()).
+  const DensityGrid* density_grid() const { return density_on_ ? density_grid_.get() : nullptr; }
+  /// The camera (its box of interest, for tests).
+  const Camera& camera() const { return camera_; }
   /// The context, for helpers (readback) that need it current.
   EglContext& context() { return context_; }
   /// Samples per pixel actually used (msaa clamped to GL_MAX_SAMPLES).
@@ -127,7 +142,9 @@ class Renderer {
   void build_shapes(const sim::FrameView& f, double cx, double cy);
   void build_lines(const sim::FrameView& f, double cx, double cy);
   void draw_shapes(unsigned mode, const std::vector<ShapeVertex>& v);
-  std::vector<std::string> overlay_lines(const sim::FrameView& f, double bar_metres) const;
+  std::vector<std::string> overlay_lines(const sim::FrameView& f, double bar_metres, bool density) const;
+  bool choose_density() const;
+  void draw_density(const sim::FrameView& f);
   void build_legend(const std::vector<std::string>& lines, double cx, double cy);
   void reserve_overlay_strip(const sim::FrameView& f);
 
@@ -155,6 +172,9 @@ class Renderer {
   ScaleBar scale_bar_;
   std::vector<Swatch> swatches_;
   int strip_px_ = 0;  // width of the overlay's strip at the left, px (nothing else is drawn there)
+  bool density_on_ = false;  // the last frame drew the density field
+  std::unique_ptr<DensityLayer> density_layer_;
+  std::unique_ptr<DensityGrid> density_grid_;
 };
 
 }  // namespace shoal::render

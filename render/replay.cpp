@@ -101,6 +101,7 @@ std::int64_t render_run(const fs::path& run_dir, const ReplayOptions& options) {
   };
   set("video.camera", "--camera", options.camera);
   set("video.color_by", "--color-by", options.color_by);
+  set("video.draw", "--draw", options.draw);
   if (options.mp4.empty() && options.frames_dir.empty())
     throw sim::SceneError("shoal render: nothing to write (give --video FILE or --frames DIR)");
   if (!sim::has_trajectory(run_dir))
@@ -123,10 +124,18 @@ std::int64_t render_run(const fs::path& run_dir, const ReplayOptions& options) {
     mc = metrics.column("captures", metrics_path);
   }
 
-  VideoRecorder recorder(p, options.mp4, options.frames_dir);
   sim::TrajectoryFrame f;
+  bool more = reader->next(f);
+  // Estimate errors need the estimates: stored only by a run with output.estimates = true.
+  const bool by_estimate = p.video.color_by == sim::ColorBy::kFoodEstimateError ||
+                           p.video.color_by == sim::ColorBy::kPredatorEstimateError;
+  if (by_estimate && more && f.wf_x.size() != f.size())
+    throw sim::SceneError(reader->path().string() + ": no estimate columns to colour by " +
+                          std::string(sim::choice_name("video.color_by", static_cast<std::uint8_t>(p.video.color_by))) +
+                          " (run the scene with --set output.estimates=true)");
+  VideoRecorder recorder(p, options.mp4, options.frames_dir);
   std::size_t prow = 0, mrow = 0;
-  while (reader->next(f)) {
+  for (; more; more = reader->next(f)) {
     sim::FrameView v;
     v.t = f.t;
     v.step = f.step;
@@ -157,6 +166,10 @@ std::int64_t render_run(const fs::path& run_dir, const ReplayOptions& options) {
     v.u1 = f.u1;
     v.xd = f.xd;
     v.yd = f.yd;
+    v.wf_x = f.wf_x;
+    v.wf_y = f.wf_y;
+    v.wp_x = f.wp_x;
+    v.wp_y = f.wp_y;
     recorder.add_frame(v);
   }
   recorder.finish();

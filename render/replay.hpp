@@ -23,8 +23,9 @@ std::vector<std::filesystem::path> replot_run(const std::filesystem::path& run_d
 struct ReplayOptions {
   std::filesystem::path mp4;         ///< video to write ("" = none)
   std::filesystem::path frames_dir;  ///< PNG frames to write ("" = none)
-  std::string camera;                ///< "" = the run's video.camera, else fixed | fit | follow
+  std::string camera;                ///< "" = the run's video.camera, else fixed | fit | follow | action
   std::string color_by;              ///< "" = the run's video.color_by, else a video.color_by choice
+  std::string draw;                  ///< "" = the run's video.draw, else auto | points | density
   bool force = false;                ///< replace an existing mp4
 };
 

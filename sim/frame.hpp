@@ -19,6 +19,8 @@ struct FrameView {
   std::span<const std::uint8_t> mode;    ///< kernels::Mode per agent
   std::span<const double> u1;            ///< forward speed per agent, m/s (colour by speed; may be empty)
   std::span<const double> xd, yd;        ///< reference positions, m (colour by tracking error; may be empty)
+  std::span<const double> wf_x, wf_y;    ///< food estimates w^f_k (4.4), m (colour by estimate error; may be empty)
+  std::span<const double> wp_x, wp_y;    ///< predator estimates w^p_k (4.4), m (may be empty)
   std::span<const std::int32_t> neighbors;     ///< N_max entries per agent (-1 = none); may be empty
   std::int32_t max_neighbors = 0;        ///< stride of `neighbors`
   bool has_predator = false;

@@ -31,9 +31,19 @@ enum class EvasionHeading : std::uint8_t { kReplan = 0, kFixed = 1 };
 /// evasion.side_from: the escape side from the predator's orientation (Assumption 4) or v^p (4.33).
 enum class EvasionSide : std::uint8_t { kTruth = 0, kEstimate = 1 };
 /// video.color_by: what an agent's colour shows.
-enum class ColorBy : std::uint8_t { kMode = 0, kSpeed = 1, kTrackingError = 2, kHeading = 3 };
-/// video.camera: fixed bounds, fit the fleet, or follow its centroid.
-enum class CameraMode : std::uint8_t { kFixed = 0, kFit = 1, kFollow = 2 };
+enum class ColorBy : std::uint8_t {
+  kMode = 0,
+  kSpeed = 1,
+  kTrackingError = 2,
+  kHeading = 3,
+  kFoodEstimateError = 4,      ///< |w^f_k - food|, m
+  kPredatorEstimateError = 5,  ///< |w^p_k - predator|, m
+};
+/// video.camera: fixed bounds, fit the fleet, follow its centroid, or follow the action (the
+/// predator and the agents near it, smoothed over time).
+enum class CameraMode : std::uint8_t { kFixed = 0, kFit = 1, kFollow = 2, kAction = 3 };
+/// video.draw: agents as darts/points, a density field of the fleet, or the one that fits the zoom.
+enum class DrawMode : std::uint8_t { kAuto = 0, kPoints = 1, kDensity = 2 };
 
 /// A scene problem: the message names the file, the line (where there is one) and the key.
 class SceneError : public std::runtime_error {
@@ -70,6 +80,7 @@ struct SceneParams {
     OutputFormat format = OutputFormat::kCsv;  // agents.csv or agents.h5
     std::int64_t deflate = 0;    // HDF5 deflate level, 0 = none (fastest; 1 shrinks agents.h5 ~1.6x at ~2x the write time)
     bool plots = true;
+    bool estimates = false;      // also store the food and predator estimates w^f, w^p (wf_x, wf_y, wp_x, wp_y)
   } output;
   struct Fleet {
     Layout layout = Layout::kLattice;
@@ -145,6 +156,7 @@ struct SceneParams {
     bool links = false;
     std::int64_t msaa = 4;
     ColorBy color_by = ColorBy::kMode;
+    DrawMode draw = DrawMode::kAuto;
   } video;
 };
 

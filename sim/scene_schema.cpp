@@ -51,6 +51,8 @@ const std::vector<KeySpec>& table() {
       INT("output.deflate", output.deflate, 0, 9, "1",
           "deflate level of agents.h5: 0 = uncompressed (fastest), 1 = about 1.6x smaller, about 2x the write time"),
       BOOL("output.plots", output.plots, "write PNG plots at the end of the run"),
+      BOOL("output.estimates", output.estimates,
+           "also store each agent's food and predator estimates (wf_x, wf_y, wp_x, wp_y) in agents.csv/agents.h5"),
 
       CHOICE("fleet.layout", fleet.layout, "lattice|list", "lattice: square lattice of fleet.count agents; list: [[agents]]"),
       INT("fleet.count", fleet.count, 1, 1e9, "1", "agents in the lattice (Table 6.1: 49)"),
@@ -137,7 +139,8 @@ const std::vector<KeySpec>& table() {
       INT("video.height", video.height, 16, 4320, "px", "frame height"),
       INT("video.fps", video.fps, 1, 240, "1/s", "frames per second of the video"),
       INT("video.frames_per_step", video.frames_per_step, 1, 1000, "1", "frames per navigation step"),
-      CHOICE("video.camera", video.camera, "fixed|fit|follow", "fixed bounds, fit the fleet, or follow its centroid"),
+      CHOICE("video.camera", video.camera, "fixed|fit|follow|action",
+             "fixed bounds, fit the fleet, follow its centroid, or follow the action (the predator and the agents near it, smoothed)"),
       REAL("video.xmin", video.xmin, -1e9, 1e9, false, "m", "left edge for camera = fixed"),
       REAL("video.xmax", video.xmax, -1e9, 1e9, false, "m", "right edge for camera = fixed"),
       REAL("video.ymin", video.ymin, -1e9, 1e9, false, "m", "bottom edge for camera = fixed"),
@@ -146,8 +149,10 @@ const std::vector<KeySpec>& table() {
       INT("video.trail_length", video.trail_length, 1, 10000, "1", "frames a trail lasts"),
       BOOL("video.links", video.links, "draw neighbour links"),
       INT("video.msaa", video.msaa, 1, 16, "1", "multisample count of the framebuffer"),
-      CHOICE("video.color_by", video.color_by, "mode|speed|tracking_error|heading",
-             "agent colour: mode (legend), or speed u1 / tracking error |(zx, zy)| / heading on a colour bar"),
+      CHOICE("video.color_by", video.color_by, "mode|speed|tracking_error|heading|food_estimate_error|predator_estimate_error",
+             "agent colour: mode (legend), or speed u1 / tracking error |(zx, zy)| / heading / estimate error |w - truth| on a colour bar"),
+      CHOICE("video.draw", video.draw, "auto|points|density",
+             "agents as darts shrinking to points, a density field (agents per r^2, colour bar), or auto: density when agents are under ~2 px apart"),
   };
   return keys;
 }

@@ -73,6 +73,12 @@ FrameView Simulation::frame() const {
   f.u1 = s.u1;
   f.xd = s.xd;
   f.yd = s.yd;
+  if (p.navigation.enabled) {  // the estimate columns are sized only with navigation
+    f.wf_x = s.wf_x;
+    f.wf_y = s.wf_y;
+    f.wp_x = s.wp_x;
+    f.wp_y = s.wp_y;
+  }
   f.neighbors = neighbors();
   f.max_neighbors = p.navigation.enabled ? static_cast<std::int32_t>(p.navigation.n_max) : 0;
   f.has_predator = s.predator.active;

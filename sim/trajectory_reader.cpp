@@ -2,6 +2,7 @@
 
 #include <hdf5.h>
 
+#include <algorithm>
 #include <array>
 #include <charconv>
 #include <cmath>
@@ -22,8 +23,12 @@ std::array<std::vector<double>*, 13> columns(TrajectoryFrame& f) {
   return {&f.x, &f.y, &f.theta, &f.u1, &f.u2, &f.xd, &f.yd, &f.thetad, &f.vd, &f.wd, &f.zx, &f.zy, &f.ztheta};
 }
 
+// The estimate columns output.estimates appends (after mode).
+std::array<std::vector<double>*, 4> estimates(TrajectoryFrame& f) { return {&f.wf_x, &f.wf_y, &f.wp_x, &f.wp_y}; }
+
 void clear(TrajectoryFrame& f) {
   for (std::vector<double>* c : columns(f)) c->clear();
+  for (std::vector<double>* c : estimates(f)) c->clear();
   f.mode.clear();
 }
 
@@ -37,7 +42,9 @@ class CsvTrajectoryReader final : public TrajectoryReader {
     std::string header;
     if (!std::getline(in_, header)) throw TrajectoryError(path_.string() + ": empty");
     if (!header.empty() && header.back() == '\r') header.pop_back();
-    if (header != kAgentsHeader)
+    if (header == kAgentsHeader) fields_ = 17;
+    else if (header == std::string(kAgentsHeader) + std::string(kEstimateColumns)) fields_ = 21;
+    else
       throw TrajectoryError(path_.string() + ": not a shoal agents.csv (header is not " + std::string(kAgentsHeader) + ")");
     line_no_ = 1;
     have_pending_ = read_row();
@@ -54,6 +61,10 @@ class CsvTrajectoryReader final : public TrajectoryReader {
       auto cols = columns(f);
       for (std::size_t c = 0; c < cols.size(); ++c) cols[c]->push_back(row_[3 + c]);
       f.mode.push_back(static_cast<std::uint8_t>(row_[16]));
+      if (fields_ > 17) {
+        auto est = estimates(f);
+        for (std::size_t c = 0; c < est.size(); ++c) est[c]->push_back(row_[17 + c]);
+      }
       have_pending_ = read_row();
     } while (have_pending_ && row_[0] == static_cast<double>(f.step) && row_[1] == f.t);
     return true;
@@ -76,7 +87,7 @@ class CsvTrajectoryReader final : public TrajectoryReader {
       ++line_no_;
       if (line.empty()) continue;
       std::size_t field = 0, start = 0;
-      while (field < row_.size()) {
+      while (field < fields_) {
         const std::size_t end = std::min(line.find(',', start), line.size());
         const std::string_view s(line.data() + start, end - start);
         double v = std::numeric_limits<double>::quiet_NaN();
@@ -88,15 +99,17 @@ class CsvTrajectoryReader final : public TrajectoryReader {
         if (end == line.size()) break;
         start = end + 1;
       }
-      if (field != row_.size())
-        throw TrajectoryError(path_.string() + ":" + std::to_string(line_no_) + ": expected 17 fields");
+      if (field != fields_)
+        throw TrajectoryError(path_.string() + ":" + std::to_string(line_no_) + ": expected " + std::to_string(fields_) +
+                              " fields");
       return true;
     }
     return false;
   }
   fs::path path_;
   std::ifstream in_;
-  std::array<double, 17> row_{};
+  std::array<double, 21> row_{};
+  std::size_t fields_ = 17;  // 21 with the estimate columns
   bool have_pending_ = false;
   std::uint64_t line_no_ = 0, frames_ = 0;
 };
@@ -112,6 +125,12 @@ class Hdf5TrajectoryReader final : public TrajectoryReader {
       ids_[d] = H5Dopen2(file_, kNames[d], H5P_DEFAULT);
       if (ids_[d] < 0) throw TrajectoryError(path_.string() + ": no dataset /" + kNames[d] + " (not a shoal agents.h5)");
     }
+    // The estimates (output.estimates) are optional datasets.
+    for (std::size_t e = 0; e < kEstimateNames.size(); ++e) {
+      if (H5Lexists(file_, kEstimateNames[e], H5P_DEFAULT) <= 0) break;
+      est_ids_[e] = H5Dopen2(file_, kEstimateNames[e], H5P_DEFAULT);
+    }
+    H5Eclear2(H5E_DEFAULT);
     const hid_t space = H5Dget_space(ids_[2]);
     hsize_t dims[2] = {0, 0};
     const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
@@ -122,6 +141,8 @@ class Hdf5TrajectoryReader final : public TrajectoryReader {
   }
   ~Hdf5TrajectoryReader() override {
     for (hid_t id : ids_)
+      if (id >= 0) H5Dclose(id);
+    for (hid_t id : est_ids_)
       if (id >= 0) H5Dclose(id);
     if (file_ >= 0) H5Fclose(file_);
   }
@@ -139,28 +160,38 @@ class Hdf5TrajectoryReader final : public TrajectoryReader {
     }
     f.mode.resize(n_);
     read(15, f.mode.data(), n_, H5T_NATIVE_UINT8);
+    const bool have_estimates = std::all_of(est_ids_.begin(), est_ids_.end(), [](hid_t id) { return id >= 0; });
+    auto est = estimates(f);
+    for (std::size_t e = 0; e < est.size(); ++e) {
+      est[e]->clear();
+      if (!have_estimates) continue;
+      est[e]->resize(n_);
+      read_id(est_ids_[e], kEstimateNames[e], est[e]->data(), n_, H5T_NATIVE_DOUBLE, true);
+    }
     ++next_;
     return true;
   }
 
  private:
-  void read(std::size_t d, void* out, hsize_t count, hid_t type) {
-    const hid_t space = H5Dget_space(ids_[d]);
-    const bool per_agent = d >= 2;
+  void read(std::size_t d, void* out, hsize_t count, hid_t type) { read_id(ids_[d], kNames[d], out, count, type, d >= 2); }
+  void read_id(hid_t id, const char* name, void* out, hsize_t count, hid_t type, bool) {
+    const hid_t space = H5Dget_space(id);
     const hsize_t start[2] = {next_, 0}, cnt[2] = {1, count};
-    herr_t r = H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, per_agent ? cnt : cnt, nullptr);
+    herr_t r = H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, cnt, nullptr);
     const hsize_t mem_dims[1] = {count};
     const hid_t mem = H5Screate_simple(1, mem_dims, nullptr);
-    if (r >= 0) r = H5Dread(ids_[d], type, mem, space, H5P_DEFAULT, out);
+    if (r >= 0) r = H5Dread(id, type, mem, space, H5P_DEFAULT, out);
     H5Sclose(mem);
     H5Sclose(space);
-    if (r < 0) throw TrajectoryError(path_.string() + ": cannot read /" + kNames[d] + " at frame " + std::to_string(next_));
+    if (r < 0) throw TrajectoryError(path_.string() + ": cannot read /" + name + " at frame " + std::to_string(next_));
   }
   static constexpr std::array<const char*, 16> kNames = {"t",  "step", "x",      "y",  "theta", "u1", "u2", "xd",
                                                          "yd", "thetad", "vd", "wd", "zx",    "zy", "ztheta", "mode"};
   fs::path path_;
   hid_t file_ = -1;
   std::array<hid_t, 16> ids_{-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1};
+  static constexpr std::array<const char*, 4> kEstimateNames = {"wf_x", "wf_y", "wp_x", "wp_y"};
+  std::array<hid_t, 4> est_ids_{-1, -1, -1, -1};
   hsize_t frames_ = 0, n_ = 0, next_ = 0;
 };
 

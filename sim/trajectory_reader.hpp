@@ -22,6 +22,8 @@ struct TrajectoryFrame {
   std::int64_t step = 0;   ///< navigation steps completed at t
   std::vector<double> x, y, theta, u1, u2, xd, yd, thetad, vd, wd, zx, zy, ztheta;
   std::vector<std::uint8_t> mode;  ///< kernels::Mode
+  /// Food and predator estimates w^f, w^p (4.4), m: stored only with output.estimates (else empty).
+  std::vector<double> wf_x, wf_y, wp_x, wp_y;
   /// Agents in the frame.
   std::size_t size() const { return x.size(); }
 };

@@ -12,6 +12,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <vector>
 
 #include "kernels/unicycle.hpp"
@@ -30,8 +31,9 @@ namespace {
 // agents.csv: one row per agent per frame.
 class CsvTrajectory final : public TrajectoryWriter {
  public:
-  CsvTrajectory(const fs::path& dir, std::optional<std::uint64_t> resume_at) {
+  CsvTrajectory(const fs::path& dir, bool estimates, std::optional<std::uint64_t> resume_at) : estimates_(estimates) {
     if (resume_at) w_.emplace(dir / "agents.csv", *resume_at);
+    else if (estimates) w_.emplace(dir / "agents.csv", std::string(kAgentsHeader) + std::string(kEstimateColumns));
     else w_.emplace(dir / "agents.csv", kAgentsHeader);
   }
   void write(const Simulation& sim) override {
@@ -43,6 +45,7 @@ class CsvTrajectory final : public TrajectoryWriter {
       *w_ << sim.step_index() << t << static_cast<std::int64_t>(i) << s.x[i] << s.y[i] << s.theta[i] << s.u1[i]
          << s.u2[i] << s.xd[i] << s.yd[i] << s.thetad[i] << s.vd[i] << s.wd[i] << e.zx << e.zy << e.ztheta
          << static_cast<std::int64_t>(s.mode[i]);
+      if (estimates_) *w_ << estimate(s.wf_x, i) << estimate(s.wf_y, i) << estimate(s.wp_x, i) << estimate(s.wp_y, i);
       w_->end_row();
     }
   }
@@ -54,7 +57,12 @@ class CsvTrajectory final : public TrajectoryWriter {
   std::string name() const override { return "agents.csv"; }
 
  private:
+  // A navigation column's value; NaN (an empty field) when navigation is off and it is not sized.
+  static double estimate(const Column<double>& c, std::size_t i) {
+    return i < c.size() ? c[i] : std::numeric_limits<double>::quiet_NaN();
+  }
   std::optional<CsvWriter> w_;
+  bool estimates_ = false;
 };
 
 // The innermost message of the HDF5 error stack (for a write error, the OS's reason).
@@ -130,7 +138,7 @@ void shuffle_bytes(const std::uint8_t* in, std::uint8_t* out, std::size_t count,
 // buffer; the next write of that row replaces it.
 class Hdf5Trajectory final : public TrajectoryWriter {
  public:
-  Hdf5Trajectory(const fs::path& dir, std::size_t agents, int deflate, std::uint64_t expected_frames,
+  Hdf5Trajectory(const fs::path& dir, std::size_t agents, int deflate, bool estimates, std::uint64_t expected_frames,
                  std::optional<std::uint64_t> resume_at)
       : name_(dir / "agents.h5"), path_(name_.final_path()), partial_(name_.temp()), xmf_(dir / "agents.xmf"),
         n_(agents) {
@@ -139,7 +147,7 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     H5dont_atexit();
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become OutputError, not stderr noise
     const hid_t f64 = H5T_NATIVE_DOUBLE, i64 = H5T_NATIVE_INT64, u8 = H5T_NATIVE_UINT8;
-    sets_ = {{{"t", "s", "simulated time of the frame", false, f64, 8},
+    sets_ = {{"t", "s", "simulated time of the frame", false, f64, 8},
               {"step", "1", "navigation steps completed at t", false, i64, 8},
               {"x", "m", "position x", true, f64, 8},
               {"y", "m", "position y", true, f64, 8},
@@ -154,7 +162,13 @@ class Hdf5Trajectory final : public TrajectoryWriter {
               {"zx", "m", "tracking error along the heading (5.15)", true, f64, 8},
               {"zy", "m", "tracking error across the heading (5.15)", true, f64, 8},
               {"ztheta", "rad", "heading error theta_d - theta, wrapped (5.15)", true, f64, 8},
-              {"mode", "1", "agent mode (see the legend attribute)", true, u8, 1}}};
+              {"mode", "1", "agent mode (see the legend attribute)", true, u8, 1}};
+    if (estimates) {  // output.estimates: datasets 16..19
+      sets_.push_back({"wf_x", "m", "food estimate w^f x (4.4)", true, f64, 8});
+      sets_.push_back({"wf_y", "m", "food estimate w^f y (4.4)", true, f64, 8});
+      sets_.push_back({"wp_x", "m", "predator estimate w^p x (4.4); meaningful while the predator is active", true, f64, 8});
+      sets_.push_back({"wp_y", "m", "predator estimate w^p y (4.4); meaningful while the predator is active", true, f64, 8});
+    }
     if (resume_at) {
       reopen(*resume_at);
     } else {
@@ -194,6 +208,14 @@ class Hdf5Trajectory final : public TrajectoryWriter {
       zt[i] = e.ztheta;
     }
     std::memcpy(frame_ptr(15, slot), s.mode.data(), n_);
+    if (sets_.size() > 16) {
+      const std::array<const Column<double>*, 4> est = {&s.wf_x, &s.wf_y, &s.wp_x, &s.wp_y};
+      for (std::size_t c = 0; c < est.size(); ++c) {
+        auto* out = reinterpret_cast<double*>(frame_ptr(16 + c, slot));
+        if (est[c]->size() == n_) std::memcpy(out, est[c]->data(), n_ * 8);
+        else std::fill(out, out + n_, std::numeric_limits<double>::quiet_NaN());  // navigation off
+      }
+    }
     ++frames_;
     if (frames_ - row_start_ == chunk_frames_) {
       flush_row();
@@ -603,7 +625,7 @@ class Hdf5Trajectory final : public TrajectoryWriter {
   fs::path xmf_;
   hsize_t n_;
   hid_t file_ = -1;
-  std::array<Dataset, 16> sets_;
+  std::vector<Dataset> sets_;  // t, step, the 14 columns of agents.csv; then the estimates (output.estimates)
   hsize_t chunk_frames_ = 1, chunk_agents_ = 1;
   int level_ = 0;
   bool shuffle_ = false;
@@ -627,9 +649,10 @@ std::unique_ptr<TrajectoryWriter> make_trajectory_writer(const SceneParams& p, s
     const double substeps = std::round(p.scene.duration / p.scene.dt) * static_cast<double>(p.scene.substeps);
     const double frames = std::floor(substeps / static_cast<double>(p.output.every)) + 1.0;
     const auto expected = static_cast<std::uint64_t>(std::min(frames, 1e12));
-    return std::make_unique<Hdf5Trajectory>(dir, agents, static_cast<int>(p.output.deflate), expected, resume_at);
+    return std::make_unique<Hdf5Trajectory>(dir, agents, static_cast<int>(p.output.deflate), p.output.estimates, expected,
+                                            resume_at);
   }
-  return std::make_unique<CsvTrajectory>(dir, resume_at);
+  return std::make_unique<CsvTrajectory>(dir, p.output.estimates, resume_at);
 }
 
 }  // namespace shoal::sim

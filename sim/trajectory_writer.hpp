@@ -19,6 +19,9 @@ class Simulation;
 /// Header line of agents.csv.
 inline constexpr std::string_view kAgentsHeader =
     "step,t,id,x,y,theta,u1,u2,xd,yd,thetad,vd,wd,zx,zy,ztheta,mode";
+/// The columns output.estimates = true appends to agents.csv (and as datasets to agents.h5): each
+/// agent's food estimate w^f_k and predator estimate w^p_k (4.4), m.
+inline constexpr std::string_view kEstimateColumns = ",wf_x,wf_y,wp_x,wp_y";
 
 /// Writes one frame (every agent at one instant) at a time.
 class TrajectoryWriter {

@@ -3,10 +3,14 @@
 // land where the geometry says. Runs on llvmpipe in CI.
 #include <gtest/gtest.h>
 
+#include <omp.h>
+
 #include <cmath>
 #include <numbers>
+#include <set>
 
 #include "kernels/types.hpp"
+#include "render/density.hpp"
 #include "render/render_error.hpp"
 #include "render/renderer.hpp"
 #include "tests/test_render_support.hpp"
@@ -324,6 +328,310 @@ TEST_F(RenderFrame, ColourBarEndsMatchTheRamp) {
   EXPECT_EQ(s[0].color, render::palette::kCaptured);
   EXPECT_LE(color_distance(pixel(rgba, 800, s[1].col, s[1].row), render::ramp_color(0, false)), 12);
   EXPECT_LE(color_distance(pixel(rgba, 800, s[2].col, s[2].row), render::ramp_color(1, false)), 12);
+}
+
+// Colour by estimate error: an agent's colour is the ramp at |w - truth| / the bar's top, for the
+// food estimate w^f and the predator estimate w^p; without the estimates, the mode colour.
+TEST_F(RenderFrame, ColourByEstimateErrorIsTheRampAtTheComputedError) {
+  auto p = test::fixed_scene();
+  p.video.color_by = sim::ColorBy::kFoodEstimateError;
+  const double top = render::render_options(p).value_max;
+  ASSERT_GT(top, 0);
+  test::ToyFleet fleet;
+  fleet.add(20, 50, 0.0, 0);
+  fleet.add(50, 50, 0.0, 1);
+  fleet.add(80, 50, 0.0, 0);
+  fleet.extra.has_food = true;
+  fleet.extra.food_x = 90;
+  fleet.extra.food_y = 90;
+  fleet.extra.has_predator = true;
+  fleet.extra.predator_x = 50;
+  fleet.extra.predator_y = 10;
+  fleet.extra.r_p = 0;  // no rings over the agents
+  // Errors 0, 0.3 top (a 3-4-5 triangle), and far beyond the top.
+  const std::vector<double> wfx = {90, 90 + 0.18 * top, 90 + 50 * top}, wfy = {90, 90 + 0.24 * top, 90};
+  const std::vector<double> wpx = {50 + 0.6 * top, 50, 50}, wpy = {10, 10, 10 - 0.8 * top};
+  auto draw = [&](sim::ColorBy by, bool with_estimates) {
+    p.video.color_by = by;
+    render::RenderOptions o = render::render_options(p);
+    o.overlay = false;
+    renderer_ = std::make_unique<render::Renderer>(o, p.video);
+    sim::FrameView v = fleet.view();
+    if (with_estimates) {
+      v.wf_x = wfx;
+      v.wf_y = wfy;
+      v.wp_x = wpx;
+      v.wp_y = wpy;
+    }
+    renderer_->draw(v);
+    std::vector<std::uint8_t> rgba;
+    renderer_->read_pixels(rgba);
+    return rgba;
+  };
+  auto px = draw(sim::ColorBy::kFoodEstimateError, true);
+  EXPECT_EQ(at_world(px, 20, 50), render::ramp_color(0.0, false));
+  EXPECT_EQ(at_world(px, 50, 50), render::ramp_color(0.3, false));
+  EXPECT_EQ(at_world(px, 80, 50), render::ramp_color(1.0, false));
+  EXPECT_NE(render::ramp_color(0.3, false), render::ramp_color(0.0, false));
+  px = draw(sim::ColorBy::kPredatorEstimateError, true);
+  EXPECT_EQ(at_world(px, 20, 50), render::ramp_color(0.6, false));
+  EXPECT_EQ(at_world(px, 50, 50), render::ramp_color(0.0, false));
+  EXPECT_EQ(at_world(px, 80, 50), render::ramp_color(0.8, false));
+  // No estimates in the frame (navigation off): the mode colours.
+  px = draw(sim::ColorBy::kFoodEstimateError, false);
+  EXPECT_EQ(at_world(px, 20, 50), render::palette::kForage);
+  EXPECT_EQ(at_world(px, 50, 50), render::palette::kEvade);
+}
+
+namespace {
+
+// A predator driving through a lattice at speed 3 m/s, with jitter of +-1 m on its position;
+// agents within 1.2 r_p of it evade. One frame per 0.3 s.
+struct Chase {
+  test::ToyFleet fleet;
+  double px0 = -50, py0 = 100, speed = 3;
+  Chase() {
+    for (int i = 0; i < 60; ++i)
+      for (int j = 0; j < 40; ++j) fleet.add(8.0 * i, 8.0 * j, 0.0, 0);
+    fleet.extra.has_predator = true;
+    fleet.extra.r_p = 12;
+  }
+  sim::FrameView frame(int k, double jitter) {
+    fleet.extra.t = 0.3 * k;
+    fleet.extra.step = k;
+    const double wobble = jitter * ((k * 5) % 13 - 6) / 6.0;  // deterministic, +-jitter
+    fleet.extra.predator_x = px0 + speed * fleet.extra.t + wobble;
+    fleet.extra.predator_y = py0 + 0.5 * wobble;
+    for (std::size_t i = 0; i < fleet.x.size(); ++i) {
+      const double d = std::hypot(fleet.x[i] - fleet.extra.predator_x, fleet.y[i] - fleet.extra.predator_y);
+      fleet.mode[i] = d < 1.2 * fleet.extra.r_p ? 1 : 0;
+    }
+    return fleet.view();
+  }
+};
+
+}  // namespace
+
+// The action camera frames the predator and the agents near it over a whole run: they are in
+// the picture (right of the overlay) in every frame, the view is much smaller than the fleet,
+// and a jittering predator does not make the view jitter.
+TEST_F(RenderFrame, ActionCameraKeepsThePredatorInTheFrameAndGlides) {
+  auto p = test::fixed_scene(640, 360);
+  p.video.camera = sim::CameraMode::kAction;
+  render::RenderOptions o = render::render_options(p);
+  o.overlay = true;
+  render::Renderer r(o, p.video);
+  Chase chase;
+  double last_cx = 0;
+  double max_step = 0;
+  std::vector<double> cx;
+  const int frames = 160;  // the predator crosses the 480 m lattice
+  for (int k = 0; k < frames; ++k) {
+    const sim::FrameView f = chase.frame(k, 1.0);
+    r.draw(f);
+    const int left = r.overlay_rect().x1;
+    auto inside = [&](double x, double y, double pad_px) {
+      const auto [c, row] = r.to_pixel(x, y);
+      return c > left + pad_px && c < 640 - pad_px && row > pad_px && row < 360 - pad_px;
+    };
+    ASSERT_TRUE(inside(f.predator_x, f.predator_y, 2)) << "frame " << k;
+    for (std::size_t i = 0; i < f.x.size(); ++i)
+      if (f.mode[i] == 1) {
+        ASSERT_TRUE(inside(f.x[i], f.y[i], 1)) << "frame " << k << " agent " << i;
+      }
+    // Zoomed on the action, not the 320 m tall fleet (the overlay's strip makes the view taller).
+    EXPECT_LT(r.view().ymax - r.view().ymin, 150) << k;
+    if (k > 20) max_step = std::max(max_step, std::fabs(r.view().cx() - last_cx));
+    last_cx = r.view().cx();
+    cx.push_back(r.view().cx());
+  }
+  // The predator's own steps: 0.9 m a frame plus up to 0.8 m of jitter.
+  double raw = 0;
+  for (int k = 21; k < frames; ++k) {
+    Chase a, b;
+    raw = std::max(raw, std::fabs(a.frame(k, 1.0).predator_x - b.frame(k - 1, 1.0).predator_x));
+  }
+  EXPECT_GT(raw, 1.7);
+  EXPECT_LT(max_step, 1.25);  // the steady 0.9 m and a little, never the jittered 1.7 m
+  // The same run without the predator's jitter: the views hardly differ (the jitter is smoothed away).
+  render::Renderer calm(o, p.video);
+  Chase steady;
+  double differ = 0;
+  for (int k = 0; k < frames; ++k) {
+    calm.draw(steady.frame(k, 0.0));
+    if (k > 20) differ = std::max(differ, std::fabs(calm.view().cx() - cx[static_cast<std::size_t>(k)]));
+  }
+  EXPECT_LT(differ, 0.5);
+}
+
+// The view glides: after the predator jumps 100 m, the view does not jump with it, except as much
+// as keeping it in the frame needs; then it catches up within a few seconds.
+TEST_F(RenderFrame, ActionCameraSmoothsAJumpButNeverLosesThePredator) {
+  auto p = test::fixed_scene(640, 360);
+  p.video.camera = sim::CameraMode::kAction;
+  render::Camera cam(p.video, 640, 360);
+  Chase chase;
+  chase.speed = 0;
+  render::ViewBounds v;
+  for (int k = 0; k < 30; ++k) v = cam.view(chase.frame(k, 0));
+  const double before = v.cx();
+  chase.px0 += 100;  // the predator is suddenly 100 m to the right
+  const sim::FrameView f = chase.frame(30, 0);
+  v = cam.view(f);
+  EXPECT_LE(v.xmin, f.predator_x - 12);
+  EXPECT_GE(v.xmax, f.predator_x + 12);
+  EXPECT_LT(v.cx() - before, 95);  // held in view, not re-centred
+  for (int k = 31; k < 60; ++k) v = cam.view(chase.frame(k, 0));
+  EXPECT_NEAR(v.cx(), chase.fleet.extra.predator_x, 2.0);  // 9 s later: centred again
+  // The same frames give the same views: a second camera fed the same run agrees exactly.
+  render::Camera again(p.video, 640, 360);
+  Chase c2;
+  c2.speed = 0;
+  render::ViewBounds w;
+  for (int k = 0; k < 30; ++k) w = again.view(c2.frame(k, 0));
+  c2.px0 += 100;
+  for (int k = 30; k < 60; ++k) w = again.view(c2.frame(k, 0));
+  EXPECT_EQ(w.xmin, v.xmin);
+  EXPECT_EQ(w.ymax, v.ymax);
+}
+
+namespace {
+
+// A sparse lattice at the desired spacing r = 4 m over [0, 400] x [0, 200] m and a cluster of
+// 1681 agents about (300, 120) m whose spacing shrinks from 4 m at its rim to 0 at its centre.
+test::ToyFleet dense_and_sparse() {
+  test::ToyFleet fleet;
+  for (int i = 0; i < 100; ++i)
+    for (int j = 0; j < 50; ++j) fleet.add(2.0 + 4.0 * i, 2.0 + 4.0 * j, 0.3 * i, 0);
+  // x = 300 + 40 u |u| for u in [-1, 1]: spacing 4 m at the rim, shrinking to 0 at the centre.
+  for (int i = 0; i <= 40; ++i)
+    for (int j = 0; j <= 40; ++j) {
+      const double u = (i - 20) / 20.0, v = (j - 20) / 20.0;
+      fleet.add(300.0 + 40 * u * std::fabs(u), 120.0 + 40 * v * std::fabs(v), 0.0, 0);
+    }
+  return fleet;
+}
+
+sim::SceneParams wide_scene() {
+  auto p = test::fixed_scene(320, 180);
+  p.video.xmin = 0;
+  p.video.xmax = 400;
+  p.video.ymin = 0;
+  p.video.ymax = 225;
+  p.navigation.spacing = 4;
+  return p;
+}
+
+// Distinct colours in the rectangle [c0, c1) x [r0, r1) of a frame.
+std::size_t distinct(const std::vector<std::uint8_t>& rgba, int w, int c0, int r0, int c1, int r1) {
+  std::set<std::uint32_t> s;
+  for (int r = r0; r < r1; ++r)
+    for (int c = c0; c < c1; ++c) {
+      const auto px = pixel(rgba, w, c, r);
+      s.insert(static_cast<std::uint32_t>(px.r) << 16 | static_cast<std::uint32_t>(px.g) << 8 | px.b);
+    }
+  return s.size();
+}
+
+}  // namespace
+
+// The density field: the sparse lattice reads about 1 agent per r^2, the cluster many; the
+// cluster shows a gradient of colours where points are one flat blob; every cell's colour is
+// the colour map's value for its density; the splat keeps the number of agents.
+TEST_F(RenderFrame, DensityFieldShowsTheStructurePointsCannot) {
+  auto p = wide_scene();  // 0.8 px per m: agents at r are 3.2 px apart, the cluster's centre much less
+  p.video.msaa = 1;
+  const test::ToyFleet fleet = dense_and_sparse();
+  p.video.draw = sim::DrawMode::kDensity;
+  const auto dens = render(p, fleet);
+  ASSERT_TRUE(renderer_->drew_density());
+  const render::DensityGrid* g = renderer_->density_grid();
+  ASSERT_NE(g, nullptr);
+  // Mass: the grid holds every agent (all are in view), in agents per r^2 times the cell's area.
+  const double cell_m = g->cell_px / (renderer_->to_pixel(1, 0).first - renderer_->to_pixel(0, 0).first);
+  double mass = 0;
+  for (double v : g->value) mass += v * cell_m * cell_m / 16.0;
+  EXPECT_NEAR(mass, static_cast<double>(fleet.x.size()), 1e-6 * static_cast<double>(fleet.x.size()));
+  // Densities: the lattice's interior about 1 per r^2; the cluster's centre 64 (capped at the bar top).
+  auto cell_at = [&](double x, double y) {
+    const auto [c, r] = renderer_->to_pixel(x, y);
+    return std::pair{static_cast<int>(c) / g->cell_px, static_cast<int>(r) / g->cell_px};
+  };
+  const auto [lc, lr] = cell_at(100, 100);
+  EXPECT_NEAR(g->at(lc, lr), 1.0, 0.25);
+  const auto [dc, dr] = cell_at(300, 120);
+  EXPECT_GT(g->at(dc, dr), render::kDensityTop);
+  // Pixels are the colour map's values of their cells.
+  EXPECT_EQ(at_world(dens, 100, 100), render::density_color(g->at(lc, lr)));
+  EXPECT_EQ(at_world(dens, 300, 120), render::ramp_color(1.0, false));
+  EXPECT_NE(render::density_color(g->at(lc, lr)), render::ramp_color(1.0, false));
+  // Over the cluster the field climbs through many colours; drawn as points, it is darts of one
+  // colour on the plane (multisampling off: no blended edges).
+  const auto [c0, r0] = renderer_->to_pixel(265, 155);
+  const auto [c1, r1] = renderer_->to_pixel(335, 85);
+  const std::size_t in_density = distinct(dens, 320, static_cast<int>(c0), static_cast<int>(r0), static_cast<int>(c1), static_cast<int>(r1));
+  p.video.draw = sim::DrawMode::kPoints;
+  const auto pts = render(p, fleet);
+  ASSERT_FALSE(renderer_->drew_density());
+  const std::size_t in_points = distinct(pts, 320, static_cast<int>(c0), static_cast<int>(r0), static_cast<int>(c1), static_cast<int>(r1));
+  EXPECT_GE(in_density, 12u);
+  EXPECT_LE(in_points, 2u);
+  EXPECT_GT(in_density, 5 * in_points);
+}
+
+// video.draw = auto: points while agents at spacing r are a few pixels apart, the density field
+// once they would be under about 2 px, with its colour bar in the legend.
+TEST_F(RenderFrame, AutoDrawPicksDensityForSubPixelFleets) {
+  auto p = wide_scene();
+  const test::ToyFleet fleet = dense_and_sparse();
+  render(p, fleet);  // r = 4 m at 0.8 px/m: 3.2 px apart
+  EXPECT_FALSE(renderer_->drew_density());
+  p.video.xmax = 1600;  // 0.2 px/m: r is 0.8 px
+  p.video.ymax = 900;
+  const auto rgba = render(p, fleet, /*overlay=*/true);
+  EXPECT_TRUE(renderer_->drew_density());
+  // The legend is the density colour bar: no mode swatches, the bar's ends drawn.
+  const auto& s = renderer_->swatches();
+  ASSERT_GE(s.size(), 2u);
+  EXPECT_LE(color_distance(pixel(rgba, 320, s[s.size() - 2].col, s[s.size() - 2].row), render::ramp_color(0, false)), 12);
+  EXPECT_LE(color_distance(pixel(rgba, 320, s.back().col, s.back().row), render::ramp_color(1, false)), 12);
+  for (const auto& w : s) EXPECT_NE(w.color, render::palette::kForage);
+}
+
+// Same frames for any thread count: 70,000 agents (the instance upload runs in parallel above
+// 65,536), density and points, with the action camera.
+TEST_F(RenderFrame, FramesAreTheSameForAnyThreadCount) {
+  auto p = test::fixed_scene(320, 180);
+  p.video.camera = sim::CameraMode::kAction;
+  p.navigation.spacing = 4;
+  test::ToyFleet fleet;
+  for (int i = 0; i < 70000; ++i) fleet.add(0.37 * (i % 350), 0.41 * (i / 350), 0.001 * i, static_cast<std::uint8_t>(i % 2));
+  fleet.extra.has_predator = true;
+  fleet.extra.predator_x = 60;
+  fleet.extra.predator_y = 40;
+  fleet.extra.r_p = 12;
+  auto frames = [&](int threads, sim::DrawMode draw) {
+    omp_set_num_threads(threads);
+    p.video.draw = draw;
+    render::RenderOptions o = render::render_options(p);
+    render::Renderer r(o, p.video);
+    std::vector<std::uint8_t> all, rgba;
+    for (int k = 0; k < 3; ++k) {
+      fleet.extra.t = 0.3 * k;
+      fleet.extra.predator_x = 60 + 3.0 * k;
+      r.draw(fleet.view());
+      r.read_pixels(rgba);
+      all.insert(all.end(), rgba.begin(), rgba.end());
+    }
+    return all;
+  };
+  const int restore = omp_get_max_threads();
+  for (sim::DrawMode d : {sim::DrawMode::kPoints, sim::DrawMode::kDensity}) {
+    const auto one = frames(1, d), two = frames(2, d), four = frames(4, d);
+    EXPECT_TRUE(one == two) << static_cast<int>(d);
+    EXPECT_TRUE(one == four) << static_cast<int>(d);
+  }
+  omp_set_num_threads(restore);
 }
 
 TEST_F(RenderFrame, MismatchedColumnsAreAClearError) {

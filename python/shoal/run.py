@@ -19,7 +19,10 @@ AGENT_COLUMNS = ["step", "t", "id", "x", "y", "theta", "u1", "u2", "xd", "yd", "
 #: Units of every column (SI; angles in radians).
 UNITS = {"step": "1", "t": "s", "id": "1", "x": "m", "y": "m", "theta": "rad", "u1": "m/s", "u2": "rad/s",
          "xd": "m", "yd": "m", "thetad": "rad", "vd": "m/s", "wd": "rad/s", "zx": "m", "zy": "m",
-         "ztheta": "rad", "mode": "1"}
+         "ztheta": "rad", "mode": "1", "wf_x": "m", "wf_y": "m", "wp_x": "m", "wp_y": "m"}
+
+#: Columns written only with output.estimates = true: food and predator estimates w^f, w^p (4.4).
+ESTIMATE_COLUMNS = ["wf_x", "wf_y", "wp_x", "wp_y"]
 
 
 class RunError(Exception):
@@ -90,9 +93,10 @@ def _read_h5(path: str, frames: slice = slice(None)) -> pd.DataFrame:
         step = np.asarray(f["step"][frames])
         k, n = len(t), int(f["x"].shape[1])
         data = {"step": np.repeat(step, n), "t": np.repeat(t, n), "id": np.tile(np.arange(n, dtype=np.int64), k)}
-        for c in AGENT_COLUMNS[3:]:
+        columns = AGENT_COLUMNS + [c for c in ESTIMATE_COLUMNS if c in f]
+        for c in columns[3:]:
             data[c] = np.asarray(f[c][frames, :]).reshape(-1)
-    return pd.DataFrame(data, columns=AGENT_COLUMNS)
+    return pd.DataFrame(data, columns=columns)
 
 
 def _h5_attributes(path: str) -> dict:

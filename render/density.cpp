@@ -1,0 +1,149 @@
+#include "render/density.hpp"
+
+#include <GLES3/gl3.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "kernels/types.hpp"
+#include "render/gl_util.hpp"
+
+namespace shoal::render {
+
+namespace {
+
+// A quad in NDC with its texture coordinates; texture row 0 (the grid's top row) at NDC y = -1,
+// which is the image's top row (the renderer's frames come back top row first).
+const char* kDensityVertex = R"(#version 300 es
+layout(location = 0) in vec2 a_pos;
+layout(location = 1) in vec2 a_uv;
+out vec2 v_uv;
+void main() {
+  gl_Position = vec4(a_pos, 0.0, 1.0);
+  v_uv = a_uv;
+}
+)";
+const char* kDensityFragment = R"(#version 300 es
+precision mediump float;
+uniform sampler2D u_tex;
+in vec2 v_uv;
+out vec4 o_color;
+void main() { o_color = texture(u_tex, v_uv); }
+)";
+
+// One pass of the [1 2 1] / 4 kernel along x, then along y (edges clamp: mass is kept).
+void smooth(std::vector<double>& v, int cols, int rows) {
+  std::vector<double> t(v.size());
+  auto idx = [cols](int c, int r) { return static_cast<std::size_t>(r) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(c); };
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c)
+      t[idx(c, r)] = 0.25 * v[idx(std::max(c - 1, 0), r)] + 0.5 * v[idx(c, r)] + 0.25 * v[idx(std::min(c + 1, cols - 1), r)];
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c)
+      v[idx(c, r)] = 0.25 * t[idx(c, std::max(r - 1, 0))] + 0.5 * t[idx(c, r)] + 0.25 * t[idx(c, std::min(r + 1, rows - 1))];
+}
+
+}  // namespace
+
+int density_cell_px(double spacing_px) {
+  if (!std::isfinite(spacing_px)) return 2;
+  return static_cast<int>(std::clamp(std::lround(0.75 * spacing_px), 2L, 16L));
+}
+
+DensityGrid splat_density(const sim::FrameView& f, const PixelMap& m, int cell_px, double spacing) {
+  DensityGrid g;
+  g.cell_px = std::max(cell_px, 1);
+  g.cols = (m.width + g.cell_px - 1) / g.cell_px;
+  g.rows = (m.height + g.cell_px - 1) / g.cell_px;
+  g.value.assign(static_cast<std::size_t>(g.cols) * static_cast<std::size_t>(g.rows), 0.0);
+  if (g.cols == 0 || g.rows == 0) return g;
+  const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
+  const double inv_cell = 1.0 / g.cell_px;
+  // In agent order, one agent at a time: the sums (and so the frame) do not depend on threads.
+  for (std::size_t i = 0; i < f.x.size(); ++i) {
+    if (!f.mode.empty() && f.mode[i] == captured) continue;
+    const double col = 0.5 * m.width + (f.x[i] - m.cx) * m.ppm;
+    const double row = 0.5 * m.height - (f.y[i] - m.cy) * m.ppm;
+    // Bilinear weights between the four cell centres around the agent.
+    const double u = col * inv_cell - 0.5, v = row * inv_cell - 0.5;
+    if (!(u > -1.0 && v > -1.0 && u < g.cols && v < g.rows)) continue;  // off screen (or NaN)
+    const int c0 = static_cast<int>(std::floor(u)), r0 = static_cast<int>(std::floor(v));
+    const double wu = u - c0, wv = v - r0;
+    const int cs[2] = {c0, c0 + 1}, rs[2] = {r0, r0 + 1};
+    const double wc[2] = {1 - wu, wu}, wr[2] = {1 - wv, wv};
+    for (int a = 0; a < 2; ++a)
+      for (int b = 0; b < 2; ++b) {
+        if (cs[a] < 0 || cs[a] >= g.cols || rs[b] < 0 || rs[b] >= g.rows) continue;
+        g.value[static_cast<std::size_t>(rs[b]) * static_cast<std::size_t>(g.cols) + static_cast<std::size_t>(cs[a])] +=
+            wc[a] * wr[b];
+      }
+  }
+  smooth(g.value, g.cols, g.rows);
+  smooth(g.value, g.cols, g.rows);
+  // Agents per cell -> agents per r^2: a cell is (cell_px / ppm)^2 square metres.
+  const double cell_m = g.cell_px / m.ppm;
+  const double to_density = spacing * spacing / (cell_m * cell_m);
+  for (double& x : g.value) {
+    x *= to_density;
+    g.max = std::max(g.max, x);
+  }
+  return g;
+}
+
+Rgba8 density_color(double v) {
+  if (!(v >= kDensityFloor)) return {0, 0, 0, 0};
+  return ramp_color(v / kDensityTop, false);
+}
+
+DensityLayer::DensityLayer() {
+  program_ = make_program(kDensityVertex, kDensityFragment, "density");
+  u_tex_ = glGetUniformLocation(program_, "u_tex");
+  glGenTextures(1, &texture_);
+  glBindTexture(GL_TEXTURE_2D, texture_);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glGenVertexArrays(1, &vao_);
+  glBindVertexArray(vao_);
+  glGenBuffers(1, &vbo_);
+  glBindBuffer(GL_ARRAY_BUFFER, vbo_);
+  glEnableVertexAttribArray(0);
+  glVertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, 4 * sizeof(float), nullptr);
+  glEnableVertexAttribArray(1);
+  glVertexAttribPointer(1, 2, GL_FLOAT, GL_FALSE, 4 * sizeof(float), reinterpret_cast<void*>(2 * sizeof(float)));
+  glBindVertexArray(0);
+  check_gl("creating the density layer");
+}
+
+DensityLayer::~DensityLayer() {
+  glDeleteBuffers(1, &vbo_);
+  glDeleteVertexArrays(1, &vao_);
+  glDeleteTextures(1, &texture_);
+  glDeleteProgram(program_);
+}
+
+void DensityLayer::draw(const DensityGrid& g, int width, int height) {
+  if (g.cols == 0 || g.rows == 0) return;
+  texels_.resize(g.value.size());
+  for (std::size_t k = 0; k < g.value.size(); ++k) texels_[k] = density_color(g.value[k]);
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_2D, texture_);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, g.cols, g.rows, 0, GL_RGBA, GL_UNSIGNED_BYTE, texels_.data());
+  // The grid covers cols * cell_px x rows * cell_px pixels from the top-left corner (a little
+  // past the right and bottom edges when the frame is not a whole number of cells).
+  const float x1 = -1.0f + 2.0f * static_cast<float>(g.cols * g.cell_px) / static_cast<float>(width);
+  const float y1 = -1.0f + 2.0f * static_cast<float>(g.rows * g.cell_px) / static_cast<float>(height);
+  const float quad[] = {-1, -1, 0, 0, x1, -1, 1, 0, x1, y1, 1, 1, -1, -1, 0, 0, x1, y1, 1, 1, -1, y1, 0, 1};
+  glUseProgram(program_);
+  glUniform1i(u_tex_, 0);
+  glBindVertexArray(vao_);
+  glBindBuffer(GL_ARRAY_BUFFER, vbo_);
+  glBufferData(GL_ARRAY_BUFFER, sizeof quad, quad, GL_STREAM_DRAW);
+  glDrawArrays(GL_TRIANGLES, 0, 6);
+  glBindVertexArray(0);
+  check_gl("drawing the density field");
+}
+
+}  // namespace shoal::render
