@@ -12,6 +12,7 @@ namespace shoal::render {
 
 Camera::Camera(const sim::SceneParams::Video& v, int width, int height)
     : mode_(v.camera),
+      action_height_(v.action_height),
       fixed_{v.xmin, v.xmax, v.ymin, v.ymax},
       width_(width),
       height_(height) {
@@ -96,7 +97,8 @@ ViewBounds Camera::fit_view(const sim::FrameView& f) const {
 }
 
 // The action: the predator and the agents of interest (evading, or live within 2 r_p of it),
-// framed with context around them, centred on the predator, at least 4 r_p (and 40 m) high. The centre follows the target
+// framed with r_p of context around them, centred on the predator, at least video.action_height
+// (default 4 r_p, and 40 m) high. The centre follows the target
 // with a time constant of kActionTau seconds of simulated time and the zoom follows it in log
 // scale, so the view glides instead of jumping; then the view is widened and shifted just enough
 // to contain the box of interest, so no agent of interest is ever cut off. Without an active
@@ -125,12 +127,13 @@ ViewBounds Camera::action_view(const sim::FrameView& f) {
       by1 = std::max(by1, f.y[i]);
     }
     have_interest = true;
-    // Context: the box plus 2 r_p on each side, at least 4 r_p (and 40 m) high.
-    const double hh = std::max({0.5 * (by1 - by0) + 2 * rp, 0.5 * (bx1 - bx0) / aspect + 2 * rp, 2 * rp, 20.0});
+    // Context: the box plus r_p on each side, at least 4 r_p (and 40 m) high.
+    const double least = action_height_ > 0 ? 0.5 * action_height_ : std::max(2 * rp, 20.0);
+    const double hh = std::max({0.5 * (by1 - by0) + rp, 0.5 * (bx1 - bx0) / aspect + rp, least});
     // Centred on the predator (the box's centre jumps as agents start and stop evading), wide
     // enough for the box on either side.
     const double hx = std::max(f.predator_x - bx0, bx1 - f.predator_x), hy = std::max(f.predator_y - by0, by1 - f.predator_y);
-    const double hh2 = std::max({hh, hy + 2 * rp, hx / aspect + 2 * rp});
+    const double hh2 = std::max({hh, hy + rp, hx / aspect + rp});
     target = {f.predator_x - hh2 * aspect, f.predator_x + hh2 * aspect, f.predator_y - hh2, f.predator_y + hh2};
   } else {
     target = fit_view(f);

@@ -39,6 +39,7 @@ class Camera {
   ViewBounds fit_view(const sim::FrameView& f) const;
   ViewBounds action_view(const sim::FrameView& f);
   CameraMode mode_;
+  double action_height_;  // m, 0 = 4 r_p
   // The action camera's state: centre and half-height of the last view, m, and its time, s.
   bool have_last_ = false;
   double last_t_ = 0, last_cx_ = 0, last_cy_ = 0, last_hh_ = 0;

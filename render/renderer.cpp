@@ -118,7 +118,9 @@ Rgba8 ramp_color(double s, bool cyclic) {
   return {mix(a[0], b[0]), mix(a[1], b[1]), mix(a[2], b[2]), 255};
 }
 
-double estimate_error_top(const sim::SceneParams& p) { return p.navigation.spacing; }
+double estimate_error_top(const sim::SceneParams& p, ColorBy by) {
+  return by == ColorBy::kPredatorEstimateError ? p.navigation.r_p : 0.25 * p.navigation.spacing;
+}
 
 RenderOptions render_options(const sim::SceneParams& p) {
   RenderOptions o;
@@ -137,7 +139,7 @@ RenderOptions render_options(const sim::SceneParams& p) {
   switch (o.color_by) {
     case ColorBy::kSpeed: o.value_max = 1.25 * std::max(p.navigation.v_max, p.evasion.speed); break;
     case ColorBy::kFoodEstimateError:
-    case ColorBy::kPredatorEstimateError: o.value_max = estimate_error_top(p); break;
+    case ColorBy::kPredatorEstimateError: o.value_max = estimate_error_top(p, o.color_by); break;
     default: o.value_max = p.navigation.spacing; break;
   }
   return o;

@@ -73,8 +73,11 @@ struct RenderOptions {
   std::string title;               ///< first overlay line (the scene's name)
 };
 
-/// Top of the estimate-error colour bar, m: TBD.
-double estimate_error_top(const sim::SceneParams& p);
+/// Top of an estimate-error colour bar, m [choice]: r / 4 for the food estimate (1 m at r = 4 m;
+/// predator_q1_49's food errors are 0.10 m median, 0.63 m at the 90th percentile), r_p for the
+/// predator estimate (the evasion radius; that run's are 6 m median, 10 m at the 90th, the
+/// estimate lagging a moving predator).
+double estimate_error_top(const sim::SceneParams& p, ColorBy by);
 
 /// RenderOptions from a scene: video.* keys, navigation.spacing, scene.name.
 RenderOptions render_options(const sim::SceneParams& p);

@@ -157,6 +157,7 @@ struct SceneParams {
     std::int64_t msaa = 4;
     ColorBy color_by = ColorBy::kMode;
     DrawMode draw = DrawMode::kAuto;
+    double action_height = 0;  // m, least height of the action camera's view (0 = 4 r_p)
   } video;
 };
 

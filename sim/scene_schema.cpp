@@ -151,6 +151,8 @@ const std::vector<KeySpec>& table() {
       INT("video.msaa", video.msaa, 1, 16, "1", "multisample count of the framebuffer"),
       CHOICE("video.color_by", video.color_by, "mode|speed|tracking_error|heading|food_estimate_error|predator_estimate_error",
              "agent colour: mode (legend), or speed u1 / tracking error |(zx, zy)| / heading / estimate error |w - truth| on a colour bar"),
+      REAL("video.action_height", video.action_height, 0, 1e9, false, "m",
+           "least height of the view for camera = action (0 = 4 r_p); more shows more of the fleet around the predator"),
       CHOICE("video.draw", video.draw, "auto|points|density",
              "agents as darts shrinking to points, a density field (agents per r^2, colour bar), or auto: density when agents are under ~2 px apart"),
   };
