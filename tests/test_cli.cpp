@@ -139,9 +139,40 @@ TEST(Cli, RenderReplaysAStoredRun) {
   EXPECT_NE(again.out.find("file exists (use --force"), std::string::npos) << again.out;
   const Result bad = shoal("render " + d.string() + " --video " + (d / "x.mp4").string() + " --color-by colour");
   EXPECT_EQ(bad.code, 2);
-  EXPECT_EQ(bad.out, "shoal: error: --color-by colour: must be one of mode|speed|tracking_error|heading\n");
+  EXPECT_EQ(bad.out,
+            "shoal: error: --color-by colour: must be one of "
+            "mode|speed|tracking_error|heading|food_estimate_error|predator_estimate_error\n");
   EXPECT_FALSE(fs::exists(d / "x.mp4"));
   fs::remove_all(d);
+}
+
+// Colour by estimate error from a stored run: the estimates must be in the trajectory
+// (output.estimates = true); without them one line names the fix, exit 2, nothing written.
+TEST(Cli, RenderByEstimateErrorNeedsStoredEstimates) {
+  const std::string q1 = std::string(SHOAL_SOURCE_DIR) + "/scenes/thesis/predator_q1_49.toml";
+  const fs::path d = temp_dir("render_est"), e = temp_dir("render_est2");
+  const std::string small = " --quiet --no-plots --set scene.duration=3 --set video.width=320 --set video.height=240";
+  ASSERT_EQ(shoal("run " + q1 + small + " --out " + d.string()).code, 0);
+  Result r = shoal("render " + d.string() + " --frames " + (d / "f").string() + " --color-by food_estimate_error");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "shoal: error: " + (d / "agents.csv").string() +
+                       ": no estimate columns to colour by food_estimate_error (run the scene with --set "
+                       "output.estimates=true)\n");
+  EXPECT_FALSE(fs::exists(d / "f"));
+  ASSERT_EQ(shoal("run " + q1 + small + " --out " + e.string() + " --set output.estimates=true --set output.format=hdf5").code, 0);
+  for (const char* by : {"food_estimate_error", "predator_estimate_error"}) {
+    const fs::path f = e / by;
+    r = shoal("render " + e.string() + " --frames " + f.string() + " --color-by " + by + " --camera action --draw density");
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_TRUE(fs::exists(f / "frame_000010.png")) << by;
+  }
+  r = shoal("render " + e.string() + " --frames " + (e / "g").string() + " --draw dots");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "shoal: error: --draw dots: must be one of auto|points|density\n");
+  r = shoal("render " + e.string() + " --frames " + (e / "g").string() + " --camera chase");
+  EXPECT_EQ(r.out, "shoal: error: --camera chase: must be one of fixed|fit|follow|action\n");
+  fs::remove_all(d);
+  fs::remove_all(e);
 }
 
 // shoal new writes a commented template that validates; shoal scenes lists the shipped scenes.

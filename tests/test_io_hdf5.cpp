@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "sim/trajectory_reader.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -179,4 +181,48 @@ TEST(IoHdf5, FailedRunKeepsTheSameFramesAsTheCsv) {
   for (std::size_t r = 0; r < want.size(); ++r) EXPECT_EQ(got[r], want[r]) << "row " << r;
   fs::remove_all(csv);
   fs::remove_all(h5);
+}
+
+// output.estimates = true: agents.csv gains wf_x,wf_y,wp_x,wp_y and agents.h5 the same datasets;
+// both read back (sim::open_trajectory, what shoal render uses) to the same numbers, the food
+// estimate near the food; without the key the files are as before (no estimate columns).
+TEST(IoHdf5, EstimatesAreStoredOnRequestAndReadBackEqual) {
+  const std::string args = " --no-plots --quiet --set scene.duration=6 --set output.estimates=true 2>&1";
+  const fs::path csv = temp_dir("est_csv"), h5 = temp_dir("est_h5"), plain = temp_dir("est_plain");
+  ASSERT_EQ(sh(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + csv.string() + args).code, 0);
+  ASSERT_EQ(sh(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + h5.string() + args +
+               " --set output.format=hdf5").code, 0);
+  ASSERT_EQ(sh(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + plain.string() +
+               " --no-plots --quiet --set scene.duration=6").code, 0);
+  std::string header;
+  numbers(slurp(csv / "agents.csv"), header);
+  EXPECT_EQ(header, "step,t,id,x,y,theta,u1,u2,xd,yd,thetad,vd,wd,zx,zy,ztheta,mode,wf_x,wf_y,wp_x,wp_y");
+  numbers(slurp(plain / "agents.csv"), header);
+  EXPECT_EQ(header, "step,t,id,x,y,theta,u1,u2,xd,yd,thetad,vd,wd,zx,zy,ztheta,mode");
+  auto a = shoal::sim::open_trajectory(csv);
+  auto b = shoal::sim::open_trajectory(h5);
+  auto c = shoal::sim::open_trajectory(plain);
+  shoal::sim::TrajectoryFrame fa, fb, fc;
+  std::size_t frames = 0;
+  double worst_food = 0;
+  while (a->next(fa)) {
+    ASSERT_TRUE(b->next(fb));
+    ASSERT_TRUE(c->next(fc));
+    ASSERT_EQ(fa.wf_x.size(), 49u);
+    EXPECT_TRUE(fc.wf_x.empty());
+    EXPECT_EQ(fa.x, fc.x);  // the same run: storing the estimates changes nothing else
+    EXPECT_EQ(fa.wf_x, fb.wf_x);
+    EXPECT_EQ(fa.wf_y, fb.wf_y);
+    EXPECT_EQ(fa.wp_x, fb.wp_x);
+    EXPECT_EQ(fa.wp_y, fb.wp_y);
+    for (std::size_t i = 0; i < fa.size(); ++i) worst_food = std::max(worst_food, std::hypot(fa.wf_x[i] - 118, fa.wf_y[i] - 118));
+    ++frames;
+  }
+  EXPECT_FALSE(b->next(fb));
+  EXPECT_EQ(frames, 21u);
+  EXPECT_GT(worst_food, 0);    // noisy measurements: not the truth
+  EXPECT_LT(worst_food, 10);   // but an estimate of it
+  fs::remove_all(csv);
+  fs::remove_all(h5);
+  fs::remove_all(plain);
 }
