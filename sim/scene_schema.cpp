@@ -150,7 +150,8 @@ const std::vector<KeySpec>& table() {
       BOOL("video.links", video.links, "draw neighbour links"),
       INT("video.msaa", video.msaa, 1, 16, "1", "multisample count of the framebuffer"),
       CHOICE("video.color_by", video.color_by, "mode|speed|tracking_error|heading|food_estimate_error|predator_estimate_error",
-             "agent colour: mode (legend), or speed u1 / tracking error |(zx, zy)| / heading / estimate error |w - truth| on a colour bar"),
+             "agent colour: mode (legend), or on a colour bar speed u1, tracking error (norm of zx, zy), heading, or the "
+             "distance of the food / predator estimate w^f / w^p from the truth (docs/rendering.md)"),
       REAL("video.action_height", video.action_height, 0, 1e9, false, "m",
            "least height of the view for camera = action (0 = 4 r_p); more shows more of the fleet around the predator"),
       CHOICE("video.draw", video.draw, "auto|points|density",
