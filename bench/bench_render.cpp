@@ -1,5 +1,6 @@
 // Frames per second of the renderer at 1920x1080: draw + readback (VideoRecorder with no output)
-// and draw + readback + H.264 encode (ffmpeg child), for 1e3, 1e5 and 1e6 agents.
+// and draw + readback + H.264 encode (ffmpeg child), for 1e3, 1e5 and 1e6 agents; points against
+// the density field (BM_DrawReadbackDraw).
 // items_per_second is frames per second. Run: bench_render --benchmark_format=json
 #include <benchmark/benchmark.h>
 
@@ -87,6 +88,25 @@ void BM_DrawReadback(benchmark::State& state) {
   state.counters["agents"] = static_cast<double>(state.range(0));
 }
 
+// Draw + readback with the fleet as a density field (video.draw = density; msaa off) or as
+// points, the same frames: what the density field costs over points.
+void BM_DrawReadbackDraw(benchmark::State& state) {
+  Field field(state.range(0));
+  auto p = hd_scene();
+  p.video.msaa = 1;
+  p.video.draw = state.range(1) == 2 ? shoal::sim::DrawMode::kDensity : shoal::sim::DrawMode::kPoints;
+  std::int64_t frames = 0;
+  shoal::render::VideoRecorder rec(p, {}, {});
+  for (int k = 0; k < 3; ++k) rec.add_frame(field.view(k));
+  for (auto _ : state) {
+    field.advance();
+    rec.add_frame(field.view(frames++));
+  }
+  rec.finish();
+  state.SetItemsProcessed(frames);
+  state.counters["agents"] = static_cast<double>(state.range(0));
+}
+
 // End to end: each iteration records a whole clip of kClip frames to MP4, including ffmpeg's
 // start and its drain at finish(), so frames still in x264's lookahead are paid for.
 void BM_DrawReadbackEncode(benchmark::State& state) {
@@ -111,6 +131,9 @@ void BM_DrawReadbackEncode(benchmark::State& state) {
 
 // Args: agents, msaa samples (4 = the scene default, 0 = none).
 BENCHMARK(BM_DrawReadback)->Args({1000, 4})->Args({100000, 4})->Args({1000000, 4})->Args({100000, 0})
+    ->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(2.0);
+// Args: agents, video.draw (1 = points, 2 = density).
+BENCHMARK(BM_DrawReadbackDraw)->Args({100000, 1})->Args({100000, 2})->Args({1000000, 1})->Args({1000000, 2})
     ->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_DrawReadbackEncode)->Args({1000, 4})->Args({100000, 4})->Args({1000000, 4})->Args({100000, 0})
     ->UseRealTime()->Unit(benchmark::kMillisecond)->Iterations(2);
