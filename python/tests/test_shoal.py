@@ -84,6 +84,19 @@ class LoadRun(unittest.TestCase):
         self.assertIn("run.json", str(e.exception))
 
 
+class Estimates(unittest.TestCase):
+    def test_estimate_columns_load_from_csv_and_hdf5(self):
+        with tempfile.TemporaryDirectory(prefix="shoal_py_est_") as tmp:
+            a, b = os.path.join(tmp, "csv"), os.path.join(tmp, "h5")
+            run_scene("thesis/predator_q1_49.toml", a, "scene.duration=3", "output.estimates=true")
+            run_scene("thesis/predator_q1_49.toml", b, "scene.duration=3", "output.estimates=true", "output.format=hdf5")
+            ra, rb = shoal.load_run(a), shoal.load_run(b)
+            self.assertEqual(list(ra.agents.columns)[-4:], ["wf_x", "wf_y", "wp_x", "wp_y"])
+            pd.testing.assert_frame_equal(ra.agents, rb.agents, check_dtype=False, check_exact=True)
+            err = np.hypot(ra.agents["wf_x"] - 118.0, ra.agents["wf_y"] - 118.0)
+            self.assertLess(err.max(), 10.0)
+
+
 class SingleAgent(unittest.TestCase):
     def test_tracking_figure(self):
         tmp = tempfile.mkdtemp(prefix="shoal_py1_")
