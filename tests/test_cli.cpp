@@ -175,6 +175,32 @@ TEST(Cli, RenderByEstimateErrorNeedsStoredEstimates) {
   fs::remove_all(e);
 }
 
+// The same frames live and replayed, on any thread count: the action camera (smoothed over the
+// frames' times), colour by food estimate error and the density field depend only on the frames.
+TEST(Cli, LiveAndReplayedFramesAreTheSameOnAnyThreadCount) {
+  const std::string q1 = std::string(SHOAL_SOURCE_DIR) + "/scenes/thesis/predator_q1_49.toml";
+  for (const char* look : {"--set video.camera=action --set video.color_by=food_estimate_error",
+                           "--set video.camera=fit --set video.draw=density"}) {
+    const fs::path d = temp_dir("live"), d2 = temp_dir("live2");
+    const std::string s = std::string(" --quiet --no-plots --set scene.duration=6 --set video.width=320 --set video.height=240 ") +
+                          look + " --set output.estimates=true";
+    ASSERT_EQ(shoal("run " + q1 + s + " --out " + d.string() + " --frames " + (d / "live").string() + " --threads 1").code, 0);
+    ASSERT_EQ(shoal("run " + q1 + s + " --out " + d2.string() + " --frames " + (d2 / "live").string() + " --threads 2").code, 0);
+    ASSERT_EQ(shoal("render " + d.string() + " --frames " + (d / "again").string()).code, 0);
+    int frames = 0;
+    for (const auto& e : fs::directory_iterator(d / "live")) {
+      const std::string name = e.path().filename().string();
+      const std::string a = slurp_text(e.path());
+      EXPECT_EQ(a, slurp_text(d / "again" / name)) << look << " " << name;
+      EXPECT_EQ(a, slurp_text(d2 / "live" / name)) << look << " " << name;
+      ++frames;
+    }
+    EXPECT_EQ(frames, 21) << look;
+    fs::remove_all(d);
+    fs::remove_all(d2);
+  }
+}
+
 // shoal new writes a commented template that validates; shoal scenes lists the shipped scenes.
 TEST(Cli, NewAndScenes) {
   const fs::path d = temp_dir("new");
