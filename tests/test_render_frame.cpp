@@ -335,8 +335,11 @@ TEST_F(RenderFrame, ColourBarEndsMatchTheRamp) {
 TEST_F(RenderFrame, ColourByEstimateErrorIsTheRampAtTheComputedError) {
   auto p = test::fixed_scene();
   p.video.color_by = sim::ColorBy::kFoodEstimateError;
-  const double top = render::render_options(p).value_max;
-  ASSERT_GT(top, 0);
+  const double top = render::render_options(p).value_max;  // r / 4
+  EXPECT_DOUBLE_EQ(top, 0.25 * p.navigation.spacing);
+  p.video.color_by = sim::ColorBy::kPredatorEstimateError;
+  const double ptop = render::render_options(p).value_max;  // r_p
+  EXPECT_DOUBLE_EQ(ptop, p.navigation.r_p);
   test::ToyFleet fleet;
   fleet.add(20, 50, 0.0, 0);
   fleet.add(50, 50, 0.0, 1);
@@ -350,7 +353,7 @@ TEST_F(RenderFrame, ColourByEstimateErrorIsTheRampAtTheComputedError) {
   fleet.extra.r_p = 0;  // no rings over the agents
   // Errors 0, 0.3 top (a 3-4-5 triangle), and far beyond the top.
   const std::vector<double> wfx = {90, 90 + 0.18 * top, 90 + 50 * top}, wfy = {90, 90 + 0.24 * top, 90};
-  const std::vector<double> wpx = {50 + 0.6 * top, 50, 50}, wpy = {10, 10, 10 - 0.8 * top};
+  const std::vector<double> wpx = {50 + 0.6 * ptop, 50, 50}, wpy = {10, 10, 10 - 0.8 * ptop};
   auto draw = [&](sim::ColorBy by, bool with_estimates) {
     p.video.color_by = by;
     render::RenderOptions o = render::render_options(p);
