@@ -35,7 +35,7 @@ constexpr std::size_t kArrowAgents = 2000;    // above this, snapshot agents are
 
 // Colours match the video's palette in spirit, darkened for a white page.
 constexpr const char* kModeColors[3] = {"#1f6fc4", "#f08a00", "#808080"};
-constexpr const char* kModeNames[3] = {"foraging", "evading", "captured"};
+constexpr const char* kModeNames[3] = {"foraging", "evading", "removed (captured)"};
 
 // A CSV file read row by row, columns found by header name.
 class CsvReader {
@@ -423,7 +423,7 @@ std::vector<Figure> metrics_figure(const fs::path& run_dir, const sim::ScenePara
        line("components", "connected components") + "\n";
   s += "set ylabel 'agents'\nplot " + line("forage", "foraging", std::string("lw 2 lc rgb '") + kModeColors[0] + "'") + ", " +
        line("evade", "evading", std::string("lw 2 lc rgb '") + kModeColors[1] + "'") + ", " +
-       line("captured", "captured", std::string("lw 2 lc rgb '") + kModeColors[2] + "'") + "\n";
+       line("captured", "removed (captured)", std::string("lw 2 lc rgb '") + kModeColors[2] + "'") + "\n";
   s += "set ylabel 'RMS error'\nplot " + line("rms_zx", "ζ_x [m]") + ", " + line("rms_zy", "ζ_y [m]") + ", " +
        line("rms_ztheta", "ζ_θ [rad]") + "\n";
   if (p.predator.enabled) {

@@ -442,7 +442,10 @@ std::vector<std::string> Renderer::overlay_lines(const sim::FrameView& f, double
   // Counts beside their legend swatches; the same names as the plots' legends.
   text.push_back(format("     foraging  %lld", static_cast<long long>(f.counts.forage)));
   text.push_back(format("     evading   %lld", static_cast<long long>(f.counts.evade)));
-  text.push_back(format("     captured  %lld", static_cast<long long>(f.counts.captured)));
+  // Mode 2: agents a capture took out of the loop (predator.remove_captured). Named "removed", not
+  // "captured", so that "removed 0" beside "captures so far 1" reads right when captures are
+  // only counted.
+  text.push_back(format("     removed   %lld", static_cast<long long>(f.counts.captured)));
   if (f.has_predator) {
     text.push_back("     predator (rings r_p, 2 r_p)");
     text.push_back(format("captures so far  %lld", static_cast<long long>(f.captures)));
@@ -492,7 +495,7 @@ void Renderer::build_legend(const std::vector<std::string>& lines, double, doubl
     const bool by_mode = options_.color_by == ColorBy::kMode && !density_on_;
     if (l.rfind("     foraging", 0) == 0) swatch = by_mode, c = palette::kForage;
     else if (l.rfind("     evading", 0) == 0) swatch = by_mode, c = palette::kEvade;
-    else if (l.rfind("     captured", 0) == 0) swatch = true, c = palette::kCaptured;
+    else if (l.rfind("     removed", 0) == 0) swatch = true, c = palette::kCaptured;
     else if (l.rfind("     predator", 0) == 0) swatch = true, c = palette::kPredator;
     else if (l == "     food") swatch = true, c = palette::kFood;
     if (swatch) {
