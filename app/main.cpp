@@ -290,6 +290,11 @@ int main(int argc, char** argv) {
       if (!checkpoint && !fs::exists(opt.out_dir, ec)) fs::create_directories(opt.out_dir, ec);
       if (fs::is_directory(opt.out_dir, ec)) lock.emplace(opt.out_dir);
     }
+    // issue 15: a resume checks that the checkpoint belongs to this folder's outputs (run id,
+    // lengths, SHA-256) before anything in it is touched; a refusal is exit 2, the folder as found.
+    std::optional<sim::ResumeCheck> verified;
+    if (checkpoint) verified = sim::check_resume_folder(scene, opt.out_dir, *checkpoint);
+    opt.verified = verified ? &*verified : nullptr;
     std::vector<sim::OutputFile> carried;  // a resumed video keeps its first segment
     if (checkpoint) carried = previous_files_for_resume(opt.out_dir);
     else

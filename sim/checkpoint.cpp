@@ -1,6 +1,9 @@
 #include "sim/checkpoint.hpp"
 
 #include <openssl/evp.h>
+#include <sys/random.h>
+
+#include <cerrno>
 
 #include <algorithm>
 #include <bit>
@@ -16,6 +19,7 @@
 #include "sim/input_file.hpp"
 #include "sim/output.hpp"
 #include "sim/scene_schema.hpp"
+#include "sim/sha256.hpp"
 #include "sim/simulation.hpp"
 
 namespace shoal::sim {
@@ -44,6 +48,11 @@ static_assert(sizeof(kernels::TrackingError) == 3 * sizeof(double));
 constexpr char kMagic[8] = {'S', 'H', 'O', 'A', 'L', 'C', 'K', 'P'};
 constexpr std::size_t kHeader = 8 + 4 + 4 + 8;  // magic, version, reserved, payload length
 constexpr std::size_t kDigest = 32;             // SHA-256 of everything before it
+
+bool is_hex(std::string_view s, std::size_t digits) {
+  return s.size() == digits &&
+         std::all_of(s.begin(), s.end(), [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); });
+}
 
 void sha256(std::string_view bytes, unsigned char out[kDigest]) {
   unsigned int len = 0;
@@ -200,10 +209,12 @@ std::string checkpoint_bytes(const Simulation& sim, const RunTotals& progress, c
   w.scalar("run.wall_seconds", progress.wall_seconds);
   w.scalar("run.samples", static_cast<std::uint64_t>(progress.samples.size()));
   for (std::size_t i = 0; i < progress.samples.size(); ++i) w.array("run.sample." + std::to_string(i), progress.samples[i]);
+  w.text("run.id", progress.run_id);
   w.scalar("run.outputs", static_cast<std::uint64_t>(progress.outputs.size()));
   for (std::size_t i = 0; i < progress.outputs.size(); ++i) {
-    w.text("output." + std::to_string(i) + ".name", progress.outputs[i].first);
-    w.scalar("output." + std::to_string(i) + ".length", progress.outputs[i].second);
+    w.text("output." + std::to_string(i) + ".name", progress.outputs[i].name);
+    w.scalar("output." + std::to_string(i) + ".length", progress.outputs[i].length);
+    w.text("output." + std::to_string(i) + ".sha256", progress.outputs[i].sha256);
   }
 
   const std::string& payload = w.bytes();
@@ -289,16 +300,19 @@ Checkpoint parse_checkpoint(std::string_view bytes, const fs::path& file) {
   p.samples.resize(static_cast<std::size_t>(samples));
   for (std::size_t i = 0; i < p.samples.size(); ++i)
     r.array("run.sample." + std::to_string(i), p.samples[i], static_cast<std::size_t>(-1));
+  p.run_id = r.text("run.id");
+  if (!is_hex(p.run_id, 32)) throw r.error("the run id is not 32 hex digits");
   const auto outputs = r.scalar<std::uint64_t>("run.outputs");
   if (outputs > 1000) throw r.error("implausible output count");
   for (std::uint64_t i = 0; i < outputs; ++i) {
     const std::string k = "output." + std::to_string(i);
-    p.outputs.emplace_back(r.text(k + ".name"), r.scalar<std::uint64_t>(k + ".length"));
-    const std::string& name = p.outputs.back().first;
+    p.outputs.push_back({r.text(k + ".name"), r.scalar<std::uint64_t>(k + ".length"), r.text(k + ".sha256")});
+    const std::string& name = p.outputs.back().name;
     if (name != "agents.csv" && name != "agents.h5" && name != "metrics.csv" && name != "predator.csv")
       throw r.error("unknown output " + name);
     for (std::size_t j = 0; j + 1 < p.outputs.size(); ++j)
-      if (p.outputs[j].first == name) throw r.error("output " + name + " recorded twice");
+      if (p.outputs[j].name == name) throw r.error("output " + name + " recorded twice");
+    if (!is_hex(p.outputs.back().sha256, 64)) throw r.error("output " + name + " has no valid SHA-256");
   }
   r.check_all_used();
   return c;
@@ -334,9 +348,25 @@ Scene Checkpoint::scene(const fs::path& file) const {
 }
 
 std::uint64_t Checkpoint::output(const fs::path& file, std::string_view name) const {
-  for (const auto& [n, len] : progress.outputs)
-    if (n == name) return len;
+  return output_state(file, name).length;
+}
+
+const OutputState& Checkpoint::output_state(const fs::path& file, std::string_view name) const {
+  for (const OutputState& o : progress.outputs)
+    if (o.name == name) return o;
   throw CheckpointError(file.string() + ": records no length for output " + std::string(name));
+}
+
+std::string new_run_id() {
+  std::uint8_t bits[16];
+  std::size_t got = 0;
+  while (got < sizeof bits) {
+    const ssize_t n = ::getrandom(bits + got, sizeof bits - got, 0);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw OutputError(std::string("cannot make a run id: getrandom: ") + std::strerror(errno));
+    got += static_cast<std::size_t>(n);
+  }
+  return hex_bytes(bits, sizeof bits);
 }
 
 void restore_simulation(Simulation& sim, const Checkpoint& c, const fs::path& file) {

@@ -27,10 +27,25 @@ class CheckpointError : public std::runtime_error {
 };
 
 /// Format version written into every checkpoint; a reader refuses any other.
-inline constexpr std::uint32_t kCheckpointVersion = 1;
+/// Version 2 (issue 15, class 1): a run id and, per output, the SHA-256 of its bytes (or of its
+/// frames, for agents.h5) at the checkpoint.
+inline constexpr std::uint32_t kCheckpointVersion = 2;
 
 /// File name of a run's checkpoint inside its output folder.
 inline constexpr std::string_view kCheckpointName = "checkpoint.bin";
+
+/// Where one output stood at a checkpoint: its length (bytes, or frames for agents.h5) and a
+/// SHA-256 binding the checkpoint to exactly those contents (the file's first `length` bytes for
+/// the CSVs; for agents.h5 the frame chain of sim/trajectory_writer.hpp).
+struct OutputState {
+  std::string name;         ///< file name inside the folder
+  std::uint64_t length = 0;  ///< bytes (CSV) or frames (HDF5)
+  std::string sha256;       ///< 64 hex digits
+  bool operator==(const OutputState&) const = default;
+};
+
+/// A fresh run id: 128 random bits as 32 hex digits (made when a run starts, kept by a resume).
+std::string new_run_id();
 
 /// What the run loop accumulates besides the simulation (the summary's figures), and what a
 /// checkpoint records of the outputs.
@@ -41,7 +56,8 @@ struct RunTotals {
   double reach_time = -1;          ///< first t with >= 90% of agents within reach, s; -1 = not yet
   StepMetrics last;                ///< metrics of the last step that computed them
   std::vector<std::vector<kernels::TrackingError>> samples;  ///< single-agent error samples taken so far
-  std::vector<std::pair<std::string, std::uint64_t>> outputs;  ///< output file -> bytes (CSV) or frames (HDF5)
+  std::vector<OutputState> outputs;  ///< every output's length and SHA-256 at the checkpoint
+  std::string run_id;              ///< the run's id (run.json, every checkpoint, agents.h5)
   double wall_seconds = 0;         ///< wall time spent so far, s (not part of the trajectory)
 
   /// Folds one step's metrics into the totals.
@@ -69,6 +85,8 @@ struct Checkpoint {
   Scene scene(const std::filesystem::path& file) const;
   /// The recorded length of an output (bytes or frames); throws CheckpointError if absent.
   std::uint64_t output(const std::filesystem::path& file, std::string_view name) const;
+  /// The recorded length and SHA-256 of an output; throws CheckpointError if absent.
+  const OutputState& output_state(const std::filesystem::path& file, std::string_view name) const;
 };
 
 /// The resolved parameters of a scene as "key=value" lines (every schema key, then the agents).

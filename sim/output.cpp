@@ -23,7 +23,7 @@ AtomicFile::AtomicFile(fs::path final_path) : name_(std::move(final_path)) {
   buf_.reserve(1 << 20);
 }
 
-AtomicFile::AtomicFile(fs::path final_path, std::uint64_t keep) : name_(std::move(final_path)) {
+AtomicFile::AtomicFile(fs::path final_path, std::uint64_t keep, const Sha256* prefix) : name_(std::move(final_path)) {
   name_.adopt();  // the checkpoint refers to this file: never delete it
   const fs::path& partial = name_.temp();
   std::error_code ec;
@@ -39,10 +39,24 @@ AtomicFile::AtomicFile(fs::path final_path, std::uint64_t keep) : name_(std::mov
   }
   size_ = have;
   truncate(keep);
+  hash_valid_ = false;  // the kept bytes were written by an earlier process
+  if (prefix && prefix->length() == keep) {
+    hash_ = *prefix;
+    hash_valid_ = true;
+  }
   buf_.reserve(1 << 20);
 }
 
 AtomicFile::~AtomicFile() { discard(); }
+
+std::string AtomicFile::sha256() {
+  flush();
+  if (!hash_valid_) {
+    hash_ = file_prefix_sha256(name_.temp(), size_);
+    hash_valid_ = true;
+  }
+  return hash_.hex();
+}
 
 void AtomicFile::flush() {
   if (!f_) throw OutputError(path().string() + ": write after close");
@@ -54,6 +68,7 @@ void AtomicFile::flush() {
 void AtomicFile::truncate(std::uint64_t bytes) {
   flush();
   if (bytes > size_) throw OutputError(path().string() + ": cannot extend by truncation");
+  if (bytes < size_) hash_valid_ = false;  // hashed again from the file when next asked
   if (::ftruncate(fileno(f_), static_cast<off_t>(bytes)) != 0) fail("truncate failed");
   if (std::fseek(f_, static_cast<long>(bytes), SEEK_SET) != 0) fail("seek failed");
   size_ = bytes;
@@ -69,6 +84,7 @@ void AtomicFile::write(std::string_view bytes) {
   if (!f_) throw OutputError(path().string() + ": write after close");
   buf_.append(bytes);
   size_ += bytes.size();
+  if (hash_valid_) hash_.update(bytes);
   if (buf_.size() >= (1u << 20)) {
     if (std::fwrite(buf_.data(), 1, buf_.size(), f_) != buf_.size()) fail("write failed");
     buf_.clear();
@@ -106,7 +122,7 @@ CsvWriter::CsvWriter(fs::path path, std::string_view header) : file_(std::move(p
   file_.write("\n");
 }
 
-CsvWriter::CsvWriter(fs::path path, std::uint64_t keep) : file_(std::move(path), keep) {}
+CsvWriter::CsvWriter(fs::path path, std::uint64_t keep, const Sha256* prefix) : file_(std::move(path), keep, prefix) {}
 
 void CsvWriter::sep() {
   if (!first_) row_ += ',';

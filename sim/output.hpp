@@ -9,6 +9,7 @@
 #include <string_view>
 
 #include "sim/partial_path.hpp"
+#include "sim/sha256.hpp"
 
 namespace shoal::sim {
 
@@ -26,7 +27,9 @@ class AtomicFile {
   /// Reopens an earlier run's file to continue it (resume): "<path>.partial" if it exists, else
   /// <path> (renamed back to .partial so that it does not look complete while the run goes on),
   /// cut back to `keep` bytes. Throws OutputError if neither exists or it is shorter than `keep`.
-  AtomicFile(std::filesystem::path path, std::uint64_t keep);
+  /// `prefix`, when given, is the SHA-256 context of those `keep` bytes (already read to verify
+  /// them); otherwise they are hashed again when a digest is first asked for.
+  AtomicFile(std::filesystem::path path, std::uint64_t keep, const Sha256* prefix = nullptr);
   ~AtomicFile();
   AtomicFile(const AtomicFile&) = delete;
   AtomicFile& operator=(const AtomicFile&) = delete;
@@ -44,6 +47,9 @@ class AtomicFile {
   void flush();
   /// Cuts the file back to `bytes` (<= size()); throws OutputError.
   void truncate(std::uint64_t bytes);
+  /// Hex SHA-256 of the size() bytes written so far, from the running context (the file is read
+  /// again only after a truncate() cut into hashed bytes); flushes first.
+  std::string sha256();
   /// From now on a failed run leaves the .partial file in place: a checkpoint refers to it.
   void keep_partial_on_discard() { name_.keep(); }
   /// Final path of the file.
@@ -55,6 +61,8 @@ class AtomicFile {
   std::FILE* f_ = nullptr;
   std::string buf_;
   std::uint64_t size_ = 0;
+  Sha256 hash_;             // of the size_ bytes written, when hash_valid_
+  bool hash_valid_ = true;
 };
 
 /// Rows of comma-separated values with shortest round-trip number formatting.
@@ -63,7 +71,7 @@ class CsvWriter {
   /// Starts the file with its header line.
   CsvWriter(std::filesystem::path path, std::string_view header);
   /// Continues an earlier run's file cut back to `keep` bytes (see AtomicFile).
-  CsvWriter(std::filesystem::path path, std::uint64_t keep);
+  CsvWriter(std::filesystem::path path, std::uint64_t keep, const Sha256* prefix = nullptr);
   /// Appends a number field (integers exactly, doubles shortest round-trip; NaN as an empty field).
   CsvWriter& operator<<(double v);
   /// Appends an integer field.
@@ -82,6 +90,11 @@ class CsvWriter {
   void sync() { flush(); file_.flush(); }
   /// Cuts the file back to `bytes`, a size() taken earlier at a row boundary.
   void truncate(std::uint64_t bytes) { flush(); file_.truncate(bytes); }
+  /// Hex SHA-256 of the size() bytes of complete rows so far (see AtomicFile::sha256).
+  std::string sha256() {
+    flush();
+    return file_.sha256();
+  }
   /// See AtomicFile::keep_partial_on_discard.
   void keep_partial_on_discard() { file_.keep_partial_on_discard(); }
 

@@ -65,6 +65,8 @@ volatile std::sig_atomic_t g_stop = 0;
 volatile std::sig_atomic_t g_signals = 0;  // stop signals received so far
 // Where an aborted stop records itself (set before the run; read by the handler only).
 char g_record_dir[4096] = {};
+// The run's id, for the aborted record (set when the run starts).
+char g_run_id[40] = {};
 // Seconds an orderly stop may take before it is aborted (SHOAL_STOP_TIMEOUT overrides).
 unsigned g_stop_seconds = 300;
 
@@ -102,6 +104,8 @@ void put(int fd, const char* s) {
     if (fd >= 0) {
       put(fd, "{\n  \"status\": \"aborted\",\n  \"signal\": \"");
       put(fd, sig);
+      put(fd, "\",\n  \"run_id\": \"");
+      put(fd, g_run_id);
       put(fd, "\",\n  \"abort_reason\": \"");
       put(fd, why);
       put(fd, "\",\n  \"note\": \"outputs not completed are left under their .partial names; checkpoint.bin, "
@@ -272,6 +276,7 @@ nlohmann::ordered_json run_record(const Scene& scene, const RunOptions& o, const
   nlohmann::ordered_json j;
   j["shoal_version"] = kVersion;
   j["git_revision"] = kGitRevision;
+  j["run_id"] = r.run_id;
   j["scene_path"] = scene.path.string();
   j["scene_sha256"] = scene.sha256;
   j["command_line"] = o.resume ? o.resume->command_line : o.command_line;
@@ -326,7 +331,8 @@ class Run {
  public:
   Run(const Scene& scene, const RunOptions& o, const std::vector<RunObserver*>& observers)
       : scene_(scene), o_(o), observers_(observers), checkpoint_path_(o.out_dir / kCheckpointName),
-        sim_(scene), outputs_(prepare(scene, o, sim_)), totals_(o.resume ? o.resume->progress : RunTotals{}),
+        run_id_(o.resume ? o.resume->progress.run_id : new_run_id()), sim_(scene),
+        outputs_(prepare(scene, o, sim_, run_id_)), totals_(o.resume ? o.resume->progress : RunTotals{}),
         clock_(StepClock::of(scene, {.rows = outputs_.writes_rows(), .frames = wants_frames(observers),
                                      .samples = !scene.params.navigation.enabled,
                                      .checkpoint_every = o.checkpoint_every})),
@@ -335,6 +341,8 @@ class Run {
     if (totals_.samples.size() != clock_.sample_at.size())
       throw CheckpointError(checkpoint_path_.string() + ": not a usable checkpoint: wrong number of error samples");
     r_.total_steps = clock_.steps;
+    totals_.run_id = r_.run_id = run_id_;  // kept by every resume (issue 15, class 1)
+    std::snprintf(g_run_id, sizeof g_run_id, "%s", run_id_.c_str());
     mark_ = outputs_.mark();
   }
 
@@ -408,10 +416,10 @@ class Run {
     return std::any_of(obs.begin(), obs.end(), [](RunObserver* x) { return x->wants_frames(); });
   }
   // Before the outputs open: the disk check (a new run), or the checkpoint's state (a resume).
-  static RunOutputs prepare(const Scene& scene, const RunOptions& o, Simulation& sim) {
+  static RunOutputs prepare(const Scene& scene, const RunOptions& o, Simulation& sim, const std::string& run_id) {
     if (o.resume) restore_simulation(sim, *o.resume, o.out_dir / kCheckpointName);
     else check_disk_space(scene, o.out_dir);
-    return RunOutputs(scene, o.out_dir, o.resume);
+    return RunOutputs(scene, o.out_dir, o.resume, run_id, o.verified);
   }
   RunTiming& time_() { return r_.timing; }
 
@@ -462,6 +470,7 @@ class Run {
   const RunOptions& o_;
   const std::vector<RunObserver*>& observers_;
   fs::path checkpoint_path_;
+  std::string run_id_;
   Simulation sim_;
   RunOutputs outputs_;
   RunTotals totals_;

@@ -39,6 +39,7 @@ struct RunOptions {
   std::int64_t checkpoint_every = 0;  ///< navigation steps between checkpoints (0: only when stopped)
   const Checkpoint* resume = nullptr; ///< continue this checkpoint's run in out_dir (shoal resume)
   std::vector<OutputFile> earlier_files;  ///< files of this run written before (a resumed run's first video segment): listed in run.json again
+  const ResumeCheck* verified = nullptr;  ///< check_resume_folder's result, when the caller ran it before touching the folder
 };
 
 /// How a run ended.
@@ -78,6 +79,7 @@ struct RunResult {
   RunStatus status = RunStatus::kComplete;
   int signal = 0;                   ///< the signal that stopped it (kInterrupted)
   std::string error;                ///< one line (kFailed)
+  std::string run_id;               ///< 32 hex digits, made when the run started (kept by resumes)
   std::int64_t steps = 0;           ///< navigation steps completed
   std::int64_t total_steps = 0;     ///< navigation steps of the whole run
   double wall_seconds = 0;

@@ -25,7 +25,8 @@ namespace {
 const std::set<std::string>& own_names() {
   static const std::set<std::string> names = {"agents.csv",       "agents.h5",          "agents.xmf",          "metrics.csv",
                                               "predator.csv",     std::string(kRunRecordName),
-                                              std::string(kCheckpointName)};
+                                              std::string(kCheckpointName),
+                                              "agents.h5.rebuild"};  // a resume's copy of a killed run's agents.h5
   return names;
 }
 

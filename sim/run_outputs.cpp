@@ -1,65 +1,121 @@
 #include "sim/run_outputs.hpp"
 
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
 #include "sim/checkpoint.hpp"
+#include "sim/input_file.hpp"
 #include "sim/partial_path.hpp"
+#include "sim/run_folder.hpp"
 #include "sim/simulation.hpp"
 
 namespace shoal::sim {
 
 namespace {
 
-// Before a resume touches anything (issue 15, class 7): every output the checkpoint records is
-// there once (X or X.partial, not both), a regular file and not a link, and, for the CSVs, at
-// least as long as recorded. A refusal is a CheckpointError (exit 2) and leaves the folder exactly
-// as it was: nothing has been renamed or cut yet.
-void check_resume_outputs(const Scene& scene, const std::filesystem::path& dir, const Checkpoint& c) {
+const std::string kRefused = "; not resumed, the folder is left as it was";
+
+// run.json, when the folder has one, names the run the checkpoint must belong to.
+void check_run_id(const std::filesystem::path& dir, const Checkpoint& c) {
   namespace fs = std::filesystem;
-  const SceneParams& p = scene.params;
-  const fs::path ck = dir / kCheckpointName;
-  std::vector<std::string> names;
-  if (p.output.agents) names.push_back(trajectory_file_name(p));
-  if (p.predator.enabled) names.emplace_back("predator.csv");
-  names.emplace_back("metrics.csv");
-  for (const std::string& name : names) {
-    const std::uint64_t recorded = c.output(ck, name);
-    const fs::path final_path = dir / name, temp = partial_name(final_path);
-    std::error_code ec;
-    const fs::file_status fs_final = fs::symlink_status(final_path, ec), fs_temp = fs::symlink_status(temp, ec);
-    const bool have_final = fs::exists(fs_final), have_temp = fs::exists(fs_temp);
-    const std::string refused = "; not resumed, the folder is left as it was";
-    if (have_final && have_temp)
-      throw CheckpointError(final_path.string() + ": both it and its .partial exist; remove the stale one" + refused);
-    if (!have_final && !have_temp) throw CheckpointError(final_path.string() + ": missing" + refused);
-    const fs::path& f = have_temp ? temp : final_path;
-    if (!fs::is_regular_file(have_temp ? fs_temp : fs_final))
-      throw CheckpointError(f.string() + ": not a regular file (a link, folder or device)" + refused);
-    if (name.size() > 4 && name.compare(name.size() - 4, 4, ".csv") == 0) {
-      const std::uint64_t have = fs::file_size(f, ec);
-      if (ec || have < recorded)
-        throw CheckpointError(f.string() + ": has " + std::to_string(ec ? 0 : have) + " bytes, the checkpoint " +
-                              "recorded " + std::to_string(recorded) + refused);
-    }
-  }
+  const fs::path record = dir / kRunRecordName;
+  std::error_code ec;
+  if (!fs::exists(fs::symlink_status(record, ec))) return;  // a hard kill before the first record
+  std::ifstream in(record);
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.is_object())
+    throw CheckpointError(record.string() + ": not readable as a run record" + kRefused);
+  if (!j.contains("run_id") || !j["run_id"].is_string())
+    throw CheckpointError(record.string() + ": records no run id, the checkpoint belongs to run " +
+                          c.progress.run_id + " (a checkpoint copied from another run?)" + kRefused);
+  const std::string id = j["run_id"].get<std::string>();
+  if (id != c.progress.run_id)
+    throw CheckpointError(escape_control(record.string() + ": records run " + id + ", " + std::string(kCheckpointName) +
+                                         " belongs to run " + c.progress.run_id +
+                                         " (a checkpoint copied from another run?)" + kRefused));
 }
 
 }  // namespace
 
-RunOutputs::RunOutputs(const Scene& scene, const std::filesystem::path& dir, const Checkpoint* resume) : dir_(dir) {
+ResumeCheck check_resume_folder(const Scene& scene, const std::filesystem::path& dir, const Checkpoint& c) {
+  namespace fs = std::filesystem;
+  const SceneParams& p = scene.params;
+  const fs::path ck = dir / kCheckpointName;
+  check_run_id(dir, c);
+  ResumeCheck out;
+  std::vector<std::string> names;
+  if (p.output.agents) names.push_back(trajectory_file_name(p));
+  if (p.predator.enabled) names.emplace_back("predator.csv");
+  names.emplace_back("metrics.csv");
+  if (c.progress.outputs.size() != names.size())
+    throw CheckpointError(ck.string() + ": records " + std::to_string(c.progress.outputs.size()) +
+                          " outputs, the scene writes " + std::to_string(names.size()) + kRefused);
+  for (const std::string& name : names) {
+    const OutputState& recorded = c.output_state(ck, name);
+    const fs::path final_path = dir / name, temp = partial_name(final_path);
+    std::error_code ec;
+    const fs::file_status fs_final = fs::symlink_status(final_path, ec), fs_temp = fs::symlink_status(temp, ec);
+    const bool have_final = fs::exists(fs_final), have_temp = fs::exists(fs_temp);
+    if (have_final && have_temp)
+      throw CheckpointError(final_path.string() + ": both it and its .partial exist; remove the stale one" + kRefused);
+    if (!have_final && !have_temp) throw CheckpointError(final_path.string() + ": missing" + kRefused);
+    const fs::path& f = have_temp ? temp : final_path;
+    if (!fs::is_regular_file(have_temp ? fs_temp : fs_final))
+      throw CheckpointError(f.string() + ": not a regular file (a link, folder or device)" + kRefused);
+    if (name == "agents.h5") {
+      out.trajectory.position = recorded.length;
+      out.trajectory.chain = verify_hdf5_trajectory(f, static_cast<std::size_t>(scene.agent_count()), recorded.length,
+                                                    c.progress.run_id, recorded.sha256);
+      out.trajectory.rebuild = have_temp;  // never closed: a hard kill
+      continue;
+    }
+    const std::uint64_t have = fs::file_size(f, ec);
+    if (ec || have < recorded.length)
+      throw CheckpointError(f.string() + ": has " + std::to_string(ec ? 0 : have) + " bytes, the checkpoint " +
+                            "recorded " + std::to_string(recorded.length) + kRefused);
+    Sha256 prefix;
+    try {
+      prefix = file_prefix_sha256(f, recorded.length);
+    } catch (const OutputError& e) {
+      throw CheckpointError(std::string(e.what()) + kRefused);
+    }
+    if (prefix.hex() != recorded.sha256)
+      throw CheckpointError(f.string() + ": its first " + std::to_string(recorded.length) +
+                            " bytes differ from what the checkpoint recorded (SHA-256 " + prefix.hex().substr(0, 16) +
+                            "..., recorded " + recorded.sha256.substr(0, 16) +
+                            "...: a checkpoint of another run, or the file was changed)" + kRefused);
+    if (name == "agents.csv") {
+      out.trajectory.position = recorded.length;
+      out.trajectory.prefix = prefix;
+    } else if (name == "predator.csv") {
+      out.predator = prefix;
+    } else {
+      out.metrics = prefix;
+    }
+  }
+  return out;
+}
+
+RunOutputs::RunOutputs(const Scene& scene, const std::filesystem::path& dir, const Checkpoint* resume,
+                       const std::string& run_id, const ResumeCheck* verified)
+    : dir_(dir) {
   const SceneParams& p = scene.params;
   const auto n = static_cast<std::size_t>(scene.agent_count());
   const std::filesystem::path ck = dir / kCheckpointName;
-  if (resume) check_resume_outputs(scene, dir, *resume);
-  auto resume_at = [&](const std::string& name) -> std::optional<std::uint64_t> {
-    if (!resume) return std::nullopt;
-    return resume->output(ck, name);
-  };
-  if (p.output.agents) agents_ = make_trajectory_writer(p, n, dir, resume_at(trajectory_file_name(p)));
+  std::optional<ResumeCheck> check;
+  if (resume) check = verified ? *verified : check_resume_folder(scene, dir, *resume);
+  if (p.output.agents) agents_ = make_trajectory_writer(p, n, dir, check ? &check->trajectory : nullptr, run_id);
   if (p.predator.enabled) {
-    if (resume) predator_.emplace(dir / "predator.csv", *resume_at("predator.csv"));
-    else predator_.emplace(dir / "predator.csv", kPredatorHeader);
+    if (resume)
+      predator_.emplace(dir / "predator.csv", resume->output(ck, "predator.csv"), check->predator ? &*check->predator : nullptr);
+    else
+      predator_.emplace(dir / "predator.csv", kPredatorHeader);
   }
-  if (resume) metrics_.emplace(dir / "metrics.csv", *resume_at("metrics.csv"));
-  else metrics_.emplace(dir / "metrics.csv", kMetricsHeader);
+  if (resume)
+    metrics_.emplace(dir / "metrics.csv", resume->output(ck, "metrics.csv"), check->metrics ? &*check->metrics : nullptr);
+  else
+    metrics_.emplace(dir / "metrics.csv", kMetricsHeader);
   kept_ = resume != nullptr;
 }
 
@@ -95,7 +151,7 @@ void RunOutputs::cut_back(const Lengths& mark) {
   metrics_->truncate(mark[i].second);
 }
 
-RunOutputs::Lengths RunOutputs::sync_for_checkpoint() {
+std::vector<OutputState> RunOutputs::sync_for_checkpoint() {
   if (agents_) agents_->sync();
   if (predator_) predator_->sync();
   metrics_->sync();
@@ -105,7 +161,11 @@ RunOutputs::Lengths RunOutputs::sync_for_checkpoint() {
     metrics_->keep_partial_on_discard();
     kept_ = true;
   }
-  return mark();
+  std::vector<OutputState> out;
+  if (agents_) out.push_back({agents_->name(), agents_->position(), agents_->digest()});
+  if (predator_) out.push_back({"predator.csv", predator_->size(), predator_->sha256()});
+  out.push_back({"metrics.csv", metrics_->size(), metrics_->sha256()});
+  return out;
 }
 
 std::vector<OutputFile> RunOutputs::commit() {

@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include "sim/checkpoint.hpp"
 #include "sim/metrics.hpp"
 #include "sim/output.hpp"
 #include "sim/scene.hpp"
@@ -30,15 +31,31 @@ struct OutputFile {
   std::string role;            ///< trajectory, metrics, predator, video, frame, plot
 };
 
+/// What a resume verified of its folder before touching anything (check_resume_folder).
+struct ResumeCheck {
+  TrajectoryResume trajectory;              ///< agents.csv / agents.h5, when the scene writes one
+  std::optional<Sha256> predator, metrics;  ///< SHA-256 contexts of the recorded prefixes
+};
+
+/// Checks, before anything in `dir` is touched, that checkpoint `c` belongs to this folder's
+/// outputs (issue 15, classes 1, 2, 7): run.json's run id (when there is one) is the
+/// checkpoint's, and every output it records is there once (X or X.partial), a regular file, at
+/// least as long as recorded, and its first `length` bytes (frames, for agents.h5: read in a
+/// child process, see verify_hdf5_trajectory) hash to what the checkpoint recorded. Throws
+/// CheckpointError, one line naming the file and what differs; the folder is left as found.
+ResumeCheck check_resume_folder(const Scene& scene, const std::filesystem::path& dir, const Checkpoint& c);
+
 /// The run's row outputs.
 class RunOutputs {
  public:
   /// Where every output stands (bytes, or frames for HDF5), at a step boundary.
   using Lengths = std::vector<std::pair<std::string, std::uint64_t>>;
 
-  /// Opens the outputs the scene asks for in `dir`; with `resume`, continues its files cut back to
-  /// the lengths it recorded. Throws OutputError (or CheckpointError) naming the file.
-  RunOutputs(const Scene& scene, const std::filesystem::path& dir, const Checkpoint* resume);
+  /// Opens the outputs the scene asks for in `dir` for run `run_id`; with `resume`, continues its
+  /// files cut back to the lengths it recorded, after check_resume_folder (done here unless
+  /// `verified` holds its result). Throws OutputError (or CheckpointError) naming the file.
+  RunOutputs(const Scene& scene, const std::filesystem::path& dir, const Checkpoint* resume, const std::string& run_id,
+             const ResumeCheck* verified = nullptr);
 
   /// True when rows (agents or predator) are written at all.
   bool writes_rows() const { return agents_ != nullptr || predator_.has_value(); }
@@ -51,9 +68,9 @@ class RunOutputs {
   Lengths mark() const;
   /// Cuts every output back to an earlier mark().
   void cut_back(const Lengths& mark);
-  /// Hands everything to the OS and returns the lengths, for a checkpoint; from the first call
-  /// on, a failed run leaves the .partial files for a resume from that checkpoint.
-  Lengths sync_for_checkpoint();
+  /// Hands everything to the OS and returns the lengths and digests, for a checkpoint; from the
+  /// first call on, a failed run leaves the .partial files for a resume from that checkpoint.
+  std::vector<OutputState> sync_for_checkpoint();
   /// Completes every file and renames it into place; returns them.
   std::vector<OutputFile> commit();
 

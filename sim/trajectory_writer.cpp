@@ -1,5 +1,8 @@
 #include "sim/trajectory_writer.hpp"
 
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <hdf5.h>
@@ -12,13 +15,16 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <vector>
 
 #include "kernels/unicycle.hpp"
 #include "shoal/version.hpp"
 #include "sim/checkpoint.hpp"
+#include "sim/input_file.hpp"
 #include "sim/output.hpp"
 #include "sim/scene_schema.hpp"
+#include "sim/sha256.hpp"
 #include "sim/simulation.hpp"
 
 namespace shoal::sim {
@@ -30,8 +36,8 @@ namespace {
 // agents.csv: one row per agent per frame.
 class CsvTrajectory final : public TrajectoryWriter {
  public:
-  CsvTrajectory(const fs::path& dir, std::optional<std::uint64_t> resume_at) {
-    if (resume_at) w_.emplace(dir / "agents.csv", *resume_at);
+  CsvTrajectory(const fs::path& dir, const TrajectoryResume* resume) {
+    if (resume) w_.emplace(dir / "agents.csv", resume->position, resume->prefix ? &*resume->prefix : nullptr);
     else w_.emplace(dir / "agents.csv", kAgentsHeader);
   }
   void write(const Simulation& sim) override {
@@ -52,6 +58,7 @@ class CsvTrajectory final : public TrajectoryWriter {
   void commit() override { w_->commit(); }
   void keep_partial_on_discard() override { w_->keep_partial_on_discard(); }
   std::string name() const override { return "agents.csv"; }
+  std::string digest() override { return w_->sha256(); }
 
  private:
   std::optional<CsvWriter> w_;
@@ -75,6 +82,47 @@ std::string hdf5_reason() {
     reason = reason.substr(0, reason.find('\''));
   }
   return reason.empty() ? "unknown HDF5 error" : reason;
+}
+
+// The frame chain of agents.h5 (see verify_hdf5_trajectory): the state is 32 bytes, so a child
+// process that verified a file can hand it back, and a resume goes on from it.
+using Chain = std::array<std::uint8_t, 32>;
+
+Chain chain_start() {
+  Sha256 h;
+  h.update(std::string_view("shoal agents.h5 frames"));
+  return h.digest();
+}
+
+// The next link: the frame's t and step, then its row of every per-agent dataset, in order.
+template <class Row>
+Chain chain_next(const Chain& c, double t, std::int64_t step, std::size_t datasets, Row row) {
+  Sha256 h;
+  h.update(c.data(), c.size());
+  h.update(&t, sizeof t);
+  h.update(&step, sizeof step);
+  for (std::size_t d = 2; d < datasets; ++d) {
+    const auto [p, n] = row(d);
+    h.update(p, n);
+  }
+  return h.digest();
+}
+
+std::string chain_hex(const Chain& c) { return hex_bytes(c.data(), c.size()); }
+
+bool chain_of_hex(const std::string& hex, Chain& out) {
+  if (hex.size() != 64) return false;
+  for (std::size_t i = 0; i < 32; ++i) {
+    unsigned v = 0;
+    for (int k = 0; k < 2; ++k) {
+      const char ch = hex[2 * i + static_cast<std::size_t>(k)];
+      const int x = ch >= '0' && ch <= '9' ? ch - '0' : ch >= 'a' && ch <= 'f' ? ch - 'a' + 10 : -1;
+      if (x < 0) return false;
+      v = v * 16 + static_cast<unsigned>(x);
+    }
+    out[i] = static_cast<std::uint8_t>(v);
+  }
+  return true;
 }
 
 // One dataset of agents.h5.
@@ -131,9 +179,9 @@ void shuffle_bytes(const std::uint8_t* in, std::uint8_t* out, std::size_t count,
 class Hdf5Trajectory final : public TrajectoryWriter {
  public:
   Hdf5Trajectory(const fs::path& dir, std::size_t agents, int deflate, std::uint64_t expected_frames,
-                 std::optional<std::uint64_t> resume_at)
+                 const TrajectoryResume* resume, const std::string& run_id)
       : name_(dir / "agents.h5"), path_(name_.final_path()), partial_(name_.temp()), xmf_(dir / "agents.xmf"),
-        n_(agents) {
+        n_(agents), run_id_(run_id) {
     // No library shutdown at exit: after a failed write (full disk) HDF5 1.10 keeps the file it
     // could not close in its table and crashes closing it again at exit. Every file is closed here.
     H5dont_atexit();
@@ -155,18 +203,27 @@ class Hdf5Trajectory final : public TrajectoryWriter {
               {"zy", "m", "tracking error across the heading (5.15)", true, f64, 8},
               {"ztheta", "rad", "heading error theta_d - theta, wrapped (5.15)", true, f64, 8},
               {"mode", "1", "agent mode (see the legend attribute)", true, u8, 1}}};
-    if (resume_at) {
-      reopen(*resume_at);
-    } else {
-      level_ = deflate;
-      chunk_agents_ = std::max<hsize_t>(1, std::min<hsize_t>(n_, kChunkAgents));
-      // No longer than the run: a short run's chunks are not mostly padding.
-      chunk_frames_ = std::clamp<hsize_t>(kChunkElements / chunk_agents_, 1, kMaxChunkFrames);
-      chunk_frames_ = std::max<hsize_t>(1, std::min<hsize_t>(chunk_frames_, expected_frames));
-      create();
+    if (resume) {
+      Chain expect{};
+      if (!chain_of_hex(resume->chain, expect))
+        throw CheckpointError(path_.string() + ": cannot resume: no verified frame chain");
+      if (resume->rebuild) {
+        rebuild(dir, resume->position, expect);  // allocates
+        return;
+      }
+      reopen(resume->position);
+      allocate();
+      load_partial_row();
+      chain_ = expect;
+      return;
     }
+    level_ = deflate;
+    chunk_agents_ = std::max<hsize_t>(1, std::min<hsize_t>(n_, kChunkAgents));
+    // No longer than the run: a short run's chunks are not mostly padding.
+    chunk_frames_ = std::clamp<hsize_t>(kChunkElements / chunk_agents_, 1, kMaxChunkFrames);
+    chunk_frames_ = std::max<hsize_t>(1, std::min<hsize_t>(chunk_frames_, expected_frames));
+    create(partial_);
     allocate();
-    if (resume_at) load_partial_row();
   }
   // The file is closed before name_ removes the temporary (unless committed or kept).
   ~Hdf5Trajectory() override { close(); }
@@ -194,15 +251,12 @@ class Hdf5Trajectory final : public TrajectoryWriter {
       zt[i] = e.ztheta;
     }
     std::memcpy(frame_ptr(15, slot), s.mode.data(), n_);
-    ++frames_;
-    if (frames_ - row_start_ == chunk_frames_) {
-      flush_row();
-      row_start_ = frames_;
-    }
+    end_frame(slot);
   }
   std::uint64_t position() const override { return frames_; }
   void truncate(std::uint64_t frames) override {
     if (frames > frames_) throw OutputError(path_.string() + ": cannot extend by truncation");
+    if (frames < frames_) chain_valid_ = false;  // chained again from the file when next asked
     if (frames >= row_start_) {
       frames_ = frames;  // the buffered row is rewritten whole at its next flush
     } else {
@@ -228,6 +282,18 @@ class Hdf5Trajectory final : public TrajectoryWriter {
   }
   void keep_partial_on_discard() override { name_.keep(); }
   std::string name() const override { return "agents.h5"; }
+  std::string digest() override {
+    if (!chain_valid_) {
+      // Frames [0, row_start_) are in the file in whole chunk rows, the rest in the buffer.
+      chain_ = chain_start();
+      std::vector<hid_t> ids;
+      for (const Dataset& d : sets_) ids.push_back(d.id);
+      chain_ = chain_datasets(ids, 0, row_start_, chain_);
+      for (std::uint64_t f = row_start_; f < frames_; ++f) chain_ = chain_slot(static_cast<std::size_t>(f - row_start_));
+      chain_valid_ = true;
+    }
+    return chain_hex(chain_);
+  }
 
  private:
   [[noreturn]] void fail(const char* what) {
@@ -239,6 +305,135 @@ class Hdf5Trajectory final : public TrajectoryWriter {
   hid_t checked(hid_t id, const char* what) {
     if (id < 0) fail(what);
     return id;
+  }
+
+  // The chain over the frame in buffer slot `slot`.
+  Chain chain_slot(std::size_t slot) {
+    return chain_next(chain_, times_[slot], steps_[slot], sets_.size(), [&](std::size_t d) {
+      return std::pair<const void*, std::size_t>(frame_ptr(d, slot), n_ * sets_[d].size);
+    });
+  }
+
+  // The frame in buffer slot `slot` is complete: chain it, count it, write the row when full.
+  void end_frame(std::size_t slot) {
+    if (chain_valid_) chain_ = chain_slot(slot);
+    ++frames_;
+    if (frames_ - row_start_ == chunk_frames_) {
+      flush_row();
+      row_start_ = frames_;
+    }
+  }
+
+  // Frames [first, first + count) of the datasets `ids` (in sets_ order) of an open file, read in
+  // blocks of bounded size and chained on from `c`; `copy` (optional) gets each block too.
+  Chain chain_datasets(const std::vector<hid_t>& ids, hsize_t first, hsize_t count, Chain c,
+                       const std::function<void(hsize_t, hsize_t, const std::vector<std::vector<std::uint8_t>>&)>& copy = {}) {
+    std::size_t frame_bytes = 16;
+    for (std::size_t d = 2; d < sets_.size(); ++d) frame_bytes += n_ * sets_[d].size;
+    const hsize_t block = std::max<hsize_t>(1, (hsize_t{64} << 20) / frame_bytes);
+    std::vector<std::vector<std::uint8_t>> buf(sets_.size());
+    for (hsize_t f0 = first; f0 < first + count; f0 += block) {
+      const hsize_t k = std::min(block, first + count - f0);
+      for (std::size_t d = 0; d < sets_.size(); ++d) {
+        buf[d].resize(static_cast<std::size_t>(k) * (sets_[d].per_agent ? n_ : 1) * sets_[d].size);
+        Dataset at = sets_[d];
+        at.id = ids[d];
+        read_rows(at, f0, k, buf[d].data());
+      }
+      for (hsize_t f = 0; f < k; ++f) {
+        double t;
+        std::int64_t step;
+        std::memcpy(&t, buf[0].data() + f * 8, 8);
+        std::memcpy(&step, buf[1].data() + f * 8, 8);
+        c = chain_next(c, t, step, sets_.size(), [&](std::size_t d) {
+          const std::size_t row = n_ * sets_[d].size;
+          return std::pair<const void*, std::size_t>(buf[d].data() + f * row, row);
+        });
+      }
+      if (copy) copy(f0, k, buf);
+    }
+    return c;
+  }
+
+  // The chunk layout and filters of an existing file (its /x), whatever the scene says now.
+  void adopt_layout(hid_t x, const std::function<CheckpointError(const std::string&)>& refuse) {
+    const hid_t dcpl = checked(H5Dget_create_plist(x), "property list");
+    hsize_t chunk[2] = {1, 1};
+    const int rank = H5Pget_chunk(dcpl, 2, chunk);
+    unsigned flags = 0, cd[4] = {0, 0, 0, 0};
+    std::size_t ncd = 4;
+    const bool deflate = H5Pget_filter_by_id2(dcpl, H5Z_FILTER_DEFLATE, &flags, &ncd, cd, 0, nullptr, nullptr) >= 0;
+    std::size_t nsh = 0;
+    shuffle_ = H5Pget_filter_by_id2(dcpl, H5Z_FILTER_SHUFFLE, &flags, &nsh, nullptr, 0, nullptr, nullptr) >= 0;
+    H5Pclose(dcpl);
+    H5Eclear2(H5E_DEFAULT);
+    if (rank != 2 || chunk[0] < 1 || chunk[1] < 1 || chunk[1] > n_ + kChunkAgents || chunk[0] > (1u << 20))
+      throw refuse("/x is not chunked as agents.h5 is");
+    chunk_frames_ = chunk[0];
+    chunk_agents_ = chunk[1];
+    level_ = deflate ? std::max(1, static_cast<int>(cd[0])) : 0;
+  }
+
+  // A hard kill left agents.h5.partial unclosed: its metadata may be inconsistent (what made
+  // writes into it crash, issue 15 class 2), though a child process has read its first `frames`
+  // frames and found them the checkpoint's. Those frames are copied into a fresh file (same
+  // layout and filters), which replaces it; the damaged file is only ever read.
+  void rebuild(const fs::path& dir, std::uint64_t frames, const Chain& expect) {
+    const hid_t old = H5Fopen(partial_.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    std::vector<hid_t> ids(sets_.size(), -1);
+    auto close_old = [&] {
+      for (hid_t& id : ids)
+        if (id >= 0) H5Dclose(id), id = -1;
+      if (old >= 0) H5Fclose(old);
+    };
+    auto refuse = [&](const std::string& why) {
+      close_old();
+      close();
+      return CheckpointError(partial_.string() + ": cannot resume: " + why + "; not resumed, the folder is left as it was");
+    };
+    if (old < 0) throw refuse("not a readable HDF5 file: " + hdf5_reason());
+    for (std::size_t d = 0; d < sets_.size(); ++d)
+      if ((ids[d] = H5Dopen2(old, sets_[d].name, H5P_DEFAULT)) < 0)
+        throw refuse(std::string("no dataset /") + sets_[d].name);
+    adopt_layout(ids[2], refuse);
+    PartialPath fresh(dir / "agents.h5.rebuild");  // removed unless it replaces the damaged file
+    try {
+      create(fresh.temp());
+    } catch (...) {
+      close_old();
+      throw;
+    }
+    allocate();
+    chain_ = chain_start();
+    try {
+      const Chain got = chain_datasets(ids, 0, frames, chain_start(),
+                                       [&](hsize_t, hsize_t k, const std::vector<std::vector<std::uint8_t>>& buf) {
+                                         for (hsize_t f = 0; f < k; ++f) {
+                                           const std::size_t slot = static_cast<std::size_t>(frames_ - row_start_);
+                                           std::memcpy(&times_[slot], buf[0].data() + f * 8, 8);
+                                           std::memcpy(&steps_[slot], buf[1].data() + f * 8, 8);
+                                           for (std::size_t d = 2; d < sets_.size(); ++d) {
+                                             const std::size_t row = n_ * sets_[d].size;
+                                             std::memcpy(frame_ptr(d, slot), buf[d].data() + f * row, row);
+                                           }
+                                           end_frame(slot);
+                                         }
+                                       });
+      if (got != expect || chain_ != expect) throw refuse("its frames changed while it was being copied");
+    } catch (const OutputError& e) {
+      close_old();
+      close();
+      throw;
+    }
+    close_old();
+    set_extent(frames_);
+    if (::rename(fresh.temp().c_str(), partial_.c_str()) != 0) {
+      const int e = errno;
+      close();
+      throw OutputError(partial_.string() + ": cannot replace it with its rebuilt copy: " + std::strerror(e));
+    }
+    name_.keep();  // the checkpoint refers to it
+    attributes_written_ = false;  // the scene's attributes go on with the next frame
   }
 
   // Frame `slot` of the buffered chunk row of per-agent dataset `d`.
@@ -385,14 +580,14 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     return checked(id, "dataset creation");
   }
 
-  void create() {
+  void create(const fs::path& at) {
     // Never through a link planted at the .partial name: remove whatever is there (itself, not
     // its target) and create exclusively (HDF5's EXCL is O_CREAT | O_EXCL, which follows no link).
-    if (::unlink(partial_.c_str()) != 0 && errno != ENOENT) {
+    if (::unlink(at.c_str()) != 0 && errno != ENOENT) {
       const int e = errno;
-      throw OutputError(partial_.string() + ": cannot remove the stale temporary file: " + std::strerror(e));
+      throw OutputError(at.string() + ": cannot remove the stale temporary file: " + std::strerror(e));
     }
-    file_ = H5Fcreate(partial_.c_str(), H5F_ACC_EXCL, H5P_DEFAULT, H5P_DEFAULT);
+    file_ = H5Fcreate(at.c_str(), H5F_ACC_EXCL, H5P_DEFAULT, H5P_DEFAULT);
     if (file_ < 0) throw OutputError(path_.string() + ": cannot create file: " + hdf5_reason());
     shuffle_ = level_ > 0;
     for (Dataset& d : sets_) {
@@ -426,6 +621,7 @@ class Hdf5Trajectory final : public TrajectoryWriter {
               "agents.xmf describes it for ParaView and VisIt");
     int_attribute(file_, "agents", static_cast<std::int64_t>(n_));
     int_attribute(file_, "chunk_frames", static_cast<std::int64_t>(chunk_frames_));
+    attribute(file_, "run_id", run_id_.empty() ? " " : run_id_.c_str());  // binds it to its checkpoints
   }
 
   // The run's provenance on the root group: the scene text, every resolved parameter, the seed.
@@ -477,21 +673,7 @@ class Hdf5Trajectory final : public TrajectoryWriter {
         throw refuse(std::string("/") + d.name + " has the wrong shape or fewer frames than the checkpoint recorded");
     }
     // The chunk shape and filters are the file's, whatever the scene says now.
-    const hid_t dcpl = checked(H5Dget_create_plist(sets_[2].id), "property list");
-    hsize_t chunk[2] = {1, 1};
-    const int rank = H5Pget_chunk(dcpl, 2, chunk);
-    unsigned flags = 0, cd[4] = {0, 0, 0, 0};
-    std::size_t ncd = 4;
-    const bool deflate = H5Pget_filter_by_id2(dcpl, H5Z_FILTER_DEFLATE, &flags, &ncd, cd, 0, nullptr, nullptr) >= 0;
-    std::size_t nsh = 0;
-    shuffle_ = H5Pget_filter_by_id2(dcpl, H5Z_FILTER_SHUFFLE, &flags, &nsh, nullptr, 0, nullptr, nullptr) >= 0;
-    H5Pclose(dcpl);
-    H5Eclear2(H5E_DEFAULT);
-    if (rank != 2 || chunk[0] < 1 || chunk[1] < 1 || chunk[1] > n_ + kChunkAgents)
-      throw refuse("/x is not chunked as agents.h5 is");
-    chunk_frames_ = chunk[0];
-    chunk_agents_ = chunk[1];
-    level_ = deflate ? std::max(1, static_cast<int>(cd[0])) : 0;
+    adopt_layout(sets_[2].id, refuse);
     if (!have_temp) {
       fs::rename(path_, partial_, ec);  // the open file follows the rename
       if (ec) throw refuse("cannot rename to .partial: " + ec.message());
@@ -602,6 +784,9 @@ class Hdf5Trajectory final : public TrajectoryWriter {
   const fs::path& partial_;
   fs::path xmf_;
   hsize_t n_;
+  std::string run_id_;
+  Chain chain_ = chain_start();  // over frames [0, frames_), when chain_valid_
+  bool chain_valid_ = true;
   hid_t file_ = -1;
   std::array<Dataset, 16> sets_;
   hsize_t chunk_frames_ = 1, chunk_agents_ = 1;
@@ -616,20 +801,174 @@ class Hdf5Trajectory final : public TrajectoryWriter {
   bool attributes_written_ = false;
 };
 
+// agents.h5's datasets as the verifier reads them (the order of Hdf5Trajectory::sets_).
+struct VerifyColumn {
+  const char* name;
+  bool per_agent;
+  std::size_t size;  // 8: double or int64 (t is double, step int64), 1: uint8
+};
+constexpr VerifyColumn kVerifyColumns[] = {{"t", false, 8},      {"step", false, 8},  {"x", true, 8},  {"y", true, 8},
+                                           {"theta", true, 8},   {"u1", true, 8},     {"u2", true, 8}, {"xd", true, 8},
+                                           {"yd", true, 8},      {"thetad", true, 8}, {"vd", true, 8}, {"wd", true, 8},
+                                           {"zx", true, 8},      {"zy", true, 8},     {"ztheta", true, 8},
+                                           {"mode", true, 1}};
+
+// In the child: opens `file` read-only and returns "ok <chain>" or "no <why>".
+std::string verify_hdf5_here(const fs::path& file, std::size_t agents, std::uint64_t frames, const std::string& run_id) {
+  H5dont_atexit();
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (f < 0) return "no not a readable HDF5 file: " + hdf5_reason();
+  // The run id attribute (a file of another run, or of a shoal before run ids, is refused).
+  std::string id;
+  if (H5Aexists(f, "run_id") > 0) {
+    const hid_t a = H5Aopen(f, "run_id", H5P_DEFAULT);
+    const hid_t t = a >= 0 ? H5Aget_type(a) : -1;
+    const std::size_t len = t >= 0 ? H5Tget_size(t) : 0;
+    if (len > 0 && len < 256) {
+      std::string buf(len, '\0');
+      if (H5Aread(a, t, buf.data()) >= 0) id = buf.substr(0, buf.find('\0'));
+    }
+    if (t >= 0) H5Tclose(t);
+    if (a >= 0) H5Aclose(a);
+  }
+  if (id != run_id)
+    return id.empty() ? "no it records no run id (not written by this run)"
+                      : "no it belongs to run " + id + ", the checkpoint to run " + run_id;
+  std::vector<hid_t> ids;
+  for (const VerifyColumn& c : kVerifyColumns) {
+    const hid_t d = H5Dopen2(f, c.name, H5P_DEFAULT);
+    if (d < 0) return std::string("no no dataset /") + c.name;
+    ids.push_back(d);
+    const hid_t space = H5Dget_space(d);
+    hsize_t dims[2] = {0, 0};
+    const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
+    H5Sclose(space);
+    const hid_t type = H5Dget_type(d);
+    const std::size_t size = type >= 0 ? H5Tget_size(type) : 0;
+    if (type >= 0) H5Tclose(type);
+    if (rank != (c.per_agent ? 2 : 1) || (c.per_agent && dims[1] != agents) || size != c.size)
+      return std::string("no /") + c.name + " has the wrong shape or type";
+    if (dims[0] < frames)
+      return std::string("no /") + c.name + " has " + std::to_string(dims[0]) + " frames, the checkpoint recorded " +
+             std::to_string(frames);
+  }
+  const hsize_t n = agents;
+  std::size_t frame_bytes = 16;
+  for (const VerifyColumn& c : kVerifyColumns) frame_bytes += c.per_agent ? n * c.size : 0;
+  const hsize_t block = std::max<hsize_t>(1, (hsize_t{64} << 20) / frame_bytes);
+  std::vector<std::vector<std::uint8_t>> buf(ids.size());
+  Chain chain = chain_start();
+  for (hsize_t f0 = 0; f0 < frames; f0 += block) {
+    const hsize_t k = std::min<hsize_t>(block, frames - f0);
+    for (std::size_t d = 0; d < ids.size(); ++d) {
+      const VerifyColumn& c = kVerifyColumns[d];
+      buf[d].resize(static_cast<std::size_t>(k * (c.per_agent ? n : 1)) * c.size);
+      const hid_t file_space = H5Dget_space(ids[d]);
+      const hsize_t start[2] = {f0, 0}, cnt[2] = {k, n};
+      herr_t r = H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start, nullptr, cnt, nullptr);
+      const hid_t mem = H5Screate_simple(c.per_agent ? 2 : 1, cnt, nullptr);
+      const hid_t type = c.size == 1 ? H5T_NATIVE_UINT8 : d == 1 ? H5T_NATIVE_INT64 : H5T_NATIVE_DOUBLE;
+      if (r >= 0 && mem >= 0 && !buf[d].empty()) r = H5Dread(ids[d], type, mem, file_space, H5P_DEFAULT, buf[d].data());
+      if (mem >= 0) H5Sclose(mem);
+      H5Sclose(file_space);
+      if (r < 0 || mem < 0) return std::string("no /") + c.name + " cannot be read: " + hdf5_reason();
+    }
+    for (hsize_t i = 0; i < k; ++i) {
+      double t;
+      std::int64_t step;
+      std::memcpy(&t, buf[0].data() + i * 8, 8);
+      std::memcpy(&step, buf[1].data() + i * 8, 8);
+      chain = chain_next(chain, t, step, ids.size(), [&](std::size_t d) {
+        const std::size_t row = static_cast<std::size_t>(n) * kVerifyColumns[d].size;
+        return std::pair<const void*, std::size_t>(buf[d].data() + i * row, row);
+      });
+    }
+  }
+  for (const hid_t d : ids) H5Dclose(d);
+  H5Fclose(f);
+  return "ok " + chain_hex(chain);
+}
+
 }  // namespace
+
+std::string verify_hdf5_trajectory(const fs::path& file, std::size_t agents, std::uint64_t frames,
+                                   const std::string& run_id, const std::string& chain) {
+  const std::string refused = "; not resumed, the folder is left as it was";
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0) {
+    const int e = errno;
+    throw OutputError(file.string() + ": cannot check it: pipe: " + std::strerror(e));
+  }
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    const int e = errno;
+    ::close(fds[0]);
+    ::close(fds[1]);
+    throw OutputError(file.string() + ": cannot check it: fork: " + std::strerror(e));
+  }
+  if (pid == 0) {
+    ::close(fds[0]);
+    ::signal(SIGALRM, SIG_DFL);
+    ::alarm(900);  // damaged metadata that makes the library loop forever ends here
+    std::string msg;
+    try {
+      msg = verify_hdf5_here(file, agents, frames, run_id);
+    } catch (const std::exception& e) {
+      msg = std::string("no ") + e.what();
+    } catch (...) {
+      msg = "no unknown error";
+    }
+    const char* p = msg.data();
+    std::size_t left = msg.size();
+    while (left > 0) {
+      const ssize_t w = ::write(fds[1], p, left);
+      if (w <= 0) break;
+      p += w;
+      left -= static_cast<std::size_t>(w);
+    }
+    ::_exit(0);
+  }
+  ::close(fds[1]);
+  std::string msg;
+  char buf[4096];
+  for (;;) {
+    const ssize_t r = ::read(fds[0], buf, sizeof buf);
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0) break;
+    msg.append(buf, static_cast<std::size_t>(r));
+  }
+  ::close(fds[0]);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (WIFSIGNALED(status))
+    throw CheckpointError(escape_control(file.string() + ": cannot resume: reading it crashed the HDF5 library (signal " +
+                                         std::to_string(WTERMSIG(status)) +
+                                         "): its metadata was damaged, by a hard kill or by hand" + refused));
+  if (msg.rfind("ok ", 0) != 0)
+    throw CheckpointError(escape_control(file.string() + ": cannot resume: " +
+                                         (msg.size() > 3 ? msg.substr(3) : std::string("its check failed")) + refused));
+  const std::string got = msg.substr(3);
+  if (got != chain)
+    throw CheckpointError(file.string() + ": cannot resume: its first " + std::to_string(frames) +
+                          " frames differ from what the checkpoint recorded (a checkpoint of another run, or frames "
+                          "damaged after it)" + refused);
+  return got;
+}
 
 std::string trajectory_file_name(const SceneParams& p) { return p.output.format == OutputFormat::kHdf5 ? "agents.h5" : "agents.csv"; }
 
 std::unique_ptr<TrajectoryWriter> make_trajectory_writer(const SceneParams& p, std::size_t agents, const fs::path& dir,
-                                                         std::optional<std::uint64_t> resume_at) {
+                                                         const TrajectoryResume* resume, const std::string& run_id) {
   if (p.output.format == OutputFormat::kHdf5) {
     // Frames the run writes: every output.every control substeps, and t = 0.
     const double substeps = std::round(p.scene.duration / p.scene.dt) * static_cast<double>(p.scene.substeps);
     const double frames = std::floor(substeps / static_cast<double>(p.output.every)) + 1.0;
     const auto expected = static_cast<std::uint64_t>(std::min(frames, 1e12));
-    return std::make_unique<Hdf5Trajectory>(dir, agents, static_cast<int>(p.output.deflate), expected, resume_at);
+    return std::make_unique<Hdf5Trajectory>(dir, agents, static_cast<int>(p.output.deflate), expected, resume, run_id);
   }
-  return std::make_unique<CsvTrajectory>(dir, resume_at);
+  return std::make_unique<CsvTrajectory>(dir, resume);
 }
 
 }  // namespace shoal::sim

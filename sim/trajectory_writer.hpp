@@ -11,6 +11,7 @@
 #include <string_view>
 
 #include "sim/scene.hpp"
+#include "sim/sha256.hpp"
 
 namespace shoal::sim {
 
@@ -38,15 +39,38 @@ class TrajectoryWriter {
   virtual void keep_partial_on_discard() = 0;
   /// File name inside the output folder ("agents.csv" or "agents.h5").
   virtual std::string name() const = 0;
+  /// What binds a checkpoint to the file's contents so far (64 hex digits): the SHA-256 of
+  /// agents.csv's bytes; for agents.h5 the frame chain (see verify_hdf5_trajectory).
+  virtual std::string digest() = 0;
 };
+
+/// What a resume verified of the trajectory file before anything in the folder was touched.
+struct TrajectoryResume {
+  std::uint64_t position = 0;    ///< bytes (CSV) or frames (HDF5) the checkpoint recorded
+  std::optional<Sha256> prefix;  ///< agents.csv: the SHA-256 context of those bytes
+  std::string chain;             ///< agents.h5: the frame chain at `position` (hex)
+  /// agents.h5 under its .partial name: the writer died without closing it (a hard kill), so its
+  /// metadata is not trusted for writing; the verified frames are copied into a fresh file.
+  bool rebuild = false;
+};
+
+/// Checks agents.h5 at `file` against a checkpoint without changing anything: every dataset's
+/// shape (`agents` wide, at least `frames` long), the run id attribute, and the frame chain of
+/// its first `frames` frames (c0 = SHA-256("shoal agents.h5 frames"), c(k+1) = SHA-256(c(k), t,
+/// step, then frame k of x ... ztheta and mode as stored), hex). The HDF5 reads run in a child
+/// process: a file whose metadata a hard kill left inconsistent can crash the library, never
+/// shoal. Returns the chain; throws CheckpointError (one line naming the file) on any difference.
+std::string verify_hdf5_trajectory(const std::filesystem::path& file, std::size_t agents, std::uint64_t frames,
+                                   const std::string& run_id, const std::string& chain);
 
 /// File name output.format implies ("agents.csv" or "agents.h5").
 std::string trajectory_file_name(const SceneParams& p);
 
-/// Opens the trajectory writer the scene asks for in `dir`; with `resume_at`, continues the file
-/// of an earlier run cut back to that position. Throws OutputError naming the file.
+/// Opens the trajectory writer the scene asks for in `dir` for run `run_id`; with `resume`,
+/// continues the file of an earlier run cut back to the verified position. Throws OutputError
+/// naming the file.
 std::unique_ptr<TrajectoryWriter> make_trajectory_writer(const SceneParams& p, std::size_t agents,
                                                          const std::filesystem::path& dir,
-                                                         std::optional<std::uint64_t> resume_at);
+                                                         const TrajectoryResume* resume, const std::string& run_id);
 
 }  // namespace shoal::sim

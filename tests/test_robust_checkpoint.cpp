@@ -36,8 +36,16 @@ sim::RunTotals some_progress() {
   p.last.step = 7;
   p.last.rms_zx = 0.5;
   p.samples = {{{1, 2, 3}}, {}, {{4, 5, 6}, {7, 8, 9}}};
-  p.outputs = {{"agents.csv", 1234}, {"metrics.csv", 99}};
+  p.outputs = {{"agents.csv", 1234, std::string(64, 'a')}, {"metrics.csv", 99, std::string(64, '0')}};
+  p.run_id = "0123456789abcdef0123456789abcdef";
   p.wall_seconds = 2.5;
+  return p;
+}
+
+// Totals with nothing but a run id (a checkpoint always has one).
+sim::RunTotals with_run_id() {
+  sim::RunTotals p;
+  p.run_id = "00000000000000000000000000000001";
   return p;
 }
 
@@ -87,6 +95,7 @@ TEST(Checkpoint, RoundTripsEveryField) {
   EXPECT_EQ(c.progress.samples.size(), 3u);
   EXPECT_EQ(c.progress.samples[2][1].zy, 8.0);
   EXPECT_EQ(c.progress.outputs, p.outputs);
+  EXPECT_EQ(c.progress.run_id, p.run_id);
   EXPECT_EQ(c.output("ck.bin", "metrics.csv"), 99u);
   EXPECT_THROW(c.output("ck.bin", "predator.csv"), sim::CheckpointError);
   const sim::Scene s = c.scene("ck.bin");
@@ -107,7 +116,7 @@ TEST(Checkpoint, RestoredSimulationContinuesBitwise) {
     omp_set_num_threads(1);
     sim::Simulation first(sc);
     for (std::int64_t i = 0; i < cut; ++i) first.step();
-    const sim::Checkpoint c = sim::parse_checkpoint(sim::checkpoint_bytes(first, {}, ""), "ck.bin");
+    const sim::Checkpoint c = sim::parse_checkpoint(sim::checkpoint_bytes(first, with_run_id(), ""), "ck.bin");
     omp_set_num_threads(2);
     sim::Simulation second(c.scene("ck.bin"));
     sim::restore_simulation(second, c, "ck.bin");
@@ -135,14 +144,17 @@ TEST(Checkpoint, RefusesCorruptTruncatedAndForeignFiles) {
   EXPECT_EQ(error_of(""), "ck.bin: not a shoal checkpoint (wrong magic bytes)");
 
   std::string future = good;
-  future[8] = 2;  // format version 2
-  EXPECT_EQ(error_of(future), "ck.bin: checkpoint format version 2, this shoal reads version 1");
+  future[8] = 3;  // format version 3
+  EXPECT_EQ(error_of(future), "ck.bin: checkpoint format version 3, this shoal reads version 2");
+  std::string old = good;
+  old[8] = 1;  // version 1: no run id, no output hashes (issue 15, class 1)
+  EXPECT_EQ(error_of(old), "ck.bin: checkpoint format version 1, this shoal reads version 2");
 }
 
 TEST(Checkpoint, RefusesACheckpointOfAnotherScene) {
   sim::Simulation a(test::repo_scene("thesis/forage_49.toml", {"scene.duration=3"}));
   a.step();
-  const sim::Checkpoint c = sim::parse_checkpoint(sim::checkpoint_bytes(a, {}, ""), "ck.bin");
+  const sim::Checkpoint c = sim::parse_checkpoint(sim::checkpoint_bytes(a, with_run_id(), ""), "ck.bin");
   sim::Simulation other(test::repo_scene("thesis/forage_49.toml", {"fleet.count=50"}));
   try {
     sim::restore_simulation(other, c, "ck.bin");

@@ -419,7 +419,10 @@ TEST(RobustInput, CheckpointRecordsWithAValidChecksumButBadContentsAreRefused) {
   for (int i = 0; i < 3; ++i) a.step();
   sim::RunTotals p;
   p.samples.resize(3);
-  p.outputs = {{"agents.csv", 100}, {"metrics.csv", 10}, {"predator.csv", 10}};
+  p.outputs = {{"agents.csv", 100, std::string(64, 'a')},
+               {"metrics.csv", 10, std::string(64, 'b')},
+               {"predator.csv", 10, std::string(64, 'c')}};
+  p.run_id = "0123456789abcdef0123456789abcdef";
   const std::string good = sim::checkpoint_bytes(a, p, "shoal run");
   ASSERT_EQ(restore_error(good), "");
   ASSERT_EQ(restore_error(with_record(good, "sim.substep", [](std::string&) {})), "");  // re-sealing alone is fine
@@ -443,6 +446,8 @@ TEST(RobustInput, CheckpointRecordsWithAValidChecksumButBadContentsAreRefused) {
        "the predator's target 49 is no agent"},
       {"output.0.name", [](std::string& v) { v = "../../etc/passwd"; }, "unknown output ../../etc/passwd"},
       {"output.1.name", [](std::string& v) { v = "agents.csv"; }, "output agents.csv recorded twice"},
+      {"run.id", [](std::string& v) { v = "not-hex"; }, "the run id is not 32 hex digits"},
+      {"output.0.sha256", [](std::string& v) { v[5] = 'Z'; }, "output agents.csv has no valid SHA-256"},
       {"state.n",
        [](std::string& v) {
          const std::uint64_t bad = 1ull << 40;

@@ -35,7 +35,7 @@ std::uint64_t run_by_clock(const sim::Scene& scene, std::int64_t* events_served)
     EXPECT_NE(due, 0u) << "the clock stopped at substep " << next << " with nothing due";
     ++*events_served;
     if (due & sim::kEventCheckpoint) {
-      const sim::Checkpoint c = sim::parse_checkpoint(sim::checkpoint_bytes(*s, {}, ""), "ck.bin");
+      const sim::Checkpoint c = sim::parse_checkpoint(sim::checkpoint_bytes(*s, [] { sim::RunTotals t; t.run_id = std::string(32, '0'); return t; }(), ""), "ck.bin");
       auto resumed = std::make_unique<sim::Simulation>(c.scene("ck.bin"));
       sim::restore_simulation(*resumed, c, "ck.bin");
       s = std::move(resumed);
