@@ -14,5 +14,5 @@ if(TARGET shoal_render)
   target_compile_definitions(test_robust_input PRIVATE SHOAL_TEST_RENDER=1)
 endif()
 # Runs under a hostile operator (issue 15): repeated stop signals, two writers, planted links.
-shoal_add_test(test_robust_run SOURCES test_robust_run.cpp LABELS robust LIBS nlohmann_json::nlohmann_json)
+shoal_add_test(test_robust_run SOURCES test_robust_run.cpp LABELS robust LIBS nlohmann_json::nlohmann_json HDF5::HDF5)
 add_dependencies(test_robust_run shoal)

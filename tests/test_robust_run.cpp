@@ -2,7 +2,9 @@
 // processes writing one folder (class 8), links planted at the temporary names (class 11).
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <hdf5.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -12,6 +14,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <tuple>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
@@ -308,4 +311,262 @@ TEST(RobustRun, ARefusedResumeLeavesTheFolderAsFound) {
     fs::remove_all(d);
     fs::remove(d.string() + ".log");
   }
+}
+
+namespace {
+
+// Runs `args` until `until` exists, then sends `sig` (after `extra` more time); returns the exit.
+int run_until(const std::vector<std::string>& args, const fs::path& until, int sig, const fs::path& log,
+              std::chrono::microseconds extra = std::chrono::microseconds(0)) {
+  const pid_t pid = spawn(args, log);
+  if (!wait_for(pid, until)) return wait_exit(pid) == 0 ? -1 : -2;  // ended (or failed) first
+  std::this_thread::sleep_for(extra);
+  kill(pid, sig);
+  return wait_exit(pid);
+}
+
+// Every dataset of agents.h5 as bytes (t, step, the per-agent columns), and its first extent.
+std::map<std::string, std::string> h5_datasets(const fs::path& f, hsize_t* frames = nullptr) {
+  std::map<std::string, std::string> m;
+  const hid_t file = H5Fopen(f.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (file < 0) return m;
+  for (const char* name : {"t", "step", "x", "y", "theta", "u1", "u2", "xd", "yd", "thetad", "vd", "wd", "zx", "zy",
+                           "ztheta", "mode"}) {
+    const hid_t d = H5Dopen2(file, name, H5P_DEFAULT);
+    if (d < 0) continue;
+    const hid_t space = H5Dget_space(d), type = H5Dget_type(d);
+    hsize_t dims[2] = {1, 1};
+    H5Sget_simple_extent_dims(space, dims, nullptr);
+    if (frames) *frames = dims[0];
+    std::string bytes(dims[0] * dims[1] * H5Tget_size(type), '\0');
+    if (!bytes.empty()) H5Dread(d, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, bytes.data());
+    m[name] = bytes;
+    H5Tclose(type);
+    H5Sclose(space);
+    H5Dclose(d);
+  }
+  H5Fclose(file);
+  return m;
+}
+
+std::string json_string(const fs::path& f, const char* key) {
+  std::ifstream in(f);
+  const auto j = nlohmann::json::parse(in, nullptr, false);
+  return j.is_object() && j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : std::string();
+}
+
+}  // namespace
+
+// Class 1: a checkpoint is bound to its folder's outputs. Run B's checkpoint copied into run A's
+// folder is refused (exit 2, one line naming the file and what differs, the folder byte for byte
+// as found): by run.json's run id, and without run.json (a hard kill before any record) by the
+// outputs' SHA-256 (agents.csv) or agents.h5's run id. Variant: one byte of agents.csv changed
+// below the checkpoint's length. The untouched folder then resumes.
+TEST(RobustRun, ACheckpointOfAnotherRunIsRefused) {
+  for (const std::string& format : {std::string("csv"), std::string("hdf5")}) {
+    const fs::path a = temp_dir("bind_a_" + format), b = temp_dir("bind_b_" + format);
+    std::vector<std::string> args_a = long_run(a), args_b = long_run(b);
+    args_a.insert(args_a.end(), {"--set", "output.format=" + format});
+    args_b.insert(args_b.end(), {"--set", "output.format=" + format, "--seed", "2"});  // same width, other rows
+    ASSERT_EQ(run_until(args_a, a / "checkpoint.bin", SIGINT, a.string() + ".log"), 130) << slurp(a.string() + ".log");
+    ASSERT_EQ(run_until(args_b, b / "checkpoint.bin", SIGINT, b.string() + ".log"), 130) << slurp(b.string() + ".log");
+    const std::string id_a = json_string(a / "run.json", "run_id"), id_b = json_string(b / "run.json", "run_id");
+    EXPECT_EQ(id_a.size(), 32u);
+    EXPECT_NE(id_a, id_b);
+    const fs::path saved = a.string() + ".saved";
+    fs::remove_all(saved);
+    fs::copy(a, saved, fs::copy_options::recursive);
+    const std::string traj = format == "csv" ? "agents.csv" : "agents.h5";
+    const std::vector<std::tuple<std::string, std::function<void()>, std::string>> harms = {
+        {"B's checkpoint", [&] { fs::copy_file(b / "checkpoint.bin", a / "checkpoint.bin", fs::copy_options::overwrite_existing); },
+         "run.json: records run " + id_a + ", checkpoint.bin belongs to run " + id_b},
+        {"B's checkpoint, no run.json",
+         [&] {
+           fs::copy_file(b / "checkpoint.bin", a / "checkpoint.bin", fs::copy_options::overwrite_existing);
+           fs::remove(a / "run.json");
+         },
+         // (B's agents.csv is longer or shorter: the length or the SHA-256 differs)
+         format == "csv" ? "agents.csv: " : traj + ": cannot resume: it belongs to run " + id_a},
+        {"a value of the trajectory changed",
+         [&] {
+           if (format == "csv") {
+             std::fstream f(a / traj, std::ios::in | std::ios::out | std::ios::binary);
+             f.seekp(5000);
+             f.put(slurp(a / traj)[5000] == '1' ? '2' : '1');
+             return;
+           }
+           // agents.h5: x of agent 3 in frame 1, through the library (a byte offset may be padding)
+           const hid_t file = H5Fopen((a / traj).c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+           const hid_t x = H5Dopen2(file, "x", H5P_DEFAULT), space = H5Dget_space(x);
+           const hsize_t start[2] = {1, 3}, one[2] = {1, 1};
+           H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, one, nullptr);
+           const hid_t mem = H5Screate_simple(2, one, nullptr);
+           const double v = 1234.5;
+           EXPECT_GE(H5Dwrite(x, H5T_NATIVE_DOUBLE, mem, space, H5P_DEFAULT, &v), 0);
+           H5Sclose(mem);
+           H5Sclose(space);
+           H5Dclose(x);
+           H5Fclose(file);
+         },
+         format == "csv" ? "agents.csv: its first " : "agents.h5: cannot resume: its first "},
+        {"a byte of metrics.csv changed",
+         [&] {
+           std::fstream f(a / "metrics.csv", std::ios::in | std::ios::out | std::ios::binary);
+           f.seekp(300);
+           f.put('7' == slurp(a / "metrics.csv")[300] ? '8' : '7');
+         },
+         "metrics.csv: its first "},
+    };
+    for (const auto& [what, harm, says] : harms) {
+      harm();
+      const auto before = snapshot(a);
+      const Result r = run_shoal({"resume", a.string(), "--no-plots", "--quiet"});
+      EXPECT_EQ(r.code, 2) << format << ", " << what << ": " << r.out;
+      EXPECT_EQ(lines(r.out), 1u) << r.out;
+      EXPECT_NE(r.out.find(says), std::string::npos) << format << ", " << what << ": " << r.out;
+      EXPECT_NE(r.out.find("not resumed, the folder is left as it was"), std::string::npos) << r.out;
+      EXPECT_TRUE(snapshot(a) == before) << format << ", " << what << ": the refused resume changed the folder";
+      fs::remove_all(a);
+      fs::copy(saved, a, fs::copy_options::recursive);
+    }
+    const Result ok = run_shoal({"resume", a.string(), "--no-plots", "--quiet"});
+    EXPECT_EQ(ok.code, 0) << ok.out;
+    EXPECT_EQ(json_string(a / "run.json", "run_id"), id_a) << "a resume keeps the run id";
+    for (const fs::path& p : {a, b, saved}) {
+      fs::remove_all(p);
+      fs::remove(p.string() + ".log");
+    }
+  }
+}
+
+// Class 1, the --force case: a hard-killed run leaves a stale checkpoint; `run --force` of a scene
+// of another width over it removes it, so a resume is refused ("no checkpoint") before the new
+// run's first checkpoint and, after it, continues the new run to exactly its uninterrupted
+// outputs; never a "complete" with rows of the old width.
+TEST(RobustRun, ForceOverAHardKilledRunNeverResumesTheOldCheckpoint) {
+  const fs::path d = temp_dir("force_kill"), ref = temp_dir("force_ref");
+  const std::string two = kSource + "/scenes/thesis/two_uav.toml";
+  auto inode = [](const fs::path& f) {
+    struct stat st {};
+    return ::stat(f.c_str(), &st) == 0 ? static_cast<long long>(st.st_ino) : -1LL;
+  };
+  std::vector<std::string> ref_args = {"run", two, "--out", ref.string(), "--no-plots", "--quiet", "--threads", "1",
+                                       "--set", "scene.duration=30000"};
+  ASSERT_EQ(run_shoal(ref_args).code, 0);
+  for (int trial = 0; trial < 2; ++trial) {
+    ASSERT_EQ(run_until(long_run(d), d / "checkpoint.bin", SIGKILL, d.string() + ".log"), 128 + SIGKILL);
+    const long long stale = inode(d / "checkpoint.bin");
+    ASSERT_GE(stale, 0);
+    // trial 0: no periodic checkpoint, killed once --force removed the stale one; trial 1: killed
+    // after the new run wrote its own.
+    std::vector<std::string> args = ref_args;
+    args[3] = d.string();
+    args.insert(args.end(), {"--force", "--checkpoint-every", trial == 0 ? "1000000000" : "50"});
+    const pid_t pid = spawn(args, d.string() + ".log");
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    for (;;) {
+      const long long now = inode(d / "checkpoint.bin");
+      if (trial == 0 ? now < 0 : (now >= 0 && now != stale)) break;
+      ASSERT_LT(std::chrono::steady_clock::now(), deadline) << slurp(d.string() + ".log");
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+    kill(pid, SIGKILL);
+    ASSERT_EQ(wait_exit(pid), 128 + SIGKILL) << "the new run ended before it was killed";
+    const Result r = run_shoal({"resume", d.string(), "--no-plots", "--quiet", "--threads", "2"});
+    if (trial == 0) {
+      EXPECT_EQ(r.code, 2) << r.out;
+      EXPECT_NE(r.out.find("checkpoint.bin: no checkpoint"), std::string::npos) << r.out;
+    } else {
+      ASSERT_EQ(r.code, 0) << r.out;
+      for (const char* f : {"agents.csv", "metrics.csv", "predator.csv"})
+        EXPECT_TRUE(slurp(d / f) == slurp(ref / f)) << f << " is not the new run's";
+      EXPECT_EQ(nlohmann::json::parse(std::ifstream(d / "run.json"))["agents"], 2);
+    }
+  }
+  for (const fs::path& p : {d, ref}) {
+    fs::remove_all(p);
+    fs::remove(p.string() + ".log");
+  }
+}
+
+// Class 2: agents.h5 after SIGKILL. Killed at different moments (mid-row, mid-checkpoint), each
+// resume either completes to exactly the uninterrupted run's datasets or is refused with exit 2
+// and one line; never a crash, never "complete" with other data. Compressed and not.
+TEST(RobustRun, Hdf5HardKillsResumeToTheUninterruptedRun) {
+  for (const std::string& deflate : {std::string("0"), std::string("1")}) {
+    const fs::path ref = temp_dir("h5kill_ref" + deflate);
+    std::vector<std::string> args = long_run(ref);
+    args[9] = "scene.duration=1200";
+    args.insert(args.end(), {"--set", "output.format=hdf5", "--set", "output.deflate=" + deflate, "--set",
+                             "output.every=10"});  // many chunk rows: the index grows while it is killed
+    std::vector<std::string> whole = args;
+    whole.erase(whole.begin() + 10, whole.begin() + 12);  // no --checkpoint-every
+    ASSERT_EQ(run_shoal(whole).code, 0);
+    const auto expected = h5_datasets(ref / "agents.h5");
+    ASSERT_EQ(expected.size(), 16u);
+    int completed = 0;
+    for (int trial = 0; trial < 5; ++trial) {
+      const fs::path d = temp_dir("h5kill" + deflate + "_" + std::to_string(trial));
+      std::vector<std::string> a = args;
+      a[3] = d.string();
+      a[11] = "3";  // a checkpoint every 3 steps: kills land during them too
+      const int killed = run_until(a, d / "checkpoint.bin", SIGKILL, d.string() + ".log",
+                                   std::chrono::microseconds(trial * 37000));
+      ASSERT_EQ(killed, 128 + SIGKILL) << slurp(d.string() + ".log");
+      const Result r = run_shoal({"resume", d.string(), "--no-plots", "--quiet", "--threads", "2"});
+      EXPECT_LT(r.code, 128) << "resume crashed: " << r.out;
+      if (r.code == 0) {
+        ++completed;
+        EXPECT_TRUE(h5_datasets(d / "agents.h5") == expected) << "deflate " << deflate << ", trial " << trial;
+        EXPECT_FALSE(fs::exists(d / "agents.h5.rebuild.partial"));
+      } else {
+        EXPECT_EQ(r.code, 2) << r.out;
+        EXPECT_EQ(lines(r.out), 1u) << r.out;
+      }
+      fs::remove_all(d);
+      fs::remove(d.string() + ".log");
+    }
+    EXPECT_GE(completed, 3) << "deflate " << deflate << ": most hard kills should resume";
+    fs::remove_all(ref);
+  }
+}
+
+// Class 2: agents.h5 with deliberately damaged metadata (the superblock, the object headers, the
+// chunk index) is refused with exit 2 and one line, never a crash, and the folder is left as found.
+TEST(RobustRun, Hdf5WithDamagedMetadataIsRefused) {
+  const fs::path d = temp_dir("h5damage");
+  std::vector<std::string> args = long_run(d);
+  args.insert(args.end(), {"--set", "output.format=hdf5"});
+  ASSERT_EQ(run_until(args, d / "checkpoint.bin", SIGKILL, d.string() + ".log", std::chrono::milliseconds(100)),
+            128 + SIGKILL);
+  const fs::path h5 = d / "agents.h5.partial";
+  ASSERT_TRUE(fs::exists(h5));
+  const fs::path saved = d.string() + ".saved";
+  fs::remove_all(saved);
+  fs::copy(d, saved, fs::copy_options::recursive);
+  int refused = 0;
+  for (const std::streamoff at : {0, 100, 800, 1200, 2000, 3000, 5000}) {
+    {
+      std::fstream f(h5, std::ios::in | std::ios::out | std::ios::binary);
+      f.seekp(at);
+      const std::string junk(64, '\xff');
+      f.write(junk.data(), static_cast<std::streamsize>(junk.size()));
+    }
+    const auto before = snapshot(d);
+    const Result r = run_shoal({"resume", d.string(), "--no-plots", "--quiet"});
+    EXPECT_LT(r.code, 128) << "offset " << at << ": crashed: " << r.out;
+    if (r.code != 0) {
+      ++refused;
+      EXPECT_EQ(r.code, 2) << "offset " << at << ": " << r.out;
+      EXPECT_EQ(lines(r.out), 1u) << r.out;
+      EXPECT_NE(r.out.find("agents.h5.partial: cannot resume: "), std::string::npos) << r.out;
+      EXPECT_TRUE(snapshot(d) == before) << "offset " << at << ": the refused resume changed the folder";
+    }
+    fs::remove_all(d);
+    fs::copy(saved, d, fs::copy_options::recursive);
+  }
+  EXPECT_GE(refused, 5);
+  fs::remove_all(d);
+  fs::remove_all(saved);
+  fs::remove(d.string() + ".log");
 }
