@@ -50,7 +50,8 @@ class VideoObserver final : public sim::RunObserver {
   bool wants_frames() const override { return true; }
   void on_frame(const sim::FrameView& f) override { rec_.add_frame(f); }
   std::vector<sim::OutputFile> finish(sim::RunStatus) override {
-    rec_.finish();
+    // issue 15, class 12: ffmpeg stopped by the same signal is a note, not an error.
+    if (const std::string note = rec_.finish(); !note.empty()) std::fprintf(stderr, "shoal: note: %s\n", note.c_str());
     std::vector<sim::OutputFile> files;
     if (!mp4_.empty()) files.push_back({mp4_, "video"});
     std::error_code ec;

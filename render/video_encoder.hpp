@@ -29,10 +29,15 @@ class VideoEncoder {
   VideoEncoder(const VideoEncoder&) = delete;
   VideoEncoder& operator=(const VideoEncoder&) = delete;
 
-  /// Sends one frame (width*height*4 bytes); throws RenderError if ffmpeg has died.
+  /// Sends one frame (width*height*4 bytes); throws RenderError if ffmpeg has died, unless it
+  /// stopped with a stop signal that reached shoal too (a systemd or cgroup stop): then the frames
+  /// from here on are dropped and finish() decides what is left.
   void write_frame(std::span<const std::uint8_t> rgba);
-  /// Ends input, waits for ffmpeg, checks its exit status and renames the file into place.
-  void finish();
+  /// Ends input, waits for ffmpeg, checks its exit status and renames the file into place; throws
+  /// RenderError when ffmpeg failed. When ffmpeg was stopped by the signal that stops the run
+  /// (not a write error), the MP4 it finalised is kept if it is valid and removed if not, and
+  /// the returned note (one line) says which; otherwise the note is empty.
+  std::string finish();
   /// The ffmpeg command line (for run.json or messages).
   const std::vector<std::string>& command() const { return argv_; }
   /// Frames sent so far.
@@ -44,7 +49,12 @@ class VideoEncoder {
   std::unique_ptr<PartialFile> file_;
   std::unique_ptr<ChildProcess> ffmpeg_;
   std::int64_t frames_ = 0;
+  bool stopped_ = false;  // ffmpeg ended with the run's stop signal; frames are dropped
 };
+
+/// True when `file` is a whole MP4: top-level boxes that tile the file exactly, with ftyp, moov
+/// and mdat, and (when ffprobe is installed) readable by ffprobe.
+bool mp4_is_complete(const std::filesystem::path& file);
 
 /// The output as ffmpeg must see it: "file:" and the absolute path (so "pipe:1.mp4" is a file).
 std::string ffmpeg_file_url(const std::filesystem::path& out);

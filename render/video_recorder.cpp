@@ -33,13 +33,15 @@ void VideoRecorder::add_frame(const sim::FrameView& f) {
   ++frames_;
 }
 
-void VideoRecorder::finish() {
-  if (finished_) return;
+std::string VideoRecorder::finish() {
+  if (finished_) return {};
   renderer_.context().make_current();
   readback_.flush([this](std::span<const std::uint8_t> rgba) { deliver(rgba); });
-  if (encoder_) encoder_->finish();
+  std::string note;
+  if (encoder_) note = encoder_->finish();
   if (png_) png_->finish();
   finished_ = true;
+  return note;
 }
 
 }  // namespace shoal::render

@@ -27,8 +27,9 @@ class VideoRecorder {
 
   /// Draws `f` and queues its readback; hands older frames to the outputs. Throws RenderError.
   void add_frame(const sim::FrameView& f);
-  /// Flushes pending frames, closes ffmpeg (checking its exit status), renames files into place.
-  void finish();
+  /// Draws what is still in the readback ring, completes the MP4 and PNGs; returns the encoder's
+  /// note (one line, empty normally: see VideoEncoder::finish).
+  std::string finish();
   /// Frames added so far.
   std::int64_t frames() const { return frames_; }
   /// The renderer (tests, and the context's description for run.json).

@@ -401,7 +401,10 @@ class Run {
         for (OutputFile& f : x->finish(r_.status)) r_.files.push_back(std::move(f));
     });
     std::error_code ec;
-    if (r_.status == RunStatus::kComplete) fs::remove(checkpoint_path_, ec);
+    if (r_.status == RunStatus::kComplete) {
+      fs::remove(checkpoint_path_, ec);
+      fs::remove(partial_name(checkpoint_path_), ec);  // a hard kill mid-checkpoint leaves one
+    }
     if (r_.status == RunStatus::kInterrupted) r_.files.push_back({checkpoint_path_, "checkpoint"});
     r_.wall_seconds = watch_.wall();
     watch_.time(time_().writing,

@@ -8,12 +8,15 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
+#include <cctype>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <map>
+#include <sstream>
 #include <tuple>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -569,4 +572,157 @@ TEST(RobustRun, Hdf5WithDamagedMetadataIsRefused) {
   fs::remove_all(d);
   fs::remove_all(saved);
   fs::remove(d.string() + ".log");
+}
+
+namespace {
+
+// Starts shoal in a session (and process group) of its own, as a service manager does.
+pid_t spawn_session(const std::vector<std::string>& args, const fs::path& log,
+                    const std::vector<std::string>& env = {}) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    setsid();
+    for (const std::string& e : env) putenv(const_cast<char*>(e.c_str()));
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, 1);
+    dup2(fd, 2);
+    std::vector<char*> argv{const_cast<char*>(SHOAL_BINARY)};
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(SHOAL_BINARY, argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+// The children of `pid` (from /proc).
+std::vector<pid_t> children_of(pid_t pid) {
+  std::vector<pid_t> out;
+  for (const auto& e : fs::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.empty() || !std::all_of(name.begin(), name.end(), ::isdigit)) continue;
+    const std::string stat = slurp(e.path() / "stat");
+    const std::size_t close = stat.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream in(stat.substr(close + 2));
+    std::string state;
+    long ppid = 0;
+    in >> state >> ppid;
+    if (ppid == pid) out.push_back(static_cast<pid_t>(std::stol(name)));
+  }
+  return out;
+}
+
+// Whether `sig` is pending for process `pid` (its ShdPnd or SigPnd mask in /proc).
+bool pending_signal(pid_t pid, int sig) {
+  std::istringstream in(slurp("/proc/" + std::to_string(pid) + "/status"));
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("ShdPnd:", 0) == 0 || line.rfind("SigPnd:", 0) == 0)
+      if ((std::stoull(line.substr(7), nullptr, 16) >> (sig - 1)) & 1) return true;
+  return false;
+}
+
+bool renderer_available() {
+  const Result r = run_shoal({"run", kPredator, "--out", fs::temp_directory_path() / "shoal_run_probe_render",
+                              "--video", "/nonexistent-dir/x.mp4", "--quiet", "--no-plots"});
+  fs::remove_all(fs::temp_directory_path() / "shoal_run_probe_render");
+  return r.out.find("this build has no renderer") == std::string::npos;
+}
+
+}  // namespace
+
+// Class 12: SIGTERM to shoal's process group and to its ffmpeg together (what systemd or a cgroup
+// stop does): exit 143, run.json "interrupted" with a checkpoint, and the MP4 kept if ffmpeg
+// finalised it as a whole file (listed in run.json) or removed with a one-line note; `resume`
+// then completes the run.
+TEST(RobustRun, SigtermToShoalAndFfmpegTogetherIsAnOrderlyStop) {
+  if (!renderer_available()) GTEST_SKIP() << "no renderer in this build";
+  for (int trial = 0; trial < 2; ++trial) {
+    const fs::path d = temp_dir("cgroup_stop_" + std::to_string(trial)), mp4 = d / "run.mp4";
+    const pid_t pid = spawn_session({"run", kPredator, "--out", d.string(), "--video", mp4.string(), "--no-plots",
+                                     "--quiet", "--threads", "1", "--set", "scene.duration=600", "--set",
+                                     "video.width=320", "--set", "video.height=240"},
+                                    d.string() + ".log");
+    ASSERT_TRUE(wait_for(pid, d / "run.mp4.partial")) << slurp(d.string() + ".log");
+    std::this_thread::sleep_for(std::chrono::milliseconds(trial == 0 ? 1500 : 300));
+    const std::vector<pid_t> kids = children_of(pid);
+    ASSERT_FALSE(kids.empty()) << "no ffmpeg under shoal";
+    kill(-pid, SIGTERM);
+    for (const pid_t k : kids) kill(k, SIGTERM);
+    const int code = wait_exit(pid);
+    const std::string log = slurp(d.string() + ".log");
+    EXPECT_EQ(code, 143) << log;
+    EXPECT_EQ(log.find("error"), std::string::npos) << log;
+    const auto j = nlohmann::json::parse(std::ifstream(d / "run.json"));
+    EXPECT_EQ(j["status"], "interrupted");
+    EXPECT_EQ(j["signal"], "SIGTERM");
+    EXPECT_TRUE(fs::exists(d / "checkpoint.bin"));
+    EXPECT_FALSE(fs::exists(d / "run.mp4.partial"));
+    bool listed = false;
+    for (const auto& f : j["files"]) listed = listed || f["role"] == "video";
+    if (fs::exists(mp4)) {
+      EXPECT_TRUE(listed) << "a kept video is listed in run.json";
+      EXPECT_NE(log.find("finalised the video; kept"), std::string::npos) << log;
+      const std::string mp4s = slurp(mp4);
+      EXPECT_NE(mp4s.find("moov"), std::string::npos) << "the kept video has no moov box";
+      EXPECT_EQ(mp4s.compare(4, 4, "ftyp"), 0);
+    } else {
+      EXPECT_FALSE(listed);
+      EXPECT_NE(log.find("before the video was whole; removed"), std::string::npos) << log;
+    }
+    const Result r = run_shoal({"resume", d.string(), "--no-plots", "--quiet"});
+    EXPECT_EQ(r.code, 0) << r.out;
+    EXPECT_EQ(nlohmann::json::parse(std::ifstream(d / "run.json"))["status"], "complete");
+    fs::remove_all(d);
+    fs::remove(d.string() + ".log");
+  }
+}
+
+// Class 3, the untested part: a deliberate third signal during the orderly stop, or an orderly stop
+// that takes longer than SHOAL_STOP_TIMEOUT, aborts; run.json records it ("aborted", with the
+// reason and the run id), the exit is 128 + the first signal, and the last periodic checkpoint
+// still resumes. The stop is made slow by freezing shoal (SIGSTOP) right after the first signal
+// was handled, so the test does not depend on the machine's speed.
+TEST(RobustRun, AThirdSignalOrAStopTimeoutAbortsAndIsRecorded) {
+  for (const bool timeout : {false, true}) {
+    const fs::path d = temp_dir(timeout ? "abort_timeout" : "abort_third");
+    std::vector<std::string> args = long_run(d);
+    if (timeout) {  // steps of tens of ms, a short run (the resume below runs the rest)
+      args[9] = "scene.duration=15";
+      args[11] = "5";
+      args.insert(args.end(), {"--set", "fleet.count=5000"});
+    }
+    const pid_t pid = spawn_session(args, d.string() + ".log",
+                                    {timeout ? "SHOAL_STOP_TIMEOUT=1" : "SHOAL_STOP_TIMEOUT=300"});
+    ASSERT_TRUE(wait_for(pid, d / "checkpoint.bin")) << slurp(d.string() + ".log");
+    kill(pid, SIGTERM);
+    if (timeout) {
+      // The handler (which arms the stop timer) must have taken the TERM before the freeze: wait
+      // until it is no longer pending. The step in progress keeps the stop from ending meanwhile.
+      for (int i = 0; i < 100000 && pending_signal(pid, SIGTERM); ++i) std::this_thread::sleep_for(std::chrono::microseconds(20));
+    }
+    kill(pid, SIGSTOP);  // the third-signal case: the TERM handler runs on SIGCONT, before the other two
+    std::this_thread::sleep_for(std::chrono::milliseconds(timeout ? 2500 : 100));
+    if (!timeout) {
+      kill(pid, SIGINT);   // the second: absorbed
+      kill(pid, SIGTERM);  // the third: aborts
+    }
+    kill(pid, SIGCONT);
+    const int code = wait_exit(pid);
+    const std::string log = slurp(d.string() + ".log");
+    EXPECT_EQ(code, 143) << log;
+    EXPECT_NE(log.find(timeout ? "stop aborted (the orderly stop took too long); run.json records it"
+                               : "stop aborted (a third signal during the orderly stop); run.json records it"),
+              std::string::npos)
+        << log;
+    const auto j = nlohmann::json::parse(std::ifstream(d / "run.json"));
+    EXPECT_EQ(j["status"], "aborted");
+    EXPECT_EQ(j["signal"], "SIGTERM");
+    EXPECT_EQ(j["abort_reason"], timeout ? "the orderly stop took too long" : "a third signal during the orderly stop");
+    EXPECT_EQ(j["run_id"].get<std::string>().size(), 32u);
+    const Result r = run_shoal({"resume", d.string(), "--no-plots", "--quiet"});
+    EXPECT_EQ(r.code, 0) << r.out;
+    fs::remove_all(d);
+    fs::remove(d.string() + ".log");
+  }
 }
