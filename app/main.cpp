@@ -52,7 +52,8 @@ class VideoObserver final : public sim::RunObserver {
   bool draws_from_device() const override { return rec_.draws_from_device(); }
   void on_frame(const sim::FrameView& f) override { rec_.add_frame(f); }
   std::vector<sim::OutputFile> finish(sim::RunStatus) override {
-    rec_.finish();
+    // issue 15, class 12: ffmpeg stopped by the same signal is a note, not an error.
+    if (const std::string note = rec_.finish(); !note.empty()) std::fprintf(stderr, "shoal: note: %s\n", note.c_str());
     std::vector<sim::OutputFile> files;
     if (!mp4_.empty()) files.push_back({mp4_, "video"});
     std::error_code ec;
@@ -301,6 +302,11 @@ int main(int argc, char** argv) {
       if (!checkpoint && !fs::exists(opt.out_dir, ec)) fs::create_directories(opt.out_dir, ec);
       if (fs::is_directory(opt.out_dir, ec)) lock.emplace(opt.out_dir);
     }
+    // issue 15: a resume checks that the checkpoint belongs to this folder's outputs (run id,
+    // lengths, SHA-256) before anything in it is touched; a refusal is exit 2, the folder as found.
+    std::optional<sim::ResumeCheck> verified;
+    if (checkpoint) verified = sim::check_resume_folder(scene, opt.out_dir, *checkpoint);
+    opt.verified = verified ? &*verified : nullptr;
     std::vector<sim::OutputFile> carried;  // a resumed video keeps its first segment
     if (checkpoint) carried = previous_files_for_resume(opt.out_dir);
     else

@@ -2,16 +2,22 @@
 // processes writing one folder (class 8), links planted at the temporary names (class 11).
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <hdf5.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
+#include <cctype>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <map>
+#include <sstream>
+#include <tuple>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
@@ -305,6 +311,417 @@ TEST(RobustRun, ARefusedResumeLeavesTheFolderAsFound) {
     }
     EXPECT_TRUE(snapshot(d) == pristine);
     EXPECT_EQ(run_shoal({"resume", d.string(), "--no-plots", "--quiet"}).code, 0);
+    fs::remove_all(d);
+    fs::remove(d.string() + ".log");
+  }
+}
+
+namespace {
+
+// Runs `args` until `until` exists, then sends `sig` (after `extra` more time); returns the exit.
+int run_until(const std::vector<std::string>& args, const fs::path& until, int sig, const fs::path& log,
+              std::chrono::microseconds extra = std::chrono::microseconds(0)) {
+  const pid_t pid = spawn(args, log);
+  if (!wait_for(pid, until)) return wait_exit(pid) == 0 ? -1 : -2;  // ended (or failed) first
+  std::this_thread::sleep_for(extra);
+  kill(pid, sig);
+  return wait_exit(pid);
+}
+
+// Every dataset of agents.h5 as bytes (t, step, the per-agent columns), and its first extent.
+std::map<std::string, std::string> h5_datasets(const fs::path& f, hsize_t* frames = nullptr) {
+  std::map<std::string, std::string> m;
+  const hid_t file = H5Fopen(f.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (file < 0) return m;
+  for (const char* name : {"t", "step", "x", "y", "theta", "u1", "u2", "xd", "yd", "thetad", "vd", "wd", "zx", "zy",
+                           "ztheta", "mode"}) {
+    const hid_t d = H5Dopen2(file, name, H5P_DEFAULT);
+    if (d < 0) continue;
+    const hid_t space = H5Dget_space(d), type = H5Dget_type(d);
+    hsize_t dims[2] = {1, 1};
+    H5Sget_simple_extent_dims(space, dims, nullptr);
+    if (frames) *frames = dims[0];
+    std::string bytes(dims[0] * dims[1] * H5Tget_size(type), '\0');
+    if (!bytes.empty()) H5Dread(d, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, bytes.data());
+    m[name] = bytes;
+    H5Tclose(type);
+    H5Sclose(space);
+    H5Dclose(d);
+  }
+  H5Fclose(file);
+  return m;
+}
+
+std::string json_string(const fs::path& f, const char* key) {
+  std::ifstream in(f);
+  const auto j = nlohmann::json::parse(in, nullptr, false);
+  return j.is_object() && j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : std::string();
+}
+
+}  // namespace
+
+// Class 1: a checkpoint is bound to its folder's outputs. Run B's checkpoint copied into run A's
+// folder is refused (exit 2, one line naming the file and what differs, the folder byte for byte
+// as found): by run.json's run id, and without run.json (a hard kill before any record) by the
+// outputs' SHA-256 (agents.csv) or agents.h5's run id. Variant: one byte of agents.csv changed
+// below the checkpoint's length. The untouched folder then resumes.
+TEST(RobustRun, ACheckpointOfAnotherRunIsRefused) {
+  for (const std::string& format : {std::string("csv"), std::string("hdf5")}) {
+    const fs::path a = temp_dir("bind_a_" + format), b = temp_dir("bind_b_" + format);
+    std::vector<std::string> args_a = long_run(a), args_b = long_run(b);
+    args_a.insert(args_a.end(), {"--set", "output.format=" + format});
+    args_b.insert(args_b.end(), {"--set", "output.format=" + format, "--seed", "2"});  // same width, other rows
+    ASSERT_EQ(run_until(args_a, a / "checkpoint.bin", SIGINT, a.string() + ".log"), 130) << slurp(a.string() + ".log");
+    ASSERT_EQ(run_until(args_b, b / "checkpoint.bin", SIGINT, b.string() + ".log"), 130) << slurp(b.string() + ".log");
+    const std::string id_a = json_string(a / "run.json", "run_id"), id_b = json_string(b / "run.json", "run_id");
+    EXPECT_EQ(id_a.size(), 32u);
+    EXPECT_NE(id_a, id_b);
+    const fs::path saved = a.string() + ".saved";
+    fs::remove_all(saved);
+    fs::copy(a, saved, fs::copy_options::recursive);
+    const std::string traj = format == "csv" ? "agents.csv" : "agents.h5";
+    const std::vector<std::tuple<std::string, std::function<void()>, std::string>> harms = {
+        {"B's checkpoint", [&] { fs::copy_file(b / "checkpoint.bin", a / "checkpoint.bin", fs::copy_options::overwrite_existing); },
+         "run.json: records run " + id_a + ", checkpoint.bin belongs to run " + id_b},
+        {"B's checkpoint, no run.json",
+         [&] {
+           fs::copy_file(b / "checkpoint.bin", a / "checkpoint.bin", fs::copy_options::overwrite_existing);
+           fs::remove(a / "run.json");
+         },
+         // (B's agents.csv is longer or shorter: the length or the SHA-256 differs)
+         format == "csv" ? "agents.csv: " : traj + ": cannot resume: it belongs to run " + id_a},
+        {"a value of the trajectory changed",
+         [&] {
+           if (format == "csv") {
+             std::fstream f(a / traj, std::ios::in | std::ios::out | std::ios::binary);
+             f.seekp(5000);
+             f.put(slurp(a / traj)[5000] == '1' ? '2' : '1');
+             return;
+           }
+           // agents.h5: x of agent 3 in frame 1, through the library (a byte offset may be padding)
+           const hid_t file = H5Fopen((a / traj).c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+           const hid_t x = H5Dopen2(file, "x", H5P_DEFAULT), space = H5Dget_space(x);
+           const hsize_t start[2] = {1, 3}, one[2] = {1, 1};
+           H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, one, nullptr);
+           const hid_t mem = H5Screate_simple(2, one, nullptr);
+           const double v = 1234.5;
+           EXPECT_GE(H5Dwrite(x, H5T_NATIVE_DOUBLE, mem, space, H5P_DEFAULT, &v), 0);
+           H5Sclose(mem);
+           H5Sclose(space);
+           H5Dclose(x);
+           H5Fclose(file);
+         },
+         format == "csv" ? "agents.csv: its first " : "agents.h5: cannot resume: its first "},
+        {"a byte of metrics.csv changed",
+         [&] {
+           std::fstream f(a / "metrics.csv", std::ios::in | std::ios::out | std::ios::binary);
+           f.seekp(300);
+           f.put('7' == slurp(a / "metrics.csv")[300] ? '8' : '7');
+         },
+         "metrics.csv: its first "},
+    };
+    for (const auto& [what, harm, says] : harms) {
+      harm();
+      const auto before = snapshot(a);
+      const Result r = run_shoal({"resume", a.string(), "--no-plots", "--quiet"});
+      EXPECT_EQ(r.code, 2) << format << ", " << what << ": " << r.out;
+      EXPECT_EQ(lines(r.out), 1u) << r.out;
+      EXPECT_NE(r.out.find(says), std::string::npos) << format << ", " << what << ": " << r.out;
+      EXPECT_NE(r.out.find("not resumed, the folder is left as it was"), std::string::npos) << r.out;
+      EXPECT_TRUE(snapshot(a) == before) << format << ", " << what << ": the refused resume changed the folder";
+      fs::remove_all(a);
+      fs::copy(saved, a, fs::copy_options::recursive);
+    }
+    const Result ok = run_shoal({"resume", a.string(), "--no-plots", "--quiet"});
+    EXPECT_EQ(ok.code, 0) << ok.out;
+    EXPECT_EQ(json_string(a / "run.json", "run_id"), id_a) << "a resume keeps the run id";
+    for (const fs::path& p : {a, b, saved}) {
+      fs::remove_all(p);
+      fs::remove(p.string() + ".log");
+    }
+  }
+}
+
+// Class 1, the --force case: a hard-killed run leaves a stale checkpoint; `run --force` of a scene
+// of another width over it removes it, so a resume is refused ("no checkpoint") before the new
+// run's first checkpoint and, after it, continues the new run to exactly its uninterrupted
+// outputs; never a "complete" with rows of the old width.
+TEST(RobustRun, ForceOverAHardKilledRunNeverResumesTheOldCheckpoint) {
+  const fs::path d = temp_dir("force_kill"), ref = temp_dir("force_ref");
+  const std::string two = kSource + "/scenes/thesis/two_uav.toml";
+  auto inode = [](const fs::path& f) {
+    struct stat st {};
+    return ::stat(f.c_str(), &st) == 0 ? static_cast<long long>(st.st_ino) : -1LL;
+  };
+  std::vector<std::string> ref_args = {"run", two, "--out", ref.string(), "--no-plots", "--quiet", "--threads", "1",
+                                       "--set", "scene.duration=30000"};
+  ASSERT_EQ(run_shoal(ref_args).code, 0);
+  for (int trial = 0; trial < 2; ++trial) {
+    ASSERT_EQ(run_until(long_run(d), d / "checkpoint.bin", SIGKILL, d.string() + ".log"), 128 + SIGKILL);
+    const long long stale = inode(d / "checkpoint.bin");
+    ASSERT_GE(stale, 0);
+    // trial 0: no periodic checkpoint, killed once --force removed the stale one; trial 1: killed
+    // after the new run wrote its own.
+    std::vector<std::string> args = ref_args;
+    args[3] = d.string();
+    args.insert(args.end(), {"--force", "--checkpoint-every", trial == 0 ? "1000000000" : "50"});
+    const pid_t pid = spawn(args, d.string() + ".log");
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    for (;;) {
+      const long long now = inode(d / "checkpoint.bin");
+      if (trial == 0 ? now < 0 : (now >= 0 && now != stale)) break;
+      ASSERT_LT(std::chrono::steady_clock::now(), deadline) << slurp(d.string() + ".log");
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+    kill(pid, SIGKILL);
+    ASSERT_EQ(wait_exit(pid), 128 + SIGKILL) << "the new run ended before it was killed";
+    const Result r = run_shoal({"resume", d.string(), "--no-plots", "--quiet", "--threads", "2"});
+    if (trial == 0) {
+      EXPECT_EQ(r.code, 2) << r.out;
+      EXPECT_NE(r.out.find("checkpoint.bin: no checkpoint"), std::string::npos) << r.out;
+    } else {
+      ASSERT_EQ(r.code, 0) << r.out;
+      for (const char* f : {"agents.csv", "metrics.csv", "predator.csv"})
+        EXPECT_TRUE(slurp(d / f) == slurp(ref / f)) << f << " is not the new run's";
+      EXPECT_EQ(nlohmann::json::parse(std::ifstream(d / "run.json"))["agents"], 2);
+    }
+  }
+  for (const fs::path& p : {d, ref}) {
+    fs::remove_all(p);
+    fs::remove(p.string() + ".log");
+  }
+}
+
+// Class 2: agents.h5 after SIGKILL. Killed at different moments (mid-row, mid-checkpoint), each
+// resume either completes to exactly the uninterrupted run's datasets or is refused with exit 2
+// and one line; never a crash, never "complete" with other data. Compressed and not.
+TEST(RobustRun, Hdf5HardKillsResumeToTheUninterruptedRun) {
+  for (const std::string& deflate : {std::string("0"), std::string("1")}) {
+    const fs::path ref = temp_dir("h5kill_ref" + deflate);
+    std::vector<std::string> args = long_run(ref);
+    args[9] = "scene.duration=1200";
+    args.insert(args.end(), {"--set", "output.format=hdf5", "--set", "output.deflate=" + deflate, "--set",
+                             "output.every=10"});  // many chunk rows: the index grows while it is killed
+    std::vector<std::string> whole = args;
+    whole.erase(whole.begin() + 10, whole.begin() + 12);  // no --checkpoint-every
+    ASSERT_EQ(run_shoal(whole).code, 0);
+    const auto expected = h5_datasets(ref / "agents.h5");
+    ASSERT_EQ(expected.size(), 16u);
+    int completed = 0;
+    for (int trial = 0; trial < 5; ++trial) {
+      const fs::path d = temp_dir("h5kill" + deflate + "_" + std::to_string(trial));
+      std::vector<std::string> a = args;
+      a[3] = d.string();
+      a[11] = "3";  // a checkpoint every 3 steps: kills land during them too
+      const int killed = run_until(a, d / "checkpoint.bin", SIGKILL, d.string() + ".log",
+                                   std::chrono::microseconds(trial * 37000));
+      ASSERT_EQ(killed, 128 + SIGKILL) << slurp(d.string() + ".log");
+      const Result r = run_shoal({"resume", d.string(), "--no-plots", "--quiet", "--threads", "2"});
+      EXPECT_LT(r.code, 128) << "resume crashed: " << r.out;
+      if (r.code == 0) {
+        ++completed;
+        EXPECT_TRUE(h5_datasets(d / "agents.h5") == expected) << "deflate " << deflate << ", trial " << trial;
+        EXPECT_FALSE(fs::exists(d / "agents.h5.rebuild.partial"));
+      } else {
+        EXPECT_EQ(r.code, 2) << r.out;
+        EXPECT_EQ(lines(r.out), 1u) << r.out;
+      }
+      fs::remove_all(d);
+      fs::remove(d.string() + ".log");
+    }
+    EXPECT_GE(completed, 3) << "deflate " << deflate << ": most hard kills should resume";
+    fs::remove_all(ref);
+  }
+}
+
+// Class 2: agents.h5 with deliberately damaged metadata (the superblock, the object headers, the
+// chunk index) is refused with exit 2 and one line, never a crash, and the folder is left as found.
+TEST(RobustRun, Hdf5WithDamagedMetadataIsRefused) {
+  const fs::path d = temp_dir("h5damage");
+  std::vector<std::string> args = long_run(d);
+  args.insert(args.end(), {"--set", "output.format=hdf5"});
+  ASSERT_EQ(run_until(args, d / "checkpoint.bin", SIGKILL, d.string() + ".log", std::chrono::milliseconds(100)),
+            128 + SIGKILL);
+  const fs::path h5 = d / "agents.h5.partial";
+  ASSERT_TRUE(fs::exists(h5));
+  const fs::path saved = d.string() + ".saved";
+  fs::remove_all(saved);
+  fs::copy(d, saved, fs::copy_options::recursive);
+  int refused = 0;
+  for (const std::streamoff at : {0, 100, 800, 1200, 2000, 3000, 5000}) {
+    {
+      std::fstream f(h5, std::ios::in | std::ios::out | std::ios::binary);
+      f.seekp(at);
+      const std::string junk(64, '\xff');
+      f.write(junk.data(), static_cast<std::streamsize>(junk.size()));
+    }
+    const auto before = snapshot(d);
+    const Result r = run_shoal({"resume", d.string(), "--no-plots", "--quiet"});
+    EXPECT_LT(r.code, 128) << "offset " << at << ": crashed: " << r.out;
+    if (r.code != 0) {
+      ++refused;
+      EXPECT_EQ(r.code, 2) << "offset " << at << ": " << r.out;
+      EXPECT_EQ(lines(r.out), 1u) << r.out;
+      EXPECT_NE(r.out.find("agents.h5.partial: cannot resume: "), std::string::npos) << r.out;
+      EXPECT_TRUE(snapshot(d) == before) << "offset " << at << ": the refused resume changed the folder";
+    }
+    fs::remove_all(d);
+    fs::copy(saved, d, fs::copy_options::recursive);
+  }
+  EXPECT_GE(refused, 5);
+  fs::remove_all(d);
+  fs::remove_all(saved);
+  fs::remove(d.string() + ".log");
+}
+
+namespace {
+
+// Starts shoal in a session (and process group) of its own, as a service manager does.
+pid_t spawn_session(const std::vector<std::string>& args, const fs::path& log,
+                    const std::vector<std::string>& env = {}) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    setsid();
+    for (const std::string& e : env) putenv(const_cast<char*>(e.c_str()));
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, 1);
+    dup2(fd, 2);
+    std::vector<char*> argv{const_cast<char*>(SHOAL_BINARY)};
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(SHOAL_BINARY, argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+// The children of `pid` (from /proc).
+std::vector<pid_t> children_of(pid_t pid) {
+  std::vector<pid_t> out;
+  for (const auto& e : fs::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.empty() || !std::all_of(name.begin(), name.end(), ::isdigit)) continue;
+    const std::string stat = slurp(e.path() / "stat");
+    const std::size_t close = stat.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream in(stat.substr(close + 2));
+    std::string state;
+    long ppid = 0;
+    in >> state >> ppid;
+    if (ppid == pid) out.push_back(static_cast<pid_t>(std::stol(name)));
+  }
+  return out;
+}
+
+// Whether `sig` is pending for process `pid` (its ShdPnd or SigPnd mask in /proc).
+bool pending_signal(pid_t pid, int sig) {
+  std::istringstream in(slurp("/proc/" + std::to_string(pid) + "/status"));
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("ShdPnd:", 0) == 0 || line.rfind("SigPnd:", 0) == 0)
+      if ((std::stoull(line.substr(7), nullptr, 16) >> (sig - 1)) & 1) return true;
+  return false;
+}
+
+bool renderer_available() {
+  const Result r = run_shoal({"run", kPredator, "--out", fs::temp_directory_path() / "shoal_run_probe_render",
+                              "--video", "/nonexistent-dir/x.mp4", "--quiet", "--no-plots"});
+  fs::remove_all(fs::temp_directory_path() / "shoal_run_probe_render");
+  return r.out.find("this build has no renderer") == std::string::npos;
+}
+
+}  // namespace
+
+// Class 12: SIGTERM to shoal's process group and to its ffmpeg together (what systemd or a cgroup
+// stop does): exit 143, run.json "interrupted" with a checkpoint, and the MP4 kept if ffmpeg
+// finalised it as a whole file (listed in run.json) or removed with a one-line note; `resume`
+// then completes the run.
+TEST(RobustRun, SigtermToShoalAndFfmpegTogetherIsAnOrderlyStop) {
+  if (!renderer_available()) GTEST_SKIP() << "no renderer in this build";
+  for (int trial = 0; trial < 2; ++trial) {
+    const fs::path d = temp_dir("cgroup_stop_" + std::to_string(trial)), mp4 = d / "run.mp4";
+    const pid_t pid = spawn_session({"run", kPredator, "--out", d.string(), "--video", mp4.string(), "--no-plots",
+                                     "--quiet", "--threads", "1", "--set", "scene.duration=600", "--set",
+                                     "video.width=320", "--set", "video.height=240"},
+                                    d.string() + ".log");
+    ASSERT_TRUE(wait_for(pid, d / "run.mp4.partial")) << slurp(d.string() + ".log");
+    std::this_thread::sleep_for(std::chrono::milliseconds(trial == 0 ? 1500 : 300));
+    const std::vector<pid_t> kids = children_of(pid);
+    ASSERT_FALSE(kids.empty()) << "no ffmpeg under shoal";
+    kill(-pid, SIGTERM);
+    for (const pid_t k : kids) kill(k, SIGTERM);
+    const int code = wait_exit(pid);
+    const std::string log = slurp(d.string() + ".log");
+    EXPECT_EQ(code, 143) << log;
+    EXPECT_EQ(log.find("error"), std::string::npos) << log;
+    const auto j = nlohmann::json::parse(std::ifstream(d / "run.json"));
+    EXPECT_EQ(j["status"], "interrupted");
+    EXPECT_EQ(j["signal"], "SIGTERM");
+    EXPECT_TRUE(fs::exists(d / "checkpoint.bin"));
+    EXPECT_FALSE(fs::exists(d / "run.mp4.partial"));
+    bool listed = false;
+    for (const auto& f : j["files"]) listed = listed || f["role"] == "video";
+    if (fs::exists(mp4)) {
+      EXPECT_TRUE(listed) << "a kept video is listed in run.json";
+      EXPECT_NE(log.find("finalised the video; kept"), std::string::npos) << log;
+      const std::string mp4s = slurp(mp4);
+      EXPECT_NE(mp4s.find("moov"), std::string::npos) << "the kept video has no moov box";
+      EXPECT_EQ(mp4s.compare(4, 4, "ftyp"), 0);
+    } else {
+      EXPECT_FALSE(listed);
+      EXPECT_NE(log.find("before the video was whole; removed"), std::string::npos) << log;
+    }
+    const Result r = run_shoal({"resume", d.string(), "--no-plots", "--quiet"});
+    EXPECT_EQ(r.code, 0) << r.out;
+    EXPECT_EQ(nlohmann::json::parse(std::ifstream(d / "run.json"))["status"], "complete");
+    fs::remove_all(d);
+    fs::remove(d.string() + ".log");
+  }
+}
+
+// Class 3, the untested part: a deliberate third signal during the orderly stop, or an orderly stop
+// that takes longer than SHOAL_STOP_TIMEOUT, aborts; run.json records it ("aborted", with the
+// reason and the run id), the exit is 128 + the first signal, and the last periodic checkpoint
+// still resumes. The stop is made slow by freezing shoal (SIGSTOP) right after the first signal
+// was handled, so the test does not depend on the machine's speed.
+TEST(RobustRun, AThirdSignalOrAStopTimeoutAbortsAndIsRecorded) {
+  for (const bool timeout : {false, true}) {
+    const fs::path d = temp_dir(timeout ? "abort_timeout" : "abort_third");
+    std::vector<std::string> args = long_run(d);
+    if (timeout) {  // steps of tens of ms, a short run (the resume below runs the rest)
+      args[9] = "scene.duration=15";
+      args[11] = "5";
+      args.insert(args.end(), {"--set", "fleet.count=5000"});
+    }
+    const pid_t pid = spawn_session(args, d.string() + ".log",
+                                    {timeout ? "SHOAL_STOP_TIMEOUT=1" : "SHOAL_STOP_TIMEOUT=300"});
+    ASSERT_TRUE(wait_for(pid, d / "checkpoint.bin")) << slurp(d.string() + ".log");
+    kill(pid, SIGTERM);
+    if (timeout) {
+      // The handler (which arms the stop timer) must have taken the TERM before the freeze: wait
+      // until it is no longer pending. The step in progress keeps the stop from ending meanwhile.
+      for (int i = 0; i < 100000 && pending_signal(pid, SIGTERM); ++i) std::this_thread::sleep_for(std::chrono::microseconds(20));
+    }
+    kill(pid, SIGSTOP);  // the third-signal case: the TERM handler runs on SIGCONT, before the other two
+    std::this_thread::sleep_for(std::chrono::milliseconds(timeout ? 2500 : 100));
+    if (!timeout) {
+      kill(pid, SIGINT);   // the second: absorbed
+      kill(pid, SIGTERM);  // the third: aborts
+    }
+    kill(pid, SIGCONT);
+    const int code = wait_exit(pid);
+    const std::string log = slurp(d.string() + ".log");
+    EXPECT_EQ(code, 143) << log;
+    EXPECT_NE(log.find(timeout ? "stop aborted (the orderly stop took too long); run.json records it"
+                               : "stop aborted (a third signal during the orderly stop); run.json records it"),
+              std::string::npos)
+        << log;
+    const auto j = nlohmann::json::parse(std::ifstream(d / "run.json"));
+    EXPECT_EQ(j["status"], "aborted");
+    EXPECT_EQ(j["signal"], "SIGTERM");
+    EXPECT_EQ(j["abort_reason"], timeout ? "the orderly stop took too long" : "a third signal during the orderly stop");
+    EXPECT_EQ(j["run_id"].get<std::string>().size(), 32u);
+    const Result r = run_shoal({"resume", d.string(), "--no-plots", "--quiet"});
+    EXPECT_EQ(r.code, 0) << r.out;
     fs::remove_all(d);
     fs::remove(d.string() + ".log");
   }
