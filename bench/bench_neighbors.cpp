@@ -2,6 +2,7 @@
 // of a running fleet, with and without the cell-list build. items_per_second = agents per second.
 // The peers (brute force, nanoflann) are in bench_peers.cpp.
 #include "bench_support.hpp"
+#include "kernels/parallel.hpp"
 
 namespace {
 
@@ -38,6 +39,44 @@ void BM_NeighborsQueryOnly(benchmark::State& st) {
   bench::set_items(st);
 }
 BENCHMARK(BM_NeighborsQueryOnly)->Apply([](auto* b) { bench::size_thread_args(b); });
+
+// The same two figures for the round-4 query (kernels::neighbors_range_round4_isa, the copy for
+// this CPU), side by side with the lane query in one run: the before of docs/performance.md.
+void round4_query(bench::NeighborScratch& s, const kernels::GridView& g) {
+  const kernels::NeighborParams p{kRange, kNmax};
+  const kernels::NeighborView v{s.rows, s.count, s.flags};
+  kernels::for_blocks(g.size(), [&](std::size_t, std::size_t b, std::size_t e) {
+    kernels::neighbors_range_round4_isa(kernels::SimdIsa::kAuto, p, g, v, b, e);
+  });
+}
+
+void BM_NeighborsWithBuildRound4(benchmark::State& st) {
+  const auto n = st.range(0);
+  const bench::Points pts(n);
+  bench::set_threads(st);
+  bench::NeighborScratch s(static_cast<std::size_t>(n), kNmax);
+  for (auto _ : st) {
+    const kernels::GridView g = s.build(pts, kRange);
+    round4_query(s, g);
+    benchmark::DoNotOptimize(s.rows.data());
+  }
+  bench::set_items(st);
+}
+BENCHMARK(BM_NeighborsWithBuildRound4)->Apply([](auto* b) { bench::size_thread_args(b); });
+
+void BM_NeighborsQueryOnlyRound4(benchmark::State& st) {
+  const auto n = st.range(0);
+  const bench::Points pts(n);
+  bench::set_threads(st);
+  bench::NeighborScratch s(static_cast<std::size_t>(n), kNmax);
+  const kernels::GridView g = s.build(pts, kRange);
+  for (auto _ : st) {
+    round4_query(s, g);
+    benchmark::DoNotOptimize(s.rows.data());
+  }
+  bench::set_items(st);
+}
+BENCHMARK(BM_NeighborsQueryOnlyRound4)->Apply([](auto* b) { bench::size_thread_args(b); });
 
 }  // namespace
 

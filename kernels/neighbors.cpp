@@ -2,6 +2,10 @@
 
 #include <algorithm>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include "kernels/isa.hpp"
 #include "kernels/parallel.hpp"
 #include "kernels/types.hpp"
@@ -179,20 +183,179 @@ void query_range_sse2(const NeighborParams& p, const GridView& g, const Neighbor
 }
 
 SHOAL_TARGET_AVX2 void query_range_avx2(const NeighborParams& p, const GridView& g, const NeighborView& v,
-                                              std::size_t begin, std::size_t end) {
+                                        std::size_t begin, std::size_t end) {
   query_range(p, g, v, begin, end);
 }
 
-SHOAL_TARGET_AVX512 void query_range_avx512(const NeighborParams& p, const GridView& g,
-                                                            const NeighborView& v, std::size_t begin,
-                                                            std::size_t end) {
+SHOAL_TARGET_AVX512 void query_range_avx512(const NeighborParams& p, const GridView& g, const NeighborView& v,
+                                            std::size_t begin, std::size_t end) {
   query_range(p, g, v, begin, end);
 }
+
+#if defined(__x86_64__)
+
+// The lane query (AVX-512 intrinsics), for n_max <= kLaneNearest. Per query, straight from the
+// grid's runs (no candidate copy): 8 entries per step are loaded (masked at the run's end), their
+// d2 = dx*dx + dy*dy computed by the same IEEE operations as the reference (separate multiplies
+// and adds: intrinsics are never contracted), and the accepted ones (cell in the window, d2 <= r2,
+// not self) compressed into a list. The list is ranked by (d2, id) in lanes: an entry's rank is
+// the number of list entries before it (one masked vector compare per 8 and a popcount), a
+// permutation since (d2, id) keys are unique, so no data-dependent branch orders the row.
+constexpr std::size_t kLaneNearest = 8;   // one 256-bit vector of int32 ids per row
+constexpr std::size_t kLaneRanked = 32;   // lists up to this length are ranked in lanes
+constexpr std::size_t kLaneList = 4096;   // longer lists (a window this crowded) take query_range
+constexpr std::size_t kLaneRuns = 160;    // runs of a window of <= 64 cells: <= 2 per cell row + slack
+
+struct Run {
+  std::int32_t r0, r1;   // sorted entries [r0, r1)
+  std::int32_t row;      // cell row cy
+  std::uint32_t lo, span;  // cell columns lo .. lo + span
+};
+
+SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p, const GridView& g,
+                                                         const NeighborView& v, std::size_t begin,
+                                                         std::size_t end) {
+  const std::size_t n_max = p.n_max;
+  const double radius = p.radius;
+  const double r2 = radius * radius;
+  const std::int32_t* __restrict eid = g.id.data();
+  const double* __restrict ex = g.x.data();
+  const double* __restrict ey = g.y.data();
+  const std::int32_t* __restrict ecx = g.cx.data();
+  const std::int32_t* __restrict ecy = g.cy.data();
+  const std::int32_t* __restrict gstart = g.start.data();
+  std::int32_t* __restrict out = v.neighbors.data();
+  std::uint8_t* __restrict cnt = v.count.data();
+  alignas(64) double sel_d2[kLaneList + 8];
+  alignas(64) std::int32_t sel_id[kLaneList + 8];
+  alignas(64) std::int32_t ranked[kLaneRanked + 8];
+  double top_d2[kMaxNearest];
+  Run runs[kLaneRuns];
+  std::size_t nr = 0, total = 0;
+  bool runs_ok = false;
+  std::int64_t wx0 = 0, wx1 = -1, wy0 = 0, wy1 = -1;
+  const __mmask8 row_mask = static_cast<__mmask8>((1u << n_max) - 1u);
+  const __m512d vr2 = _mm512_set1_pd(r2);
+  for (std::size_t s = begin; s < end; ++s) {
+    const std::int32_t self = eid[s];
+    const double qx = ex[s], qy = ey[s];
+    const double px = detail::window_pad(qx, radius), py = detail::window_pad(qy, radius);
+    const std::int64_t x0 = cell_coord(qx - px, g.inv_cell), x1 = cell_coord(qx + px, g.inv_cell);
+    const std::int64_t y0 = cell_coord(qy - py, g.inv_cell), y1 = cell_coord(qy + py, g.inv_cell);
+    const bool small = (x1 - x0 + 1) * (y1 - y0 + 1) <= 64;
+    if (small && !(x0 == wx0 && x1 == wx1 && y0 == wy0 && y1 == wy1)) {
+      // The window's runs, as scan_row cuts them (one per tile row segment).
+      wx0 = x0, wx1 = x1, wy0 = y0, wy1 = y1;
+      nr = 0, total = 0;
+      runs_ok = true;
+      for (std::int64_t cy = y0; cy <= y1 && runs_ok; ++cy) {
+        const auto row = static_cast<std::int32_t>(cy);
+        std::int64_t cc = x0;
+        while (cc <= x1) {
+          const std::int64_t tile_end = (cc & ~static_cast<std::int64_t>(kTileSide - 1)) + (kTileSide - 1);
+          const std::int64_t ce = tile_end < x1 ? tile_end : x1;
+          const std::uint32_t b0 = cell_bucket(static_cast<std::int32_t>(cc), row, g.log2_table);
+          const std::uint32_t b1 = b0 + static_cast<std::uint32_t>(ce - cc);
+          const std::int32_t r0 = gstart[b0], r1 = gstart[b1 + 1];
+          if (nr == kLaneRuns) {
+            runs_ok = false;
+            break;
+          }
+          if (r1 > r0) {
+            runs[nr++] = {r0, r1, row, static_cast<std::uint32_t>(cc), static_cast<std::uint32_t>(ce - cc)};
+            total += static_cast<std::size_t>(r1 - r0);
+          }
+          cc = ce + 1;
+        }
+      }
+    }
+    if (!small || !runs_ok || total > kLaneList) {
+      query_range(p, g, v, s, s + 1);  // the general query for this one agent
+      continue;
+    }
+    const __m512d vqx = _mm512_set1_pd(qx), vqy = _mm512_set1_pd(qy);
+    const __m256i vself = _mm256_set1_epi32(self);
+    std::size_t a = 0;
+    for (std::size_t r = 0; r < nr; ++r) {
+      const Run run = runs[r];
+      const __m256i vrow = _mm256_set1_epi32(run.row);
+      const __m256i vlo = _mm256_set1_epi32(static_cast<std::int32_t>(run.lo));
+      const __m256i vspan = _mm256_set1_epi32(static_cast<std::int32_t>(run.span));
+      for (std::int32_t e = run.r0; e < run.r1; e += 8) {
+        const std::int32_t rem = run.r1 - e;
+        const auto m = static_cast<__mmask8>(rem >= 8 ? 0xffu : (1u << rem) - 1u);
+        const __m512d x = _mm512_maskz_loadu_pd(m, ex + e);
+        const __m512d y = _mm512_maskz_loadu_pd(m, ey + e);
+        const __m256i id = _mm256_maskz_loadu_epi32(m, eid + e);
+        const __m256i cx = _mm256_maskz_loadu_epi32(m, ecx + e);
+        const __m256i cy = _mm256_maskz_loadu_epi32(m, ecy + e);
+        const __m512d dx = _mm512_sub_pd(x, vqx);
+        const __m512d dy = _mm512_sub_pd(y, vqy);
+        const __m512d d2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
+        // cx in [lo, lo + span] as one unsigned test (wraps below lo), as in query_range.
+        __mmask8 k = _mm512_mask_cmp_pd_mask(m, d2, vr2, _CMP_LE_OQ);
+        k &= _mm256_mask_cmpneq_epi32_mask(m, id, vself);
+        k &= _mm256_mask_cmpeq_epi32_mask(m, cy, vrow);
+        k &= _mm256_mask_cmple_epu32_mask(m, _mm256_sub_epi32(cx, vlo), vspan);
+        _mm512_storeu_pd(sel_d2 + a, _mm512_maskz_compress_pd(k, d2));
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(sel_id + a), _mm256_maskz_compress_epi32(k, id));
+        a += static_cast<std::size_t>(__builtin_popcount(k));
+      }
+    }
+    std::int32_t* row = out + static_cast<std::size_t>(self) * n_max;
+    const std::size_t kept = a < n_max ? a : n_max;
+    if (a <= kLaneRanked) {
+      _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
+      const std::size_t nv = (a + 7) / 8;
+      for (std::size_t i = 0; i < a; ++i) {
+        const __m512d di = _mm512_set1_pd(sel_d2[i]);
+        const __m256i ii = _mm256_set1_epi32(sel_id[i]);
+        unsigned rank = 0;
+        for (std::size_t w = 0; w < nv; ++w) {
+          const std::size_t left = a - 8 * w;
+          const auto valid = static_cast<__mmask8>(left >= 8 ? 0xffu : (1u << left) - 1u);
+          const __m512d d = _mm512_load_pd(sel_d2 + 8 * w);
+          const __m256i id = _mm256_load_si256(reinterpret_cast<const __m256i*>(sel_id + 8 * w));
+          const __mmask8 lt = _mm512_mask_cmp_pd_mask(valid, d, di, _CMP_LT_OQ);
+          const __mmask8 eq = _mm512_mask_cmp_pd_mask(valid, d, di, _CMP_EQ_OQ);
+          const __mmask8 ahead = lt | (eq & _mm256_mask_cmplt_epi32_mask(valid, id, ii));
+          rank += static_cast<unsigned>(__builtin_popcount(ahead));
+        }
+        ranked[rank] = sel_id[i];  // rank < a <= kLaneRanked
+      }
+      _mm256_mask_storeu_epi32(row, row_mask, _mm256_load_si256(reinterpret_cast<const __m256i*>(ranked)));
+    } else {
+      TopK top{top_d2, row, n_max};
+      for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
+      for (std::size_t j = top.k; j < n_max; ++j) row[j] = -1;
+    }
+    cnt[self] = static_cast<std::uint8_t>(kept);
+  }
+}
+
+#endif
 
 }  // namespace
 
 void neighbors_range_isa(SimdIsa isa, const NeighborParams& p, const GridView& g, const NeighborView& v,
                          std::size_t begin, std::size_t end) {
+  switch (resolve_simd_isa(isa)) {
+#if defined(__x86_64__)
+    case SimdIsa::kAvx512:
+      if (p.n_max >= 1 && p.n_max <= kLaneNearest && p.radius >= 0.0) {
+        query_range_lanes_avx512(p, g, v, begin, end);
+      } else {
+        query_range_avx512(p, g, v, begin, end);
+      }
+      break;
+#endif
+    case SimdIsa::kAvx2: query_range_avx2(p, g, v, begin, end); break;
+    default: query_range_sse2(p, g, v, begin, end); break;
+  }
+}
+
+void neighbors_range_round4_isa(SimdIsa isa, const NeighborParams& p, const GridView& g, const NeighborView& v,
+                                std::size_t begin, std::size_t end) {
   switch (resolve_simd_isa(isa)) {
     case SimdIsa::kAvx512: query_range_avx512(p, g, v, begin, end); break;
     case SimdIsa::kAvx2: query_range_avx2(p, g, v, begin, end); break;

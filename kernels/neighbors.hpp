@@ -39,6 +39,12 @@ void neighbors_range(const NeighborParams& p, const GridView& g, const NeighborV
 void neighbors_range_isa(SimdIsa isa, const NeighborParams& p, const GridView& g, const NeighborView& v,
                          std::size_t begin, std::size_t end);
 
+/// The previous query (round 4: candidates copied per window, scalar compaction and ranking; the
+/// AVX-512 copy of neighbors_range_isa runs the lane query instead for n_max <= 8). Kept as the
+/// benchmarks' before and a second reference in the tests; same rows.
+void neighbors_range_round4_isa(SimdIsa isa, const NeighborParams& p, const GridView& g, const NeighborView& v,
+                                std::size_t begin, std::size_t end);
+
 /// Fills every agent's row on the OpenMP team; agents absent from the grid (inactive) get count 0.
 /// Precondition: neighbors.size() >= count.size() * n_max, flags empty or count.size().
 void neighbors(const NeighborParams& p, const GridView& g, const NeighborView& v);

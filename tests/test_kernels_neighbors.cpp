@@ -217,3 +217,49 @@ TEST(KernelsNeighbors, EveryIsaCopyMatchesTheReferenceOnAnySplit) {
     expect_same(got, want, 6);
   }
 }
+
+TEST(KernelsNeighbors, LaneQueryMatchesTheReferenceAndTheRound4Query) {
+  // The AVX-512 lane query (distance tests 8 entries at a time, lists ranked in lanes, n_max <= 8)
+  // against the O(N^2) reference and the round-4 query, on inputs chosen for its branches: random
+  // fleets; a lattice of spacing R/2 on cell borders (many distances exactly R, R/2, R*sqrt2/2:
+  // d2 ties broken by id); clusters of 1..45 coincident agents (accepted lists of every length
+  // around the 8-lane, 32-rank and TopK boundaries); 1000 agents in one cell; runs ending at
+  // every lane offset; NaN positions.
+  if (!k::simd_isa_supported(k::SimdIsa::kAvx512)) GTEST_SKIP() << "no AVX-512 on this CPU";
+  for (std::uint64_t seed : {11u, 12u, 13u}) {
+    std::vector<double> x, y;
+    shoal::test::mixed_points(seed, 3000, x, y);
+    for (int i = 0; i < 16; ++i)
+      for (int j = 0; j < 16; ++j) {
+        x.push_back(1200.0 + 3.0 * i);
+        y.push_back(-1200.0 + 3.0 * j);
+      }
+    std::mt19937_64 rng(seed);
+    for (int c = 1; c <= 45; ++c) {
+      const double cx = -2000.0 + 30.0 * c, cy = 2000.0 + 7.0 * static_cast<double>(seed);
+      for (int i = 0; i < c; ++i) {
+        x.push_back(cx);
+        y.push_back(cy);
+      }
+      // A few companions at random offsets within about R of the cluster.
+      shoal::test::uniform_points(rng, static_cast<std::size_t>(c % 7), cx - 5.0, cy - 5.0, 10.0, 10.0, x, y);
+    }
+    shoal::test::uniform_points(rng, 1000, 3000.0, 3000.0, 5.99, 5.99, x, y);  // one cell
+    x.push_back(std::nan(""));
+    y.push_back(3.0);
+    GridBuffers buf(x.size());
+    const auto g = buf.build(6.0, x, y, {});
+    for (std::size_t n_max = 1; n_max <= 8; ++n_max) {
+      SCOPED_TRACE(testing::Message() << "seed " << seed << " n_max " << n_max);
+      const Rows want = reference_rows(x, y, 6.0, n_max);
+      Rows lane(x.size(), n_max), old(x.size(), n_max);
+      for (std::size_t b = 0, step = 1; b < g.size(); b += step, step = step * 2 + 1) {
+        const std::size_t e = std::min(g.size(), b + step);
+        k::neighbors_range_isa(k::SimdIsa::kAvx512, {6.0, n_max}, g, lane.view(), b, e);
+        k::neighbors_range_round4_isa(k::SimdIsa::kAvx512, {6.0, n_max}, g, old.view(), b, e);
+      }
+      expect_same(lane, want, n_max);
+      expect_same(old, want, n_max);
+    }
+  }
+}
