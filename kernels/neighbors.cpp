@@ -204,7 +204,8 @@ SHOAL_TARGET_AVX512 void query_range_avx512(const NeighborParams& p, const GridV
 constexpr std::size_t kLaneNearest = 8;   // one 256-bit vector of int32 ids per row
 constexpr std::size_t kLaneRanked = 32;   // lists up to this length are ranked in lanes
 constexpr std::size_t kLaneList = 4096;   // longer lists (a window this crowded) take query_range
-constexpr std::size_t kLaneRuns = 160;    // runs of a window of <= 64 cells: <= 2 per cell row + slack
+constexpr std::size_t kLaneRuns = 160;
+constexpr std::size_t kLanePrefetch = 16;  // queries ahead whose output row is prefetched    // runs of a window of <= 64 cells: <= 2 per cell row + slack
 
 struct Run {
   std::int32_t r0, r1;   // sorted entries [r0, r1)
@@ -239,6 +240,13 @@ SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p
   for (std::size_t s = begin; s < end; ++s) {
     const std::int32_t self = eid[s];
     const double qx = ex[s], qy = ey[s];
+    if (s + kLanePrefetch < end) {
+      // The rows are indexed by id, a random place in memory for sorted entries: ask for the row
+      // and the count of the query kLanePrefetch ahead (for writing) so their misses overlap.
+      const auto ahead = static_cast<std::size_t>(eid[s + kLanePrefetch]);
+      __builtin_prefetch(out + ahead * n_max, 1);
+      __builtin_prefetch(cnt + ahead, 1);
+    }
     const double px = detail::window_pad(qx, radius), py = detail::window_pad(qy, radius);
     const std::int64_t x0 = cell_coord(qx - px, g.inv_cell), x1 = cell_coord(qx + px, g.inv_cell);
     const std::int64_t y0 = cell_coord(qy - py, g.inv_cell), y1 = cell_coord(qy + py, g.inv_cell);
