@@ -8,8 +8,13 @@
 #include <span>
 #include <vector>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include "kernels/agent_math.hpp"
 #include "kernels/grid.hpp"
+#include "kernels/isa.hpp"
 #include "kernels/parallel.hpp"
 #include "kernels/sincos.hpp"
 #include "kernels/types.hpp"
@@ -20,6 +25,7 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr std::size_t kPrefetch = 16;  // grid entries ahead whose agent columns are prefetched
 
 // Union-find over agent ids that several threads may join into at once: roots always link under
 // the smaller root by compare-and-swap, so no cycle can form. Only the partition is read, and the
@@ -168,9 +174,88 @@ void plain_pairs(const FleetState& s, double range, std::size_t b, std::size_t e
   }
 }
 
+#if defined(__x86_64__)
+
+// grid_pairs in AVX-512 lanes: the same half windows cut into the same runs, 8 partners tested at
+// a time (the same d2 expression; intrinsics are never contracted), the pair results folded in
+// lanes. What a pair contributes does not depend on the order pairs are met in (a minimum, a
+// count, a union of sets), so the row is bitwise grid_pairs'.
+SHOAL_TARGET_AVX512_POPCNT void grid_pairs_avx512(const FleetState& s, const kernels::GridView& g, double range,
+                                                  double safety2, std::size_t b, std::size_t e,
+                                                  ConcurrentSets& sets, Partial& q) {
+  const double r2 = range * range;
+  const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
+  const double* __restrict ex = g.x.data();
+  const double* __restrict ey = g.y.data();
+  const std::int32_t* __restrict eid = g.id.data();
+  const std::int32_t* __restrict ecx = g.cx.data();
+  const std::int32_t* __restrict ecy = g.cy.data();
+  const std::int32_t* __restrict gstart = g.start.data();
+  const __m512d vr2 = _mm512_set1_pd(r2), vsafe2 = _mm512_set1_pd(safety2);
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  __m512d vmin = _mm512_set1_pd(kInf);
+  std::int64_t close = 0;
+  for (std::size_t k = b; k < e; ++k) {
+    const auto i = static_cast<std::size_t>(eid[k]);
+    if (s.mode[i] == captured) continue;
+    const double qx = ex[k], qy = ey[k];
+    const double px = kernels::detail::window_pad(qx, range), py = kernels::detail::window_pad(qy, range);
+    const std::int64_t x0 = kernels::cell_coord(qx - px, g.inv_cell), x1 = kernels::cell_coord(qx + px, g.inv_cell);
+    const std::int64_t y1 = kernels::cell_coord(qy + py, g.inv_cell);
+    const std::int64_t own = g.cy[k];
+    const __m512d vqx = _mm512_set1_pd(qx), vqy = _mm512_set1_pd(qy);
+    const __m256i vself = _mm256_set1_epi32(static_cast<std::int32_t>(k));
+    for (std::int64_t cy = own; cy <= y1; ++cy) {
+      const auto row = static_cast<std::int32_t>(cy);
+      const __m256i vrow = _mm256_set1_epi32(row);
+      // scan_row's runs: one per tile segment of the row.
+      std::int64_t c = x0;
+      while (c <= x1) {
+        const std::int64_t tile_end = (c & ~static_cast<std::int64_t>(kernels::kTileSide - 1)) + (kernels::kTileSide - 1);
+        const std::int64_t ce = tile_end < x1 ? tile_end : x1;
+        const std::uint32_t b0 = kernels::cell_bucket(static_cast<std::int32_t>(c), row, g.log2_table);
+        const std::uint32_t b1 = b0 + static_cast<std::uint32_t>(ce - c);
+        const __m256i vlo = _mm256_set1_epi32(static_cast<std::int32_t>(c));
+        const __m256i vspan = _mm256_set1_epi32(static_cast<std::int32_t>(ce - c));
+        for (std::int32_t t = gstart[b0], t1 = gstart[b1 + 1]; t < t1; t += 8) {
+          const std::int32_t rem = t1 - t;
+          const auto m = static_cast<__mmask8>(rem >= 8 ? 0xffu : (1u << rem) - 1u);
+          const __m512d x = _mm512_maskz_loadu_pd(m, ex + t);
+          const __m512d y = _mm512_maskz_loadu_pd(m, ey + t);
+          const __m256i tcx = _mm256_maskz_loadu_epi32(m, ecx + t);
+          const __m256i tcy = _mm256_maskz_loadu_epi32(m, ecy + t);
+          const __m512d dx = _mm512_sub_pd(x, vqx);
+          const __m512d dy = _mm512_sub_pd(y, vqy);
+          const __m512d d2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
+          __mmask8 hit = _mm512_mask_cmp_pd_mask(m, d2, vr2, _CMP_LT_OQ);
+          hit &= _mm256_mask_cmpeq_epi32_mask(m, tcy, vrow);
+          hit &= _mm256_mask_cmple_epu32_mask(m, _mm256_sub_epi32(tcx, vlo), vspan);
+          // In the entry's own row only the later entries (t > k).
+          if (cy == own) hit &= _mm256_cmpgt_epi32_mask(_mm256_add_epi32(_mm256_set1_epi32(t), lane), vself);
+          if (hit == 0) continue;
+          vmin = _mm512_mask_min_pd(vmin, hit, vmin, d2);
+          close += __builtin_popcount(_mm512_mask_cmp_pd_mask(hit, d2, vsafe2, _CMP_LT_OQ));
+          for (unsigned bits = hit; bits != 0; bits &= bits - 1)
+            sets.join(static_cast<std::int32_t>(k), t + __builtin_ctz(bits));
+        }
+        c = ce + 1;
+      }
+    }
+  }
+  alignas(64) double lanes_min[8];
+  _mm512_store_pd(lanes_min, vmin);
+  for (const double d2 : lanes_min) q.min_pair2 = std::min(q.min_pair2, d2);
+  q.close += close;
+}
+
+#endif
+
 }  // namespace
 
-StepMetrics cpu_metrics(const MetricsInput& in) {
+StepMetrics cpu_metrics(const MetricsInput& in) { return cpu_metrics_isa(in, kernels::SimdIsa::kAuto); }
+
+StepMetrics cpu_metrics_isa(const MetricsInput& in, kernels::SimdIsa isa) {
+  const bool lanes = kernels::resolve_simd_isa(isa) == kernels::SimdIsa::kAvx512;
   const FleetState& s = in.s;
   const SceneParams& p = in.p;
   const kernels::GridView& g = in.grid;
@@ -197,9 +282,32 @@ StepMetrics cpu_metrics(const MetricsInput& in) {
     };
     if (g.ok) {
       for (std::size_t k = b; k < e; ++k) {
+        if (k + kPrefetch < e && stride > 0) {
+          // Agent ids of consecutive entries are scattered: fetch the columns and the neighbour
+          // row of the entry kPrefetch ahead, and the positions of the neighbours of the one
+          // kPrefetch / 2 ahead (its row is in cache by now), so the misses overlap.
+          const auto ia = static_cast<std::size_t>(g.id[k + kPrefetch]);
+          __builtin_prefetch(&s.mode[ia]);
+          __builtin_prefetch(&s.x[ia]);
+          __builtin_prefetch(&s.y[ia]);
+          __builtin_prefetch(&nb[ia * stride]);
+          const auto ih = static_cast<std::size_t>(g.id[k + kPrefetch / 2]);
+          for (std::size_t j = 0; j < stride; ++j) {
+            const std::int32_t l = nb[ih * stride + j];
+            if (l < 0) break;
+            __builtin_prefetch(&s.x[static_cast<std::size_t>(l)]);
+            __builtin_prefetch(&s.y[static_cast<std::size_t>(l)]);
+          }
+        }
         const auto i = static_cast<std::size_t>(g.id[k]);
         if (s.mode[i] != captured) spacing_of(s, nb, stride, spacing, p.metrics.epsilon, i, q);
       }
+#if defined(__x86_64__)
+      if (lanes) {
+        grid_pairs_avx512(s, g, range, safety2, b, e, sets, q);
+        return;
+      }
+#endif
       grid_pairs(s, g, range, b, e, visit);
     } else {
       for (std::size_t i = b; i < e; ++i)

@@ -5,6 +5,7 @@
 #include <string_view>
 
 #include "kernels/grid.hpp"
+#include "kernels/isa.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/scene.hpp"
 
@@ -50,6 +51,10 @@ struct MetricsInput {
 /// The metrics of one instant on the CPU. Sums run over fixed blocks combined in block order, so
 /// the result does not depend on the thread count.
 StepMetrics cpu_metrics(const MetricsInput& in);
+
+/// cpu_metrics with the pair pass of one instruction set (kernels/isa.hpp): kAvx512 tests 8
+/// partners per step, the others the scalar loop; bitwise the same row (tests compare them).
+StepMetrics cpu_metrics_isa(const MetricsInput& in, kernels::SimdIsa isa);
 
 class Simulation;
 /// The metrics of the simulation's current state (Simulation::metrics; kept for the tests and

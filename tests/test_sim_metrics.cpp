@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "kernels/types.hpp"
+#include "sim/grid_buffers.hpp"
 #include "sim/metrics.hpp"
 #include "sim/simulation.hpp"
 #include "support.hpp"
@@ -142,4 +143,46 @@ TEST(SimMetrics, BitwiseTheSameOnOneTwoAndSevenThreads) {
   for (std::size_t k = 1; k < m.size(); ++k) EXPECT_EQ(std::memcmp(&m[0], &m[k], sizeof(sim::StepMetrics)), 0) << k;
 }
 
+TEST(SimMetrics, LanePairPassBitwiseTheScalarOne) {
+  // The AVX-512 pair pass (8 partners per step) against the scalar grid_pairs: the whole row
+  // bitwise, on a large fleet (many blocks, pairs across block and tile borders), on a fleet with
+  // captures removed (agents left out of the grid), and on a crowded one (many pairs per entry).
+  if (!kernels::simd_isa_supported(kernels::SimdIsa::kAvx512)) GTEST_SKIP() << "no AVX-512 on this CPU";
+  struct Case {
+    const char* scene;
+    std::vector<std::string> sets;
+    int steps;
+  };
+  const std::vector<Case> cases = {
+      {"scale/fleet_1m.toml", {"fleet.count=9000"}, 2},
+      {"thesis/predator_q3_49.toml", {"predator.remove_captured=true", "predator.capture_radius=4.0"}, 8},
+      {"scale/fleet_1m.toml", {"fleet.count=3000", "navigation.range=14.0"}, 1},
+  };
+  for (const Case& c : cases) {
+    sim::Simulation s(test::repo_scene(c.scene, c.sets));
+    for (int k = 0; k < c.steps; ++k) s.step();
+    const sim::FleetState& st = s.state();
+    std::vector<std::uint8_t> in_grid(st.n);
+    for (std::size_t i = 0; i < st.n; ++i)
+      in_grid[i] = st.mode[i] != static_cast<std::uint8_t>(kernels::Mode::kCaptured);
+    sim::GridBuffers buf(st.n);
+    const sim::MetricsInput in{.p = s.scene().params,
+                               .s = st,
+                               .neighbors = s.neighbors(),
+                               .grid = buf.build(s.scene().params.navigation.range, st.x, st.y, in_grid),
+                               .step = 3,
+                               .t = 1.5,
+                               .captures = 0};
+    const sim::StepMetrics scalar = sim::cpu_metrics_isa(in, kernels::SimdIsa::kSse2);
+    const sim::StepMetrics lanes = sim::cpu_metrics_isa(in, kernels::SimdIsa::kAvx512);
+    SCOPED_TRACE(c.scene);
+    EXPECT_GT(scalar.close_pairs + scalar.components, 0);
+    EXPECT_EQ(lanes.close_pairs, scalar.close_pairs);
+    EXPECT_EQ(lanes.components, scalar.components);
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(lanes.min_pair_dist), std::bit_cast<std::uint64_t>(scalar.min_pair_dist));
+    EXPECT_EQ(std::memcmp(&lanes, &scalar, sizeof(sim::StepMetrics)), 0);
+  }
+}
+
 }  // namespace
+
