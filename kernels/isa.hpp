@@ -20,6 +20,8 @@ enum class SimdIsa : std::uint8_t {
 /// uses the masked 256-bit forms for short loops and the 64-bit compares for blends.
 #define SHOAL_TARGET_AVX2 [[gnu::target("avx2")]]
 #define SHOAL_TARGET_AVX512 [[gnu::target("avx512f,avx512vl")]]
+/// The AVX2 copy of a kernel that counts mask bits (every AVX2 CPU has POPCNT; integer only).
+#define SHOAL_TARGET_AVX2_POPCNT [[gnu::target("avx2,popcnt")]]
 /// The AVX-512 copy of a kernel that counts mask bits (every AVX-512 CPU has POPCNT; integer only).
 #define SHOAL_TARGET_AVX512_POPCNT [[gnu::target("avx512f,avx512vl,popcnt")]]
 
@@ -27,7 +29,7 @@ enum class SimdIsa : std::uint8_t {
 /// SHOAL_TARGET_* attributes above.
 inline bool simd_isa_supported(SimdIsa isa) {
   switch (isa) {
-    case SimdIsa::kAvx2: return __builtin_cpu_supports("avx2") != 0;
+    case SimdIsa::kAvx2: return __builtin_cpu_supports("avx2") != 0 && __builtin_cpu_supports("popcnt") != 0;
     case SimdIsa::kAvx512: return __builtin_cpu_supports("avx512f") != 0 && __builtin_cpu_supports("avx512vl") != 0 &&
                                    __builtin_cpu_supports("popcnt") != 0;
     default: return true;

@@ -1,6 +1,7 @@
 #include "kernels/neighbors.hpp"
 
 #include <algorithm>
+#include <limits>
 
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -341,6 +342,163 @@ SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p
   }
 }
 
+// The lane query for AVX2 (4 lanes of doubles): the same steps as query_range_lanes_avx512, with
+// the compress done by a permutation table indexed by the 4-bit accept mask (AVX2 has no compress)
+// and the unsigned column test by a sign flip (AVX2 has no unsigned compare).
+struct Avx2Compress {
+  alignas(32) std::int32_t pd[16][8];  // 32-bit lanes of the accepted doubles, packed first
+  alignas(32) std::int32_t id[16][8];  // accepted 32-bit ids, packed first
+  constexpr Avx2Compress() : pd{}, id{} {
+    for (int m = 0; m < 16; ++m) {
+      int o = 0;
+      for (int l = 0; l < 4; ++l)
+        if (m & (1 << l)) {
+          pd[m][2 * o] = 2 * l;
+          pd[m][2 * o + 1] = 2 * l + 1;
+          id[m][o] = l;
+          ++o;
+        }
+    }
+  }
+};
+constexpr Avx2Compress kAvx2Compress{};
+
+SHOAL_TARGET_AVX2_POPCNT void query_range_lanes_avx2(const NeighborParams& p, const GridView& g,
+                                                     const NeighborView& v, std::size_t begin, std::size_t end) {
+  const std::size_t n_max = p.n_max;
+  const double radius = p.radius;
+  const double r2 = radius * radius;
+  const std::int32_t* __restrict eid = g.id.data();
+  const double* __restrict ex = g.x.data();
+  const double* __restrict ey = g.y.data();
+  const std::int32_t* __restrict ecx = g.cx.data();
+  const std::int32_t* __restrict ecy = g.cy.data();
+  const std::int32_t* __restrict gstart = g.start.data();
+  std::int32_t* __restrict out = v.neighbors.data();
+  std::uint8_t* __restrict cnt = v.count.data();
+  alignas(64) double sel_d2[kLaneList + 8];
+  alignas(64) std::int32_t sel_id[kLaneList + 8];
+  alignas(64) std::int32_t ranked[kLaneRanked + 8];
+  double top_d2[kMaxNearest];
+  Run runs[kLaneRuns];
+  std::size_t nr = 0, total = 0;
+  bool runs_ok = false;
+  std::int64_t wx0 = 0, wx1 = -1, wy0 = 0, wy1 = -1;
+  const __m256i lane8 = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256i row_mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<std::int32_t>(n_max)), lane8);
+  const __m256i lane64 = _mm256_setr_epi64x(0, 1, 2, 3);
+  const __m128i lane32 = _mm_setr_epi32(0, 1, 2, 3);
+  const __m128i sign = _mm_set1_epi32(std::numeric_limits<std::int32_t>::min());
+  const __m256d vr2 = _mm256_set1_pd(r2);
+  for (std::size_t s = begin; s < end; ++s) {
+    const std::int32_t self = eid[s];
+    const double qx = ex[s], qy = ey[s];
+    if (s + kLanePrefetch < end) {
+      const auto ahead = static_cast<std::size_t>(eid[s + kLanePrefetch]);
+      __builtin_prefetch(out + ahead * n_max, 1);
+      __builtin_prefetch(cnt + ahead, 1);
+    }
+    const double px = detail::window_pad(qx, radius), py = detail::window_pad(qy, radius);
+    const std::int64_t x0 = cell_coord(qx - px, g.inv_cell), x1 = cell_coord(qx + px, g.inv_cell);
+    const std::int64_t y0 = cell_coord(qy - py, g.inv_cell), y1 = cell_coord(qy + py, g.inv_cell);
+    const bool small = (x1 - x0 + 1) * (y1 - y0 + 1) <= 64;
+    if (small && !(x0 == wx0 && x1 == wx1 && y0 == wy0 && y1 == wy1)) {
+      wx0 = x0, wx1 = x1, wy0 = y0, wy1 = y1;
+      nr = 0, total = 0;
+      runs_ok = true;
+      for (std::int64_t cy = y0; cy <= y1 && runs_ok; ++cy) {
+        const auto row = static_cast<std::int32_t>(cy);
+        std::int64_t cc = x0;
+        while (cc <= x1) {
+          const std::int64_t tile_end = (cc & ~static_cast<std::int64_t>(kTileSide - 1)) + (kTileSide - 1);
+          const std::int64_t ce = tile_end < x1 ? tile_end : x1;
+          const std::uint32_t b0 = cell_bucket(static_cast<std::int32_t>(cc), row, g.log2_table);
+          const std::uint32_t b1 = b0 + static_cast<std::uint32_t>(ce - cc);
+          const std::int32_t r0 = gstart[b0], r1 = gstart[b1 + 1];
+          if (nr == kLaneRuns) {
+            runs_ok = false;
+            break;
+          }
+          if (r1 > r0) {
+            runs[nr++] = {r0, r1, row, static_cast<std::uint32_t>(cc), static_cast<std::uint32_t>(ce - cc)};
+            total += static_cast<std::size_t>(r1 - r0);
+          }
+          cc = ce + 1;
+        }
+      }
+    }
+    if (!small || !runs_ok || total > kLaneList) {
+      query_range(p, g, v, s, s + 1);
+      continue;
+    }
+    const __m256d vqx = _mm256_set1_pd(qx), vqy = _mm256_set1_pd(qy);
+    const __m128i vself = _mm_set1_epi32(self);
+    std::size_t a = 0;
+    for (std::size_t r = 0; r < nr; ++r) {
+      const Run run = runs[r];
+      const __m128i vrow = _mm_set1_epi32(run.row);
+      const __m128i vlo = _mm_set1_epi32(static_cast<std::int32_t>(run.lo));
+      // cx - lo <= span (unsigned) as a signed test with both sides' sign bits flipped.
+      const __m128i vspan = _mm_xor_si128(_mm_set1_epi32(static_cast<std::int32_t>(run.span)), sign);
+      for (std::int32_t e = run.r0; e < run.r1; e += 4) {
+        const std::int32_t rem = run.r1 - e;
+        const __m256i m64 = _mm256_cmpgt_epi64(_mm256_set1_epi64x(rem), lane64);
+        const __m128i m32 = _mm_cmpgt_epi32(_mm_set1_epi32(rem), lane32);
+        const __m256d x = _mm256_maskload_pd(ex + e, m64);
+        const __m256d y = _mm256_maskload_pd(ey + e, m64);
+        const __m128i id = _mm_maskload_epi32(eid + e, m32);
+        const __m128i cx = _mm_maskload_epi32(ecx + e, m32);
+        const __m128i cy = _mm_maskload_epi32(ecy + e, m32);
+        const __m256d dx = _mm256_sub_pd(x, vqx);
+        const __m256d dy = _mm256_sub_pd(y, vqy);
+        const __m256d d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+        const int in_r = _mm256_movemask_pd(_mm256_cmp_pd(d2, vr2, _CMP_LE_OQ));
+        const int is_self = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(id, vself)));
+        const int on_row = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(cy, vrow)));
+        const __m128i off = _mm_xor_si128(_mm_sub_epi32(cx, vlo), sign);
+        const int past = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(off, vspan)));
+        const int valid = _mm_movemask_ps(_mm_castsi128_ps(m32));
+        const int k = valid & in_r & ~is_self & on_row & ~past;
+        const __m256i pd = _mm256_load_si256(reinterpret_cast<const __m256i*>(kAvx2Compress.pd[k]));
+        const __m256i pi = _mm256_load_si256(reinterpret_cast<const __m256i*>(kAvx2Compress.id[k]));
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(sel_d2 + a),
+                            _mm256_permutevar8x32_epi32(_mm256_castpd_si256(d2), pd));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(sel_id + a),
+                         _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(id), pi)));
+        a += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(k)));
+      }
+    }
+    std::int32_t* row = out + static_cast<std::size_t>(self) * n_max;
+    const std::size_t kept = a < n_max ? a : n_max;
+    if (a <= kLaneRanked) {
+      _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
+      const std::size_t nv = (a + 3) / 4;
+      for (std::size_t i = 0; i < a; ++i) {
+        const __m256d di = _mm256_set1_pd(sel_d2[i]);
+        const __m128i ii = _mm_set1_epi32(sel_id[i]);
+        unsigned rank = 0;
+        for (std::size_t w = 0; w < nv; ++w) {
+          const std::size_t left = a - 4 * w;
+          const int valid = left >= 4 ? 0xf : (1 << left) - 1;
+          const __m256d d = _mm256_load_pd(sel_d2 + 4 * w);
+          const __m128i id = _mm_load_si128(reinterpret_cast<const __m128i*>(sel_id + 4 * w));
+          const int lt = _mm256_movemask_pd(_mm256_cmp_pd(d, di, _CMP_LT_OQ));
+          const int eq = _mm256_movemask_pd(_mm256_cmp_pd(d, di, _CMP_EQ_OQ));
+          const int id_lt = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(ii, id)));
+          rank += static_cast<unsigned>(__builtin_popcount(static_cast<unsigned>((lt | (eq & id_lt)) & valid)));
+        }
+        ranked[rank] = sel_id[i];
+      }
+      _mm256_maskstore_epi32(row, row_mask, _mm256_load_si256(reinterpret_cast<const __m256i*>(ranked)));
+    } else {
+      TopK top{top_d2, row, n_max};
+      for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
+      for (std::size_t j = top.k; j < n_max; ++j) row[j] = -1;
+    }
+    cnt[self] = static_cast<std::uint8_t>(kept);
+  }
+}
+
 #endif
 
 }  // namespace
@@ -356,8 +514,16 @@ void neighbors_range_isa(SimdIsa isa, const NeighborParams& p, const GridView& g
         query_range_avx512(p, g, v, begin, end);
       }
       break;
-#endif
+    case SimdIsa::kAvx2:
+      if (p.n_max >= 1 && p.n_max <= kLaneNearest && p.radius >= 0.0) {
+        query_range_lanes_avx2(p, g, v, begin, end);
+      } else {
+        query_range_avx2(p, g, v, begin, end);
+      }
+      break;
+#else
     case SimdIsa::kAvx2: query_range_avx2(p, g, v, begin, end); break;
+#endif
     default: query_range_sse2(p, g, v, begin, end); break;
   }
 }

@@ -219,13 +219,13 @@ TEST(KernelsNeighbors, EveryIsaCopyMatchesTheReferenceOnAnySplit) {
 }
 
 TEST(KernelsNeighbors, LaneQueryMatchesTheReferenceAndTheRound4Query) {
-  // The AVX-512 lane query (distance tests 8 entries at a time, lists ranked in lanes, n_max <= 8)
+  // The lane queries (AVX-512: 8 entries per step, AVX2: 4; lists ranked in lanes; n_max <= 8)
   // against the O(N^2) reference and the round-4 query, on inputs chosen for its branches: random
   // fleets; a lattice of spacing R/2 on cell borders (many distances exactly R, R/2, R*sqrt2/2:
   // d2 ties broken by id); clusters of 1..45 coincident agents (accepted lists of every length
   // around the 8-lane, 32-rank and TopK boundaries); 1000 agents in one cell; runs ending at
   // every lane offset; NaN positions.
-  if (!k::simd_isa_supported(k::SimdIsa::kAvx512)) GTEST_SKIP() << "no AVX-512 on this CPU";
+  if (!k::simd_isa_supported(k::SimdIsa::kAvx2)) GTEST_SKIP() << "no AVX2 on this CPU";
   for (std::uint64_t seed : {11u, 12u, 13u}) {
     std::vector<double> x, y;
     shoal::test::mixed_points(seed, 3000, x, y);
@@ -252,14 +252,18 @@ TEST(KernelsNeighbors, LaneQueryMatchesTheReferenceAndTheRound4Query) {
     for (std::size_t n_max = 1; n_max <= 8; ++n_max) {
       SCOPED_TRACE(testing::Message() << "seed " << seed << " n_max " << n_max);
       const Rows want = reference_rows(x, y, 6.0, n_max);
-      Rows lane(x.size(), n_max), old(x.size(), n_max);
-      for (std::size_t b = 0, step = 1; b < g.size(); b += step, step = step * 2 + 1) {
-        const std::size_t e = std::min(g.size(), b + step);
-        k::neighbors_range_isa(k::SimdIsa::kAvx512, {6.0, n_max}, g, lane.view(), b, e);
-        k::neighbors_range_round4_isa(k::SimdIsa::kAvx512, {6.0, n_max}, g, old.view(), b, e);
+      for (const k::SimdIsa isa : {k::SimdIsa::kAvx2, k::SimdIsa::kAvx512}) {
+        if (!k::simd_isa_supported(isa)) continue;
+        SCOPED_TRACE(static_cast<int>(isa));
+        Rows lane(x.size(), n_max), old(x.size(), n_max);
+        for (std::size_t b = 0, step = 1; b < g.size(); b += step, step = step * 2 + 1) {
+          const std::size_t e = std::min(g.size(), b + step);
+          k::neighbors_range_isa(isa, {6.0, n_max}, g, lane.view(), b, e);
+          k::neighbors_range_round4_isa(isa, {6.0, n_max}, g, old.view(), b, e);
+        }
+        expect_same(lane, want, n_max);
+        expect_same(old, want, n_max);
       }
-      expect_same(lane, want, n_max);
-      expect_same(old, want, n_max);
     }
   }
 }
