@@ -78,6 +78,40 @@ void BM_NeighborsQueryOnlyRound4(benchmark::State& st) {
 }
 BENCHMARK(BM_NeighborsQueryOnlyRound4)->Apply([](auto* b) { bench::size_thread_args(b); });
 
+// The AVX2 copies (what CPUs without AVX-512, and valgrind, run): the lane query against the
+// round-4 query, query only.
+template <bool kLanes>
+void BM_NeighborsQueryOnlyAvx2(benchmark::State& st) {
+  if (!kernels::simd_isa_supported(kernels::SimdIsa::kAvx2)) {
+    st.SkipWithError("no AVX2 on this CPU");
+    return;
+  }
+  const auto n = st.range(0);
+  const bench::Points pts(n);
+  bench::set_threads(st);
+  bench::NeighborScratch s(static_cast<std::size_t>(n), kNmax);
+  const kernels::GridView g = s.build(pts, kRange);
+  const kernels::NeighborParams p{kRange, kNmax};
+  const kernels::NeighborView v{s.rows, s.count, s.flags};
+  for (auto _ : st) {
+    kernels::for_blocks(g.size(), [&](std::size_t, std::size_t b, std::size_t e) {
+      if (kLanes) {
+        kernels::neighbors_range_isa(kernels::SimdIsa::kAvx2, p, g, v, b, e);
+      } else {
+        kernels::neighbors_range_round4_isa(kernels::SimdIsa::kAvx2, p, g, v, b, e);
+      }
+    });
+    benchmark::DoNotOptimize(s.rows.data());
+  }
+  bench::set_items(st);
+}
+BENCHMARK(BM_NeighborsQueryOnlyAvx2<true>)->Name("BM_NeighborsQueryOnlyAvx2")->Apply([](auto* b) {
+  bench::size_thread_args(b);
+});
+BENCHMARK(BM_NeighborsQueryOnlyAvx2<false>)->Name("BM_NeighborsQueryOnlyRound4Avx2")->Apply([](auto* b) {
+  bench::size_thread_args(b);
+});
+
 }  // namespace
 
 BENCHMARK_MAIN();
