@@ -54,6 +54,7 @@ configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/shoal/version.
 
 add_subdirectory(kernels)
 add_subdirectory(sim)
+add_subdirectory(mpi)  # only with MPI: one run over ranks
 if(SHOAL_BUILD_GPU)
   add_subdirectory(gpu)
 endif()

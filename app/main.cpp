@@ -30,6 +30,9 @@
 #ifdef SHOAL_HAVE_GPU
 #include "gpu/gpu_backend.hpp"
 #endif
+#ifdef SHOAL_HAVE_MPI_RUN
+#include "mpi/run_session.hpp"
+#endif
 #ifdef SHOAL_HAVE_RENDER
 #include "render/plots.hpp"
 #include "render/render_error.hpp"
@@ -255,15 +258,17 @@ int main(int argc, char** argv) {
                   static_cast<unsigned long long>(sim::estimated_memory_bytes(scene.params) >> 20));
       return 0;
     }
-    // One run split over MPI ranks (domain decomposition) is not built yet: every rank would run
-    // the whole scene into the same folder. Refused, not attempted.
+    // Under mpirun: one run split over the ranks (mpi/run_session.hpp); rank 0 goes on below.
+#ifdef SHOAL_HAVE_MPI_RUN
+    if (mpi::under_mpirun())
+      if (const int code = mpi::enter_run(scene); code >= 0) return code;
+#else
     if (const char* ranks = std::getenv("OMPI_COMM_WORLD_SIZE"); ranks && std::atoi(ranks) > 1) {
-      std::fprintf(stderr,
-                   "shoal: error: %s under mpirun with %s ranks: one run split over ranks is not supported yet "
-                   "(run it without mpirun; ensembles go over ranks with shoal sweep)\n",
-                   *resume ? "resume" : "run", ranks);
+      std::fprintf(stderr, "shoal: error: %s under mpirun with %s ranks: this build has no MPI (install "
+                   "libopenmpi-dev and reconfigure)\n", *resume ? "resume" : "run", ranks);
       return 1;
     }
+#endif
     if (threads > 0) omp_set_num_threads(threads);
     sim::RunOptions opt;
     opt.out_dir = checkpoint ? fs::path(resume_dir)

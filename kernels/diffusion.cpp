@@ -19,7 +19,7 @@ void adapt_range(const SensingParams& p, const AdaptView& v, std::size_t begin, 
     const double ux0 = dist > 0 ? ex / dist : 1.0, uy0 = dist > 0 ? ey / dist : 0.0;
     double nu0 = 0, nu1 = 0, nd = 0, unused = 0;
     // One random_prefix for both streams (the same bits as normal_pair's full chain).
-    const std::uint64_t prefix = random_prefix(p.seed, k, p.step);
+    const std::uint64_t prefix = random_prefix(p.seed, v.id.empty() ? k : v.id[k], p.step);
     if (p.noise_u > 0) normal_pair_from(prefix, p.direction_stream, nu0, nu1);
     if (p.noise_d > 0) normal_pair_from(prefix, p.distance_stream, nd, unused);
     // (4.7): noisy direction and distance, and the regression d^ = d + u x_k.

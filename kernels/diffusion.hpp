@@ -34,6 +34,10 @@ struct AdaptView {
   std::span<const double> wx, wy;      ///< current estimates w_{k,i-1}, m
   std::span<const std::uint8_t> active;  ///< nonzero = agent takes part
   std::span<double> psi_x, psi_y;      ///< out: psi_k, m
+  /// optional: the global id of each agent, keying its noise (empty: the index is the id). A
+  /// backend holding a subset of the fleet (an MPI domain) passes it so the noise never depends
+  /// on where an agent sits in memory.
+  std::span<const std::uint64_t> id = {};
 };
 
 /// (4.5)-(4.7) and the adapt line of (4.4) for agents [begin, end):

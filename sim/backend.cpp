@@ -33,11 +33,13 @@ std::optional<NonFinite> find_non_finite(const FleetState& s) {
 namespace {
 
 BackendMaker g_gpu_maker = nullptr;
+BackendMaker g_cpu_maker = nullptr;  // in place of CpuBackend: the MPI decomposition under mpirun (mpi/)
 
 }  // namespace
 
 void register_backend(BackendKind kind, BackendMaker make) {
   if (kind == BackendKind::kGpu) g_gpu_maker = make;
+  if (kind == BackendKind::kCpu) g_cpu_maker = make;
 }
 
 std::unique_ptr<Backend> make_backend(const Scene& scene) {
@@ -48,6 +50,7 @@ std::unique_ptr<Backend> make_backend(const Scene& scene) {
       throw SceneError(scene.origin + ": scene.backend = \"gpu\" but this build has no GPU layer (SHOAL_BUILD_GPU=OFF)");
     return g_gpu_maker(scene.params, std::move(initial));
   }
+  if (g_cpu_maker != nullptr) return g_cpu_maker(scene.params, std::move(initial));
   return std::make_unique<CpuBackend>(scene.params, std::move(initial));
 }
 

@@ -85,7 +85,8 @@ class Backend {
 /// layer above sim (gpu/ registers the GPU backend), since sim cannot depend on it.
 using BackendMaker = std::unique_ptr<Backend> (*)(const SceneParams& p, FleetState initial);
 
-/// Registers the maker of scene.backend = `kind` (replacing an earlier one).
+/// Registers the maker of scene.backend = `kind` (replacing an earlier one); for kCpu it replaces
+/// CpuBackend (mpi/ registers its decomposition under mpirun).
 void register_backend(BackendKind kind, BackendMaker make);
 
 /// The backend the scene asks for, with the scene's initial state. Throws SceneError when

@@ -62,12 +62,18 @@ void Navigator::diffuse(FleetState& s, std::int64_t step, const kernels::Sensing
                         Column<double>& wy) {
   kernels::SensingParams q = sp;
   q.step = static_cast<std::uint64_t>(step);
-  kernels::adapt(q, {s.x, s.y, wx, wy, active_, psi_x_, psi_y_});
+  kernels::adapt(q, {s.x, s.y, wx, wy, active_, psi_x_, psi_y_, ids_});
   kernels::combine(weights_, {neighbors_, count_, static_cast<std::size_t>(p_.navigation.n_max), active_, psi_x_,
                               psi_y_, wx, wy});
 }
 
 void Navigator::navigate(FleetState& s, std::int64_t step, std::int64_t& captures) {
+  const kernels::GridView g = navigate_fleet(s, step);
+  // 5. The predator: captures, then its reference (4.34).
+  if (s.predator.active) predator_step(s, g, step, captures);
+}
+
+kernels::GridView Navigator::navigate_fleet(FleetState& s, std::int64_t step) {
   const std::size_t n = s.n;
   const auto n_max = static_cast<std::size_t>(p_.navigation.n_max);
   const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
@@ -136,9 +142,7 @@ void Navigator::navigate(FleetState& s, std::int64_t step, std::int64_t& capture
   // Assumption 4: every agent knows the enemy's orientation (used by the side rule when chosen).
   nav_.predator_theta = pred ? s.predator.theta : 0.0;
   kernels::navigation(nav_, nv);
-
-  // 5. The predator: captures, then its reference (4.34).
-  if (pred) predator_step(s, g, step, captures);
+  return g;
 }
 
 void Navigator::predator_step(FleetState& s, const kernels::GridView& g, std::int64_t step, std::int64_t& captures) {
@@ -146,8 +150,6 @@ void Navigator::predator_step(FleetState& s, const kernels::GridView& g, std::in
   // [choice] it finds the nearest active agent (ties by id) by the true positions: "it searches for
   // the closest UAV and tracks only that node at a time".
   const std::int32_t target = kernels::nearest(g, q.x, q.y);
-  const bool retarget = target != q.target;
-  q.target = target;
   // Captures: every agent within the capture radius counts once; removed only if the scene asks.
   kernels::for_each_within(g, q.x, q.y, p_.predator.capture_radius, [&](std::int32_t id, double, double, double) {
     const auto i = static_cast<std::size_t>(id);
@@ -157,23 +159,30 @@ void Navigator::predator_step(FleetState& s, const kernels::GridView& g, std::in
     }
     if (p_.predator.remove_captured) s.mode[i] = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
   });
+  predator_reference(p_, step, target, target < 0 ? 0.0 : s.x[static_cast<std::size_t>(target)],
+                     target < 0 ? 0.0 : s.y[static_cast<std::size_t>(target)], q);
+}
+
+void predator_reference(const SceneParams& p, std::int64_t step, std::int64_t target, double tx, double ty,
+                        PredatorState& q) {
+  const bool retarget = target != q.target;
+  q.target = target;
   // (4.34): the reference leaves the predator's position at c v_max toward its target; it is
   // restarted at the predator's pose each step and runs straight (w_d = 0) [choice].
   q.xd = q.x;
   q.yd = q.y;
-  q.vd = p_.predator.speed_factor * p_.navigation.v_max;
+  q.vd = p.predator.speed_factor * p.navigation.v_max;
   q.wd = 0.0;
   if (target < 0) {
     q.thetad = q.theta;
     q.vd = 0.0;
     return;
   }
-  const auto t = static_cast<std::size_t>(target);
-  if (!predator_chases_estimate(p_)) {
-    q.wn_x = s.x[t];
-    q.wn_y = s.y[t];
+  if (!predator_chases_estimate(p)) {
+    q.wn_x = tx;
+    q.wn_y = ty;
   } else {
-    update_target_estimate(p_, step, s.x[t], s.y[t], retarget, q);
+    update_target_estimate(p, step, tx, ty, retarget, q);
   }
   q.thetad = kernels::atan2_poly(q.wn_y - q.y, q.wn_x - q.x);
 }

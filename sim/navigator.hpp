@@ -21,6 +21,12 @@ namespace shoal::sim {
 void update_target_estimate(const SceneParams& p, std::int64_t step, double tx, double ty, bool restart,
                             PredatorState& q);
 
+/// The predator's reference (4.34) once its target is known: `target` (-1: none) at (tx, ty),
+/// `retarget` when it changed this step; sets q.target, its estimate and its reference. Shared by
+/// Navigator and the MPI domains (mpi/), which find the target by a global reduction.
+void predator_reference(const SceneParams& p, std::int64_t step, std::int64_t target, double tx, double ty,
+                        PredatorState& q);
+
 /// Owns the scratch of the navigation kernels and runs them in the fixed order of a step.
 class Navigator {
  public:
@@ -29,6 +35,11 @@ class Navigator {
   /// Navigation step `step`: updates estimates, modes, fish-prey velocities and references in s;
   /// counts new captures into `captures`.
   void navigate(FleetState& s, std::int64_t step, std::int64_t& captures);
+  /// Steps 1-4 of navigate (everything but the predator's step); returns the cell list built on
+  /// this step's positions. The MPI domains run it on their agents plus ghosts.
+  kernels::GridView navigate_fleet(FleetState& s, std::int64_t step);
+  /// Global ids of the agents of the state navigate reads (keys their noise); empty: the index.
+  void set_agent_ids(std::span<const std::uint64_t> ids) { ids_ = ids; }
   /// Neighbour lists of the last step: n_max entries per agent, -1 = none.
   std::span<const std::int32_t> neighbors() const { return neighbors_; }
   /// Neighbour counts of the last step.
@@ -55,6 +66,7 @@ class Navigator {
   Column<std::uint8_t> count_, active_;
   Column<double> psi_x_, psi_y_;   // intermediate psi of the diffusion pass running now
   Column<double> vp_x_, vp_y_;     // predator velocity estimates (4.33)
+  std::span<const std::uint64_t> ids_;  // global ids (empty: index = id)
 };
 
 }  // namespace shoal::sim

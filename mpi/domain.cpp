@@ -1,0 +1,679 @@
+#include "mpi/domain.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <numeric>
+#include <string>
+#include <type_traits>
+
+#include "kernels/integrate.hpp"
+#include "sim/cpu_backend.hpp"
+#include "sim/grid_buffers.hpp"
+#include "sim/initial_state.hpp"
+#include "sim/navigator.hpp"
+
+namespace shoal::mpi {
+namespace {
+
+// ---- MPI calls: timed, and any failure is one line and an abort (never a hang) -------------------
+
+double g_comm_s = 0;
+
+struct CommTimer {
+  double t0 = MPI_Wtime();
+  ~CommTimer() { g_comm_s += MPI_Wtime() - t0; }
+};
+
+void check(int rc, const char* what) {
+  if (rc == MPI_SUCCESS) return;
+  int rank = -1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  char text[MPI_MAX_ERROR_STRING] = {0};
+  int len = 0;
+  MPI_Error_string(rc, text, &len);
+  std::fprintf(stderr, "shoal: error: rank %d: %s failed (%s): another rank has died; the run stops, its last "
+               "checkpoint stays valid\n", rank, what, text);
+  MPI_Abort(MPI_COMM_WORLD, 1);
+}
+
+// ---- agent records: global id, then every column of the registry (then rows when asked) --------
+
+bool column_used(const sim::ColumnInfo& c, bool nav) { return nav || c.tag != sim::ColumnTag::kNavigation; }
+
+std::size_t columns_bytes(bool nav) {
+  sim::FleetState probe;
+  std::size_t b = 0;
+  sim::FleetState::for_each_column(probe, [&](const sim::ColumnInfo& c, auto& col) {
+    if (column_used(c, nav)) b += sizeof(typename std::decay_t<decltype(col)>::value_type);
+  });
+  return b;
+}
+
+void pack_columns(const sim::FleetState& s, std::size_t i, bool nav, char*& out) {
+  sim::FleetState::for_each_column(s, [&](const sim::ColumnInfo& c, const auto& col) {
+    if (!column_used(c, nav)) return;
+    using T = typename std::decay_t<decltype(col)>::value_type;
+    std::memcpy(out, &col[i], sizeof(T));
+    out += sizeof(T);
+  });
+}
+
+void unpack_columns(sim::FleetState& s, std::size_t i, bool nav, const char*& in) {
+  sim::FleetState::for_each_column(s, [&](const sim::ColumnInfo& c, auto& col) {
+    if (!column_used(c, nav)) return;
+    using T = typename std::decay_t<decltype(col)>::value_type;
+    std::memcpy(&col[i], in, sizeof(T));
+    in += sizeof(T);
+  });
+}
+
+std::uint64_t record_id(const char* rec) {
+  std::uint64_t id;
+  std::memcpy(&id, rec, sizeof id);
+  return id;
+}
+
+// The predator's fields (replicated on every rank) as doubles.
+std::vector<double> pack_predator(const sim::PredatorState& q) {
+  std::vector<double> v{q.active ? 1.0 : 0.0, static_cast<double>(q.target)};
+  sim::PredatorState::for_each_field(q, [&](const sim::ColumnInfo&, const double& f) { v.push_back(f); });
+  return v;
+}
+
+void unpack_predator(const std::vector<double>& v, sim::PredatorState& q) {
+  q.active = v[0] != 0.0;
+  q.target = static_cast<std::int64_t>(v[1]);
+  std::size_t i = 2;
+  sim::PredatorState::for_each_field(q, [&](const sim::ColumnInfo&, double& f) { f = v[i++]; });
+}
+
+int mpi_rank() {
+  int r = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &r);
+  return r;
+}
+
+// ---- rank 0's commands to the workers ------------------------------------------------------------
+
+enum Op : std::int64_t { kQuit = 0, kNavigate, kAdvance, kGuard, kGather, kRestore };
+bool g_released = false;
+Domain* g_rank0_domain = nullptr;  // rank 0's, for the statistics at the end
+
+void command(std::int64_t op, std::int64_t a = 0, std::int64_t b = 0) {
+  std::int64_t c[3] = {op, a, b};
+  CommTimer t;
+  check(MPI_Bcast(c, 3, MPI_INT64_T, 0, MPI_COMM_WORLD), "MPI_Bcast (command)");
+}
+
+}  // namespace
+
+// ---- Domain -------------------------------------------------------------------------------------
+
+Domain::Domain(const sim::SceneParams& p, const sim::FleetState& initial)
+    : p_(p),
+      control_(sim::control_params(p)),
+      fused_(control_.law == kernels::ControlLaw::kBackstepping && p.scene.integrator == sim::Integrator::kZoh) {
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+  MPI_Comm_size(MPI_COMM_WORLD, &size_);
+  n_ = initial.n;
+  nav_ = p.navigation.enabled;
+  n_max_ = nav_ ? static_cast<std::size_t>(p.navigation.n_max) : 0;
+  // Ghost width W [choice]: an owned agent reads the positions of agents within R (neighbours)
+  // and the reunion range, and the combine step reads a neighbour's count |N_l| (Metropolis
+  // weights), which is right only if all of the neighbour's own neighbours are here: 2R. The
+  // ghosts' intermediate estimates psi_l (adapt is per agent) are computed here from their own
+  // columns, so no exchange is needed between adapt and combine. A margin covers rounding.
+  const double r = std::max(p.navigation.range, p.navigation.reunion_range);
+  halo_ = 2.0 * std::max(r, p.navigation.range) * (1.0 + 1e-9) + 1e-6;
+  std::vector<double> xs(initial.x.begin(), initial.x.end());
+  set_cuts(std::move(xs));
+  std::vector<std::int32_t> rows(n_ * n_max_, -1);
+  std::vector<std::uint8_t> counts(n_, 0);
+  keep_owned(initial, rows.data(), counts.data());
+}
+
+int Domain::owner(double x) const {
+  // The number of cuts <= x: rank r owns [cuts[r-1], cuts[r]); an agent on a cut belongs to the
+  // rank above it. NaN compares false with every cut: the last rank.
+  return static_cast<int>(std::upper_bound(cuts_.begin(), cuts_.end(), x) - cuts_.begin());
+}
+
+void Domain::set_cuts(std::vector<double> xs) {
+  // [choice] cuts at the quantiles of the agents' x (finite ones), so strips hold about n / P
+  // agents each; equal x go to one side, so a column of agents on one x makes empty strips.
+  xs.erase(std::remove_if(xs.begin(), xs.end(), [](double v) { return !std::isfinite(v); }), xs.end());
+  std::sort(xs.begin(), xs.end());
+  cuts_.assign(static_cast<std::size_t>(size_ - 1), 0.0);
+  const std::size_t m = xs.size();
+  for (int r = 1; r < size_; ++r)
+    if (m > 0) cuts_[static_cast<std::size_t>(r - 1)] = xs[(static_cast<std::size_t>(r) * m) / static_cast<std::size_t>(size_)];
+}
+
+void Domain::keep_owned(const sim::FleetState& all, const std::int32_t* rows, const std::uint8_t* counts) {
+  std::vector<std::size_t> mine;
+  for (std::size_t i = 0; i < all.n; ++i)
+    if (owner(all.x[i]) == rank_) mine.push_back(i);
+  own_ = sim::FleetState{};
+  own_.resize(mine.size(), nav_);
+  own_.n = mine.size();
+  own_.predator = all.predator;
+  own_id_.resize(mine.size());
+  own_rows_.assign(mine.size() * n_max_, -1);
+  own_count_.assign(mine.size(), 0);
+  own_active_.assign(mine.size(), 1);
+  std::vector<char> rec(columns_bytes(nav_));
+  for (std::size_t j = 0; j < mine.size(); ++j) {
+    const std::size_t i = mine[j];
+    char* o = rec.data();
+    pack_columns(all, i, nav_, o);
+    const char* in = rec.data();
+    unpack_columns(own_, j, nav_, in);
+    own_id_[j] = i;
+    if (n_max_ > 0) std::copy(rows + i * n_max_, rows + (i + 1) * n_max_, own_rows_.begin() + static_cast<std::ptrdiff_t>(j * n_max_));
+    own_count_[j] = counts[i];
+  }
+}
+
+void Domain::maybe_rebalance() {
+  // [choice] the load drifts as agents migrate: when the largest strip holds more than 10 % (and
+  // 16 agents) above the mean, every rank gathers all x and the cuts move to the new quantiles. A
+  // pure function of the state, so every rank decides the same.
+  const int mine = static_cast<int>(own_.n);
+  std::vector<int> counts(static_cast<std::size_t>(size_));
+  {
+    CommTimer t;
+    check(MPI_Allgather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, MPI_COMM_WORLD), "MPI_Allgather (counts)");
+  }
+  const double mean = static_cast<double>(n_) / size_;
+  const int most = *std::max_element(counts.begin(), counts.end());
+  if (size_ == 1 || static_cast<double>(most) <= 1.1 * mean + 16.0) return;
+  std::vector<int> displs(static_cast<std::size_t>(size_), 0);
+  std::partial_sum(counts.begin(), counts.end() - 1, displs.begin() + 1);
+  std::vector<double> xs(n_);
+  {
+    CommTimer t;
+    check(MPI_Allgatherv(own_.x.data(), mine, MPI_DOUBLE, xs.data(), counts.data(), displs.data(), MPI_DOUBLE,
+                         MPI_COMM_WORLD),
+          "MPI_Allgatherv (x)");
+  }
+  set_cuts(std::move(xs));
+  ++stats_.rebalances;
+}
+
+std::int64_t Domain::navigate(std::int64_t step) {
+  g_comm_s = 0;
+  const double t_start = MPI_Wtime();
+  maybe_rebalance();
+  // 1. Migration and ghosts in one exchange: each owned agent goes to every rank whose strip
+  // widened by W holds it (its owner among them). Ranks are contiguous along x.
+  const std::size_t rb = sizeof(std::uint64_t) + columns_bytes(nav_);
+  const auto P = static_cast<std::size_t>(size_);
+  std::vector<int> send_n(P, 0), recv_n(P, 0);
+  std::vector<std::pair<int, int>> span(own_.n);
+  for (std::size_t i = 0; i < own_.n; ++i) {
+    const double x = own_.x[i];
+    span[i] = std::isfinite(x) ? std::pair{owner(x - halo_), owner(x + halo_)} : std::pair{owner(x), owner(x)};
+    for (int r = span[i].first; r <= span[i].second; ++r) ++send_n[static_cast<std::size_t>(r)];
+  }
+  std::vector<int> send_off(P + 1, 0);
+  for (std::size_t r = 0; r < P; ++r) send_off[r + 1] = send_off[r] + send_n[r] * static_cast<int>(rb);
+  std::vector<char> sendbuf(static_cast<std::size_t>(send_off[P]));
+  {
+    std::vector<int> fill(send_off.begin(), send_off.end() - 1);
+    for (std::size_t i = 0; i < own_.n; ++i)
+      for (int r = span[i].first; r <= span[i].second; ++r) {
+        char* o = sendbuf.data() + fill[static_cast<std::size_t>(r)];
+        std::memcpy(o, &own_id_[i], sizeof(std::uint64_t));
+        o += sizeof(std::uint64_t);
+        pack_columns(own_, i, nav_, o);
+        fill[static_cast<std::size_t>(r)] += static_cast<int>(rb);
+      }
+  }
+  std::vector<int> bytes_out(P), bytes_in(P), recv_off(P + 1, 0);
+  for (std::size_t r = 0; r < P; ++r) bytes_out[r] = send_n[r] * static_cast<int>(rb);
+  {
+    CommTimer t;
+    check(MPI_Alltoall(bytes_out.data(), 1, MPI_INT, bytes_in.data(), 1, MPI_INT, MPI_COMM_WORLD),
+          "MPI_Alltoall (halo sizes)");
+  }
+  for (std::size_t r = 0; r < P; ++r) recv_off[r + 1] = recv_off[r] + bytes_in[r];
+  std::vector<char> recvbuf(static_cast<std::size_t>(recv_off[P]));
+  {
+    CommTimer t;
+    check(MPI_Alltoallv(sendbuf.data(), bytes_out.data(), send_off.data(), MPI_BYTE, recvbuf.data(), bytes_in.data(),
+                        recv_off.data(), MPI_BYTE, MPI_COMM_WORLD),
+          "MPI_Alltoallv (migration and halo)");
+  }
+  for (std::size_t r = 0; r < P; ++r)
+    if (static_cast<int>(r) != rank_) stats_.halo_bytes_sent += bytes_out[r];
+
+  // 2. The local fleet: owned and ghosts in increasing global id, so every tie broken by index
+  // (cell list, neighbour rows, nearest) is broken by global id as in one process.
+  const std::size_t m = recvbuf.size() / rb;
+  std::vector<const char*> recs(m);
+  for (std::size_t j = 0; j < m; ++j) recs[j] = recvbuf.data() + j * rb;
+  std::sort(recs.begin(), recs.end(), [](const char* a, const char* b) { return record_id(a) < record_id(b); });
+  sim::FleetState L;
+  L.resize(m, nav_);
+  L.n = m;
+  L.predator = own_.predator;
+  std::vector<std::uint64_t> lid(m);
+  std::vector<std::uint8_t> owned(m);
+  std::size_t n_owned = 0;
+  for (std::size_t j = 0; j < m; ++j) {
+    lid[j] = record_id(recs[j]);
+    const char* in = recs[j] + sizeof(std::uint64_t);
+    unpack_columns(L, j, nav_, in);
+    owned[j] = owner(L.x[j]) == rank_;
+    n_owned += owned[j];
+  }
+  stats_.owned_sum += static_cast<double>(n_owned);
+  stats_.ghost_sum += static_cast<double>(m - n_owned);
+
+  // 3. The fleet's navigation (steps 1-4 of Navigator::navigate) on owned + ghosts.
+  sim::Navigator navigator(p_, m);
+  navigator.set_agent_ids(lid);
+  const kernels::GridView g = navigator.navigate_fleet(L, step);
+
+  // 4. The predator: its nearest active agent over all ranks by (d^2, id), captures of owned
+  // agents summed; then its reference, replicated on every rank.
+  std::int64_t captures = 0;
+  sim::PredatorState& q = L.predator;
+  if (q.active) {
+    const std::int32_t t = kernels::nearest(g, q.x, q.y);
+    double mine[4] = {std::numeric_limits<double>::infinity(), -1.0, 0.0, 0.0};
+    if (t >= 0) {
+      const auto ti = static_cast<std::size_t>(t);
+      const double dx = L.x[ti] - q.x, dy = L.y[ti] - q.y;
+      mine[0] = dx * dx + dy * dy;
+      mine[1] = static_cast<double>(lid[ti]);
+      mine[2] = L.x[ti];
+      mine[3] = L.y[ti];
+    }
+    std::vector<double> all(4 * P);
+    std::int64_t caught = 0;
+    kernels::for_each_within(g, q.x, q.y, p_.predator.capture_radius, [&](std::int32_t id, double, double, double) {
+      const auto i = static_cast<std::size_t>(id);
+      if (!owned[i]) return;  // its owner counts it
+      if (!L.caught[i]) {
+        L.caught[i] = 1;
+        ++caught;
+      }
+      if (p_.predator.remove_captured) L.mode[i] = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
+    });
+    {
+      CommTimer tm;
+      check(MPI_Allgather(mine, 4, MPI_DOUBLE, all.data(), 4, MPI_DOUBLE, MPI_COMM_WORLD), "MPI_Allgather (nearest)");
+      check(MPI_Allreduce(&caught, &captures, 1, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD), "MPI_Allreduce (captures)");
+    }
+    std::size_t best = P;
+    for (std::size_t r = 0; r < P; ++r) {
+      if (all[4 * r + 1] < 0) continue;
+      if (best == P || all[4 * r] < all[4 * best] || (all[4 * r] == all[4 * best] && all[4 * r + 1] < all[4 * best + 1]))
+        best = r;
+    }
+    if (best == P) sim::predator_reference(p_, step, -1, 0.0, 0.0, q);
+    else
+      sim::predator_reference(p_, step, static_cast<std::int64_t>(all[4 * best + 1]), all[4 * best + 2],
+                              all[4 * best + 3], q);
+  }
+
+  // 5. Keep the owned agents (the new ownership), their rows in global ids.
+  own_ = sim::FleetState{};
+  own_.resize(n_owned, nav_);
+  own_.n = n_owned;
+  own_.predator = L.predator;
+  own_id_.resize(n_owned);
+  own_rows_.assign(n_owned * n_max_, -1);
+  own_count_.assign(n_owned, 0);
+  own_active_.assign(n_owned, 1);
+  std::vector<char> rec(columns_bytes(nav_));
+  const std::span<const std::int32_t> rows = navigator.neighbors();
+  const std::span<const std::uint8_t> counts = navigator.counts(), active = navigator.active();
+  for (std::size_t j = 0, k = 0; j < m; ++j) {
+    if (!owned[j]) continue;
+    char* o = rec.data();
+    pack_columns(L, j, nav_, o);
+    const char* in = rec.data();
+    unpack_columns(own_, k, nav_, in);
+    own_id_[k] = lid[j];
+    for (std::size_t c = 0; c < n_max_; ++c) {
+      const std::int32_t l = rows[j * n_max_ + c];
+      own_rows_[k * n_max_ + c] = l < 0 ? -1 : static_cast<std::int32_t>(lid[static_cast<std::size_t>(l)]);
+    }
+    own_count_[k] = counts[j];
+    own_active_[k] = active[j];
+    ++k;
+  }
+  ++stats_.steps;
+  stats_.comm_s += g_comm_s;
+  stats_.navigate_s += MPI_Wtime() - t_start - g_comm_s;
+  return captures;
+}
+
+int Domain::advance(int k, bool first) {
+  g_comm_s = 0;
+  const double t_start = MPI_Wtime();
+  sim::FleetState& s = own_;
+  int flagged = -1;
+  if (fused_) {
+    // Per agent: an agent that raises a flag stops there, the others go on (as in one process).
+    const int mine = s.n > 0 ? kernels::zoh_substeps(control_, s.zoh_view(), k, first) : -1;
+    int local = mine < 0 ? std::numeric_limits<int>::max() : mine, global = 0;
+    {
+      CommTimer t;
+      check(MPI_Allreduce(&local, &global, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD), "MPI_Allreduce (flags)");
+    }
+    flagged = global == std::numeric_limits<int>::max() ? -1 : global;
+  } else {
+    // One process stops every agent after the first substep in which any flagged: so do all ranks.
+    for (int i = 0; i < k && flagged < 0; ++i) {
+      if (s.n > 0) {
+        kernels::ControlView cv = s.control_view();
+        if (p_.scene.integrator == sim::Integrator::kRk4) {
+          kernels::closed_loop_rk4(control_, cv, {s.x, s.y, s.theta});
+        } else {
+          kernels::control(control_, cv);
+          kernels::arc(s.plant_view(), control_.h);
+        }
+        kernels::arc(s.reference_view(), control_.h);
+      }
+      int any = std::any_of(s.flags.begin(), s.flags.end(), [](std::uint8_t f) { return f != 0; }) ? 1 : 0, all = 0;
+      {
+        CommTimer t;
+        check(MPI_Allreduce(&any, &all, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD), "MPI_Allreduce (flags)");
+      }
+      if (all) flagged = i;
+    }
+  }
+  const int predator_substeps = flagged < 0 ? k : flagged + 1;
+  for (int i = 0; i < predator_substeps; ++i) sim::predator_substep(s.predator, control_, control_.h);
+  stats_.comm_s += g_comm_s;
+  stats_.advance_s += MPI_Wtime() - t_start - g_comm_s;
+  return flagged;
+}
+
+std::optional<sim::NonFinite> Domain::first_non_finite() {
+  // Each rank's first (lowest id owned, then registry order); the lowest id over ranks wins.
+  const std::optional<sim::NonFinite> mine = sim::find_non_finite(own_);
+  struct Found {
+    double id, column, value;
+  } local{std::numeric_limits<double>::infinity(), 0, 0};
+  std::vector<std::string> names;
+  sim::FleetState::for_each_column(own_, [&](const sim::ColumnInfo& c, const auto&) { names.emplace_back(c.name); });
+  if (mine && mine->agent >= 0) {
+    local.id = static_cast<double>(own_id_[static_cast<std::size_t>(mine->agent)]);
+    local.column = static_cast<double>(std::find(names.begin(), names.end(), mine->column) - names.begin());
+    local.value = mine->value;
+  }
+  std::vector<Found> all(static_cast<std::size_t>(size_));
+  {
+    CommTimer t;
+    check(MPI_Allgather(&local, 3, MPI_DOUBLE, all.data(), 3, MPI_DOUBLE, MPI_COMM_WORLD), "MPI_Allgather (guard)");
+  }
+  const Found* best = &all[0];
+  for (const Found& f : all)
+    if (f.id < best->id) best = &f;
+  if (std::isfinite(best->id))
+    return sim::NonFinite{names[static_cast<std::size_t>(best->column)], static_cast<std::int64_t>(best->id),
+                          best->value};
+  // The predator is replicated: every rank finds the same.
+  if (mine && mine->agent < 0) return mine;
+  return std::nullopt;
+}
+
+void Domain::gather(sim::FleetState* g, std::vector<std::int32_t>* rows, std::vector<std::uint8_t>* counts,
+                    std::vector<std::uint8_t>* active) {
+  const std::size_t rb = sizeof(std::uint64_t) + columns_bytes(nav_) + n_max_ * sizeof(std::int32_t) + 2;
+  std::vector<char> buf(own_.n * rb);
+  for (std::size_t i = 0; i < own_.n; ++i) {
+    char* o = buf.data() + i * rb;
+    std::memcpy(o, &own_id_[i], sizeof(std::uint64_t));
+    o += sizeof(std::uint64_t);
+    pack_columns(own_, i, nav_, o);
+    std::memcpy(o, own_rows_.data() + i * n_max_, n_max_ * sizeof(std::int32_t));
+    o += n_max_ * sizeof(std::int32_t);
+    *o++ = static_cast<char>(own_count_[i]);
+    *o++ = static_cast<char>(own_active_[i]);
+  }
+  const int mine = static_cast<int>(buf.size());
+  std::vector<int> sizes(static_cast<std::size_t>(size_)), displs(static_cast<std::size_t>(size_) + 1, 0);
+  {
+    CommTimer t;
+    check(MPI_Gather(&mine, 1, MPI_INT, sizes.data(), 1, MPI_INT, 0, MPI_COMM_WORLD), "MPI_Gather (sizes)");
+  }
+  for (std::size_t r = 0; r < sizes.size(); ++r) displs[r + 1] = displs[r] + sizes[r];
+  std::vector<char> all(rank_ == 0 ? static_cast<std::size_t>(displs.back()) : 0);
+  {
+    CommTimer t;
+    check(MPI_Gatherv(buf.data(), mine, MPI_BYTE, all.data(), sizes.data(), displs.data(), MPI_BYTE, 0,
+                      MPI_COMM_WORLD),
+          "MPI_Gatherv (state)");
+  }
+  if (rank_ != 0) stats_.gather_bytes += mine;
+  stats_.comm_s += 0;
+  if (rank_ != 0 || g == nullptr) return;
+  // Rank 0: every agent into its id's slot.
+  const std::size_t m = all.size() / rb;
+  g->predator = own_.predator;
+  rows->assign(n_ * n_max_, -1);
+  counts->assign(n_, 0);
+  active->assign(n_, 1);
+  for (std::size_t j = 0; j < m; ++j) {
+    const char* in = all.data() + j * rb;
+    const std::uint64_t id = record_id(in);
+    in += sizeof(std::uint64_t);
+    unpack_columns(*g, id, nav_, in);
+    std::memcpy(rows->data() + id * n_max_, in, n_max_ * sizeof(std::int32_t));
+    in += n_max_ * sizeof(std::int32_t);
+    (*counts)[id] = static_cast<std::uint8_t>(*in++);
+    (*active)[id] = static_cast<std::uint8_t>(*in++);
+  }
+}
+
+void Domain::restore(const sim::FleetState* g, const std::int32_t* rows, const std::uint8_t* counts) {
+  // Rank 0 sends the whole checkpointed state to every rank once; each keeps its strip.
+  const std::size_t rb = columns_bytes(nav_);
+  std::vector<char> buf;
+  std::vector<double> pred;
+  if (rank_ == 0) {
+    buf.resize(n_ * rb);
+    for (std::size_t i = 0; i < n_; ++i) {
+      char* o = buf.data() + i * rb;
+      pack_columns(*g, i, nav_, o);
+    }
+    pred = pack_predator(g->predator);
+  } else {
+    buf.resize(n_ * rb);
+    pred = pack_predator(own_.predator);
+  }
+  std::vector<std::int32_t> r(n_ * n_max_);
+  std::vector<std::uint8_t> c(n_);
+  if (rank_ == 0) {
+    std::copy(rows, rows + n_ * n_max_, r.begin());
+    std::copy(counts, counts + n_, c.begin());
+  }
+  {
+    CommTimer t;
+    check(MPI_Bcast(buf.data(), static_cast<int>(buf.size()), MPI_BYTE, 0, MPI_COMM_WORLD), "MPI_Bcast (restore)");
+    check(MPI_Bcast(pred.data(), static_cast<int>(pred.size()), MPI_DOUBLE, 0, MPI_COMM_WORLD), "MPI_Bcast (restore)");
+    check(MPI_Bcast(r.data(), static_cast<int>(r.size()), MPI_INT32_T, 0, MPI_COMM_WORLD), "MPI_Bcast (restore)");
+    check(MPI_Bcast(c.data(), static_cast<int>(c.size()), MPI_UINT8_T, 0, MPI_COMM_WORLD), "MPI_Bcast (restore)");
+  }
+  sim::FleetState all;
+  all.resize(n_, nav_);
+  all.n = n_;
+  for (std::size_t i = 0; i < n_; ++i) {
+    const char* in = buf.data() + i * rb;
+    unpack_columns(all, i, nav_, in);
+  }
+  unpack_predator(pred, all.predator);
+  set_cuts(std::vector<double>(all.x.begin(), all.x.end()));
+  keep_owned(all, r.data(), c.data());
+}
+
+void Domain::report_stats() {
+  const DomainStats& s = stats_;
+  const double steps = s.steps > 0 ? static_cast<double>(s.steps) : 1.0;
+  double mine[8] = {s.owned_sum / steps, s.ghost_sum / steps, s.halo_bytes_sent / steps, s.comm_s,
+                    s.navigate_s, s.advance_s, s.gather_bytes, static_cast<double>(s.rebalances)};
+  std::vector<double> all(8 * static_cast<std::size_t>(size_));
+  MPI_Gather(mine, 8, MPI_DOUBLE, all.data(), 8, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  if (rank_ != 0) return;
+  for (int r = 0; r < size_; ++r) {
+    const double* v = all.data() + 8 * r;
+    std::fprintf(stderr,
+                 "shoal: mpi stats: rank %d: %lld steps, %.0f owned and %.0f ghosts per step, %.0f halo bytes sent "
+                 "per step, %.3f s in MPI, %.3f s navigate, %.3f s advance, %.0f bytes gathered to rank 0, %.0f "
+                 "rebalances\n",
+                 r, static_cast<long long>(s.steps), v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7]);
+  }
+}
+
+// ---- MpiBackend (rank 0) --------------------------------------------------------------------------
+
+MpiBackend::MpiBackend(const sim::SceneParams& p, sim::FleetState initial)
+    : p_(p), domain_(p, initial), g_(std::move(initial)) {
+  g_rank0_domain = &domain_;
+  const std::size_t n_max = p.navigation.enabled ? static_cast<std::size_t>(p.navigation.n_max) : 0;
+  rows_.assign(g_.n * n_max, -1);
+  counts_.assign(g_.n, 0);
+  active_.assign(g_.n, 1);
+}
+
+MpiBackend::~MpiBackend() { release_workers(); }
+
+std::int64_t MpiBackend::navigate(std::int64_t step) {
+  command(kNavigate, step);
+  dirty_ = true;
+  return domain_.navigate(step);
+}
+
+int MpiBackend::advance(int k, bool first) {
+  command(kAdvance, k, first ? 1 : 0);
+  dirty_ = true;
+  return domain_.advance(k, first);
+}
+
+void MpiBackend::sync() {
+  if (!dirty_) return;
+  command(kGather);
+  domain_.gather(&g_, &rows_, &counts_, &active_);
+  dirty_ = false;
+}
+
+std::optional<sim::FlaggedAgent> MpiBackend::first_flag() {
+  sync();
+  for (std::size_t i = 0; i < g_.n; ++i)
+    if (g_.flags[i] != 0) return sim::FlaggedAgent{i, g_.flags[i]};
+  return std::nullopt;
+}
+
+std::optional<sim::NonFinite> MpiBackend::first_non_finite() {
+  if (!dirty_) return sim::find_non_finite(g_);
+  command(kGuard);
+  return domain_.first_non_finite();
+}
+
+const sim::FleetState& MpiBackend::state() {
+  sync();
+  return g_;
+}
+
+sim::NeighborLists MpiBackend::neighbors() {
+  if (!p_.navigation.enabled) return {};
+  sync();
+  return {rows_, counts_};
+}
+
+sim::StepMetrics MpiBackend::metrics(std::int64_t step, double t, std::int64_t captures) {
+  // [choice] the very same metric code as one process, on the state gathered in id order: its
+  // cost is one gather of the fleet to rank 0 per metrics row (docs/mpi.md).
+  sync();
+  sim::MetricsInput in{.p = p_, .s = g_, .neighbors = {}, .grid = {}, .step = step, .t = t, .captures = captures};
+  sim::GridBuffers grid(g_.n);
+  if (p_.navigation.enabled) {
+    in.neighbors = rows_;
+    in.grid = grid.build(p_.navigation.range, g_.x, g_.y, active_);
+  }
+  return sim::cpu_metrics(in);
+}
+
+void MpiBackend::restore(const sim::FleetState& state, std::span<const std::int32_t> neighbor_ids,
+                         std::span<const std::uint8_t> neighbor_counts) {
+  command(kRestore);
+  g_ = state;
+  rows_.assign(neighbor_ids.begin(), neighbor_ids.end());
+  counts_.assign(neighbor_counts.begin(), neighbor_counts.end());
+  active_.assign(g_.n, 1);
+  domain_.restore(&g_, rows_.data(), counts_.data());
+  // The gathered copy is the restored state until the next step.
+  dirty_ = false;
+}
+
+std::size_t MpiBackend::bytes() const { return domain_.bytes() + g_.bytes(); }
+
+// ---- the workers ------------------------------------------------------------------------------------
+
+void release_workers() {
+  if (g_released) return;
+  g_released = true;
+  command(kQuit);
+  if (std::getenv("SHOAL_MPI_STATS") != nullptr) {
+    if (g_rank0_domain != nullptr) {
+      g_rank0_domain->report_stats();
+    } else {
+      // No domain on rank 0 (the run stopped before its backend): the workers still gather.
+      std::vector<double> all(8 * 64);
+      int size = 1;
+      MPI_Comm_size(MPI_COMM_WORLD, &size);
+      all.resize(8 * static_cast<std::size_t>(size));
+      double none[8] = {0};
+      MPI_Gather(none, 8, MPI_DOUBLE, all.data(), 8, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+    }
+  }
+}
+
+int serve_worker(const sim::Scene& scene) {
+  std::unique_ptr<Domain> d;
+  try {
+    sim::FleetState initial;
+    for (;;) {
+      std::int64_t c[3] = {0, 0, 0};
+      check(MPI_Bcast(c, 3, MPI_INT64_T, 0, MPI_COMM_WORLD), "MPI_Bcast (command)");
+      if (c[0] == kQuit) break;
+      if (!d) {
+        // Built on the first command, so a run that stops before its backend costs nothing here.
+        sim::initialize_fleet(scene.params, initial);
+        d = std::make_unique<Domain>(scene.params, initial);
+        initial = sim::FleetState{};
+      }
+      switch (c[0]) {
+        case kNavigate: d->navigate(c[1]); break;
+        case kAdvance: d->advance(static_cast<int>(c[1]), c[2] != 0); break;
+        case kGuard: d->first_non_finite(); break;
+        case kGather: d->gather(nullptr, nullptr, nullptr, nullptr); break;
+        case kRestore: d->restore(nullptr, nullptr, nullptr); break;
+        default: break;
+      }
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "shoal: error: rank %d: %s\n", mpi_rank(), e.what());
+    MPI_Abort(MPI_COMM_WORLD, 1);
+  }
+  if (std::getenv("SHOAL_MPI_STATS") != nullptr) {
+    if (d) {
+      d->report_stats();
+    } else {
+      double none[8] = {0};
+      MPI_Gather(none, 8, MPI_DOUBLE, nullptr, 8, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+    }
+  }
+  return 0;
+}
+
+}  // namespace shoal::mpi
