@@ -190,7 +190,12 @@ void Domain::maybe_rebalance() {
   }
   const double mean = static_cast<double>(n_) / size_;
   const int most = *std::max_element(counts.begin(), counts.end());
-  if (size_ == 1 || static_cast<double>(most) <= 1.1 * mean + 16.0) return;
+  // SHOAL_MPI_REBALANCE=always (tests): new cuts every step, the results must not change.
+  static const bool always = [] {
+    const char* e = std::getenv("SHOAL_MPI_REBALANCE");
+    return e != nullptr && std::string(e) == "always";
+  }();
+  if (size_ == 1 || (!always && static_cast<double>(most) <= 1.1 * mean + 16.0)) return;
   std::vector<int> displs(static_cast<std::size_t>(size_), 0);
   std::partial_sum(counts.begin(), counts.end() - 1, displs.begin() + 1);
   std::vector<double> xs(n_);
@@ -264,12 +269,16 @@ std::int64_t Domain::navigate(std::int64_t step) {
   std::vector<std::uint64_t> lid(m);
   std::vector<std::uint8_t> owned(m);
   std::size_t n_owned = 0;
+  const std::ptrdiff_t mine_lo = recv_off[static_cast<std::size_t>(rank_)];
+  const std::ptrdiff_t mine_hi = recv_off[static_cast<std::size_t>(rank_) + 1];
   for (std::size_t j = 0; j < m; ++j) {
     lid[j] = record_id(recs[j]);
     const char* in = recs[j] + sizeof(std::uint64_t);
     unpack_columns(L, j, nav_, in);
     owned[j] = owner(L.x[j]) == rank_;
     n_owned += owned[j];
+    const std::ptrdiff_t at = recs[j] - recvbuf.data();
+    if (owned[j] && (at < mine_lo || at >= mine_hi)) ++stats_.migrated_in;  // it crossed a border
   }
   stats_.owned_sum += static_cast<double>(n_owned);
   stats_.ghost_sum += static_cast<double>(m - n_owned);
@@ -428,6 +437,7 @@ std::optional<sim::NonFinite> Domain::first_non_finite() {
 
 void Domain::gather(sim::FleetState* g, std::vector<std::int32_t>* rows, std::vector<std::uint8_t>* counts,
                     std::vector<std::uint8_t>* active) {
+  g_comm_s = 0;
   const std::size_t rb = sizeof(std::uint64_t) + columns_bytes(nav_) + n_max_ * sizeof(std::int32_t) + 2;
   std::vector<char> buf(own_.n * rb);
   for (std::size_t i = 0; i < own_.n; ++i) {
@@ -455,7 +465,7 @@ void Domain::gather(sim::FleetState* g, std::vector<std::int32_t>* rows, std::ve
           "MPI_Gatherv (state)");
   }
   if (rank_ != 0) stats_.gather_bytes += mine;
-  stats_.comm_s += 0;
+  stats_.comm_s += g_comm_s;
   if (rank_ != 0 || g == nullptr) return;
   // Rank 0: every agent into its id's slot.
   const std::size_t m = all.size() / rb;
@@ -519,18 +529,19 @@ void Domain::restore(const sim::FleetState* g, const std::int32_t* rows, const s
 void Domain::report_stats() {
   const DomainStats& s = stats_;
   const double steps = s.steps > 0 ? static_cast<double>(s.steps) : 1.0;
-  double mine[8] = {s.owned_sum / steps, s.ghost_sum / steps, s.halo_bytes_sent / steps, s.comm_s,
-                    s.navigate_s, s.advance_s, s.gather_bytes, static_cast<double>(s.rebalances)};
-  std::vector<double> all(8 * static_cast<std::size_t>(size_));
-  MPI_Gather(mine, 8, MPI_DOUBLE, all.data(), 8, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  double mine[9] = {s.owned_sum / steps, s.ghost_sum / steps, s.halo_bytes_sent / steps, s.comm_s,
+                    s.navigate_s, s.advance_s, s.gather_bytes, static_cast<double>(s.rebalances),
+                    static_cast<double>(s.migrated_in)};
+  std::vector<double> all(9 * static_cast<std::size_t>(size_));
+  MPI_Gather(mine, 9, MPI_DOUBLE, all.data(), 9, MPI_DOUBLE, 0, MPI_COMM_WORLD);
   if (rank_ != 0) return;
   for (int r = 0; r < size_; ++r) {
-    const double* v = all.data() + 8 * r;
+    const double* v = all.data() + 9 * r;
     std::fprintf(stderr,
                  "shoal: mpi stats: rank %d: %lld steps, %.0f owned and %.0f ghosts per step, %.0f halo bytes sent "
                  "per step, %.3f s in MPI, %.3f s navigate, %.3f s advance, %.0f bytes gathered to rank 0, %.0f "
-                 "rebalances\n",
-                 r, static_cast<long long>(s.steps), v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7]);
+                 "rebalances, %.0f agents migrated in\n",
+                 r, static_cast<long long>(s.steps), v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8]);
   }
 }
 
@@ -628,12 +639,11 @@ void release_workers() {
       g_rank0_domain->report_stats();
     } else {
       // No domain on rank 0 (the run stopped before its backend): the workers still gather.
-      std::vector<double> all(8 * 64);
       int size = 1;
       MPI_Comm_size(MPI_COMM_WORLD, &size);
-      all.resize(8 * static_cast<std::size_t>(size));
-      double none[8] = {0};
-      MPI_Gather(none, 8, MPI_DOUBLE, all.data(), 8, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+      std::vector<double> all(9 * static_cast<std::size_t>(size));
+      double none[9] = {0};
+      MPI_Gather(none, 9, MPI_DOUBLE, all.data(), 9, MPI_DOUBLE, 0, MPI_COMM_WORLD);
     }
   }
 }
@@ -669,8 +679,8 @@ int serve_worker(const sim::Scene& scene) {
     if (d) {
       d->report_stats();
     } else {
-      double none[8] = {0};
-      MPI_Gather(none, 8, MPI_DOUBLE, nullptr, 8, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+      double none[9] = {0};
+      MPI_Gather(none, 9, MPI_DOUBLE, nullptr, 9, MPI_DOUBLE, 0, MPI_COMM_WORLD);
     }
   }
   return 0;

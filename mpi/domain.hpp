@@ -22,6 +22,7 @@ namespace shoal::mpi {
 struct DomainStats {
   std::int64_t steps = 0;             ///< navigation steps run
   std::int64_t rebalances = 0;        ///< cut recomputations after the first
+  std::int64_t migrated_in = 0;       ///< agents that crossed a border into this rank's strip
   double owned_sum = 0, ghost_sum = 0;  ///< summed over steps (means = / steps)
   double halo_bytes_sent = 0;         ///< bytes this rank sent to other ranks in the step exchanges
   double gather_bytes = 0;            ///< bytes this rank sent to rank 0 for outputs and metrics
