@@ -1,0 +1,93 @@
+#!/usr/bin/env bash
+# One run split over MPI ranks (mpi/): agents.csv, metrics.csv and predator.csv byte-identical to
+# the run without MPI, for several rank counts, with the halo and migration edge cases, and a
+# checkpoint from -np 2 resumed with -np 3 and without MPI.
+# usage: mpi_run.sh CASE SHOAL MPIEXEC SCENES WORK   (CASE: two_uav, predator, fleet, checkpoint)
+# Exit 77 (ctest: skipped) when shoal is built without MPI (MPIEXEC empty).
+set -u
+case_name=$1 shoal=$2 mpiexec=$3 scenes=$4 work=$5
+if [[ -z "$mpiexec" ]]; then
+  echo "shoal is built without MPI (install libopenmpi-dev and reconfigure): skipped"
+  exit 77
+fi
+export OMP_NUM_THREADS=1 SHOAL_MPI_STATS=1
+dir="$work/mpi_run_$case_name"
+rm -rf "$dir" && mkdir -p "$dir"
+mpirun() { timeout 600 "$mpiexec" --oversubscribe --allow-run-as-root -np "$@"; }
+fail=0
+same() {  # same BASE OTHER: the three files byte for byte
+  for f in agents.csv metrics.csv predator.csv; do
+    if [[ -e "$1/$f" || -e "$2/$f" ]]; then
+      if cmp -s "$1/$f" "$2/$f"; then echo "ok: $2/$f"; else echo "FAIL: $2/$f differs from $1/$f"; fail=1; fi
+    fi
+  done
+  [[ -e "$1/metrics.csv" ]] || { echo "FAIL: $1/metrics.csv missing"; fail=1; }
+}
+stat_of() {  # stat_of LOG RANK FIELD-REGEX: the number before the field on rank RANK's stats line
+  grep "mpi stats: rank $2:" "$1" | sed -E "s/.* ([0-9.]+) $3.*/\1/"
+}
+run_base() { "$shoal" run "$@" --no-plots --quiet > /dev/null || { echo "FAIL: base run"; exit 1; }; }
+run_np() {  # run_np NP OUT LOG ARGS...
+  local np=$1 out=$2 log=$3; shift 3
+  mpirun "$np" "$shoal" run "$@" --out "$out" --no-plots --quiet > "$log" 2>&1 || { echo "FAIL: -np $np"; cat "$log"; fail=1; }
+}
+
+case "$case_name" in
+  two_uav)
+    s="$scenes/thesis/two_uav.toml"
+    run_base "$s" --out "$dir/base"
+    for np in 1 2 3 4; do run_np $np "$dir/np$np" "$dir/np$np.log" "$s"; same "$dir/base" "$dir/np$np"; done
+    # Both agents start at x = 0: the cut sits exactly on them (owned by the rank above it), so
+    # under -np 2 rank 0 is empty, and under -np 3 both live in rank 2 (two empty domains).
+    for r in 0 1; do
+      [[ "$(stat_of "$dir/np3.log" $r 'owned')" == 0 ]] || { echo "FAIL: -np 3 rank $r is not empty"; fail=1; }
+    done
+    [[ "$(stat_of "$dir/np3.log" 2 'owned')" == 2 ]] || { echo "FAIL: -np 3 rank 2 does not hold both agents"; fail=1; }
+    [[ "$(stat_of "$dir/np2.log" 0 'owned')" == 0 ]] || { echo "FAIL: -np 2 rank 0 is not empty"; fail=1; }
+    ;;
+  predator)
+    s="$scenes/thesis/predator_q1_49.toml"
+    run_base "$s" --set scene.duration=90 --out "$dir/base"
+    for np in 2 3 4; do run_np $np "$dir/np$np" "$dir/np$np.log" "$s" --set scene.duration=90; same "$dir/base" "$dir/np$np"; done
+    ;;
+  fleet)
+    # A short fleet_10k with per-agent output: agents cross the strips' borders (counted), and
+    # under -np 3 the cuts move every step (SHOAL_MPI_REBALANCE=always): the bits do not change.
+    s="$scenes/scale/fleet_10k.toml"
+    set_args=(--set scene.duration=9 --set output.agents=true --set metrics.every=1 --set output.every=30)
+    run_base "$s" "${set_args[@]}" --out "$dir/base"
+    run_np 2 "$dir/np2" "$dir/np2.log" "$s" "${set_args[@]}"
+    same "$dir/base" "$dir/np2"
+    SHOAL_MPI_REBALANCE=always run_np 3 "$dir/np3" "$dir/np3.log" "$s" "${set_args[@]}"
+    same "$dir/base" "$dir/np3"
+    migrated=$(stat_of "$dir/np2.log" 0 'agents migrated'; stat_of "$dir/np2.log" 1 'agents migrated')
+    total=0; for m in $migrated; do total=$((total + ${m%.*})); done
+    echo "agents migrated across the border under -np 2: $total"
+    [[ $total -gt 0 ]] || { echo "FAIL: no agent crossed a border"; fail=1; }
+    [[ "$(stat_of "$dir/np3.log" 0 'rebalances')" != 0 ]] || { echo "FAIL: -np 3 never rebalanced"; fail=1; }
+    ;;
+  checkpoint)
+    # -np 2 interrupted by SIGINT (mpirun passes SIGTERM to rank 0, which checkpoints), resumed
+    # with -np 3 and without MPI: both equal the uninterrupted run.
+    s="$scenes/thesis/predator_q1_49.toml"
+    run_base "$s" --out "$dir/base"
+    "$mpiexec" --oversubscribe --allow-run-as-root -np 2 "$shoal" run "$s" --out "$dir/ck" --no-plots --quiet \
+      --checkpoint-every 20 > "$dir/ck.log" 2>&1 &
+    pid=$!
+    for _ in $(seq 1 600); do
+      [[ -f "$dir/ck/metrics.csv.partial" ]] && (( $(wc -l < "$dir/ck/metrics.csv.partial") > 100 )) && break
+      sleep 0.1
+    done
+    kill -INT $pid; wait $pid
+    [[ -f "$dir/ck/checkpoint.bin" ]] || { echo "FAIL: no checkpoint after SIGINT"; cat "$dir/ck.log"; exit 1; }
+    grep -q "interrupted" "$dir/ck.log" || { echo "FAIL: the run was not interrupted"; cat "$dir/ck.log"; exit 1; }
+    cp -r "$dir/ck" "$dir/ck1"
+    mpirun 3 "$shoal" resume "$dir/ck" --no-plots --quiet > "$dir/r3.log" 2>&1 || { echo "FAIL: resume -np 3"; cat "$dir/r3.log"; fail=1; }
+    "$shoal" resume "$dir/ck1" --no-plots --quiet > "$dir/r1.log" 2>&1 || { echo "FAIL: resume without MPI"; fail=1; }
+    same "$dir/base" "$dir/ck"
+    same "$dir/base" "$dir/ck1"
+    ;;
+  *) echo "unknown case $case_name"; exit 2 ;;
+esac
+[[ $fail == 0 ]] && rm -rf "$dir"
+exit $fail
