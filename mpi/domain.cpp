@@ -595,6 +595,11 @@ const sim::FleetState& MpiBackend::state() {
   return g_;
 }
 
+const sim::PredatorState& MpiBackend::predator() {
+  if (dirty_) g_.predator = domain_.predator();  // replicated: no gather
+  return g_.predator;
+}
+
 sim::NeighborLists MpiBackend::neighbors() {
   if (!p_.navigation.enabled) return {};
   sync();

@@ -59,6 +59,8 @@ class Domain {
   const DomainStats& stats() const { return stats_; }
   /// Prints the counters of every rank on rank 0's stderr (collective).
   void report_stats();
+  /// The predator (replicated on every rank).
+  const sim::PredatorState& predator() const { return own_.predator; }
   /// Agents in the fleet.
   std::size_t agents() const { return n_; }
   /// Bytes held by this rank for its agents.
@@ -98,6 +100,7 @@ class MpiBackend final : public sim::Backend {
   std::optional<sim::FlaggedAgent> first_flag() override;
   std::optional<sim::NonFinite> first_non_finite() override;
   const sim::FleetState& state() override;
+  const sim::PredatorState& predator() override;
   sim::NeighborLists neighbors() override;
   sim::StepMetrics metrics(std::int64_t step, double t, std::int64_t captures) override;
   void restore(const sim::FleetState& state, std::span<const std::int32_t> neighbor_ids,

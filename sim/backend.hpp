@@ -66,6 +66,9 @@ class Backend {
 
   /// The whole state, read-only, as of the last call (a readback where the state lives elsewhere).
   virtual const FleetState& state() = 0;
+  /// The predator alone (predator.csv's rows): a backend whose agents live elsewhere (MPI ranks)
+  /// serves it without gathering the fleet.
+  virtual const PredatorState& predator() { return state().predator; }
   /// The neighbour lists of the last navigation step (empty without navigation).
   virtual NeighborLists neighbors() = 0;
 

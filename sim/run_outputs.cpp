@@ -66,7 +66,7 @@ RunOutputs::RunOutputs(const Scene& scene, const std::filesystem::path& dir, con
 void RunOutputs::write_rows(const Simulation& sim) {
   if (agents_) agents_->write(sim);
   if (predator_) {
-    const PredatorState& q = sim.state().predator;
+    const PredatorState& q = sim.backend().predator();
     *predator_ << sim.step_index() << sim.time() << q.x << q.y << q.theta << q.xd << q.yd;
     predator_->end_row();
   }
