@@ -1,6 +1,8 @@
 #include "mpi/domain.hpp"
 
 #include <algorithm>
+#include <array>
+#include <string_view>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -71,6 +73,45 @@ void unpack_columns(sim::FleetState& s, std::size_t i, bool nav, const char*& in
   });
 }
 
+// The registry's columns as (pointer, element size) for fast per-record and per-column copies;
+// `ghost`: the columns an owned agent reads of a ghost (positions and mode for the cell list,
+// kNN and reunion; the estimates and velocities whose psi_l = adapt(own columns) its combine
+// reads). A ghost's other columns are not sent: its own results are discarded.
+struct Col {
+  char* p;
+  std::size_t size;
+  bool ghost;
+};
+
+bool ghost_column(std::string_view name) {
+  for (const char* g : {"x", "y", "mode", "wf_x", "wf_y", "wp_x", "wp_y", "vg_x", "vg_y", "v_x", "v_y"})
+    if (name == g) return true;
+  return false;
+}
+
+std::vector<Col> columns_of(const sim::FleetState& cs, bool nav) {
+  auto& s = const_cast<sim::FleetState&>(cs);
+  std::vector<Col> v;
+  sim::FleetState::for_each_column(s, [&](const sim::ColumnInfo& c, auto& col) {
+    if (!column_used(c, nav)) return;
+    using T = typename std::decay_t<decltype(col)>::value_type;
+    v.push_back({reinterpret_cast<char*>(col.data()), sizeof(T), ghost_column(c.name)});
+  });
+  return v;
+}
+
+std::size_t record_bytes(const std::vector<Col>& cols, bool full) {
+  std::size_t b = sizeof(std::uint64_t) + 1;
+  for (const Col& c : cols)
+    if (full || c.ghost) b += c.size;
+  return b;
+}
+
+inline void copy_elem(char* dst, const char* src, std::size_t size) {
+  if (size == 8) std::memcpy(dst, src, 8);
+  else std::memcpy(dst, src, 1);
+}
+
 std::uint64_t record_id(const char* rec) {
   std::uint64_t id;
   std::memcpy(&id, rec, sizeof id);
@@ -99,7 +140,7 @@ int mpi_rank() {
 
 // ---- rank 0's commands to the workers ------------------------------------------------------------
 
-enum Op : std::int64_t { kQuit = 0, kNavigate, kAdvance, kGuard, kGather, kRestore };
+enum Op : std::int64_t { kQuit = 0, kNavigate, kAdvance, kGuard, kGather, kRestore, kFlag };
 bool g_released = false;
 Domain* g_rank0_domain = nullptr;  // rank 0's, for the statistics at the end
 
@@ -214,32 +255,40 @@ std::int64_t Domain::navigate(std::int64_t step) {
   const double t_start = MPI_Wtime();
   maybe_rebalance();
   // 1. Migration and ghosts in one exchange: each owned agent goes to every rank whose strip
-  // widened by W holds it (its owner among them). Ranks are contiguous along x.
-  const std::size_t rb = sizeof(std::uint64_t) + columns_bytes(nav_);
+  // widened by W holds it, as a full record to its owner, as a ghost record to the others. Ranks
+  // are contiguous along x. A record: global id, kind (1 = owned there), columns.
+  const std::vector<Col> oc = columns_of(own_, nav_);
+  const std::size_t full_b = record_bytes(oc, true), ghost_b = record_bytes(oc, false);
   const auto P = static_cast<std::size_t>(size_);
-  std::vector<int> send_n(P, 0), recv_n(P, 0);
-  std::vector<std::pair<int, int>> span(own_.n);
+  std::vector<int> bytes_out(P, 0), bytes_in(P, 0);
+  std::vector<std::array<int, 3>> span(own_.n);  // first rank, last rank, owner
   for (std::size_t i = 0; i < own_.n; ++i) {
     const double x = own_.x[i];
-    span[i] = std::isfinite(x) ? std::pair{owner(x - halo_), owner(x + halo_)} : std::pair{owner(x), owner(x)};
-    for (int r = span[i].first; r <= span[i].second; ++r) ++send_n[static_cast<std::size_t>(r)];
+    const int o = owner(x);
+    span[i] = std::isfinite(x) ? std::array{owner(x - halo_), owner(x + halo_), o} : std::array{o, o, o};
+    for (int r = span[i][0]; r <= span[i][1]; ++r)
+      bytes_out[static_cast<std::size_t>(r)] += static_cast<int>(r == o ? full_b : ghost_b);
   }
-  std::vector<int> send_off(P + 1, 0);
-  for (std::size_t r = 0; r < P; ++r) send_off[r + 1] = send_off[r] + send_n[r] * static_cast<int>(rb);
+  std::vector<int> send_off(P + 1, 0), recv_off(P + 1, 0);
+  for (std::size_t r = 0; r < P; ++r) send_off[r + 1] = send_off[r] + bytes_out[r];
   std::vector<char> sendbuf(static_cast<std::size_t>(send_off[P]));
   {
     std::vector<int> fill(send_off.begin(), send_off.end() - 1);
     for (std::size_t i = 0; i < own_.n; ++i)
-      for (int r = span[i].first; r <= span[i].second; ++r) {
+      for (int r = span[i][0]; r <= span[i][1]; ++r) {
+        const bool full = r == span[i][2];
         char* o = sendbuf.data() + fill[static_cast<std::size_t>(r)];
         std::memcpy(o, &own_id_[i], sizeof(std::uint64_t));
         o += sizeof(std::uint64_t);
-        pack_columns(own_, i, nav_, o);
-        fill[static_cast<std::size_t>(r)] += static_cast<int>(rb);
+        *o++ = full ? 1 : 0;
+        for (const Col& c : oc)
+          if (full || c.ghost) {
+            copy_elem(o, c.p + i * c.size, c.size);
+            o += c.size;
+          }
+        fill[static_cast<std::size_t>(r)] += static_cast<int>(full ? full_b : ghost_b);
       }
   }
-  std::vector<int> bytes_out(P), bytes_in(P), recv_off(P + 1, 0);
-  for (std::size_t r = 0; r < P; ++r) bytes_out[r] = send_n[r] * static_cast<int>(rb);
   {
     CommTimer t;
     check(MPI_Alltoall(bytes_out.data(), 1, MPI_INT, bytes_in.data(), 1, MPI_INT, MPI_COMM_WORLD),
@@ -258,27 +307,39 @@ std::int64_t Domain::navigate(std::int64_t step) {
 
   // 2. The local fleet: owned and ghosts in increasing global id, so every tie broken by index
   // (cell list, neighbour rows, nearest) is broken by global id as in one process.
-  const std::size_t m = recvbuf.size() / rb;
-  std::vector<const char*> recs(m);
-  for (std::size_t j = 0; j < m; ++j) recs[j] = recvbuf.data() + j * rb;
-  std::sort(recs.begin(), recs.end(), [](const char* a, const char* b) { return record_id(a) < record_id(b); });
+  struct Rec {
+    std::uint64_t id;
+    std::size_t at;
+  };
+  std::vector<Rec> recs;
+  for (std::size_t r = 0; r < P; ++r)
+    for (std::size_t at = static_cast<std::size_t>(recv_off[r]); at < static_cast<std::size_t>(recv_off[r + 1]);) {
+      const std::uint64_t id = record_id(recvbuf.data() + at);
+      recs.push_back({id, at});
+      if (recvbuf[at + sizeof(std::uint64_t)] != 0 && static_cast<int>(r) != rank_) ++stats_.migrated_in;
+      at += recvbuf[at + sizeof(std::uint64_t)] != 0 ? full_b : ghost_b;
+    }
+  std::sort(recs.begin(), recs.end(), [](const Rec& a, const Rec& b) { return a.id < b.id; });
+  const std::size_t m = recs.size();
   sim::FleetState L;
   L.resize(m, nav_);
   L.n = m;
   L.predator = own_.predator;
+  const std::vector<Col> lc = columns_of(L, nav_);
   std::vector<std::uint64_t> lid(m);
   std::vector<std::uint8_t> owned(m);
   std::size_t n_owned = 0;
-  const std::ptrdiff_t mine_lo = recv_off[static_cast<std::size_t>(rank_)];
-  const std::ptrdiff_t mine_hi = recv_off[static_cast<std::size_t>(rank_) + 1];
   for (std::size_t j = 0; j < m; ++j) {
-    lid[j] = record_id(recs[j]);
-    const char* in = recs[j] + sizeof(std::uint64_t);
-    unpack_columns(L, j, nav_, in);
-    owned[j] = owner(L.x[j]) == rank_;
+    lid[j] = recs[j].id;
+    const char* in = recvbuf.data() + recs[j].at + sizeof(std::uint64_t);
+    const bool full = *in++ != 0;
+    for (const Col& c : lc)
+      if (full || c.ghost) {
+        copy_elem(c.p + j * c.size, in, c.size);
+        in += c.size;
+      }
+    owned[j] = full;
     n_owned += owned[j];
-    const std::ptrdiff_t at = recs[j] - recvbuf.data();
-    if (owned[j] && (at < mine_lo || at >= mine_hi)) ++stats_.migrated_in;  // it crossed a border
   }
   stats_.owned_sum += static_cast<double>(n_owned);
   stats_.ghost_sum += static_cast<double>(m - n_owned);
@@ -340,15 +401,19 @@ std::int64_t Domain::navigate(std::int64_t step) {
   own_rows_.assign(n_owned * n_max_, -1);
   own_count_.assign(n_owned, 0);
   own_active_.assign(n_owned, 1);
-  std::vector<char> rec(columns_bytes(nav_));
   const std::span<const std::int32_t> rows = navigator.neighbors();
   const std::span<const std::uint8_t> counts = navigator.counts(), active = navigator.active();
-  for (std::size_t j = 0, k = 0; j < m; ++j) {
-    if (!owned[j]) continue;
-    char* o = rec.data();
-    pack_columns(L, j, nav_, o);
-    const char* in = rec.data();
-    unpack_columns(own_, k, nav_, in);
+  std::vector<std::size_t> keep;
+  keep.reserve(n_owned);
+  for (std::size_t j = 0; j < m; ++j)
+    if (owned[j]) keep.push_back(j);
+  const std::vector<Col> nc = columns_of(own_, nav_);
+  for (std::size_t c = 0; c < nc.size(); ++c) {
+    const std::size_t sz = nc[c].size;
+    for (std::size_t k = 0; k < n_owned; ++k) copy_elem(nc[c].p + k * sz, lc[c].p + keep[k] * sz, sz);
+  }
+  for (std::size_t k = 0; k < n_owned; ++k) {
+    const std::size_t j = keep[k];
     own_id_[k] = lid[j];
     for (std::size_t c = 0; c < n_max_; ++c) {
       const std::int32_t l = rows[j * n_max_ + c];
@@ -356,7 +421,6 @@ std::int64_t Domain::navigate(std::int64_t step) {
     }
     own_count_[k] = counts[j];
     own_active_[k] = active[j];
-    ++k;
   }
   ++stats_.steps;
   stats_.comm_s += g_comm_s;
@@ -404,6 +468,27 @@ int Domain::advance(int k, bool first) {
   stats_.comm_s += g_comm_s;
   stats_.advance_s += MPI_Wtime() - t_start - g_comm_s;
   return flagged;
+}
+
+std::optional<sim::FlaggedAgent> Domain::first_flag() {
+  // own_ is in increasing id: the first flagged owned agent is this rank's lowest.
+  double local[2] = {std::numeric_limits<double>::infinity(), 0};
+  for (std::size_t i = 0; i < own_.n; ++i)
+    if (own_.flags[i] != 0) {
+      local[0] = static_cast<double>(own_id_[i]);
+      local[1] = own_.flags[i];
+      break;
+    }
+  std::vector<double> all(2 * static_cast<std::size_t>(size_));
+  {
+    CommTimer t;
+    check(MPI_Allgather(local, 2, MPI_DOUBLE, all.data(), 2, MPI_DOUBLE, MPI_COMM_WORLD), "MPI_Allgather (flags)");
+  }
+  std::size_t best = 0;
+  for (std::size_t r = 1; r < static_cast<std::size_t>(size_); ++r)
+    if (all[2 * r] < all[2 * best]) best = r;
+  if (!std::isfinite(all[2 * best])) return std::nullopt;
+  return sim::FlaggedAgent{static_cast<std::size_t>(all[2 * best]), static_cast<std::uint8_t>(all[2 * best + 1])};
 }
 
 std::optional<sim::NonFinite> Domain::first_non_finite() {
@@ -578,10 +663,13 @@ void MpiBackend::sync() {
 }
 
 std::optional<sim::FlaggedAgent> MpiBackend::first_flag() {
-  sync();
-  for (std::size_t i = 0; i < g_.n; ++i)
-    if (g_.flags[i] != 0) return sim::FlaggedAgent{i, g_.flags[i]};
-  return std::nullopt;
+  if (!dirty_) {
+    for (std::size_t i = 0; i < g_.n; ++i)
+      if (g_.flags[i] != 0) return sim::FlaggedAgent{i, g_.flags[i]};
+    return std::nullopt;
+  }
+  command(kFlag);  // every navigation step: reduced, never a gather
+  return domain_.first_flag();
 }
 
 std::optional<sim::NonFinite> MpiBackend::first_non_finite() {
@@ -671,6 +759,7 @@ int serve_worker(const sim::Scene& scene) {
         case kNavigate: d->navigate(c[1]); break;
         case kAdvance: d->advance(static_cast<int>(c[1]), c[2] != 0); break;
         case kGuard: d->first_non_finite(); break;
+        case kFlag: d->first_flag(); break;
         case kGather: d->gather(nullptr, nullptr, nullptr, nullptr); break;
         case kRestore: d->restore(nullptr, nullptr, nullptr); break;
         default: break;

@@ -45,6 +45,8 @@ class Domain {
   /// k control substeps of the owned agents and of the (replicated) predator; returns the first
   /// flagged substep over all ranks, or -1.
   int advance(int k, bool first);
+  /// The lowest global id with a flag raised over all ranks, if any.
+  std::optional<sim::FlaggedAgent> first_flag();
   /// The numerical guard over all ranks (lowest global id, then registry order, then predator).
   std::optional<sim::NonFinite> first_non_finite();
   /// Gathers the global state in id order on rank 0 (g, rows and counts of the last navigation in
