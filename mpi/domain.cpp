@@ -112,6 +112,14 @@ inline void copy_elem(char* dst, const char* src, std::size_t size) {
   else std::memcpy(dst, src, 1);
 }
 
+// Sizes the used columns to m agents keeping their memory (no zeroing of what is kept).
+void fit(sim::FleetState& s, std::size_t m, bool nav) {
+  s.n = m;
+  sim::FleetState::for_each_column(s, [&](const sim::ColumnInfo& c, auto& col) {
+    if (column_used(c, nav)) col.resize(m);
+  });
+}
+
 std::uint64_t record_id(const char* rec) {
   std::uint64_t id;
   std::memcpy(&id, rec, sizeof id);
@@ -176,6 +184,8 @@ Domain::Domain(const sim::SceneParams& p, const sim::FleetState& initial)
   std::vector<std::uint8_t> counts(n_, 0);
   keep_owned(initial, rows.data(), counts.data());
 }
+
+Domain::~Domain() = default;
 
 int Domain::owner(double x) const {
   // The number of cuts <= x: rank r owns [cuts[r-1], cuts[r]); an agent on a cut belongs to the
@@ -271,7 +281,8 @@ std::int64_t Domain::navigate(std::int64_t step) {
   }
   std::vector<int> send_off(P + 1, 0), recv_off(P + 1, 0);
   for (std::size_t r = 0; r < P; ++r) send_off[r + 1] = send_off[r] + bytes_out[r];
-  std::vector<char> sendbuf(static_cast<std::size_t>(send_off[P]));
+  std::vector<char>& sendbuf = sendbuf_;
+  sendbuf.resize(static_cast<std::size_t>(send_off[P]));
   {
     std::vector<int> fill(send_off.begin(), send_off.end() - 1);
     for (std::size_t i = 0; i < own_.n; ++i)
@@ -295,7 +306,8 @@ std::int64_t Domain::navigate(std::int64_t step) {
           "MPI_Alltoall (halo sizes)");
   }
   for (std::size_t r = 0; r < P; ++r) recv_off[r + 1] = recv_off[r] + bytes_in[r];
-  std::vector<char> recvbuf(static_cast<std::size_t>(recv_off[P]));
+  std::vector<char>& recvbuf = recvbuf_;
+  recvbuf.resize(static_cast<std::size_t>(recv_off[P]));
   {
     CommTimer t;
     check(MPI_Alltoallv(sendbuf.data(), bytes_out.data(), send_off.data(), MPI_BYTE, recvbuf.data(), bytes_in.data(),
@@ -321,9 +333,8 @@ std::int64_t Domain::navigate(std::int64_t step) {
     }
   std::sort(recs.begin(), recs.end(), [](const Rec& a, const Rec& b) { return a.id < b.id; });
   const std::size_t m = recs.size();
-  sim::FleetState L;
-  L.resize(m, nav_);
-  L.n = m;
+  sim::FleetState& L = local_;
+  fit(L, m, nav_);
   L.predator = own_.predator;
   const std::vector<Col> lc = columns_of(L, nav_);
   std::vector<std::uint64_t> lid(m);
@@ -345,7 +356,9 @@ std::int64_t Domain::navigate(std::int64_t step) {
   stats_.ghost_sum += static_cast<double>(m - n_owned);
 
   // 3. The fleet's navigation (steps 1-4 of Navigator::navigate) on owned + ghosts.
-  sim::Navigator navigator(p_, m);
+  if (!navigator_) navigator_ = std::make_unique<sim::Navigator>(p_, m);
+  else navigator_->resize(m);
+  sim::Navigator& navigator = *navigator_;
   navigator.set_agent_ids(lid);
   const kernels::GridView g = navigator.navigate_fleet(L, step);
 
@@ -393,9 +406,7 @@ std::int64_t Domain::navigate(std::int64_t step) {
   }
 
   // 5. Keep the owned agents (the new ownership), their rows in global ids.
-  own_ = sim::FleetState{};
-  own_.resize(n_owned, nav_);
-  own_.n = n_owned;
+  fit(own_, n_owned, nav_);
   own_.predator = L.predator;
   own_id_.resize(n_owned);
   own_rows_.assign(n_owned * n_max_, -1);

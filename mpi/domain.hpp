@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -15,6 +16,10 @@
 #include "sim/backend.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/scene.hpp"
+
+namespace shoal::sim {
+class Navigator;
+}
 
 namespace shoal::mpi {
 
@@ -38,6 +43,7 @@ class Domain {
   /// Keeps the agents of this rank's strip from the full initial state (the same on every rank;
   /// no communication).
   Domain(const sim::SceneParams& p, const sim::FleetState& initial);
+  ~Domain();
 
   /// Navigation step `step`: migration and ghosts (one exchange), the fleet's navigation on owned
   /// + ghosts, the predator's nearest agent (global argmin by (d^2, id)) and captures (summed).
@@ -87,6 +93,10 @@ class Domain {
   std::vector<std::int32_t> own_rows_;  // n_max global ids per owned agent (-1 = none)
   std::vector<std::uint8_t> own_count_, own_active_;
   DomainStats stats_;
+  // Reused every step (their memory is kept: a fresh allocation per step costs page faults).
+  sim::FleetState local_;            // owned + ghosts of the current step, increasing global id
+  std::unique_ptr<sim::Navigator> navigator_;
+  std::vector<char> sendbuf_, recvbuf_;
 };
 
 /// Rank 0's backend: drives the workers through one broadcast command per call and serves

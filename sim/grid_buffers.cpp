@@ -2,7 +2,10 @@
 
 namespace shoal::sim {
 
-GridBuffers::GridBuffers(std::size_t n) : sizes_(kernels::grid_sizes(n)) {
+GridBuffers::GridBuffers(std::size_t n) { resize(n); }
+
+void GridBuffers::resize(std::size_t n) {
+  sizes_ = kernels::grid_sizes(n);
   start_.assign(sizes_.table + 1, 0);
   for (Column<std::int32_t>* c : {&id_, &cx_, &cy_, &order_}) c->assign(sizes_.entries, 0);
   for (Column<double>* c : {&x_, &y_, &order_x_, &order_y_}) c->assign(sizes_.entries, 0.0);

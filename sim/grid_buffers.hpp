@@ -14,6 +14,8 @@ class GridBuffers {
  public:
   /// Sizes the buffers for n points.
   explicit GridBuffers(std::size_t n);
+  /// Re-sizes the buffers for n points in place (their memory is reused where it suffices).
+  void resize(std::size_t n);
   /// Builds the cell list of the active points with cells of side `cell` (m).
   kernels::GridView build(double cell, std::span<const double> x, std::span<const double> y,
                           std::span<const std::uint8_t> active);

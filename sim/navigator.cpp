@@ -19,7 +19,7 @@ bool predator_chases_estimate(const SceneParams& p) { return p.predator.target_e
 
 }  // namespace
 
-Navigator::Navigator(const SceneParams& p, std::size_t n) : p_(p), grid_(n) {
+Navigator::Navigator(const SceneParams& p, std::size_t n) : p_(p), grid_(0) {
   weights_ = p.navigation.weights;
   nav_.dt = p.scene.dt;
   nav_.r_p = p.navigation.r_p;
@@ -38,6 +38,12 @@ Navigator::Navigator(const SceneParams& p, std::size_t n) : p_(p), grid_(n) {
   nav_.replan = evasion_replans(p);
   nav_.side_from_truth = evasion_side_from_truth(p);
   nav_.exit_margin = p.evasion.exit_margin;
+  resize(n);
+}
+
+void Navigator::resize(std::size_t n) {
+  const SceneParams& p = p_;
+  grid_.resize(n);
   neighbors_.assign(n * static_cast<std::size_t>(p.navigation.n_max), -1);
   count_.assign(n, 0);
   active_.assign(n, 1);

@@ -32,6 +32,9 @@ class Navigator {
  public:
   /// Sizes the scratch for n agents.
   Navigator(const SceneParams& p, std::size_t n);
+  /// Re-sizes the scratch for n agents in place, reusing its memory (the MPI domains' agent count
+  /// changes every step); the neighbour rows are reset (-1, counts 0, all active).
+  void resize(std::size_t n);
   /// Navigation step `step`: updates estimates, modes, fish-prey velocities and references in s;
   /// counts new captures into `captures`.
   void navigate(FleetState& s, std::int64_t step, std::int64_t& captures);
