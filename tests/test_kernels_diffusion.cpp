@@ -146,3 +146,44 @@ TEST(Diffusion, GroupVelocityConsensusOnAStaticNetwork) {
   EXPECT_LT(gx[24], 1.0 - 1e-3);  // a moving agent beside still ones is slowed by them
   EXPECT_GT(gx[25], 1e-3);        // and a still one beside moving ones is carried
 }
+
+// An MPI domain holds a subset of the fleet in another order (mpi/): with AdaptView::id the
+// noise is keyed by the agent's global id, so a subset gives each agent the bits of the whole.
+TEST(Diffusion, AdaptOnASubsetWithGlobalIdsMatchesTheWholeFleet) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-30, 30);
+  const std::size_t n = 200;
+  std::vector<double> x(n), y(n), wx(n), wy(n), px(n), py(n);
+  const std::vector<std::uint8_t> on(n, 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    x[i] = u(rng);
+    y[i] = u(rng);
+    wx[i] = u(rng);
+    wy[i] = u(rng);
+  }
+  const SensingParams p{5, 9, Stream::kPredatorDirection, Stream::kPredatorDistance, 0.1, 0.3, 0.7, 3.0, 8.0};
+  adapt(p, {x, y, wx, wy, on, px, py});
+  // Every third agent, in reverse order.
+  std::vector<std::uint64_t> ids;
+  for (std::size_t i = n; i-- > 0;)
+    if (i % 3 == 1) ids.push_back(i);
+  const std::size_t m = ids.size();
+  std::vector<double> sx(m), sy(m), swx(m), swy(m), spx(m), spy(m);
+  for (std::size_t j = 0; j < m; ++j) {
+    sx[j] = x[ids[j]];
+    sy[j] = y[ids[j]];
+    swx[j] = wx[ids[j]];
+    swy[j] = wy[ids[j]];
+  }
+  const std::vector<std::uint8_t> son(m, 1);
+  adapt(p, {sx, sy, swx, swy, son, spx, spy, ids});
+  std::size_t differ_without_ids = 0;
+  for (std::size_t j = 0; j < m; ++j) {
+    EXPECT_EQ(spx[j], px[ids[j]]) << "agent " << ids[j];
+    EXPECT_EQ(spy[j], py[ids[j]]) << "agent " << ids[j];
+  }
+  // Without the ids the subset's noise is keyed by its indices: different bits.
+  adapt(p, {sx, sy, swx, swy, son, spx, spy});
+  for (std::size_t j = 0; j < m; ++j) differ_without_ids += spx[j] != px[ids[j]];
+  EXPECT_GT(differ_without_ids, m / 2);
+}
