@@ -2,7 +2,7 @@
 # One run split over MPI ranks (mpi/): agents.csv, metrics.csv and predator.csv byte-identical to
 # the run without MPI, for several rank counts, with the halo and migration edge cases, and a
 # checkpoint from -np 2 resumed with -np 3 and without MPI.
-# usage: mpi_run.sh CASE SHOAL MPIEXEC SCENES WORK   (CASE: two_uav, predator, fleet, checkpoint)
+# usage: mpi_run.sh CASE SHOAL MPIEXEC SCENES WORK   (CASE: two_uav, predator, fleet, checkpoint, killed)
 # Exit 77 (ctest: skipped) when shoal is built without MPI (MPIEXEC empty).
 set -u
 case_name=$1 shoal=$2 mpiexec=$3 scenes=$4 work=$5
@@ -86,6 +86,30 @@ case "$case_name" in
     "$shoal" resume "$dir/ck1" --no-plots --quiet > "$dir/r1.log" 2>&1 || { echo "FAIL: resume without MPI"; fail=1; }
     same "$dir/base" "$dir/ck"
     same "$dir/base" "$dir/ck1"
+    ;;
+  killed)
+    # Rank 1 killed (SIGKILL) mid-run: mpirun ends the job naming it, never a hang; the last
+    # checkpoint stays valid and resumes (without MPI) to the uninterrupted run's bits.
+    s="$scenes/scale/fleet_10k.toml"
+    run_base "$s" --out "$dir/base"
+    "$mpiexec" --oversubscribe --allow-run-as-root -np 2 "$shoal" run "$s" --out "$dir/k" --no-plots --quiet \
+      --checkpoint-every 5 > "$dir/k.log" 2>&1 &
+    pid=$!
+    for _ in $(seq 1 600); do [[ -f "$dir/k/checkpoint.bin" ]] && break; sleep 0.1; done
+    rank1=""
+    for p in $(pgrep -P $pid); do
+      tr '\0' '\n' < /proc/$p/environ 2>/dev/null | grep -qx "OMPI_COMM_WORLD_RANK=1" && rank1=$p
+    done
+    [[ -n "$rank1" ]] || { echo "FAIL: rank 1 not found"; kill $pid; exit 1; }
+    kill -9 "$rank1"
+    for _ in $(seq 1 600); do kill -0 $pid 2>/dev/null || break; sleep 0.1; done
+    if kill -0 $pid 2>/dev/null; then echo "FAIL: mpirun hung after rank 1 died"; kill -9 $pid; exit 1; fi
+    wait $pid; code=$?
+    [[ $code != 0 ]] || { echo "FAIL: exit 0 after a rank died"; fail=1; }
+    grep -q "rank 1" "$dir/k.log" || { echo "FAIL: no message naming rank 1"; cat "$dir/k.log"; fail=1; }
+    echo "mpirun exited $code; its message:"; grep -v "^---" "$dir/k.log"
+    "$shoal" resume "$dir/k" --no-plots --quiet > "$dir/r.log" 2>&1 || { echo "FAIL: the checkpoint does not resume"; cat "$dir/r.log"; fail=1; }
+    same "$dir/base" "$dir/k"
     ;;
   *) echo "unknown case $case_name"; exit 2 ;;
 esac
