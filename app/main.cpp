@@ -221,6 +221,9 @@ int main(int argc, char** argv) {
     return 0;
   }
   try {
+#ifdef SHOAL_HAVE_MPI_RUN
+    if ((*run || *resume) && mpi::under_mpirun()) mpi::quiet_other_ranks();  // an error is printed once, by rank 0
+#endif
     // issue 15: a path with a control character is refused before anything is read or created.
     for (const auto& [what, path] : {std::pair<const char*, const std::string*>{"scene", &scene_path},
                                      {"--out", &out_dir}, {"--video", &video_path}, {"--frames", &frames_dir},

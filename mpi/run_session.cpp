@@ -2,7 +2,11 @@
 
 #include <mpi.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <csignal>
+#include <string>
 #include <cstdlib>
 #include <memory>
 
@@ -16,6 +20,15 @@ std::unique_ptr<sim::Backend> make_mpi_backend(const sim::SceneParams& p, sim::F
   return std::make_unique<MpiBackend>(p, std::move(initial));
 }
 
+int g_saved_stderr = -1;
+
+void restore_stderr() {
+  if (g_saved_stderr < 0) return;
+  ::dup2(g_saved_stderr, 2);
+  ::close(g_saved_stderr);
+  g_saved_stderr = -1;
+}
+
 void finish_rank0() {
   release_workers();
   MPI_Finalize();
@@ -24,6 +37,16 @@ void finish_rank0() {
 }  // namespace
 
 bool under_mpirun() { return std::getenv("OMPI_COMM_WORLD_SIZE") != nullptr; }
+
+void quiet_other_ranks() {
+  const char* rank = std::getenv("OMPI_COMM_WORLD_RANK");
+  if (rank == nullptr || std::string(rank) == "0" || g_saved_stderr >= 0) return;
+  const int null_fd = ::open("/dev/null", O_WRONLY);
+  if (null_fd < 0) return;
+  g_saved_stderr = ::dup(2);
+  ::dup2(null_fd, 2);
+  ::close(null_fd);
+}
 
 int enter_run(const sim::Scene& scene) {
   if (scene.params.scene.backend == sim::BackendKind::kGpu)
@@ -40,6 +63,7 @@ int enter_run(const sim::Scene& scene) {
     std::atexit(finish_rank0);
     return -1;
   }
+  restore_stderr();  // a worker's own failure is its own line
   // The workers leave signals to rank 0, which stops at a step boundary, checkpoints (gathering
   // from them) and then releases them.
   std::signal(SIGINT, SIG_IGN);

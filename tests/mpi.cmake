@@ -5,7 +5,7 @@ if(SHOAL_MPI_ENABLED)
 else()
   set(SHOAL_MPI_RUN_EXEC "")
 endif()
-foreach(c two_uav predator fleet checkpoint killed)
+foreach(c two_uav predator fleet checkpoint scenes killed)
   add_test(NAME mpi_run_${c}
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi_run.sh ${c} $<TARGET_FILE:shoal> "${SHOAL_MPI_RUN_EXEC}"
                    ${PROJECT_SOURCE_DIR}/scenes ${CMAKE_CURRENT_BINARY_DIR})

@@ -2,7 +2,7 @@
 # One run split over MPI ranks (mpi/): agents.csv, metrics.csv and predator.csv byte-identical to
 # the run without MPI, for several rank counts, with the halo and migration edge cases, and a
 # checkpoint from -np 2 resumed with -np 3 and without MPI.
-# usage: mpi_run.sh CASE SHOAL MPIEXEC SCENES WORK   (CASE: two_uav, predator, fleet, checkpoint, killed)
+# usage: mpi_run.sh CASE SHOAL MPIEXEC SCENES WORK   (CASE: two_uav, predator, fleet, checkpoint, scenes, killed)
 # Exit 77 (ctest: skipped) when shoal is built without MPI (MPIEXEC empty).
 set -u
 case_name=$1 shoal=$2 mpiexec=$3 scenes=$4 work=$5
@@ -86,6 +86,20 @@ case "$case_name" in
     "$shoal" resume "$dir/ck1" --no-plots --quiet > "$dir/r1.log" 2>&1 || { echo "FAIL: resume without MPI"; fail=1; }
     same "$dir/base" "$dir/ck"
     same "$dir/base" "$dir/ck1"
+    ;;
+  scenes)
+    # The other shipped thesis scenes under -np 2 and 3: no navigation (single_q*, one agent: one
+    # rank owns it, the other ranks are empty), the feedback-linearising law with its plain
+    # substep loop (one flag reduction per substep), forage_49 and predator_q3_49.
+    for s in single_q1 single_q3 forage_49 predator_q3_49; do
+      extra=()
+      [[ $s == single_q3 ]] && extra=(--set control.law=feedback_linearization)
+      run_base "$scenes/thesis/$s.toml" --set scene.duration=45 "${extra[@]}" --out "$dir/$s-base"
+      for np in 2 3; do
+        run_np $np "$dir/$s-np$np" "$dir/$s-np$np.log" "$scenes/thesis/$s.toml" --set scene.duration=45 "${extra[@]}"
+        same "$dir/$s-base" "$dir/$s-np$np"
+      done
+    done
     ;;
   killed)
     # Rank 1 killed (SIGKILL) mid-run: mpirun ends the job naming it, never a hang; the last
