@@ -267,8 +267,9 @@ int main(int argc, char** argv) {
       if (const int code = mpi::enter_run(scene); code >= 0) return code;
 #else
     if (const char* ranks = std::getenv("OMPI_COMM_WORLD_SIZE"); ranks && std::atoi(ranks) > 1) {
-      std::fprintf(stderr, "shoal: error: %s under mpirun with %s ranks: this build has no MPI (install "
-                   "libopenmpi-dev and reconfigure)\n", *resume ? "resume" : "run", ranks);
+      if (const char* r = std::getenv("OMPI_COMM_WORLD_RANK"); r == nullptr || std::atoi(r) == 0)  // once
+        std::fprintf(stderr, "shoal: error: %s under mpirun with %s ranks: this build has no MPI (install "
+                     "libopenmpi-dev and reconfigure)\n", *resume ? "resume" : "run", ranks);
       return 1;
     }
 #endif
