@@ -31,6 +31,9 @@
 #include "gpu/gpu_backend.hpp"
 #include "gpu/preflight.hpp"
 #endif
+#ifdef SHOAL_HAVE_MPI_RUN
+#include "mpi/run_session.hpp"
+#endif
 #ifdef SHOAL_HAVE_RENDER
 #include "render/plots.hpp"
 #include "render/render_error.hpp"
@@ -221,6 +224,9 @@ int main(int argc, char** argv) {
     return 0;
   }
   try {
+#ifdef SHOAL_HAVE_MPI_RUN
+    if ((*run || *resume) && mpi::under_mpirun()) mpi::quiet_other_ranks();  // an error is printed once, by rank 0
+#endif
     // issue 15: a path with a control character is refused before anything is read or created.
     for (const auto& [what, path] : {std::pair<const char*, const std::string*>{"scene", &scene_path},
                                      {"--out", &out_dir}, {"--video", &video_path}, {"--frames", &frames_dir},
@@ -258,6 +264,18 @@ int main(int argc, char** argv) {
                   static_cast<unsigned long long>(sim::estimated_memory_bytes(scene.params) >> 20));
       return 0;
     }
+    // Under mpirun: one run split over the ranks (mpi/run_session.hpp); rank 0 goes on below.
+#ifdef SHOAL_HAVE_MPI_RUN
+    if (mpi::under_mpirun())
+      if (const int code = mpi::enter_run(scene); code >= 0) return code;
+#else
+    if (const char* ranks = std::getenv("OMPI_COMM_WORLD_SIZE"); ranks && std::atoi(ranks) > 1) {
+      if (const char* r = std::getenv("OMPI_COMM_WORLD_RANK"); r == nullptr || std::atoi(r) == 0)  // once
+        std::fprintf(stderr, "shoal: error: %s under mpirun with %s ranks: this build has no MPI (install "
+                     "libopenmpi-dev and reconfigure)\n", *resume ? "resume" : "run", ranks);
+      return 1;
+    }
+#endif
 #ifdef SHOAL_HAVE_GPU
     // The GPU backend's refusals (scene, context, memory), one line each, before the folder is
     // touched; the context made here is the one the backend and the renderer then share.
@@ -267,15 +285,6 @@ int main(int argc, char** argv) {
       for (const std::string& note : gpu_preflight.notes) std::fprintf(stderr, "shoal: note: %s\n", note.c_str());
     }
 #endif
-    // One run split over MPI ranks (domain decomposition) is not built yet: every rank would run
-    // the whole scene into the same folder. Refused, not attempted.
-    if (const char* ranks = std::getenv("OMPI_COMM_WORLD_SIZE"); ranks && std::atoi(ranks) > 1) {
-      std::fprintf(stderr,
-                   "shoal: error: %s under mpirun with %s ranks: one run split over ranks is not supported yet "
-                   "(run it without mpirun; ensembles go over ranks with shoal sweep)\n",
-                   *resume ? "resume" : "run", ranks);
-      return 1;
-    }
     if (threads > 0) omp_set_num_threads(threads);
     sim::RunOptions opt;
     opt.out_dir = checkpoint ? fs::path(resume_dir)

@@ -82,6 +82,9 @@ class Backend {
 
   /// The whole state, read-only, as of the last call (a readback where the state lives elsewhere).
   virtual const FleetState& state() = 0;
+  /// The predator alone (predator.csv's rows): a backend whose agents live elsewhere (MPI ranks)
+  /// serves it without gathering the fleet.
+  virtual const PredatorState& predator() { return state().predator; }
   /// The neighbour lists of the last navigation step (empty without navigation).
   virtual NeighborLists neighbors() = 0;
 
@@ -106,7 +109,8 @@ class Backend {
 /// layer above sim (gpu/ registers the GPU backend), since sim cannot depend on it.
 using BackendMaker = std::unique_ptr<Backend> (*)(const SceneParams& p, FleetState initial);
 
-/// Registers the maker of scene.backend = `kind` (replacing an earlier one).
+/// Registers the maker of scene.backend = `kind` (replacing an earlier one); for kCpu it replaces
+/// CpuBackend (mpi/ registers its decomposition under mpirun).
 void register_backend(BackendKind kind, BackendMaker make);
 
 /// The backend the scene asks for, with the scene's initial state. Throws SceneError when
