@@ -457,7 +457,9 @@ TEST(RobustRun, ForceOverAHardKilledRunNeverResumesTheOldCheckpoint) {
                                        "--set", "scene.duration=30000"};
   ASSERT_EQ(run_shoal(ref_args).code, 0);
   for (int trial = 0; trial < 2; ++trial) {
-    ASSERT_EQ(run_until(long_run(d), d / "checkpoint.bin", SIGKILL, d.string() + ".log"), 128 + SIGKILL);
+    fs::remove_all(d);  // each trial starts from its own hard-killed run, not the last trial's folder
+    ASSERT_EQ(run_until(long_run(d), d / "checkpoint.bin", SIGKILL, d.string() + ".log"), 128 + SIGKILL)
+        << slurp(d.string() + ".log");
     const long long stale = inode(d / "checkpoint.bin");
     ASSERT_GE(stale, 0);
     // trial 0: no periodic checkpoint, killed once --force removed the stale one; trial 1: killed
