@@ -20,6 +20,18 @@ const char* gl_error_name(unsigned code) {
   }
 }
 
+void make_xyuv_vertex_array(unsigned& vao, unsigned& vbo) {
+  glGenVertexArrays(1, &vao);
+  glGenBuffers(1, &vbo);
+  glBindVertexArray(vao);
+  glBindBuffer(GL_ARRAY_BUFFER, vbo);
+  glEnableVertexAttribArray(0);
+  glVertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, 4 * sizeof(float), nullptr);
+  glEnableVertexAttribArray(1);
+  glVertexAttribPointer(1, 2, GL_FLOAT, GL_FALSE, 4 * sizeof(float), reinterpret_cast<void*>(2 * sizeof(float)));
+  glBindVertexArray(0);
+}
+
 void check_gl(const char* step) {
   const GLenum e = glGetError();
   if (e != GL_NO_ERROR) throw RenderError(std::string("GL: ") + step + " failed (" + gl_error_name(e) + ")");

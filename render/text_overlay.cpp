@@ -77,15 +77,7 @@ TextOverlay::TextOverlay(const std::filesystem::path& font, float pixel_height)
   u_viewport_ = glGetUniformLocation(program_, "u_viewport");
   u_color_ = glGetUniformLocation(program_, "u_color");
   u_mode_ = glGetUniformLocation(program_, "u_mode");
-  glGenVertexArrays(1, &vao_);
-  glGenBuffers(1, &vbo_);
-  glBindVertexArray(vao_);
-  glBindBuffer(GL_ARRAY_BUFFER, vbo_);
-  glEnableVertexAttribArray(0);
-  glVertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, 4 * sizeof(float), nullptr);
-  glEnableVertexAttribArray(1);
-  glVertexAttribPointer(1, 2, GL_FLOAT, GL_FALSE, 4 * sizeof(float), reinterpret_cast<void*>(2 * sizeof(float)));
-  glBindVertexArray(0);
+  make_xyuv_vertex_array(vao_, vbo_);
   check_gl("creating the text overlay");
 }
 

@@ -44,9 +44,14 @@ std::string slurp(const fs::path& f) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
-pid_t spawn(const std::vector<std::string>& args, const fs::path& log) {
+// Starts shoal with stdout and stderr to `log`; `session`: in a session (and process group) of
+// its own, as a service manager does; `env`: NAME=VALUE pairs added to its environment.
+pid_t spawn(const std::vector<std::string>& args, const fs::path& log, bool session = false,
+            const std::vector<std::string>& env = {}) {
   const pid_t pid = fork();
   if (pid == 0) {
+    if (session) setsid();
+    for (const std::string& e : env) putenv(const_cast<char*>(e.c_str()));
     const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     dup2(fd, 1);
     dup2(fd, 2);
@@ -581,20 +586,7 @@ namespace {
 // Starts shoal in a session (and process group) of its own, as a service manager does.
 pid_t spawn_session(const std::vector<std::string>& args, const fs::path& log,
                     const std::vector<std::string>& env = {}) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    setsid();
-    for (const std::string& e : env) putenv(const_cast<char*>(e.c_str()));
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(fd, 1);
-    dup2(fd, 2);
-    std::vector<char*> argv{const_cast<char*>(SHOAL_BINARY)};
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv(SHOAL_BINARY, argv.data());
-    _exit(127);
-  }
-  return pid;
+  return spawn(args, log, true, env);
 }
 
 // The children of `pid` (from /proc).
