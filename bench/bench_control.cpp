@@ -44,6 +44,33 @@ void BM_ControlFused30(benchmark::State& st) {
 }
 BENCHMARK(BM_ControlFused30)->Apply([](auto* b) { bench::size_thread_args(b); });
 
+// All 30 substeps on one thread with an explicit block width and instruction set: lanes = 0 is the
+// round-5 kernel (8 lanes, one vector per column on AVX-512), 8/16/32 the current one at that
+// width (32 the default); isa 0 = AVX-512, 1 = AVX2, 2 = SSE2. Before and after in one binary.
+void BM_ControlFused30Lanes(benchmark::State& st) {
+  ControlFixture f(st.range(0));
+  omp_set_num_threads(1);
+  const int lanes = static_cast<int>(st.range(1));
+  const kernels::SimdIsa isa = st.range(2) == 0   ? kernels::SimdIsa::kAvx512
+                               : st.range(2) == 1 ? kernels::SimdIsa::kAvx2
+                                                  : kernels::SimdIsa::kSse2;
+  if (!kernels::simd_isa_supported(isa)) {
+    st.SkipWithError("instruction set not supported here");
+    return;
+  }
+  const std::size_t n = f.s.x.size();
+  for (auto _ : st) {
+    kernels::zoh_substeps_range_lanes_isa(isa, lanes, f.p, f.s.zoh_view(), 30, true, 0, n);
+    benchmark::DoNotOptimize(f.s.x.data());
+  }
+  bench::set_items(st, 30.0);
+}
+BENCHMARK(BM_ControlFused30Lanes)
+    ->ArgsProduct({{10000, 1000000}, {0, 8, 16, 32}, {0, 1, 2}})
+    ->ArgNames({"n", "lanes", "isa"})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
 void BM_ControlReference(benchmark::State& st) {
   ControlFixture f(st.range(0));
   bench::set_threads(st);

@@ -76,6 +76,12 @@ int zoh_substeps(const ControlParams& p, const ZohView& v, int substeps, bool re
 int zoh_substeps_range_isa(SimdIsa isa, const ControlParams& p, const ZohView& v, int substeps, bool resync,
                            std::size_t begin, std::size_t end);
 
+/// zoh_substeps_range_isa with blocks of `lanes` agents (8, 16, anything else for the default 32),
+/// or, for lanes = 0, the round-5 kernel (8 lanes, no plain-block loop), kept as the benchmark's
+/// before. Every variant gives the same bits.
+int zoh_substeps_range_lanes_isa(SimdIsa isa, int lanes, const ControlParams& p, const ZohView& v, int substeps,
+                                 bool resync, std::size_t begin, std::size_t end);
+
 /// The plain scalar loop zoh_substeps_range is checked against (one agent at a time, early exit at
 /// the first flag): the same arithmetic in the same order, so the results are bitwise equal.
 int zoh_substeps_reference_range(const ControlParams& p, const ZohView& v, int substeps, bool resync,

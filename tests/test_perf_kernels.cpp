@@ -211,6 +211,38 @@ TEST(ZohSubstepsSimd, BitwiseTheScalarReferenceForEveryIsa) {
         }
 }
 
+TEST(ZohSubstepsSimd, EveryBlockWidthBitwiseTheScalarReference) {
+  // The round-5 kernel (lanes = 0, kept callable), widths 8, 16 and the default 32: blocks never mix lanes,
+  // so each width gives the reference's bits, on sizes around every block boundary. forage_runs:
+  // all agents forage except every other run of 32 (blocks with no pushed or captured lane take
+  // the plain loop, the others the general one; stress's NaN, unwrapped and stiff agents in both).
+  for (const bool forage_runs : {false, true})
+  for (const bool limits : {false, true})
+    for (const bool resync : {true, false})
+      for (const std::size_t n : {std::size_t{1}, std::size_t{9}, std::size_t{31}, std::size_t{33},
+                                  std::size_t{70}, std::size_t{2053}}) {
+        const ControlParams p = stiff_params(limits);
+        auto setup = [&](Columns& c) {
+          stress(c, 300 + n);
+          if (forage_runs)
+            for (std::size_t i = 0; i < n; ++i)
+              if ((i / 32) % 2 == 0) c.mode[i] = static_cast<std::uint8_t>(Mode::kForage);
+        };
+        Columns ref(n);
+        setup(ref);
+        const int want = zoh_substeps_reference_range(p, ref.zoh_view(), 30, resync, 0, n);
+        for (const int lanes : {0, 8, 16, 32})
+          for (const SimdIsa isa : {SimdIsa::kSse2, SimdIsa::kAvx2, SimdIsa::kAvx512}) {
+            if (!simd_isa_supported(isa)) continue;
+            Columns c(n);
+            setup(c);
+            EXPECT_EQ(zoh_substeps_range_lanes_isa(isa, lanes, p, c.zoh_view(), 30, resync, 0, n), want);
+            EXPECT_TRUE(c.same_bits(ref)) << "lanes " << lanes << " isa " << static_cast<int>(isa) << " n " << n
+                                          << " limits " << limits << " resync " << resync << " forage_runs " << forage_runs;
+          }
+      }
+}
+
 TEST(ZohSubstepsSimd, HeadingsOfExactlyMinusTwoPiWrapAsTheReference) {
   // wrap_angle(-2 pi) is -0 (remainder keeps the sign); a turn of exactly zero (captured agents,
   // a straight reference) must give the same signed zero in every copy. One substep: a second
