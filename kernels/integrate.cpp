@@ -517,7 +517,9 @@ template <bool Limits, bool Plain, int kLanes>
   constexpr double kMax = std::numeric_limits<double>::max();
   for (int ks = 0; ks < substeps; ++ks) {
     const double kd = static_cast<double>(ks);
-#pragma omp simd
+    // The rare lanes counted in the lane loop (a vector sum: a count, so any order gives it).
+    double rare_count = 0.0;
+#pragma omp simd reduction(+ : rare_count)
     for (int l = 0; l < kLanes; ++l) {
       const double x = L.x[l], y = L.y[l], c = L.c[l], s = L.s[l];
       const double xd = L.xd[l], yd = L.yd[l], cd = L.cd[l], sd = L.sd[l];
@@ -584,12 +586,11 @@ template <bool Limits, bool Plain, int kLanes>
       L.in1[l] = in1;
       L.in2[l] = in2;
       L.rare[l] = select_bits(rare, 1.0, 0.0);
+      rare_count += L.rare[l];
       const bool flagged = alive & nonfinite;
       L.kflag[l] = select_bits(flagged, kd, L.kflag[l]);
       L.alive[l] = select_bits(flagged, 0.0, L.alive[l]);
     }
-    double rare_count = 0.0;
-    for (int l = 0; l < kLanes; ++l) rare_count += L.rare[l];
     if (rare_count == 0.0) continue;
     for (int l = 0; l < kLanes; ++l) {  // the reference's plant and reference arcs, in scalar
       if (L.rare[l] == 0.0) continue;
