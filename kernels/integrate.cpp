@@ -491,9 +491,11 @@ template <bool Limits>
 // controller, the clamps, the arc polynomial, the rotation), 100+ cycles of latency, and the
 // block's 30 substeps are far more than the out-of-order window holds, so with one AVX-512
 // vector per column (8 lanes, the round-5 kernel) the core waits on that chain: a block of
-// kLanes = 32 gives each substep four independent vectors per column (eight AVX2, sixteen SSE2)
-// to overlap. The lanes never mix, so the width changes no bit.
+// kLanes = 32 gives each substep four independent vectors per column to overlap (AVX-512). The
+// lanes never mix, so the width changes no bit.
 constexpr int kLanes = 32;
+// The width of the AVX2 and SSE2 copies (see zoh_substeps_range_isa).
+constexpr int kLanesNarrow = 16;
 
 // The lanes of one block: every column a W array, masks as 0.0 / 1.0 so the lane loop is
 // all doubles.
@@ -761,7 +763,13 @@ int zoh_range_width_isa(SimdIsa isa, const ControlParams& p, const ZohView& v, i
 
 int zoh_substeps_range_isa(SimdIsa isa, const ControlParams& p, const ZohView& v, int substeps, bool resync,
                            std::size_t begin, std::size_t end) {
-  return zoh_range_width_isa<kLanes>(isa, p, v, substeps, resync, begin, end);
+  // AVX2 and SSE2 have two and four vectors per column at 16 lanes already; 32 measured slower
+  // with AVX2 at 10^6 (more L1 traffic, no latency left to hide).
+  switch (resolve_simd_isa(isa)) {
+    case SimdIsa::kAvx512: return zoh_range_avx512<kLanes>(p, v, substeps, resync, begin, end);
+    case SimdIsa::kAvx2: return zoh_range_avx2<kLanesNarrow>(p, v, substeps, resync, begin, end);
+    default: return zoh_range_sse2<kLanesNarrow>(p, v, substeps, resync, begin, end);
+  }
 }
 
 int zoh_substeps_range_lanes_isa(SimdIsa isa, int lanes, const ControlParams& p, const ZohView& v, int substeps,
