@@ -69,14 +69,17 @@ case "$case_name" in
   checkpoint)
     # -np 2 interrupted by SIGINT (mpirun passes SIGTERM to rank 0, which checkpoints), resumed
     # with -np 3 and without MPI: both equal the uninterrupted run.
+    # 6000 s (20000 steps, a few seconds under MPI): long enough that the SIGINT, forwarded by
+    # mpirun, lands before the end on a fast or idle machine (300 s once ended first, in 0.8 s).
+    # The SIGINT goes once the first periodic checkpoint exists.
     s="$scenes/thesis/predator_q1_49.toml"
-    run_base "$s" --out "$dir/base"
-    "$mpiexec" --oversubscribe --allow-run-as-root -np 2 "$shoal" run "$s" --out "$dir/ck" --no-plots --quiet \
-      --checkpoint-every 20 > "$dir/ck.log" 2>&1 &
+    run_base "$s" --set scene.duration=6000 --out "$dir/base"
+    "$mpiexec" --oversubscribe --allow-run-as-root -np 2 "$shoal" run "$s" --set scene.duration=6000 --out "$dir/ck" \
+      --no-plots --quiet --checkpoint-every 20 > "$dir/ck.log" 2>&1 &
     pid=$!
-    for _ in $(seq 1 600); do
-      [[ -f "$dir/ck/metrics.csv.partial" ]] && (( $(wc -l < "$dir/ck/metrics.csv.partial") > 100 )) && break
-      sleep 0.1
+    for _ in $(seq 1 6000); do
+      [[ -f "$dir/ck/checkpoint.bin" ]] && break
+      sleep 0.01
     done
     kill -INT $pid; wait $pid
     [[ -f "$dir/ck/checkpoint.bin" ]] || { echo "FAIL: no checkpoint after SIGINT"; cat "$dir/ck.log"; exit 1; }

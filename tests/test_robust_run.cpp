@@ -690,12 +690,13 @@ TEST(RobustRun, AThirdSignalOrAStopTimeoutAbortsAndIsRecorded) {
                                     {timeout ? "SHOAL_STOP_TIMEOUT=1" : "SHOAL_STOP_TIMEOUT=300"});
     ASSERT_TRUE(wait_for(pid, d / "checkpoint.bin")) << slurp(d.string() + ".log");
     kill(pid, SIGTERM);
-    if (timeout) {
-      // The handler (which arms the stop timer) must have taken the TERM before the freeze: wait
-      // until it is no longer pending. The step in progress keeps the stop from ending meanwhile.
-      for (int i = 0; i < 100000 && pending_signal(pid, SIGTERM); ++i) std::this_thread::sleep_for(std::chrono::microseconds(20));
-    }
-    kill(pid, SIGSTOP);  // the third-signal case: the TERM handler runs on SIGCONT, before the other two
+    // The handler must have taken the first TERM before the freeze: wait until it is no longer
+    // pending (the step in progress keeps the stop from ending meanwhile). Else, in the
+    // third-signal case, the third TERM would merge with the still pending first one (standard
+    // signals do not queue) and the INT would be delivered first; with the timeout, the handler
+    // arms the stop timer.
+    for (int i = 0; i < 100000 && pending_signal(pid, SIGTERM); ++i) std::this_thread::sleep_for(std::chrono::microseconds(20));
+    kill(pid, SIGSTOP);
     std::this_thread::sleep_for(std::chrono::milliseconds(timeout ? 2500 : 100));
     if (!timeout) {
       kill(pid, SIGINT);   // the second: absorbed
