@@ -616,6 +616,13 @@ bool pending_signal(pid_t pid, int sig) {
   return false;
 }
 
+// The state letter of /proc/PID/stat ('R', 'S', 'T' stopped, 'Z' ended but not reaped, ...).
+char process_state(pid_t pid) {
+  const std::string s = slurp("/proc/" + std::to_string(pid) + "/stat");
+  const std::size_t close = s.rfind(')');
+  return close != std::string::npos && close + 2 < s.size() ? s[close + 2] : '?';
+}
+
 bool renderer_available() {
   const Result r = run_shoal({"run", kPredator, "--out", fs::temp_directory_path() / "shoal_run_probe_render",
                               "--video", "/nonexistent-dir/x.mp4", "--quiet", "--no-plots"});
@@ -686,17 +693,28 @@ TEST(RobustRun, AThirdSignalOrAStopTimeoutAbortsAndIsRecorded) {
       args[11] = "5";
       args.insert(args.end(), {"--set", "fleet.count=5000"});
     }
-    const pid_t pid = spawn_session(args, d.string() + ".log",
-                                    {timeout ? "SHOAL_STOP_TIMEOUT=1" : "SHOAL_STOP_TIMEOUT=300"});
-    ASSERT_TRUE(wait_for(pid, d / "checkpoint.bin")) << slurp(d.string() + ".log");
-    kill(pid, SIGTERM);
-    // The handler must have taken the first TERM before the freeze: wait until it is no longer
-    // pending (the step in progress keeps the stop from ending meanwhile). Else, in the
-    // third-signal case, the third TERM would merge with the still pending first one (standard
-    // signals do not queue) and the INT would be delivered first; with the timeout, the handler
-    // arms the stop timer.
-    for (int i = 0; i < 100000 && pending_signal(pid, SIGTERM); ++i) std::this_thread::sleep_for(std::chrono::microseconds(20));
-    kill(pid, SIGSTOP);
+    // The first TERM must be taken before the freeze, and the orderly stop it starts must not end
+    // before the freeze: on a loaded machine this test can be descheduled long enough for the
+    // stop to finish first. Then the precondition failed (not the code under test): try again.
+    pid_t pid = -1;
+    for (int attempt = 0; attempt < 5; ++attempt) {
+      fs::remove_all(d);
+      pid = spawn_session(args, d.string() + ".log", {timeout ? "SHOAL_STOP_TIMEOUT=1" : "SHOAL_STOP_TIMEOUT=300"});
+      ASSERT_TRUE(wait_for(pid, d / "checkpoint.bin")) << slurp(d.string() + ".log");
+      kill(pid, SIGTERM);
+      // Wait until the handler took it (standard signals do not queue: a TERM still pending would
+      // merge with the third one, and the INT would be delivered first); with the timeout, the
+      // handler arms the stop timer.
+      for (int i = 0; i < 100000 && pending_signal(pid, SIGTERM); ++i) std::this_thread::sleep_for(std::chrono::microseconds(20));
+      kill(pid, SIGSTOP);
+      char state = '?';
+      for (int i = 0; i < 100000 && (state = process_state(pid)) != 'T' && state != 'Z'; ++i)
+        std::this_thread::sleep_for(std::chrono::microseconds(20));
+      if (state == 'T') break;
+      wait_exit(pid);  // the stop ended before the freeze
+      pid = -1;
+    }
+    ASSERT_GT(pid, 0) << "five attempts: the orderly stop always ended before the freeze";
     std::this_thread::sleep_for(std::chrono::milliseconds(timeout ? 2500 : 100));
     if (!timeout) {
       kill(pid, SIGINT);   // the second: absorbed
