@@ -2,6 +2,7 @@
 // --set value takes. Input: TOML text, optionally followed by a NUL byte and --set values
 // separated by newlines. A SceneError is the expected outcome of bad input; anything else
 // (another exception, a crash, a sanitizer report, a broken invariant below) is a bug.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -23,7 +24,9 @@ namespace {
 }
 
 // A scene that validated must be consistent: at least one step and agent, and every key's value
-// must survive the --set round trip (value_text, then set_from_string) unchanged.
+// must survive the --set round trip (value_text, then set_from_string) unchanged. Except a string
+// with a control character: a scene file may hold one (a multi-line description; the file is
+// stored whole), --set refuses them by design (overrides are kept one per line).
 void check_invariants(const sim::Scene& s) {
   if (s.steps() < 1) broken("fewer than one step");
   if (s.agent_count() < 1) broken("no agents");
@@ -31,6 +34,9 @@ void check_invariants(const sim::Scene& s) {
   sim::SceneParams p = s.params;
   for (const sim::KeySpec& k : sim::scene_keys()) {
     const std::string text = sim::value_text(k, p);
+    if (k.type == sim::KeyType::kString &&
+        std::any_of(text.begin(), text.end(), [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; }))
+      continue;
     sim::SceneParams q = p;
     try {
       sim::set_from_string(k, q, text);
