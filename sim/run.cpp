@@ -127,6 +127,9 @@ extern "C" void on_stop_signal(int sig) {
   if (n == 1) {
     g_stop = sig;
     ::alarm(g_stop_seconds);  // a stop that hangs is aborted, and recorded
+    // Said after the alarm is armed: whoever reads this line knows the stop timer runs.
+    put(2, sig == SIGINT ? "shoal: SIGINT" : "shoal: SIGTERM");
+    put(2, " received: stopping at the next step boundary (a third signal aborts)\n");
     return;
   }
   if (n == 2) return;  // absorbed: GNU timeout, systemd and impatient users send a second one

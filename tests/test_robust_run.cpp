@@ -607,15 +607,6 @@ std::vector<pid_t> children_of(pid_t pid) {
   return out;
 }
 
-// Whether `sig` is pending for process `pid` (its ShdPnd or SigPnd mask in /proc).
-bool pending_signal(pid_t pid, int sig) {
-  std::istringstream in(slurp("/proc/" + std::to_string(pid) + "/status"));
-  for (std::string line; std::getline(in, line);)
-    if (line.rfind("ShdPnd:", 0) == 0 || line.rfind("SigPnd:", 0) == 0)
-      if ((std::stoull(line.substr(7), nullptr, 16) >> (sig - 1)) & 1) return true;
-  return false;
-}
-
 // The state letter of /proc/PID/stat ('R', 'S', 'T' stopped, 'Z' ended but not reaped, ...).
 char process_state(pid_t pid) {
   const std::string s = slurp("/proc/" + std::to_string(pid) + "/stat");
@@ -702,10 +693,14 @@ TEST(RobustRun, AThirdSignalOrAStopTimeoutAbortsAndIsRecorded) {
       pid = spawn_session(args, d.string() + ".log", {timeout ? "SHOAL_STOP_TIMEOUT=1" : "SHOAL_STOP_TIMEOUT=300"});
       ASSERT_TRUE(wait_for(pid, d / "checkpoint.bin")) << slurp(d.string() + ".log");
       kill(pid, SIGTERM);
-      // Wait until the handler took it (standard signals do not queue: a TERM still pending would
-      // merge with the third one, and the INT would be delivered first); with the timeout, the
-      // handler arms the stop timer.
-      for (int i = 0; i < 100000 && pending_signal(pid, SIGTERM); ++i) std::this_thread::sleep_for(std::chrono::microseconds(20));
+      // Wait until the handler ran to its end: it says so on stderr after it armed the stop timer.
+      // (Standard signals do not queue: a TERM still pending would merge with the third one. And a
+      // handler frozen before it armed the timer would start the timer only after SIGCONT.)
+      const std::string ack = "shoal: SIGTERM received: stopping at the next step boundary";
+      const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+      while (slurp(d.string() + ".log").find(ack) == std::string::npos && std::chrono::steady_clock::now() < give_up)
+        std::this_thread::sleep_for(std::chrono::microseconds(50));
+      ASSERT_NE(slurp(d.string() + ".log").find(ack), std::string::npos) << slurp(d.string() + ".log");
       kill(pid, SIGSTOP);
       char state = '?';
       for (int i = 0; i < 100000 && (state = process_state(pid)) != 'T' && state != 'Z'; ++i)
