@@ -16,6 +16,10 @@ set(SHOAL_GPU_SHADERS
   shaders/knn.comp
   shaders/nearest.comp
   shaders/frame_instances.comp
+  shaders/navigation.comp
+  shaders/active.comp
+  shaders/predator_velocity.comp
+  shaders/captures.comp
 )
 list(TRANSFORM SHOAL_GPU_SHADERS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE SHOAL_GPU_SHADER_PATHS)
 # C++ headers in the common subset of C++ and GLSL, included by the shaders as they are.
@@ -36,6 +40,7 @@ add_library(shoal_gpu STATIC
   gpu_backend.cpp
   preflight.cpp
   grid.cpp
+  navigation.cpp
   shader.cpp
   zoh_substeps.cpp
   ${SHOAL_GPU_EMBEDDED}

@@ -62,13 +62,13 @@ void ColumnBuffer::upload_raw(std::size_t c, const void* data, std::size_t bytes
   check("glBufferSubData", bytes);
 }
 
-void ColumnBuffer::download_raw(std::size_t c, void* data, std::size_t bytes) const {
-  if (c >= columns_ || bytes > stride_ * elem_) throw GpuError("gpu: download past the end of a column buffer");
+void ColumnBuffer::download_raw(std::size_t c, void* data, std::size_t bytes, std::size_t offset) const {
+  if (c >= columns_ || offset + bytes > stride_ * elem_) throw GpuError("gpu: download past the end of a column buffer");
   if (bytes == 0) return;
   glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, id_);
-  glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, static_cast<GLintptr>(c * stride_ * elem_), static_cast<GLsizeiptr>(bytes),
-                     data);
+  glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, static_cast<GLintptr>(c * stride_ * elem_ + offset),
+                     static_cast<GLsizeiptr>(bytes), data);
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
   check("glGetBufferSubData", bytes);
 }
@@ -79,6 +79,25 @@ void ColumnBuffer::upload(std::size_t c, std::span<const std::uint32_t> v) { upl
 void ColumnBuffer::download(std::size_t c, std::span<double> v) const { download_raw(c, v.data(), v.size_bytes()); }
 void ColumnBuffer::download(std::size_t c, std::span<std::int32_t> v) const { download_raw(c, v.data(), v.size_bytes()); }
 void ColumnBuffer::download(std::size_t c, std::span<std::uint32_t> v) const { download_raw(c, v.data(), v.size_bytes()); }
+
+void ColumnBuffer::download(std::size_t c, std::size_t first, std::span<double> v) const {
+  download_raw(c, v.data(), v.size_bytes(), first * sizeof(double));
+}
+
+void ColumnBuffer::copy_column(std::size_t c, ColumnBuffer& dst, std::size_t dst_c) const {
+  if (c >= columns_ || dst_c >= dst.columns_ || elem_ != dst.elem_ || stride_ != dst.stride_)
+    throw GpuError("gpu: column copy between buffers of different shapes");
+  const std::size_t bytes = stride_ * elem_;
+  if (bytes == 0) return;
+  glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+  glBindBuffer(GL_COPY_READ_BUFFER, id_);
+  glBindBuffer(GL_COPY_WRITE_BUFFER, dst.id_);
+  glCopyBufferSubData(GL_COPY_READ_BUFFER, GL_COPY_WRITE_BUFFER, static_cast<GLintptr>(c * bytes),
+                      static_cast<GLintptr>(dst_c * bytes), static_cast<GLsizeiptr>(bytes));
+  glBindBuffer(GL_COPY_READ_BUFFER, 0);
+  glBindBuffer(GL_COPY_WRITE_BUFFER, 0);
+  check("glCopyBufferSubData", bytes);
+}
 
 void ColumnBuffer::upload_bytes(std::size_t c, std::span<const std::uint8_t> v) {
   std::vector<std::uint32_t> words((v.size() + 3) / 4, 0u);

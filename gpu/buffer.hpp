@@ -42,6 +42,11 @@ class ColumnBuffer {
   void download(std::size_t c, std::span<double> out) const;
   void download(std::size_t c, std::span<std::int32_t> out) const;
   void download(std::size_t c, std::span<std::uint32_t> out) const;
+  /// Copies elements [first, first + out.size()) of column c back (one value, say).
+  void download(std::size_t c, std::size_t first, std::span<double> out) const;
+  /// Copies column c into column dst_c of dst on the device, no readback (same element size and
+  /// stride). Ordered after the kernels that wrote it and before those that read dst.
+  void copy_column(std::size_t c, ColumnBuffer& dst, std::size_t dst_c) const;
   /// Unpacks bytes of column c of a 4-byte buffer.
   void download_bytes(std::size_t c, std::span<std::uint8_t> out) const;
   /// Binds the whole buffer to shader storage binding point `binding`.
@@ -53,7 +58,7 @@ class ColumnBuffer {
 
  private:
   void upload_raw(std::size_t c, const void* data, std::size_t bytes);
-  void download_raw(std::size_t c, void* data, std::size_t bytes) const;
+  void download_raw(std::size_t c, void* data, std::size_t bytes, std::size_t offset = 0) const;
   unsigned id_ = 0;
   std::size_t columns_ = 0, stride_ = 0, elem_ = 0;
 };

@@ -1,5 +1,6 @@
 #include "gpu/gpu_backend.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <type_traits>
 
@@ -7,14 +8,19 @@
 #include "gpu/gl_context.hpp"
 #include "gpu/shader.hpp"
 #include "gpu/gpu_error.hpp"
+#include "gpu/diffusion.hpp"
+#include "gpu/grid.hpp"
+#include "gpu/navigation.hpp"
 #include "gpu/zoh_substeps.hpp"
+#include "kernels/neighbors.hpp"
+#include "sim/grid_buffers.hpp"
+#include "sim/navigator.hpp"
 #include "sim/cpu_backend.hpp"
 
 namespace shoal::gpu {
 
 std::optional<std::string> gpu_backend_refusal(const sim::SceneParams& p) {
   const std::string head = "scene.backend = \"gpu\" runs scenes with ";
-  if (p.navigation.enabled) return head + "navigation.enabled = false only (navigation is not on the GPU yet)";
   if (p.control.law != kernels::ControlLaw::kBackstepping) return head + "control.law = \"backstepping\" only";
   if (p.scene.integrator != sim::Integrator::kZoh) return head + "scene.integrator = \"zoh\" only";
   return std::nullopt;
@@ -30,6 +36,36 @@ std::vector<std::pair<std::string, std::string>> describe_context(const GlContex
 
 namespace {
 
+// The navigation step's device state and programs (scenes with navigation only): the cell list,
+// the neighbour rows, the three diffusions (food w^f, predator w^p, group v^g with the velocities
+// v), the navigation columns, and the host copies the metrics and checkpoints read.
+struct DeviceNavigation {
+  DeviceNavigation(GlContext& ctx, const sim::SceneParams& p, std::size_t n)
+      : grid_kernels(ctx), diffusion(ctx), kernels(ctx), params(sim::navigation_params(p)),
+        n_max(static_cast<std::size_t>(p.navigation.n_max)), host_grid(n),
+        host_rows(n * n_max, -1), host_counts(n, 0), host_active(n, 1) {
+    grid.reshape(n);
+    rows.reshape(n, n_max);
+    for (DiffusionBuffers* b : {&food, &pred, &group}) b->reshape(n, n_max);
+    nav.reshape(n);
+  }
+  GridKernels grid_kernels;
+  DiffusionKernels diffusion;
+  NavigationKernels kernels;
+  kernels::NavigationParams params;
+  std::size_t n_max;
+  GridBuffers grid;
+  NeighborBuffers rows;
+  DiffusionBuffers food, pred, group;
+  NavigationBuffers nav;
+  // Host copies: rows and counts (checkpoints, frames, metrics), the active mask of the last step
+  // (the metrics' cell list, as the CPU navigator's), and a cell list for the metrics.
+  sim::GridBuffers host_grid;
+  std::vector<std::int32_t> host_rows;
+  std::vector<std::uint8_t> host_counts, host_active;
+  bool rows_stale = false, active_stale = false;
+};
+
 class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
  public:
   GpuBackend(const sim::SceneParams& p, sim::FleetState initial)
@@ -39,7 +75,12 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
         control_(sim::control_params(p)),
         zoh_(*ctx_),
         frame_("frame_instances.comp", {"LOCAL_SIZE " + std::to_string(kFrameLocalSize)}) {
-    buffers_.upload(state_.zoh_view());
+    if (p.navigation.enabled) {
+      if (static_cast<std::size_t>(p.navigation.n_max) > kernels::kMaxNearest)
+        throw sim::SceneError("scene.backend = \"gpu\" runs navigation.n_max <= 255 only");
+      nav_ = std::make_unique<DeviceNavigation>(*ctx_, p, state_.n);
+    }
+    upload();
   }
   ~GpuBackend() override { ctx_->make_current(); }
 
@@ -50,7 +91,14 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     return d;
   }
   const sim::DeviceAgents* device_agents() override { return this; }
-  const sim::FleetState& host_state() override { return state_; }  // poses as of the last readback
+  const sim::FleetState& host_state() override {
+    // Poses as of the last readback; the modes (the frame's counts) are read back alone.
+    if (nav_ && stale_) {
+      ctx_->make_current();
+      buffers_.modes.download_bytes(0, state_.mode);
+    }
+    return state_;
+  }
   void write_instances(unsigned buffer, double cx, double cy, const std::uint32_t colors[4]) const override {
     ctx_->make_current();
     frame_.set("n", static_cast<std::uint32_t>(buffers_.n));
@@ -65,54 +113,190 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     glMemoryBarrier(GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT);  // the draw reads what the dispatch wrote
     ++device_frames_;
   }
-  std::int64_t navigate(std::int64_t) override {
-    throw GpuError("gpu: navigation is not on the GPU (the backend refuses such scenes)");
+
+  // sim::Navigator::navigate on the device, stage for stage; only the predator's own reference
+  // (one UAV) is computed on the host, from the target the device found.
+  std::int64_t navigate(std::int64_t step) override {
+    ctx_->make_current();
+    DeviceNavigation& d = *nav_;
+    const std::size_t n = state_.n;
+    const double range = p_.navigation.range;
+    sim::PredatorState& q = state_.predator;
+    // 1. Active mask, cell list and neighbourhoods.
+    d.kernels.active(buffers_.modes, n, d.grid.active);
+    buffers_.plant.copy_column(0, d.grid.position, 0), buffers_.plant.copy_column(1, d.grid.position, 1);
+    d.grid_kernels.build(range, d.grid, true);
+    if (!d.grid_kernels.neighbors({range, d.n_max}, d.grid, d.rows)) {
+      d.rows.counts.fill32(0, 0u);  // no query (a failed cell list): empty rows, as on the CPU
+      d.rows.rows.fill32(0, 0xffffffffu);
+    }
+    // 2. Sensing and ATC diffusion of the food estimate, then of the predator's.
+    const kernels::Weights w = p_.navigation.weights;
+    auto diffuse = [&](const kernels::SensingParams& sp, DiffusionBuffers& b) {
+      buffers_.plant.copy_column(0, b.position, 0), buffers_.plant.copy_column(1, b.position, 1);
+      d.grid.active.copy_column(0, b.active, 0);
+      d.diffusion.adapt(sp, b);
+      d.diffusion.combine(w, b, d.rows.rows, d.rows.counts, d.n_max);
+    };
+    diffuse(sim::food_sensing(p_, step), d.food);
+    if (q.active) {
+      d.pred.estimate.copy_column(0, d.nav.wp_prev, 0), d.pred.estimate.copy_column(1, d.nav.wp_prev, 1);
+      diffuse(sim::predator_sensing(p_, step, q.x, q.y), d.pred);
+      d.kernels.predator_velocity(1.0 / p_.scene.dt, d.pred, d.nav);
+    }
+    // 3. Group velocity (4.23) from the velocities of the last step.
+    d.grid.active.copy_column(0, d.group.active, 0);
+    d.diffusion.group_adapt(p_.navigation.mu_v, d.group);
+    d.diffusion.combine(w, d.group, d.rows.rows, d.rows.counts, d.n_max);
+    if (!q.active) {
+      // The CPU navigator hands its psi scratch (the group's) to the kernel as v^p, unused then.
+      d.group.psi.copy_column(0, d.nav.nav, 0), d.group.psi.copy_column(1, d.nav.nav, 1);
+    }
+    // 4. Fish-prey velocity, evasion, new references.
+    d.params.predator_theta = q.active ? q.theta : 0.0;
+    d.kernels.navigate(d.params, {buffers_, d.food, d.pred, d.group, d.nav, d.rows, d.grid});
+    stale_ = true;
+    d.rows_stale = d.active_stale = true;
+    // 5. The predator: its target (nearest active agent, ties by id), captures, its reference.
+    std::int64_t captures = 0;
+    if (q.active) {
+      const bool any = d.grid.ok;
+      const std::int32_t target = any ? d.grid_kernels.nearest(d.grid, true, q.x, q.y) : -1;
+      if (any)
+        captures = d.kernels.captures(buffers_, d.grid.active, d.nav, q.x, q.y, p_.predator.capture_radius,
+                                      p_.predator.remove_captured);
+      double tx = 0.0, ty = 0.0;
+      if (target >= 0) {
+        buffers_.plant.download(0, static_cast<std::size_t>(target), std::span<double>(&tx, 1));
+        buffers_.plant.download(1, static_cast<std::size_t>(target), std::span<double>(&ty, 1));
+      }
+      sim::predator_reference(p_, step, target, tx, ty, q);
+    }
+    return captures;
   }
   int advance(int k, bool first) override {
     ctx_->make_current();
     const int flagged = zoh_.run(control_, buffers_, k, first, !state_.delta_x.empty());
     stale_ = true;
-    // Without navigation a predator only flies past (s6.1): one UAV that never meets the fleet's
-    // kernels, so its substeps run here on the host mirror, as the CPU backend runs them.
+    // The predator is one UAV that the fleet's kernels never write: its substeps run here on the
+    // host mirror, as the CPU backend runs them.
     const int predator_substeps = flagged < 0 ? k : flagged + 1;
     for (int i = 0; i < predator_substeps; ++i) sim::predator_substep(state_.predator, control_, control_.h);
     return flagged;
   }
   std::optional<sim::FlaggedAgent> first_flag() override {
-    const sim::FleetState& s = state();
-    for (std::size_t i = 0; i < s.n; ++i)
-      if (s.flags[i] != 0) return sim::FlaggedAgent{i, s.flags[i]};
+    // Only the flag bytes come back (a full readback only when one is raised).
+    if (stale_) {
+      ctx_->make_current();
+      buffers_.flags.download_bytes(0, state_.flags);
+    }
+    for (std::size_t i = 0; i < state_.n; ++i)
+      if (state_.flags[i] != 0) return sim::FlaggedAgent{i, state_.flags[i]};
     return std::nullopt;
   }
   std::optional<sim::NonFinite> first_non_finite() override { return sim::find_non_finite(state()); }
   const sim::FleetState& state() override {
     if (stale_) {
       ctx_->make_current();
-      buffers_.download(state_.zoh_view());
+      download();
       stale_ = false;
     }
     return state_;
   }
-  sim::NeighborLists neighbors() override { return {}; }
+  sim::NeighborLists neighbors() override {
+    if (!nav_) return {};
+    DeviceNavigation& d = *nav_;
+    if (d.rows_stale) {
+      ctx_->make_current();
+      d.rows.rows.download(0, std::span<std::int32_t>(d.host_rows));
+      d.rows.counts.download_bytes(0, d.host_counts);
+      d.rows_stale = false;
+    }
+    return {d.host_rows, d.host_counts};
+  }
   sim::StepMetrics metrics(std::int64_t step, double t, std::int64_t captures) override {
     const sim::FleetState& s = state();
-    return sim::cpu_metrics({.p = p_, .s = s, .neighbors = {}, .grid = {}, .step = step, .t = t, .captures = captures});
+    sim::MetricsInput in{.p = p_, .s = s, .neighbors = {}, .grid = {}, .step = step, .t = t, .captures = captures};
+    if (nav_) {
+      DeviceNavigation& d = *nav_;
+      in.neighbors = neighbors().ids;
+      if (d.active_stale) {
+        ctx_->make_current();
+        d.grid.active.download_bytes(0, d.host_active);
+        d.active_stale = false;
+      }
+      // As the CPU backend: a cell list of the current positions and the last step's active mask.
+      in.grid = d.host_grid.build(p_.navigation.range, s.x, s.y, d.host_active);
+    }
+    return sim::cpu_metrics(in);
   }
-  void restore(const sim::FleetState& state, std::span<const std::int32_t>, std::span<const std::uint8_t>) override {
+  void restore(const sim::FleetState& state, std::span<const std::int32_t> neighbor_ids,
+               std::span<const std::uint8_t> neighbor_counts) override {
     state_ = state;
     ctx_->make_current();
-    buffers_.upload(state_.zoh_view());
+    upload();
+    if (nav_) {
+      DeviceNavigation& d = *nav_;
+      std::copy(neighbor_ids.begin(), neighbor_ids.end(), d.host_rows.begin());
+      std::copy(neighbor_counts.begin(), neighbor_counts.end(), d.host_counts.begin());
+      d.rows.rows.upload(0, std::span<const std::int32_t>(d.host_rows));
+      d.rows.counts.upload_bytes(0, d.host_counts);
+    }
     stale_ = false;
   }
-  std::size_t bytes() const override { return state_.bytes(); }
+  std::size_t bytes() const override {
+    std::size_t b = state_.bytes();
+    if (nav_) b += nav_->host_grid.bytes() + nav_->host_rows.size() * 4 + nav_->host_counts.size() * 2;
+    return b;
+  }
 
  private:
+  // Every column of the host mirror to the device.
+  void upload() {
+    buffers_.upload(state_.zoh_view());
+    if (!nav_) return;
+    DeviceNavigation& d = *nav_;
+    const sim::FleetState& s = state_;
+    d.food.estimate.upload(0, std::span<const double>(s.wf_x)), d.food.estimate.upload(1, std::span<const double>(s.wf_y));
+    d.pred.estimate.upload(0, std::span<const double>(s.wp_x)), d.pred.estimate.upload(1, std::span<const double>(s.wp_y));
+    d.group.estimate.upload(0, std::span<const double>(s.vg_x)), d.group.estimate.upload(1, std::span<const double>(s.vg_y));
+    d.group.velocity.upload(0, std::span<const double>(s.v_x)), d.group.velocity.upload(1, std::span<const double>(s.v_y));
+    d.nav.nav.upload(2, std::span<const double>(s.evade_x0)), d.nav.nav.upload(3, std::span<const double>(s.evade_y0));
+    d.nav.wp_prev.upload(0, std::span<const double>(s.wp_prev_x));
+    d.nav.wp_prev.upload(1, std::span<const double>(s.wp_prev_y));
+    d.nav.caught.upload_bytes(0, s.caught);
+    d.rows.rows.fill32(0, 0xffffffffu);
+    d.rows.counts.fill32(0, 0u);
+    std::fill(d.host_rows.begin(), d.host_rows.end(), -1);
+    std::fill(d.host_counts.begin(), d.host_counts.end(), std::uint8_t{0});
+    std::fill(d.host_active.begin(), d.host_active.end(), std::uint8_t{1});
+    d.rows_stale = d.active_stale = false;
+  }
+  // Every column the kernels write, back into the host mirror.
+  void download() {
+    sim::FleetState& s = state_;
+    buffers_.download(s.zoh_view());
+    if (!nav_) return;
+    DeviceNavigation& d = *nav_;
+    buffers_.modes.download_bytes(0, s.mode);
+    buffers_.drive.download(0, s.vd), buffers_.drive.download(1, s.wd);
+    buffers_.drive.download(2, s.delta_x), buffers_.drive.download(3, s.delta_y);
+    d.food.estimate.download(0, s.wf_x), d.food.estimate.download(1, s.wf_y);
+    d.pred.estimate.download(0, s.wp_x), d.pred.estimate.download(1, s.wp_y);
+    d.group.estimate.download(0, s.vg_x), d.group.estimate.download(1, s.vg_y);
+    d.group.velocity.download(0, s.v_x), d.group.velocity.download(1, s.v_y);
+    d.nav.nav.download(2, s.evade_x0), d.nav.nav.download(3, s.evade_y0);
+    d.nav.wp_prev.download(0, s.wp_prev_x), d.nav.wp_prev.download(1, s.wp_prev_y);
+    d.nav.caught.download_bytes(0, s.caught);
+  }
+
   const sim::SceneParams& p_;
   std::shared_ptr<GlContext> ctx_;  // the process's one context (the renderer draws in it too)
   sim::FleetState state_;  // the host mirror: current after state(), restore() or construction
   kernels::ControlParams control_;
   ZohKernel zoh_;
   ZohBuffers buffers_;
+  std::unique_ptr<DeviceNavigation> nav_;  // null without navigation
   bool stale_ = false;
   static constexpr unsigned kFrameLocalSize = 128;
   ComputeProgram frame_;               // gpu/shaders/frame_instances.comp

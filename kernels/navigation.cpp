@@ -1,6 +1,5 @@
 #include "kernels/navigation.hpp"
 
-#include <Eigen/Dense>
 #include <cmath>
 #include <limits>
 
@@ -27,11 +26,11 @@ inline void unit(double x, double y, double& ux, double& uy) {
 // Sides of Table 4.2: x^k_l = W(v)^T (x_l - x_k) (4.12) with the rotation W(v) of (4.13) for the
 // unit heading (fx, fy); first coordinate > 0 in front, second > 0 left, < 0 right.
 enum Side : unsigned { kFront = 1, kLeft = 2, kRight = 4 };
+// Written out (W^T d = (fx dx + fy dy, -fy dx + fx dy)) as gpu/shaders/navigation.comp has it.
 inline unsigned sides_of(double fx, double fy, double dx, double dy) {
-  Eigen::Matrix2d w;
-  w << fx, -fy, fy, fx;
-  const Eigen::Vector2d local = w.transpose() * Eigen::Vector2d(dx, dy);
-  return (local(0) > 0 ? kFront : 0u) | (local(1) > 0 ? kLeft : 0u) | (local(1) < 0 ? kRight : 0u);
+  const double l0 = fx * dx + fy * dy;
+  const double l1 = -fy * dx + fx * dy;
+  return (l0 > 0 ? kFront : 0u) | (l1 > 0 ? kLeft : 0u) | (l1 < 0 ? kRight : 0u);
 }
 
 }  // namespace

@@ -17,27 +17,45 @@ bool evasion_replans(const SceneParams& p) { return p.evasion.heading == Evasion
 bool evasion_side_from_truth(const SceneParams& p) { return p.evasion.side_from == EvasionSide::kTruth; }
 bool predator_chases_estimate(const SceneParams& p) { return p.predator.target_estimate == PredatorAim::kAtc; }
 
+
 }  // namespace
+
+kernels::NavigationParams navigation_params(const SceneParams& p) {
+  kernels::NavigationParams nav;
+  nav.dt = p.scene.dt;
+  nav.r_p = p.navigation.r_p;
+  nav.spacing = p.navigation.spacing;
+  nav.reunion_range = p.navigation.reunion_range;
+  nav.range = p.navigation.range;
+  nav.alpha = p.navigation.alpha;
+  nav.beta = p.navigation.beta;
+  nav.lambda = p.navigation.lambda;
+  nav.gamma = p.navigation.gamma;
+  nav.v_max = p.navigation.v_max;
+  nav.food_softening = p.navigation.food_softening;
+  nav.v_e = p.evasion.speed;
+  nav.theta_c = p.evasion.theta_c_deg * std::numbers::pi / 180.0;
+  nav.predator = p.predator.enabled;
+  nav.replan = evasion_replans(p);
+  nav.side_from_truth = evasion_side_from_truth(p);
+  nav.exit_margin = p.evasion.exit_margin;
+  return nav;
+}
+
+kernels::SensingParams food_sensing(const SceneParams& p, std::int64_t step) {
+  return {static_cast<std::uint64_t>(p.scene.seed), static_cast<std::uint64_t>(step), kernels::Stream::kFoodDirection,
+          kernels::Stream::kFoodDistance, p.sensing.noise_u, p.sensing.noise_d, p.navigation.mu, p.food.x, p.food.y};
+}
+
+kernels::SensingParams predator_sensing(const SceneParams& p, std::int64_t step, double qx, double qy) {
+  return {static_cast<std::uint64_t>(p.scene.seed), static_cast<std::uint64_t>(step),
+          kernels::Stream::kPredatorDirection, kernels::Stream::kPredatorDistance, p.sensing.noise_u, p.sensing.noise_d,
+          p.navigation.mu, qx, qy};
+}
 
 Navigator::Navigator(const SceneParams& p, std::size_t n) : p_(p), grid_(0) {
   weights_ = p.navigation.weights;
-  nav_.dt = p.scene.dt;
-  nav_.r_p = p.navigation.r_p;
-  nav_.spacing = p.navigation.spacing;
-  nav_.reunion_range = p.navigation.reunion_range;
-  nav_.range = p.navigation.range;
-  nav_.alpha = p.navigation.alpha;
-  nav_.beta = p.navigation.beta;
-  nav_.lambda = p.navigation.lambda;
-  nav_.gamma = p.navigation.gamma;
-  nav_.v_max = p.navigation.v_max;
-  nav_.food_softening = p.navigation.food_softening;
-  nav_.v_e = p.evasion.speed;
-  nav_.theta_c = p.evasion.theta_c_deg * std::numbers::pi / 180.0;
-  nav_.predator = p.predator.enabled;
-  nav_.replan = evasion_replans(p);
-  nav_.side_from_truth = evasion_side_from_truth(p);
-  nav_.exit_margin = p.evasion.exit_margin;
+  nav_ = navigation_params(p);
   resize(n);
 }
 
@@ -64,11 +82,8 @@ void Navigator::restore(std::span<const std::int32_t> neighbors, std::span<const
   std::copy(counts.begin(), counts.end(), count_.begin());
 }
 
-void Navigator::diffuse(FleetState& s, std::int64_t step, const kernels::SensingParams& sp, Column<double>& wx,
-                        Column<double>& wy) {
-  kernels::SensingParams q = sp;
-  q.step = static_cast<std::uint64_t>(step);
-  kernels::adapt(q, {s.x, s.y, wx, wy, active_, psi_x_, psi_y_, ids_});
+void Navigator::diffuse(FleetState& s, const kernels::SensingParams& sp, Column<double>& wx, Column<double>& wy) {
+  kernels::adapt(sp, {s.x, s.y, wx, wy, active_, psi_x_, psi_y_, ids_});
   kernels::combine(weights_, {neighbors_, count_, static_cast<std::size_t>(p_.navigation.n_max), active_, psi_x_,
                               psi_y_, wx, wy});
 }
@@ -90,16 +105,11 @@ kernels::GridView Navigator::navigate_fleet(FleetState& s, std::int64_t step) {
   kernels::neighbors({p_.navigation.range, n_max}, g, {neighbors_, count_, s.flags});
 
   // 2. Sensing and ATC diffusion (4.4)-(4.7) of the food estimate, then of the predator's.
-  const auto seed = static_cast<std::uint64_t>(p_.scene.seed);
-  kernels::SensingParams food{seed, 0, kernels::Stream::kFoodDirection, kernels::Stream::kFoodDistance,
-                              p_.sensing.noise_u, p_.sensing.noise_d, p_.navigation.mu, p_.food.x, p_.food.y};
-  diffuse(s, step, food, s.wf_x, s.wf_y);
+  diffuse(s, food_sensing(p_, step), s.wf_x, s.wf_y);
   if (s.predator.active) {
     s.wp_prev_x = s.wp_x;
     s.wp_prev_y = s.wp_y;
-    kernels::SensingParams pred{seed, 0, kernels::Stream::kPredatorDirection, kernels::Stream::kPredatorDistance,
-                                p_.sensing.noise_u, p_.sensing.noise_d, p_.navigation.mu, s.predator.x, s.predator.y};
-    diffuse(s, step, pred, s.wp_x, s.wp_y);
+    diffuse(s, predator_sensing(p_, step, s.predator.x, s.predator.y), s.wp_x, s.wp_y);
     // (4.33): predator velocity from the change of the estimate.
     const double inv_dt = 1.0 / p_.scene.dt;
     kernels::for_blocks(n, [&](std::size_t, std::size_t b, std::size_t e) {

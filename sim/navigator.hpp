@@ -27,6 +27,13 @@ void update_target_estimate(const SceneParams& p, std::int64_t step, double tx, 
 void predator_reference(const SceneParams& p, std::int64_t step, std::int64_t target, double tx, double ty,
                         PredatorState& q);
 
+/// The fish-prey parameters of scene p (predator_theta left 0: the step sets it).
+kernels::NavigationParams navigation_params(const SceneParams& p);
+/// The sensing of the food estimate's diffusion (4.5)-(4.7) at navigation step `step`.
+kernels::SensingParams food_sensing(const SceneParams& p, std::int64_t step);
+/// The sensing of the predator estimate's diffusion at step `step`, the predator at (qx, qy).
+kernels::SensingParams predator_sensing(const SceneParams& p, std::int64_t step, double qx, double qy);
+
 /// Owns the scratch of the navigation kernels and runs them in the fixed order of a step.
 class Navigator {
  public:
@@ -57,8 +64,7 @@ class Navigator {
   void restore(std::span<const std::int32_t> neighbors, std::span<const std::uint8_t> counts);
 
  private:
-  void diffuse(FleetState& s, std::int64_t step, const kernels::SensingParams& sp, Column<double>& wx,
-               Column<double>& wy);
+  void diffuse(FleetState& s, const kernels::SensingParams& sp, Column<double>& wx, Column<double>& wy);
   void predator_step(FleetState& s, const kernels::GridView& g, std::int64_t step, std::int64_t& captures);
 
   const SceneParams& p_;
