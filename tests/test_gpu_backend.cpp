@@ -1,5 +1,5 @@
-// The GPU backend (scene.backend = "gpu") against the CPU backend: the thesis scenes it runs
-// (single_q1..q4) give byte-identical agents.csv and metrics.csv through the command line, the
+// The GPU backend (scene.backend = "gpu") against the CPU backend: every thesis scene and two
+// 10,000-agent fleets give byte-identical agents.csv, metrics.csv and predator.csv through the command line, the
 // same state bits after every call in process (also when the steps are split into calls of a few
 // substeps), a checkpoint taken on one backend resumes on the other with the same bits, and the
 // scenes it does not run are refused with one line. Skips (SHOAL_REQUIRE_GPU=1: fails) without a
@@ -16,6 +16,8 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <algorithm>
+#include <ranges>
 #include <sstream>
 #include <string>
 
@@ -23,6 +25,7 @@
 #include "gpu/gpu_backend.hpp"
 #include "gpu/preflight.hpp"
 #include "gpu/gpu_error.hpp"
+#include "sim/fleet_state.hpp"
 #include "sim/simulation.hpp"
 
 namespace fs = std::filesystem;
@@ -88,15 +91,30 @@ std::string slurp(const fs::path& f) {
   return s.str();
 }
 
-bool same_bits(const sim::FleetState& a, const sim::FleetState& b) {
-  for (const auto& [u, v] : {std::pair{&a.x, &b.x}, {&a.y, &b.y}, {&a.theta, &b.theta}, {&a.xd, &b.xd},
-                             {&a.yd, &b.yd}, {&a.thetad, &b.thetad}, {&a.u1, &b.u1}, {&a.u2, &b.u2},
-                             {&a.cos_theta, &b.cos_theta}, {&a.sin_theta, &b.sin_theta}})
-    if (u->size() != v->size() || std::memcmp(u->data(), v->data(), u->size() * sizeof(double)) != 0) return false;
-  return a.flags == b.flags;
+// The first column (registry order) whose bits differ, or "" when every column and the predator
+// are equal. NaNs compare by their bits too (a NaN in the state is a flagged error anyway).
+std::string first_different_column(const sim::FleetState& a, const sim::FleetState& b) {
+  std::vector<std::pair<std::string, std::string>> bytes_a, bytes_b;
+  auto collect = [](const sim::FleetState& s, std::vector<std::pair<std::string, std::string>>& out) {
+    sim::FleetState::for_each_column(s, [&](const sim::ColumnInfo& c, const auto& col) {
+      out.emplace_back(std::string(c.name), std::string(reinterpret_cast<const char*>(col.data()),
+                                                        col.size() * sizeof(*col.data())));
+    });
+  };
+  collect(a, bytes_a), collect(b, bytes_b);
+  for (std::size_t i = 0; i < bytes_a.size(); ++i)
+    if (bytes_a[i].second != bytes_b[i].second) return bytes_a[i].first;
+  const sim::PredatorState &p = a.predator, &q = b.predator;
+  const double pa[] = {p.x, p.y, p.theta, p.xd, p.yd, p.thetad, p.vd, p.wd, p.u1, p.u2, p.wn_x, p.wn_y};
+  const double qa[] = {q.x, q.y, q.theta, q.xd, q.yd, q.thetad, q.vd, q.wd, q.u1, q.u2, q.wn_x, q.wn_y};
+  if (std::memcmp(pa, qa, sizeof pa) != 0 || p.target != q.target || p.active != q.active) return "predator";
+  return "";
 }
 
-const char* kScenes[] = {"single_q1", "single_q2", "single_q3", "single_q4"};
+// Every thesis scene: without navigation (s6.1), two UAVs, the 49-agent fleet foraging, and with
+// the predator from the first and the third quadrant.
+const char* kScenes[] = {"single_q1", "single_q2", "single_q3",      "single_q4",
+                         "two_uav",   "forage_49", "predator_q1_49", "predator_q3_49"};
 
 }  // namespace
 
@@ -123,10 +141,47 @@ TEST(GpuBackend, ThesisScenesWriteTheCpuBackendsFilesByteForByte) {
         EXPECT_FALSE(j.contains("backend_device")) << j.dump();
       }
     }
-    for (const char* f : {"agents.csv", "metrics.csv"}) {
+    for (const char* f : {"agents.csv", "metrics.csv", "predator.csv"}) {
+      if (!fs::exists(root / name / "cpu" / f)) continue;
       const std::string cpu = slurp(root / name / "cpu" / f), gpu = slurp(root / name / "gpu" / f);
       EXPECT_GT(cpu.size(), 1000u) << name << " " << f;
       EXPECT_TRUE(cpu == gpu) << name << " " << f << " differs between --backend cpu and --backend gpu";
+    }
+  }
+  fs::remove_all(root);
+}
+
+// Fleets past the thesis: 10,000 agents with a predator (fleet_10k), and swarm_10k, where the
+// predator catches and removes agents; rows every 5 steps.
+TEST(GpuBackend, TenThousandAgentFleetsWriteTheCpuBackendsFilesByteForByte) {
+  SHOAL_NEED_GPU();
+  const fs::path root = fs::temp_directory_path() / ("shoal_gpu_fleet_" + std::to_string(::getpid()));
+  for (const char* scene : {"scale/fleet_10k", "showcase/swarm_10k"}) {
+    const std::string name = fs::path(scene).filename().string();
+    for (const char* backend : {"cpu", "gpu"}) {
+      const fs::path d = root / name / backend;
+      const Result r = run_cli("run " + source_dir() + "/scenes/" + scene + ".toml --quiet --no-plots --force --out " +
+                               d.string() + " --backend " + backend +
+                               " --set scene.duration=24 --set output.agents=true --set output.every=5");
+      ASSERT_EQ(r.code, 0) << name << " " << backend << ": " << r.out;
+    }
+    for (const char* f : {"agents.csv", "metrics.csv", "predator.csv"}) {
+      const std::string cpu = slurp(root / name / "cpu" / f), gpu = slurp(root / name / "gpu" / f);
+      EXPECT_GT(cpu.size(), 1000u) << name << " " << f;
+      EXPECT_TRUE(cpu == gpu) << name << " " << f << " differs between --backend cpu and --backend gpu";
+    }
+    if (name == "swarm_10k") {  // the predator caught someone: captures on the GPU were exercised
+      std::istringstream rows(slurp(root / name / "gpu" / "metrics.csv"));
+      std::string header, line, last;
+      std::getline(rows, header);
+      while (std::getline(rows, line)) last = line;
+      EXPECT_NE(last.find(','), std::string::npos);
+      std::vector<std::string> h, v;
+      for (std::istringstream a(header); std::getline(a, line, ',');) h.push_back(line);
+      for (std::istringstream a(last); std::getline(a, line, ',');) v.push_back(line);
+      const auto at = std::find(h.begin(), h.end(), "captures") - h.begin();
+      ASSERT_LT(static_cast<std::size_t>(at), v.size());
+      EXPECT_GT(std::stoi(v[static_cast<std::size_t>(at)]), 0) << last;
     }
   }
   fs::remove_all(root);
@@ -147,7 +202,8 @@ TEST(GpuBackend, SameBitsAfterEveryCallAndAnySplitOfTheSteps) {
       while (gpu.substep_index() < target)
         gpu.advance(std::min<std::int64_t>(7, gpu.clock().substeps - gpu.substep_index() % gpu.clock().substeps));
       done = target;
-      ASSERT_TRUE(same_bits(cpu.state(), gpu.state())) << name << " at substep " << done;
+      ASSERT_EQ(first_different_column(cpu.state(), gpu.state()), "") << name << " at substep " << done;
+      ASSERT_TRUE(std::ranges::equal(cpu.neighbors(), gpu.neighbors())) << name << " rows at substep " << done;
       const sim::StepMetrics a = cpu.metrics(), b = gpu.metrics();
       ASSERT_EQ(std::memcmp(&a, &b, sizeof a), 0) << name << " metrics at substep " << done;
     }
@@ -156,33 +212,36 @@ TEST(GpuBackend, SameBitsAfterEveryCallAndAnySplitOfTheSteps) {
 
 TEST(GpuBackend, ACheckpointResumesOnTheOtherBackendWithTheSameBits) {
   SHOAL_NEED_GPU();
-  for (const bool cpu_first : {true, false}) {
-    const auto scene = [&](bool gpu_backend) {
-      return scene_file("thesis/single_q2.toml",
-                              {"scene.duration=9", std::string("scene.backend=") + (gpu_backend ? "gpu" : "cpu")});
-    };
-    sim::Simulation whole(scene(false));
-    sim::Simulation first(scene(!cpu_first));
-    for (int i = 0; i < 12; ++i) whole.step(), first.step();
-    sim::Simulation second(scene(cpu_first));
-    second.restore(first.state(), {}, {}, first.substep_index(), first.captures());
-    for (int i = 0; i < 12; ++i) whole.step(), second.step();
-    EXPECT_TRUE(same_bits(whole.state(), second.state())) << (cpu_first ? "cpu -> gpu" : "gpu -> cpu");
+  for (const char* name : {"single_q2", "predator_q1_49"}) {
+    for (const bool cpu_first : {true, false}) {
+      const auto scene = [&](bool gpu_backend) {
+        return scene_file(std::string("thesis/") + name + ".toml",
+                          {"scene.duration=30", std::string("scene.backend=") + (gpu_backend ? "gpu" : "cpu")});
+      };
+      sim::Simulation whole(scene(false));
+      sim::Simulation first(scene(!cpu_first));
+      for (int i = 0; i < 40; ++i) whole.step(), first.step();
+      sim::Simulation second(scene(cpu_first));
+      const sim::NeighborLists rows = first.backend().neighbors();
+      second.restore(first.state(), rows.ids, rows.counts, first.substep_index(), first.captures());
+      for (int i = 0; i < 40; ++i) whole.step(), second.step();
+      EXPECT_EQ(first_different_column(whole.state(), second.state()), "")
+          << name << (cpu_first ? " cpu -> gpu" : " gpu -> cpu");
+    }
   }
 }
 
 TEST(GpuBackend, ScenesItDoesNotRunAreRefusedWithOneLine) {
   SHOAL_NEED_GPU();
-  for (const char* name : {"forage_49", "two_uav", "predator_q1_49"}) {
-    const fs::path d = fs::temp_directory_path() / ("shoal_gpu_refuse_" + std::to_string(::getpid()));
-    const Result r = run_cli("run " + source_dir() + "/scenes/thesis/" + name +
-                           ".toml --quiet --no-plots --force --backend gpu --out " + d.string());
-    EXPECT_EQ(r.code, 2) << r.out;
-    EXPECT_NE(r.out.find("scene.backend = \"gpu\" runs scenes with navigation.enabled = false only"), std::string::npos)
-        << r.out;
-    EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
-    fs::remove_all(d);
-  }
+  const fs::path d = fs::temp_directory_path() / ("shoal_gpu_refuse_" + std::to_string(::getpid()));
+  const Result r = run_cli("run " + source_dir() + "/scenes/thesis/predator_q1_49.toml --quiet --no-plots --force " +
+                           "--backend gpu --set scene.integrator=rk4 --out " + d.string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("scene.backend = \"gpu\" runs scenes with scene.integrator = \"zoh\" only"), std::string::npos)
+      << r.out;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+  EXPECT_FALSE(fs::exists(d));
+  fs::remove_all(d);
 }
 
 namespace {
@@ -266,13 +325,16 @@ TEST(GpuBackend, VideoFramesAreTheCpuBackendsFrames) {
   // of a thesis scene are the CPU backend's, byte for byte (PNG files of the same pixels). No
   // agents.csv and three frames a step: two of every three frames fall where the host copy is
   // stale, so drawing from it instead of the device would show.
+  // predator_q1_49: the modes and the poses come from the navigating device state.
   const std::string base = " --set scene.duration=3 --set output.agents=false --set video.frames_per_step=3";
-  for (const std::string& how : {std::string(" --set video.camera=fixed --set video.trails=false"), std::string()}) {
+  for (const char* scene : {"single_q3", "predator_q1_49"})
+  for (const std::string& how :
+       {std::string(" --set video.camera=fixed --set video.trails=false --set video.links=false"), std::string()}) {
     const bool device = !how.empty();
     const fs::path root = fs::temp_directory_path() / ("shoal_gpu_frames_" + std::to_string(::getpid()));
     for (const char* backend : {"cpu", "gpu"}) {
       const fs::path d = root / backend;
-      const Result r = run_cli("run " + source_dir() + "/scenes/thesis/single_q3.toml --quiet --no-plots --force" + base +
+      const Result r = run_cli("run " + source_dir() + "/scenes/thesis/" + scene + ".toml --quiet --no-plots --force" + base +
                                how + " --out " + d.string() + " --frames " + (d / "frames").string() + " --backend " +
                                backend);
       if (r.out.find("this build has no renderer") != std::string::npos) GTEST_SKIP() << r.out;
@@ -284,14 +346,15 @@ TEST(GpuBackend, VideoFramesAreTheCpuBackendsFrames) {
       const fs::path other = root / "gpu" / "frames" / e.path().filename();
       ASSERT_TRUE(fs::exists(other)) << other;
       const std::string cpu = slurp(e.path());
-      EXPECT_TRUE(cpu == slurp(other)) << e.path().filename() << " differs between the backends (device " << device << ")";
+      EXPECT_TRUE(cpu == slurp(other)) << scene << " " << e.path().filename() << " differs between the backends (device "
+                                       << device << ")";
       distinct.insert(cpu);
       ++frames;
     }
     EXPECT_GE(frames, 20u);
     EXPECT_EQ(distinct.size(), frames) << "the agent should move from frame to frame";
     const auto j = nlohmann::json::parse(std::ifstream(root / "gpu" / "run.json"));
-    EXPECT_EQ(j["backend_device"]["frames_drawn_from_device"], device ? std::to_string(frames) : "0") << how;
+    EXPECT_EQ(j["backend_device"]["frames_drawn_from_device"], device ? std::to_string(frames) : "0") << scene << how;
     fs::remove_all(root);
   }
 }

@@ -18,17 +18,20 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "gpu/diffusion.hpp"
 #include "gpu/gl_context.hpp"
 #include "gpu/grid.hpp"
+#include "gpu/navigation.hpp"
 #include "gpu/gpu_error.hpp"
 #include "gpu/shader.hpp"
 #include "gpu/zoh_substeps.hpp"
 #include "kernels/diffusion.hpp"
 #include "kernels/grid.hpp"
 #include "kernels/integrate.hpp"
+#include "kernels/navigation.hpp"
 #include "kernels/neighbors.hpp"
 #include "kernels/neighbors_reference.hpp"
 #include "kernels/sincos.hpp"
@@ -689,4 +692,176 @@ TEST(GpuChain, ThePerceptionStagesOfAFleetStepStayOnTheDeviceAndMatchTheCpu) {
                              {&cpu_zoh.xd, &gpu_zoh.xd}, {&cpu_zoh.u1, &gpu_zoh.u1}, {&cpu_zoh.u2, &gpu_zoh.u2}})
     EXPECT_TRUE(std::equal(a->begin(), a->end(), b->begin(), [](double u, double v) { return same(u, v); }));
   EXPECT_TRUE(std::equal(cpu_zoh.flags.begin(), cpu_zoh.flags.end(), gpu_zoh.flags.begin()));
+}
+
+namespace {
+
+// A fleet for the navigation kernel: clusters (so agents have neighbours, edges and reunion
+// partners beyond R), strays, coincident pairs, agents on cell borders, every mode, predator
+// estimates near some agents (area IV, the hysteresis band, areas II and III), velocities that are
+// zero (the heading frame), NaN at a few agents.
+sim::FleetState navigation_fleet(std::size_t n, std::uint64_t seed) {
+  sim::FleetState s;
+  s.resize(n, true);
+  std::mt19937_64 r(seed);
+  std::uniform_real_distribution<double> u(-1, 1), p(0, 1), a(-3.1, 3.1);
+  const double centres[4][2] = {{0, 0}, {40, 5}, {-30, 25}, {12, -60}};
+  for (std::size_t i = 0; i < n; ++i) {
+    const double* c = centres[i % 4];
+    const double spread = i % 11 == 0 ? 60.0 : 12.0;
+    s.x[i] = c[0] + spread * u(r), s.y[i] = c[1] + spread * u(r);
+    if (i % 23 == 5) s.x[i] = 6.0 * std::round(s.x[i] / 6.0);  // on a cell border (R = 6)
+    if (i % 31 == 7 && i > 0) s.x[i] = s.x[i - 1], s.y[i] = s.y[i - 1];  // coincident with the last
+    s.theta[i] = a(r);
+    s.wf_x[i] = 80 + 10 * u(r), s.wf_y[i] = 70 + 10 * u(r);
+    if (i % 13 == 0) s.wf_x[i] = s.x[i] + 5 * u(r), s.wf_y[i] = s.y[i] + 5 * u(r);  // within the softening
+    // The predator estimate: on top of some agents (evade), in the band r_p..r_p + margin, within
+    // 2 r_p (areas II/III), far.
+    const double d = i % 5 == 0 ? 4.0 : (i % 5 == 1 ? 14.0 : (i % 5 == 2 ? 21.0 : 200.0));
+    const double phi = a(r);
+    s.wp_x[i] = s.x[i] + d * std::cos(phi), s.wp_y[i] = s.y[i] + d * std::sin(phi);
+    s.wp_prev_x[i] = s.wp_x[i] - 0.3 * u(r), s.wp_prev_y[i] = s.wp_y[i] - 0.3 * u(r);
+    s.vg_x[i] = 0.5 * u(r), s.vg_y[i] = 0.5 * u(r);
+    s.v_x[i] = i % 7 == 0 ? 0.0 : u(r), s.v_y[i] = i % 7 == 0 ? 0.0 : u(r);
+    s.xd[i] = s.x[i] + u(r), s.yd[i] = s.y[i] + u(r), s.thetad[i] = a(r);
+    if (i % 19 == 0) s.thetad[i] = 20.0 * u(r);  // unwrapped: the exact remainder
+    s.vd[i] = p(r), s.wd[i] = u(r);
+    s.mode[i] = static_cast<std::uint8_t>(i % 3 == 0 ? Mode::kEvade : (i % 17 == 4 ? Mode::kCaptured : Mode::kForage));
+    if (p(r) < 0.003) s.wp_x[i] = std::numeric_limits<double>::quiet_NaN();
+    if (p(r) < 0.003) s.v_x[i] = std::numeric_limits<double>::quiet_NaN();
+  }
+  return s;
+}
+
+}  // namespace
+
+// gpu/shaders/navigation.comp against kernels::navigation_range: the same rows and cell list in,
+// every column the kernel writes out bit for bit, with and without a predator, for each evasion
+// choice, on fleets around the work-group size.
+TEST(GpuNavigation, BitwiseTheCpuKernelOnStressInputs) {
+  SHOAL_NEED_GPU();
+  gpu::GridKernels grid_kernels(*ctx);
+  gpu::NavigationKernels nav_kernels(*ctx);
+  const double range = 6.0;
+  const std::size_t n_max = 6;
+  int evading = 0, reunions = 0;
+  for (const std::size_t n : {std::size_t{1}, std::size_t{127}, std::size_t{128}, std::size_t{129}, std::size_t{3001}}) {
+    for (int variant = 0; variant < 4; ++variant) {
+      NavigationParams p;
+      p.predator = variant != 3;
+      p.replan = variant != 1;
+      p.side_from_truth = variant != 2;
+      p.predator_theta = 0.7 + variant;
+      sim::FleetState cpu = navigation_fleet(n, 100 * n + static_cast<std::uint64_t>(variant));
+      std::vector<std::uint8_t> active(n);
+      for (std::size_t i = 0; i < n; ++i) active[i] = cpu.mode[i] != static_cast<std::uint8_t>(Mode::kCaptured);
+      std::vector<double> vp_x(n), vp_y(n);
+      for (std::size_t i = 0; i < n; ++i)
+        vp_x[i] = (cpu.wp_x[i] - cpu.wp_prev_x[i]) * (1.0 / p.dt), vp_y[i] = (cpu.wp_y[i] - cpu.wp_prev_y[i]) * (1.0 / p.dt);
+      // The device gets the same state.
+      gpu::ZohBuffers zb;
+      zb.upload(cpu.zoh_view());
+      gpu::DiffusionBuffers food, pred, group;
+      for (gpu::DiffusionBuffers* b : {&food, &pred, &group}) b->reshape(n, n_max);
+      food.estimate.upload(0, std::span<const double>(cpu.wf_x)), food.estimate.upload(1, std::span<const double>(cpu.wf_y));
+      pred.estimate.upload(0, std::span<const double>(cpu.wp_x)), pred.estimate.upload(1, std::span<const double>(cpu.wp_y));
+      group.estimate.upload(0, std::span<const double>(cpu.vg_x)), group.estimate.upload(1, std::span<const double>(cpu.vg_y));
+      group.velocity.upload(0, std::span<const double>(cpu.v_x)), group.velocity.upload(1, std::span<const double>(cpu.v_y));
+      gpu::NavigationBuffers nb;
+      nb.reshape(n);
+      nb.nav.upload(0, std::span<const double>(vp_x)), nb.nav.upload(1, std::span<const double>(vp_y));
+      nb.nav.upload(2, std::span<const double>(cpu.evade_x0)), nb.nav.upload(3, std::span<const double>(cpu.evade_y0));
+      gpu::GridBuffers gb;
+      gb.reshape(n);
+      gb.position.upload(0, std::span<const double>(cpu.x)), gb.position.upload(1, std::span<const double>(cpu.y));
+      gb.active.upload_bytes(0, active);
+      grid_kernels.build(range, gb, true);
+      gpu::NeighborBuffers rows;
+      ASSERT_TRUE(grid_kernels.neighbors({range, n_max}, gb, rows));
+      // CPU.
+      test::GridBuffers cpu_grid(n);
+      const GridView g = build_grid({range}, {cpu.x, cpu.y, active}, cpu_grid.storage());
+      std::vector<std::int32_t> nbr(n * n_max);
+      std::vector<std::uint8_t> count(n);
+      neighbors({range, n_max}, g, {nbr, count, {}});
+      const NavigationView v{.x = cpu.x, .y = cpu.y, .theta = cpu.theta, .wf_x = cpu.wf_x, .wf_y = cpu.wf_y,
+                             .wp_x = cpu.wp_x, .wp_y = cpu.wp_y, .vp_x = vp_x, .vp_y = vp_y, .vg_x = cpu.vg_x,
+                             .vg_y = cpu.vg_y, .neighbors = nbr, .count = count, .n_max = n_max, .grid = g,
+                             .v_x = cpu.v_x, .v_y = cpu.v_y, .delta_x = cpu.delta_x, .delta_y = cpu.delta_y,
+                             .mode = cpu.mode, .xd = cpu.xd, .yd = cpu.yd, .thetad = cpu.thetad, .vd = cpu.vd,
+                             .wd = cpu.wd, .evade_x0 = cpu.evade_x0, .evade_y0 = cpu.evade_y0};
+      p.reunion_range = variant == 0 ? 25.0 : 6.0;  // a reunion search past R too
+      navigation_range(p, v, 0, n);
+      nav_kernels.navigate(p, {zb, food, pred, group, nb, rows, gb});
+      // Compare.
+      sim::FleetState dev = navigation_fleet(n, 100 * n + static_cast<std::uint64_t>(variant));
+      zb.download(dev.zoh_view());
+      zb.modes.download_bytes(0, dev.mode);
+      zb.drive.download(0, dev.vd), zb.drive.download(1, dev.wd);
+      zb.drive.download(2, dev.delta_x), zb.drive.download(3, dev.delta_y);
+      group.velocity.download(0, dev.v_x), group.velocity.download(1, dev.v_y);
+      nb.nav.download(2, dev.evade_x0), nb.nav.download(3, dev.evade_y0);
+      const std::string at = "n " + std::to_string(n) + " variant " + std::to_string(variant);
+      for (const auto& [name, a, b] :
+           {std::tuple{"v_x", &cpu.v_x, &dev.v_x}, {"v_y", &cpu.v_y, &dev.v_y}, {"delta_x", &cpu.delta_x, &dev.delta_x},
+            {"delta_y", &cpu.delta_y, &dev.delta_y}, {"xd", &cpu.xd, &dev.xd}, {"yd", &cpu.yd, &dev.yd},
+            {"thetad", &cpu.thetad, &dev.thetad}, {"vd", &cpu.vd, &dev.vd}, {"wd", &cpu.wd, &dev.wd},
+            {"evade_x0", &cpu.evade_x0, &dev.evade_x0}, {"evade_y0", &cpu.evade_y0, &dev.evade_y0}}) {
+        const long i = first_difference(*a, *b);
+        EXPECT_EQ(i, -1) << at << ": " << name << "[" << i << "] "
+                         << (i >= 0 ? std::to_string((*a)[static_cast<std::size_t>(i)]) + " vs " +
+                                          std::to_string((*b)[static_cast<std::size_t>(i)])
+                                    : "");
+      }
+      EXPECT_TRUE(cpu.mode == dev.mode) << at;
+      EXPECT_TRUE(std::all_of(dev.flags.begin(), dev.flags.end(), [](std::uint8_t f) { return f == 0; })) << at;
+      for (std::size_t i = 0; i < n; ++i) {
+        evading += cpu.mode[i] == static_cast<std::uint8_t>(Mode::kEvade);
+        reunions += cpu.v_x[i] != 0.0 && count[i] < 3;
+      }
+    }
+  }
+  // The inputs reached the branches: agents evade, and forage near edges.
+  EXPECT_GT(evading, 1000);
+  EXPECT_GT(reunions, 100);
+}
+
+// The captures kernel against Navigator's for_each_within: the same agents caught, counted once,
+// removed when the scene asks; inactive agents are not in the cell list and are never caught.
+TEST(GpuNavigation, CapturesAreTheCpuCaptures) {
+  SHOAL_NEED_GPU();
+  gpu::NavigationKernels nav_kernels(*ctx);
+  for (const bool remove : {false, true}) {
+    const std::size_t n = 2000;
+    sim::FleetState s = navigation_fleet(n, 7 + remove);
+    std::vector<std::uint8_t> active(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      active[i] = s.mode[i] != static_cast<std::uint8_t>(Mode::kCaptured);
+      s.caught[i] = i % 9 == 0;
+    }
+    const double qx = s.x[10], qy = s.y[10], radius = 8.0;
+    sim::FleetState cpu = s;
+    test::GridBuffers cpu_grid(n);
+    const GridView g = build_grid({6.0}, {s.x, s.y, active}, cpu_grid.storage());
+    std::int64_t cpu_new = 0;
+    for_each_within(g, qx, qy, radius, [&](std::int32_t id, double, double, double) {
+      const auto i = static_cast<std::size_t>(id);
+      if (!cpu.caught[i]) cpu.caught[i] = 1, ++cpu_new;
+      if (remove) cpu.mode[i] = static_cast<std::uint8_t>(Mode::kCaptured);
+    });
+    gpu::ZohBuffers zb;
+    zb.upload(s.zoh_view());
+    gpu::NavigationBuffers nb;
+    nb.reshape(n);
+    nb.caught.upload_bytes(0, s.caught);
+    gpu::ColumnBuffer act(1, gpu::column_stride((n + 3) / 4), 4);
+    act.upload_bytes(0, active);
+    EXPECT_EQ(nav_kernels.captures(zb, act, nb, qx, qy, radius, remove), cpu_new);
+    EXPECT_GT(cpu_new, 3);
+    std::vector<std::uint8_t> caught(n), mode(n);
+    nb.caught.download_bytes(0, caught);
+    zb.modes.download_bytes(0, mode);
+    EXPECT_TRUE(caught == std::vector<std::uint8_t>(cpu.caught.begin(), cpu.caught.end()));
+    EXPECT_TRUE(mode == std::vector<std::uint8_t>(cpu.mode.begin(), cpu.mode.end()));
+  }
 }
