@@ -10,12 +10,14 @@
 #include "bench_support.hpp"
 #include "gpu/diffusion.hpp"
 #include "gpu/gl_context.hpp"
+#include "gpu/gpu_backend.hpp"
 #include "gpu/gpu_error.hpp"
 #include "gpu/grid.hpp"
 #include "gpu/zoh_substeps.hpp"
 #include "kernels/diffusion.hpp"
 #include "kernels/integrate.hpp"
 #include "sim/cpu_backend.hpp"
+#include "sim/simulation.hpp"
 
 namespace {
 
@@ -253,6 +255,34 @@ void BM_Gpu_Nearest(benchmark::State& st) {
   bench::set_items(st);
 }
 BENCHMARK(BM_Gpu_Nearest)->Apply(gpu_sizes);
+
+// --- the whole navigation step: neighbours, diffusions, navigation, predator, 30 substeps --------
+
+// A backend's step on the running fleet of the scale scene (the CPU one restored from the cached
+// simulation's state): items_per_second is agent-steps per second, the unit.
+void run_steps(benchmark::State& st, const char* backend) {
+  gpu::register_gpu_backend();
+  const std::int64_t n = st.range(0);
+  sim::Simulation& warm = bench::cached_simulation(n);
+  sim::Simulation simulation(bench::scale_scene(n, {std::string("scene.backend=") + backend}));
+  const sim::NeighborLists rows = warm.backend().neighbors();
+  simulation.restore(warm.state(), rows.ids, rows.counts, warm.substep_index(), warm.captures());
+  // The step ends synchronised on the GPU too: the substep kernel's result is read back.
+  for (auto _ : st) simulation.step();
+  bench::set_items(st, 1.0);
+}
+
+void BM_Cpu_Step(benchmark::State& st) {
+  bench::set_threads(st);
+  run_steps(st, "cpu");
+}
+BENCHMARK(BM_Cpu_Step)->Apply(cpu_sizes);
+
+void BM_Gpu_Step(benchmark::State& st) {
+  SHOAL_NEED_GPU(st);
+  run_steps(st, "gpu");
+}
+BENCHMARK(BM_Gpu_Step)->Apply(gpu_sizes);
 
 }  // namespace
 

@@ -53,6 +53,8 @@ class ColumnBuffer {
   void bind(unsigned binding) const;
   /// Elements per column.
   std::size_t stride() const { return stride_; }
+  /// Bytes of device memory held.
+  std::size_t bytes() const { return columns_ * stride_ * elem_; }
   /// The GL buffer object.
   unsigned id() const { return id_; }
 

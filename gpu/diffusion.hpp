@@ -17,8 +17,13 @@ class GlContext;
 struct DiffusionBuffers {
   std::size_t n = 0, n_max = 0;
   ColumnBuffer position, estimate, psi, active, rows, counts, velocity;
-  /// Shapes every buffer for n agents and rows of n_max.
+  /// Shapes every buffer for n agents and rows of n_max (0: the rows come from elsewhere).
   void reshape(std::size_t agents, std::size_t row_length);
+  /// Bytes of device memory held.
+  std::size_t bytes() const {
+    return position.bytes() + estimate.bytes() + psi.bytes() + active.bytes() + rows.bytes() + counts.bytes() +
+           velocity.bytes();
+  }
 };
 
 /// The compiled adapt, combine and group-adapt programs. Need a current GlContext for their whole life.

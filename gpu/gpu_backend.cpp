@@ -36,30 +36,41 @@ std::vector<std::pair<std::string, std::string>> describe_context(const GlContex
 
 namespace {
 
-// The navigation step's device state and programs (scenes with navigation only): the cell list,
-// the neighbour rows, the three diffusions (food w^f, predator w^p, group v^g with the velocities
-// v), the navigation columns, and the host copies the metrics and checkpoints read.
+// Every device buffer of the backend for n agents: the substep kernel's columns, and with
+// navigation the cell list, the neighbour rows, the three diffusions (food w^f, predator w^p, group
+// v^g with the velocities v; their rows are the neighbour rows) and the navigation columns.
+struct DeviceColumns {
+  ZohBuffers zoh;
+  GridBuffers grid;
+  NeighborBuffers rows;
+  DiffusionBuffers food, pred, group;
+  NavigationBuffers nav;
+  void reshape(std::size_t n, std::size_t n_max, bool navigation) {
+    zoh.reshape(n);
+    if (!navigation) return;
+    grid.reshape(n);
+    rows.reshape(n, n_max);
+    for (DiffusionBuffers* b : {&food, &pred, &group}) b->reshape(n, 0);
+    nav.reshape(n);
+  }
+  std::size_t bytes() const {
+    return zoh.bytes() + grid.bytes() + rows.bytes() + food.bytes() + pred.bytes() + group.bytes() + nav.bytes();
+  }
+};
+
+// The navigation step's programs and the host copies the metrics and checkpoints read: rows and
+// counts, the active mask of the last step (the metrics' cell list, as the CPU navigator's), and a
+// cell list for the metrics.
 struct DeviceNavigation {
   DeviceNavigation(GlContext& ctx, const sim::SceneParams& p, std::size_t n)
       : grid_kernels(ctx), diffusion(ctx), kernels(ctx), params(sim::navigation_params(p)),
         n_max(static_cast<std::size_t>(p.navigation.n_max)), host_grid(n),
-        host_rows(n * n_max, -1), host_counts(n, 0), host_active(n, 1) {
-    grid.reshape(n);
-    rows.reshape(n, n_max);
-    for (DiffusionBuffers* b : {&food, &pred, &group}) b->reshape(n, n_max);
-    nav.reshape(n);
-  }
+        host_rows(n * n_max, -1), host_counts(n, 0), host_active(n, 1) {}
   GridKernels grid_kernels;
   DiffusionKernels diffusion;
   NavigationKernels kernels;
   kernels::NavigationParams params;
   std::size_t n_max;
-  GridBuffers grid;
-  NeighborBuffers rows;
-  DiffusionBuffers food, pred, group;
-  NavigationBuffers nav;
-  // Host copies: rows and counts (checkpoints, frames, metrics), the active mask of the last step
-  // (the metrics' cell list, as the CPU navigator's), and a cell list for the metrics.
   sim::GridBuffers host_grid;
   std::vector<std::int32_t> host_rows;
   std::vector<std::uint8_t> host_counts, host_active;
@@ -80,6 +91,7 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
         throw sim::SceneError("scene.backend = \"gpu\" runs navigation.n_max <= 255 only");
       nav_ = std::make_unique<DeviceNavigation>(*ctx_, p, state_.n);
     }
+    c_.reshape(state_.n, static_cast<std::size_t>(p.navigation.n_max), p.navigation.enabled);
     upload();
   }
   ~GpuBackend() override { ctx_->make_current(); }
@@ -95,21 +107,21 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     // Poses as of the last readback; the modes (the frame's counts) are read back alone.
     if (nav_ && stale_) {
       ctx_->make_current();
-      buffers_.modes.download_bytes(0, state_.mode);
+      c_.zoh.modes.download_bytes(0, state_.mode);
     }
     return state_;
   }
   void write_instances(unsigned buffer, double cx, double cy, const std::uint32_t colors[4]) const override {
     ctx_->make_current();
-    frame_.set("n", static_cast<std::uint32_t>(buffers_.n));
-    frame_.set("stride", static_cast<std::uint32_t>(buffers_.plant.stride()));
+    frame_.set("n", static_cast<std::uint32_t>(c_.zoh.n));
+    frame_.set("stride", static_cast<std::uint32_t>(c_.zoh.plant.stride()));
     frame_.set("cx", cx);
     frame_.set("cy", cy);
     frame_.set("color0", colors[0]), frame_.set("color1", colors[1]);
     frame_.set("color2", colors[2]), frame_.set("color_other", colors[3]);
-    buffers_.plant.bind(0), buffers_.modes.bind(1);
+    c_.zoh.plant.bind(0), c_.zoh.modes.bind(1);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, buffer);
-    frame_.dispatch(buffers_.n, kFrameLocalSize);
+    frame_.dispatch(c_.zoh.n, kFrameLocalSize);
     glMemoryBarrier(GL_VERTEX_ATTRIB_ARRAY_BARRIER_BIT);  // the draw reads what the dispatch wrote
     ++device_frames_;
   }
@@ -123,52 +135,52 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     const double range = p_.navigation.range;
     sim::PredatorState& q = state_.predator;
     // 1. Active mask, cell list and neighbourhoods.
-    d.kernels.active(buffers_.modes, n, d.grid.active);
-    buffers_.plant.copy_column(0, d.grid.position, 0), buffers_.plant.copy_column(1, d.grid.position, 1);
-    d.grid_kernels.build(range, d.grid, true);
-    if (!d.grid_kernels.neighbors({range, d.n_max}, d.grid, d.rows)) {
-      d.rows.counts.fill32(0, 0u);  // no query (a failed cell list): empty rows, as on the CPU
-      d.rows.rows.fill32(0, 0xffffffffu);
+    d.kernels.active(c_.zoh.modes, n, c_.grid.active);
+    c_.zoh.plant.copy_column(0, c_.grid.position, 0), c_.zoh.plant.copy_column(1, c_.grid.position, 1);
+    d.grid_kernels.build(range, c_.grid, true);
+    if (!d.grid_kernels.neighbors({range, d.n_max}, c_.grid, c_.rows)) {
+      c_.rows.counts.fill32(0, 0u);  // no query (a failed cell list): empty rows, as on the CPU
+      c_.rows.rows.fill32(0, 0xffffffffu);
     }
     // 2. Sensing and ATC diffusion of the food estimate, then of the predator's.
     const kernels::Weights w = p_.navigation.weights;
     auto diffuse = [&](const kernels::SensingParams& sp, DiffusionBuffers& b) {
-      buffers_.plant.copy_column(0, b.position, 0), buffers_.plant.copy_column(1, b.position, 1);
-      d.grid.active.copy_column(0, b.active, 0);
+      c_.zoh.plant.copy_column(0, b.position, 0), c_.zoh.plant.copy_column(1, b.position, 1);
+      c_.grid.active.copy_column(0, b.active, 0);
       d.diffusion.adapt(sp, b);
-      d.diffusion.combine(w, b, d.rows.rows, d.rows.counts, d.n_max);
+      d.diffusion.combine(w, b, c_.rows.rows, c_.rows.counts, d.n_max);
     };
-    diffuse(sim::food_sensing(p_, step), d.food);
+    diffuse(sim::food_sensing(p_, step), c_.food);
     if (q.active) {
-      d.pred.estimate.copy_column(0, d.nav.wp_prev, 0), d.pred.estimate.copy_column(1, d.nav.wp_prev, 1);
-      diffuse(sim::predator_sensing(p_, step, q.x, q.y), d.pred);
-      d.kernels.predator_velocity(1.0 / p_.scene.dt, d.pred, d.nav);
+      c_.pred.estimate.copy_column(0, c_.nav.wp_prev, 0), c_.pred.estimate.copy_column(1, c_.nav.wp_prev, 1);
+      diffuse(sim::predator_sensing(p_, step, q.x, q.y), c_.pred);
+      d.kernels.predator_velocity(1.0 / p_.scene.dt, c_.pred, c_.nav);
     }
     // 3. Group velocity (4.23) from the velocities of the last step.
-    d.grid.active.copy_column(0, d.group.active, 0);
-    d.diffusion.group_adapt(p_.navigation.mu_v, d.group);
-    d.diffusion.combine(w, d.group, d.rows.rows, d.rows.counts, d.n_max);
+    c_.grid.active.copy_column(0, c_.group.active, 0);
+    d.diffusion.group_adapt(p_.navigation.mu_v, c_.group);
+    d.diffusion.combine(w, c_.group, c_.rows.rows, c_.rows.counts, d.n_max);
     if (!q.active) {
       // The CPU navigator hands its psi scratch (the group's) to the kernel as v^p, unused then.
-      d.group.psi.copy_column(0, d.nav.nav, 0), d.group.psi.copy_column(1, d.nav.nav, 1);
+      c_.group.psi.copy_column(0, c_.nav.nav, 0), c_.group.psi.copy_column(1, c_.nav.nav, 1);
     }
     // 4. Fish-prey velocity, evasion, new references.
     d.params.predator_theta = q.active ? q.theta : 0.0;
-    d.kernels.navigate(d.params, {buffers_, d.food, d.pred, d.group, d.nav, d.rows, d.grid});
+    d.kernels.navigate(d.params, {c_.zoh, c_.food, c_.pred, c_.group, c_.nav, c_.rows, c_.grid});
     stale_ = true;
     d.rows_stale = d.active_stale = true;
     // 5. The predator: its target (nearest active agent, ties by id), captures, its reference.
     std::int64_t captures = 0;
     if (q.active) {
-      const bool any = d.grid.ok;
-      const std::int32_t target = any ? d.grid_kernels.nearest(d.grid, true, q.x, q.y) : -1;
+      const bool any = c_.grid.ok;
+      const std::int32_t target = any ? d.grid_kernels.nearest(c_.grid, true, q.x, q.y) : -1;
       if (any)
-        captures = d.kernels.captures(buffers_, d.grid.active, d.nav, q.x, q.y, p_.predator.capture_radius,
+        captures = d.kernels.captures(c_.zoh, c_.grid.active, c_.nav, q.x, q.y, p_.predator.capture_radius,
                                       p_.predator.remove_captured);
       double tx = 0.0, ty = 0.0;
       if (target >= 0) {
-        buffers_.plant.download(0, static_cast<std::size_t>(target), std::span<double>(&tx, 1));
-        buffers_.plant.download(1, static_cast<std::size_t>(target), std::span<double>(&ty, 1));
+        c_.zoh.plant.download(0, static_cast<std::size_t>(target), std::span<double>(&tx, 1));
+        c_.zoh.plant.download(1, static_cast<std::size_t>(target), std::span<double>(&ty, 1));
       }
       sim::predator_reference(p_, step, target, tx, ty, q);
     }
@@ -176,7 +188,7 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
   }
   int advance(int k, bool first) override {
     ctx_->make_current();
-    const int flagged = zoh_.run(control_, buffers_, k, first, !state_.delta_x.empty());
+    const int flagged = zoh_.run(control_, c_.zoh, k, first, !state_.delta_x.empty());
     stale_ = true;
     // The predator is one UAV that the fleet's kernels never write: its substeps run here on the
     // host mirror, as the CPU backend runs them.
@@ -188,7 +200,7 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     // Only the flag bytes come back (a full readback only when one is raised).
     if (stale_) {
       ctx_->make_current();
-      buffers_.flags.download_bytes(0, state_.flags);
+      c_.zoh.flags.download_bytes(0, state_.flags);
     }
     for (std::size_t i = 0; i < state_.n; ++i)
       if (state_.flags[i] != 0) return sim::FlaggedAgent{i, state_.flags[i]};
@@ -208,8 +220,8 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     DeviceNavigation& d = *nav_;
     if (d.rows_stale) {
       ctx_->make_current();
-      d.rows.rows.download(0, std::span<std::int32_t>(d.host_rows));
-      d.rows.counts.download_bytes(0, d.host_counts);
+      c_.rows.rows.download(0, std::span<std::int32_t>(d.host_rows));
+      c_.rows.counts.download_bytes(0, d.host_counts);
       d.rows_stale = false;
     }
     return {d.host_rows, d.host_counts};
@@ -222,7 +234,7 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
       in.neighbors = neighbors().ids;
       if (d.active_stale) {
         ctx_->make_current();
-        d.grid.active.download_bytes(0, d.host_active);
+        c_.grid.active.download_bytes(0, d.host_active);
         d.active_stale = false;
       }
       // As the CPU backend: a cell list of the current positions and the last step's active mask.
@@ -239,13 +251,13 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
       DeviceNavigation& d = *nav_;
       std::copy(neighbor_ids.begin(), neighbor_ids.end(), d.host_rows.begin());
       std::copy(neighbor_counts.begin(), neighbor_counts.end(), d.host_counts.begin());
-      d.rows.rows.upload(0, std::span<const std::int32_t>(d.host_rows));
-      d.rows.counts.upload_bytes(0, d.host_counts);
+      c_.rows.rows.upload(0, std::span<const std::int32_t>(d.host_rows));
+      c_.rows.counts.upload_bytes(0, d.host_counts);
     }
     stale_ = false;
   }
   std::size_t bytes() const override {
-    std::size_t b = state_.bytes();
+    std::size_t b = state_.bytes() + c_.bytes();
     if (nav_) b += nav_->host_grid.bytes() + nav_->host_rows.size() * 4 + nav_->host_counts.size() * 2;
     return b;
   }
@@ -253,20 +265,20 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
  private:
   // Every column of the host mirror to the device.
   void upload() {
-    buffers_.upload(state_.zoh_view());
+    c_.zoh.upload(state_.zoh_view());
     if (!nav_) return;
     DeviceNavigation& d = *nav_;
     const sim::FleetState& s = state_;
-    d.food.estimate.upload(0, std::span<const double>(s.wf_x)), d.food.estimate.upload(1, std::span<const double>(s.wf_y));
-    d.pred.estimate.upload(0, std::span<const double>(s.wp_x)), d.pred.estimate.upload(1, std::span<const double>(s.wp_y));
-    d.group.estimate.upload(0, std::span<const double>(s.vg_x)), d.group.estimate.upload(1, std::span<const double>(s.vg_y));
-    d.group.velocity.upload(0, std::span<const double>(s.v_x)), d.group.velocity.upload(1, std::span<const double>(s.v_y));
-    d.nav.nav.upload(2, std::span<const double>(s.evade_x0)), d.nav.nav.upload(3, std::span<const double>(s.evade_y0));
-    d.nav.wp_prev.upload(0, std::span<const double>(s.wp_prev_x));
-    d.nav.wp_prev.upload(1, std::span<const double>(s.wp_prev_y));
-    d.nav.caught.upload_bytes(0, s.caught);
-    d.rows.rows.fill32(0, 0xffffffffu);
-    d.rows.counts.fill32(0, 0u);
+    c_.food.estimate.upload(0, std::span<const double>(s.wf_x)), c_.food.estimate.upload(1, std::span<const double>(s.wf_y));
+    c_.pred.estimate.upload(0, std::span<const double>(s.wp_x)), c_.pred.estimate.upload(1, std::span<const double>(s.wp_y));
+    c_.group.estimate.upload(0, std::span<const double>(s.vg_x)), c_.group.estimate.upload(1, std::span<const double>(s.vg_y));
+    c_.group.velocity.upload(0, std::span<const double>(s.v_x)), c_.group.velocity.upload(1, std::span<const double>(s.v_y));
+    c_.nav.nav.upload(2, std::span<const double>(s.evade_x0)), c_.nav.nav.upload(3, std::span<const double>(s.evade_y0));
+    c_.nav.wp_prev.upload(0, std::span<const double>(s.wp_prev_x));
+    c_.nav.wp_prev.upload(1, std::span<const double>(s.wp_prev_y));
+    c_.nav.caught.upload_bytes(0, s.caught);
+    c_.rows.rows.fill32(0, 0xffffffffu);
+    c_.rows.counts.fill32(0, 0u);
     std::fill(d.host_rows.begin(), d.host_rows.end(), -1);
     std::fill(d.host_counts.begin(), d.host_counts.end(), std::uint8_t{0});
     std::fill(d.host_active.begin(), d.host_active.end(), std::uint8_t{1});
@@ -275,19 +287,19 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
   // Every column the kernels write, back into the host mirror.
   void download() {
     sim::FleetState& s = state_;
-    buffers_.download(s.zoh_view());
+    c_.zoh.download(s.zoh_view());
     if (!nav_) return;
     DeviceNavigation& d = *nav_;
-    buffers_.modes.download_bytes(0, s.mode);
-    buffers_.drive.download(0, s.vd), buffers_.drive.download(1, s.wd);
-    buffers_.drive.download(2, s.delta_x), buffers_.drive.download(3, s.delta_y);
-    d.food.estimate.download(0, s.wf_x), d.food.estimate.download(1, s.wf_y);
-    d.pred.estimate.download(0, s.wp_x), d.pred.estimate.download(1, s.wp_y);
-    d.group.estimate.download(0, s.vg_x), d.group.estimate.download(1, s.vg_y);
-    d.group.velocity.download(0, s.v_x), d.group.velocity.download(1, s.v_y);
-    d.nav.nav.download(2, s.evade_x0), d.nav.nav.download(3, s.evade_y0);
-    d.nav.wp_prev.download(0, s.wp_prev_x), d.nav.wp_prev.download(1, s.wp_prev_y);
-    d.nav.caught.download_bytes(0, s.caught);
+    c_.zoh.modes.download_bytes(0, s.mode);
+    c_.zoh.drive.download(0, s.vd), c_.zoh.drive.download(1, s.wd);
+    c_.zoh.drive.download(2, s.delta_x), c_.zoh.drive.download(3, s.delta_y);
+    c_.food.estimate.download(0, s.wf_x), c_.food.estimate.download(1, s.wf_y);
+    c_.pred.estimate.download(0, s.wp_x), c_.pred.estimate.download(1, s.wp_y);
+    c_.group.estimate.download(0, s.vg_x), c_.group.estimate.download(1, s.vg_y);
+    c_.group.velocity.download(0, s.v_x), c_.group.velocity.download(1, s.v_y);
+    c_.nav.nav.download(2, s.evade_x0), c_.nav.nav.download(3, s.evade_y0);
+    c_.nav.wp_prev.download(0, s.wp_prev_x), c_.nav.wp_prev.download(1, s.wp_prev_y);
+    c_.nav.caught.download_bytes(0, s.caught);
   }
 
   const sim::SceneParams& p_;
@@ -295,7 +307,7 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
   sim::FleetState state_;  // the host mirror: current after state(), restore() or construction
   kernels::ControlParams control_;
   ZohKernel zoh_;
-  ZohBuffers buffers_;
+  DeviceColumns c_;  // every device buffer
   std::unique_ptr<DeviceNavigation> nav_;  // null without navigation
   bool stale_ = false;
   static constexpr unsigned kFrameLocalSize = 128;
@@ -304,6 +316,15 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
 };
 
 }  // namespace
+
+std::uint64_t device_bytes_per_agent(const sim::SceneParams& p) {
+  // Measured, not guessed: the buffers of a small fleet, per agent (just above a power of two, where
+  // the cell list's table is widest), plus the padding of a column.
+  constexpr std::size_t kProbe = 1025;
+  DeviceColumns c;
+  c.reshape(kProbe, static_cast<std::size_t>(p.navigation.n_max), p.navigation.enabled);
+  return (c.bytes() + kProbe - 1) / kProbe;
+}
 
 std::unique_ptr<sim::Backend> make_gpu_backend(const sim::SceneParams& p, sim::FleetState initial) {
   if (const auto why = gpu_backend_refusal(p)) throw sim::SceneError(*why);

@@ -1,11 +1,13 @@
 #pragma once
-// The GPU backend (scene.backend = "gpu") for the scenes whose whole step this layer has on the
-// GPU: navigation off, no predator, backstepping on the zero-order hold. The substeps run in the
-// compute shader on device-resident columns; state() reads them back when asked (rows, frames
-// that need host poses, checkpoints, metrics), and the metrics are computed on that readback by
-// the CPU code, so every output is the CPU backend's, byte for byte. As sim::DeviceAgents it lets
+// The GPU backend (scene.backend = "gpu"): the whole navigation step (cell list, neighbours, both
+// diffusions and the group velocity, fish-prey navigation and evasion, the predator's target and
+// captures) and the fused control substeps run in compute shaders on device-resident columns;
+// only the predator's own reference and substeps (one UAV) run on the host. state() reads the
+// columns back when asked (rows, frames that need host poses, checkpoints, metrics), and the
+// metrics are computed on that readback by the CPU code, so every output is the CPU backend's,
+// byte for byte. As sim::DeviceAgents it lets
 // the renderer, in the same GL context, draw the agents from the state buffers with no readback.
-// Other scenes are refused before the run starts (gpu/preflight.hpp).
+// Scenes on another control law or integrator are refused before the run starts (gpu/preflight.hpp).
 #include <memory>
 #include <optional>
 #include <string>
@@ -24,6 +26,10 @@ std::optional<std::string> gpu_backend_refusal(const sim::SceneParams& p);
 /// What run.json records of the context under "backend_device": GL_RENDERER, GL_VERSION, GL_VENDOR,
 /// EGL_VENDOR (the driver) and the EGL device, as (key, value) pairs.
 std::vector<std::pair<std::string, std::string>> describe_context(const GlContext& ctx);
+
+/// Bytes of device memory the backend holds per agent of scene p (its buffers, measured on a small
+/// fleet). Needs a current GlContext.
+std::uint64_t device_bytes_per_agent(const sim::SceneParams& p);
 
 /// Registers the GPU backend as scene.backend = "gpu" (sim::register_backend). Call once at start.
 void register_gpu_backend();

@@ -44,6 +44,13 @@ void GridBuffers::reshape(std::size_t agents) {
   }
 }
 
+std::size_t GridBuffers::bytes() const {
+  std::size_t b = position.bytes() + active.bytes() + start.bytes() + entry_pos.bytes() + entry_int.bytes() +
+                  bucket_of.bytes() + cursor.bytes() + staged.bytes();
+  for (const ColumnBuffer& c : scan_sums) b += c.bytes();
+  return b;
+}
+
 void NeighborBuffers::reshape(std::size_t agents, std::size_t row_length) {
   n = agents;
   n_max = row_length;

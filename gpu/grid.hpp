@@ -35,6 +35,8 @@ struct GridBuffers {
   std::vector<ColumnBuffer> scan_sums;     ///< scratch: block totals per level of the scan
   /// Shapes every buffer for n agents.
   void reshape(std::size_t agents);
+  /// Bytes of device memory held.
+  std::size_t bytes() const;
 };
 
 /// Neighbour rows on the device: n * n_max ids by agent, and the counts as bytes.
@@ -43,6 +45,8 @@ struct NeighborBuffers {
   ColumnBuffer rows, counts;
   /// Shapes both buffers for n agents and rows of n_max.
   void reshape(std::size_t agents, std::size_t row_length);
+  /// Bytes of device memory held.
+  std::size_t bytes() const { return rows.bytes() + counts.bytes(); }
 };
 
 /// The grid, neighbour and nearest programs. Need a current GlContext for their whole life.

@@ -25,6 +25,8 @@ struct NavigationBuffers {
   ColumnBuffer nav, wp_prev, caught, counter;
   /// Shapes every buffer for n agents.
   void reshape(std::size_t agents);
+  /// Bytes of device memory held.
+  std::size_t bytes() const { return nav.bytes() + wp_prev.bytes() + caught.bytes() + counter.bytes(); }
 };
 
 /// What the navigation kernel reads and writes, as device buffers: the substep kernel's columns

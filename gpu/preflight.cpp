@@ -14,7 +14,7 @@ namespace shoal::gpu {
 std::uint64_t estimated_device_bytes(const sim::SceneParams& p) {
   const std::uint64_t n =
       p.fleet.layout == sim::Layout::kList ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
-  return n * sim::estimated_bytes_per_agent(p);
+  return n * device_bytes_per_agent(p);
 }
 
 namespace {
@@ -55,6 +55,7 @@ Preflight preflight(const sim::SceneParams& p) {
   if (const auto why = gpu_backend_refusal(p)) throw sim::SceneError(*why);
   Preflight out;
   out.context = shared_context(ContextNeeds::kCompute);  // GpuError: no GL 4.3 core with fp64
+  out.context->make_current();
   const std::uint64_t need = estimated_device_bytes(p);
   const auto free = free_device_memory(*out.context);
   if (!free) {

@@ -19,8 +19,9 @@ class GlContext;
 /// memory refusal can be triggered on any machine (tests/test_gpu_backend.cpp). Not for users.
 inline constexpr const char* kFakeFreeMemoryEnv = "SHOAL_GPU_FREE_MIB";
 
-/// Bytes of GPU memory a run of scene p holds on the device: every per-agent column, the
-/// navigation scratch and the cell list (sim::estimated_bytes_per_agent, times the agents).
+/// Bytes of GPU memory a run of scene p holds on the device: the agents times the backend's
+/// buffers per agent (device_bytes_per_agent: every column, the cell list, the rows, the
+/// diffusion scratch). Needs a current GlContext.
 std::uint64_t estimated_device_bytes(const sim::SceneParams& p);
 
 /// Free GPU memory as the context knows it: the test hook, GL_NVX_gpu_memory_info,

@@ -23,6 +23,11 @@ void ZohBuffers::reshape(std::size_t agents) {
   result.reshape(1, 1, 4);
 }
 
+std::size_t ZohBuffers::bytes() const {
+  return plant.bytes() + reference.bytes() + drive.bytes() + inputs.bytes() + modes.bytes() + flags.bytes() +
+         result.bytes();
+}
+
 void ZohBuffers::upload(const kernels::ZohView& v) {
   reshape(v.x.size());
   plant.upload(0, v.x), plant.upload(1, v.y), plant.upload(2, v.theta);

@@ -19,6 +19,8 @@ struct ZohBuffers {
   ColumnBuffer plant, reference, drive, inputs, modes, flags, result;
   /// Shapes every buffer for n agents.
   void reshape(std::size_t agents);
+  /// Bytes of device memory held.
+  std::size_t bytes() const;
   /// Copies every column of v to the device (delta may be empty: zeros are uploaded).
   void upload(const kernels::ZohView& v);
   /// Copies the columns the kernel writes back into v (pose, headings, references, u1, u2, x3, flags).

@@ -315,6 +315,12 @@ TEST(GpuBackend, TooLittleGpuMemoryIsRefusedWithTheEstimateAndWhatIsFree) {
     EXPECT_NE(free->source.find("MemAvailable"), std::string::npos) << free->source;
   }
   EXPECT_GT(gpu::estimated_device_bytes(p), 0u);
+  // The navigation buffers (cell list, rows, diffusions) are counted: a navigating fleet needs
+  // several hundred bytes an agent on the device.
+  const sim::SceneParams nav = scene_file("scale/fleet_10k.toml").params;
+  ok.context->make_current();
+  EXPECT_GT(gpu::device_bytes_per_agent(nav), 2 * gpu::device_bytes_per_agent(p));
+  EXPECT_GT(gpu::estimated_device_bytes(nav), 10000u * 400u);
 }
 
 TEST(GpuBackend, VideoFramesAreTheCpuBackendsFrames) {
