@@ -4,7 +4,9 @@
 // benchmark is the CPU driver at the given thread count. items_per_second as in the CPU suites:
 // agents per second (agent-substeps for the substeps). On a machine without a GL 4.3 fp64 context
 // the Gpu benchmarks report the reason as an error and the Cpu ones still run.
+#include <cstdlib>
 #include <memory>
+#include <vector>
 #include <string>
 
 #include "bench_support.hpp"
@@ -51,9 +53,17 @@ gpu::GlContext* context(std::string& why) {
     return;                         \
   }
 
-// Sizes of this suite: 1e4 to 1e6 (llvmpipe runs the GPU kernels on the same two cores).
+// Sizes of this suite: 1e4 to 1e6 (llvmpipe runs the GPU kernels on the same two cores), and 1e7
+// where SHOAL_BENCH_MAX_N allows it (scripts/device-check.sh on a GPU machine).
+std::vector<std::int64_t> suite_sizes() {
+  std::vector<std::int64_t> out = {10000, 100000, 1000000};
+  const char* e = std::getenv("SHOAL_BENCH_MAX_N");
+  if (e != nullptr && std::strtoll(e, nullptr, 10) >= 10000000) out.push_back(10000000);
+  return out;
+}
+
 void sizes(benchmark::internal::Benchmark* b, bool threads) {
-  for (std::int64_t n : {10000, 100000, 1000000}) {
+  for (std::int64_t n : suite_sizes()) {
     if (threads) {
       for (std::int64_t t : {1, 2}) b->Args({n, t});
     } else {
