@@ -23,7 +23,8 @@ set(SHOAL_GPU_SHADERS
 )
 list(TRANSFORM SHOAL_GPU_SHADERS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE SHOAL_GPU_SHADER_PATHS)
 # C++ headers in the common subset of C++ and GLSL, included by the shaders as they are.
-list(APPEND SHOAL_GPU_SHADER_PATHS ${PROJECT_SOURCE_DIR}/kernels/agent_math.hpp)
+list(APPEND SHOAL_GPU_SHADER_PATHS ${PROJECT_SOURCE_DIR}/kernels/agent_math.hpp
+     ${PROJECT_SOURCE_DIR}/kernels/navigation_agent.hpp)
 set(SHOAL_GPU_EMBEDDED ${CMAKE_CURRENT_BINARY_DIR}/shaders_embedded.cpp)
 add_custom_command(
   OUTPUT ${SHOAL_GPU_EMBEDDED}

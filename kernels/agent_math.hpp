@@ -6,7 +6,8 @@
 //
 // The function bodies are written in the common subset of the two languages: double arithmetic
 // (+ - * / and sqrt, all correctly rounded in IEEE 754), comparisons, if/else, switch and ?:, an
-// int conversion and &, no pointers, no references (outputs through SHOAL_OUT), no std:: calls,
+// int conversion and &, no pointers, no references (outputs through SHOAL_OUT and SHOAL_INOUT, structs in through SHOAL_IN;
+// SHOAL_PRECISE is GLSL's `precise`, nothing in C++), no std:: calls,
 // no library tables, every constant a decimal literal wrapped in SHOAL_D. GLSL needs the LF
 // suffix on a double literal (a bare one is a float), and glslang cannot paste a suffix onto a
 // number token, so a shader includes this file after the one textual step `sed 's/SHOAL_D(\([^()]*\))/\1LF/g'` (checked
@@ -30,6 +31,9 @@
 #define SHOAL_FN inline
 #define SHOAL_D(x) x
 #define SHOAL_OUT(T) T&
+#define SHOAL_INOUT(T) T&
+#define SHOAL_IN(T) const T&
+#define SHOAL_PRECISE
 #define SHOAL_FABS(x) std::fabs(x)
 #define SHOAL_SIGNBIT(x) std::signbit(x)
 #define SHOAL_ISNAN(x) std::isnan(x)
@@ -41,6 +45,9 @@ namespace shoal::kernels {
 #define SHOAL_FN
 #define SHOAL_D(x) x  // the sed step above has already written x as xLF
 #define SHOAL_OUT(T) out T
+#define SHOAL_INOUT(T) inout T
+#define SHOAL_IN(T) in T
+#define SHOAL_PRECISE precise
 #define SHOAL_FABS(x) abs(x)
 #define SHOAL_SIGNBIT(x) ((unpackDouble2x32(x).y & 0x80000000u) != 0u)
 #define SHOAL_ISNAN(x) isnan(x)

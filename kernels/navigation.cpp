@@ -4,7 +4,7 @@
 #include <limits>
 
 #include "kernels/agent_math.hpp"
-#include "kernels/evasion.hpp"
+#include "kernels/navigation_agent.hpp"
 #include "kernels/parallel.hpp"
 #include "kernels/sincos.hpp"
 #include "kernels/types.hpp"
@@ -12,26 +12,14 @@
 namespace shoal::kernels {
 namespace {
 
-// Unit vector of (x, y), or (0, 0) for a vector too short to have a direction.
-inline void unit(double x, double y, double& ux, double& uy) {
-  const double n = std::sqrt(x * x + y * y);
-  if (n > 1e-12) {
-    ux = x / n;
-    uy = y / n;
-  } else {
-    ux = uy = 0.0;
-  }
+// The scene's parameters in the common struct of kernels/navigation_agent.hpp.
+NavConstants constants(const NavigationParams& p) {
+  return {p.dt,     p.r_p,  p.spacing, p.reunion_range, p.range,         p.alpha,          p.beta,
+          p.lambda, p.gamma, p.v_max,  p.food_softening, p.v_e,          p.theta_c,        p.predator_theta,
+          p.exit_margin, p.predator ? 1 : 0, p.replan ? 1 : 0, p.side_from_truth ? 1 : 0};
 }
 
-// Sides of Table 4.2: x^k_l = W(v)^T (x_l - x_k) (4.12) with the rotation W(v) of (4.13) for the
-// unit heading (fx, fy); first coordinate > 0 in front, second > 0 left, < 0 right.
-enum Side : unsigned { kFront = 1, kLeft = 2, kRight = 4 };
-// Written out (W^T d = (fx dx + fy dy, -fy dx + fx dy)) as gpu/shaders/navigation.comp has it.
-inline unsigned sides_of(double fx, double fy, double dx, double dy) {
-  const double l0 = fx * dx + fy * dy;
-  const double l1 = -fy * dx + fx * dy;
-  return (l0 > 0 ? kFront : 0u) | (l1 > 0 ? kLeft : 0u) | (l1 < 0 ? kRight : 0u);
-}
+constexpr unsigned kAllSides = 1u | 2u | 4u;  // front, left, right (nav_sides)
 
 }  // namespace
 
@@ -42,12 +30,10 @@ void potential_field(const NavigationView& v, std::size_t k, double spacing, dou
   std::size_t used = 0;
   for (std::size_t j = 0; j < c; ++j) {
     const auto l = static_cast<std::size_t>(row[j]);
-    const double ex = v.x[l] - v.x[k], ey = v.y[l] - v.y[k];
-    const double d = std::sqrt(ex * ex + ey * ey);
-    if (d < 1e-12) continue;  // [choice] coincident agents: no direction to push along
-    const double f = 1.0 - spacing / d;  // (4.19): attract beyond r, repel inside r
-    sx += f * ex;
-    sy += f * ey;
+    double px, py;
+    if (!nav_potential_pair(v.x[l] - v.x[k], v.y[l] - v.y[k], spacing, px, py)) continue;
+    sx += px;
+    sy += py;
     ++used;
   }
   // The thesis divides by |N_k| - 1, the number of others in N_k (here: those with a direction).
@@ -79,15 +65,15 @@ void reunion(const NavigationView& v, std::size_t k, double fx, double fy, doubl
       const auto l = static_cast<std::size_t>(row[j]);
       const double dx = v.x[l] - xk, dy = v.y[l] - yk;
       const double d2 = dx * dx + dy * dy;
-      if (l != k && d2 > 0 && d2 <= sense2) covered |= sides_of(fx, fy, dx, dy);
+      if (l != k && d2 > 0 && d2 <= sense2) covered |= static_cast<unsigned>(nav_sides(fx, fy, dx, dy));
     }
   }
-  if (covered != (kFront | kLeft | kRight)) {
+  if (covered != kAllSides) {
     for_each_within(v.grid, v.x[k], v.y[k], sense, [&](std::int32_t id, double dx, double dy, double d2) {
-      if (id != self && d2 > 0) covered |= sides_of(fx, fy, dx, dy);
+      if (id != self && d2 > 0) covered |= static_cast<unsigned>(nav_sides(fx, fy, dx, dy));
     });
   }
-  const unsigned edges = ~covered & (kFront | kLeft | kRight);
+  const unsigned edges = ~covered & kAllSides;
   if (edges == 0) return;
   // (4.14): on each edge, the nearest agent on that side (so not in N_k, and beyond R), by (d^2, id).
   constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -96,7 +82,7 @@ void reunion(const NavigationView& v, std::size_t k, double fx, double fy, doubl
   double best_dx[3] = {0, 0, 0}, best_dy[3] = {0, 0, 0};
   for_each_within(v.grid, v.x[k], v.y[k], range, [&](std::int32_t id, double dx, double dy, double d2) {
     if (id == self || d2 <= 0) return;
-    const unsigned s = sides_of(fx, fy, dx, dy) & edges;
+    const unsigned s = static_cast<unsigned>(nav_sides(fx, fy, dx, dy)) & edges;
     for (int b = 0; b < 3; ++b) {
       if (!(s & (1u << b))) continue;
       if (d2 < best_d2[b] || (d2 == best_d2[b] && id < best_id[b])) {
@@ -123,106 +109,36 @@ void reunion(const NavigationView& v, std::size_t k, double fx, double fy, doubl
 }
 
 void navigation_range(const NavigationParams& p, const NavigationView& v, std::size_t begin, std::size_t end) {
-  const auto kForage = static_cast<std::uint8_t>(Mode::kForage);
-  const auto kEvade = static_cast<std::uint8_t>(Mode::kEvade);
+  const NavConstants c = constants(p);
   for (std::size_t k = begin; k < end; ++k) {
     if (v.mode[k] == static_cast<std::uint8_t>(Mode::kCaptured)) {
       v.v_x[k] = v.v_y[k] = v.delta_x[k] = v.delta_y[k] = 0.0;
       continue;
     }
-    const double xk = v.x[k], yk = v.y[k];
-    double dx = 0, dy = 0;
+    // The fields the rules read; the write-only ones are stored below where a.wrote says.
+    NavAgent a{.x = v.x[k], .y = v.y[k], .theta = v.theta[k], .wf_x = v.wf_x[k], .wf_y = v.wf_y[k],
+               .wp_x = v.wp_x[k], .wp_y = v.wp_y[k], .vp_x = v.vp_x[k], .vp_y = v.vp_y[k], .vg_x = v.vg_x[k],
+               .vg_y = v.vg_y[k], .dx = 0, .dy = 0, .mode = v.mode[k], .v_x = v.v_x[k], .v_y = v.v_y[k],
+               .thetad = v.thetad[k], .xd = 0, .yd = 0, .vd = 0, .wd = 0, .evade_x0 = 0, .evade_y0 = 0, .wrote = 0,
+               .forage = 0, .ax = 0, .ay = 0, .fx = 0, .fy = 0};
+    double dx = 0, dy = 0;  // locals: a reference into `a` would keep it in memory
     potential_field(v, k, p.spacing, dx, dy);
-    v.delta_x[k] = dx;
-    v.delta_y[k] = dy;
-
-    // Distance to the predator as this agent estimates it.
-    const double rpx = xk - v.wp_x[k], rpy = yk - v.wp_y[k];
-    const double d_p = p.predator ? std::sqrt(rpx * rpx + rpy * rpy) : std::numeric_limits<double>::infinity();
-
-    // Area IV with hysteresis [choice]: an agent enters at d_p < r_p and leaves at d_p >= r_p + margin.
-    const bool evading = v.mode[k] == kEvade;
-    if (d_p < p.r_p || (evading && d_p < p.r_p + p.exit_margin)) {
-      // The predator's heading for the side rule: its true orientation (Assumption 4) [choice], or
-      // the estimate (4.33) from the agent's own predator estimates.
-      double pvx = v.vp_x[k], pvy = v.vp_y[k];
-      if (p.side_from_truth) {
-        sincos_poly(p.predator_theta, pvy, pvx);
-      }
-      if (!evading) {
-        // Area IV: evasion along a straight line (4.25)-(4.26) from the position where the danger
-        // was first sensed. A re-entry after leaving picks a new line [choice].
-        v.mode[k] = kEvade;
-        v.evade_x0[k] = xk;
-        v.evade_y0[k] = yk;
-        v.xd[k] = xk;
-        v.yd[k] = yk;
-        v.thetad[k] = evasion_heading(xk, yk, v.wp_x[k], v.wp_y[k], pvx, pvy, p.theta_c);
-        v.vd[k] = p.v_e;
-        v.wd[k] = 0.0;
-      } else if (p.replan) {
-        // [choice] theta_d(t): the heading is re-planned every navigation step while evading; the
-        // reference carries on from its current point (xd, yd) along the new heading.
-        v.thetad[k] = evasion_heading(xk, yk, v.wp_x[k], v.wp_y[k], pvx, pvy, p.theta_c);
-      }
-      // Its velocity, as the neighbours' group-velocity estimate (4.23) sees it [choice].
-      double sth, cth;
-      sincos_poly(v.thetad[k], sth, cth);
-      v.v_x[k] = p.v_e * cth;
-      v.v_y[k] = p.v_e * sth;
-      continue;
+    v.delta_x[k] = a.dx = dx;
+    v.delta_y[k] = a.dy = dy;
+    // Areas and evasion (kernels/navigation_agent.hpp), the reunion term over the cell list, then
+    // the combination and the reference.
+    nav_begin(c, a);
+    if (a.forage != 0) {
+      double bx = 0, by = 0;
+      reunion(v, k, a.fx, a.fy, p.reunion_range, p.range, bx, by);
+      nav_end(c, bx, by, a);
     }
-    if (evading) {
-      // [choice, MODEL.md s5] out of danger: forage again, the reference restarting at the pose.
-      v.mode[k] = kForage;
-      v.xd[k] = xk;
-      v.yd[k] = yk;
-      v.thetad[k] = v.theta[k];
-    }
-
-    // Areas I-III (4.9)-(4.11).
-    double ax = 0, ay = 0;
-    if (d_p > 2.0 * p.r_p) {
-      // (4.9), softened [choice] within food_softening of the food: the unit vector's constant pull
-      // into one point packs the arrived fleet far tighter than r (and is singular at the food).
-      const double fx = v.wf_x[k] - xk, fy = v.wf_y[k] - yk;
-      const double scale = std::max(std::sqrt(fx * fx + fy * fy), p.food_softening);
-      if (scale > 1e-12) {
-        ax = fx / scale;
-        ay = fy / scale;
-      }
-    } else if (v.vp_x[k] * rpx + v.vp_y[k] * rpy <= 0) {
-      // Area III: the predator moves away; swim against its velocity. (Area II, advancing: 0.)
-      unit(-v.vp_x[k], -v.vp_y[k], ax, ay);
-    }
-    // Edges and reunion (4.12)-(4.15) in the frame of the current velocity, or of the heading
-    // while the agent has no velocity yet [choice].
-    double fx = 0, fy = 0;
-    unit(v.v_x[k], v.v_y[k], fx, fy);
-    if (fx == 0 && fy == 0) {
-      sincos_poly(v.theta[k], fy, fx);
-    }
-    double bx = 0, by = 0;
-    reunion(v, k, fx, fy, p.reunion_range, p.range, bx, by);
-
-    // (4.24) with the switch I = 0 when v^a and v^b both vanish, then |v| <= v_max.
-    const double li = (ax != 0 || ay != 0 || bx != 0 || by != 0) ? p.lambda : 0.0;
-    double vx = li * (p.alpha * ax + p.beta * bx) + (1.0 - li) * v.vg_x[k] + p.gamma * dx;
-    double vy = li * (p.alpha * ay + p.beta * by) + (1.0 - li) * v.vg_y[k] + p.gamma * dy;
-    const double speed = std::sqrt(vx * vx + vy * vy);
-    if (speed > p.v_max) {
-      vx *= p.v_max / speed;
-      vy *= p.v_max / speed;
-    }
-    v.v_x[k] = vx;
-    v.v_y[k] = vy;
-
-    // Foraging reference (5.1) [choice, MODEL.md s7]: V_d = |v_k|, theta_d = atan2(v_k), and
-    // w_d turns the reference from its old heading to the new one over this step.
-    const double vd = std::min(speed, p.v_max);
-    const double th_new = vd > 1e-12 ? atan2_poly(vy, vx) : v.thetad[k];
-    v.vd[k] = vd;
-    v.wd[k] = wrap_angle(th_new - v.thetad[k]) / p.dt;
+    v.mode[k] = static_cast<std::uint8_t>(a.mode);
+    v.v_x[k] = a.v_x, v.v_y[k] = a.v_y;
+    v.thetad[k] = a.thetad;
+    if (a.wrote & kWroteReference) v.xd[k] = a.xd, v.yd[k] = a.yd;
+    if (a.wrote & kWroteDrive) v.vd[k] = a.vd, v.wd[k] = a.wd;
+    if (a.wrote & kWroteAnchor) v.evade_x0[k] = a.evade_x0, v.evade_y0[k] = a.evade_y0;
   }
 }
 

@@ -1,13 +1,14 @@
 #version 430
-// kernels::navigation_range on the GPU, one invocation per agent: the potential field (4.19), the
-// predator areas and evasion (4.25)-(4.31) with the side rule of kernels/evasion.hpp, the food
-// pull (4.9), edges and reunion (4.12)-(4.15) over the cell list, the combination (4.24) and the
-// foraging reference (5.1). Operation for operation the C++ (kernels/navigation.cpp), every double
-// `precise`; the elementary functions are kernels/agent_math.hpp itself (through common.glsl).
-// The reunion search's result does not depend on the order it visits the cells in (a bit OR of
-// sides, then a (d2, id) minimum per side), and the potential field sums the neighbour row in its
-// order, so the bits are the CPU's. tests/test_gpu_kernels.cpp (GpuNavigation.*) checks it.
+// kernels::navigation_range on the GPU, one invocation per agent. The per-agent rules (areas,
+// evasion, the food pull, the sides of Table 4.2, the combination (4.24) and the reference (5.1))
+// are kernels/navigation_agent.hpp itself, the file the CPU kernel includes; what is GLSL here is
+// the memory access: the agent's columns in and out, the loop over its neighbour row for the
+// potential field (in the row's order, as on the CPU), and the reunion search (4.14) over the
+// device cell list with the CPU's window. That search's result does not depend on the order it
+// visits the cells in (a bit OR of sides, then a (d2, id) minimum per side), so the bits are the
+// CPU's. tests/test_gpu_kernels.cpp (GpuNavigation.*) checks it.
 #include "grid.glsl"
+#include "kernels/navigation_agent.hpp"
 
 layout(local_size_x = LOCAL_SIZE) in;
 
@@ -38,48 +39,11 @@ uniform double dt, r_p, spacing, reunion_range, range, alpha, beta, lambda, gamm
 uniform double v_e, theta_c, predator_theta, exit_margin;
 uniform int predator, replan, side_from_truth;
 
-const uint kForage = 0u, kEvade = 1u, kCaptured = 2u;
-const uint kFront = 1u, kLeft = 2u, kRight = 4u;
-const double kMinPredatorSpeed = 1e-9lf;
+const uint kCaptured = 2u;
+const uint kAllSides = 7u;  // front, left, right (nav_sides)
 
 double px(uint i) { return plant[i]; }
 double py(uint i) { return plant[stride + i]; }
-
-// Unit vector of (x, y), or (0, 0) for a vector too short to have a direction.
-void unit(double x, double y, out double ux, out double uy) {
-  precise double nn = sqrt(x * x + y * y);
-  if (nn > 1e-12lf) {
-    precise double a = x / nn, b = y / nn;
-    ux = a;
-    uy = b;
-  } else {
-    ux = 0.0lf;
-    uy = 0.0lf;
-  }
-}
-
-// Sides of Table 4.2 in the frame of the unit heading (fx, fy): W(v)^T (dx, dy) of (4.12)-(4.13).
-uint sides_of(double fx, double fy, double dx, double dy) {
-  precise double l0 = fx * dx + fy * dy;
-  precise double l1 = -fy * dx + fx * dy;
-  return (l0 > 0.0lf ? kFront : 0u) | (l1 > 0.0lf ? kLeft : 0u) | (l1 < 0.0lf ? kRight : 0u);
-}
-
-// kernels::evasion_heading.
-double evasion_heading(double ax, double ay, double qx, double qy, double vx, double vy) {
-  precise double rx = ax - qx, ry = ay - qy;
-  precise double speed = hypot_poly(vx, vy);
-  if (speed < kMinPredatorSpeed) {
-    precise double a = atan2_poly(ry, rx) + theta_c;
-    precise double w = wrap_angle(a);
-    return w;
-  }
-  precise double theta_p = atan2_poly(vy, vx);
-  precise double cross = vx * ry - vy * rx;
-  precise double a = cross < 0.0lf ? theta_p - theta_c : theta_p + theta_c;
-  precise double w = wrap_angle(a);
-  return w;
-}
 
 // The query of kernels::for_each_within around (qx, qy): entries with d2 <= r2, d = entry - q.
 // `pass` 0 ORs the sides of those within `sense` into g_covered; pass 1 keeps, per edge side, the
@@ -98,7 +62,7 @@ void visit(uint s, double qx, double qy, double r2, int pass) {
   precise double dy = entry_pos[entry_stride + s] - qy;
   precise double d2 = dx * dx + dy * dy;
   if (!(d2 <= r2) || id == g_self || !(d2 > 0.0lf)) return;
-  const uint sd = sides_of(g_fx, g_fy, dx, dy);
+  const uint sd = uint(nav_sides(g_fx, g_fy, dx, dy));
   if (pass == 0) {
     g_covered |= sd;
     return;
@@ -160,10 +124,10 @@ void reunion(uint k, double fx, double fy, out double bx, out double by) {
     const uint l = uint(rows[k * n_max + j]);
     precise double dx = px(l) - xk, dy = py(l) - yk;
     precise double d2 = dx * dx + dy * dy;
-    if (l != k && d2 > 0.0lf && d2 <= sense2) g_covered |= sides_of(fx, fy, dx, dy);
+    if (l != k && d2 > 0.0lf && d2 <= sense2) g_covered |= uint(nav_sides(fx, fy, dx, dy));
   }
-  if (g_covered != (kFront | kLeft | kRight)) for_each_within(xk, yk, range, 0);
-  g_edges = ~g_covered & (kFront | kLeft | kRight);
+  if (g_covered != kAllSides) for_each_within(xk, yk, range, 0);
+  g_edges = ~g_covered & kAllSides;
   if (g_edges == 0u) return;
   const double kInf = packDouble2x32(uvec2(0u, 0x7ff00000u));
   for (int b = 0; b < 3; ++b) {
@@ -207,113 +171,58 @@ void main() {
     drive[3u * stride + k] = 0.0lf;
     return;
   }
-  const double xk = px(k), yk = py(k);
+  const NavConstants c = NavConstants(dt, r_p, spacing, reunion_range, range, alpha, beta, lambda, gamma, v_max,
+                                      food_softening, v_e, theta_c, predator_theta, exit_margin, predator, replan,
+                                      side_from_truth);
+  precise NavAgent a;
+  a.x = px(k), a.y = py(k), a.theta = plant[2u * stride + k];
+  a.wf_x = wf[k], a.wf_y = wf[stride + k], a.wp_x = wp[k], a.wp_y = wp[stride + k];
+  a.vp_x = nav[k], a.vp_y = nav[stride + k], a.vg_x = vg[k], a.vg_y = vg[stride + k];
+  a.mode = int(mode);
+  a.v_x = vel[k], a.v_y = vel[stride + k];
+  a.thetad = ref[2u * stride + k];  // the write-only fields are stored where a.wrote says
 
   // kernels::potential_field (4.19) over the neighbour row, in its order.
   precise double sx = 0.0lf, sy = 0.0lf;
   uint used = 0u;
-  const uint c = SHOAL_BYTE(counts, 0u, k);
-  for (uint j = 0u; j < c; ++j) {
+  const uint cnt = SHOAL_BYTE(counts, 0u, k);
+  for (uint j = 0u; j < cnt; ++j) {
     const uint l = uint(rows[k * n_max + j]);
-    precise double ex = px(l) - xk, ey = py(l) - yk;
-    precise double d = sqrt(ex * ex + ey * ey);
-    if (d < 1e-12lf) continue;
-    precise double f = 1.0lf - spacing / d;
-    sx = sx + f * ex;
-    sy = sy + f * ey;
+    precise double ex = px(l) - a.x, ey = py(l) - a.y;
+    precise double fx, fy;
+    if (!nav_potential_pair(ex, ey, spacing, fx, fy)) continue;
+    sx = sx + fx;
+    sy = sy + fy;
     ++used;
   }
   precise double dx = used > 0u ? sx / double(used) : 0.0lf;
   precise double dy = used > 0u ? sy / double(used) : 0.0lf;
+  a.dx = dx;
+  a.dy = dy;
   drive[2u * stride + k] = dx;
   drive[3u * stride + k] = dy;
 
-  const double wpx = wp[k], wpy = wp[stride + k];
-  precise double rpx = xk - wpx, rpy = yk - wpy;
-  precise double d_p = sqrt(rpx * rpx + rpy * rpy);  // used only with a predator
-  const double vpx = nav[k], vpy = nav[stride + k];
-  double thetad = ref[2u * stride + k];
-
-  const bool evading = mode == kEvade;
-  precise double exit_at = r_p + exit_margin;
-  if (predator != 0 && (d_p < r_p || (evading && d_p < exit_at))) {
-    double pvx = vpx, pvy = vpy;
-    if (side_from_truth != 0) sincos_poly(predator_theta, pvy, pvx);
-    if (!evading) {
-      set_mode(k, kEvade);
-      nav[2u * stride + k] = xk;
-      nav[3u * stride + k] = yk;
-      ref[k] = xk;
-      ref[stride + k] = yk;
-      thetad = evasion_heading(xk, yk, wpx, wpy, pvx, pvy);
-      drive[k] = v_e;
-      drive[stride + k] = 0.0lf;
-    } else if (replan != 0) {
-      thetad = evasion_heading(xk, yk, wpx, wpy, pvx, pvy);
-    }
-    ref[2u * stride + k] = thetad;
-    double sth, cth;
-    sincos_poly(thetad, sth, cth);
-    precise double evx = v_e * cth, evy = v_e * sth;
-    vel[k] = evx;
-    vel[stride + k] = evy;
-    if (g_beyond_poly) atomicOr(flags[k >> 2], kFlagBeyondPoly << ((k & 3u) * 8u));
-    return;
+  nav_begin(c, a);
+  if (a.forage != 0) {
+    double bx, by;
+    reunion(k, a.fx, a.fy, bx, by);
+    nav_end(c, bx, by, a);
   }
-  if (evading) {
-    set_mode(k, kForage);
-    ref[k] = xk;
-    ref[stride + k] = yk;
-    thetad = plant[2u * stride + k];
+  if (uint(a.mode) != mode) set_mode(k, uint(a.mode));
+  vel[k] = a.v_x;
+  vel[stride + k] = a.v_y;
+  ref[2u * stride + k] = a.thetad;
+  if ((a.wrote & kWroteReference) != 0) {
+    ref[k] = a.xd;
+    ref[stride + k] = a.yd;
   }
-
-  // Areas I-III (4.9)-(4.11).
-  precise double ax = 0.0lf, ay = 0.0lf;
-  precise double two_rp = 2.0lf * r_p;
-  if (predator == 0 || d_p > two_rp) {
-    precise double fx = wf[k] - xk, fy = wf[stride + k] - yk;
-    precise double len = sqrt(fx * fx + fy * fy);
-    precise double scale = len < food_softening ? food_softening : len;  // std::max(len, softening)
-    if (scale > 1e-12lf) {
-      ax = fx / scale;
-      ay = fy / scale;
-    }
-  } else {
-    precise double dot = vpx * rpx + vpy * rpy;
-    if (dot <= 0.0lf) {
-      double ux, uy;
-      unit(-vpx, -vpy, ux, uy);
-      ax = ux;
-      ay = uy;
-    }
+  if ((a.wrote & kWroteDrive) != 0) {
+    drive[k] = a.vd;
+    drive[stride + k] = a.wd;
   }
-  // Edges and reunion in the frame of the current velocity, or of the heading.
-  double fx, fy;
-  unit(vel[k], vel[stride + k], fx, fy);
-  if (fx == 0.0lf && fy == 0.0lf) sincos_poly(plant[2u * stride + k], fy, fx);
-  double bx, by;
-  reunion(k, fx, fy, bx, by);
-
-  // (4.24), then |v| <= v_max.
-  const double li = (ax != 0.0lf || ay != 0.0lf || bx != 0.0lf || by != 0.0lf) ? lambda : 0.0lf;
-  precise double vx = li * (alpha * ax + beta * bx) + (1.0lf - li) * vg[k] + gamma * dx;
-  precise double vy = li * (alpha * ay + beta * by) + (1.0lf - li) * vg[stride + k] + gamma * dy;
-  precise double speed = sqrt(vx * vx + vy * vy);
-  if (speed > v_max) {
-    precise double s = v_max / speed;
-    vx = vx * s;
-    vy = vy * s;
+  if ((a.wrote & kWroteAnchor) != 0) {
+    nav[2u * stride + k] = a.evade_x0;
+    nav[3u * stride + k] = a.evade_y0;
   }
-  vel[k] = vx;
-  vel[stride + k] = vy;
-
-  // Foraging reference (5.1).
-  precise double vd = v_max < speed ? v_max : speed;  // std::min(speed, v_max)
-  precise double th_new = vd > 1e-12lf ? atan2_poly(vy, vx) : thetad;
-  precise double turn = wrap_angle(th_new - thetad);
-  precise double wd = turn / dt;
-  drive[k] = vd;
-  drive[stride + k] = wd;
-  ref[2u * stride + k] = thetad;
   if (g_beyond_poly) atomicOr(flags[k >> 2], kFlagBeyondPoly << ((k & 3u) * 8u));
 }
