@@ -1,57 +1,33 @@
 // The command line as users and scripts see it: exit codes, one-line errors, outputs on disk.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "support.hpp"
+
 namespace fs = std::filesystem;
+using namespace shoal::test;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string out;  // stdout and stderr together
-};
-
-Result shoal(const std::string& args) {
-  const std::string cmd = std::string(SHOAL_BINARY) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-fs::path temp_dir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("shoal_cli_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  return d;
-}
+fs::path temp_dir(const std::string& name) { return fresh_temp_dir("shoal_cli_", name); }
 
 const std::string kQ1 = std::string(SHOAL_SOURCE_DIR) + "/scenes/thesis/single_q1.toml";
-
-std::string slurp_text(const fs::path& f) {
-  std::ifstream in(f);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
 
 }  // namespace
 
 TEST(Cli, HelpAndVersion) {
-  EXPECT_EQ(shoal("--help").code, 0);
-  const Result v = shoal("--version");
+  EXPECT_EQ(shoal_cli("--help").code, 0);
+  const Result v = shoal_cli("--version");
   EXPECT_EQ(v.code, 0);
   EXPECT_EQ(v.out.rfind("shoal ", 0), 0u) << v.out;
 }
 
 TEST(Cli, RunWritesEveryOutput) {
   const fs::path d = temp_dir("run");
-  const Result r = shoal("run " + kQ1 + " --quiet --no-plots --out " + d.string() + " --set scene.duration=3");
+  const Result r = shoal_cli("run " + kQ1 + " --quiet --no-plots --out " + d.string() + " --set scene.duration=3");
   ASSERT_EQ(r.code, 0) << r.out;
   for (const char* f : {"agents.csv", "metrics.csv", "run.json"}) EXPECT_TRUE(fs::exists(d / f)) << f;
   for (const auto& e : fs::directory_iterator(d)) EXPECT_NE(e.path().extension(), ".partial") << e.path();
@@ -69,11 +45,11 @@ TEST(Cli, RunWritesEveryOutput) {
 
 TEST(Cli, RefusesToOverwriteResultsWithoutForce) {
   const fs::path d = temp_dir("force");
-  ASSERT_EQ(shoal("run " + kQ1 + " --quiet --no-plots --out " + d.string() + " --set scene.duration=1").code, 0);
-  const Result again = shoal("run " + kQ1 + " --quiet --no-plots --out " + d.string() + " --set scene.duration=1");
+  ASSERT_EQ(shoal_cli("run " + kQ1 + " --quiet --no-plots --out " + d.string() + " --set scene.duration=1").code, 0);
+  const Result again = shoal_cli("run " + kQ1 + " --quiet --no-plots --out " + d.string() + " --set scene.duration=1");
   EXPECT_EQ(again.code, 1);
   EXPECT_NE(again.out.find("not empty (use --force"), std::string::npos) << again.out;
-  EXPECT_EQ(shoal("run " + kQ1 + " --quiet --no-plots --force --out " + d.string() + " --set scene.duration=1").code, 0);
+  EXPECT_EQ(shoal_cli("run " + kQ1 + " --quiet --no-plots --force --out " + d.string() + " --set scene.duration=1").code, 0);
   fs::remove_all(d);
 }
 
@@ -84,7 +60,7 @@ TEST(Cli, BadSceneOrSetIsOneLineAndExitCode2) {
   for (const std::string& args :
        {"run " + (d / "bad.toml").string(), "validate " + (d / "bad.toml").string(),
         "run " + kQ1 + " --set scene.dt=nan", "run " + kQ1 + " --set control.k7=1", "run " + d.string() + "/missing.toml", "run " + kQ1 + " --threads 0"}) {
-    const Result r = shoal(args);
+    const Result r = shoal_cli(args);
     EXPECT_EQ(r.code, 2) << args << "\n" << r.out;
     EXPECT_EQ(r.out.rfind("shoal: error: ", 0), 0u) << r.out;
     EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
@@ -94,13 +70,13 @@ TEST(Cli, BadSceneOrSetIsOneLineAndExitCode2) {
 }
 
 TEST(Cli, UnwritableOutputFolderIsAClearError) {
-  const Result r = shoal("run " + kQ1 + " --quiet --no-plots --out /proc/shoal_cannot_write_here");
+  const Result r = shoal_cli("run " + kQ1 + " --quiet --no-plots --out /proc/shoal_cannot_write_here");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("/proc/shoal_cannot_write_here"), std::string::npos) << r.out;
 }
 
 TEST(Cli, ValidatePrintsTheResolvedSize) {
-  const Result r = shoal("validate " + kQ1);
+  const Result r = shoal_cli("validate " + kQ1);
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("ok (1 agent, 200 steps"), std::string::npos) << r.out;
 }
@@ -110,17 +86,17 @@ TEST(Cli, PlotRedrawsFromCsvAndHdf5) {
   const std::string predator = std::string(SHOAL_SOURCE_DIR) + "/scenes/thesis/predator_q1_49.toml";
   for (const std::string format : {"csv", "hdf5"}) {
     const fs::path d = temp_dir("plot_" + format);
-    ASSERT_EQ(shoal("run " + predator + " --quiet --no-plots --out " + d.string() +
+    ASSERT_EQ(shoal_cli("run " + predator + " --quiet --no-plots --out " + d.string() +
                     " --set scene.duration=6 --set output.format=" + format).code, 0);
     EXPECT_FALSE(fs::exists(d / "plot_snapshots.png"));
-    const Result r = shoal("plot " + d.string());
+    const Result r = shoal_cli("plot " + d.string());
     EXPECT_EQ(r.code, 0) << r.out;
     EXPECT_NE(r.out.find("plot: " + (d / "plot_snapshots.png").string()), std::string::npos) << r.out;
     EXPECT_GT(fs::file_size(d / "plot_snapshots.png"), 10000u);
     EXPECT_GT(fs::file_size(d / "plot_metrics.png"), 10000u);
     fs::remove_all(d);
   }
-  const Result missing = shoal("plot /nonexistent/run");
+  const Result missing = shoal_cli("plot /nonexistent/run");
   EXPECT_EQ(missing.code, 2);
   EXPECT_EQ(missing.out, "shoal: error: /nonexistent/run/run.json: cannot open (not a shoal run folder?)\n");
 }
@@ -128,16 +104,16 @@ TEST(Cli, PlotRedrawsFromCsvAndHdf5) {
 // shoal render re-renders a stored run without simulating; bad options are one line, exit 2.
 TEST(Cli, RenderReplaysAStoredRun) {
   const fs::path d = temp_dir("render");
-  ASSERT_EQ(shoal("run " + kQ1 + " --quiet --no-plots --out " + d.string() + " --set scene.duration=3 "
+  ASSERT_EQ(shoal_cli("run " + kQ1 + " --quiet --no-plots --out " + d.string() + " --set scene.duration=3 "
                   "--set output.format=hdf5 --set video.width=320 --set video.height=240").code, 0);
-  const Result r = shoal("render " + d.string() + " --video " + (d / "again.mp4").string() + " --camera fixed --color-by speed");
+  const Result r = shoal_cli("render " + d.string() + " --video " + (d / "again.mp4").string() + " --camera fixed --color-by speed");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("(101 frames)"), std::string::npos) << r.out;  // single_q1 writes a row every 0.03 s
   EXPECT_GT(fs::file_size(d / "again.mp4"), 1000u);
-  const Result again = shoal("render " + d.string() + " --video " + (d / "again.mp4").string());
+  const Result again = shoal_cli("render " + d.string() + " --video " + (d / "again.mp4").string());
   EXPECT_EQ(again.code, 2);
   EXPECT_NE(again.out.find("file exists (use --force"), std::string::npos) << again.out;
-  const Result bad = shoal("render " + d.string() + " --video " + (d / "x.mp4").string() + " --color-by colour");
+  const Result bad = shoal_cli("render " + d.string() + " --video " + (d / "x.mp4").string() + " --color-by colour");
   EXPECT_EQ(bad.code, 2);
   EXPECT_EQ(bad.out,
             "shoal: error: --color-by colour: must be one of "
@@ -152,24 +128,24 @@ TEST(Cli, RenderByEstimateErrorNeedsStoredEstimates) {
   const std::string q1 = std::string(SHOAL_SOURCE_DIR) + "/scenes/thesis/predator_q1_49.toml";
   const fs::path d = temp_dir("render_est"), e = temp_dir("render_est2");
   const std::string small = " --quiet --no-plots --set scene.duration=3 --set video.width=320 --set video.height=240";
-  ASSERT_EQ(shoal("run " + q1 + small + " --out " + d.string()).code, 0);
-  Result r = shoal("render " + d.string() + " --frames " + (d / "f").string() + " --color-by food_estimate_error");
+  ASSERT_EQ(shoal_cli("run " + q1 + small + " --out " + d.string()).code, 0);
+  Result r = shoal_cli("render " + d.string() + " --frames " + (d / "f").string() + " --color-by food_estimate_error");
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.out, "shoal: error: " + (d / "agents.csv").string() +
                        ": no estimate columns to colour by food_estimate_error (run the scene with --set "
                        "output.estimates=true)\n");
   EXPECT_FALSE(fs::exists(d / "f"));
-  ASSERT_EQ(shoal("run " + q1 + small + " --out " + e.string() + " --set output.estimates=true --set output.format=hdf5").code, 0);
+  ASSERT_EQ(shoal_cli("run " + q1 + small + " --out " + e.string() + " --set output.estimates=true --set output.format=hdf5").code, 0);
   for (const char* by : {"food_estimate_error", "predator_estimate_error"}) {
     const fs::path f = e / by;
-    r = shoal("render " + e.string() + " --frames " + f.string() + " --color-by " + by + " --camera action --draw density");
+    r = shoal_cli("render " + e.string() + " --frames " + f.string() + " --color-by " + by + " --camera action --draw density");
     ASSERT_EQ(r.code, 0) << r.out;
     EXPECT_TRUE(fs::exists(f / "frame_000010.png")) << by;
   }
-  r = shoal("render " + e.string() + " --frames " + (e / "g").string() + " --draw dots");
+  r = shoal_cli("render " + e.string() + " --frames " + (e / "g").string() + " --draw dots");
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.out, "shoal: error: --draw dots: must be one of auto|points|density\n");
-  r = shoal("render " + e.string() + " --frames " + (e / "g").string() + " --camera chase");
+  r = shoal_cli("render " + e.string() + " --frames " + (e / "g").string() + " --camera chase");
   EXPECT_EQ(r.out, "shoal: error: --camera chase: must be one of fixed|fit|follow|action\n");
   fs::remove_all(d);
   fs::remove_all(e);
@@ -184,15 +160,15 @@ TEST(Cli, LiveAndReplayedFramesAreTheSameOnAnyThreadCount) {
     const fs::path d = temp_dir("live"), d2 = temp_dir("live2");
     const std::string s = std::string(" --quiet --no-plots --set scene.duration=6 --set video.width=320 --set video.height=240 ") +
                           look + " --set output.estimates=true";
-    ASSERT_EQ(shoal("run " + q1 + s + " --out " + d.string() + " --frames " + (d / "live").string() + " --threads 1").code, 0);
-    ASSERT_EQ(shoal("run " + q1 + s + " --out " + d2.string() + " --frames " + (d2 / "live").string() + " --threads 2").code, 0);
-    ASSERT_EQ(shoal("render " + d.string() + " --frames " + (d / "again").string()).code, 0);
+    ASSERT_EQ(shoal_cli("run " + q1 + s + " --out " + d.string() + " --frames " + (d / "live").string() + " --threads 1").code, 0);
+    ASSERT_EQ(shoal_cli("run " + q1 + s + " --out " + d2.string() + " --frames " + (d2 / "live").string() + " --threads 2").code, 0);
+    ASSERT_EQ(shoal_cli("render " + d.string() + " --frames " + (d / "again").string()).code, 0);
     int frames = 0;
     for (const auto& e : fs::directory_iterator(d / "live")) {
       const std::string name = e.path().filename().string();
-      const std::string a = slurp_text(e.path());
-      EXPECT_EQ(a, slurp_text(d / "again" / name)) << look << " " << name;
-      EXPECT_EQ(a, slurp_text(d2 / "live" / name)) << look << " " << name;
+      const std::string a = slurp(e.path());
+      EXPECT_EQ(a, slurp(d / "again" / name)) << look << " " << name;
+      EXPECT_EQ(a, slurp(d2 / "live" / name)) << look << " " << name;
       ++frames;
     }
     EXPECT_EQ(frames, 21) << look;
@@ -206,16 +182,16 @@ TEST(Cli, NewAndScenes) {
   const fs::path d = temp_dir("new");
   fs::create_directories(d);
   const fs::path scene = d / "my_swarm.toml";
-  Result r = shoal("new " + scene.string());
+  Result r = shoal_cli("new " + scene.string());
   ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(slurp_text(scene).find("name = \"my_swarm\""), std::string::npos);
-  EXPECT_NE(slurp_text(scene).find("# k1 = 1 "), std::string::npos);
-  EXPECT_EQ(shoal("validate " + scene.string()).code, 0);
-  r = shoal("new " + scene.string());
+  EXPECT_NE(slurp(scene).find("name = \"my_swarm\""), std::string::npos);
+  EXPECT_NE(slurp(scene).find("# k1 = 1 "), std::string::npos);
+  EXPECT_EQ(shoal_cli("validate " + scene.string()).code, 0);
+  r = shoal_cli("new " + scene.string());
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("file exists"), std::string::npos);
-  EXPECT_EQ(shoal("new " + (d / "bad name").string()).code, 2);
-  r = shoal("scenes");
+  EXPECT_EQ(shoal_cli("new " + (d / "bad name").string()).code, 2);
+  r = shoal_cli("scenes");
   EXPECT_EQ(r.code, 0);
   EXPECT_NE(r.out.find("thesis/forage_49.toml"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("Thesis s6.3.1: 49 UAVs foraging, no predator"), std::string::npos) << r.out;

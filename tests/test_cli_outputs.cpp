@@ -1,36 +1,21 @@
 // Outputs that can be trusted: run.json lists every file the run wrote (name, bytes, SHA-256),
 // and --force over a folder of another run removes what that run's record lists, and nothing else.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 
 #include "sim/run_folder.hpp"
+#include "support.hpp"
 
 namespace fs = std::filesystem;
 using namespace shoal;
+using test::Result;
+using test::shoal_cli;
 
 namespace {
-
-struct Result {
-  int code;
-  std::string out;
-};
-
-Result shoal_cli(const std::string& args) {
-  const std::string cmd = std::string(SHOAL_BINARY) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
 
 std::string scene(const char* rel) { return std::string(SHOAL_SOURCE_DIR) + "/scenes/" + rel; }
 

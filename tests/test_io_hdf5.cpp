@@ -4,11 +4,8 @@
 // the resolved parameters, the seed and per-dataset units.
 #include <gtest/gtest.h>
 #include <hdf5.h>
-#include <sys/wait.h>
 
-#include <array>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -16,37 +13,14 @@
 #include <vector>
 
 #include "sim/trajectory_reader.hpp"
+#include "support.hpp"
 
 namespace fs = std::filesystem;
+using namespace shoal::test;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string out;
-};
-
-Result sh(const std::string& cmd) {
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 65536> buf{};
-  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-std::string slurp(const fs::path& f) {
-  std::ifstream in(f, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-fs::path temp_dir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("shoal_io_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  return d;
-}
+fs::path temp_dir(const std::string& name) { return fresh_temp_dir("shoal_io_", name); }
 
 // Every field of a CSV text as a double (empty = NaN), row by row.
 std::vector<std::vector<double>> numbers(const std::string& text, std::string& header) {
@@ -96,17 +70,17 @@ const std::string kArgs = " --no-plots --quiet --set scene.duration=150 --set ou
 
 TEST(IoHdf5, XdmfReaderSeesTheCsvNumbersUncompressedAndDeflated) {
   const fs::path csv = temp_dir("csv");
-  ASSERT_EQ(sh(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + csv.string() + kArgs).code, 0);
+  ASSERT_EQ(sh_stdout(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + csv.string() + kArgs).code, 0);
   std::string csv_header;
   const auto want = numbers(slurp(csv / "agents.csv"), csv_header);
   ASSERT_EQ(want.size(), 3001u * 49u);
   for (const char* deflate : {"0", "1"}) {
     const fs::path h5 = temp_dir(std::string("h5_") + deflate);
-    const Result run = sh(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + h5.string() + kArgs +
+    const Result run = sh_stdout(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + h5.string() + kArgs +
                           " --set output.format=hdf5 --set output.deflate=" + deflate + " 2>&1");
     ASSERT_EQ(run.code, 0) << run.out;
     ASSERT_TRUE(fs::exists(h5 / "agents.xmf"));
-    const Result read = sh(std::string(SHOAL_XDMF_READER) + " " + h5.string());
+    const Result read = sh_stdout(std::string(SHOAL_XDMF_READER) + " " + h5.string());
     ASSERT_EQ(read.code, 0) << read.out.substr(0, 400);
     std::string header;
     const auto got = numbers(read.out, header);
@@ -127,7 +101,7 @@ TEST(IoHdf5, XdmfReaderSeesTheCsvNumbersUncompressedAndDeflated) {
 
 TEST(IoHdf5, FileCarriesSceneParametersSeedAndUnits) {
   const fs::path h5 = temp_dir("attrs");
-  const Result run = sh(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + h5.string() +
+  const Result run = sh_stdout(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + h5.string() +
                         " --no-plots --quiet --set scene.duration=3 --set scene.seed=42 --set output.format=hdf5 2>&1");
   ASSERT_EQ(run.code, 0) << run.out;
   const hid_t f = H5Fopen((h5 / "agents.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
@@ -170,9 +144,9 @@ TEST(IoHdf5, FailedRunKeepsTheSameFramesAsTheCsv) {
                            "/scenes/thesis/single_q1.toml --no-plots --quiet --set scene.integrator=rk4 "
                            "--set control.k1=1e6 --set scene.substeps=1 --set output.every=1";
   const fs::path csv = temp_dir("nan_csv"), h5 = temp_dir("nan_h5");
-  ASSERT_EQ(sh(std::string(SHOAL_BINARY) + args + " --out " + csv.string() + " 2>&1").code, 1);
-  ASSERT_EQ(sh(std::string(SHOAL_BINARY) + args + " --out " + h5.string() + " --set output.format=hdf5 2>&1").code, 1);
-  const Result read = sh(std::string(SHOAL_XDMF_READER) + " " + h5.string());
+  ASSERT_EQ(sh_stdout(std::string(SHOAL_BINARY) + args + " --out " + csv.string() + " 2>&1").code, 1);
+  ASSERT_EQ(sh_stdout(std::string(SHOAL_BINARY) + args + " --out " + h5.string() + " --set output.format=hdf5 2>&1").code, 1);
+  const Result read = sh_stdout(std::string(SHOAL_XDMF_READER) + " " + h5.string());
   ASSERT_EQ(read.code, 0) << read.out;
   std::string a, b;
   const auto got = numbers(read.out, a), want = numbers(slurp(csv / "agents.csv"), b);
@@ -189,10 +163,10 @@ TEST(IoHdf5, FailedRunKeepsTheSameFramesAsTheCsv) {
 TEST(IoHdf5, EstimatesAreStoredOnRequestAndReadBackEqual) {
   const std::string args = " --no-plots --quiet --set scene.duration=6 --set output.estimates=true 2>&1";
   const fs::path csv = temp_dir("est_csv"), h5 = temp_dir("est_h5"), plain = temp_dir("est_plain");
-  ASSERT_EQ(sh(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + csv.string() + args).code, 0);
-  ASSERT_EQ(sh(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + h5.string() + args +
+  ASSERT_EQ(sh_stdout(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + csv.string() + args).code, 0);
+  ASSERT_EQ(sh_stdout(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + h5.string() + args +
                " --set output.format=hdf5").code, 0);
-  ASSERT_EQ(sh(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + plain.string() +
+  ASSERT_EQ(sh_stdout(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + plain.string() +
                " --no-plots --quiet --set scene.duration=6").code, 0);
   std::string header;
   numbers(slurp(csv / "agents.csv"), header);

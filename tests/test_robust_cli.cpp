@@ -1,16 +1,13 @@
 // Robust runs through the command line: malformed input (exact line, exit code 2), SIGINT and
 // SIGTERM midway (valid outputs, checkpoint, bitwise resume), full disks, the numerical guard,
 // corrupt checkpoints and the HDF5 trajectory file.
-#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <hdf5.h>
 #include <signal.h>
 #include <sys/wait.h>
-#include <unistd.h>
 
-#include <array>
+#include <algorithm>
 #include <chrono>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -18,39 +15,17 @@
 #include <thread>
 #include <vector>
 
+#include "support.hpp"
+
 namespace fs = std::filesystem;
+using namespace shoal::test;
 
 namespace {
 
 const std::string kSource = SHOAL_SOURCE_DIR;
 const std::string kPredator = kSource + "/scenes/thesis/predator_q1_49.toml";
 
-struct Result {
-  int code;
-  std::string out;  // stdout and stderr together
-};
-
-Result sh(const std::string& cmd) {
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-Result shoal(const std::string& args) { return sh(std::string(SHOAL_BINARY) + " " + args); }
-
-fs::path temp_dir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("shoal_robust_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  return d;
-}
-
-std::string slurp(const fs::path& f) {
-  std::ifstream in(f, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+fs::path temp_dir(const std::string& name) { return fresh_temp_dir("shoal_robust_", name); }
 
 std::vector<std::string> split(const std::string& s, char sep) {
   std::vector<std::string> out;
@@ -77,31 +52,9 @@ std::size_t check_csv(const fs::path& f) {
   return lines.size() - 1;
 }
 
-// Starts shoal with `args` (output to `log`), returns its pid.
-pid_t spawn(const std::vector<std::string>& args, const fs::path& log) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(fd, 1);
-    dup2(fd, 2);
-    std::vector<char*> argv{const_cast<char*>(SHOAL_BINARY)};
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv(SHOAL_BINARY, argv.data());
-    _exit(127);
-  }
-  return pid;
-}
-
-int wait_exit(pid_t pid) {
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
 // Runs shoal, and once `wait_for` appears sends `sig`; returns the exit code.
 int run_and_signal(const std::vector<std::string>& args, const fs::path& wait_for, int sig, const fs::path& log) {
-  const pid_t pid = spawn(args, log);
+  const pid_t pid = spawn_shoal(args, log);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
   int status = 0;
   while (!fs::exists(wait_for)) {
@@ -158,7 +111,7 @@ TEST(RobustCli, MalformedScenesAndSetValuesGiveTheirExactError) {
     }
     std::string want = f[3];
     for (std::size_t at; (at = want.find("{file}")) != std::string::npos;) want.replace(at, 6, file);
-    const Result r = shoal(args);
+    const Result r = shoal_cli(args);
     EXPECT_EQ(r.code, std::stoi(f[2])) << args << "\n" << r.out;
     EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << args << "\n" << r.out;
     const std::string got = r.out.substr(0, r.out.size() - 1);
@@ -182,7 +135,7 @@ TEST(RobustCli, MalformedScenesAndSetValuesGiveTheirExactError) {
 // (on another thread count) reproduces the uninterrupted run's files byte for byte.
 TEST(RobustCli, SigintMidwayThenResumeIsBitwiseTheUninterruptedRun) {
   const fs::path ref = temp_dir("ref"), d = temp_dir("int");
-  const Result whole = shoal("run " + kPredator + " --out " + ref.string() +
+  const Result whole = shoal_cli("run " + kPredator + " --out " + ref.string() +
                              " --no-plots --quiet --threads 1 --set scene.duration=240");
   ASSERT_EQ(whole.code, 0) << whole.out;
 
@@ -194,7 +147,7 @@ TEST(RobustCli, SigintMidwayThenResumeIsBitwiseTheUninterruptedRun) {
   EXPECT_NE(log.find("shoal resume " + d.string()), std::string::npos) << log;
   expect_interrupted_outputs_valid(d, ref, "SIGINT");
 
-  const Result resumed = shoal("resume " + d.string() + " --no-plots --quiet --threads 1");
+  const Result resumed = shoal_cli("resume " + d.string() + " --no-plots --quiet --threads 1");
   ASSERT_EQ(resumed.code, 0) << resumed.out;
   for (const char* f : {"agents.csv", "metrics.csv", "predator.csv"})
     EXPECT_TRUE(slurp(d / f) == slurp(ref / f)) << f << " differs from the uninterrupted run";
@@ -208,7 +161,7 @@ TEST(RobustCli, SigintMidwayThenResumeIsBitwiseTheUninterruptedRun) {
   EXPECT_EQ(j["status"], "complete");
   EXPECT_GT(j["resumed_from_step"].get<int>(), 0);
   EXPECT_FALSE(fs::exists(d / "checkpoint.bin"));
-  const Result again = shoal("resume " + d.string());
+  const Result again = shoal_cli("resume " + d.string());
   EXPECT_EQ(again.code, 2);
   EXPECT_NE(again.out.find("checkpoint.bin: no checkpoint"), std::string::npos) << again.out;
   fs::remove_all(ref);
@@ -220,12 +173,12 @@ TEST(RobustCli, SigintMidwayThenResumeIsBitwiseTheUninterruptedRun) {
 // cuts back to the checkpoint and completes bitwise.
 TEST(RobustCli, SigtermAndHardKillResumeFromTheLastCheckpoint) {
   const fs::path ref = temp_dir("ref2"), d = temp_dir("term"), k = temp_dir("kill");
-  ASSERT_EQ(shoal("run " + kPredator + " --out " + ref.string() + " --no-plots --quiet --threads 1 "
+  ASSERT_EQ(shoal_cli("run " + kPredator + " --out " + ref.string() + " --no-plots --quiet --threads 1 "
                   "--set scene.duration=240").code, 0);
   const int code = run_and_signal(run_args(d, "1"), d / "checkpoint.bin", SIGTERM, d.string() + ".log");
   ASSERT_EQ(code, 143) << slurp(d.string() + ".log");
   expect_interrupted_outputs_valid(d, ref, "SIGTERM");
-  ASSERT_EQ(shoal("resume " + d.string() + " --no-plots --quiet --threads 1").code, 0);
+  ASSERT_EQ(shoal_cli("resume " + d.string() + " --no-plots --quiet --threads 1").code, 0);
   EXPECT_TRUE(slurp(d / "agents.csv") == slurp(ref / "agents.csv"));
 
   // Killed hard (no chance to finish anything) on 2 threads, resumed on 1.
@@ -234,7 +187,7 @@ TEST(RobustCli, SigtermAndHardKillResumeFromTheLastCheckpoint) {
   ASSERT_EQ(killed, 128 + SIGKILL);
   EXPECT_FALSE(fs::exists(k / "agents.csv"));  // nothing looks complete
   EXPECT_TRUE(fs::exists(k / "agents.csv.partial"));
-  const Result resumed = shoal("resume " + k.string() + " --no-plots --quiet --threads 1");
+  const Result resumed = shoal_cli("resume " + k.string() + " --no-plots --quiet --threads 1");
   ASSERT_EQ(resumed.code, 0) << resumed.out;
   for (const char* f : {"agents.csv", "metrics.csv", "predator.csv"})
     EXPECT_TRUE(slurp(k / f) == slurp(ref / f)) << f;
@@ -251,12 +204,12 @@ TEST(RobustCli, CorruptOrForeignCheckpointIsRefused) {
   std::string ck = slurp(d / "checkpoint.bin");
   ck[ck.size() / 3] ^= 1;
   std::ofstream(d / "checkpoint.bin", std::ios::binary) << ck;
-  Result r = shoal("resume " + d.string());
+  Result r = shoal_cli("resume " + d.string());
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.out, "shoal: error: " + (d / "checkpoint.bin").string() +
                        ": checkpoint checksum mismatch (the file is corrupt)\n");
   std::ofstream(d / "checkpoint.bin", std::ios::binary) << "PK\x03\x04 not ours";
-  r = shoal("resume " + d.string());
+  r = shoal_cli("resume " + d.string());
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.out, "shoal: error: " + (d / "checkpoint.bin").string() +
                        ": not a shoal checkpoint (wrong magic bytes)\n");
@@ -287,7 +240,7 @@ TEST(RobustCli, FullDiskIsOneLineNamingTheFileAndLeavesNothingComplete) {
 // kept, complete, up to the step before.
 TEST(RobustCli, NonFiniteStateStopsWithAgentStepAndColumn) {
   const fs::path d = temp_dir("nan");
-  const Result r = shoal("run " + kSource + "/scenes/thesis/single_q1.toml --out " + d.string() +
+  const Result r = shoal_cli("run " + kSource + "/scenes/thesis/single_q1.toml --out " + d.string() +
                          " --no-plots --quiet --set scene.integrator=rk4 --set control.k1=1e6 --set scene.substeps=1 "
                          "--set output.every=1");
   EXPECT_EQ(r.code, 1) << r.out;
@@ -332,8 +285,8 @@ std::vector<double> read_h5(const fs::path& f, const char* name, hsize_t dims[2]
 TEST(RobustCli, Hdf5TrajectoriesMatchTheCsvAndResume) {
   const fs::path csv = temp_dir("csv"), h5 = temp_dir("h5"), part = temp_dir("h5int");
   const std::string common = " --no-plots --quiet --threads 1 --set scene.duration=240";
-  ASSERT_EQ(shoal("run " + kPredator + " --out " + csv.string() + common).code, 0);
-  const Result r = shoal("run " + kPredator + " --out " + h5.string() + common + " --set output.format=hdf5");
+  ASSERT_EQ(shoal_cli("run " + kPredator + " --out " + csv.string() + common).code, 0);
+  const Result r = shoal_cli("run " + kPredator + " --out " + h5.string() + common + " --set output.format=hdf5");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_FALSE(fs::exists(h5 / "agents.csv"));
   hsize_t dims[2];
@@ -353,14 +306,14 @@ TEST(RobustCli, Hdf5TrajectoriesMatchTheCsvAndResume) {
     EXPECT_EQ(std::stod(f[3]), x[frame * 49 + agent]) << "row " << i;
     EXPECT_EQ(std::stod(f[16]), mode[frame * 49 + agent]) << "row " << i;
   }
-  EXPECT_EQ(shoal("run " + kPredator + " --out " + h5.string() + common + " --set output.format=hdf5").code, 1);
+  EXPECT_EQ(shoal_cli("run " + kPredator + " --out " + h5.string() + common + " --set output.format=hdf5").code, 1);
 
   std::vector<std::string> args = run_args(part, "1");
   args.insert(args.end(), {"--set", "output.format=hdf5"});
   ASSERT_EQ(run_and_signal(args, part / "checkpoint.bin", SIGINT, part.string() + ".log"), 130);
   const std::vector<double> x_part = read_h5(part / "agents.h5", "x", dims);  // valid when interrupted
   EXPECT_LT(dims[0], 801u);
-  ASSERT_EQ(shoal("resume " + part.string() + " --no-plots --quiet --threads 1").code, 0);
+  ASSERT_EQ(shoal_cli("resume " + part.string() + " --no-plots --quiet --threads 1").code, 0);
   const std::vector<double> x_resumed = read_h5(part / "agents.h5", "x", dims);
   EXPECT_EQ(dims[0], 801u);
   EXPECT_TRUE(x_resumed == x);

@@ -31,6 +31,8 @@
 
 namespace fs = std::filesystem;
 using namespace shoal;
+using test::lines;
+using test::Result;  // out: stdout and stderr together
 
 namespace {
 
@@ -38,11 +40,6 @@ const std::string kSource = SHOAL_SOURCE_DIR;
 const std::string kSingle = kSource + "/scenes/thesis/single_q1.toml";
 const std::string kForage = kSource + "/scenes/thesis/forage_49.toml";
 const char* kDejaVu = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
-
-struct Result {
-  int code;
-  std::string out;  // stdout and stderr together
-};
 
 // Runs argv[0] with the rest as arguments (no shell: any byte may be in an argument), with
 // `env` added to the environment, in `cwd` when given; at most `timeout_s` seconds.
@@ -85,14 +82,12 @@ Result shoal_limited(long kib, const std::string& args) {
   return run({"/bin/sh", "-c", "ulimit -v " + std::to_string(kib) + "; exec " + SHOAL_BINARY + " " + args});
 }
 
+// A fresh, empty folder (created).
 fs::path temp_dir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("shoal_input_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
+  fs::path d = test::fresh_temp_dir("shoal_input_", name);
   fs::create_directories(d);
   return d;
 }
-
-std::size_t lines(const std::string& s) { return static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n')); }
 
 bool contains(const std::string& s, const std::string& what) { return s.find(what) != std::string::npos; }
 

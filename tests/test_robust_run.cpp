@@ -9,7 +9,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <array>
 #include <cctype>
 #include <chrono>
 #include <filesystem>
@@ -25,71 +24,21 @@
 
 #include "sim/output.hpp"
 #include "sim/partial_path.hpp"
+#include "support.hpp"
 
 namespace fs = std::filesystem;
+using namespace shoal::test;
 
 namespace {
 
 const std::string kSource = SHOAL_SOURCE_DIR;
 const std::string kPredator = kSource + "/scenes/thesis/predator_q1_49.toml";
 
-fs::path temp_dir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("shoal_run_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  return d;
-}
-
-std::string slurp(const fs::path& f) {
-  std::ifstream in(f, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-// Starts shoal with stdout and stderr to `log`; `session`: in a session (and process group) of
-// its own, as a service manager does; `env`: NAME=VALUE pairs added to its environment.
-pid_t spawn(const std::vector<std::string>& args, const fs::path& log, bool session = false,
-            const std::vector<std::string>& env = {}) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    if (session) setsid();
-    for (const std::string& e : env) putenv(const_cast<char*>(e.c_str()));
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(fd, 1);
-    dup2(fd, 2);
-    std::vector<char*> argv{const_cast<char*>(SHOAL_BINARY)};
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv(SHOAL_BINARY, argv.data());
-    _exit(127);
-  }
-  return pid;
-}
-
-int wait_exit(pid_t pid) {
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-// Waits until `f` exists (or the child ended); false if it ended first.
-bool wait_for(pid_t pid, const fs::path& f) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (!fs::exists(f)) {
-    int status = 0;
-    if (waitpid(pid, &status, WNOHANG) == pid) return false;
-    if (std::chrono::steady_clock::now() > deadline) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
-  return true;
-}
-
-struct Result {
-  int code;
-  std::string out;
-};
+fs::path temp_dir(const std::string& name) { return fresh_temp_dir("shoal_run_", name); }
 
 Result run_shoal(const std::vector<std::string>& args) {
   const fs::path log = fs::temp_directory_path() / ("shoal_run_log_" + std::to_string(::getpid()));
-  const int code = wait_exit(spawn(args, log));
+  const int code = wait_exit(spawn_shoal(args, log));
   Result r{code, slurp(log)};
   fs::remove(log);
   return r;
@@ -100,7 +49,6 @@ std::vector<std::string> long_run(const fs::path& out) {
           "--set", "scene.duration=600", "--checkpoint-every", "25"};
 }
 
-std::size_t lines(const std::string& s) { return static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n')); }
 
 }  // namespace
 
@@ -112,7 +60,7 @@ TEST(RobustRun, ASecondStopSignalIsAbsorbed) {
        {std::tuple{SIGTERM, SIGTERM, 143, "SIGTERM"}, std::tuple{SIGINT, SIGTERM, 130, "SIGINT"},
         std::tuple{SIGTERM, SIGINT, 143, "SIGTERM"}}) {
     const fs::path d = temp_dir("twice");
-    const pid_t pid = spawn(long_run(d), d.string() + ".log");
+    const pid_t pid = spawn_shoal(long_run(d), d.string() + ".log");
     ASSERT_TRUE(wait_for(pid, d / "checkpoint.bin")) << slurp(d.string() + ".log");
     kill(pid, first);
     std::this_thread::sleep_for(std::chrono::microseconds(200));  // distinct deliveries
@@ -143,7 +91,7 @@ TEST(RobustRun, TwoProcessesCannotWriteOneFolder) {
   const fs::path d = temp_dir("lock");
   std::vector<std::string> args = long_run(d);
   args[9] = "scene.duration=3000";  // long enough for the two resumes below to overlap
-  const pid_t a = spawn(args, d.string() + ".log");
+  const pid_t a = spawn_shoal(args, d.string() + ".log");
   ASSERT_TRUE(wait_for(a, d / "metrics.csv.partial"));
   for (const std::vector<std::string>& second :
        {std::vector<std::string>{"run", kPredator, "--out", d.string(), "--no-plots", "--quiet", "--force"},
@@ -164,7 +112,7 @@ TEST(RobustRun, TwoProcessesCannotWriteOneFolder) {
   EXPECT_EQ(nlohmann::json::parse(std::ifstream(d / "run.json"))["status"], "interrupted");
   // Two resumes at once: the second is refused, the first completes. (The first runs on until
   // it is stopped: the second starts once the first holds the lock.)
-  const pid_t r1 = spawn({"resume", d.string(), "--no-plots", "--quiet", "--threads", "1"}, d.string() + ".log1");
+  const pid_t r1 = spawn_shoal({"resume", d.string(), "--no-plots", "--quiet", "--threads", "1"}, d.string() + ".log1");
   ASSERT_TRUE(wait_for(r1, d / "metrics.csv.partial"));
   ASSERT_TRUE(wait_for(r1, d / ".shoal.lock"));
   const Result r2 = run_shoal({"resume", d.string(), "--no-plots", "--quiet"});
@@ -210,7 +158,7 @@ TEST(RobustRun, LinksPlantedAtTemporaryNamesAreNotFollowed) {
     std::vector<std::string> args = long_run(d);
     args[9] = "scene.duration=6000";  // still running when it is stopped below
     args.insert(args.end(), {"--set", "output.format=" + format});
-    const pid_t pid = spawn(args, d.string() + ".log");
+    const pid_t pid = spawn_shoal(args, d.string() + ".log");
     ASSERT_TRUE(wait_for(pid, d / "metrics.csv.partial"));
     // Written later: at each checkpoint and at the stop.
     for (const char* n : {"run.json.partial", "checkpoint.bin.partial"}) {
@@ -288,7 +236,7 @@ TEST(RobustRun, ARefusedResumeLeavesTheFolderAsFound) {
     const fs::path d = temp_dir("refused_" + format);
     std::vector<std::string> args = long_run(d);
     args.insert(args.end(), {"--set", "output.format=" + format});
-    const pid_t pid = spawn(args, d.string() + ".log");
+    const pid_t pid = spawn_shoal(args, d.string() + ".log");
     ASSERT_TRUE(wait_for(pid, d / "checkpoint.bin"));
     kill(pid, SIGINT);
     ASSERT_EQ(wait_exit(pid), 130) << slurp(d.string() + ".log");
@@ -326,7 +274,7 @@ namespace {
 // Runs `args` until `until` exists, then sends `sig` (after `extra` more time); returns the exit.
 int run_until(const std::vector<std::string>& args, const fs::path& until, int sig, const fs::path& log,
               std::chrono::microseconds extra = std::chrono::microseconds(0)) {
-  const pid_t pid = spawn(args, log);
+  const pid_t pid = spawn_shoal(args, log);
   if (!wait_for(pid, until)) return wait_exit(pid) == 0 ? -1 : -2;  // ended (or failed) first
   std::this_thread::sleep_for(extra);
   kill(pid, sig);
@@ -472,7 +420,7 @@ TEST(RobustRun, ForceOverAHardKilledRunNeverResumesTheOldCheckpoint) {
     std::vector<std::string> args = ref_args;
     args[3] = d.string();
     args.insert(args.end(), {"--force", "--checkpoint-every", trial == 0 ? "1000000000" : "50"});
-    const pid_t pid = spawn(args, d.string() + ".log");
+    const pid_t pid = spawn_shoal(args, d.string() + ".log");
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
     for (;;) {
       const long long now = inode(d / "checkpoint.bin");
@@ -586,7 +534,7 @@ namespace {
 // Starts shoal in a session (and process group) of its own, as a service manager does.
 pid_t spawn_session(const std::vector<std::string>& args, const fs::path& log,
                     const std::vector<std::string>& env = {}) {
-  return spawn(args, log, true, env);
+  return spawn_shoal(args, log, true, env);
 }
 
 // The children of `pid` (from /proc).

@@ -4,14 +4,13 @@
 #include <sys/wait.h>
 
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include "sim/simulation.hpp"
 #include "sim/state_hash.hpp"
 #include "support.hpp"
 
 using namespace shoal;
+using test::slurp;
 namespace fs = std::filesystem;
 
 namespace {
@@ -28,13 +27,6 @@ std::uint64_t hash_after(int threads, const std::vector<std::string>& sets) {
   omp_set_num_threads(saved);
   EXPECT_GT(s.frame().counts.evade, 0) << "the scene should exercise evasion";
   return sim::state_hash(s.state());
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream b;
-  b << in.rdbuf();
-  return b.str();
 }
 
 }  // namespace

@@ -1,15 +1,10 @@
 // `shoal sweep` end to end: members equal the same runs made one by one (byte for byte), --jobs,
 // a failing member, SIGINT then resume, refusals; and the same under mpirun -np 2 when shoal is
 // built with MPI (skipped with a note otherwise).
-#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
-#include <array>
 #include <chrono>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -17,38 +12,16 @@
 #include <thread>
 #include <vector>
 
+#include "support.hpp"
+
 namespace fs = std::filesystem;
+using namespace shoal::test;
 
 namespace {
 
 const std::string kSource = SHOAL_SOURCE_DIR;
 
-struct Result {
-  int code;
-  std::string out;  // stdout and stderr together
-};
-
-Result sh(const std::string& cmd) {
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-Result shoal(const std::string& args) { return sh(std::string(SHOAL_BINARY) + " " + args); }
-
-fs::path temp_dir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("shoal_sweep_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  return d;
-}
-
-std::string slurp(const fs::path& f) {
-  std::ifstream in(f, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+fs::path temp_dir(const std::string& name) { return fresh_temp_dir("shoal_sweep_", name); }
 
 // A plan file in `dir` over the thesis's predator scene.
 fs::path write_plan(const fs::path& dir, const std::string& name, const std::string& body) {
@@ -94,7 +67,7 @@ void expect_members_equal_runs_one_by_one(const fs::path& dir, const fs::path& p
     std::string args = "run " + j["scene"].get<std::string>() + " --quiet --no-plots --threads 1 --out " +
                        (one / m["folder"].get<std::string>()).string();
     for (const auto& s : m["set"]) args += " --set '" + s.get<std::string>() + "'";
-    const Result r = shoal(args);
+    const Result r = shoal_cli(args);
     ASSERT_EQ(r.code, 0) << args << "\n" << r.out;
     for (const char* f : {"agents.csv", "metrics.csv", "predator.csv"}) {
       const fs::path a = dir / m["folder"].get<std::string>() / f, b = one / m["folder"].get<std::string>() / f;
@@ -105,46 +78,6 @@ void expect_members_equal_runs_one_by_one(const fs::path& dir, const fs::path& p
   }
   EXPECT_EQ(members, 8) << plan;
   fs::remove_all(one);
-}
-
-pid_t spawn(const std::vector<std::string>& argv, const fs::path& log) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(fd, 1);
-    dup2(fd, 2);
-    std::vector<char*> args;
-    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    execvp(args[0], args.data());
-    _exit(127);
-  }
-  return pid;
-}
-
-int wait_exit(pid_t pid, int timeout_s = 300) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(timeout_s);
-  int status = 0;
-  while (waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() > deadline) {
-      kill(pid, SIGKILL);
-      waitpid(pid, &status, 0);
-      return -9999;  // hung
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-// Waits until `f` exists (or `pid` ended); returns whether it appeared.
-bool wait_for(const fs::path& f, pid_t pid) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (!fs::exists(f)) {
-    int status = 0;
-    if (waitpid(pid, &status, WNOHANG) == pid || std::chrono::steady_clock::now() > deadline) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
-  return true;
 }
 
 // Four members of 2000 navigation steps: long enough to be interrupted midway.
@@ -169,21 +102,21 @@ void expect_interrupted_sweep_consistent(const fs::path& d) {
 TEST(SweepCli, RefusedPlanIsOneLineExitCode2AndStartsNothing) {
   const fs::path d = temp_dir("refuse");
   const fs::path bad = write_plan(d, "bad", "seeds = [1]\n[grid]\npredator.speed_factor = [1.5, 0]\n");
-  const Result r = shoal("sweep " + bad.string() + " --out " + (d / "out").string());
+  const Result r = shoal_cli("sweep " + bad.string() + " --out " + (d / "out").string());
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_EQ(r.out, "shoal: error: " + bad.string() + ":5: grid.predator.speed_factor[1]: must be in (0, 100], got 0\n");
   EXPECT_FALSE(fs::exists(d / "out"));
-  EXPECT_EQ(shoal("sweep " + (d / "missing.toml").string()).code, 2);
+  EXPECT_EQ(shoal_cli("sweep " + (d / "missing.toml").string()).code, 2);
   // A folder that is not a sweep's, and a sweep folder of another plan, are refused.
   const fs::path good = write_plan(d, "good", "seeds = [1]\n[set]\nscene.duration = 1.5\n");
   fs::create_directories(d / "other");
   std::ofstream(d / "other" / "x.txt") << "x";
-  Result o = shoal("sweep " + good.string() + " --quiet --out " + (d / "other").string());
+  Result o = shoal_cli("sweep " + good.string() + " --quiet --out " + (d / "other").string());
   EXPECT_EQ(o.code, 2) << o.out;
   EXPECT_NE(o.out.find("not a sweep folder"), std::string::npos) << o.out;
-  ASSERT_EQ(shoal("sweep " + good.string() + " --quiet --out " + (d / "s").string()).code, 0);
+  ASSERT_EQ(shoal_cli("sweep " + good.string() + " --quiet --out " + (d / "s").string()).code, 0);
   const fs::path changed = write_plan(d, "good", "seeds = [1, 2]\n[set]\nscene.duration = 1.5\n");
-  o = shoal("sweep " + changed.string() + " --quiet --out " + (d / "s").string());
+  o = shoal_cli("sweep " + changed.string() + " --quiet --out " + (d / "s").string());
   EXPECT_EQ(o.code, 2) << o.out;
   EXPECT_NE(o.out.find("holds a sweep of other members"), std::string::npos) << o.out;
   fs::remove_all(d);
@@ -192,9 +125,9 @@ TEST(SweepCli, RefusedPlanIsOneLineExitCode2AndStartsNothing) {
 TEST(SweepCli, MembersEqualTheSameRunsOneByOneForAnyJobs) {
   const fs::path d = temp_dir("eight");
   const fs::path plan = write_plan(d, "eight", kEight);
-  const Result two = shoal("sweep " + plan.string() + " --quiet --jobs 2 --out " + (d / "j2").string());
+  const Result two = shoal_cli("sweep " + plan.string() + " --quiet --jobs 2 --out " + (d / "j2").string());
   ASSERT_EQ(two.code, 0) << two.out;
-  const Result one = shoal("sweep " + plan.string() + " --quiet --jobs 1 --threads 2 --out " + (d / "j1").string());
+  const Result one = shoal_cli("sweep " + plan.string() + " --quiet --jobs 1 --threads 2 --out " + (d / "j1").string());
   ASSERT_EQ(one.code, 0) << one.out;
   EXPECT_EQ(runs_without_wall(d / "j1" / "runs.csv"), runs_without_wall(d / "j2" / "runs.csv"));
   EXPECT_EQ(slurp(d / "j1" / "summary.csv"), slurp(d / "j2" / "summary.csv"));
@@ -206,7 +139,7 @@ TEST(SweepCli, MembersEqualTheSameRunsOneByOneForAnyJobs) {
   EXPECT_EQ(std::count(summary.begin(), summary.end(), '\n'), 5);  // header and 4 points
   expect_members_equal_runs_one_by_one(d / "j2", plan);
   // Run again: everything is complete, nothing runs, the tables are the same.
-  const Result again = shoal("sweep " + plan.string() + " --out " + (d / "j2").string());
+  const Result again = shoal_cli("sweep " + plan.string() + " --out " + (d / "j2").string());
   ASSERT_EQ(again.code, 0) << again.out;
   EXPECT_NE(again.out.find("8 complete already, 0 to resume, 0 to run"), std::string::npos) << again.out;
   EXPECT_EQ(slurp(d / "j2" / "runs.csv"), runs);
@@ -220,7 +153,7 @@ TEST(SweepCli, FailedMemberIsRecordedAndTheOthersGoOn) {
   std::ofstream(plan) << "[sweep]\nscene = \"" << kSource << "/scenes/thesis/single_q1.toml\"\nseeds = [1]\n"
                       << "[set]\nscene.integrator = \"rk4\"\nscene.substeps = 1\noutput.every = 1\n"
                       << "[grid]\ncontrol.k1 = [1.0, 1e6, 2.0]\n";
-  const Result r = shoal("sweep " + plan.string() + " --quiet --out " + (d / "s").string());
+  const Result r = shoal_cli("sweep " + plan.string() + " --quiet --out " + (d / "s").string());
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("2 of 3 members complete"), std::string::npos) << r.out;
   const std::string runs = slurp(d / "s" / "runs.csv");
@@ -236,21 +169,21 @@ TEST(SweepCli, FailedMemberIsRecordedAndTheOthersGoOn) {
 TEST(SweepCli, SigintThenResumeIsBitwiseTheUninterruptedSweep) {
   const fs::path d = temp_dir("sigint");
   const fs::path plan = write_plan(d, "long", kLong);
-  ASSERT_EQ(shoal("sweep " + plan.string() + " --quiet --jobs 2 --threads 1 --out " + (d / "ref").string()).code, 0);
+  ASSERT_EQ(shoal_cli("sweep " + plan.string() + " --quiet --jobs 2 --threads 1 --out " + (d / "ref").string()).code, 0);
   const fs::path s = d / "int";
   const pid_t pid = spawn({SHOAL_BINARY, "sweep", plan.string(), "--jobs", "2", "--threads", "1", "--out", s.string()},
                           d / "int.log");
-  ASSERT_TRUE(wait_for(s / "member-0001" / "metrics.csv.partial", pid)) << slurp(d / "int.log");
+  ASSERT_TRUE(wait_for(pid, s / "member-0001" / "metrics.csv.partial")) << slurp(d / "int.log");
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   kill(pid, SIGINT);
-  const int code = wait_exit(pid);
+  const int code = wait_exit_or_kill(pid, 300);
   const std::string log = slurp(d / "int.log");
   ASSERT_EQ(code, 130) << log;
   EXPECT_NE(log.find("shoal: sweep interrupted by SIGINT: "), std::string::npos) << log;
   EXPECT_NE(log.find("(continue with: shoal sweep " + plan.string() + " --out " + s.string() + ")"), std::string::npos)
       << log;
   expect_interrupted_sweep_consistent(s);
-  const Result resumed = shoal("sweep " + plan.string() + " --jobs 2 --threads 1 --out " + s.string());
+  const Result resumed = shoal_cli("sweep " + plan.string() + " --jobs 2 --threads 1 --out " + s.string());
   ASSERT_EQ(resumed.code, 0) << resumed.out;
   EXPECT_NE(resumed.out.find(" to resume"), std::string::npos) << resumed.out;
   EXPECT_EQ(runs_without_wall(s / "runs.csv"), runs_without_wall(d / "ref" / "runs.csv"));
@@ -291,7 +224,7 @@ TEST(SweepMpi, EightMembersOnTwoRanksEqualTheSameRunsOneByOne) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("2 ranks x 1 job"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find(" on rank 1 "), std::string::npos) << "rank 1 ran no member:\n" << r.out;
-  ASSERT_EQ(shoal("sweep " + plan.string() + " --quiet --out " + (d / "local").string()).code, 0);
+  ASSERT_EQ(shoal_cli("sweep " + plan.string() + " --quiet --out " + (d / "local").string()).code, 0);
   EXPECT_EQ(runs_without_wall(d / "mpi" / "runs.csv"), runs_without_wall(d / "local" / "runs.csv"));
   EXPECT_EQ(slurp(d / "mpi" / "summary.csv"), slurp(d / "local" / "summary.csv"));
   expect_members_equal_runs_one_by_one(d / "mpi", plan);
@@ -304,15 +237,15 @@ TEST(SweepMpi, SigintThenResumeOnTwoRanks) {
 #ifdef SHOAL_HAVE_MPI
   const fs::path d = temp_dir("mpiint");
   const fs::path plan = write_plan(d, "long", kLong);
-  ASSERT_EQ(shoal("sweep " + plan.string() + " --quiet --jobs 2 --threads 1 --out " + (d / "ref").string()).code, 0);
+  ASSERT_EQ(shoal_cli("sweep " + plan.string() + " --quiet --jobs 2 --threads 1 --out " + (d / "ref").string()).code, 0);
   const fs::path s = d / "int";
   std::vector<std::string> argv = mpirun(2);
   argv.insert(argv.end(), {"sweep", plan.string(), "--out", s.string()});
   const pid_t pid = spawn(argv, d / "int.log");
-  ASSERT_TRUE(wait_for(s / "member-0001" / "metrics.csv.partial", pid)) << slurp(d / "int.log");
+  ASSERT_TRUE(wait_for(pid, s / "member-0001" / "metrics.csv.partial")) << slurp(d / "int.log");
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   kill(pid, SIGINT);  // mpirun passes it on to the ranks as SIGTERM
-  const int code = wait_exit(pid, 120);
+  const int code = wait_exit_or_kill(pid, 120);
   ASSERT_NE(code, -9999) << "mpirun hung after SIGINT\n" << slurp(d / "int.log");
   EXPECT_NE(code, 0) << slurp(d / "int.log");
   // Whatever mpirun let rank 0 finish, every member folder is complete, interrupted with a
@@ -343,7 +276,7 @@ TEST(SweepMpi, AKilledRankEndsTheSweepWithAMessageNotAHang) {
   std::vector<std::string> argv = mpirun(2);
   argv.insert(argv.end(), {"sweep", plan.string(), "--out", s.string()});
   const pid_t pid = spawn(argv, d / "log");
-  ASSERT_TRUE(wait_for(s / "member-0001" / "metrics.csv.partial", pid)) << slurp(d / "log");
+  ASSERT_TRUE(wait_for(pid, s / "member-0001" / "metrics.csv.partial")) << slurp(d / "log");
   // Rank 1: the child of mpirun whose environment says so.
   pid_t rank1 = -1;
   for (const auto& e : fs::directory_iterator("/proc")) {
@@ -359,7 +292,7 @@ TEST(SweepMpi, AKilledRankEndsTheSweepWithAMessageNotAHang) {
   }
   ASSERT_GT(rank1, 0) << "rank 1 not found";
   kill(rank1, SIGKILL);
-  const int code = wait_exit(pid, 120);
+  const int code = wait_exit_or_kill(pid, 120);
   ASSERT_NE(code, -9999) << "mpirun hung after a rank died\n" << slurp(d / "log");
   EXPECT_NE(code, 0);
   const std::string log = slurp(d / "log");
