@@ -44,9 +44,8 @@ void BM_ControlFused30(benchmark::State& st) {
 }
 BENCHMARK(BM_ControlFused30)->Apply([](auto* b) { bench::size_thread_args(b); });
 
-// All 30 substeps on one thread with an explicit block width and instruction set: lanes = 0 is the
-// round-5 kernel (8 lanes, one vector per column on AVX-512), 8/16/32 the current one at that
-// width (32 the default); isa 0 = AVX-512, 1 = AVX2, 2 = SSE2. Before and after in one binary.
+// All 30 substeps on one thread with an explicit block width and instruction set: lanes 8/16/32
+// (32 the AVX-512 default, 16 the AVX2 and SSE2 one); isa 0 = AVX-512, 1 = AVX2, 2 = SSE2.
 void BM_ControlFused30Lanes(benchmark::State& st) {
   ControlFixture f(st.range(0));
   omp_set_num_threads(1);
@@ -66,8 +65,27 @@ void BM_ControlFused30Lanes(benchmark::State& st) {
   bench::set_items(st, 30.0);
 }
 BENCHMARK(BM_ControlFused30Lanes)
-    ->ArgsProduct({{10000, 1000000}, {0, 8, 16, 32}, {0, 1, 2}})
+    ->ArgsProduct({{10000, 1000000}, {8, 16, 32}, {0, 1, 2}})
     ->ArgNames({"n", "lanes", "isa"})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
+// The same 30 substeps, one thread, by the scalar loop the lane kernel is checked against
+// (kernels::zoh_substeps_reference_range, one agent at a time, the same bits): the baseline of
+// BM_ControlFused30Lanes in the same binary.
+void BM_ControlFused30Scalar(benchmark::State& st) {
+  ControlFixture f(st.range(0));
+  omp_set_num_threads(1);
+  const std::size_t n = f.s.x.size();
+  for (auto _ : st) {
+    kernels::zoh_substeps_reference_range(f.p, f.s.zoh_view(), 30, true, 0, n);
+    benchmark::DoNotOptimize(f.s.x.data());
+  }
+  bench::set_items(st, 30.0);
+}
+BENCHMARK(BM_ControlFused30Scalar)
+    ->ArgsProduct({{10000, 1000000}})
+    ->ArgNames({"n"})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 

@@ -277,220 +277,11 @@ inline double clamp_sel(double x, double lo, double hi) {
   return select_bits(hi < m, hi, m);
 }
 
-// The round-5 kernel, unchanged (8 lanes, every lane's push and capture selects in every block,
-// k2 vd and k3 vd multiplied per substep): the benchmark's before and a second copy the tests
-// compare (zoh_substeps_range_lanes_isa with lanes = 8).
-namespace round5 {
-
-// Agents per block of the vectorised kernel: one lane each, the same substep for all lanes in an
-// `omp simd` loop (two AVX2 vectors, four SSE2 ones, one AVX-512 one per column).
-constexpr int kLanes = 8;
-
-// The lanes of one block: every column a kLanes array, masks as 0.0 / 1.0 so the lane loop is
-// all doubles.
-struct alignas(64) Lanes {
-  double x[kLanes], y[kLanes], th[kLanes], c[kLanes], s[kLanes];
-  double xd[kLanes], yd[kLanes], thd[kLanes], cd[kLanes], sd[kLanes];
-  double u1[kLanes], u2[kLanes], vd[kLanes], wd[kLanes];
-  double k1[kLanes], k2[kLanes], k3[kLanes], pdx[kLanes], pdy[kLanes], push[kLanes], capt[kLanes];
-  double rsinc[kLanes], rcosc[kLanes], rcp[kLanes], rsp[kLanes], phid[kLanes], dd[kLanes];
-  double alive[kLanes], kflag[kLanes], in1[kLanes], in2[kLanes], rare[kLanes];
-};
-
-// zoh_substeps_reference_range for agents [i0, i0 + n), n <= kLanes, all lanes at once: the same
-// operations in the same order per lane (so bitwise the same results), with the branches turned
-// into selects. Lanes past n are captured dummies. The rare cases the lane loop does not cover
-// (|phi| > kSmallPhi, a heading beyond kWrapNear, NaN) are flagged per lane and that lane's plant
-// and reference are redone in scalar from the same inputs. An agent that raises a flag stops: its
-// lanes are no longer committed. Returns the first flagged substep, or -1.
-template <bool Limits>
-[[gnu::always_inline]] inline int zoh_block(const ControlParams& p, const ZohView& v, int substeps, bool resync,
-                                            std::size_t i0, std::size_t n, Lanes& L) {
-  const bool has_delta = !v.delta_x.empty();
-  const InputLimits& lim = p.limits;
-  const double h = p.h, gamma2 = p.gamma2;
-  const double du1 = lim.du1_max * h, du2 = lim.du2_max * h, u1_max = lim.u1_max, u2_max = lim.u2_max;
-  for (std::size_t l = 0; l < static_cast<std::size_t>(kLanes); ++l) {
-    if (l >= n) {  // a dummy lane: captured at the origin, nothing moves
-      L.x[l] = L.y[l] = L.th[l] = L.s[l] = L.xd[l] = L.yd[l] = L.thd[l] = L.sd[l] = 0.0;
-      L.c[l] = L.cd[l] = 1.0;
-      L.u1[l] = L.u2[l] = L.vd[l] = L.wd[l] = L.k1[l] = L.k2[l] = L.k3[l] = L.pdx[l] = L.pdy[l] = 0.0;
-      L.push[l] = 0.0;
-      L.capt[l] = 1.0;
-      L.rsinc[l] = L.rcp[l] = 1.0;
-      L.rcosc[l] = L.rsp[l] = L.phid[l] = L.dd[l] = 0.0;
-      L.alive[l] = 1.0;
-      L.kflag[l] = -1.0;
-      continue;
-    }
-    const std::size_t i = i0 + l;
-    const auto mode = static_cast<Mode>(v.mode[i]);
-    L.x[l] = v.x[i], L.y[l] = v.y[i], L.th[l] = v.theta[i];
-    L.xd[l] = v.xd[i], L.yd[l] = v.yd[i], L.thd[l] = v.thetad[i];
-    if (resync) {
-      sincos_poly(L.th[l], L.s[l], L.c[l]);
-      sincos_poly(L.thd[l], L.sd[l], L.cd[l]);
-    } else {
-      L.c[l] = v.cos_theta[i], L.s[l] = v.sin_theta[i], L.cd[l] = v.cos_thetad[i], L.sd[l] = v.sin_thetad[i];
-    }
-    L.vd[l] = v.vd[i], L.wd[l] = v.wd[i];
-    const ArcFactors rf = arc_factors(L.wd[l] * h);
-    L.rsinc[l] = rf.sinc, L.rcosc[l] = rf.cosc, L.rcp[l] = rf.cp, L.rsp[l] = rf.sp;
-    L.phid[l] = L.wd[l] * h, L.dd[l] = L.vd[l] * h;
-    const BacksteppingGains& k = mode == Mode::kEvade ? p.evade : p.forage;
-    L.k1[l] = k.k1, L.k2[l] = k.k2, L.k3[l] = k.k3;
-    const bool push = mode == Mode::kEvade && has_delta;
-    L.push[l] = push ? 1.0 : 0.0;
-    L.pdx[l] = push ? v.delta_x[i] : 0.0, L.pdy[l] = push ? v.delta_y[i] : 0.0;
-    L.capt[l] = mode == Mode::kCaptured ? 1.0 : 0.0;
-    L.u1[l] = v.u1[i], L.u2[l] = v.u2[i];
-    L.alive[l] = 1.0;
-    L.kflag[l] = -1.0;
-  }
-  constexpr double kMax = std::numeric_limits<double>::max();
-  for (int ks = 0; ks < substeps; ++ks) {
-    const double kd = static_cast<double>(ks);
-#pragma omp simd
-    for (int l = 0; l < kLanes; ++l) {
-      const double x = L.x[l], y = L.y[l], c = L.c[l], s = L.s[l];
-      const double xd = L.xd[l], yd = L.yd[l], cd = L.cd[l], sd = L.sd[l];
-      const double vd = L.vd[l], wd = L.wd[l];
-      // Controller: as zoh_substeps_reference_range.
-      const double ex = xd - x, ey = yd - y;
-      const double zx = c * ex + s * ey, zy = -s * ex + c * ey;
-      const double czt = cd * c + sd * s;
-      const double szt = sd * c - cd * s;
-      double in1 = vd * czt + L.k1[l] * zx;                       // (5.12) / (5.31)
-      double in2 = L.k2[l] * vd * zy + wd + L.k3[l] * vd * szt;
-      const double pushed = in1 + gamma2 * (L.pdx[l] * c + L.pdy[l] * s);  // (5.30)
-      in1 = select_bits(L.push[l] != 0.0, pushed, in1);
-      if constexpr (Limits) {
-        const double u1 = L.u1[l], u2 = L.u2[l];
-        in1 = clamp_sel(in1, u1 - du1, u1 + du1);
-        in2 = clamp_sel(in2, u2 - du2, u2 + du2);
-        in1 = clamp_sel(in1, -u1_max, u1_max);
-        in2 = clamp_sel(in2, -u2_max, u2_max);
-      }
-      const bool capt = L.capt[l] != 0.0;
-      // !isfinite(in1) || !isfinite(in2), as compares (NaN fails <=).
-      const bool nonfinite = !capt & !((std::fabs(in1) <= kMax) & (std::fabs(in2) <= kMax));
-      in1 = select_bits(capt, 0.0, in1);
-      in2 = select_bits(capt, 0.0, in2);
-      // Plant on its exact arc, heading rotated by (cos phi, sin phi).
-      const double phi = in2 * h;
-      double sinc, cosc, cp, sp;
-      arc_factors_small(phi, sinc, cosc, cp, sp);
-      const double d = in1 * h;
-      const double xn = x + d * (c * sinc - s * cosc);
-      const double yn = y + d * (s * sinc + c * cosc);
-      const double a = L.th[l] + phi;
-      const double thn = wrap_near(a);
-      const double cn = c * cp - s * sp, sn = s * cp + c * sp;
-      // Reference on its exact arc.
-      const double dd = L.dd[l];
-      const double xdn = xd + dd * (cd * L.rsinc[l] - sd * L.rcosc[l]);
-      const double ydn = yd + dd * (sd * L.rsinc[l] + cd * L.rcosc[l]);
-      const double ad = L.thd[l] + L.phid[l];
-      const double thdn = wrap_near(ad);
-      const double cdn = cd * L.rcp[l] - sd * L.rsp[l], sdn = sd * L.rcp[l] + cd * L.rsp[l];
-      const bool alive = L.alive[l] != 0.0;
-      const bool rare = alive & !((std::fabs(phi) <= kSmallPhi) & (std::fabs(a) <= kWrapNear) &
-                                  (std::fabs(ad) <= kWrapNear));
-      const bool commit = alive & !rare;
-      L.x[l] = select_bits(commit, xn, x);
-      L.y[l] = select_bits(commit, yn, y);
-      L.th[l] = select_bits(commit, thn, L.th[l]);
-      L.c[l] = select_bits(commit, cn, c);
-      L.s[l] = select_bits(commit, sn, s);
-      L.xd[l] = select_bits(commit, xdn, xd);
-      L.yd[l] = select_bits(commit, ydn, yd);
-      L.thd[l] = select_bits(commit, thdn, L.thd[l]);
-      L.cd[l] = select_bits(commit, cdn, cd);
-      L.sd[l] = select_bits(commit, sdn, sd);
-      L.u1[l] = select_bits(commit, in1, L.u1[l]);
-      L.u2[l] = select_bits(commit, in2, L.u2[l]);
-      L.in1[l] = in1;
-      L.in2[l] = in2;
-      L.rare[l] = select_bits(rare, 1.0, 0.0);
-      const bool flagged = alive & nonfinite;
-      L.kflag[l] = select_bits(flagged, kd, L.kflag[l]);
-      L.alive[l] = select_bits(flagged, 0.0, L.alive[l]);
-    }
-    double rare_count = 0.0;
-    for (int l = 0; l < kLanes; ++l) rare_count += L.rare[l];
-    if (rare_count == 0.0) continue;
-    for (int l = 0; l < kLanes; ++l) {  // the reference's plant and reference arcs, in scalar
-      if (L.rare[l] == 0.0) continue;
-      const double u1 = L.in1[l], u2 = L.in2[l], c = L.c[l], s = L.s[l], cd = L.cd[l], sd = L.sd[l];
-      L.u1[l] = u1;
-      L.u2[l] = u2;
-      const double phi = u2 * h;
-      const ArcFactors f = arc_factors(phi);
-      const double d = u1 * h;
-      L.x[l] = L.x[l] + d * (c * f.sinc - s * f.cosc);
-      L.y[l] = L.y[l] + d * (s * f.sinc + c * f.cosc);
-      L.th[l] = wrap_angle(L.th[l] + phi);
-      L.c[l] = c * f.cp - s * f.sp;
-      L.s[l] = s * f.cp + c * f.sp;
-      const double dd = L.dd[l];
-      L.xd[l] = L.xd[l] + dd * (cd * L.rsinc[l] - sd * L.rcosc[l]);
-      L.yd[l] = L.yd[l] + dd * (sd * L.rsinc[l] + cd * L.rcosc[l]);
-      L.thd[l] = wrap_angle(L.thd[l] + L.phid[l]);
-      L.cd[l] = cd * L.rcp[l] - sd * L.rsp[l];
-      L.sd[l] = sd * L.rcp[l] + cd * L.rsp[l];
-    }
-  }
-  int first_flag = -1;
-  for (std::size_t l = 0; l < n; ++l) {
-    const std::size_t i = i0 + l;
-    v.x[i] = L.x[l];
-    v.y[i] = L.y[l];
-    v.theta[i] = L.th[l];
-    v.cos_theta[i] = L.c[l];
-    v.sin_theta[i] = L.s[l];
-    v.xd[i] = L.xd[l];
-    v.yd[i] = L.yd[l];
-    v.thetad[i] = L.thd[l];
-    v.cos_thetad[i] = L.cd[l];
-    v.sin_thetad[i] = L.sd[l];
-    v.u1[i] = L.u1[l];
-    v.u2[i] = L.u2[l];
-    if (L.capt[l] != 0.0) v.x3[i] = 0.0;
-    if (L.kflag[l] >= 0.0) {
-      v.flags[i] |= kFlagNonFinite;
-      const int kf = static_cast<int>(L.kflag[l]);
-      if (first_flag < 0 || kf < first_flag) first_flag = kf;
-    }
-  }
-  return first_flag;
-}
-
-template <bool Limits>
-[[gnu::always_inline]] inline int zoh_blocks(const ControlParams& p, const ZohView& v, int substeps, bool resync,
-                                             std::size_t begin, std::size_t end) {
-  Lanes lanes;
-  int first_flag = -1;
-  for (std::size_t i = begin; i < end; i += kLanes) {
-    const std::size_t n = std::min<std::size_t>(kLanes, end - i);
-    const int f = zoh_block<Limits>(p, v, substeps, resync, i, n, lanes);
-    if (f >= 0 && (first_flag < 0 || f < first_flag)) first_flag = f;
-  }
-  return first_flag;
-}
-
-[[gnu::always_inline]] inline int zoh_range(const ControlParams& p, const ZohView& v, int substeps, bool resync,
-                                            std::size_t begin, std::size_t end) {
-  return p.limits.enabled ? zoh_blocks<true>(p, v, substeps, resync, begin, end)
-                          : zoh_blocks<false>(p, v, substeps, resync, begin, end);
-}
-
-}  // namespace round5
-
 // Agents per block of the vectorised kernel: one lane each, the same substep for all lanes in an
 // `omp simd` loop. One substep of one lane is a dependent chain of about 40 operations (the
 // controller, the clamps, the arc polynomial, the rotation), 100+ cycles of latency, and the
 // block's 30 substeps are far more than the out-of-order window holds, so with one AVX-512
-// vector per column (8 lanes, the round-5 kernel) the core waits on that chain: a block of
+// vector per column (8 lanes, as the round-5 kernel had) the core waits on that chain: a block of
 // kLanes = 32 gives each substep four independent vectors per column to overlap (AVX-512). The
 // lanes never mix, so the width changes no bit.
 constexpr int kLanes = 32;
@@ -714,39 +505,31 @@ template <bool Limits, int kLanes>
   return first_flag;
 }
 
+template <int W>
+[[gnu::always_inline]] inline int zoh_range(const ControlParams& p, const ZohView& v, int substeps, bool resync,
+                                            std::size_t begin, std::size_t end) {
+  return p.limits.enabled ? zoh_blocks<true, W>(p, v, substeps, resync, begin, end)
+                          : zoh_blocks<false, W>(p, v, substeps, resync, begin, end);
+}
+
 // One copy per instruction set: the same source, so the same operations in the same order; no FMA
-// is enabled (and -ffp-contract=off), so every copy gives the same bits. W = 0: the round-5 kernel.
+// is enabled (and -ffp-contract=off), so every copy gives the same bits.
 template <int W>
 int zoh_range_sse2(const ControlParams& p, const ZohView& v, int substeps, bool resync, std::size_t begin,
                    std::size_t end) {
-  if constexpr (W == 0) {
-    return round5::zoh_range(p, v, substeps, resync, begin, end);
-  } else {
-    return p.limits.enabled ? zoh_blocks<true, W>(p, v, substeps, resync, begin, end)
-                            : zoh_blocks<false, W>(p, v, substeps, resync, begin, end);
-  }
+  return zoh_range<W>(p, v, substeps, resync, begin, end);
 }
 
 template <int W>
 SHOAL_TARGET_AVX2 int zoh_range_avx2(const ControlParams& p, const ZohView& v, int substeps, bool resync,
                                      std::size_t begin, std::size_t end) {
-  if constexpr (W == 0) {
-    return round5::zoh_range(p, v, substeps, resync, begin, end);
-  } else {
-    return p.limits.enabled ? zoh_blocks<true, W>(p, v, substeps, resync, begin, end)
-                            : zoh_blocks<false, W>(p, v, substeps, resync, begin, end);
-  }
+  return zoh_range<W>(p, v, substeps, resync, begin, end);
 }
 
 template <int W>
 SHOAL_TARGET_AVX512 int zoh_range_avx512(const ControlParams& p, const ZohView& v, int substeps, bool resync,
                                          std::size_t begin, std::size_t end) {
-  if constexpr (W == 0) {
-    return round5::zoh_range(p, v, substeps, resync, begin, end);
-  } else {
-    return p.limits.enabled ? zoh_blocks<true, W>(p, v, substeps, resync, begin, end)
-                            : zoh_blocks<false, W>(p, v, substeps, resync, begin, end);
-  }
+  return zoh_range<W>(p, v, substeps, resync, begin, end);
 }
 
 template <int W>
@@ -775,7 +558,6 @@ int zoh_substeps_range_isa(SimdIsa isa, const ControlParams& p, const ZohView& v
 int zoh_substeps_range_lanes_isa(SimdIsa isa, int lanes, const ControlParams& p, const ZohView& v, int substeps,
                                  bool resync, std::size_t begin, std::size_t end) {
   switch (lanes) {
-    case 0: return zoh_range_width_isa<0>(isa, p, v, substeps, resync, begin, end);
     case 8: return zoh_range_width_isa<8>(isa, p, v, substeps, resync, begin, end);
     case 16: return zoh_range_width_isa<16>(isa, p, v, substeps, resync, begin, end);
     default: return zoh_range_width_isa<kLanes>(isa, p, v, substeps, resync, begin, end);

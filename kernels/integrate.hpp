@@ -77,9 +77,8 @@ int zoh_substeps_range_isa(SimdIsa isa, const ControlParams& p, const ZohView& v
                            std::size_t begin, std::size_t end);
 
 /// zoh_substeps_range_isa with blocks of `lanes` agents (8, 16, anything else for 32; the default
-/// is 32 for AVX-512, 16 for AVX2 and SSE2),
-/// or, for lanes = 0, the round-5 kernel (8 lanes, no plain-block loop), kept as the benchmark's
-/// before. Every variant gives the same bits.
+/// is 32 for AVX-512, 16 for AVX2 and SSE2), for the tests and the benchmark of the block width.
+/// Every width gives the same bits.
 int zoh_substeps_range_lanes_isa(SimdIsa isa, int lanes, const ControlParams& p, const ZohView& v, int substeps,
                                  bool resync, std::size_t begin, std::size_t end);
 

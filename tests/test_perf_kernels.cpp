@@ -212,10 +212,10 @@ TEST(ZohSubstepsSimd, BitwiseTheScalarReferenceForEveryIsa) {
 }
 
 TEST(ZohSubstepsSimd, EveryBlockWidthBitwiseTheScalarReference) {
-  // The round-5 kernel (lanes = 0, kept callable), widths 8, 16 and the default 32: blocks never mix lanes,
-  // so each width gives the reference's bits, on sizes around every block boundary. forage_runs:
-  // all agents forage except every other run of 32 (blocks with no pushed or captured lane take
-  // the plain loop, the others the general one; stress's NaN, unwrapped and stiff agents in both).
+  // Widths 8, 16 and the default 32: blocks never mix lanes, so each width gives the reference's
+  // bits, on sizes around every block boundary. forage_runs: all agents forage except every other
+  // run of 32 (blocks with no pushed or captured lane take the plain loop, the others the general
+  // one; stress's NaN, unwrapped and stiff agents in both).
   for (const bool forage_runs : {false, true})
   for (const bool limits : {false, true})
     for (const bool resync : {true, false})
@@ -231,7 +231,7 @@ TEST(ZohSubstepsSimd, EveryBlockWidthBitwiseTheScalarReference) {
         Columns ref(n);
         setup(ref);
         const int want = zoh_substeps_reference_range(p, ref.zoh_view(), 30, resync, 0, n);
-        for (const int lanes : {0, 8, 16, 32})
+        for (const int lanes : {8, 16, 32})
           for (const SimdIsa isa : {SimdIsa::kSse2, SimdIsa::kAvx2, SimdIsa::kAvx512}) {
             if (!simd_isa_supported(isa)) continue;
             Columns c(n);
