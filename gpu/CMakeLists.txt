@@ -9,6 +9,7 @@ set(SHOAL_GPU_SHADERS
   shaders/combine.comp
   shaders/group_adapt.comp
   shaders/grid.glsl
+  shaders/grid_window.glsl
   shaders/grid_histogram.comp
   shaders/grid_scan.comp
   shaders/grid_scatter.comp

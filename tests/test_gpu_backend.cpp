@@ -27,6 +27,7 @@
 #include "gpu/gpu_error.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/simulation.hpp"
+#include "support.hpp"
 
 namespace fs = std::filesystem;
 using namespace shoal;
@@ -69,27 +70,11 @@ std::string gpu_unavailable() {
     GTEST_SKIP() << why_;                                                                        \
   }
 
-struct Result {
-  int code;
-  std::string out;
-};
+using test::Result;
+using test::slurp;
 
-Result run_cli(const std::string& args) {
-  const std::string cmd = shoal_binary() + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-std::string slurp(const fs::path& f) {
-  std::ifstream in(f, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+// The CLI of this build, or SHOAL_BINARY's (the device check's pack).
+Result run_cli(const std::string& args) { return test::sh(shoal_binary() + " " + args); }
 
 // The first column (registry order) whose bits differ, or "" when every column and the predator
 // are equal. NaNs compare by their bits too (a NaN in the state is a flagged error anyway).

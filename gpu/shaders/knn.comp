@@ -19,6 +19,9 @@ uniform int log2_table;
 uniform double inv_cell;
 uniform double radius;
 
+// After the buffers and uniforms it reads:
+#include "grid_window.glsl"
+
 double best_d2[N_MAX];
 int best_id[N_MAX];
 uint kept = 0u;
@@ -52,21 +55,7 @@ void test_entry(uint e) {
   if (d2 <= r2) offer(d2, id);
 }
 
-// kernels::detail::scan_row: the entries of cells (cx, cy), x0 <= cx <= x1, one tile run at a time.
-void scan_row(int cy, int x0, int x1) {
-  int c = x0;
-  while (c <= x1) {
-    const int tile_end = (c & ~(kTileSide - 1)) + (kTileSide - 1);
-    const int e = tile_end < x1 ? tile_end : x1;
-    const uint b0 = cell_bucket(c, cy, log2_table);
-    const uint b1 = b0 + uint(e - c);
-    for (uint s = start[b0], end = start[b1 + 1u]; s < end; ++s) {
-      const int ecx = entry_int[entry_stride + s], ecy = entry_int[2u * entry_stride + s];
-      if (ecy == cy && ecx >= c && ecx <= e) test_entry(s);
-    }
-    c = e + 1;
-  }
-}
+void window_visit(uint s) { test_entry(s); }
 
 void main() {
   m = start[table];
@@ -77,16 +66,7 @@ void main() {
   qy = entry_pos[entry_stride + s];
   precise double rr = radius * radius;
   r2 = rr;
-  precise double px = window_pad(qx, radius), py = window_pad(qy, radius);
-  precise double qx0 = qx - px, qx1 = qx + px, qy0 = qy - py, qy1 = qy + py;
-  const int x0 = cell_coord(qx0, inv_cell), x1 = cell_coord(qx1, inv_cell);
-  const int y0 = cell_coord(qy0, inv_cell), y1 = cell_coord(qy1, inv_cell);
-  const double cells = (double(x1) - double(x0) + 1.0lf) * (double(y1) - double(y0) + 1.0lf);
-  if (cells > 4.0lf * double(m) + 64.0lf) {
-    for (uint e = 0u; e < m; ++e) test_entry(e);  // a window wider than the fleet
-  } else {
-    for (int cy = y0; cy <= y1; ++cy) scan_row(cy, x0, x1);
-  }
+  for_each_in_window(qx, qy, radius);
   const uint row = uint(self_id) * uint(N_MAX);
   for (uint j = 0u; j < uint(N_MAX); ++j) rows[row + j] = j < kept ? best_id[j] : -1;
   if (kept > 0u) atomicOr(counts[uint(self_id) >> 2], kept << ((uint(self_id) & 3u) * 8u));

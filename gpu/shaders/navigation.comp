@@ -39,6 +39,9 @@ uniform double dt, r_p, spacing, reunion_range, range, alpha, beta, lambda, gamm
 uniform double v_e, theta_c, predator_theta, exit_margin;
 uniform int predator, replan, side_from_truth;
 
+// After the buffers and uniforms it reads:
+#include "grid_window.glsl"
+
 const uint kCaptured = 2u;
 const uint kAllSides = 7u;  // front, left, right (nav_sides)
 
@@ -79,33 +82,15 @@ void visit(uint s, double qx, double qy, double r2, int pass) {
   }
 }
 
+double g_qx, g_qy, g_r2;
+int g_pass;
+void window_visit(uint s) { visit(s, g_qx, g_qy, g_r2, g_pass); }
+
 void for_each_within(double qx, double qy, double radius, int pass) {
-  const uint m = start[table];
-  if (m == 0u || !(radius >= 0.0lf)) return;
+  if (start[table] == 0u || !(radius >= 0.0lf)) return;
   precise double r2 = radius * radius;
-  precise double padx = window_pad(qx, radius), pady = window_pad(qy, radius);
-  precise double qx0 = qx - padx, qx1 = qx + padx, qy0 = qy - pady, qy1 = qy + pady;
-  const int x0 = cell_coord(qx0, inv_cell), x1 = cell_coord(qx1, inv_cell);
-  const int y0 = cell_coord(qy0, inv_cell), y1 = cell_coord(qy1, inv_cell);
-  const double cells = (double(x1) - double(x0) + 1.0lf) * (double(y1) - double(y0) + 1.0lf);
-  if (cells > 4.0lf * double(m) + 64.0lf) {
-    for (uint s = 0u; s < m; ++s) visit(s, qx, qy, r2, pass);
-    return;
-  }
-  for (int cy = y0; cy <= y1; ++cy) {
-    int c = x0;
-    while (c <= x1) {
-      const int tile_end = (c & ~(kTileSide - 1)) + (kTileSide - 1);
-      const int e = tile_end < x1 ? tile_end : x1;
-      const uint b0 = cell_bucket(c, cy, log2_table);
-      const uint b1 = b0 + uint(e - c);
-      for (uint s = start[b0], end = start[b1 + 1u]; s < end; ++s) {
-        const int ecx = entry_int[entry_stride + s], ecy = entry_int[2u * entry_stride + s];
-        if (ecy == cy && ecx >= c && ecx <= e) visit(s, qx, qy, r2, pass);
-      }
-      c = e + 1;
-    }
-  }
+  g_qx = qx, g_qy = qy, g_r2 = r2, g_pass = pass;
+  for_each_in_window(qx, qy, radius);
 }
 
 // kernels::reunion.
