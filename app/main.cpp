@@ -151,6 +151,7 @@ int main(int argc, char** argv) {
   bool force = false, no_plots = false, quiet = false;
   std::int64_t checkpoint_every = 0;
   std::string resume_dir;
+  std::string backend;  // run and resume --backend
 
   CLI::App* run = app.add_subcommand("run", "run a scene and write its outputs into a folder");
   run->add_option("scene", scene_path, "scene file (TOML)")->required();
@@ -166,7 +167,6 @@ int main(int argc, char** argv) {
   run->add_option("--frames", frames_dir, "write the video frames as PNG files into this folder");
   run->add_flag("--no-plots", no_plots, "do not write PNG plots");
   run->add_flag("--quiet", quiet, "no progress output");
-  std::string backend;
   run->add_option("--backend", backend, "where the step runs: cpu or gpu (the same as --set scene.backend=...)")
       ->check(CLI::IsMember({"cpu", "gpu"}));
   run->add_option("--checkpoint-every", checkpoint_every,
@@ -184,6 +184,9 @@ int main(int argc, char** argv) {
   resume->add_flag("--force", force, "replace an existing --video file");
   resume->add_flag("--no-plots", no_plots, "do not write PNG plots");
   resume->add_flag("--quiet", quiet, "no progress output");
+  resume->add_option("--backend", backend,
+                     "continue on this backend, cpu or gpu (checkpoints are backend-independent: same bits)")
+      ->check(CLI::IsMember({"cpu", "gpu"}));
 
   CLI::App* validate = app.add_subcommand("validate", "check a scene file and print its resolved size");
   validate->add_option("scene", scene_path, "scene file (TOML)")->required();
@@ -254,7 +257,7 @@ int main(int argc, char** argv) {
     }
     if (seed) sets.push_back("scene.seed=" + std::to_string(*seed));
     if (!backend.empty()) sets.push_back("scene.backend=" + backend);
-    const sim::Scene scene = checkpoint ? checkpoint->scene(fs::path(resume_dir) / sim::kCheckpointName)
+    const sim::Scene scene = checkpoint ? checkpoint->scene(fs::path(resume_dir) / sim::kCheckpointName, backend)
                                         : sim::load_scene(scene_path, sets);
     if (*validate) {
       std::printf("%s: ok (%lld agent%s, %lld steps of %.3g s, %lld substeps each, about %llu MiB)\n",

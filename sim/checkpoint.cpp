@@ -333,7 +333,7 @@ Checkpoint read_checkpoint(const fs::path& path) {
   return parse_checkpoint(bytes, path);
 }
 
-Scene Checkpoint::scene(const fs::path& file) const {
+Scene Checkpoint::scene(const fs::path& file, const std::string& backend) const {
   Scene s;
   try {
     s = parse_scene(scene_text, scene_origin, overrides);
@@ -344,6 +344,16 @@ Scene Checkpoint::scene(const fs::path& file) const {
   if (s.sha256 != scene_sha256) throw CheckpointError(file.string() + ": scene text does not match its SHA-256");
   if (parameter_lines(s) != parameters)
     throw CheckpointError(file.string() + ": the scene resolves to other parameters in this build (schema changed)");
+  if (!backend.empty()) {
+    // Another backend gives the same bits: it becomes one more override (the last one wins), so
+    // the checkpoints the continuation writes name it and resolve to their own parameters.
+    std::vector<std::string> sets;
+    for (const std::string& o : overrides)
+      if (o.rfind("scene.backend=", 0) != 0) sets.push_back(o);
+    sets.push_back("scene.backend=" + backend);
+    s = parse_scene(scene_text, scene_origin, sets);
+    s.path = scene_origin;
+  }
   return s;
 }
 

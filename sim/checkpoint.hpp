@@ -81,8 +81,9 @@ struct Checkpoint {
   RunTotals progress;
 
   /// The scene, parsed again from the embedded text and overrides; throws CheckpointError if it no
-  /// longer resolves to the same parameters in this build.
-  Scene scene(const std::filesystem::path& file) const;
+  /// longer resolves to the same parameters in this build. A non-empty `backend` ("cpu", "gpu")
+  /// continues on that backend (checkpoints are backend-independent).
+  Scene scene(const std::filesystem::path& file, const std::string& backend = {}) const;
   /// The recorded length of an output (bytes or frames); throws CheckpointError if absent.
   std::uint64_t output(const std::filesystem::path& file, std::string_view name) const;
   /// The recorded length and SHA-256 of an output; throws CheckpointError if absent.

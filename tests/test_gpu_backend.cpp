@@ -5,6 +5,7 @@
 // scenes it does not run are refused with one line. Skips (SHOAL_REQUIRE_GPU=1: fails) without a
 // usable GL 4.3 fp64 context.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/wait.h>
 
 #include <array>
@@ -214,6 +215,33 @@ TEST(GpuBackend, ACheckpointResumesOnTheOtherBackendWithTheSameBits) {
           << name << (cpu_first ? " cpu -> gpu" : " gpu -> cpu");
     }
   }
+}
+
+// The same through the command line: a run interrupted (SIGINT) on one backend and continued
+// with `shoal resume --backend` on the other writes the uninterrupted CPU run's files.
+TEST(GpuBackend, ResumeBackendContinuesOnTheOtherBackendThroughTheCli) {
+  SHOAL_NEED_GPU();
+  const fs::path root = fs::temp_directory_path() / ("shoal_gpu_resume_cli_" + std::to_string(::getpid()));
+  const std::string scene = source_dir() + "/scenes/thesis/predator_q1_49.toml";
+  const std::string common = " --quiet --no-plots --set scene.duration=900";
+  const Result whole = run_cli("run " + scene + common + " --force --out " + (root / "whole").string());
+  ASSERT_EQ(whole.code, 0) << whole.out;
+  for (const auto& [first, second] : {std::pair{"gpu", "cpu"}, {"cpu", "gpu"}}) {
+    const fs::path d = root / (std::string(first) + "_then_" + second);
+    const pid_t pid = test::spawn({shoal_binary(), "run", scene, "--quiet", "--no-plots", "--set", "scene.duration=900",
+                                   "--checkpoint-every", "20", "--backend", first, "--out", d.string()},
+                                  d.string() + ".log");
+    ASSERT_TRUE(test::wait_for(pid, d / "checkpoint.bin")) << slurp(d.string() + ".log");
+    kill(pid, SIGINT);
+    ASSERT_EQ(test::wait_exit(pid), 130) << slurp(d.string() + ".log");
+    const Result r = run_cli("resume " + d.string() + " --quiet --no-plots --backend " + second);
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_EQ(nlohmann::json::parse(std::ifstream(d / "run.json"))["backend"], second);
+    for (const char* f : {"agents.csv", "metrics.csv", "predator.csv"})
+      EXPECT_TRUE(slurp(root / "whole" / f) == slurp(d / f)) << first << " then " << second << ": " << f;
+    fs::remove(d.string() + ".log");
+  }
+  fs::remove_all(root);
 }
 
 TEST(GpuBackend, ScenesItDoesNotRunAreRefusedWithOneLine) {
