@@ -21,6 +21,8 @@ set(SHOAL_GPU_SHADERS
   shaders/active.comp
   shaders/predator_velocity.comp
   shaders/captures.comp
+  shaders/first_non_finite.comp
+  shaders/first_flag.comp
 )
 list(TRANSFORM SHOAL_GPU_SHADERS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE SHOAL_GPU_SHADER_PATHS)
 # C++ headers in the common subset of C++ and GLSL, included by the shaders as they are.

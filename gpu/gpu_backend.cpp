@@ -85,7 +85,11 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
         state_(std::move(initial)),
         control_(sim::control_params(p)),
         zoh_(*ctx_),
-        frame_("frame_instances.comp", {"LOCAL_SIZE " + std::to_string(kFrameLocalSize)}) {
+        frame_("frame_instances.comp", {"LOCAL_SIZE " + std::to_string(kFrameLocalSize)}),
+        guard_("first_non_finite.comp", {"LOCAL_SIZE " + std::to_string(kFrameLocalSize),
+                                         std::string("NAVIGATION ") + (p.navigation.enabled ? "1" : "0")}),
+        first_flag_("first_flag.comp", {"LOCAL_SIZE " + std::to_string(kFrameLocalSize)}),
+        first_(1, 1, 4) {
     if (p.navigation.enabled) {
       if (static_cast<std::size_t>(p.navigation.n_max) > kernels::kMaxNearest)
         throw sim::SceneError("scene.backend = \"gpu\" runs navigation.n_max <= 255 only");
@@ -197,16 +201,35 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     return flagged;
   }
   std::optional<sim::FlaggedAgent> first_flag() override {
-    // Only the flag bytes come back (a full readback only when one is raised).
     if (stale_) {
+      // One value comes back: the lowest flagged agent (the flag bytes only when there is one).
       ctx_->make_current();
+      first_flag_.set("n", static_cast<std::uint32_t>(state_.n));
+      c_.zoh.flags.bind(0), first_.bind(1);
+      if (first_index(first_flag_, (state_.n + 3) / 4) == kNone) return std::nullopt;
       c_.zoh.flags.download_bytes(0, state_.flags);
     }
     for (std::size_t i = 0; i < state_.n; ++i)
       if (state_.flags[i] != 0) return sim::FlaggedAgent{i, state_.flags[i]};
     return std::nullopt;
   }
-  std::optional<sim::NonFinite> first_non_finite() override { return sim::find_non_finite(state()); }
+  std::optional<sim::NonFinite> first_non_finite() override {
+    if (stale_) {
+      // The guard runs every step: on the device, one value back; the full readback (and the CPU's
+      // report of column and value) only when an agent holds a non-finite value.
+      ctx_->make_current();
+      guard_.set("n", static_cast<std::uint32_t>(state_.n));
+      guard_.set("stride", static_cast<std::uint32_t>(c_.zoh.plant.stride()));
+      c_.zoh.plant.bind(0), c_.zoh.reference.bind(1), c_.zoh.drive.bind(2), c_.zoh.inputs.bind(3);
+      if (nav_) {
+        c_.food.estimate.bind(4), c_.pred.estimate.bind(5), c_.group.estimate.bind(6), c_.group.velocity.bind(7);
+        c_.nav.nav.bind(8), c_.nav.wp_prev.bind(9);
+      }
+      first_.bind(10);
+      if (first_index(guard_, state_.n) == kNone) return sim::find_non_finite_predator(state_.predator);
+    }
+    return sim::find_non_finite(state());
+  }
   const sim::FleetState& state() override {
     if (stale_) {
       ctx_->make_current();
@@ -263,6 +286,16 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
   }
 
  private:
+  static constexpr std::uint32_t kNone = 0xffffffffu;
+  // Runs `program` (bound, with first_ bound) over `items` and reads back its atomicMin result.
+  std::uint32_t first_index(const ComputeProgram& program, std::size_t items) {
+    first_.fill32(0, kNone);
+    program.dispatch(items, kFrameLocalSize);
+    std::uint32_t first = kNone;
+    first_.download(0, std::span<std::uint32_t>(&first, 1));
+    return first;
+  }
+
   // Every column of the host mirror to the device.
   void upload() {
     c_.zoh.upload(state_.zoh_view());
@@ -312,6 +345,8 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
   bool stale_ = false;
   static constexpr unsigned kFrameLocalSize = 128;
   ComputeProgram frame_;               // gpu/shaders/frame_instances.comp
+  ComputeProgram guard_, first_flag_;  // first_non_finite.comp, first_flag.comp
+  ColumnBuffer first_;                 // their result
   mutable std::int64_t device_frames_ = 0;
 };
 

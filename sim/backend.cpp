@@ -23,8 +23,14 @@ std::optional<NonFinite> find_non_finite(const FleetState& s) {
       }
     }
   });
-  if (found || !s.predator.active) return found;
-  PredatorState::for_each_field(s.predator, [&](const ColumnInfo& c, const double& v) {
+  if (found) return found;
+  return find_non_finite_predator(s.predator);
+}
+
+std::optional<NonFinite> find_non_finite_predator(const PredatorState& q) {
+  std::optional<NonFinite> found;
+  if (!q.active) return found;
+  PredatorState::for_each_field(q, [&](const ColumnInfo& c, const double& v) {
     if (!found && c.tag != ColumnTag::kDerived && !std::isfinite(v)) found = NonFinite{std::string(c.name), -1, v};
   });
   return found;

@@ -36,6 +36,8 @@ struct NonFinite {
 /// The numerical guard on a state in host memory: the first non-finite value, lowest agent id
 /// first, then the registry's column order, then the predator's fields.
 std::optional<NonFinite> find_non_finite(const FleetState& s);
+/// The predator's part of find_non_finite alone (nullopt when it is inactive or finite).
+std::optional<NonFinite> find_non_finite_predator(const PredatorState& q);
 
 /// The neighbour lists of the last navigation step (what checkpoints save and renderers draw).
 struct NeighborLists {

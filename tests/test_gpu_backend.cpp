@@ -16,7 +16,9 @@
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <limits>
 #include <set>
+#include <type_traits>
 #include <algorithm>
 #include <ranges>
 #include <sstream>
@@ -214,6 +216,67 @@ TEST(GpuBackend, ACheckpointResumesOnTheOtherBackendWithTheSameBits) {
       EXPECT_EQ(first_different_column(whole.state(), second.state()), "")
           << name << (cpu_first ? " cpu -> gpu" : " gpu -> cpu");
     }
+  }
+}
+
+// The numerical guard and the flag check run on the device (one value read back per step); when
+// they find something the report is the CPU backend's: the same agent, column and value.
+TEST(GpuBackend, TheGuardAndTheFlagCheckOnTheDeviceReportWhatTheCpuReports) {
+  SHOAL_NEED_GPU();
+  for (const char* name : {"single_q1", "predator_q1_49"}) {
+    sim::Simulation cpu(scene_file(std::string("thesis/") + name + ".toml"));
+    sim::Simulation gpu(scene_file(std::string("thesis/") + name + ".toml", {"scene.backend=gpu"}));
+    for (int i = 0; i < 3; ++i) cpu.step(), gpu.step();
+    EXPECT_FALSE(gpu.backend().first_non_finite().has_value());
+    EXPECT_FALSE(gpu.backend().first_flag().has_value());
+    const sim::FleetState clean = cpu.state();
+    const sim::NeighborLists rows = cpu.backend().neighbors();
+    std::vector<std::int32_t> ids(rows.ids.begin(), rows.ids.end());
+    std::vector<std::uint8_t> counts(rows.counts.begin(), rows.counts.end());
+    const std::size_t last = clean.n - 1;
+    int checked = 0;
+    sim::FleetState::for_each_column(clean, [&](const sim::ColumnInfo& c, const auto& col) {
+      if constexpr (std::is_same_v<typename std::decay_t<decltype(col)>::value_type, double>) {
+        if (col.empty()) return;
+        sim::FleetState bad = clean;
+        sim::FleetState::for_each_column(bad, [&](const sim::ColumnInfo& d, auto& target) {
+          if constexpr (std::is_same_v<typename std::decay_t<decltype(target)>::value_type, double>)
+            if (d.name == c.name) target[last] = std::numeric_limits<double>::infinity();
+        });
+        // A step on the bad state (the kernels may flag it and stop, the same way on both): then
+        // the host mirror is stale and the device's guard must find what the CPU's finds.
+        bool gpu_threw = false, cpu_threw = false;
+        gpu.restore(bad, ids, counts, gpu.substep_index(), gpu.captures());
+        try {
+          gpu.step();
+        } catch (const sim::SimulationError&) {
+          gpu_threw = true;
+        }
+        cpu.restore(bad, ids, counts, cpu.substep_index(), cpu.captures());
+        try {
+          cpu.step();
+        } catch (const sim::SimulationError&) {
+          cpu_threw = true;
+        }
+        EXPECT_EQ(gpu_threw, cpu_threw) << name << " " << c.name;
+        const auto g = gpu.backend().first_non_finite(), h = cpu.backend().first_non_finite();
+        ASSERT_EQ(g.has_value(), h.has_value()) << name << " " << c.name;
+        if (h) {
+          EXPECT_EQ(g->column, h->column) << name << " " << c.name;
+          EXPECT_EQ(g->agent, h->agent) << name << " " << c.name;
+          ++checked;
+        }
+      }
+    });
+    EXPECT_GE(checked, 10) << name;
+    // A raised flag: the lowest flagged agent and its bits.
+    sim::FleetState flagged = clean;
+    flagged.flags[last] = 4;
+    gpu.restore(flagged, ids, counts, gpu.substep_index(), gpu.captures());
+    gpu.backend().advance(1, false);
+    const auto f = gpu.backend().first_flag();
+    ASSERT_TRUE(f.has_value()) << name;
+    EXPECT_EQ(f->agent, last);
   }
 }
 
