@@ -32,6 +32,7 @@ case "$mode" in
     # test's overlay needs its font (no Debian fonts there).
     mkdir -p "$pack/kernels" "$pack/fonts"
     cp "$root/kernels/agent_math.hpp" "$pack/kernels/"
+    mkdir -p "$pack/tests" && cp "$root/tests/pinned_hashes.txt" "$pack/tests/"  # the GPU's pinned hashes
     font=/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
     [ -f "$font" ] && cp "$font" "$pack/fonts/"
     # Every library ldd resolves, but the C runtime (always on the target) and the vendor's GL.

@@ -30,6 +30,7 @@
 #include "gpu/gpu_error.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/simulation.hpp"
+#include "sim/state_hash.hpp"
 #include "support.hpp"
 
 namespace fs = std::filesystem;
@@ -217,6 +218,28 @@ TEST(GpuBackend, ACheckpointResumesOnTheOtherBackendWithTheSameBits) {
           << name << (cpu_first ? " cpu -> gpu" : " gpu -> cpu");
     }
   }
+}
+
+// The pinned state hashes of tests/pinned_hashes.txt (the CPU backend's, on 1, 2 and 7 threads)
+// are the GPU backend's too.
+TEST(GpuBackend, PinnedHashesAreTheCpuBackendsHashes) {
+  SHOAL_NEED_GPU();
+  std::ifstream in(source_dir() + "/tests/pinned_hashes.txt");
+  ASSERT_TRUE(in.good()) << source_dir() + "/tests/pinned_hashes.txt";
+  int pins = 0;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream f(line);
+    std::string scene, hex;
+    std::int64_t steps = 0;
+    f >> scene >> steps >> hex;
+    sim::Simulation s(sim::load_scene(source_dir() + "/scenes/" + scene, {"scene.backend=gpu"}));
+    ASSERT_EQ(s.backend().name(), "gpu");
+    for (std::int64_t i = 0; i < steps && s.step_index() < s.scene().steps(); ++i) s.step();
+    EXPECT_EQ(sim::state_hash(s.state()), std::strtoull(hex.c_str(), nullptr, 16)) << scene;
+    ++pins;
+  }
+  EXPECT_GE(pins, 7);
 }
 
 // The numerical guard and the flag check run on the device (one value read back per step); when
