@@ -15,9 +15,12 @@
 #include "gpu/gpu_backend.hpp"
 #include "gpu/gpu_error.hpp"
 #include "gpu/grid.hpp"
+#include "gpu/navigation.hpp"
 #include "gpu/zoh_substeps.hpp"
 #include "kernels/diffusion.hpp"
 #include "kernels/integrate.hpp"
+#include "kernels/navigation.hpp"
+#include "sim/navigator.hpp"
 #include "sim/cpu_backend.hpp"
 #include "sim/simulation.hpp"
 
@@ -265,6 +268,68 @@ void BM_Gpu_Nearest(benchmark::State& st) {
   bench::set_items(st);
 }
 BENCHMARK(BM_Gpu_Nearest)->Apply(gpu_sizes);
+
+// --- the fish-prey navigation kernel on the rows and cell list of a running fleet --------------
+
+struct NavigationFixture {
+  sim::FleetState s;
+  kernels::NavigationParams np;
+  bench::Points pts;
+  bench::NeighborScratch nb;
+  kernels::GridView g;
+  std::vector<double> vp_x, vp_y;
+  explicit NavigationFixture(std::int64_t n)
+      : s(bench::cached_simulation(n).state()), np(sim::navigation_params(bench::cached_simulation(n).scene().params)),
+        pts(n), nb(static_cast<std::size_t>(n), kNmax), g(nb.build(pts, kRange)),
+        vp_x(static_cast<std::size_t>(n), 0.5), vp_y(static_cast<std::size_t>(n), -0.5) {
+    nb.query(g, kRange, kNmax);
+  }
+  kernels::NavigationView view() {
+    return {s.x,  s.y,  s.theta, s.wf_x, s.wf_y, s.wp_x,     s.wp_y,     vp_x, vp_y, s.vg_x, s.vg_y, nb.rows, nb.count,
+            kNmax, g,   s.v_x,   s.v_y,  s.delta_x, s.delta_y, s.mode, s.xd, s.yd, s.thetad, s.vd, s.wd,
+            s.evade_x0, s.evade_y0};
+  }
+};
+
+void BM_Cpu_Navigation(benchmark::State& st) {
+  NavigationFixture f(st.range(0));
+  bench::set_threads(st);
+  const kernels::NavigationView v = f.view();
+  for (auto _ : st) {
+    kernels::navigation(f.np, v);
+    benchmark::DoNotOptimize(f.s.v_x.data());
+  }
+  bench::set_items(st);
+}
+BENCHMARK(BM_Cpu_Navigation)->Apply(cpu_sizes);
+
+void BM_Gpu_Navigation(benchmark::State& st) {
+  SHOAL_NEED_GPU(st);
+  NavigationFixture f(st.range(0));
+  const std::size_t n = f.s.n;
+  gpu::NavigationKernels k(*ctx);
+  gpu::GridKernels grid(*ctx);
+  gpu::ZohBuffers zb;
+  zb.upload(f.s.zoh_view());
+  gpu::DiffusionBuffers food, pred, group;
+  for (gpu::DiffusionBuffers* b : {&food, &pred, &group}) b->reshape(n, 0);
+  food.estimate.upload(0, std::span<const double>(f.s.wf_x)), food.estimate.upload(1, std::span<const double>(f.s.wf_y));
+  pred.estimate.upload(0, std::span<const double>(f.s.wp_x)), pred.estimate.upload(1, std::span<const double>(f.s.wp_y));
+  group.estimate.upload(0, std::span<const double>(f.s.vg_x)), group.estimate.upload(1, std::span<const double>(f.s.vg_y));
+  group.velocity.upload(0, std::span<const double>(f.s.v_x)), group.velocity.upload(1, std::span<const double>(f.s.v_y));
+  gpu::NavigationBuffers nav;
+  nav.reshape(n);
+  nav.nav.upload(0, std::span<const double>(f.vp_x)), nav.nav.upload(1, std::span<const double>(f.vp_y));
+  GpuGridFixture gf(*ctx, f.pts);
+  gf.k.build(kRange, gf.b, true);
+  gf.k.neighbors({kRange, kNmax}, gf.b, gf.rows);
+  for (auto _ : st) {
+    k.navigate(f.np, {zb, food, pred, group, nav, gf.rows, gf.b});
+    ctx->finish();
+  }
+  bench::set_items(st);
+}
+BENCHMARK(BM_Gpu_Navigation)->Apply(gpu_sizes);
 
 // --- the whole navigation step: neighbours, diffusions, navigation, predator, 30 substeps --------
 
