@@ -322,7 +322,6 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     sim::FleetState& s = state_;
     c_.zoh.download(s.zoh_view());
     if (!nav_) return;
-    DeviceNavigation& d = *nav_;
     c_.zoh.modes.download_bytes(0, s.mode);
     c_.zoh.drive.download(0, s.vd), c_.zoh.drive.download(1, s.wd);
     c_.zoh.drive.download(2, s.delta_x), c_.zoh.drive.download(3, s.delta_y);

@@ -181,12 +181,12 @@ SHOAL_FN void sincos_reduced(double r, SHOAL_OUT(double) s, SHOAL_OUT(double) c)
   const double cy = w + (((SHOAL_D(1.0) - w) - hz) + z * cr);
   // Quadrant: n mod 4 of the rounded multiple (|fn| < 2^16 here, so an int holds it; & 3 of a
   // negative int is its residue mod 4 in two's complement, in C++ and GLSL alike).
-  switch (SHOAL_INT(fn) & 3) {
-    case 0: s = sy; c = cy; break;
-    case 1: s = cy; c = -sy; break;
-    case 2: s = -sy; c = -cy; break;
-    default: s = -cy; c = sy; break;
-  }
+  // Selects rather than a switch, so that a lane loop over agents stays branch-free (vectorises).
+  const int q = SHOAL_INT(fn) & 3;
+  const double ss = (q & 1) == 0 ? sy : cy;
+  const double cc = (q & 1) == 0 ? cy : sy;
+  s = (q & 2) == 0 ? ss : -ss;
+  c = ((q + 1) & 2) == 0 ? cc : -cc;  // q = 0 or 3
 }
 
 #ifdef __cplusplus

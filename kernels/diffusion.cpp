@@ -1,7 +1,9 @@
 #include "kernels/diffusion.hpp"
 
 #include <cmath>
+#include <numbers>
 
+#include "kernels/isa.hpp"
 #include "kernels/parallel.hpp"
 
 namespace shoal::kernels {
@@ -33,8 +35,101 @@ void adapt_range(const SensingParams& p, const AdaptView& v, std::size_t begin, 
   }
 }
 
+namespace {
+
+// adapt_range as a branch-free lane loop, operation for operation: every agent computes its noise
+// and its psi, and selects replace the branches (inactive agents keep w; the noise of a zero
+// noise level is 0), so the loop vectorises where the ISA has the 64-bit integer and conversion
+// operations (AVX-512F: the mix64 chain, the uniforms from 32-bit halves, log_poly and
+// sincos_reduced with selects). The same bits as adapt_range (tests/test_kernels_diffusion.cpp).
+template <bool kIds>
+[[gnu::always_inline]] inline void adapt_lanes(const SensingParams& p, const AdaptView& v, std::size_t begin,
+                                               std::size_t end) {
+  const double* __restrict x = v.x.data();
+  const double* __restrict y = v.y.data();
+  const double* __restrict wx = v.wx.data();
+  const double* __restrict wy = v.wy.data();
+  const std::uint8_t* __restrict active = v.active.data();
+  const std::uint64_t* __restrict ids = v.id.data();
+  double* __restrict psi_x = v.psi_x.data();
+  double* __restrict psi_y = v.psi_y.data();
+  // The parameters in locals (p could alias the outputs as far as the compiler knows).
+  const bool noise_u = p.noise_u > 0, noise_d = p.noise_d > 0;
+  const std::uint64_t seed = p.seed, step = p.step;
+  const Stream direction = p.direction_stream, distance = p.distance_stream;
+  const double tx = p.target_x, ty = p.target_y, sigma_u = p.noise_u, sigma_d = p.noise_d, mu = p.mu;
+  const double two_pi = 2.0 * std::numbers::pi;
+#pragma omp simd
+  for (std::size_t k = begin; k < end; ++k) {
+    const double ex = tx - x[k], ey = ty - y[k];
+    const double dist = std::sqrt(ex * ex + ey * ey);
+    // Every operation is done unconditionally and the results selected (a conditional division or
+    // product may trap, so the compiler would keep the branch): the same values as adapt_range.
+    const double qx = ex / dist, qy = ey / dist;
+    const double ux0 = dist > 0 ? qx : 1.0, uy0 = dist > 0 ? qy : 0.0;
+    const std::uint64_t prefix = random_prefix(seed, kIds ? ids[k] : k, step);
+    // normal_pair_from of both streams, written out (one pair is used whole, one half).
+    const double a0 = uniform01(random_bits_from(prefix, direction, 0));
+    const double b0 = uniform01(random_bits_from(prefix, direction, 1));
+    const double a1 = uniform01(random_bits_from(prefix, distance, 0));
+    const double b1 = uniform01(random_bits_from(prefix, distance, 1));
+    const double r0 = std::sqrt(-2.0 * log_poly(a0)), r1 = std::sqrt(-2.0 * log_poly(a1));
+    double s0, c0, s1, c1;
+    sincos_reduced(two_pi * b0, s0, c0);  // |2 pi b| < 2 pi: sincos_poly's polynomial path
+    sincos_reduced(two_pi * b1, s1, c1);
+    const double n0 = r0 * c0, n1 = r0 * s0, n2 = r1 * c1;
+    const double nu0 = noise_u ? n0 : 0.0, nu1 = noise_u ? n1 : 0.0;
+    const double nd = noise_d ? n2 : 0.0;
+    const double ux = ux0 + sigma_u * nu0, uy = uy0 + sigma_u * nu1;
+    const double d = (ux0 * ex + uy0 * ey) + sigma_d * nd;
+    const double dhat = d + (ux * x[k] + uy * y[k]);
+    const double innovation = dhat - (ux * wx[k] + uy * wy[k]);
+    const double px = wx[k] + mu * ux * innovation;
+    const double py = wy[k] + mu * uy * innovation;
+    psi_x[k] = px;
+    psi_y[k] = py;
+  }
+  // Inactive agents keep w (a second pass: a byte mask in the lane loop keeps it from vectorising).
+  for (std::size_t k = begin; k < end; ++k) {
+    if (!active[k]) {
+      psi_x[k] = wx[k];
+      psi_y[k] = wy[k];
+    }
+  }
+}
+
+void adapt_lanes_any(const SensingParams& p, const AdaptView& v, std::size_t b, std::size_t e) {
+  if (v.id.empty()) {
+    adapt_lanes<false>(p, v, b, e);
+  } else {
+    adapt_lanes<true>(p, v, b, e);
+  }
+}
+
+SHOAL_TARGET_AVX512 void adapt_lanes_avx512(const SensingParams& p, const AdaptView& v, std::size_t b,
+                                            std::size_t e) {
+  if (v.id.empty()) {
+    adapt_lanes<false>(p, v, b, e);
+  } else {
+    adapt_lanes<true>(p, v, b, e);
+  }
+}
+
+}  // namespace
+
+void adapt_lanes_range_isa(SimdIsa isa, const SensingParams& p, const AdaptView& v, std::size_t begin,
+                           std::size_t end) {
+  if (resolve_simd_isa(isa) == SimdIsa::kAvx512) {
+    adapt_lanes_avx512(p, v, begin, end);
+  } else {
+    adapt_lanes_any(p, v, begin, end);
+  }
+}
+
 void adapt(const SensingParams& p, const AdaptView& v) {
-  for_blocks(v.x.size(), [&](std::size_t, std::size_t b, std::size_t e) { adapt_range(p, v, b, e); });
+  for_blocks(v.x.size(), [&](std::size_t, std::size_t b, std::size_t e) {
+    adapt_lanes_range_isa(SimdIsa::kAuto, p, v, b, e);
+  });
 }
 
 void combine_range(Weights weights, const CombineView& v, std::size_t begin, std::size_t end) {

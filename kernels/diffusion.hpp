@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <span>
 
+#include "kernels/isa.hpp"
 #include "kernels/random.hpp"
 
 namespace shoal::kernels {
@@ -43,7 +44,11 @@ struct AdaptView {
 /// (4.5)-(4.7) and the adapt line of (4.4) for agents [begin, end):
 /// u = u° + n^u, d = u°(w° - x_k) + n^d, d^ = d + u x_k, psi_k = w_k + mu u^T (d^ - u w_k).
 void adapt_range(const SensingParams& p, const AdaptView& v, std::size_t begin, std::size_t end);
-/// Runs adapt_range over all agents on the OpenMP team.
+/// adapt_range as a branch-free lane loop (vectorised on AVX-512), copy `isa` (kAuto: the widest
+/// the CPU has); the same bits as adapt_range, the plain reference.
+void adapt_lanes_range_isa(SimdIsa isa, const SensingParams& p, const AdaptView& v, std::size_t begin,
+                           std::size_t end);
+/// Runs adapt_lanes_range_isa over all agents on the OpenMP team.
 void adapt(const SensingParams& p, const AdaptView& v);
 
 /// Columns of a combine pass: w_k = sum over l in N_k of a_lk psi_l (self first, then N_k's order).

@@ -49,7 +49,13 @@ constexpr std::uint64_t random_bits(std::uint64_t seed, std::uint64_t agent, std
 
 /// Uniform in (0, 1): 53 random bits, never exactly 0 or 1.
 constexpr double uniform01(std::uint64_t bits) {
-  return (static_cast<double>(bits >> 11) + 0.5) * (1.0 / 9007199254740992.0);
+  // The 53-bit integer converted from its two 32-bit halves, hi 2^32 + lo: exact (below 2^53), so
+  // static_cast<double>(bits >> 11)'s value, without a 64-bit integer conversion (which AVX-512F
+  // and AVX2 lack), so that lane loops over agents vectorise.
+  const std::uint64_t j = bits >> 11;
+  const double hi = static_cast<double>(static_cast<std::uint32_t>(j >> 32));
+  const double lo = static_cast<double>(static_cast<std::uint32_t>(j));
+  return (hi * 4294967296.0 + lo + 0.5) * (1.0 / 9007199254740992.0);
 }
 
 /// Natural log of x for x in (0, 1] (the uniforms above; no subnormals, zeros, infinities or NaN):
@@ -78,11 +84,11 @@ inline double log_poly(double x) {
   const double t1 = w * (Lg2 + w * (Lg4 + w * Lg6));
   const double t2 = z * (Lg1 + w * (Lg3 + w * (Lg5 + w * Lg7)));
   const double r = t2 + t1;
-  if (((hx - 0x6147a) | (0x6b851 - hx)) > 0) {
-    const double hfsq = 0.5 * f * f;
-    return dk * kLn2Hi - ((hfsq - (s * (hfsq + r) + dk * kLn2Lo)) - f);
-  }
-  return dk * kLn2Hi - ((s * (f - r) - dk * kLn2Lo) - f);
+  // Both of fdlibm's branches, then a select: no control flow, so lane loops vectorise.
+  const double hfsq = 0.5 * f * f;
+  const double near = dk * kLn2Hi - ((hfsq - (s * (hfsq + r) + dk * kLn2Lo)) - f);
+  const double far = dk * kLn2Hi - ((s * (f - r) - dk * kLn2Lo) - f);
+  return (((hx - 0x6147a) | (0x6b851 - hx)) > 0) ? near : far;
 }
 
 /// Two independent standard normal deviates from a random_prefix and a stream: Box-Muller on the

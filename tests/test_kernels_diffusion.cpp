@@ -2,6 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <limits>
+#include <span>
 #include <random>
 #include <vector>
 
@@ -186,4 +189,48 @@ TEST(Diffusion, AdaptOnASubsetWithGlobalIdsMatchesTheWholeFleet) {
   adapt(p, {sx, sy, swx, swy, son, spx, spy});
   for (std::size_t j = 0; j < m; ++j) differ_without_ids += spx[j] != px[ids[j]];
   EXPECT_GT(differ_without_ids, m / 2);
+}
+
+// The lane kernel that adapt() runs (every ISA copy this CPU has) against the plain adapt_range,
+// bit for bit: sizes around the vector widths, inactive agents, an agent on the target (the
+// distance-zero direction), both noise levels zero and not, global ids, and NaN / infinite inputs.
+TEST(Diffusion, AdaptLanesAreBitwiseThePlainAdaptOnRandomInputs) {
+  std::mt19937_64 r(91);
+  std::uniform_real_distribution<double> u(-50, 50), p01(0, 1);
+  int compared = 0;
+  for (const std::size_t n : {std::size_t{1}, std::size_t{7}, std::size_t{8}, std::size_t{9}, std::size_t{63},
+                              std::size_t{1000}}) {
+    std::vector<double> x(n), y(n), wx(n), wy(n);
+    std::vector<std::uint8_t> active(n);
+    std::vector<std::uint64_t> ids(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      x[i] = u(r), y[i] = u(r), wx[i] = u(r), wy[i] = u(r);
+      active[i] = p01(r) < 0.85;
+      ids[i] = r() >> 20;
+      if (i % 97 == 5) x[i] = 12.5, y[i] = -3.0;  // on the target
+      if (i % 211 == 17) wx[i] = std::numeric_limits<double>::quiet_NaN();
+      if (i % 307 == 29) y[i] = std::numeric_limits<double>::infinity();
+    }
+    for (const double noise_u : {0.0, 0.05})
+      for (const double noise_d : {0.0, 0.2})
+        for (const bool with_ids : {false, true})
+          for (const SimdIsa isa : {SimdIsa::kSse2, SimdIsa::kAvx2, SimdIsa::kAvx512}) {
+            if (!simd_isa_supported(isa)) continue;
+            const SensingParams sp{7, 42, Stream::kPredatorDirection, Stream::kPredatorDistance, noise_u, noise_d,
+                                   0.7, 12.5, -3.0};
+            std::vector<double> ax(n), ay(n), bx(n), by(n);
+            const std::span<const std::uint64_t> id = with_ids ? std::span<const std::uint64_t>(ids) : std::span<const std::uint64_t>();
+            adapt_range(sp, {x, y, wx, wy, active, ax, ay, id}, 0, n);
+            adapt_lanes_range_isa(isa, sp, {x, y, wx, wy, active, bx, by, id}, 0, n);
+            for (std::size_t i = 0; i < n; ++i) {
+              const bool same_x = std::memcmp(&ax[i], &bx[i], 8) == 0 || (std::isnan(ax[i]) && std::isnan(bx[i]));
+              const bool same_y = std::memcmp(&ay[i], &by[i], 8) == 0 || (std::isnan(ay[i]) && std::isnan(by[i]));
+              ASSERT_TRUE(same_x && same_y) << "n " << n << " agent " << i << " isa " << static_cast<int>(isa)
+                                            << " noise " << noise_u << "/" << noise_d << " ids " << with_ids << ": "
+                                            << ax[i] << " vs " << bx[i];
+            }
+            ++compared;
+          }
+  }
+  EXPECT_GE(compared, 48);
 }
