@@ -25,19 +25,20 @@ namespace {
 
 std::vector<std::string> local_size() { return {"LOCAL_SIZE " + std::to_string(NavigationKernels::kLocalSize)}; }
 
-// The kernel binds 15 storage blocks; GL 4.3 promises 8 per compute shader.
-void check_storage_blocks() {
-  GLint blocks = 0;
-  glGetIntegerv(GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS, &blocks);
-  if (blocks < 15)
-    throw GpuError("gpu: the navigation kernel needs 15 shader storage blocks, GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS is " +
-                   std::to_string(blocks));
-}
-
 }  // namespace
 
+void check_navigation_limits(GlContext& ctx) {
+  ctx.make_current();
+  GLint blocks = 0;
+  glGetIntegerv(GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS, &blocks);
+  if (blocks < kNavigationStorageBlocks)
+    throw GpuError("gpu: " + ctx.renderer() + " gives " + std::to_string(blocks) +
+                   " shader storage blocks per compute shader (GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS); the "
+                   "navigation kernel needs " + std::to_string(kNavigationStorageBlocks));
+}
+
 NavigationKernels::NavigationKernels(GlContext& ctx)
-    : navigation_((ctx.make_current(), check_storage_blocks(), "navigation.comp"), local_size()),
+    : navigation_((check_navigation_limits(ctx), "navigation.comp"), local_size()),
       active_("active.comp", local_size()),
       predator_velocity_("predator_velocity.comp", local_size()),
       captures_("captures.comp", local_size()) {}

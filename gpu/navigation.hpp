@@ -42,6 +42,13 @@ struct NavigationDevice {
   const GridBuffers& grid;
 };
 
+/// Shader storage blocks navigation.comp binds (GL 4.3 promises 8 per compute shader; Mesa and
+/// NVIDIA give 16 or more).
+inline constexpr int kNavigationStorageBlocks = 15;
+/// Throws GpuError (one line naming the renderer and the limit) when the context cannot run the
+/// navigation kernel; the GPU preflight calls it before a run with navigation starts.
+void check_navigation_limits(GlContext& ctx);
+
 /// The compiled programs. Need a current GlContext for their whole life.
 class NavigationKernels {
  public:

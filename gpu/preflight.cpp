@@ -7,6 +7,7 @@
 #include "gpu/gl_context.hpp"
 #include "gpu/gpu_backend.hpp"
 #include "gpu/gpu_error.hpp"
+#include "gpu/navigation.hpp"
 #include "sim/memory_estimate.hpp"
 
 namespace shoal::gpu {
@@ -56,6 +57,7 @@ Preflight preflight(const sim::SceneParams& p) {
   Preflight out;
   out.context = shared_context(ContextNeeds::kCompute);  // GpuError: no GL 4.3 core with fp64
   out.context->make_current();
+  if (p.navigation.enabled) check_navigation_limits(*out.context);  // GpuError: a device limit
   const std::uint64_t need = estimated_device_bytes(p);
   const auto free = free_device_memory(*out.context);
   if (!free) {
