@@ -7,16 +7,17 @@
 
 namespace shoal::gpu {
 
-void DiffusionBuffers::reshape(std::size_t agents, std::size_t row_length) {
+void DiffusionBuffers::reshape(std::size_t agents, std::size_t row_length, bool own_inputs) {
   n = agents;
   n_max = row_length;
   const std::size_t s = column_stride(agents), w = column_stride((agents + 3) / 4);
-  position.reshape(2, s, 8);
+  const std::size_t in = own_inputs ? 1 : 0;  // 0: a one-element placeholder
+  position.reshape(2 * in, s, 8);
   estimate.reshape(2, s, 8);
   psi.reshape(2, s, 8);
-  active.reshape(1, w, 4);
-  rows.reshape(1, column_stride(agents * row_length), 4);
-  counts.reshape(1, w, 4);
+  active.reshape(in, w, 4);
+  rows.reshape(in, column_stride(agents * row_length), 4);
+  counts.reshape(in, w, 4);
   velocity.reshape(2, s, 8);
 }
 
@@ -48,30 +49,27 @@ void DiffusionKernels::operator()(double mu_v, const kernels::GroupAdaptView& v)
   scratch_.psi.download(0, v.psi_x), scratch_.psi.download(1, v.psi_y);
 }
 
-void DiffusionKernels::adapt(const kernels::SensingParams& p, DiffusionBuffers& b) const {
+void DiffusionKernels::adapt(const kernels::SensingParams& p, DiffusionBuffers& b, const DiffusionInputs& in) const {
   const ComputeProgram& g = adapt_;
   g.set("n", static_cast<std::uint32_t>(b.n));
-  g.set("stride", static_cast<std::uint32_t>(b.position.stride()));
+  g.set("stride", static_cast<std::uint32_t>(b.estimate.stride()));
   g.set_u64("seed", p.seed);
   g.set_u64("step", p.step);
   g.set("direction_stream", static_cast<std::uint32_t>(p.direction_stream));
   g.set("distance_stream", static_cast<std::uint32_t>(p.distance_stream));
   g.set("noise_u", p.noise_u), g.set("noise_d", p.noise_d), g.set("mu", p.mu);
   g.set("target_x", p.target_x), g.set("target_y", p.target_y);
-  b.position.bind(0), b.estimate.bind(1), b.active.bind(2), b.psi.bind(3);
+  in.position.bind(0), b.estimate.bind(1), in.active.bind(2), b.psi.bind(3);
   g.dispatch(b.n, kLocalSize);
 }
 
-void DiffusionKernels::combine(kernels::Weights w, DiffusionBuffers& b) const { combine(w, b, b.rows, b.counts, b.n_max); }
-
-void DiffusionKernels::combine(kernels::Weights w, DiffusionBuffers& b, const ColumnBuffer& rows,
-                               const ColumnBuffer& counts, std::size_t n_max) const {
+void DiffusionKernels::combine(kernels::Weights w, DiffusionBuffers& b, const DiffusionInputs& in) const {
   const ComputeProgram& g = combine_;
   g.set("n", static_cast<std::uint32_t>(b.n));
   g.set("stride", static_cast<std::uint32_t>(b.psi.stride()));
-  g.set("n_max", static_cast<std::uint32_t>(n_max));
+  g.set("n_max", static_cast<std::uint32_t>(in.n_max));
   g.set("metropolis", static_cast<std::int32_t>(w == kernels::Weights::kMetropolis));
-  rows.bind(0), counts.bind(1), b.active.bind(2), b.psi.bind(3), b.estimate.bind(4);
+  in.rows.bind(0), in.counts.bind(1), in.active.bind(2), b.psi.bind(3), b.estimate.bind(4);
   g.dispatch(b.n, kLocalSize);
 }
 

@@ -17,8 +17,10 @@ class GlContext;
 struct DiffusionBuffers {
   std::size_t n = 0, n_max = 0;
   ColumnBuffer position, estimate, psi, active, rows, counts, velocity;
-  /// Shapes every buffer for n agents and rows of n_max (0: the rows come from elsewhere).
-  void reshape(std::size_t agents, std::size_t row_length);
+  /// Shapes every buffer for n agents and rows of n_max. `own_inputs` false: positions, active
+  /// bytes and rows come from elsewhere (DiffusionInputs), so only the estimate, psi and the
+  /// velocities are allocated.
+  void reshape(std::size_t agents, std::size_t row_length, bool own_inputs = true);
   /// Bytes of device memory held.
   std::size_t bytes() const {
     return position.bytes() + estimate.bytes() + psi.bytes() + active.bytes() + rows.bytes() + counts.bytes() +
@@ -26,19 +28,30 @@ struct DiffusionBuffers {
   }
 };
 
+/// What adapt and combine read that other kernels hold too (the cell list's positions and active
+/// bytes, the kNN rows): bound in place of the DiffusionBuffers' own, with no copy.
+struct DiffusionInputs {
+  const ColumnBuffer& position;  ///< x, y by agent
+  const ColumnBuffer& active;    ///< active bytes
+  const ColumnBuffer& rows;      ///< n_max ids per agent
+  const ColumnBuffer& counts;    ///< count bytes
+  std::size_t n_max;
+  /// b's own inputs.
+  static DiffusionInputs of(const DiffusionBuffers& b) { return {b.position, b.active, b.rows, b.counts, b.n_max}; }
+};
+
 /// The compiled adapt, combine and group-adapt programs. Need a current GlContext for their whole life.
 class DiffusionKernels {
  public:
   /// Compiles gpu/shaders/adapt.comp, combine.comp and group_adapt.comp.
   explicit DiffusionKernels(GlContext& ctx);
-  /// psi from (x, w) for every agent, as kernels::adapt on the CPU. Precondition: b uploaded.
-  void adapt(const kernels::SensingParams& p, DiffusionBuffers& b) const;
-  /// w from psi and the rows, as kernels::combine on the CPU. Precondition: b uploaded.
-  void combine(kernels::Weights w, DiffusionBuffers& b) const;
-  /// combine with rows and counts from elsewhere on the device (e.g. GridKernels::neighbors'
-  /// NeighborBuffers), rows of n_max ids per agent.
-  void combine(kernels::Weights w, DiffusionBuffers& b, const ColumnBuffer& rows, const ColumnBuffer& counts,
-               std::size_t n_max) const;
+  /// psi from (x, w) for every agent, as kernels::adapt on the CPU, reading positions and active
+  /// bytes from `in`. Precondition: b and in uploaded.
+  void adapt(const kernels::SensingParams& p, DiffusionBuffers& b, const DiffusionInputs& in) const;
+  void adapt(const kernels::SensingParams& p, DiffusionBuffers& b) const { adapt(p, b, DiffusionInputs::of(b)); }
+  /// w from psi and the rows of `in`, as kernels::combine on the CPU. Precondition: b and in uploaded.
+  void combine(kernels::Weights w, DiffusionBuffers& b, const DiffusionInputs& in) const;
+  void combine(kernels::Weights w, DiffusionBuffers& b) const { combine(w, b, DiffusionInputs::of(b)); }
   /// psi from (v^g, v) for every agent, as kernels::group_adapt (4.23). Precondition: b uploaded.
   void group_adapt(double mu_v, DiffusionBuffers& b) const;
   /// Uploads v, runs group_adapt, downloads psi: the CPU driver's signature, for tests.

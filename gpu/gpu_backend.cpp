@@ -38,7 +38,8 @@ namespace {
 
 // Every device buffer of the backend for n agents: the substep kernel's columns, and with
 // navigation the cell list, the neighbour rows, the three diffusions (food w^f, predator w^p, group
-// v^g with the velocities v; their rows are the neighbour rows) and the navigation columns.
+// v^g with the velocities v; they read the cell list's positions and active bytes and the
+// neighbour rows in place) and the navigation columns.
 struct DeviceColumns {
   ZohBuffers zoh;
   GridBuffers grid;
@@ -50,7 +51,7 @@ struct DeviceColumns {
     if (!navigation) return;
     grid.reshape(n);
     rows.reshape(n, n_max);
-    for (DiffusionBuffers* b : {&food, &pred, &group}) b->reshape(n, 0);
+    for (DiffusionBuffers* b : {&food, &pred, &group}) b->reshape(n, 0, false);  // inputs: grid and rows
     nav.reshape(n);
   }
   std::size_t bytes() const {
@@ -148,11 +149,10 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     }
     // 2. Sensing and ATC diffusion of the food estimate, then of the predator's.
     const kernels::Weights w = p_.navigation.weights;
+    const DiffusionInputs in{c_.grid.position, c_.grid.active, c_.rows.rows, c_.rows.counts, d.n_max};
     auto diffuse = [&](const kernels::SensingParams& sp, DiffusionBuffers& b) {
-      c_.zoh.plant.copy_column(0, b.position, 0), c_.zoh.plant.copy_column(1, b.position, 1);
-      c_.grid.active.copy_column(0, b.active, 0);
-      d.diffusion.adapt(sp, b);
-      d.diffusion.combine(w, b, c_.rows.rows, c_.rows.counts, d.n_max);
+      d.diffusion.adapt(sp, b, in);
+      d.diffusion.combine(w, b, in);
     };
     diffuse(sim::food_sensing(p_, step), c_.food);
     if (q.active) {
@@ -161,9 +161,8 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
       d.kernels.predator_velocity(1.0 / p_.scene.dt, c_.pred, c_.nav);
     }
     // 3. Group velocity (4.23) from the velocities of the last step.
-    c_.grid.active.copy_column(0, c_.group.active, 0);
     d.diffusion.group_adapt(p_.navigation.mu_v, c_.group);
-    d.diffusion.combine(w, c_.group, c_.rows.rows, c_.rows.counts, d.n_max);
+    d.diffusion.combine(w, c_.group, in);
     if (!q.active) {
       // The CPU navigator hands its psi scratch (the group's) to the kernel as v^p, unused then.
       c_.group.psi.copy_column(0, c_.nav.nav, 0), c_.group.psi.copy_column(1, c_.nav.nav, 1);

@@ -98,7 +98,9 @@ template <bool kIds>
   }
 }
 
-void adapt_lanes_any(const SensingParams& p, const AdaptView& v, std::size_t b, std::size_t e) {
+// adapt_lanes for views with and without global ids.
+[[gnu::always_inline]] inline void adapt_lanes_either(const SensingParams& p, const AdaptView& v, std::size_t b,
+                                                      std::size_t e) {
   if (v.id.empty()) {
     adapt_lanes<false>(p, v, b, e);
   } else {
@@ -106,13 +108,13 @@ void adapt_lanes_any(const SensingParams& p, const AdaptView& v, std::size_t b, 
   }
 }
 
+// One copy per instruction set (the same source, so the same bits); AVX-512 vectorises it.
+void adapt_lanes_any(const SensingParams& p, const AdaptView& v, std::size_t b, std::size_t e) {
+  adapt_lanes_either(p, v, b, e);
+}
 SHOAL_TARGET_AVX512 void adapt_lanes_avx512(const SensingParams& p, const AdaptView& v, std::size_t b,
                                             std::size_t e) {
-  if (v.id.empty()) {
-    adapt_lanes<false>(p, v, b, e);
-  } else {
-    adapt_lanes<true>(p, v, b, e);
-  }
+  adapt_lanes_either(p, v, b, e);
 }
 
 }  // namespace

@@ -665,9 +665,9 @@ TEST(GpuChain, ThePerceptionStagesOfAFleetStepStayOnTheDeviceAndMatchTheCpu) {
   gk.build(range, gb, true);
   ASSERT_TRUE(gk.neighbors({range, n_max}, gb, nb));
   dk.adapt(food, food_b);
-  dk.combine(w, food_b, nb.rows, nb.counts, n_max);
+  dk.combine(w, food_b, {food_b.position, food_b.active, nb.rows, nb.counts, n_max});
   dk.adapt(pred, pred_b);
-  dk.combine(w, pred_b, nb.rows, nb.counts, n_max);
+  dk.combine(w, pred_b, {pred_b.position, pred_b.active, nb.rows, nb.counts, n_max});
   const int gpu_first = zk.run(cp, zb, 30, true, !gpu_zoh.delta_x.empty());
   std::vector<std::int32_t> gpu_rows(n * n_max);
   std::vector<std::uint8_t> gpu_count(n);
