@@ -1,6 +1,7 @@
 #include "gpu/buffer.hpp"
 
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -99,6 +100,19 @@ void ColumnBuffer::copy_column(std::size_t c, ColumnBuffer& dst, std::size_t dst
   check("glCopyBufferSubData", bytes);
 }
 
+void ColumnBuffer::copy_to(std::size_t c, unsigned dst, std::size_t dst_offset, std::size_t bytes) const {
+  if (c >= columns_ || bytes > stride_ * elem_) throw GpuError("gpu: copy past the end of a column buffer");
+  if (bytes == 0) return;
+  glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+  glBindBuffer(GL_COPY_READ_BUFFER, id_);
+  glBindBuffer(GL_COPY_WRITE_BUFFER, dst);
+  glCopyBufferSubData(GL_COPY_READ_BUFFER, GL_COPY_WRITE_BUFFER, static_cast<GLintptr>(c * stride_ * elem_),
+                      static_cast<GLintptr>(dst_offset), static_cast<GLsizeiptr>(bytes));
+  glBindBuffer(GL_COPY_READ_BUFFER, 0);
+  glBindBuffer(GL_COPY_WRITE_BUFFER, 0);
+  check("glCopyBufferSubData", bytes);
+}
+
 void ColumnBuffer::upload_bytes(std::size_t c, std::span<const std::uint8_t> v) {
   std::vector<std::uint32_t> words((v.size() + 3) / 4, 0u);
   for (std::size_t i = 0; i < v.size(); ++i) words[i / 4] |= static_cast<std::uint32_t>(v[i]) << (8 * (i % 4));
@@ -121,5 +135,65 @@ void ColumnBuffer::fill32(std::size_t c, std::uint32_t pattern) {
 }
 
 void ColumnBuffer::bind(unsigned binding) const { glBindBufferBase(GL_SHADER_STORAGE_BUFFER, binding, id_); }
+
+bool ReadbackBuffer::supported() {
+  GLint major = 0, minor = 0;
+  glGetIntegerv(GL_MAJOR_VERSION, &major);
+  glGetIntegerv(GL_MINOR_VERSION, &minor);
+  if (major > 4 || (major == 4 && minor >= 4)) return true;
+  GLint count = 0;
+  glGetIntegerv(GL_NUM_EXTENSIONS, &count);
+  for (GLint i = 0; i < count; ++i)
+    if (std::string_view(reinterpret_cast<const char*>(glGetStringi(GL_EXTENSIONS, static_cast<GLuint>(i)))) ==
+        "GL_ARB_buffer_storage")
+      return true;
+  return false;
+}
+
+ReadbackBuffer::ReadbackBuffer(std::size_t bytes) : bytes_(bytes) {
+  constexpr GLbitfield kMap = GL_MAP_READ_BIT | GL_MAP_PERSISTENT_BIT | GL_MAP_COHERENT_BIT;
+  glGenBuffers(1, &id_);
+  glBindBuffer(GL_COPY_WRITE_BUFFER, id_);
+  glBufferStorage(GL_COPY_WRITE_BUFFER, static_cast<GLsizeiptr>(bytes > 0 ? bytes : 4), nullptr,
+                  kMap | GL_CLIENT_STORAGE_BIT);
+  check("glBufferStorage", bytes);
+  data_ = static_cast<const std::uint8_t*>(
+      glMapBufferRange(GL_COPY_WRITE_BUFFER, 0, static_cast<GLsizeiptr>(bytes > 0 ? bytes : 4), kMap));
+  glBindBuffer(GL_COPY_WRITE_BUFFER, 0);
+  if (data_ == nullptr) {
+    glDeleteBuffers(1, &id_);
+    throw GpuError("gpu: mapping a readback buffer of " + std::to_string(bytes) + " bytes failed");
+  }
+}
+
+ReadbackBuffer::~ReadbackBuffer() {
+  if (sync_ != nullptr) glDeleteSync(static_cast<GLsync>(sync_));
+  glBindBuffer(GL_COPY_WRITE_BUFFER, id_);
+  glUnmapBuffer(GL_COPY_WRITE_BUFFER);
+  glBindBuffer(GL_COPY_WRITE_BUFFER, 0);
+  glDeleteBuffers(1, &id_);
+}
+
+void ReadbackBuffer::fence() {
+  if (sync_ != nullptr) glDeleteSync(static_cast<GLsync>(sync_));
+  glMemoryBarrier(GL_CLIENT_MAPPED_BUFFER_BARRIER_BIT);
+  sync_ = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
+  glFlush();  // the fence reaches the device, so a wait on it ends
+  if (sync_ == nullptr) throw GpuError("gpu: glFenceSync failed");
+}
+
+bool ReadbackBuffer::poll(bool block) {
+  if (sync_ == nullptr) return true;
+  constexpr GLuint64 kSecond = 1000000000;
+  for (;;) {
+    const GLenum r = glClientWaitSync(static_cast<GLsync>(sync_), 0, block ? kSecond : 0);
+    if (r == GL_WAIT_FAILED) throw GpuError("gpu: waiting for a readback failed (glClientWaitSync)");
+    if (r == GL_ALREADY_SIGNALED || r == GL_CONDITION_SATISFIED) break;
+    if (!block) return false;  // GL_TIMEOUT_EXPIRED: still in flight
+  }
+  glDeleteSync(static_cast<GLsync>(sync_));
+  sync_ = nullptr;
+  return true;
+}
 
 }  // namespace shoal::gpu

@@ -47,6 +47,9 @@ class ColumnBuffer {
   /// Copies column c into column dst_c of dst on the device, no readback (same element size and
   /// stride). Ordered after the kernels that wrote it and before those that read dst.
   void copy_column(std::size_t c, ColumnBuffer& dst, std::size_t dst_c) const;
+  /// Copies the first `bytes` of column c into GL buffer `dst` at byte `dst_offset`, on the device
+  /// (ordered after the kernels that wrote it).
+  void copy_to(std::size_t c, unsigned dst, std::size_t dst_offset, std::size_t bytes) const;
   /// Unpacks bytes of column c of a 4-byte buffer.
   void download_bytes(std::size_t c, std::span<std::uint8_t> out) const;
   /// Binds the whole buffer to shader storage binding point `binding`.
@@ -63,6 +66,35 @@ class ColumnBuffer {
   void download_raw(std::size_t c, void* data, std::size_t bytes, std::size_t offset = 0) const;
   unsigned id_ = 0;
   std::size_t columns_ = 0, stride_ = 0, elem_ = 0;
+};
+
+/// Host memory the device copies into while the host goes on: a GL buffer in client memory,
+/// mapped for reading once and for good (GL 4.4 buffer storage, persistent and coherent). Queue
+/// the copies (ColumnBuffer::copy_to into id()), then fence(); once poll() says they have landed,
+/// data() holds them. Needs a current GlContext for everything but data(); movable, not copyable.
+class ReadbackBuffer {
+ public:
+  /// Whether the current context has buffer storage (GL 4.4, or GL_ARB_buffer_storage).
+  static bool supported();
+  explicit ReadbackBuffer(std::size_t bytes);
+  ~ReadbackBuffer();
+  ReadbackBuffer(const ReadbackBuffer&) = delete;
+  ReadbackBuffer& operator=(const ReadbackBuffer&) = delete;
+
+  /// Marks the end of the copies queued so far.
+  void fence();
+  /// True once the copies before the last fence() have landed (none pending: true); with
+  /// `block`, waits for them. Throws GpuError when the wait fails.
+  bool poll(bool block);
+  unsigned id() const { return id_; }
+  std::size_t size() const { return bytes_; }
+  const std::uint8_t* data() const { return data_; }
+
+ private:
+  unsigned id_ = 0;
+  std::size_t bytes_ = 0;
+  const std::uint8_t* data_ = nullptr;
+  void* sync_ = nullptr;  // GLsync of the last fence(), until it has signalled
 };
 
 }  // namespace shoal::gpu

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <future>
+#include <initializer_list>
 #include <type_traits>
 
 #include "gpu/gl.hpp"
@@ -105,15 +107,13 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
   std::vector<std::pair<std::string, std::string>> describe() const override {
     auto d = describe_context(*ctx_);
     d.emplace_back("frames_drawn_from_device", std::to_string(device_frames_));
+    d.emplace_back("rows_read_back_asynchronously", std::to_string(async_snapshots_));
     return d;
   }
   const sim::DeviceAgents* device_agents() override { return this; }
   const sim::FleetState& host_state() override {
     // Poses as of the last readback; the modes (the frame's counts) are read back alone.
-    if (nav_ && stale_) {
-      ctx_->make_current();
-      c_.zoh.modes.download_bytes(0, state_.mode);
-    }
+    bring(kMode);
     return state_;
   }
   void write_instances(unsigned buffer, double cx, double cy, const std::uint32_t colors[4]) const override {
@@ -135,6 +135,7 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
   // (one UAV) is computed on the host, from the target the device found.
   std::int64_t navigate(std::int64_t step) override {
     ctx_->make_current();
+    poll_rows(false);
     DeviceNavigation& d = *nav_;
     const std::size_t n = state_.n;
     const double range = p_.navigation.range;
@@ -170,7 +171,7 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     // 4. Fish-prey velocity, evasion, new references.
     d.params.predator_theta = q.active ? q.theta : 0.0;
     d.kernels.navigate(d.params, {c_.zoh, c_.food, c_.pred, c_.group, c_.nav, c_.rows, c_.grid});
-    stale_ = true;
+    current_ = 0;
     d.rows_stale = d.active_stale = true;
     // 5. The predator: its target (nearest active agent, ties by id), captures, its reference.
     std::int64_t captures = 0;
@@ -192,7 +193,8 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
   int advance(int k, bool first) override {
     ctx_->make_current();
     const int flagged = zoh_.run(control_, c_.zoh, k, first, !state_.delta_x.empty());
-    stale_ = true;
+    current_ = 0;
+    poll_rows(false);  // the run read its result back: the copies queued before it have landed
     // The predator is one UAV that the fleet's kernels never write: its substeps run here on the
     // host mirror, as the CPU backend runs them.
     const int predator_substeps = flagged < 0 ? k : flagged + 1;
@@ -200,20 +202,21 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     return flagged;
   }
   std::optional<sim::FlaggedAgent> first_flag() override {
-    if (stale_) {
+    if (!(current_ & kFlags)) {
       // One value comes back: the lowest flagged agent (the flag bytes only when there is one).
       ctx_->make_current();
       first_flag_.set("n", static_cast<std::uint32_t>(state_.n));
       c_.zoh.flags.bind(0), first_.bind(1);
       if (first_index(first_flag_, (state_.n + 3) / 4) == kNone) return std::nullopt;
       c_.zoh.flags.download_bytes(0, state_.flags);
+      current_ |= kFlags;
     }
     for (std::size_t i = 0; i < state_.n; ++i)
       if (state_.flags[i] != 0) return sim::FlaggedAgent{i, state_.flags[i]};
     return std::nullopt;
   }
   std::optional<sim::NonFinite> first_non_finite() override {
-    if (stale_) {
+    if (current_ != kAll) {
       // The guard runs every step: on the device, one value back; the full readback (and the CPU's
       // report of column and value) only when an agent holds a non-finite value.
       ctx_->make_current();
@@ -230,12 +233,45 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     return sim::find_non_finite(state());
   }
   const sim::FleetState& state() override {
-    if (stale_) {
-      ctx_->make_current();
-      download();
-      stale_ = false;
-    }
+    bring(kAll);
     return state_;
+  }
+  // The predator is one UAV the host steps (advance): no readback.
+  const sim::PredatorState& predator() override { return state_.predator; }
+  const sim::RowSnapshot& snapshot_rows(std::int64_t step, double t, sim::RowNeeds needs) override {
+    ctx_->make_current();
+    // predator.csv alone (the predator lives on the host), or before GL 4.4: a copy on the host.
+    if (!needs.agents || !ReadbackBuffer::supported()) return Backend::snapshot_rows(step, t, needs);
+    // The row columns straight from the state buffers into client memory, on the device; the
+    // output thread waits for the fence (poll_rows fulfils the promise), the run steps on.
+    using R = sim::RowSnapshot;
+    poll_rows(true);  // the caller is done with the last snapshot; its copy has landed anyway
+    const std::size_t n = state_.n, cols = needs.estimates && nav_ ? R::kColumns : R::kPlainColumns;
+    const std::size_t mode_bytes = (n + 3) / 4 * 4, bytes = cols * n * 8 + mode_bytes;
+    if (!rows_ || rows_->size() != bytes) rows_ = std::make_unique<ReadbackBuffer>(bytes);
+    const std::array<std::pair<const ColumnBuffer*, std::size_t>, R::kColumns> from = {{
+        {&c_.zoh.plant, 0}, {&c_.zoh.plant, 1}, {&c_.zoh.plant, 2}, {&c_.zoh.inputs, 0}, {&c_.zoh.inputs, 1},
+        {&c_.zoh.reference, 0}, {&c_.zoh.reference, 1}, {&c_.zoh.reference, 2}, {&c_.zoh.drive, 0},
+        {&c_.zoh.drive, 1}, {&c_.food.estimate, 0}, {&c_.food.estimate, 1}, {&c_.pred.estimate, 0},
+        {&c_.pred.estimate, 1}}};
+    snap_ = {};
+    for (std::size_t k = 0; k < cols; ++k) {
+      from[k].first->copy_to(from[k].second, rows_->id(), k * n * 8, n * 8);
+      snap_.col[k] = {reinterpret_cast<const double*>(rows_->data() + k * n * 8), n};
+    }
+    c_.zoh.modes.copy_to(0, rows_->id(), cols * n * 8, mode_bytes);  // bytes packed four to a word
+    snap_.mode = {rows_->data() + cols * n * 8, n};
+    rows_->fence();
+    snap_.step = step, snap_.t = t, snap_.n = n, snap_.predator = state_.predator;
+    rows_ready_ = std::promise<void>();
+    snap_.ready = rows_ready_.get_future().share();
+    rows_pending_ = true;
+    ++async_snapshots_;
+    return snap_;
+  }
+  void finish_snapshots() override {
+    ctx_->make_current();
+    poll_rows(true);
   }
   sim::NeighborLists neighbors() override {
     if (!nav_) return {};
@@ -249,7 +285,8 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     return {d.host_rows, d.host_counts};
   }
   sim::StepMetrics metrics(std::int64_t step, double t, std::int64_t captures) override {
-    const sim::FleetState& s = state();
+    bring(kPlant | kReference | kInputs | kMode);  // what cpu_metrics reads of the agents
+    const sim::FleetState& s = state_;
     sim::MetricsInput in{.p = p_, .s = s, .neighbors = {}, .grid = {}, .step = step, .t = t, .captures = captures};
     if (nav_) {
       DeviceNavigation& d = *nav_;
@@ -266,8 +303,9 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
   }
   void restore(const sim::FleetState& state, std::span<const std::int32_t> neighbor_ids,
                std::span<const std::uint8_t> neighbor_counts) override {
-    state_ = state;
     ctx_->make_current();
+    finish_snapshots();
+    state_ = state;
     upload();
     if (nav_) {
       DeviceNavigation& d = *nav_;
@@ -276,7 +314,7 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
       c_.rows.rows.upload(0, std::span<const std::int32_t>(d.host_rows));
       c_.rows.counts.upload_bytes(0, d.host_counts);
     }
-    stale_ = false;
+    current_ = kAll;
   }
   std::size_t bytes() const override {
     std::size_t b = state_.bytes() + c_.bytes();
@@ -316,12 +354,36 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     std::fill(d.host_active.begin(), d.host_active.end(), std::uint8_t{1});
     d.rows_stale = d.active_stale = false;
   }
-  // Every column the kernels write, back into the host mirror.
-  void download() {
+  // Fulfils the promise of the snapshot in flight once its copies have landed (`block`: waits).
+  void poll_rows(bool block) {
+    if (!rows_pending_ || !rows_->poll(block)) return;
+    rows_ready_.set_value();
+    rows_pending_ = false;
+  }
+
+  // The parts of the host mirror that readers ask to be current (bits).
+  enum Part : unsigned { kPlant = 1, kReference = 2, kInputs = 4, kMode = 8, kFlags = 16, kRest = 32, kAll = 63 };
+  // Brings `parts` of the host mirror up to date with the device (only those that are not).
+  void bring(unsigned parts) {
+    const unsigned need = parts & ~current_;
+    if (need == 0) return;
+    ctx_->make_current();
     sim::FleetState& s = state_;
-    c_.zoh.download(s.zoh_view());
-    if (!nav_) return;
-    c_.zoh.modes.download_bytes(0, s.mode);
+    const auto columns = [](const ColumnBuffer& b, std::initializer_list<sim::Column<double>*> to) {
+      std::size_t c = 0;
+      for (sim::Column<double>* col : to) b.download(c++, std::span<double>(*col));
+    };
+    if (need & kPlant) columns(c_.zoh.plant, {&s.x, &s.y, &s.theta, &s.cos_theta, &s.sin_theta});
+    if (need & kReference) columns(c_.zoh.reference, {&s.xd, &s.yd, &s.thetad, &s.cos_thetad, &s.sin_thetad});
+    if (need & kInputs) columns(c_.zoh.inputs, {&s.u1, &s.u2, &s.x3});
+    if (need & kFlags) c_.zoh.flags.download_bytes(0, s.flags);
+    if (nav_ && (need & kMode)) c_.zoh.modes.download_bytes(0, s.mode);  // without navigation: never written
+    if (nav_ && (need & kRest)) download_navigation();
+    current_ |= need;
+  }
+  // The navigation columns the kernels write (beside the substeps'), back into the host mirror.
+  void download_navigation() {
+    sim::FleetState& s = state_;
     c_.zoh.drive.download(0, s.vd), c_.zoh.drive.download(1, s.wd);
     c_.zoh.drive.download(2, s.delta_x), c_.zoh.drive.download(3, s.delta_y);
     c_.food.estimate.download(0, s.wf_x), c_.food.estimate.download(1, s.wf_y);
@@ -340,7 +402,12 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
   ZohKernel zoh_;
   DeviceColumns c_;  // every device buffer
   std::unique_ptr<DeviceNavigation> nav_;  // null without navigation
-  bool stale_ = false;
+  unsigned current_ = kAll;  // Part bits of the host mirror that hold the device's values
+  std::unique_ptr<ReadbackBuffer> rows_;  // the row snapshot's client memory (GL 4.4)
+  sim::RowSnapshot snap_;
+  std::promise<void> rows_ready_;
+  bool rows_pending_ = false;
+  std::int64_t async_snapshots_ = 0;
   static constexpr unsigned kFrameLocalSize = 128;
   ComputeProgram frame_;               // gpu/shaders/frame_instances.comp
   ComputeProgram guard_, first_flag_;  // first_non_finite.comp, first_flag.comp

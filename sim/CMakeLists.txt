@@ -12,10 +12,12 @@ add_library(shoal_sim STATIC
   memory_estimate.cpp
   metrics.cpp
   output.cpp
+  output_worker.cpp
   partial_path.cpp
   run.cpp
   run_folder.cpp
   run_outputs.cpp
+  row_snapshot.cpp
   simulation.cpp
   state_hash.cpp
   step_clock.cpp
@@ -35,3 +37,5 @@ target_include_directories(shoal_sim PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINA
 target_link_libraries(shoal_sim PUBLIC shoal_kernels tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
   OpenSSL::Crypto shoal_options)
 target_link_libraries(shoal_sim PRIVATE HDF5::HDF5 ZLIB::ZLIB)
+find_package(Threads REQUIRED)  # the output thread (output_worker.cpp)
+target_link_libraries(shoal_sim PUBLIC Threads::Threads)

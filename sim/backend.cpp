@@ -43,6 +43,15 @@ BackendMaker g_cpu_maker = nullptr;  // in place of CpuBackend: the MPI decompos
 
 }  // namespace
 
+const RowSnapshot& Backend::snapshot_rows(std::int64_t step, double t, RowNeeds needs) {
+  if (!needs.agents) {
+    FleetState none;
+    none.predator = predator();  // served without the fleet (an MPI backend gathers nothing)
+    return host_rows_.take(none, step, t, needs);
+  }
+  return host_rows_.take(state(), step, t, needs);
+}
+
 void register_backend(BackendKind kind, BackendMaker make) {
   if (kind == BackendKind::kGpu) g_gpu_maker = make;
   if (kind == BackendKind::kCpu) g_cpu_maker = make;

@@ -15,6 +15,7 @@
 
 #include "sim/fleet_state.hpp"
 #include "sim/metrics.hpp"
+#include "sim/row_snapshot.hpp"
 #include "sim/scene.hpp"
 
 namespace shoal::sim {
@@ -90,6 +91,15 @@ class Backend {
   /// The neighbour lists of the last navigation step (empty without navigation).
   virtual NeighborLists neighbors() = 0;
 
+  /// What `needs` asks of the current instant (navigation step `step`, time t) for the output
+  /// thread, without waiting for it where the state lives elsewhere: its `ready` says when it is
+  /// there. Valid until the next call, which the caller makes only once it is done with this one.
+  /// By default a copy of state() (of predator() alone without the agents).
+  virtual const RowSnapshot& snapshot_rows(std::int64_t step, double t, RowNeeds needs);
+  /// Makes every snapshot handed out ready (waits for the copies in flight); called on the run's
+  /// thread before it waits for the output thread. Nothing to do by default.
+  virtual void finish_snapshots() {}
+
   /// Metrics of the current state (MODEL.md s9) at navigation step `step`, time t, with `captures`
   /// so far; the result does not depend on the thread count.
   virtual StepMetrics metrics(std::int64_t step, double t, std::int64_t captures) = 0;
@@ -105,6 +115,9 @@ class Backend {
   virtual const FleetState& host_state() { return state(); }
   /// Bytes of memory the backend holds for the fleet.
   virtual std::size_t bytes() const = 0;
+
+ private:
+  HostRows host_rows_;  // snapshot_rows's default
 };
 
 /// Makes a backend other than the CPU one from the scene and its initial state; registered by a

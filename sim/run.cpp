@@ -310,8 +310,8 @@ nlohmann::ordered_json run_record(const Scene& scene, const RunOptions& o, const
       break;
   }
   j["timing"] = {{"simulation", r.timing.simulation}, {"metrics", r.timing.metrics},
-                 {"writing", r.timing.writing},       {"rendering", r.timing.rendering},
-                 {"finishing", r.timing.finishing}};
+                 {"writing", r.timing.writing},       {"writing_in_background", r.timing.writing_in_background},
+                 {"rendering", r.timing.rendering},   {"finishing", r.timing.finishing}};
   // What the summary prints: NaN (no pair within R, no predator) and "never" become null.
   auto num = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(); };
   const StepMetrics& m = r.last;
@@ -401,6 +401,7 @@ class Run {
     r_.notes = sample_notes(clock_, totals_);
     r_.files = o_.earlier_files;
     for (OutputFile& f : watch_.time(time_().writing, [&] { return outputs_.commit(); })) r_.files.push_back(std::move(f));
+    time_().writing_in_background = outputs_.background_seconds();
     watch_.time(time_().finishing, [&] {
       for (RunObserver* x : observers_)
         for (OutputFile& f : x->finish(r_.status)) r_.files.push_back(std::move(f));
@@ -489,7 +490,7 @@ class Run {
   StepClock clock_;
   Stopwatch watch_;
   std::int64_t first_step_;
-  RunOutputs::Lengths mark_;
+  RunOutputs::Mark mark_;
   ProgressFn progress_;
   RunResult r_;
 };

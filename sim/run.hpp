@@ -72,7 +72,9 @@ using ProgressFn = std::function<void(std::int64_t, std::int64_t, double)>;
 struct RunTiming {
   double simulation = 0;  ///< the backend: navigation and control substeps
   double metrics = 0;     ///< metrics of each step
-  double writing = 0;     ///< rows, metrics.csv, checkpoints, commits and run.json
+  double writing = 0;     ///< rows, metrics.csv, checkpoints, commits and run.json, on the run's thread
+  /// the output thread formatting and writing rows and metrics.csv, beside the run's thread
+  double writing_in_background = 0;
   double rendering = 0;   ///< frames handed to observers (drawing, readback, encoding as it goes)
   double finishing = 0;   ///< observers completing their files (the video's tail, plots)
 };

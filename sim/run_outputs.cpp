@@ -7,6 +7,7 @@
 #include "sim/checkpoint.hpp"
 #include "sim/input_file.hpp"
 #include "sim/partial_path.hpp"
+#include "sim/backend.hpp"
 #include "sim/run_folder.hpp"
 #include "sim/simulation.hpp"
 
@@ -99,13 +100,13 @@ ResumeCheck check_resume_folder(const Scene& scene, const std::filesystem::path&
 
 RunOutputs::RunOutputs(const Scene& scene, const std::filesystem::path& dir, const Checkpoint* resume,
                        const std::string& run_id, const ResumeCheck* verified)
-    : dir_(dir) {
+    : scene_(scene), dir_(dir) {
   const SceneParams& p = scene.params;
   const auto n = static_cast<std::size_t>(scene.agent_count());
   const std::filesystem::path ck = dir / kCheckpointName;
   std::optional<ResumeCheck> check;
   if (resume) check = verified ? *verified : check_resume_folder(scene, dir, *resume);
-  if (p.output.agents) agents_ = make_trajectory_writer(p, n, dir, check ? &check->trajectory : nullptr, run_id);
+  if (p.output.agents) agents_ = make_trajectory_writer(scene, n, dir, check ? &check->trajectory : nullptr, run_id);
   if (p.predator.enabled) {
     if (resume)
       predator_.emplace(dir / "predator.csv", resume->output(ck, "predator.csv"), check->predator ? &*check->predator : nullptr);
@@ -117,26 +118,56 @@ RunOutputs::RunOutputs(const Scene& scene, const std::filesystem::path& dir, con
   else
     metrics_.emplace(dir / "metrics.csv", kMetricsHeader);
   kept_ = resume != nullptr;
+  at_job_[0] = lengths();
+  worker_ = std::make_unique<OutputWorker>([this](std::uint64_t job) {
+    const Lengths l = lengths();
+    std::lock_guard<std::mutex> lock(marks_m_);
+    if (job >= oldest_mark_) at_job_[job] = l;
+  });
 }
 
-void RunOutputs::write_rows(const Simulation& sim) {
-  if (agents_) agents_->write(sim);
-  if (predator_) {
-    const PredatorState& q = sim.backend().predator();
-    *predator_ << sim.step_index() << sim.time() << q.x << q.y << q.theta << q.xd << q.yd;
-    predator_->end_row();
+RunOutputs::~RunOutputs() {
+  // The output thread may wait on a snapshot the backend completes on this thread.
+  try {
+    if (snapshots_) snapshots_->finish_snapshots();
+  } catch (...) {  // a device lost while the run fails: the snapshot's wait then ends broken
   }
+  worker_.reset();
+}
+
+void RunOutputs::wait_idle() {
+  if (snapshots_) snapshots_->finish_snapshots();
+  worker_->wait_idle();
+}
+
+void RunOutputs::write_rows(Simulation& sim) {
+  // One snapshot at a time: the backend refills it, so the last row job must be done with it.
+  wait_idle();
+  Backend& b = sim.backend();
+  const RowSnapshot& snap =
+      b.snapshot_rows(sim.step_index(), sim.time(), {.agents = agents_ != nullptr, .estimates = scene_.params.output.estimates});
+  snapshots_ = &b;
+  worker_->submit(snap.ready, [this, &snap] {
+    if (agents_) agents_->write(snap);
+    if (predator_) {
+      const PredatorState& q = snap.predator;
+      *predator_ << snap.step << snap.t << q.x << q.y << q.theta << q.xd << q.yd;
+      predator_->end_row();
+    }
+  });
 }
 
 void RunOutputs::write_metrics(const StepMetrics& m) {
-  CsvWriter& w = *metrics_;
-  w << m.step << m.t << m.centroid_food_dist << m.reach_fraction << m.min_pair_dist << m.close_pairs
-    << m.spacing_error << m.spacing_in_band << m.components << m.polarization << m.forage << m.evade << m.captured
-    << m.min_predator_dist << m.captures << m.rms_zx << m.rms_zy << m.rms_ztheta;
-  w.end_row();
+  worker_->submit({}, [this, m] {
+    CsvWriter& w = *metrics_;
+    w << m.step << m.t << m.centroid_food_dist << m.reach_fraction << m.min_pair_dist << m.close_pairs
+      << m.spacing_error << m.spacing_in_band << m.components << m.polarization << m.forage << m.evade << m.captured
+      << m.min_predator_dist << m.captures << m.rms_zx << m.rms_zy << m.rms_ztheta;
+    w.end_row();
+  });
 }
 
-RunOutputs::Lengths RunOutputs::mark() const {
+RunOutputs::Lengths RunOutputs::lengths() const {
   Lengths l;
   if (agents_) l.emplace_back(agents_->name(), agents_->position());
   if (predator_) l.emplace_back("predator.csv", predator_->size());
@@ -144,14 +175,33 @@ RunOutputs::Lengths RunOutputs::mark() const {
   return l;
 }
 
-void RunOutputs::cut_back(const Lengths& mark) {
+RunOutputs::Mark RunOutputs::mark() {
+  const Mark m{worker_->submitted()};
+  std::lock_guard<std::mutex> lock(marks_m_);
+  // Only the newest mark is ever cut back to: the lengths before it are not needed again.
+  oldest_mark_ = m.jobs;
+  at_job_.erase(at_job_.begin(), at_job_.lower_bound(m.jobs));
+  return m;
+}
+
+void RunOutputs::cut_back(const Mark& mark) {
+  wait_idle();
+  Lengths to;
+  {
+    std::lock_guard<std::mutex> lock(marks_m_);
+    to = at_job_.at(mark.jobs);
+  }
   std::size_t i = 0;
-  if (agents_) agents_->truncate(mark[i++].second);
-  if (predator_) predator_->truncate(mark[i++].second);
-  metrics_->truncate(mark[i].second);
+  if (agents_) agents_->truncate(to[i++].second);
+  if (predator_) predator_->truncate(to[i++].second);
+  metrics_->truncate(to[i].second);
+  std::lock_guard<std::mutex> lock(marks_m_);
+  at_job_.clear();
+  at_job_[worker_->submitted()] = lengths();
 }
 
 std::vector<OutputState> RunOutputs::sync_for_checkpoint() {
+  wait_idle();
   if (agents_) agents_->sync();
   if (predator_) predator_->sync();
   metrics_->sync();
@@ -169,6 +219,7 @@ std::vector<OutputState> RunOutputs::sync_for_checkpoint() {
 }
 
 std::vector<OutputFile> RunOutputs::commit() {
+  wait_idle();
   std::vector<OutputFile> files;
   if (agents_) {
     agents_->commit();

@@ -27,7 +27,7 @@
 #include "sim/output.hpp"
 #include "sim/scene_schema.hpp"
 #include "sim/sha256.hpp"
-#include "sim/simulation.hpp"
+#include "sim/row_snapshot.hpp"
 
 namespace shoal::sim {
 
@@ -43,16 +43,17 @@ class CsvTrajectory final : public TrajectoryWriter {
     else if (estimates) w_.emplace(dir / "agents.csv", std::string(kAgentsHeader) + std::string(kEstimateColumns));
     else w_.emplace(dir / "agents.csv", kAgentsHeader);
   }
-  void write(const Simulation& sim) override {
-    const FleetState& s = sim.state();
-    const double t = sim.time();
-    for (std::size_t i = 0; i < s.n; ++i) {
+  void write(const RowSnapshot& r) override {
+    using R = RowSnapshot;
+    const auto& c = r.col;
+    for (std::size_t i = 0; i < r.n; ++i) {
       const kernels::TrackingError e =
-          kernels::tracking_error({s.x[i], s.y[i], s.theta[i]}, s.xd[i], s.yd[i], s.thetad[i]);
-      *w_ << sim.step_index() << t << static_cast<std::int64_t>(i) << s.x[i] << s.y[i] << s.theta[i] << s.u1[i]
-         << s.u2[i] << s.xd[i] << s.yd[i] << s.thetad[i] << s.vd[i] << s.wd[i] << e.zx << e.zy << e.ztheta
-         << static_cast<std::int64_t>(s.mode[i]);
-      if (estimates_) *w_ << estimate(s.wf_x, i) << estimate(s.wf_y, i) << estimate(s.wp_x, i) << estimate(s.wp_y, i);
+          kernels::tracking_error({c[R::kX][i], c[R::kY][i], c[R::kTheta][i]}, c[R::kXd][i], c[R::kYd][i], c[R::kThetad][i]);
+      *w_ << r.step << r.t << static_cast<std::int64_t>(i);
+      for (std::size_t k = R::kX; k < R::kPlainColumns; ++k) *w_ << c[k][i];
+      *w_ << e.zx << e.zy << e.ztheta << static_cast<std::int64_t>(r.mode[i]);
+      if (estimates_)
+        for (std::size_t k = R::kWfX; k < R::kColumns; ++k) *w_ << estimate(c[k], i);
       w_->end_row();
     }
   }
@@ -66,7 +67,7 @@ class CsvTrajectory final : public TrajectoryWriter {
 
  private:
   // A navigation column's value; NaN (an empty field) when navigation is off and it is not sized.
-  static double estimate(const Column<double>& c, std::size_t i) {
+  static double estimate(std::span<const double> c, std::size_t i) {
     return i < c.size() ? c[i] : std::numeric_limits<double>::quiet_NaN();
   }
   std::optional<CsvWriter> w_;
@@ -187,9 +188,9 @@ void shuffle_bytes(const std::uint8_t* in, std::uint8_t* out, std::size_t count,
 // buffer; the next write of that row replaces it.
 class Hdf5Trajectory final : public TrajectoryWriter {
  public:
-  Hdf5Trajectory(const fs::path& dir, std::size_t agents, int deflate, bool estimates, std::uint64_t expected_frames,
-                 const TrajectoryResume* resume, const std::string& run_id)
-      : name_(dir / "agents.h5"), path_(name_.final_path()), partial_(name_.temp()), xmf_(dir / "agents.xmf"),
+  Hdf5Trajectory(const Scene& scene, const fs::path& dir, std::size_t agents, int deflate, bool estimates,
+                 std::uint64_t expected_frames, const TrajectoryResume* resume, const std::string& run_id)
+      : scene_(&scene), name_(dir / "agents.h5"), path_(name_.final_path()), partial_(name_.temp()), xmf_(dir / "agents.xmf"),
         n_(agents), run_id_(run_id) {
     // No library shutdown at exit: after a failed write (full disk) HDF5 1.10 keeps the file it
     // could not close in its table and crashes closing it again at exit. Every file is closed here.
@@ -243,34 +244,33 @@ class Hdf5Trajectory final : public TrajectoryWriter {
   // The file is closed before name_ removes the temporary (unless committed or kept).
   ~Hdf5Trajectory() override { close(); }
 
-  void write(const Simulation& sim) override {
+  void write(const RowSnapshot& r) override {
+    using R = RowSnapshot;
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // per thread: this one is the output thread
     if (!attributes_written_) {
-      scene_attributes(sim.scene());
+      scene_attributes(*scene_);
       attributes_written_ = true;
     }
-    const FleetState& s = sim.state();
+    const auto& c = r.col;
     const std::size_t slot = static_cast<std::size_t>(frames_ - row_start_);
-    times_[slot] = sim.time();
-    steps_[slot] = sim.step_index();
-    const std::array<const Column<double>*, 10> cols = {&s.x, &s.y, &s.theta, &s.u1, &s.u2,
-                                                        &s.xd, &s.yd, &s.thetad, &s.vd, &s.wd};
-    for (std::size_t c = 0; c < cols.size(); ++c) std::memcpy(frame_ptr(2 + c, slot), cols[c]->data(), n_ * 8);
+    times_[slot] = r.t;
+    steps_[slot] = r.step;
+    for (std::size_t k = R::kX; k < R::kPlainColumns; ++k) std::memcpy(frame_ptr(2 + k, slot), c[k].data(), n_ * 8);
     auto* zx = reinterpret_cast<double*>(frame_ptr(12, slot));
     auto* zy = reinterpret_cast<double*>(frame_ptr(13, slot));
     auto* zt = reinterpret_cast<double*>(frame_ptr(14, slot));
     for (std::size_t i = 0; i < n_; ++i) {
       const kernels::TrackingError e =
-          kernels::tracking_error({s.x[i], s.y[i], s.theta[i]}, s.xd[i], s.yd[i], s.thetad[i]);
+          kernels::tracking_error({c[R::kX][i], c[R::kY][i], c[R::kTheta][i]}, c[R::kXd][i], c[R::kYd][i], c[R::kThetad][i]);
       zx[i] = e.zx;
       zy[i] = e.zy;
       zt[i] = e.ztheta;
     }
-    std::memcpy(frame_ptr(15, slot), s.mode.data(), n_);
+    std::memcpy(frame_ptr(15, slot), r.mode.data(), n_);
     if (sets_.size() > 16) {
-      const std::array<const Column<double>*, 4> est = {&s.wf_x, &s.wf_y, &s.wp_x, &s.wp_y};
-      for (std::size_t c = 0; c < est.size(); ++c) {
-        auto* out = reinterpret_cast<double*>(frame_ptr(16 + c, slot));
-        if (est[c]->size() == n_) std::memcpy(out, est[c]->data(), n_ * 8);
+      for (std::size_t k = R::kWfX; k < R::kColumns; ++k) {
+        auto* out = reinterpret_cast<double*>(frame_ptr(16 + (k - R::kWfX), slot));
+        if (c[k].size() == n_) std::memcpy(out, c[k].data(), n_ * 8);
         else std::fill(out, out + n_, std::numeric_limits<double>::quiet_NaN());  // navigation off
       }
     }
@@ -470,7 +470,6 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     rows_.resize(sets_.size());
     for (std::size_t d = 0; d < sets_.size(); ++d)
       if (sets_[d].per_agent) rows_[d].resize(chunk_frames_ * n_ * sets_[d].size);
-    scratch_.resize(2 * static_cast<std::size_t>(std::max(1, omp_get_max_threads())));
   }
 
   void set_extent(std::uint64_t frames) {
@@ -505,6 +504,9 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     const auto nt = static_cast<std::ptrdiff_t>(ntasks);
     const std::size_t elements = static_cast<std::size_t>(chunk_frames_ * chunk_agents_);
     bool failed = false;
+    // The team of the calling thread (the output thread's): one pair of scratch buffers a thread.
+    const auto team = 2 * static_cast<std::size_t>(std::max(1, omp_get_max_threads()));
+    if (scratch_.size() < team) scratch_.resize(team);
     // Uncompressed chunks are gathered and written one at a time below: nothing to do in parallel.
 #pragma omp parallel for schedule(dynamic) if (n_ * count >= 4096 && level_ > 0)
     for (std::ptrdiff_t k = 0; k < nt; ++k) {
@@ -802,6 +804,7 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     return r;
   }
 
+  const Scene* scene_;  // recorded on the root group with the first frame
   PartialPath name_;  // agents.h5 and its temporary (sim/partial_path.hpp)
   const fs::path& path_;
   const fs::path& partial_;
@@ -986,14 +989,15 @@ std::string verify_hdf5_trajectory(const fs::path& file, std::size_t agents, std
 
 std::string trajectory_file_name(const SceneParams& p) { return p.output.format == OutputFormat::kHdf5 ? "agents.h5" : "agents.csv"; }
 
-std::unique_ptr<TrajectoryWriter> make_trajectory_writer(const SceneParams& p, std::size_t agents, const fs::path& dir,
+std::unique_ptr<TrajectoryWriter> make_trajectory_writer(const Scene& scene, std::size_t agents, const fs::path& dir,
                                                          const TrajectoryResume* resume, const std::string& run_id) {
+  const SceneParams& p = scene.params;
   if (p.output.format == OutputFormat::kHdf5) {
     // Frames the run writes: every output.every control substeps, and t = 0.
     const double substeps = std::round(p.scene.duration / p.scene.dt) * static_cast<double>(p.scene.substeps);
     const double frames = std::floor(substeps / static_cast<double>(p.output.every)) + 1.0;
     const auto expected = static_cast<std::uint64_t>(std::min(frames, 1e12));
-    return std::make_unique<Hdf5Trajectory>(dir, agents, static_cast<int>(p.output.deflate), p.output.estimates, expected,
+    return std::make_unique<Hdf5Trajectory>(scene, dir, agents, static_cast<int>(p.output.deflate), p.output.estimates, expected,
                                             resume, run_id);
   }
   return std::make_unique<CsvTrajectory>(dir, p.output.estimates, resume);

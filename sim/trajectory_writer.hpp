@@ -15,7 +15,7 @@
 
 namespace shoal::sim {
 
-class Simulation;
+struct RowSnapshot;
 
 /// Header line of agents.csv.
 inline constexpr std::string_view kAgentsHeader =
@@ -28,8 +28,8 @@ inline constexpr std::string_view kEstimateColumns = ",wf_x,wf_y,wp_x,wp_y";
 class TrajectoryWriter {
  public:
   virtual ~TrajectoryWriter() = default;
-  /// Appends the simulation's current instant. Throws OutputError naming the file.
-  virtual void write(const Simulation& sim) = 0;
+  /// Appends one instant (on the output thread). Throws OutputError naming the file.
+  virtual void write(const RowSnapshot& rows) = 0;
   /// Where the file is now: bytes (CSV) or frames (HDF5); what a checkpoint records.
   virtual std::uint64_t position() const = 0;
   /// Cuts the file back to an earlier position().
@@ -69,10 +69,10 @@ std::string verify_hdf5_trajectory(const std::filesystem::path& file, std::size_
 /// File name output.format implies ("agents.csv" or "agents.h5").
 std::string trajectory_file_name(const SceneParams& p);
 
-/// Opens the trajectory writer the scene asks for in `dir` for run `run_id`; with `resume`,
-/// continues the file of an earlier run cut back to the verified position. Throws OutputError
-/// naming the file.
-std::unique_ptr<TrajectoryWriter> make_trajectory_writer(const SceneParams& p, std::size_t agents,
+/// Opens the trajectory writer the scene asks for in `dir` for run `run_id` (the scene outlives
+/// it: agents.h5 records it); with `resume`, continues the file of an earlier run cut back to the
+/// verified position. Throws OutputError naming the file.
+std::unique_ptr<TrajectoryWriter> make_trajectory_writer(const Scene& scene, std::size_t agents,
                                                          const std::filesystem::path& dir,
                                                          const TrajectoryResume* resume, const std::string& run_id);
 

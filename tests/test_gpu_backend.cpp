@@ -14,6 +14,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <limits>
@@ -461,5 +462,38 @@ TEST(GpuBackend, VideoFramesAreTheCpuBackendsFrames) {
     const auto j = nlohmann::json::parse(std::ifstream(root / "gpu" / "run.json"));
     EXPECT_EQ(j["backend_device"]["frames_drawn_from_device"], device ? std::to_string(frames) : "0") << scene << how;
     fs::remove_all(root);
+  }
+}
+
+// Rows are read back asynchronously: the snapshot is copied on the device when it is taken and
+// lands while the backend steps on; it holds that instant's rows, the CPU backend's, and the
+// state goes on with the same bits.
+TEST(GpuBackend, ARowSnapshotHoldsItsInstantWhileTheBackendStepsOn) {
+  SHOAL_NEED_GPU();
+  for (const bool estimates : {false, true}) {
+    sim::Simulation cpu(scene_file("thesis/predator_q1_49.toml", {"scene.duration=30"}));
+    sim::Simulation gpu(scene_file("thesis/predator_q1_49.toml", {"scene.duration=30", "scene.backend=gpu"}));
+    for (int round = 0; round < 3; ++round) {  // the second and third reuse the client buffer
+      for (int i = 0; i < 4; ++i) cpu.step(), gpu.step();
+      const sim::RowNeeds needs{.agents = true, .estimates = estimates};
+      const sim::RowSnapshot& want = cpu.backend().snapshot_rows(cpu.step_index(), cpu.time(), needs);
+      const sim::RowSnapshot& got = gpu.backend().snapshot_rows(gpu.step_index(), gpu.time(), needs);
+      gpu.step(), gpu.step();  // the device's columns change before the snapshot is finished
+      gpu.backend().finish_snapshots();
+      ASSERT_EQ(got.ready.wait_for(std::chrono::seconds(0)), std::future_status::ready);
+      ASSERT_EQ(got.n, want.n);
+      EXPECT_EQ(got.step, want.step);
+      for (std::size_t c = 0; c < sim::RowSnapshot::kColumns; ++c) {
+        ASSERT_EQ(got.col[c].size(), want.col[c].size()) << "column " << c;
+        EXPECT_EQ(std::memcmp(got.col[c].data(), want.col[c].data(), want.col[c].size_bytes()), 0)
+            << "column " << c << " round " << round;
+      }
+      EXPECT_TRUE(std::ranges::equal(got.mode, want.mode));
+      EXPECT_EQ(std::memcmp(&got.predator.x, &want.predator.x, sizeof(double)), 0);
+      cpu.step(), cpu.step();
+      ASSERT_EQ(first_different_column(cpu.state(), gpu.state()), "") << "round " << round;
+    }
+    const auto d = gpu.backend().describe();
+    EXPECT_TRUE(std::ranges::find(d, std::pair<std::string, std::string>{"rows_read_back_asynchronously", "3"}) != d.end());
   }
 }

@@ -1,0 +1,62 @@
+#pragma once
+// One instant's trajectory rows (agents.csv or agents.h5, and predator.csv), taken from the
+// backend when they are due and held apart from the state, so that the output thread
+// (sim/output_worker.hpp) formats and writes them while the run steps on. A backend whose state
+// lives in device memory fills one by an asynchronous copy: `ready` says when it has landed.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <future>
+#include <span>
+#include <vector>
+
+#include "sim/fleet_state.hpp"
+
+namespace shoal::sim {
+
+/// What a run's rows need of an instant: the agents' columns (agents.csv/agents.h5), with or
+/// without the estimates; the predator is always there (predator.csv).
+struct RowNeeds {
+  bool agents = true;
+  bool estimates = false;
+};
+
+/// What the row writers read of one instant: the agents' columns of agents.csv, in its order,
+/// and the predator.
+struct RowSnapshot {
+  enum Column : std::size_t { kX, kY, kTheta, kU1, kU2, kXd, kYd, kThetad, kVd, kWd, kWfX, kWfY, kWpX, kWpY, kColumns };
+  /// The columns the snapshot holds without output.estimates (kX..kWd).
+  static constexpr std::size_t kPlainColumns = kWfX;
+
+  std::int64_t step = 0;  ///< navigation steps completed at the instant
+  double t = 0;           ///< simulated time, s
+  std::size_t n = 0;      ///< agents (0 when RowNeeds::agents is false)
+  /// n values each; the estimates (kWfX..kWpY) are empty unless asked for and the scene navigates.
+  std::array<std::span<const double>, kColumns> col;
+  std::span<const std::uint8_t> mode;
+  PredatorState predator;
+  /// Ready once the columns hold the instant; the writer waits on it (a device's copy in flight).
+  std::shared_future<void> ready;
+
+  void wait() const { ready.wait(); }
+};
+
+/// Host memory for snapshots of a state in host memory (the CPU and MPI backends): the columns are
+/// copied at once, so the snapshot is ready when taken. It is valid until the next take().
+class HostRows {
+ public:
+  const RowSnapshot& take(const FleetState& s, std::int64_t step, double t, RowNeeds needs);
+
+ private:
+  std::array<std::vector<double>, RowSnapshot::kColumns> cols_;
+  std::vector<std::uint8_t> mode_;
+  RowSnapshot snap_;
+};
+
+/// The columns of `s` in RowSnapshot's order (estimates empty unless `estimates`).
+std::array<std::span<const double>, RowSnapshot::kColumns> row_columns(const FleetState& s, bool estimates);
+
+/// A future that is ready now.
+std::shared_future<void> ready_now();
+
+}  // namespace shoal::sim
