@@ -14,6 +14,7 @@
 #include "gpu/grid.hpp"
 #include "gpu/navigation.hpp"
 #include "gpu/zoh_substeps.hpp"
+#include "kernels/fleet_summary.hpp"
 #include "kernels/neighbors.hpp"
 #include "sim/grid_buffers.hpp"
 #include "sim/navigator.hpp"
@@ -92,6 +93,8 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
         guard_("first_non_finite.comp", {"LOCAL_SIZE " + std::to_string(kFrameLocalSize),
                                          std::string("NAVIGATION ") + (p.navigation.enabled ? "1" : "0")}),
         first_flag_("first_flag.comp", {"LOCAL_SIZE " + std::to_string(kFrameLocalSize)}),
+        summary_("fleet_summary.comp", {"LOCAL_SIZE " + std::to_string(kFrameLocalSize)}),
+        summary_parts_(1, kSummaryFieldsInit, 8),
         first_(1, 1, 4) {
     if (p.navigation.enabled) {
       if (static_cast<std::size_t>(p.navigation.n_max) > kernels::kMaxNearest)
@@ -111,10 +114,26 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     return d;
   }
   const sim::DeviceAgents* device_agents() override { return this; }
-  const sim::FleetState& host_state() override {
-    // Poses as of the last readback; the modes (the frame's counts) are read back alone.
-    bring(kMode);
-    return state_;
+  const sim::FleetState& host_state() override { return state_; }  // the predator is the host's own
+  kernels::SummaryPart summarize(bool predator, double px, double py, double near2) const override {
+    ctx_->make_current();
+    const std::size_t n = c_.zoh.n, blocks = (n + kernels::kSummaryBlock - 1) / kernels::kSummaryBlock;
+    constexpr std::size_t kFields = sizeof(kernels::SummaryPart) / sizeof(double);
+    static_assert(kFields == 21, "fleet_summary.comp stores 21 doubles a part");
+    summary_parts_.reshape(1, (blocks + 1) * kFields, 8);
+    summary_.set("n", static_cast<std::uint32_t>(n));
+    summary_.set("stride", static_cast<std::uint32_t>(c_.zoh.plant.stride()));
+    summary_.set("blocks", static_cast<std::uint32_t>(blocks));
+    summary_.set("predator", predator ? 1 : 0);
+    summary_.set("px", px), summary_.set("py", py), summary_.set("near2", near2);
+    c_.zoh.plant.bind(0), c_.zoh.modes.bind(1), summary_parts_.bind(2);
+    summary_.set("pass_index", 0);
+    summary_.dispatch(blocks, kFrameLocalSize);
+    summary_.set("pass_index", 1);
+    summary_.dispatch(1, kFrameLocalSize);
+    kernels::SummaryPart s;
+    summary_parts_.download(0, blocks * kFields, std::span<double>(&s.forage, kFields));
+    return s;
   }
   void write_instances(unsigned buffer, double cx, double cy, const std::uint32_t colors[4]) const override {
     ctx_->make_current();
@@ -411,6 +430,9 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
   static constexpr unsigned kFrameLocalSize = 128;
   ComputeProgram frame_;               // gpu/shaders/frame_instances.comp
   ComputeProgram guard_, first_flag_;  // first_non_finite.comp, first_flag.comp
+  ComputeProgram summary_;             // fleet_summary.comp
+  static constexpr std::size_t kSummaryFieldsInit = 21;
+  mutable ColumnBuffer summary_parts_;  // its block partials, then the total
   ColumnBuffer first_;                 // their result
   mutable std::int64_t device_frames_ = 0;
 };

@@ -44,35 +44,22 @@ ViewBounds Camera::view(const sim::FrameView& f) {
   return fit_view(f);
 }
 
-// The fitted or centroid-following view (fit, follow).
+// The fitted or centroid-following view (fit, follow), from the frame's summary: the live
+// agents (every agent when none is live).
 ViewBounds Camera::fit_view(const sim::FrameView& f) const {
   if (f.x.empty()) return fit_aspect(fixed_);
-  const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
+  const kernels::SummaryPart s = f.summary ? *f.summary : sim::summarize(f);
   // Captured agents are out of the game; frame the live fleet, unless every agent is captured.
-  const bool any_live = f.counts.forage + f.counts.evade > 0 ||
-                        std::any_of(f.mode.begin(), f.mode.end(), [&](auto m) { return m != captured; });
-  const std::size_t n = f.x.size();
+  const double live = s.forage + s.evade + s.other;
+  const bool any_live = live > 0;
   if (mode_ == CameraMode::kFollow) {  // (action falls back to fit, below)
-    double sx = 0, sy = 0;
-    std::size_t k = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      if (any_live && !f.mode.empty() && f.mode[i] == captured) continue;
-      sx += f.x[i];
-      sy += f.y[i];
-      ++k;
-    }
-    const double cx = sx / static_cast<double>(k), cy = sy / static_cast<double>(k);
+    const double k = any_live ? live : static_cast<double>(f.x.size());
+    const double cx = (any_live ? s.live_sx : s.all_sx) / k, cy = (any_live ? s.live_sy : s.all_sy) / k;
     const double hw = 0.5 * (fixed_.xmax - fixed_.xmin), hh = 0.5 * (fixed_.ymax - fixed_.ymin);
     return fit_aspect({cx - hw, cx + hw, cy - hh, cy + hh});
   }
-  double xmin = std::numeric_limits<double>::infinity(), xmax = -xmin, ymin = xmin, ymax = -xmin;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (any_live && !f.mode.empty() && f.mode[i] == captured) continue;
-    xmin = std::min(xmin, f.x[i]);
-    xmax = std::max(xmax, f.x[i]);
-    ymin = std::min(ymin, f.y[i]);
-    ymax = std::max(ymax, f.y[i]);
-  }
+  double xmin = any_live ? s.live_x0 : s.all_x0, xmax = any_live ? s.live_x1 : s.all_x1;
+  double ymin = any_live ? s.live_y0 : s.all_y0, ymax = any_live ? s.live_y1 : s.all_y1;
   // The predator and the food stay in view: the story of a thesis scene is between the three.
   if (f.has_predator) {
     xmin = std::min(xmin, f.predator_x);
@@ -107,25 +94,15 @@ ViewBounds Camera::fit_view(const sim::FrameView& f) const {
 ViewBounds Camera::action_view(const sim::FrameView& f) {
   constexpr double kActionTau = 1.5;  // s
   const double aspect = width_ / height_;
-  const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
-  const auto evade = static_cast<std::uint8_t>(kernels::Mode::kEvade);
   ViewBounds target;
   bool have_interest = false;
   double bx0 = 0, bx1 = 0, by0 = 0, by1 = 0;  // box of interest
   if (f.has_predator) {
     const double rp = f.r_p > 0 ? f.r_p : 10.0;
-    bx0 = f.predator_x - rp, bx1 = f.predator_x + rp, by0 = f.predator_y - rp, by1 = f.predator_y + rp;
-    const double near2 = 4.0 * rp * rp;
-    for (std::size_t i = 0; i < f.x.size(); ++i) {
-      const std::uint8_t m = f.mode.empty() ? 0 : f.mode[i];
-      if (m == captured) continue;
-      const double dx = f.x[i] - f.predator_x, dy = f.y[i] - f.predator_y;
-      if (m != evade && !(dx * dx + dy * dy <= near2)) continue;
-      bx0 = std::min(bx0, f.x[i]);
-      bx1 = std::max(bx1, f.x[i]);
-      by0 = std::min(by0, f.y[i]);
-      by1 = std::max(by1, f.y[i]);
-    }
+    // The box of the agents of interest (the summary's) around the predator's own r_p box.
+    const kernels::SummaryPart s = f.summary ? *f.summary : sim::summarize(f);
+    bx0 = std::min(f.predator_x - rp, s.int_x0), bx1 = std::max(f.predator_x + rp, s.int_x1);
+    by0 = std::min(f.predator_y - rp, s.int_y0), by1 = std::max(f.predator_y + rp, s.int_y1);
     have_interest = true;
     // Context: the box plus r_p on each side, at least 4 r_p (and 40 m) high.
     const double least = action_height_ > 0 ? 0.5 * action_height_ : std::max(2 * rp, 20.0);

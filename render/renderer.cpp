@@ -552,30 +552,31 @@ void Renderer::reserve_overlay_strip(const sim::FrameView& f) {
   scale_bar_.metres = nice_length((box.x1 - 2.0 * TextOverlay::padding()) / ppm);
 }
 
-bool Renderer::draws_from_device() const {
-  if (camera_.mode() != CameraMode::kFixed || options_.trails || options_.links || options_.color_by != ColorBy::kMode)
-    return false;
-  // A density field splats host positions: only darts/points draw from the device. With a fixed
-  // camera the zoom never changes, so auto decides once, from the fixed bounds.
-  switch (options_.draw) {
-    case DrawMode::kDensity: return false;
-    case DrawMode::kPoints: return true;
-    case DrawMode::kAuto: break;
-  }
-  return !(options_.spacing * camera_.pixels_per_metre(camera_.fixed_view()) < kDensityEnterPx);
+// A device frame whose columns this frame needs here: the density field splats host positions,
+// trails keep a history, links and capture rings are drawn at agents' positions, colours other
+// than by mode read other columns. Darts or points by mode come straight from the device.
+bool Renderer::needs_host_columns(const sim::FrameView& f) const {
+  return density_on_ || options_.trails || options_.links || options_.color_by != ColorBy::kMode ||
+         (f.counts.captured > 0 && f.counts.captured <= kMaxCaptureRings);
 }
 
-void Renderer::draw(const sim::FrameView& f) {
-  const std::size_t n = f.x.size();
-  if (f.y.size() != n || f.theta.size() != n || (!f.mode.empty() && f.mode.size() != n))
-    throw RenderError("frame columns differ in length (x " + std::to_string(n) + ", y " + std::to_string(f.y.size()) +
-                      ", theta " + std::to_string(f.theta.size()) + ", mode " + std::to_string(f.mode.size()) + ")");
+void Renderer::draw(const sim::FrameView& frame) {
+  const std::size_t n = frame.x.size();
+  if (frame.y.size() != n || frame.theta.size() != n || (!frame.mode.empty() && frame.mode.size() != n))
+    throw RenderError("frame columns differ in length (x " + std::to_string(n) + ", y " + std::to_string(frame.y.size()) +
+                      ", theta " + std::to_string(frame.theta.size()) + ", mode " + std::to_string(frame.mode.size()) + ")");
   context_.make_current();
-  view_ = camera_.view(f);
+  view_ = camera_.view(frame);  // from the frame's summary: a device frame's is the device's
   ppm_ = camera_.pixels_per_metre(view_);
   scale_bar_ = {};
-  if (overlay_) reserve_overlay_strip(f);
+  if (overlay_) reserve_overlay_strip(frame);
   density_on_ = choose_density();
+  // The rest draws from f: a device frame's own (its agents from the device), or this instant
+  // read back when the frame needs the agents' columns here.
+  const bool read_back = frame.device != nullptr && needs_host_columns(frame);
+  const sim::FrameView host = read_back ? frame.host() : sim::FrameView{};
+  const sim::FrameView& f = read_back ? host : frame;
+  context_.make_current();
   // Triangle length: 0.35 of the desired spacing r on screen, kept between 6 and 16 px so a
   // small fleet's darts stay visible and a close-up does not show giant darts. Big fleets seen
   // whole go down to 3 px: overlapping 6 px darts merge into one blob, points keep the structure.
@@ -624,7 +625,6 @@ void Renderer::draw(const sim::FrameView& f) {
     }
     if (f.device != nullptr) {
       // The GPU backend's state buffers fill the instances in this very context: no readback.
-      if (!draws_from_device()) throw RenderError("a frame with its poses on the device, for options that need them here");
       const auto rgba = [](Rgba8 c) {
         return static_cast<std::uint32_t>(c.r) | static_cast<std::uint32_t>(c.g) << 8 |
                static_cast<std::uint32_t>(c.b) << 16 | static_cast<std::uint32_t>(c.a) << 24;

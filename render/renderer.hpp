@@ -124,9 +124,6 @@ class Renderer {
   };
   /// The legend swatches (mode colours, or the colour bar's ends) of the last frame.
   const std::vector<Swatch>& swatches() const { return swatches_; }
-  /// True when these options draw nothing of the agents but their darts coloured by mode (fixed
-  /// camera, no trails, no links): then a frame's poses can stay on the device (FrameView::device).
-  bool draws_from_device() const;
   /// Whether the last frame drew the fleet as a density field (video.draw, or auto by zoom).
   bool drew_density() const { return density_on_; }
   /// The density field of the last frame (null unless drew_density()).
@@ -150,6 +147,7 @@ class Renderer {
   void draw_shapes(unsigned mode, const std::vector<ShapeVertex>& v);
   std::vector<std::string> overlay_lines(const sim::FrameView& f, double bar_metres, bool density) const;
   bool choose_density() const;
+  bool needs_host_columns(const sim::FrameView& f) const;
   void draw_density(const sim::FrameView& f);
   void build_legend(const std::vector<std::string>& lines, double cx, double cy);
   void reserve_overlay_strip(const sim::FrameView& f);

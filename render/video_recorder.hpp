@@ -32,8 +32,9 @@ class VideoRecorder {
   std::string finish();
   /// Frames added so far.
   std::int64_t frames() const { return frames_; }
-  /// True when its renderer can draw frames whose poses stay on the device (Renderer::draws_from_device).
-  bool draws_from_device() const { return renderer_.draws_from_device(); }
+  /// Its renderer draws frames whose agents stay on the device (FrameView::device), reading them
+  /// back (FrameView::host) only for a frame that needs them here (density, trails, links, ...).
+  bool draws_from_device() const { return true; }
   /// The renderer (tests, and the context's description for run.json).
   Renderer& renderer() { return renderer_; }
 

@@ -4,6 +4,7 @@ add_library(shoal_sim STATIC
   checkpoint.cpp
   cpu_backend.cpp
   fleet_state.cpp
+  frame.cpp
   folder_lock.cpp
   initial_state.cpp
   grid_buffers.cpp

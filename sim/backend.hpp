@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "kernels/fleet_summary.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/metrics.hpp"
 #include "sim/row_snapshot.hpp"
@@ -55,6 +56,9 @@ class DeviceAgents {
   /// the agent's mode (colors[0..2] for modes 0..2, colors[3] otherwise)} into the GL buffer
   /// object `buffer` (20 bytes each; the caller sized it) of the current context, ready to draw.
   virtual void write_instances(unsigned buffer, double cx, double cy, const std::uint32_t colors[4]) const = 0;
+  /// The agents' summary for the cameras (sim::summarize's bits), computed on the device: a
+  /// predator at (px, py) when `predator`, agents of interest within near2 of it.
+  virtual kernels::SummaryPart summarize(bool predator, double px, double py, double near2) const = 0;
 };
 
 /// Runs the steps of one scene. Implementations: CpuBackend (sim/cpu_backend.hpp).
@@ -110,8 +114,8 @@ class Backend {
 
   /// The agents' poses on a device, when they live there (the GPU backend); nullptr by default.
   virtual const DeviceAgents* device_agents() { return nullptr; }
-  /// The host copy of the state without a readback: current in everything but what device_agents()
-  /// draws (mode, flags, the predator). The same as state() by default.
+  /// The host copy of the state without a readback: the predator is current, the agents' columns
+  /// are those of the last readback where device_agents() holds them. The same as state() by default.
   virtual const FleetState& host_state() { return state(); }
   /// Bytes of memory the backend holds for the fleet.
   virtual std::size_t bytes() const = 0;

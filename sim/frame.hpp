@@ -2,7 +2,11 @@
 // What a renderer needs of one instant of a run. sim fills it; render/ reads it. Views point
 // into the live FleetState and are valid only during the observer call that receives them.
 #include <cstdint>
+#include <functional>
+#include <optional>
 #include <span>
+
+#include "kernels/fleet_summary.hpp"
 
 namespace shoal::sim {
 
@@ -32,10 +36,25 @@ struct FrameView {
   double r_p = 0;                        ///< predator radius, m (rings at r_p and 2 r_p)
   ModeCounts counts;
   std::int64_t captures = 0;             ///< captures so far
-  /// Set when the agents' poses are drawn from device memory (the GPU backend, an observer that
-  /// asked for it): then x, y, theta, u1, xd, yd hold the last readback, not this instant, and
-  /// the renderer fills its instances through `device` (sim/backend.hpp). mode and counts are current.
+  /// What the cameras read of the agents, when the frame's maker computed it (on the device, for a
+  /// device frame); empty: summarize(*this) from the columns.
+  std::optional<kernels::SummaryPart> summary;
+  /// Set when the agents' columns are in device memory (the GPU backend, an observer that asked
+  /// for it): then every agent column here (x, y, theta, mode, u1, ...; neighbors is empty)
+  /// holds the last readback, not this instant; summary and counts are current, and the renderer
+  /// fills its instances through `device` (sim/backend.hpp). `host` gives this instant with its
+  /// columns read back, for what cannot be drawn from the device (density, trails, links,
+  /// colours by value, capture rings).
   const DeviceAgents* device = nullptr;
+  std::function<FrameView()> host;
 };
+
+/// The squared distance within which a live agent is of interest to the action camera: (2 r_p)^2,
+/// r_p = 10 m when the frame gives none.
+double interest_near2(double r_p);
+
+/// The summary of the frame's agents (kernels/fleet_summary.hpp): blocks of kSummaryBlock agents
+/// in id order, joined in block order, as the GPU backend computes it.
+kernels::SummaryPart summarize(const FrameView& f);
 
 }  // namespace shoal::sim

@@ -65,9 +65,13 @@ FrameView Simulation::frame() const { return frame_of(state(), nullptr); }
 FrameView Simulation::device_frame() const {
   const DeviceAgents* device = backend_->device_agents();
   if (device == nullptr) return frame();
+  // No readback: the summary (and the counts) come from the device, the columns are stale.
   FrameView f = frame_of(backend_->host_state(), device);
-  // Capture rings are drawn at the agents' positions: such a frame needs the host poses.
-  return f.counts.captured > 0 ? frame() : f;
+  f.summary = device->summarize(f.has_predator, f.predator_x, f.predator_y, interest_near2(f.r_p));
+  f.counts = {static_cast<std::int64_t>(f.summary->forage), static_cast<std::int64_t>(f.summary->evade),
+              static_cast<std::int64_t>(f.summary->captured)};
+  f.host = [this] { return frame(); };
+  return f;
 }
 
 FrameView Simulation::frame_of(const FleetState& s, const DeviceAgents* device) const {
@@ -88,7 +92,7 @@ FrameView Simulation::frame_of(const FleetState& s, const DeviceAgents* device) 
     f.wp_x = s.wp_x;
     f.wp_y = s.wp_y;
   }
-  f.neighbors = neighbors();
+  if (device == nullptr) f.neighbors = neighbors();  // a device frame reads them back through f.host
   f.max_neighbors = p.navigation.enabled ? static_cast<std::int32_t>(p.navigation.n_max) : 0;
   f.has_predator = s.predator.active;
   f.predator_x = s.predator.x;
@@ -98,7 +102,7 @@ FrameView Simulation::frame_of(const FleetState& s, const DeviceAgents* device) 
   f.food_x = p.food.x;
   f.food_y = p.food.y;
   f.r_p = p.navigation.r_p;
-  for (std::size_t i = 0; i < s.n; ++i) {
+  for (std::size_t i = 0; device == nullptr && i < s.n; ++i) {  // a device frame: from its summary
     switch (static_cast<kernels::Mode>(s.mode[i])) {
       case kernels::Mode::kForage: ++f.counts.forage; break;
       case kernels::Mode::kEvade: ++f.counts.evade; break;

@@ -17,6 +17,7 @@
 #include <future>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <limits>
 #include <set>
 #include <type_traits>
@@ -425,17 +426,18 @@ TEST(GpuBackend, TooLittleGpuMemoryIsRefusedWithTheEstimateAndWhatIsFree) {
 
 TEST(GpuBackend, VideoFramesAreTheCpuBackendsFrames) {
   SHOAL_NEED_GPU();
-  // The renderer draws in the GPU backend's context (gpu::shared_context). With a fixed camera,
-  // no trails and colours by mode it draws the agents straight from the state buffers (no
-  // readback; run.json counts those frames); otherwise from the readback. Either way the frames
-  // of a thesis scene are the CPU backend's, byte for byte (PNG files of the same pixels). No
-  // agents.csv and three frames a step: two of every three frames fall where the host copy is
-  // stale, so drawing from it instead of the device would show.
+  // The renderer draws in the GPU backend's context (gpu::shared_context). Darts coloured by mode
+  // come straight from the state buffers, with every camera: the fixed one, and the fit, follow
+  // and action cameras from the summary the device computes (no readback; run.json counts those
+  // frames). Trails (the default) need the columns here: those frames are read back. Either way
+  // the frames of a thesis scene are the CPU backend's, byte for byte (PNG files of the same
+  // pixels). No agents.csv and three frames a step: two of every three frames fall where the host
+  // copy is stale, so drawing from it instead of the device would show.
   // predator_q1_49: the modes and the poses come from the navigating device state.
   const std::string base = " --set scene.duration=3 --set output.agents=false --set video.frames_per_step=3";
+  const std::string plain = " --set video.trails=false --set video.links=false --set video.camera=";
   for (const char* scene : {"single_q3", "predator_q1_49"})
-  for (const std::string& how :
-       {std::string(" --set video.camera=fixed --set video.trails=false --set video.links=false"), std::string()}) {
+  for (const std::string& how : {plain + "fixed", plain + "fit", plain + "follow", plain + "action", std::string()}) {
     const bool device = !how.empty();
     const fs::path root = fs::temp_directory_path() / ("shoal_gpu_frames_" + std::to_string(::getpid()));
     for (const char* backend : {"cpu", "gpu"}) {
@@ -452,8 +454,8 @@ TEST(GpuBackend, VideoFramesAreTheCpuBackendsFrames) {
       const fs::path other = root / "gpu" / "frames" / e.path().filename();
       ASSERT_TRUE(fs::exists(other)) << other;
       const std::string cpu = slurp(e.path());
-      EXPECT_TRUE(cpu == slurp(other)) << scene << " " << e.path().filename() << " differs between the backends (device "
-                                       << device << ")";
+      EXPECT_TRUE(cpu == slurp(other)) << scene << " " << e.path().filename() << " differs between the backends ("
+                                       << how << ")";
       distinct.insert(cpu);
       ++frames;
     }
@@ -462,6 +464,41 @@ TEST(GpuBackend, VideoFramesAreTheCpuBackendsFrames) {
     const auto j = nlohmann::json::parse(std::ifstream(root / "gpu" / "run.json"));
     EXPECT_EQ(j["backend_device"]["frames_drawn_from_device"], device ? std::to_string(frames) : "0") << scene << how;
     fs::remove_all(root);
+  }
+}
+
+// The cameras' summary (counts, boxes, sums of kernels/fleet_summary.hpp) computed on the device
+// is sim::summarize's bit for bit: fleets around the block size, agents in every mode, ties of
+// +0 and -0, NaN positions (never in a box), with and without a predator.
+TEST(GpuBackend, TheCamerasSummaryOnTheDeviceIsTheHostsBitForBit) {
+  SHOAL_NEED_GPU();
+  for (const int n : {1, 255, 256, 257, 3001}) {
+    sim::Simulation gpu(scene_file("scale/fleet_10k.toml", {"fleet.count=" + std::to_string(n), "scene.backend=gpu"}));
+    sim::FleetState s = gpu.state();
+    std::mt19937_64 rng(static_cast<std::uint64_t>(n));
+    std::uniform_real_distribution<double> pos(-500.0, 500.0);
+    for (std::size_t i = 0; i < s.n; ++i) {
+      s.x[i] = pos(rng);
+      s.y[i] = pos(rng);
+      if (i % 97 == 5) s.x[i] = std::numeric_limits<double>::quiet_NaN();
+      if (i % 89 == 7) s.x[i] = (i % 2 == 0) ? 0.0 : -0.0;
+      s.mode[i] = static_cast<std::uint8_t>(rng() % 3);
+    }
+    if (n == 257)
+      for (auto& m : s.mode) m = 2;  // every agent captured: the camera frames them all
+    const sim::NeighborLists rows = gpu.backend().neighbors();
+    gpu.restore(s, rows.ids, rows.counts, gpu.substep_index(), 0);
+    const sim::DeviceAgents* device = gpu.backend().device_agents();
+    ASSERT_NE(device, nullptr);
+    for (const bool predator : {false, true}) {
+      sim::FrameView f = gpu.frame();
+      f.has_predator = predator;
+      f.predator_x = s.x[s.n / 2] + 3.0, f.predator_y = s.y[s.n / 2];
+      const kernels::SummaryPart want = sim::summarize(f);
+      const kernels::SummaryPart got = device->summarize(predator, f.predator_x, f.predator_y, sim::interest_near2(f.r_p));
+      EXPECT_EQ(std::memcmp(&want, &got, sizeof want), 0) << n << " agents, predator " << predator;
+      EXPECT_EQ(want.forage + want.evade + want.captured, static_cast<double>(n));
+    }
   }
 }
 
