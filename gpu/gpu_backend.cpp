@@ -255,6 +255,11 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     bring(kAll);
     return state_;
   }
+  const sim::FleetState& frame_state(const sim::FrameNeeds& needs) override {
+    bring(kPlant | kMode | (needs.speeds ? kInputs : 0u) | (needs.references ? kReference : 0u) |
+          (needs.estimates ? kEstimates : 0u));
+    return state_;
+  }
   // The predator is one UAV the host steps (advance): no readback.
   const sim::PredatorState& predator() override { return state_.predator; }
   const sim::RowSnapshot& snapshot_rows(std::int64_t step, double t, sim::RowNeeds needs) override {
@@ -381,7 +386,9 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
   }
 
   // The parts of the host mirror that readers ask to be current (bits).
-  enum Part : unsigned { kPlant = 1, kReference = 2, kInputs = 4, kMode = 8, kFlags = 16, kRest = 32, kAll = 63 };
+  enum Part : unsigned {
+    kPlant = 1, kReference = 2, kInputs = 4, kMode = 8, kFlags = 16, kEstimates = 32, kRest = 64, kAll = 127
+  };
   // Brings `parts` of the host mirror up to date with the device (only those that are not).
   void bring(unsigned parts) {
     const unsigned need = parts & ~current_;
@@ -397,16 +404,19 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     if (need & kInputs) columns(c_.zoh.inputs, {&s.u1, &s.u2, &s.x3});
     if (need & kFlags) c_.zoh.flags.download_bytes(0, s.flags);
     if (nav_ && (need & kMode)) c_.zoh.modes.download_bytes(0, s.mode);  // without navigation: never written
+    if (nav_ && (need & kEstimates)) {
+      c_.food.estimate.download(0, s.wf_x), c_.food.estimate.download(1, s.wf_y);
+      c_.pred.estimate.download(0, s.wp_x), c_.pred.estimate.download(1, s.wp_y);
+    }
     if (nav_ && (need & kRest)) download_navigation();
     current_ |= need;
   }
-  // The navigation columns the kernels write (beside the substeps'), back into the host mirror.
+  // The navigation columns the kernels write (beside the substeps' and the estimates), back into
+  // the host mirror.
   void download_navigation() {
     sim::FleetState& s = state_;
     c_.zoh.drive.download(0, s.vd), c_.zoh.drive.download(1, s.wd);
     c_.zoh.drive.download(2, s.delta_x), c_.zoh.drive.download(3, s.delta_y);
-    c_.food.estimate.download(0, s.wf_x), c_.food.estimate.download(1, s.wf_y);
-    c_.pred.estimate.download(0, s.wp_x), c_.pred.estimate.download(1, s.wp_y);
     c_.group.estimate.download(0, s.vg_x), c_.group.estimate.download(1, s.vg_y);
     c_.group.velocity.download(0, s.v_x), c_.group.velocity.download(1, s.v_y);
     c_.nav.nav.download(2, s.evade_x0), c_.nav.nav.download(3, s.evade_y0);

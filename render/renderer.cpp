@@ -574,7 +574,12 @@ void Renderer::draw(const sim::FrameView& frame) {
   // The rest draws from f: a device frame's own (its agents from the device), or this instant
   // read back when the frame needs the agents' columns here.
   const bool read_back = frame.device != nullptr && needs_host_columns(frame);
-  const sim::FrameView host = read_back ? frame.host() : sim::FrameView{};
+  const sim::FrameNeeds needs{.speeds = options_.color_by == ColorBy::kSpeed,
+                              .references = options_.color_by == ColorBy::kTrackingError,
+                              .estimates = options_.color_by == ColorBy::kFoodEstimateError ||
+                                           options_.color_by == ColorBy::kPredatorEstimateError,
+                              .neighbors = options_.links};
+  const sim::FrameView host = read_back ? frame.host(needs) : sim::FrameView{};
   const sim::FrameView& f = read_back ? host : frame;
   context_.make_current();
   // Triangle length: 0.35 of the desired spacing r on screen, kept between 6 and 16 px so a

@@ -15,6 +15,7 @@
 
 #include "kernels/fleet_summary.hpp"
 #include "sim/fleet_state.hpp"
+#include "sim/frame.hpp"
 #include "sim/metrics.hpp"
 #include "sim/row_snapshot.hpp"
 #include "sim/scene.hpp"
@@ -89,6 +90,12 @@ class Backend {
 
   /// The whole state, read-only, as of the last call (a readback where the state lives elsewhere).
   virtual const FleetState& state() = 0;
+  /// The state with at least what a frame `needs` current (poses and modes always; a readback of
+  /// those columns alone where the state lives elsewhere). The same as state() by default.
+  virtual const FleetState& frame_state(const FrameNeeds& needs) {
+    (void)needs;
+    return state();
+  }
   /// The predator alone (predator.csv's rows): a backend whose agents live elsewhere (MPI ranks)
   /// serves it without gathering the fleet.
   virtual const PredatorState& predator() { return state().predator; }

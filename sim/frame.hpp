@@ -17,6 +17,15 @@ struct ModeCounts {
   std::int64_t forage = 0, evade = 0, captured = 0;
 };
 
+/// What a renderer reads of a device frame's agents in host memory (FrameView::host): the poses
+/// and modes always, these columns when asked.
+struct FrameNeeds {
+  bool speeds = false;      ///< u1
+  bool references = false;  ///< xd, yd
+  bool estimates = false;   ///< wf, wp
+  bool neighbors = false;   ///< the neighbour rows
+};
+
 /// One instant of the run, as the renderer sees it.
 struct FrameView {
   double t = 0;                          ///< simulated time, s
@@ -42,11 +51,11 @@ struct FrameView {
   /// Set when the agents' columns are in device memory (the GPU backend, an observer that asked
   /// for it): then every agent column here (x, y, theta, mode, u1, ...; neighbors is empty)
   /// holds the last readback, not this instant; summary and counts are current, and the renderer
-  /// fills its instances through `device` (sim/backend.hpp). `host` gives this instant with its
-  /// columns read back, for what cannot be drawn from the device (density, trails, links,
-  /// colours by value, capture rings).
+  /// fills its instances through `device` (sim/backend.hpp). `host` gives this instant with the
+  /// columns it is asked for read back (the others stale), for what cannot be drawn from the
+  /// device (density, trails, links, colours by value, capture rings).
   const DeviceAgents* device = nullptr;
-  std::function<FrameView()> host;
+  std::function<FrameView(const FrameNeeds&)> host;
 };
 
 /// The squared distance within which a live agent is of interest to the action camera: (2 r_p)^2,

@@ -60,21 +60,21 @@ void Simulation::restore(const FleetState& state, std::span<const std::int32_t> 
 
 StepMetrics compute_metrics(Simulation& sim) { return sim.metrics(); }
 
-FrameView Simulation::frame() const { return frame_of(state(), nullptr); }
+FrameView Simulation::frame() const { return frame_of(state(), nullptr, true); }
 
 FrameView Simulation::device_frame() const {
   const DeviceAgents* device = backend_->device_agents();
   if (device == nullptr) return frame();
   // No readback: the summary (and the counts) come from the device, the columns are stale.
-  FrameView f = frame_of(backend_->host_state(), device);
+  FrameView f = frame_of(backend_->host_state(), device, false);
   f.summary = device->summarize(f.has_predator, f.predator_x, f.predator_y, interest_near2(f.r_p));
   f.counts = {static_cast<std::int64_t>(f.summary->forage), static_cast<std::int64_t>(f.summary->evade),
               static_cast<std::int64_t>(f.summary->captured)};
-  f.host = [this] { return frame(); };
+  f.host = [this](const FrameNeeds& needs) { return frame_of(backend_->frame_state(needs), nullptr, needs.neighbors); };
   return f;
 }
 
-FrameView Simulation::frame_of(const FleetState& s, const DeviceAgents* device) const {
+FrameView Simulation::frame_of(const FleetState& s, const DeviceAgents* device, bool with_neighbors) const {
   const SceneParams& p = scene_.params;
   FrameView f;
   f.t = time();
@@ -92,7 +92,7 @@ FrameView Simulation::frame_of(const FleetState& s, const DeviceAgents* device) 
     f.wp_x = s.wp_x;
     f.wp_y = s.wp_y;
   }
-  if (device == nullptr) f.neighbors = neighbors();  // a device frame reads them back through f.host
+  if (with_neighbors) f.neighbors = neighbors();
   f.max_neighbors = p.navigation.enabled ? static_cast<std::int32_t>(p.navigation.n_max) : 0;
   f.has_predator = s.predator.active;
   f.predator_x = s.predator.x;

@@ -74,7 +74,7 @@ class Simulation {
                std::span<const std::uint8_t> neighbor_counts, std::int64_t substep, std::int64_t captures);
 
  private:
-  FrameView frame_of(const FleetState& s, const DeviceAgents* device) const;
+  FrameView frame_of(const FleetState& s, const DeviceAgents* device, bool with_neighbors) const;
   void check_flags(const char* phase);
 
   Scene scene_;

@@ -437,8 +437,12 @@ TEST(GpuBackend, VideoFramesAreTheCpuBackendsFrames) {
   const std::string base = " --set scene.duration=3 --set output.agents=false --set video.frames_per_step=3";
   const std::string plain = " --set video.trails=false --set video.links=false --set video.camera=";
   for (const char* scene : {"single_q3", "predator_q1_49"})
-  for (const std::string& how : {plain + "fixed", plain + "fit", plain + "follow", plain + "action", std::string()}) {
-    const bool device = !how.empty();
+  for (const std::string& how :
+       {plain + "fixed", plain + "fit", plain + "follow", plain + "action", std::string(),
+        std::string(" --set video.color_by=speed --set video.links=true"),
+        std::string(" --set video.color_by=tracking_error --set video.trails=false"),
+        std::string(" --set video.color_by=food_estimate_error --set video.draw=density")}) {
+    const bool device = how.rfind(plain, 0) == 0;  // the others read the columns they need back
     const fs::path root = fs::temp_directory_path() / ("shoal_gpu_frames_" + std::to_string(::getpid()));
     for (const char* backend : {"cpu", "gpu"}) {
       const fs::path d = root / backend;
