@@ -23,6 +23,9 @@
 #include "sim/navigator.hpp"
 #include "sim/cpu_backend.hpp"
 #include "sim/simulation.hpp"
+#if defined(SHOAL_BENCH_FRAMES)
+#include "render/video_recorder.hpp"
+#endif
 
 namespace {
 
@@ -358,6 +361,52 @@ void BM_Gpu_Step(benchmark::State& st) {
   run_steps(st, "gpu");
 }
 BENCHMARK(BM_Gpu_Step)->Apply(gpu_sizes);
+
+// --- frames at 1920x1080: the renderer in the backend's context ---------------------------------
+
+#if defined(SHOAL_BENCH_FRAMES)
+// Draw + pixel readback of the running fleet's frames (fit camera, darts by mode, no trails, no
+// MSAA), one per iteration, no encoder: BM_Gpu_Frame draws device frames (the cameras' summary
+// and the instances from the GPU backend's state buffers, no readback of the agents), BM_Cpu_Frame
+// the CPU backend's host columns. items_per_second is frames per second.
+void run_frames(benchmark::State& st, const char* backend) {
+  gpu::register_gpu_backend();
+  const std::int64_t n = st.range(0);
+  sim::Simulation& warm = bench::cached_simulation(n);
+  sim::Simulation simulation(bench::scale_scene(n, {std::string("scene.backend=") + backend}));
+  const sim::NeighborLists rows = warm.backend().neighbors();
+  simulation.restore(warm.state(), rows.ids, rows.counts, warm.substep_index(), warm.captures());
+  sim::SceneParams p = simulation.scene().params;
+  p.video.width = 1920, p.video.height = 1080, p.video.msaa = 0;
+  p.video.camera = sim::CameraMode::kFit;
+  p.video.trails = false, p.video.links = false;
+  p.video.draw = sim::DrawMode::kPoints;
+  render::VideoRecorder rec(p, {}, {});
+  const bool device = std::string(backend) == "gpu";
+  auto frame = [&] { return device ? simulation.device_frame() : simulation.frame(); };
+  for (int k = 0; k < 3; ++k) rec.add_frame(frame());  // warm-up: fill the readback ring
+  std::int64_t frames = 0;
+  for (auto _ : st) {
+    rec.add_frame(frame());
+    ++frames;
+  }
+  rec.finish();
+  st.SetItemsProcessed(frames);
+  st.counters["agents"] = static_cast<double>(n);
+}
+
+void BM_Cpu_Frame(benchmark::State& st) {
+  bench::set_threads(st);
+  run_frames(st, "cpu");
+}
+BENCHMARK(BM_Cpu_Frame)->Apply(cpu_sizes);
+
+void BM_Gpu_Frame(benchmark::State& st) {
+  SHOAL_NEED_GPU(st);
+  run_frames(st, "gpu");
+}
+BENCHMARK(BM_Gpu_Frame)->Apply(gpu_sizes);
+#endif
 
 }  // namespace
 
