@@ -85,6 +85,10 @@ void ColumnBuffer::download(std::size_t c, std::size_t first, std::span<double> 
   download_raw(c, v.data(), v.size_bytes(), first * sizeof(double));
 }
 
+void ColumnBuffer::download(std::size_t c, std::size_t first, std::span<std::uint32_t> v) const {
+  download_raw(c, v.data(), v.size_bytes(), first * sizeof(std::uint32_t));
+}
+
 void ColumnBuffer::copy_column(std::size_t c, ColumnBuffer& dst, std::size_t dst_c) const {
   if (c >= columns_ || dst_c >= dst.columns_ || elem_ != dst.elem_ || stride_ != dst.stride_)
     throw GpuError("gpu: column copy between buffers of different shapes");

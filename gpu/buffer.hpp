@@ -44,6 +44,7 @@ class ColumnBuffer {
   void download(std::size_t c, std::span<std::uint32_t> out) const;
   /// Copies elements [first, first + out.size()) of column c back (one value, say).
   void download(std::size_t c, std::size_t first, std::span<double> out) const;
+  void download(std::size_t c, std::size_t first, std::span<std::uint32_t> out) const;
   /// Copies column c into column dst_c of dst on the device, no readback (same element size and
   /// stride). Ordered after the kernels that wrote it and before those that read dst.
   void copy_column(std::size_t c, ColumnBuffer& dst, std::size_t dst_c) const;

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <array>
 #include <future>
+#include <optional>
 #include <initializer_list>
 #include <type_traits>
 
@@ -16,6 +18,8 @@
 #include "gpu/zoh_substeps.hpp"
 #include "kernels/fleet_summary.hpp"
 #include "kernels/neighbors.hpp"
+#include "kernels/parallel.hpp"
+#include "sim/metrics.hpp"
 #include "sim/grid_buffers.hpp"
 #include "sim/navigator.hpp"
 #include "sim/cpu_backend.hpp"
@@ -49,6 +53,7 @@ struct DeviceColumns {
   NeighborBuffers rows;
   DiffusionBuffers food, pred, group;
   NavigationBuffers nav;
+  ColumnBuffer parent, entry_pairs, parts;  // the metrics': union-find by entry, (min d2, close) by entry, partials
   void reshape(std::size_t n, std::size_t n_max, bool navigation) {
     zoh.reshape(n);
     if (!navigation) return;
@@ -56,9 +61,12 @@ struct DeviceColumns {
     rows.reshape(n, n_max);
     for (DiffusionBuffers* b : {&food, &pred, &group}) b->reshape(n, 0, false);  // inputs: grid and rows
     nav.reshape(n);
+    parent.reshape(1, column_stride(n), 4);
+    entry_pairs.reshape(2, column_stride(n), 8);
   }
   std::size_t bytes() const {
-    return zoh.bytes() + grid.bytes() + rows.bytes() + food.bytes() + pred.bytes() + group.bytes() + nav.bytes();
+    return zoh.bytes() + grid.bytes() + rows.bytes() + food.bytes() + pred.bytes() + group.bytes() + nav.bytes() +
+           parent.bytes() + entry_pairs.bytes() + parts.bytes();
   }
 };
 
@@ -67,12 +75,18 @@ struct DeviceColumns {
 // cell list for the metrics.
 struct DeviceNavigation {
   DeviceNavigation(GlContext& ctx, const sim::SceneParams& p, std::size_t n)
-      : grid_kernels(ctx), diffusion(ctx), kernels(ctx), params(sim::navigation_params(p)),
+      : grid_kernels(ctx), diffusion(ctx), kernels(ctx),
+        metrics{metrics_program(0), metrics_program(1), metrics_program(2), metrics_program(3)},
+        params(sim::navigation_params(p)),
         n_max(static_cast<std::size_t>(p.navigation.n_max)), host_grid(n),
         host_rows(n * n_max, -1), host_counts(n, 0), host_active(n, 1) {}
+  static ComputeProgram metrics_program(int pass) {
+    return ComputeProgram("metrics.comp", {"LOCAL_SIZE 64", "PASS " + std::to_string(pass)});
+  }
   GridKernels grid_kernels;
   DiffusionKernels diffusion;
   NavigationKernels kernels;
+  std::array<ComputeProgram, 4> metrics;  // metrics.comp's passes 0..3
   kernels::NavigationParams params;
   std::size_t n_max;
   sim::GridBuffers host_grid;
@@ -111,6 +125,7 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     auto d = describe_context(*ctx_);
     d.emplace_back("frames_drawn_from_device", std::to_string(device_frames_));
     d.emplace_back("rows_read_back_asynchronously", std::to_string(async_snapshots_));
+    d.emplace_back("metrics_on_device", std::to_string(device_metrics_));
     return d;
   }
   const sim::DeviceAgents* device_agents() override { return this; }
@@ -309,6 +324,9 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     return {d.host_rows, d.host_counts};
   }
   sim::StepMetrics metrics(std::int64_t step, double t, std::int64_t captures) override {
+    if (nav_) {
+      if (auto m = device_metrics(step, t, captures)) return *m;
+    }
     bring(kPlant | kReference | kInputs | kMode);  // what cpu_metrics reads of the agents
     const sim::FleetState& s = state_;
     sim::MetricsInput in{.p = p_, .s = s, .neighbors = {}, .grid = {}, .step = step, .t = t, .captures = captures};
@@ -373,11 +391,73 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     c_.nav.caught.upload_bytes(0, s.caught);
     c_.rows.rows.fill32(0, 0xffffffffu);
     c_.rows.counts.fill32(0, 0u);
+    c_.grid.active.fill32(0, 0x01010101u);  // before the first step every agent counts (host_active)
     std::fill(d.host_rows.begin(), d.host_rows.end(), -1);
     std::fill(d.host_counts.begin(), d.host_counts.end(), std::uint8_t{0});
     std::fill(d.host_active.begin(), d.host_active.end(), std::uint8_t{1});
     d.rows_stale = d.active_stale = false;
   }
+  // cpu_metrics on the device (gpu/shaders/metrics.comp): the cell list of the current positions
+  // and the last step's active mask, built in the navigation's buffers (the next step builds its
+  // own), then the blocks' partials, read back and combined by the CPU's code. nullopt for a
+  // failed cell list (the host path then runs the CPU's plain pair loop).
+  std::optional<sim::StepMetrics> device_metrics(std::int64_t step, double t, std::int64_t captures) {
+    ctx_->make_current();
+    DeviceNavigation& d = *nav_;
+    const std::size_t n = state_.n;
+    c_.zoh.plant.copy_column(0, c_.grid.position, 0), c_.zoh.plant.copy_column(1, c_.grid.position, 1);
+    d.grid_kernels.build(p_.navigation.range, c_.grid, true);
+    if (!c_.grid.ok) return std::nullopt;
+    std::uint32_t entries = 0;
+    c_.grid.start.download(0, c_.grid.table, std::span<std::uint32_t>(&entries, 1));
+    const std::size_t agent_blocks = kernels::block_count(n), entry_blocks = kernels::block_count(entries);
+    constexpr std::size_t kFields = 20;
+    c_.parts.reshape(1, column_stride((agent_blocks + entry_blocks) * kFields), 8);
+    const double safety = p_.metrics.safety_distance, reach = p_.food.reach_radius;
+    const sim::PredatorState& q = state_.predator;
+    for (const ComputeProgram& m : d.metrics) {
+      m.set("n", static_cast<std::uint32_t>(n));
+      m.set("stride", static_cast<std::uint32_t>(c_.zoh.plant.stride()));
+      m.set("entries", entries);
+      m.set("entry_stride", static_cast<std::uint32_t>(c_.grid.entry_pos.stride()));
+      m.set("table", static_cast<std::uint32_t>(c_.grid.table));
+      m.set("log2_table", static_cast<std::int32_t>(c_.grid.log2_table));
+      m.set("inv_cell", c_.grid.inv_cell);
+      m.set("block_size", static_cast<std::uint32_t>(kernels::kBlock));
+      m.set("n_max", static_cast<std::uint32_t>(d.n_max));
+      m.set("range", p_.navigation.range), m.set("safety2", safety * safety);
+      m.set("spacing", p_.navigation.spacing), m.set("epsilon", p_.metrics.epsilon);
+      m.set("food_x", p_.food.x), m.set("food_y", p_.food.y), m.set("reach2", reach * reach);
+      m.set("predator", q.active ? 1 : 0), m.set("predator_x", q.x), m.set("predator_y", q.y);
+    }
+    c_.zoh.plant.bind(0), c_.zoh.reference.bind(1), c_.zoh.inputs.bind(2), c_.zoh.modes.bind(3);
+    c_.grid.start.bind(4), c_.grid.entry_pos.bind(5), c_.grid.entry_int.bind(6), c_.rows.rows.bind(7);
+    c_.parent.bind(8), c_.entry_pairs.bind(9), c_.parts.bind(10);
+    d.metrics[0].set("blocks", static_cast<std::uint32_t>(agent_blocks));
+    d.metrics[0].set("part_offset", 0u);
+    d.metrics[0].dispatch(agent_blocks, 64);
+    d.metrics[3].dispatch(entries, 64);  // every entry its own set
+    d.metrics[1].dispatch(entries, 64);  // pairs and joins
+    d.metrics[2].set("blocks", static_cast<std::uint32_t>(entry_blocks));
+    d.metrics[2].set("part_offset", static_cast<std::uint32_t>(agent_blocks));
+    d.metrics[2].dispatch(entry_blocks, 64);
+    std::vector<double> raw((agent_blocks + entry_blocks) * kFields);
+    c_.parts.download(0, std::span<double>(raw));
+    std::vector<sim::MetricsPartial> parts(agent_blocks + entry_blocks);
+    for (std::size_t b = 0; b < parts.size(); ++b) {
+      const double* f = raw.data() + b * kFields;
+      sim::MetricsPartial& m = parts[b];
+      m.cx = f[0], m.cy = f[1], m.vx = f[2], m.vy = f[3], m.vsum = f[4], m.zx2 = f[5], m.zy2 = f[6], m.zt2 = f[7];
+      m.min_pred2 = f[8], m.min_pair2 = f[9], m.spacing_sum = f[10];
+      const auto count = [&](int k) { return static_cast<std::int64_t>(f[k]); };
+      m.reached = count(11), m.active = count(12), m.forage = count(13), m.evade = count(14), m.captured = count(15);
+      m.close = count(16), m.spacing_pairs = count(17), m.roots = count(18), m.in_band = count(19);
+    }
+    const sim::MetricsInput in{.p = p_, .s = state_, .neighbors = {}, .grid = {}, .step = step, .t = t, .captures = captures};
+    ++device_metrics_;
+    return sim::metrics_from_partials(in, std::span(parts).first(agent_blocks), std::span(parts).subspan(agent_blocks));
+  }
+
   // Fulfils the promise of the snapshot in flight once its copies have landed (`block`: waits).
   void poll_rows(bool block) {
     if (!rows_pending_ || !rows_->poll(block)) return;
@@ -436,7 +516,7 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
   sim::RowSnapshot snap_;
   std::promise<void> rows_ready_;
   bool rows_pending_ = false;
-  std::int64_t async_snapshots_ = 0;
+  std::int64_t async_snapshots_ = 0, device_metrics_ = 0;
   static constexpr unsigned kFrameLocalSize = 128;
   ComputeProgram frame_;               // gpu/shaders/frame_instances.comp
   ComputeProgram guard_, first_flag_;  // first_non_finite.comp, first_flag.comp

@@ -15,6 +15,7 @@
 #include "kernels/agent_math.hpp"
 #include "kernels/grid.hpp"
 #include "kernels/isa.hpp"
+#include "kernels/metrics_agent.hpp"
 #include "kernels/parallel.hpp"
 #include "kernels/sincos.hpp"
 #include "kernels/types.hpp"
@@ -63,13 +64,7 @@ class ConcurrentSets {
   std::unique_ptr<std::int32_t[]> parent_;
 };
 
-// Per-block partial results, combined in block order so that sums are thread-count independent.
-struct Partial {
-  double cx = 0, cy = 0, vx = 0, vy = 0, vsum = 0, zx2 = 0, zy2 = 0, zt2 = 0;
-  double min_pred2 = kInf, min_pair2 = kInf, spacing_sum = 0;
-  std::int64_t reached = 0, active = 0, forage = 0, evade = 0, captured = 0, close = 0, spacing_pairs = 0, roots = 0;
-  std::int64_t in_band = 0;
-};
+using Partial = MetricsPartial;
 
 // Per-agent sums of agents [b, e) (id order, so the agent's own columns stream): modes, centroid,
 // reach, polarisation, tracking errors, predator distance. The heading's cos and sin once, from
@@ -90,14 +85,11 @@ void agent_sums(const MetricsInput& in, std::size_t b, std::size_t e, Partial& q
     q.cy += s.y[i];
     const double fx = s.x[i] - p.food.x, fy = s.y[i] - p.food.y;
     if (fx * fx + fy * fy <= reach2) ++q.reached;
-    double sn, c;
-    kernels::sincos_poly(s.theta[i], sn, c);
-    q.vx += s.u1[i] * c;
-    q.vy += s.u1[i] * sn;
+    double vx, vy, zx, zy, zt;
+    kernels::metrics_agent_terms(s.x[i], s.y[i], s.theta[i], s.u1[i], s.xd[i], s.yd[i], s.thetad[i], vx, vy, zx, zy, zt);
+    q.vx += vx;
+    q.vy += vy;
     q.vsum += std::fabs(s.u1[i]);
-    const double ex = s.xd[i] - s.x[i], ey = s.yd[i] - s.y[i];
-    const double zx = c * ex + sn * ey, zy = -sn * ex + c * ey;
-    const double zt = kernels::wrap_angle(s.thetad[i] - s.theta[i]);
     q.zx2 += zx * zx;
     q.zy2 += zy * zy;
     q.zt2 += zt * zt;
@@ -116,7 +108,7 @@ void spacing_of(const FleetState& s, std::span<const std::int32_t> nb, std::size
   for (std::size_t j = 0; j < stride; ++j) {
     const std::int32_t l = nb[i * stride + j];
     if (l < 0) break;
-    const double err = std::fabs(kernels::hypot_poly(s.x[l] - s.x[i], s.y[l] - s.y[i]) - r);
+    const double err = kernels::metrics_spacing_err(s.x[i], s.y[i], s.x[l], s.y[l], r);
     q.spacing_sum += err;
     if (err <= eps) ++q.in_band;  // (4.16)/(5.28): r - eps <= |x_l - x_k| <= r + eps
     ++q.spacing_pairs;
@@ -325,16 +317,24 @@ StepMetrics cpu_metrics_isa(const MetricsInput& in, kernels::SimdIsa isa) {
     }
   });
 
-  part.insert(part.end(), pair_part.begin(), pair_part.end());
+  return metrics_from_partials(in, part, pair_part);
+}
+
+StepMetrics metrics_from_partials(const MetricsInput& in, std::span<const MetricsPartial> agent_blocks,
+                                  std::span<const MetricsPartial> entry_blocks) {
+  const FleetState& s = in.s;
+  const SceneParams& p = in.p;
   Partial t;
-  for (const Partial& q : part) {
+  auto add = [&t](const Partial& q) {
     t.cx += q.cx, t.cy += q.cy, t.vx += q.vx, t.vy += q.vy, t.vsum += q.vsum;
     t.zx2 += q.zx2, t.zy2 += q.zy2, t.zt2 += q.zt2, t.spacing_sum += q.spacing_sum, t.in_band += q.in_band;
     t.min_pred2 = std::min(t.min_pred2, q.min_pred2);
     t.min_pair2 = std::min(t.min_pair2, q.min_pair2);
     t.reached += q.reached, t.active += q.active, t.forage += q.forage, t.evade += q.evade;
     t.captured += q.captured, t.close += q.close, t.spacing_pairs += q.spacing_pairs, t.roots += q.roots;
-  }
+  };
+  for (const Partial& q : agent_blocks) add(q);
+  for (const Partial& q : entry_blocks) add(q);
 
   StepMetrics m;
   m.step = in.step;

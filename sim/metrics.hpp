@@ -1,6 +1,7 @@
 #pragma once
 // Metrics of one navigation step (MODEL.md s9), written as one row of metrics.csv.
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string_view>
 
@@ -47,6 +48,22 @@ struct MetricsInput {
   double t = 0;                             ///< s
   std::int64_t captures = 0;
 };
+
+/// One block's partial results of the metrics' reduction: a block of kernels::kBlock agents (id
+/// order: modes, centroid, reach, polarisation, tracking errors, predator distance) or of grid
+/// entries (cell order: spacing over the neighbour rows, pairs within R, components' roots).
+struct MetricsPartial {
+  double cx = 0, cy = 0, vx = 0, vy = 0, vsum = 0, zx2 = 0, zy2 = 0, zt2 = 0;
+  double min_pred2 = std::numeric_limits<double>::infinity(), min_pair2 = std::numeric_limits<double>::infinity();
+  double spacing_sum = 0;
+  std::int64_t reached = 0, active = 0, forage = 0, evade = 0, captured = 0, close = 0, spacing_pairs = 0, roots = 0;
+  std::int64_t in_band = 0;
+};
+
+/// The metrics row from the blocks' partials, combined in order (every agent block, then every
+/// entry block): what cpu_metrics ends with, and what the GPU backend's device metrics end with.
+StepMetrics metrics_from_partials(const MetricsInput& in, std::span<const MetricsPartial> agent_blocks,
+                                  std::span<const MetricsPartial> entry_blocks);
 
 /// The metrics of one instant on the CPU. Sums run over fixed blocks combined in block order, so
 /// the result does not depend on the thread count.

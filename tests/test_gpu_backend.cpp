@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -536,5 +537,62 @@ TEST(GpuBackend, ARowSnapshotHoldsItsInstantWhileTheBackendStepsOn) {
     }
     const auto d = gpu.backend().describe();
     EXPECT_TRUE(std::ranges::find(d, std::pair<std::string, std::string>{"rows_read_back_asynchronously", "3"}) != d.end());
+  }
+}
+
+// The metrics on the device (gpu/shaders/metrics.comp: the CPU's blocks, the per-agent terms of
+// kernels/metrics_agent.hpp, a union-find over grid entries) give cpu_metrics' row bit for bit:
+// fleets around the block size of 2048, clusters (many pairs, several components), captured
+// agents (skipped as queries, still partners in the last step's cell list), random neighbour
+// rows, a predator among the agents. NaN fields compare as NaN (no payload is promised).
+TEST(GpuBackend, MetricsOnTheDeviceAreTheCpusBitForBit) {
+  SHOAL_NEED_GPU();
+  for (const int n : {1, 2047, 2049, 4097}) {
+    const std::vector<std::string> sets = {"fleet.count=" + std::to_string(n)};
+    sim::Simulation cpu(scene_file("scale/fleet_10k.toml", sets));
+    std::vector<std::string> gpu_sets = sets;
+    gpu_sets.push_back("scene.backend=gpu");
+    sim::Simulation gpu(scene_file("scale/fleet_10k.toml", gpu_sets));
+    sim::FleetState s = cpu.state();
+    std::mt19937_64 rng(static_cast<std::uint64_t>(n) + 11);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    const double range = cpu.scene().params.navigation.range;
+    for (std::size_t i = 0; i < s.n; ++i) {
+      const double cx = 50.0 * range * static_cast<double>(rng() % 5), cy = 30.0 * range * static_cast<double>(rng() % 3);
+      s.x[i] = cx + 6.0 * range * u(rng);
+      s.y[i] = cy + 6.0 * range * u(rng);
+      s.theta[i] = 20.0 * (u(rng) - 0.5);
+      s.u1[i] = u(rng) - 0.2;
+      s.xd[i] = s.x[i] + u(rng) - 0.5, s.yd[i] = s.y[i] + u(rng) - 0.5, s.thetad[i] = s.theta[i] + u(rng) - 0.5;
+      s.mode[i] = static_cast<std::uint8_t>(rng() % 7 == 0 ? 2 : rng() % 3 == 0 ? 1 : 0);
+    }
+    s.predator.active = true;
+    s.predator.x = s.x[s.n / 2], s.predator.y = s.y[s.n / 2] + 1.0;
+    const std::size_t n_max = static_cast<std::size_t>(cpu.scene().params.navigation.n_max);
+    std::vector<std::int32_t> rows(s.n * n_max, -1);
+    std::vector<std::uint8_t> counts(s.n, 0);
+    for (std::size_t i = 0; i < s.n; ++i) {
+      counts[i] = static_cast<std::uint8_t>(rng() % (n_max + 1));
+      for (std::size_t j = 0; j < counts[i]; ++j) rows[i * n_max + j] = static_cast<std::int32_t>(rng() % s.n);
+    }
+    cpu.restore(s, rows, counts, 0, 0);
+    gpu.restore(s, rows, counts, 0, 0);
+    const sim::StepMetrics a = cpu.metrics(), b = gpu.metrics();
+    const auto same = [](double x, double y) { return std::memcmp(&x, &y, sizeof x) == 0 || (std::isnan(x) && std::isnan(y)); };
+    const double fa[] = {a.centroid_food_dist, a.reach_fraction, a.min_pair_dist, a.spacing_error, a.spacing_in_band,
+                         a.polarization, a.min_predator_dist, a.rms_zx, a.rms_zy, a.rms_ztheta};
+    const double fb[] = {b.centroid_food_dist, b.reach_fraction, b.min_pair_dist, b.spacing_error, b.spacing_in_band,
+                         b.polarization, b.min_predator_dist, b.rms_zx, b.rms_zy, b.rms_ztheta};
+    for (std::size_t k = 0; k < std::size(fa); ++k) EXPECT_TRUE(same(fa[k], fb[k])) << n << " agents, field " << k << ": " << fa[k] << " vs " << fb[k];
+    EXPECT_EQ(a.close_pairs, b.close_pairs) << n;
+    EXPECT_EQ(a.components, b.components) << n;
+    EXPECT_EQ(a.forage, b.forage);
+    EXPECT_EQ(a.evade, b.evade);
+    EXPECT_EQ(a.captured, b.captured);
+    if (n > 2) {
+      EXPECT_GT(a.components, 1) << "the clusters should make several components";
+    }
+    const auto d = gpu.backend().describe();
+    EXPECT_TRUE(std::ranges::find(d, std::pair<std::string, std::string>{"metrics_on_device", "1"}) != d.end()) << n;
   }
 }

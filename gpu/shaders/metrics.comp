@@ -1,0 +1,214 @@
+#version 430
+// The metrics' block partials (sim::MetricsPartial) on the device, bitwise cpu_metrics': the same
+// blocks of kernels::kBlock agents or grid entries, each summed in the CPU's order by one
+// invocation, the per-agent terms from kernels/metrics_agent.hpp (one source with the CPU). The
+// host reads the partials back and combines them with the CPU's own code (metrics_from_partials).
+//   PASS 0: one invocation per agent block: modes, centroid, reach, polarisation, tracking errors,
+//           predator distance.
+//   PASS 1: one invocation per grid entry: its half window of pairs within R (kernels' grid_pairs:
+//           the later entries of its own cell row, every entry of the rows above), their minimum
+//           d2 and the pairs closer than the safety distance, and the joins of the union-find
+//           over entries (roots hang under the smaller root by compare-and-swap; the partition,
+//           and so the root count, does not depend on the order).
+//   PASS 3 (first of the entry passes): every entry its own set.
+//   PASS 2: one invocation per entry block: the spacing over the neighbour rows in entry order,
+//           the block's pair minimum and count, and its roots (after every join).
+#include "grid.glsl"
+#include "kernels/metrics_agent.hpp"
+
+layout(local_size_x = LOCAL_SIZE) in;
+
+layout(std430, binding = 0) readonly buffer Plant { double plant[]; };          // x, y, theta, cos, sin
+layout(std430, binding = 1) readonly buffer Reference { double reference[]; };  // xd, yd, thetad, ...
+layout(std430, binding = 2) readonly buffer Inputs { double inputs[]; };        // u1, u2, x3
+layout(std430, binding = 3) readonly buffer Modes { uint mode_bytes[]; };
+layout(std430, binding = 4) readonly buffer Start { uint start[]; };            // table + 1
+layout(std430, binding = 5) readonly buffer EntryPos { double entry_pos[]; };   // x, y
+layout(std430, binding = 6) readonly buffer EntryInt { int entry_int[]; };      // id, cx, cy
+layout(std430, binding = 7) readonly buffer Rows { int rows[]; };               // n * n_max, by id
+layout(std430, binding = 8) coherent buffer Parent { int parent[]; };           // by entry
+layout(std430, binding = 9) buffer EntryPairs { double entry_pairs[]; };        // min d2, close: by entry
+layout(std430, binding = 10) buffer Parts { double part[]; };                   // kFields per block
+
+uniform uint n;             // agents
+uniform uint stride;        // of the state columns
+uniform uint entries;       // grid entries (start[table])
+uniform uint entry_stride;
+uniform uint table;
+uniform int log2_table;
+uniform double inv_cell;
+uniform uint blocks;        // of this pass
+uniform uint block_size;    // kernels::kBlock
+uniform uint part_offset;   // the first partial this pass writes
+uniform uint n_max;
+uniform double range, safety2, spacing, epsilon;
+uniform double food_x, food_y, reach2;
+uniform int predator;
+uniform double predator_x, predator_y;
+
+const uint kCaptured = 2u, kEvade = 1u;
+const uint kFields = 20u;
+const double kInf = packDouble2x32(uvec2(0u, 0x7ff00000u));
+
+// MetricsPartial in sim/metrics.hpp's field order.
+precise double cx_ = 0.0lf, cy_ = 0.0lf, vx_ = 0.0lf, vy_ = 0.0lf, vsum_ = 0.0lf, zx2_ = 0.0lf, zy2_ = 0.0lf,
+               zt2_ = 0.0lf;
+double min_pred2_ = kInf, min_pair2_ = kInf;
+precise double spacing_sum_ = 0.0lf;
+uint reached_ = 0u, active_ = 0u, forage_ = 0u, evade_ = 0u, captured_ = 0u, close_ = 0u, spacing_pairs_ = 0u;
+uint roots_ = 0u, in_band_ = 0u;
+
+void store(uint b) {
+  const uint o = kFields * (part_offset + b);
+  part[o] = cx_, part[o + 1u] = cy_, part[o + 2u] = vx_, part[o + 3u] = vy_, part[o + 4u] = vsum_;
+  part[o + 5u] = zx2_, part[o + 6u] = zy2_, part[o + 7u] = zt2_, part[o + 8u] = min_pred2_;
+  part[o + 9u] = min_pair2_, part[o + 10u] = spacing_sum_, part[o + 11u] = double(reached_);
+  part[o + 12u] = double(active_), part[o + 13u] = double(forage_), part[o + 14u] = double(evade_);
+  part[o + 15u] = double(captured_), part[o + 16u] = double(close_), part[o + 17u] = double(spacing_pairs_);
+  part[o + 18u] = double(roots_), part[o + 19u] = double(in_band_);
+}
+
+// std::min(a, b): b replaces a only when it compares below.
+double min_of(double a, double b) { return b < a ? b : a; }
+
+int find(int a) {
+  for (;;) {
+    const int p = parent[a];
+    if (p == a) return a;
+    const int g = parent[p];
+    if (g != p) atomicCompSwap(parent[a], p, g);  // path halving
+    a = g;
+  }
+}
+
+void join(int a, int b) {
+  for (;;) {
+    a = find(a);
+    b = find(b);
+    if (a == b) return;
+    if (a < b) {
+      const int t = a;
+      a = b, b = t;
+    }
+    if (atomicCompSwap(parent[a], a, b) == a) return;  // a, the larger root, under b
+  }
+}
+
+uint mode_of(uint i) { return SHOAL_BYTE(mode_bytes, 0u, i); }
+
+void agent_block(uint b) {
+  const uint end = min(n, (b + 1u) * block_size);
+  for (uint i = b * block_size; i < end; ++i) {
+    const uint m = mode_of(i);
+    if (m == kCaptured) {
+      ++captured_;
+      continue;
+    }
+    if (m == kEvade) ++evade_;
+    else ++forage_;
+    ++active_;
+    const double x = plant[i], y = plant[stride + i];
+    cx_ += x;
+    cy_ += y;
+    precise double fx = x - food_x;
+    precise double fy = y - food_y;
+    precise double f2 = fx * fx + fy * fy;
+    if (f2 <= reach2) ++reached_;
+    double vx, vy, zx, zy, zt;
+    const double u1 = inputs[i];
+    metrics_agent_terms(x, y, plant[2u * stride + i], u1, reference[i], reference[stride + i],
+                        reference[2u * stride + i], vx, vy, zx, zy, zt);
+    vx_ += vx;
+    vy_ += vy;
+    vsum_ += abs(u1);
+    precise double zx2 = zx * zx;
+    precise double zy2 = zy * zy;
+    precise double zt2 = zt * zt;
+    zx2_ += zx2;
+    zy2_ += zy2;
+    zt2_ += zt2;
+    if (predator != 0) {
+      precise double dx = x - predator_x;
+      precise double dy = y - predator_y;
+      precise double d2 = dx * dx + dy * dy;
+      min_pred2_ = min_of(min_pred2_, d2);
+    }
+  }
+  store(b);
+}
+
+// One grid entry's half window of pairs (kernels' grid_pairs).
+void entry_pairs_of(uint k) {
+  double lo = kInf;
+  uint close = 0u;
+  const int i = entry_int[k];
+  if (mode_of(uint(i)) != kCaptured) {
+    precise double r2 = range * range;
+    const double qx = entry_pos[k], qy = entry_pos[entry_stride + k];
+    precise double px = window_pad(qx, range), py = window_pad(qy, range);
+    precise double qx0 = qx - px, qx1 = qx + px, qy1 = qy + py;
+    const int x0 = cell_coord(qx0, inv_cell), x1 = cell_coord(qx1, inv_cell);
+    const int y1 = cell_coord(qy1, inv_cell);
+    const int own = entry_int[2u * entry_stride + k];
+    for (int row = own; row <= y1; ++row) {
+      int c = x0;
+      while (c <= x1) {
+        const int tile_end = (c & ~(kTileSide - 1)) + (kTileSide - 1);
+        const int e = tile_end < x1 ? tile_end : x1;
+        const uint b0 = cell_bucket(c, row, log2_table);
+        const uint b1 = b0 + uint(e - c);
+        for (uint t = start[b0], t1 = start[b1 + 1u]; t < t1; ++t) {
+          const int ecx = entry_int[entry_stride + t], ecy = entry_int[2u * entry_stride + t];
+          if (ecy != row || ecx < c || ecx > e) continue;  // a colliding tile's entry
+          if (row == own && t <= k) continue;              // own row: the later entries only
+          precise double dx = entry_pos[t] - qx;
+          precise double dy = entry_pos[entry_stride + t] - qy;
+          precise double d2 = dx * dx + dy * dy;
+          if (!(d2 < r2)) continue;
+          lo = min_of(lo, d2);
+          if (d2 < safety2) ++close;
+          join(int(k), int(t));
+        }
+        c = e + 1;
+      }
+    }
+  }
+  entry_pairs[k] = lo;
+  entry_pairs[entry_stride + k] = double(close);
+}
+
+void entry_block(uint b) {
+  const uint end = min(entries, (b + 1u) * block_size);
+  for (uint k = b * block_size; k < end; ++k) {
+    const uint i = uint(entry_int[k]);
+    if (mode_of(i) == kCaptured) continue;
+    const double xi = plant[i], yi = plant[stride + i];
+    for (uint j = 0u; j < n_max; ++j) {
+      const int l = rows[i * n_max + j];
+      if (l < 0) break;
+      const double err = metrics_spacing_err(xi, yi, plant[uint(l)], plant[stride + uint(l)], spacing);
+      spacing_sum_ += err;
+      if (err <= epsilon) ++in_band_;
+      ++spacing_pairs_;
+    }
+  }
+  for (uint k = b * block_size; k < end; ++k) {
+    min_pair2_ = min_of(min_pair2_, entry_pairs[k]);
+    close_ += uint(entry_pairs[entry_stride + k]);
+    if (mode_of(uint(entry_int[k])) != kCaptured && find(int(k)) == int(k)) ++roots_;
+  }
+  store(b);
+}
+
+void main() {
+  const uint g = item_index();
+#if PASS == 0
+  if (g < blocks) agent_block(g);
+#elif PASS == 1
+  if (g < entries) entry_pairs_of(g);
+#elif PASS == 2
+  if (g < blocks) entry_block(g);
+#else
+  if (g < entries) parent[g] = int(g);
+#endif
+}
