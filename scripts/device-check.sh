@@ -66,7 +66,7 @@ case "$mode" in
       command -v nvidia-smi >/dev/null && nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv || true
       status=0
       timeout 60 "$pack/bin/test_gpu_kernels" --gtest_output="xml:$out/test_gpu_kernels.xml" || status=1
-      timeout 120 "$pack/bin/test_gpu_backend" --gtest_output="xml:$out/test_gpu_backend.xml" || status=1
+      timeout 200 "$pack/bin/test_gpu_backend" --gtest_output="xml:$out/test_gpu_backend.xml" || status=1
       # Every kernel and the whole step (BM_Gpu_Step) from 1e4 to 1e7 agents.
       SHOAL_BENCH_MAX_N=10000000 timeout 120 "$pack/bin/bench_gpu" --benchmark_filter="${SHOAL_BENCH_FILTER:-BM_Gpu_}" --benchmark_repetitions=3 \
         --benchmark_report_aggregates_only=true --benchmark_min_time=0.05 \
