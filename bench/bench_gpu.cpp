@@ -365,11 +365,12 @@ BENCHMARK(BM_Gpu_Step)->Apply(gpu_sizes);
 // --- frames at 1920x1080: the renderer in the backend's context ---------------------------------
 
 #if defined(SHOAL_BENCH_FRAMES)
-// Draw + pixel readback of the running fleet's frames (fit camera, darts by mode, no trails, no
-// MSAA), one per iteration, no encoder: BM_Gpu_Frame draws device frames (the cameras' summary
-// and the instances from the GPU backend's state buffers, no readback of the agents), BM_Cpu_Frame
-// the CPU backend's host columns. items_per_second is frames per second.
-void run_frames(benchmark::State& st, const char* backend) {
+// Draw + pixel readback of the running fleet's frames (fit camera, no trails, no MSAA), one per
+// iteration, no encoder: darts by mode (Frame) or the density field (FrameDensity, what auto draws
+// for the scale fleets seen whole). BM_Gpu_* draw device frames (the cameras' summary, the
+// instances or the density sums from the GPU backend's state buffers, no readback of the agents),
+// BM_Cpu_* the CPU backend's host columns. items_per_second is frames per second.
+void run_frames(benchmark::State& st, const char* backend, sim::DrawMode draw) {
   gpu::register_gpu_backend();
   const std::int64_t n = st.range(0);
   sim::Simulation& warm = bench::cached_simulation(n);
@@ -380,7 +381,7 @@ void run_frames(benchmark::State& st, const char* backend) {
   p.video.width = 1920, p.video.height = 1080, p.video.msaa = 0;
   p.video.camera = sim::CameraMode::kFit;
   p.video.trails = false, p.video.links = false;
-  p.video.draw = sim::DrawMode::kPoints;
+  p.video.draw = draw;
   render::VideoRecorder rec(p, {}, {});
   const bool device = std::string(backend) == "gpu";
   auto frame = [&] { return device ? simulation.device_frame() : simulation.frame(); };
@@ -397,15 +398,27 @@ void run_frames(benchmark::State& st, const char* backend) {
 
 void BM_Cpu_Frame(benchmark::State& st) {
   bench::set_threads(st);
-  run_frames(st, "cpu");
+  run_frames(st, "cpu", sim::DrawMode::kPoints);
 }
 BENCHMARK(BM_Cpu_Frame)->Apply(cpu_sizes);
 
 void BM_Gpu_Frame(benchmark::State& st) {
   SHOAL_NEED_GPU(st);
-  run_frames(st, "gpu");
+  run_frames(st, "gpu", sim::DrawMode::kPoints);
 }
 BENCHMARK(BM_Gpu_Frame)->Apply(gpu_sizes);
+
+void BM_Cpu_FrameDensity(benchmark::State& st) {
+  bench::set_threads(st);
+  run_frames(st, "cpu", sim::DrawMode::kDensity);
+}
+BENCHMARK(BM_Cpu_FrameDensity)->Apply(cpu_sizes);
+
+void BM_Gpu_FrameDensity(benchmark::State& st) {
+  SHOAL_NEED_GPU(st);
+  run_frames(st, "gpu", sim::DrawMode::kDensity);
+}
+BENCHMARK(BM_Gpu_FrameDensity)->Apply(gpu_sizes);
 #endif
 
 }  // namespace

@@ -109,6 +109,8 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
         first_flag_("first_flag.comp", {"LOCAL_SIZE " + std::to_string(kFrameLocalSize)}),
         summary_("fleet_summary.comp", {"LOCAL_SIZE " + std::to_string(kFrameLocalSize)}),
         summary_parts_(1, kSummaryFieldsInit, 8),
+        density_("density_splat.comp", {"LOCAL_SIZE " + std::to_string(kFrameLocalSize)}),
+        density_sums_(2, kColumnAlign, 4),
         first_(1, 1, 4) {
     if (p.navigation.enabled) {
       if (static_cast<std::size_t>(p.navigation.n_max) > kernels::kMaxNearest)
@@ -126,10 +128,33 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     d.emplace_back("frames_drawn_from_device", std::to_string(device_frames_));
     d.emplace_back("rows_read_back_asynchronously", std::to_string(async_snapshots_));
     d.emplace_back("metrics_on_device", std::to_string(device_metrics_));
+    d.emplace_back("density_fields_on_device", std::to_string(device_density_));
     return d;
   }
   const sim::DeviceAgents* device_agents() override { return this; }
   const sim::FleetState& host_state() override { return state_; }  // the predator is the host's own
+  std::vector<std::uint64_t> splat_density(double cx, double cy, double ppm, double half_w, double half_h,
+                                           double inv_cell, int cols, int rows) const override {
+    ctx_->make_current();
+    const std::size_t cells = static_cast<std::size_t>(cols) * static_cast<std::size_t>(rows);
+    density_sums_.reshape(2, column_stride(std::max<std::size_t>(cells, 1)), 4);
+    density_sums_.fill32(0, 0u), density_sums_.fill32(1, 0u);
+    density_.set("n", static_cast<std::uint32_t>(c_.zoh.n));
+    density_.set("stride", static_cast<std::uint32_t>(c_.zoh.plant.stride()));
+    density_.set("cx", cx), density_.set("cy", cy), density_.set("ppm", ppm);
+    density_.set("half_w", half_w), density_.set("half_h", half_h), density_.set("inv_cell", inv_cell);
+    density_.set("cols", static_cast<std::int32_t>(cols)), density_.set("rows", static_cast<std::int32_t>(rows));
+    density_.set("cells_stride", static_cast<std::uint32_t>(density_sums_.stride()));
+    c_.zoh.plant.bind(0), c_.zoh.modes.bind(1), density_sums_.bind(2);
+    density_.dispatch(c_.zoh.n, kFrameLocalSize);
+    std::vector<std::uint32_t> lo(cells), hi(cells);
+    density_sums_.download(0, std::span<std::uint32_t>(lo));
+    density_sums_.download(1, std::span<std::uint32_t>(hi));
+    std::vector<std::uint64_t> sums(cells);
+    for (std::size_t k = 0; k < cells; ++k) sums[k] = static_cast<std::uint64_t>(hi[k]) << 32 | lo[k];
+    ++device_density_;
+    return sums;
+  }
   kernels::SummaryPart summarize(bool predator, double px, double py, double near2) const override {
     ctx_->make_current();
     const std::size_t n = c_.zoh.n, blocks = (n + kernels::kSummaryBlock - 1) / kernels::kSummaryBlock;
@@ -523,6 +548,9 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
   ComputeProgram summary_;             // fleet_summary.comp
   static constexpr std::size_t kSummaryFieldsInit = 21;
   mutable ColumnBuffer summary_parts_;  // its block partials, then the total
+  ComputeProgram density_;              // density_splat.comp
+  mutable ColumnBuffer density_sums_;   // its low and high words per cell
+  mutable std::int64_t device_density_ = 0;
   ColumnBuffer first_;                 // their result
   mutable std::int64_t device_frames_ = 0;
 };

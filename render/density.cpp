@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "kernels/density_splat.hpp"
 #include "kernels/types.hpp"
 #include "render/gl_util.hpp"
 
@@ -50,34 +51,41 @@ int density_cell_px(double spacing_px) {
   return static_cast<int>(std::clamp(std::lround(0.75 * spacing_px), 2L, 16L));
 }
 
-DensityGrid splat_density(const sim::FrameView& f, const PixelMap& m, int cell_px, double spacing) {
+DensityGrid density_grid_for(const PixelMap& m, int cell_px) {
   DensityGrid g;
   g.cell_px = std::max(cell_px, 1);
   g.cols = (m.width + g.cell_px - 1) / g.cell_px;
   g.rows = (m.height + g.cell_px - 1) / g.cell_px;
   g.value.assign(static_cast<std::size_t>(g.cols) * static_cast<std::size_t>(g.rows), 0.0);
-  if (g.cols == 0 || g.rows == 0) return g;
+  return g;
+}
+
+std::vector<std::uint64_t> splat_sums(const sim::FrameView& f, const PixelMap& m, const DensityGrid& g) {
+  std::vector<std::uint64_t> sums(g.value.size(), 0);
+  if (g.cols == 0 || g.rows == 0) return sums;
   const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
   const double inv_cell = 1.0 / g.cell_px;
-  // In agent order, one agent at a time: the sums (and so the frame) do not depend on threads.
   for (std::size_t i = 0; i < f.x.size(); ++i) {
     if (!f.mode.empty() && f.mode[i] == captured) continue;
-    const double col = 0.5 * m.width + (f.x[i] - m.cx) * m.ppm;
-    const double row = 0.5 * m.height - (f.y[i] - m.cy) * m.ppm;
-    // Bilinear weights between the four cell centres around the agent.
-    const double u = col * inv_cell - 0.5, v = row * inv_cell - 0.5;
-    if (!(u > -1.0 && v > -1.0 && u < g.cols && v < g.rows)) continue;  // off screen (or NaN)
-    const int c0 = static_cast<int>(std::floor(u)), r0 = static_cast<int>(std::floor(v));
-    const double wu = u - c0, wv = v - r0;
-    const int cs[2] = {c0, c0 + 1}, rs[2] = {r0, r0 + 1};
-    const double wc[2] = {1 - wu, wu}, wr[2] = {1 - wv, wv};
+    int c0 = 0, r0 = 0;
+    double wu = 0, wv = 0;
+    if (!kernels::density_splat_at(f.x[i], f.y[i], m.cx, m.cy, m.ppm, 0.5 * m.width, 0.5 * m.height, inv_cell, g.cols,
+                                   g.rows, c0, r0, wu, wv))
+      continue;  // off screen (or NaN)
     for (int a = 0; a < 2; ++a)
       for (int b = 0; b < 2; ++b) {
-        if (cs[a] < 0 || cs[a] >= g.cols || rs[b] < 0 || rs[b] >= g.rows) continue;
-        g.value[static_cast<std::size_t>(rs[b]) * static_cast<std::size_t>(g.cols) + static_cast<std::size_t>(cs[a])] +=
-            wc[a] * wr[b];
+        const int c = c0 + a, r = r0 + b;
+        if (c < 0 || c >= g.cols || r < 0 || r >= g.rows) continue;
+        sums[static_cast<std::size_t>(r) * static_cast<std::size_t>(g.cols) + static_cast<std::size_t>(c)] +=
+            static_cast<std::uint32_t>(kernels::density_corner_weight(wu, wv, a, b));
       }
   }
+  return sums;
+}
+
+void finish_density(DensityGrid& g, std::span<const std::uint64_t> sums, const PixelMap& m, double spacing) {
+  for (std::size_t k = 0; k < g.value.size(); ++k) g.value[k] = static_cast<double>(sums[k]) / kernels::kDensityOne;
+  if (g.cols == 0 || g.rows == 0) return;
   smooth(g.value, g.cols, g.rows);
   smooth(g.value, g.cols, g.rows);
   // Agents per cell -> agents per r^2: a cell is (cell_px / ppm)^2 square metres.
@@ -87,6 +95,11 @@ DensityGrid splat_density(const sim::FrameView& f, const PixelMap& m, int cell_p
     x *= to_density;
     g.max = std::max(g.max, x);
   }
+}
+
+DensityGrid splat_density(const sim::FrameView& f, const PixelMap& m, int cell_px, double spacing) {
+  DensityGrid g = density_grid_for(m, cell_px);
+  finish_density(g, splat_sums(f, m, g), m, spacing);
   return g;
 }
 

@@ -5,6 +5,7 @@
 // lattice), is colour-mapped on the linear ramp. Serial in agent order, so a frame is the same
 // for any thread count. The GL side draws the coloured grid as one texture.
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "render/renderer.hpp"
@@ -43,8 +44,15 @@ struct DensityGrid {
 int density_cell_px(double spacing_px);
 
 /// Splats the live (not captured) agents of `f` into cells of `cell_px` over the frame `m` and
-/// smooths the grid; densities are agents per spacing^2 (spacing = r, m).
+/// smooths the grid; densities are agents per spacing^2 (spacing = r, m). The three steps below.
 DensityGrid splat_density(const sim::FrameView& f, const PixelMap& m, int cell_px, double spacing);
+/// The empty grid of cells of `cell_px` over the frame `m`.
+DensityGrid density_grid_for(const PixelMap& m, int cell_px);
+/// The live agents' weights per cell of g, in the fixed point of kernels/density_splat.hpp: exact
+/// sums, so any order of adding them (a device's) gives the same. Row-major from the top.
+std::vector<std::uint64_t> splat_sums(const sim::FrameView& f, const PixelMap& m, const DensityGrid& g);
+/// The density field of g from its sums: agents per cell, smoothed twice, per spacing^2.
+void finish_density(DensityGrid& g, std::span<const std::uint64_t> sums, const PixelMap& m, double spacing);
 
 /// The colour of a cell of density `v` (agents per r^2): transparent (alpha 0) below
 /// kDensityFloor, else ramp_color(v / kDensityTop) opaque.

@@ -552,12 +552,15 @@ void Renderer::reserve_overlay_strip(const sim::FrameView& f) {
   scale_bar_.metres = nice_length((box.x1 - 2.0 * TextOverlay::padding()) / ppm);
 }
 
-// A device frame whose columns this frame needs here: the density field splats host positions,
-// trails keep a history, links and capture rings are drawn at agents' positions, colours other
-// than by mode read other columns. Darts or points by mode come straight from the device.
+// A device frame whose columns this frame needs here: capture rings are drawn at the captured
+// agents' positions; over darts or points, trails keep a history (up to kMaxTrailAgents), links
+// join neighbours, colours other than by mode read other columns. Darts or points by mode and
+// the density field (draw_density) come straight from the device.
 bool Renderer::needs_host_columns(const sim::FrameView& f) const {
-  return density_on_ || options_.trails || options_.links || options_.color_by != ColorBy::kMode ||
-         (f.counts.captured > 0 && f.counts.captured <= kMaxCaptureRings);
+  const bool rings = f.counts.captured > 0 && f.counts.captured <= kMaxCaptureRings;
+  if (density_on_) return rings;
+  const bool trails = options_.trails && f.x.size() <= kMaxTrailAgents;
+  return rings || trails || options_.links || options_.color_by != ColorBy::kMode;
 }
 
 void Renderer::draw(const sim::FrameView& frame) {
@@ -696,8 +699,17 @@ bool Renderer::choose_density() const {
 void Renderer::draw_density(const sim::FrameView& f) {
   if (!density_layer_) density_layer_ = std::make_unique<DensityLayer>();
   const PixelMap m{options_.width, options_.height, view_.cx(), view_.cy(), ppm_};
-  density_grid_ = std::make_unique<DensityGrid>(
-      splat_density(f, m, density_cell_px(options_.spacing * ppm_), options_.spacing));
+  const int cell_px = density_cell_px(options_.spacing * ppm_);
+  if (f.device != nullptr) {
+    // The sums from the device columns (the same integers as splat_sums), smoothed here.
+    DensityGrid g = density_grid_for(m, cell_px);
+    finish_density(g,
+                   f.device->splat_density(m.cx, m.cy, m.ppm, 0.5 * m.width, 0.5 * m.height, 1.0 / g.cell_px, g.cols, g.rows),
+                   m, options_.spacing);
+    density_grid_ = std::make_unique<DensityGrid>(std::move(g));
+  } else {
+    density_grid_ = std::make_unique<DensityGrid>(splat_density(f, m, cell_px, options_.spacing));
+  }
   density_layer_->draw(*density_grid_, options_.width, options_.height);
 }
 

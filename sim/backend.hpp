@@ -60,6 +60,12 @@ class DeviceAgents {
   /// The agents' summary for the cameras (sim::summarize's bits), computed on the device: a
   /// predator at (px, py) when `predator`, agents of interest within near2 of it.
   virtual kernels::SummaryPart summarize(bool predator, double px, double py, double near2) const = 0;
+  /// The video density field's fixed-point sums of the live agents (render/density.hpp's
+  /// splat_sums, the same integers), computed on the device: cols x rows cells of 1 / inv_cell
+  /// px, row-major from the top, over a frame of half size (half_w, half_h) px centred on
+  /// (cx, cy) at ppm pixels per metre.
+  virtual std::vector<std::uint64_t> splat_density(double cx, double cy, double ppm, double half_w, double half_h,
+                                                   double inv_cell, int cols, int rows) const = 0;
 };
 
 /// Runs the steps of one scene. Implementations: CpuBackend (sim/cpu_backend.hpp).

@@ -5,4 +5,8 @@ if(TARGET shoal_gpu)
   shoal_add_test(test_gpu_kernels SOURCES test_gpu_kernels.cpp LABELS unit LIBS shoal_gpu)
   shoal_add_test(test_gpu_backend SOURCES test_gpu_backend.cpp LABELS unit LIBS shoal_gpu nlohmann_json::nlohmann_json)
   add_dependencies(test_gpu_backend shoal)
+  if(TARGET shoal_render)  # the density field's sums on the device against render's splat_sums
+    target_link_libraries(test_gpu_backend PRIVATE shoal_render)
+    target_compile_definitions(test_gpu_backend PRIVATE SHOAL_TEST_RENDER=1)
+  endif()
 endif()

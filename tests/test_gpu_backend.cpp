@@ -34,6 +34,9 @@
 #include "sim/fleet_state.hpp"
 #include "sim/simulation.hpp"
 #include "sim/state_hash.hpp"
+#if defined(SHOAL_TEST_RENDER)
+#include "render/density.hpp"
+#endif
 #include "support.hpp"
 
 namespace fs = std::filesystem;
@@ -430,7 +433,8 @@ TEST(GpuBackend, VideoFramesAreTheCpuBackendsFrames) {
   // The renderer draws in the GPU backend's context (gpu::shared_context). Darts coloured by mode
   // come straight from the state buffers, with every camera: the fixed one, and the fit, follow
   // and action cameras from the summary the device computes (no readback; run.json counts those
-  // frames). Trails (the default) need the columns here: those frames are read back. Either way
+  // frames), and so does the density field (splatted on the device). Trails (the default) need
+  // the columns here: those frames are read back. Either way
   // the frames of a thesis scene are the CPU backend's, byte for byte (PNG files of the same
   // pixels). No agents.csv and three frames a step: two of every three frames fall where the host
   // copy is stale, so drawing from it instead of the device would show.
@@ -444,6 +448,7 @@ TEST(GpuBackend, VideoFramesAreTheCpuBackendsFrames) {
         std::string(" --set video.color_by=tracking_error --set video.trails=false"),
         std::string(" --set video.color_by=food_estimate_error --set video.draw=density")}) {
     const bool device = how.rfind(plain, 0) == 0;  // the others read the columns they need back
+    const bool density = how.find("draw=density") != std::string::npos;  // splatted on the device
     const fs::path root = fs::temp_directory_path() / ("shoal_gpu_frames_" + std::to_string(::getpid()));
     for (const char* backend : {"cpu", "gpu"}) {
       const fs::path d = root / backend;
@@ -468,6 +473,7 @@ TEST(GpuBackend, VideoFramesAreTheCpuBackendsFrames) {
     EXPECT_EQ(distinct.size(), frames) << "the agent should move from frame to frame";
     const auto j = nlohmann::json::parse(std::ifstream(root / "gpu" / "run.json"));
     EXPECT_EQ(j["backend_device"]["frames_drawn_from_device"], device ? std::to_string(frames) : "0") << scene << how;
+    EXPECT_EQ(j["backend_device"]["density_fields_on_device"], density ? std::to_string(frames) : "0") << scene << how;
     fs::remove_all(root);
   }
 }
@@ -596,3 +602,40 @@ TEST(GpuBackend, MetricsOnTheDeviceAreTheCpusBitForBit) {
     EXPECT_TRUE(std::ranges::find(d, std::pair<std::string, std::string>{"metrics_on_device", "1"}) != d.end()) << n;
   }
 }
+
+#if defined(SHOAL_TEST_RENDER)
+// The density field's fixed-point sums splatted on the device are render::splat_sums' integers:
+// fleets of 1 to 70,000 agents, many in one cell (so the low words wrap), agents on cell edges
+// and off screen, NaN, captured agents (not drawn), cells of 2 and 7 px.
+TEST(GpuBackend, TheDensityFieldOnTheDeviceIsTheHostsSums) {
+  SHOAL_NEED_GPU();
+  for (const int n : {1, 3001, 70000}) {
+    sim::Simulation gpu(scene_file("scale/fleet_10k.toml", {"fleet.count=" + std::to_string(n), "scene.backend=gpu"}));
+    sim::FleetState s = gpu.state();
+    std::mt19937_64 rng(static_cast<std::uint64_t>(n) + 3);
+    std::uniform_real_distribution<double> u(-120.0, 120.0);
+    for (std::size_t i = 0; i < s.n; ++i) {
+      s.x[i] = u(rng), s.y[i] = u(rng);
+      if (i % 5 == 0) s.x[i] = 10.0, s.y[i] = -5.0;      // a crowd in one cell: the low word wraps
+      if (i % 11 == 1) s.x[i] = std::round(s.x[i]);      // on cell edges
+      if (i % 97 == 3) s.y[i] = std::numeric_limits<double>::quiet_NaN();
+      s.mode[i] = static_cast<std::uint8_t>(i % 13 == 0 ? 2 : i % 3);
+    }
+    const sim::NeighborLists rows = gpu.backend().neighbors();
+    gpu.restore(s, rows.ids, rows.counts, 0, 0);
+    const sim::DeviceAgents* device = gpu.backend().device_agents();
+    ASSERT_NE(device, nullptr);
+    const sim::FrameView f = gpu.frame();
+    for (const int cell_px : {2, 7}) {
+      const render::PixelMap m{1280, 720, 3.0, -2.0, 4.0};
+      const render::DensityGrid g = render::density_grid_for(m, cell_px);
+      const std::vector<std::uint64_t> want = render::splat_sums(f, m, g);
+      const std::vector<std::uint64_t> got =
+          device->splat_density(m.cx, m.cy, m.ppm, 0.5 * m.width, 0.5 * m.height, 1.0 / g.cell_px, g.cols, g.rows);
+      ASSERT_EQ(got.size(), want.size());
+      EXPECT_TRUE(got == want) << n << " agents, cells of " << cell_px << " px";
+      if (n == 70000) EXPECT_GT(*std::max_element(want.begin(), want.end()), std::uint64_t{1} << 32);
+    }
+  }
+}
+#endif
