@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <array>
 #include <future>
 #include <optional>
@@ -171,8 +172,10 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     summary_.dispatch(blocks, kFrameLocalSize);
     summary_.set("pass_index", 1);
     summary_.dispatch(1, kFrameLocalSize);
+    std::array<double, kFields> total;
+    summary_parts_.download(0, blocks * kFields, std::span<double>(total));
     kernels::SummaryPart s;
-    summary_parts_.download(0, blocks * kFields, std::span<double>(&s.forage, kFields));
+    std::memcpy(&s, total.data(), sizeof s);  // 21 doubles, the shader's store order
     return s;
   }
   void write_instances(unsigned buffer, double cx, double cy, const std::uint32_t colors[4]) const override {
