@@ -6,6 +6,18 @@
 
 #include "sim/alloc_error.hpp"
 
+// ThreadSanitizer's runtime (linked statically by clang) defines these itself: a TSan build keeps
+// its own (scripts/sanitize.sh tsan), with the plain std::bad_alloc.
+#if defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define SHOAL_TSAN_NEW 1
+#endif
+#endif
+#if defined(__SANITIZE_THREAD__)
+#define SHOAL_TSAN_NEW 1
+#endif
+
+#ifndef SHOAL_TSAN_NEW
 void* operator new(std::size_t n) {
   if (n == 0) n = 1;
   while (true) {
@@ -22,3 +34,4 @@ void operator delete(void* p) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#endif  // SHOAL_TSAN_NEW

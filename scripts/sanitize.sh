@@ -34,13 +34,18 @@ case "$mode" in
       -DSHOAL_BUILD_BENCH=OFF -DSHOAL_BUILD_RENDER=OFF \
       -DCMAKE_CXX_FLAGS="-fsanitize=thread -fno-omit-frame-pointer" \
       -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" >/dev/null
-    cmake --build build-tsan -j"$jobs" --target test_robust_hashes shoal
+    cmake --build build-tsan -j"$jobs" --target test_robust_hashes test_sim_output_worker shoal
     export OMP_TOOL_LIBRARIES=$archer TSAN_OPTIONS="halt_on_error=1 ignore_noninstrumented_modules=1"
     export ARCHER_OPTIONS="verbose=1"
     build-tsan/bin/test_robust_hashes --gtest_brief=1
+    build-tsan/bin/test_sim_output_worker --gtest_brief=1  # the output thread
     out=$(mktemp -d)
-    OMP_NUM_THREADS=4 build-tsan/bin/shoal run scenes/thesis/predator_q1_49.toml --out "$out/run" --quiet \
-      --no-plots --force --set scene.duration=6 --set fleet.count=400
+    # Rows every substep through the output thread, as agents.csv and as agents.h5 (whose chunks
+    # the thread deflates on its own OpenMP team), beside the stepping team.
+    for format in csv hdf5; do
+      OMP_NUM_THREADS=4 build-tsan/bin/shoal run scenes/thesis/predator_q1_49.toml --out "$out/run-$format" --quiet \
+        --no-plots --force --set scene.duration=6 --set fleet.count=400 --set output.format=$format
+    done
     rm -rf "$out"
     echo "sanitize tsan: clean"
     ;;
