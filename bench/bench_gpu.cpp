@@ -338,13 +338,19 @@ BENCHMARK(BM_Gpu_Navigation)->Apply(gpu_sizes);
 
 // A backend's step on the running fleet of the scale scene (the CPU one restored from the cached
 // simulation's state): items_per_second is agent-steps per second, the unit.
-void run_steps(benchmark::State& st, const char* backend) {
+// The scale scene at n agents on `backend`, restored to the cached running fleet's state.
+std::unique_ptr<sim::Simulation> running_fleet(std::int64_t n, const char* backend) {
   gpu::register_gpu_backend();
-  const std::int64_t n = st.range(0);
   sim::Simulation& warm = bench::cached_simulation(n);
-  sim::Simulation simulation(bench::scale_scene(n, {std::string("scene.backend=") + backend}));
+  auto simulation = std::make_unique<sim::Simulation>(bench::scale_scene(n, {std::string("scene.backend=") + backend}));
   const sim::NeighborLists rows = warm.backend().neighbors();
-  simulation.restore(warm.state(), rows.ids, rows.counts, warm.substep_index(), warm.captures());
+  simulation->restore(warm.state(), rows.ids, rows.counts, warm.substep_index(), warm.captures());
+  return simulation;
+}
+
+void run_steps(benchmark::State& st, const char* backend) {
+  const std::unique_ptr<sim::Simulation> fleet = running_fleet(st.range(0), backend);
+  sim::Simulation& simulation = *fleet;
   // The step ends synchronised on the GPU too: the substep kernel's result is read back.
   for (auto _ : st) simulation.step();
   bench::set_items(st, 1.0);
@@ -371,12 +377,9 @@ BENCHMARK(BM_Gpu_Step)->Apply(gpu_sizes);
 // instances or the density sums from the GPU backend's state buffers, no readback of the agents),
 // BM_Cpu_* the CPU backend's host columns. items_per_second is frames per second.
 void run_frames(benchmark::State& st, const char* backend, sim::DrawMode draw) {
-  gpu::register_gpu_backend();
   const std::int64_t n = st.range(0);
-  sim::Simulation& warm = bench::cached_simulation(n);
-  sim::Simulation simulation(bench::scale_scene(n, {std::string("scene.backend=") + backend}));
-  const sim::NeighborLists rows = warm.backend().neighbors();
-  simulation.restore(warm.state(), rows.ids, rows.counts, warm.substep_index(), warm.captures());
+  const std::unique_ptr<sim::Simulation> fleet = running_fleet(n, backend);
+  sim::Simulation& simulation = *fleet;
   sim::SceneParams p = simulation.scene().params;
   p.video.width = 1920, p.video.height = 1080, p.video.msaa = 0;
   p.video.camera = sim::CameraMode::kFit;

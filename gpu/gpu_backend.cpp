@@ -109,9 +109,7 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
                                          std::string("NAVIGATION ") + (p.navigation.enabled ? "1" : "0")}),
         first_flag_("first_flag.comp", {"LOCAL_SIZE " + std::to_string(kFrameLocalSize)}),
         summary_("fleet_summary.comp", {"LOCAL_SIZE " + std::to_string(kFrameLocalSize)}),
-        summary_parts_(1, kSummaryFieldsInit, 8),
         density_("density_splat.comp", {"LOCAL_SIZE " + std::to_string(kFrameLocalSize)}),
-        density_sums_(2, kColumnAlign, 4),
         first_(1, 1, 4) {
     if (p.navigation.enabled) {
       if (static_cast<std::size_t>(p.navigation.n_max) > kernels::kMaxNearest)
@@ -549,10 +547,9 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
   ComputeProgram frame_;               // gpu/shaders/frame_instances.comp
   ComputeProgram guard_, first_flag_;  // first_non_finite.comp, first_flag.comp
   ComputeProgram summary_;             // fleet_summary.comp
-  static constexpr std::size_t kSummaryFieldsInit = 21;
-  mutable ColumnBuffer summary_parts_;  // its block partials, then the total
+  mutable ColumnBuffer summary_parts_;  // its block partials, then the total (shaped per call)
   ComputeProgram density_;              // density_splat.comp
-  mutable ColumnBuffer density_sums_;   // its low and high words per cell
+  mutable ColumnBuffer density_sums_;   // its low and high words per cell (shaped per call)
   mutable std::int64_t device_density_ = 0;
   ColumnBuffer first_;                 // their result
   mutable std::int64_t device_frames_ = 0;

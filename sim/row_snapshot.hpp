@@ -37,8 +37,6 @@ struct RowSnapshot {
   PredatorState predator;
   /// Ready once the columns hold the instant; the writer waits on it (a device's copy in flight).
   std::shared_future<void> ready;
-
-  void wait() const { ready.wait(); }
 };
 
 /// Host memory for snapshots of a state in host memory (the CPU and MPI backends): the columns are

@@ -9,6 +9,23 @@
 
 void window_visit(uint s);
 
+/// kernels::detail::scan_row: window_visit(s) for the entries of cell row cy, columns x0..x1, one
+/// tile run at a time (entries of colliding tiles filtered out).
+void scan_row(int cy, int x0, int x1) {
+  int c = x0;
+  while (c <= x1) {
+    const int tile_end = (c & ~(kTileSide - 1)) + (kTileSide - 1);
+    const int e = tile_end < x1 ? tile_end : x1;
+    const uint b0 = cell_bucket(c, cy, log2_table);
+    const uint b1 = b0 + uint(e - c);
+    for (uint s = start[b0], end = start[b1 + 1u]; s < end; ++s) {
+      const int ecx = entry_int[entry_stride + s], ecy = entry_int[2u * entry_stride + s];
+      if (ecy == cy && ecx >= c && ecx <= e) window_visit(s);  // not a colliding tile's entry
+    }
+    c = e + 1;
+  }
+}
+
 void for_each_in_window(double qx, double qy, double radius) {
   const uint m = start[table];
   precise double px = window_pad(qx, radius), py = window_pad(qy, radius);
@@ -20,18 +37,5 @@ void for_each_in_window(double qx, double qy, double radius) {
     for (uint s = 0u; s < m; ++s) window_visit(s);  // a window wider than the fleet
     return;
   }
-  for (int cy = y0; cy <= y1; ++cy) {
-    int c = x0;
-    while (c <= x1) {
-      const int tile_end = (c & ~(kTileSide - 1)) + (kTileSide - 1);
-      const int e = tile_end < x1 ? tile_end : x1;
-      const uint b0 = cell_bucket(c, cy, log2_table);
-      const uint b1 = b0 + uint(e - c);
-      for (uint s = start[b0], end = start[b1 + 1u]; s < end; ++s) {
-        const int ecx = entry_int[entry_stride + s], ecy = entry_int[2u * entry_stride + s];
-        if (ecy == cy && ecx >= c && ecx <= e) window_visit(s);  // not a colliding tile's entry
-      }
-      c = e + 1;
-    }
-  }
+  for (int cy = y0; cy <= y1; ++cy) scan_row(cy, x0, x1);
 }

@@ -47,6 +47,9 @@ uniform int predator;
 uniform double predator_x, predator_y;
 
 const uint kCaptured = 2u, kEvade = 1u;
+
+// After the buffers and uniforms it reads: the cell rows' walk (scan_row), shared with the queries.
+#include "grid_window.glsl"
 const uint kFields = 20u;
 const double kInf = packDouble2x32(uvec2(0u, 0x7ff00000u));
 
@@ -137,44 +140,39 @@ void agent_block(uint b) {
   store(b);
 }
 
-// One grid entry's half window of pairs (kernels' grid_pairs).
+// One grid entry's half window of pairs (kernels' grid_pairs): the query's state for window_visit.
+uint g_k;
+int g_own;
+double g_qx, g_qy, g_r2, g_lo;
+uint g_close;
+
+void window_visit(uint t) {
+  if (entry_int[2u * entry_stride + t] == g_own && t <= g_k) return;  // own row: the later entries only
+  precise double dx = entry_pos[t] - g_qx;
+  precise double dy = entry_pos[entry_stride + t] - g_qy;
+  precise double d2 = dx * dx + dy * dy;
+  if (!(d2 < g_r2)) return;
+  g_lo = min_of(g_lo, d2);
+  if (d2 < safety2) ++g_close;
+  join(int(g_k), int(t));
+}
+
 void entry_pairs_of(uint k) {
-  double lo = kInf;
-  uint close = 0u;
+  g_k = k, g_lo = kInf, g_close = 0u;
   const int i = entry_int[k];
   if (mode_of(uint(i)) != kCaptured) {
     precise double r2 = range * range;
-    const double qx = entry_pos[k], qy = entry_pos[entry_stride + k];
-    precise double px = window_pad(qx, range), py = window_pad(qy, range);
-    precise double qx0 = qx - px, qx1 = qx + px, qy1 = qy + py;
+    g_r2 = r2;
+    g_qx = entry_pos[k], g_qy = entry_pos[entry_stride + k];
+    precise double px = window_pad(g_qx, range), py = window_pad(g_qy, range);
+    precise double qx0 = g_qx - px, qx1 = g_qx + px, qy1 = g_qy + py;
     const int x0 = cell_coord(qx0, inv_cell), x1 = cell_coord(qx1, inv_cell);
     const int y1 = cell_coord(qy1, inv_cell);
-    const int own = entry_int[2u * entry_stride + k];
-    for (int row = own; row <= y1; ++row) {
-      int c = x0;
-      while (c <= x1) {
-        const int tile_end = (c & ~(kTileSide - 1)) + (kTileSide - 1);
-        const int e = tile_end < x1 ? tile_end : x1;
-        const uint b0 = cell_bucket(c, row, log2_table);
-        const uint b1 = b0 + uint(e - c);
-        for (uint t = start[b0], t1 = start[b1 + 1u]; t < t1; ++t) {
-          const int ecx = entry_int[entry_stride + t], ecy = entry_int[2u * entry_stride + t];
-          if (ecy != row || ecx < c || ecx > e) continue;  // a colliding tile's entry
-          if (row == own && t <= k) continue;              // own row: the later entries only
-          precise double dx = entry_pos[t] - qx;
-          precise double dy = entry_pos[entry_stride + t] - qy;
-          precise double d2 = dx * dx + dy * dy;
-          if (!(d2 < r2)) continue;
-          lo = min_of(lo, d2);
-          if (d2 < safety2) ++close;
-          join(int(k), int(t));
-        }
-        c = e + 1;
-      }
-    }
+    g_own = entry_int[2u * entry_stride + k];
+    for (int row = g_own; row <= y1; ++row) scan_row(row, x0, x1);
   }
-  entry_pairs[k] = lo;
-  entry_pairs[entry_stride + k] = double(close);
+  entry_pairs[k] = g_lo;
+  entry_pairs[entry_stride + k] = double(g_close);
 }
 
 void entry_block(uint b) {
