@@ -1,5 +1,9 @@
 // Cell-list build (kernels/grid.hpp): stable counting sort of a running fleet at the thesis
-// density, cells of side R. items_per_second = agents inserted per second.
+// density, cells of side R. items_per_second = agents inserted per second. And the predator's
+// nearest-agent search (kernels::nearest) from inside the fleet and from far outside it (as
+// fleet_1m's predator starts), items_per_second = queries per second.
+#include <algorithm>
+
 #include "bench_support.hpp"
 
 namespace {
@@ -18,6 +22,26 @@ void BM_GridBuild(benchmark::State& st) {
   bench::set_items(st);
 }
 BENCHMARK(BM_GridBuild)->Apply([](auto* b) { bench::size_thread_args(b); });
+
+// One query a step, from the fleet's centre (found in the first rings) or from 4 km beyond its
+// corner (no agent near: the rings give up and the entries are scanned).
+void nearest_bench(benchmark::State& st, bool far) {
+  const auto n = st.range(0);
+  const bench::Points pts(n);
+  sim::GridBuffers buffers(static_cast<std::size_t>(n));
+  const kernels::GridView g = buffers.build(6.0, pts.x, pts.y, pts.active);
+  const auto [lo_x, hi_x] = std::minmax_element(pts.x.begin(), pts.x.end());
+  const auto [lo_y, hi_y] = std::minmax_element(pts.y.begin(), pts.y.end());
+  const double qx = far ? *hi_x + 4000.0 : 0.5 * (*lo_x + *hi_x);
+  const double qy = far ? *hi_y + 4000.0 : 0.5 * (*lo_y + *hi_y);
+  for (auto _ : st) benchmark::DoNotOptimize(kernels::nearest(g, qx, qy));
+  st.SetItemsProcessed(st.iterations());
+  st.counters["agents"] = static_cast<double>(n);
+}
+void BM_NearestInside(benchmark::State& st) { nearest_bench(st, false); }
+void BM_NearestFar(benchmark::State& st) { nearest_bench(st, true); }
+BENCHMARK(BM_NearestInside)->Arg(1000000)->ArgName("n")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_NearestFar)->Arg(1000000)->ArgName("n")->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

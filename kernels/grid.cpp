@@ -178,6 +178,40 @@ GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage&
   return g;
 }
 
+namespace {
+
+// The lexicographic (d2, id) minimum over every entry other than exclude_id, in two vectorisable
+// passes: the least d2 (NaN never wins a `<`), then the least id at that d2. Exact minima, so the
+// answer is the ring search's and the brute force's.
+std::int32_t nearest_scan(const GridView& g, double qx, double qy, std::int32_t exclude_id) {
+  const auto n = static_cast<std::int32_t>(g.size());
+  const double* __restrict ex = g.x.data();
+  const double* __restrict ey = g.y.data();
+  const std::int32_t* __restrict eid = g.id.data();
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  double least = kInf;
+#pragma omp simd reduction(min : least)
+  for (std::int32_t s = 0; s < n; ++s) {
+    const double dx = ex[s] - qx;
+    const double dy = ey[s] - qy;
+    const double d2 = eid[s] == exclude_id ? kInf : dx * dx + dy * dy;
+    least = d2 < least ? d2 : least;
+  }
+  std::int32_t best = std::numeric_limits<std::int32_t>::max();
+#pragma omp simd reduction(min : best)
+  for (std::int32_t s = 0; s < n; ++s) {
+    const double dx = ex[s] - qx;
+    const double dy = ey[s] - qy;
+    const double d2 = dx * dx + dy * dy;
+    const std::int32_t id = eid[s];
+    const bool tie = (d2 == least) & (id != exclude_id);  // d2 = inf ties least = inf, as in the rings
+    best = tie && id < best ? id : best;
+  }
+  return best == std::numeric_limits<std::int32_t>::max() ? -1 : best;
+}
+
+}  // namespace
+
 std::int32_t nearest(const GridView& g, double qx, double qy, std::int32_t exclude_id) {
   const auto n = static_cast<std::int32_t>(g.size());
   if (n == 0) return -1;
@@ -203,7 +237,11 @@ std::int32_t nearest(const GridView& g, double qx, double qy, std::int32_t exclu
   // to 2^-22 cells; the stop test below leaves a margin for both so a point just across a border
   // is never missed.
   const double qabs = std::fabs(qx) + std::fabs(qy);
-  const double budget = 4.0 * static_cast<double>(n) + 64.0;
+  // A ring cell costs a hashed bucket lookup (a cache miss in a large table), about ten times an
+  // entry of the full scan, and ring k costs about 4.5 k lookups; rings stop once the cells they
+  // covered number n / 16, so a query far from every agent (a predator closing in on the fleet
+  // from afar) pays under a full scan's time before the scan instead of some forty times it.
+  const double budget = static_cast<double>(n) / 16.0 + 64.0;
   const bool finite = std::isfinite(qx) && std::isfinite(qy);
   for (std::int64_t k = 0; finite; ++k) {
     const double side = static_cast<double>(2 * k + 1);
@@ -227,10 +265,7 @@ std::int32_t nearest(const GridView& g, double qx, double qy, std::int32_t exclu
     }
   }
   // Full scan: same lexicographic minimum, so the switch never changes the answer.
-  best_d2 = std::numeric_limits<double>::infinity();
-  best = -1;
-  for (std::int32_t s = 0; s < n; ++s) test(s);
-  return best;
+  return nearest_scan(g, qx, qy, exclude_id);
 }
 
 }  // namespace shoal::kernels

@@ -185,7 +185,8 @@ void for_each_within(const GridView& g, double qx, double qy, double radius, F&&
 
 /// Id of the entry nearest to (qx, qy) (m) other than exclude_id, by (squared distance, id); -1 if
 /// the grid has no such entry. Searches rings of cells outward, then falls back to a full scan
-/// when the rings would cover more cells than about 4 per entry (so it is O(n) at worst).
+/// when the rings would cover more cells than n / 16 (so it is O(n) at worst, and far from every
+/// entry it costs about two passes over the entries).
 std::int32_t nearest(const GridView& g, double qx, double qy, std::int32_t exclude_id = -1);
 
 }  // namespace shoal::kernels
