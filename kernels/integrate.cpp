@@ -297,52 +297,73 @@ struct alignas(64) Lanes {
   double u1[W], u2[W], vd[W], wd[W];
   double k1[W], k2v[W], k3v[W], pdx[W], pdy[W], push[W], capt[W];
   double rsinc[W], rcosc[W], rcp[W], rsp[W], phid[W], dd[W];
-  double alive[W], kflag[W], in1[W], in2[W], rare[W];
+  double alive[W], kflag[W], event[W];
 };
 
+// Bits of Lanes::event, the one column the lane loop writes besides the state: what the scalar
+// pass after it does for the lane.
+constexpr double kEventRare = 1.0;     // redo the plant and reference arcs in scalar
+constexpr double kEventFlagged = 2.0;  // a non-finite input: the agent stops at this substep
+
+// The controller of one lane in the lane loop (zoh_substeps_reference_range's, the branches as
+// selects): the inputs (in1, in2) and whether one of them is not finite. A pure function of the
+// lane's state before the substep, so the scalar pass recomputes it for a lane the loop did not
+// commit, with the same operations and so the same bits.
+template <bool Limits, bool Plain, int kLanes>
+[[gnu::always_inline]] inline void lane_inputs(const ControlParams& p, const Lanes<kLanes>& L, int l, double& in1,
+                                               double& in2, bool& nonfinite) {
+  constexpr double kMax = std::numeric_limits<double>::max();
+  const double x = L.x[l], y = L.y[l], c = L.c[l], s = L.s[l];
+  const double xd = L.xd[l], yd = L.yd[l], cd = L.cd[l], sd = L.sd[l];
+  const double vd = L.vd[l], wd = L.wd[l];
+  const double ex = xd - x, ey = yd - y;
+  const double zx = c * ex + s * ey, zy = -s * ex + c * ey;
+  const double czt = cd * c + sd * s;
+  const double szt = sd * c - cd * s;
+  in1 = vd * czt + L.k1[l] * zx;  // (5.12) / (5.31)
+  in2 = L.k2v[l] * zy + wd + L.k3v[l] * szt;
+  if constexpr (!Plain) {
+    const double pushed = in1 + p.gamma2 * (L.pdx[l] * c + L.pdy[l] * s);  // (5.30)
+    in1 = select_bits(L.push[l] != 0.0, pushed, in1);
+  }
+  if constexpr (Limits) {
+    const InputLimits& lim = p.limits;
+    const double du1 = lim.du1_max * p.h, du2 = lim.du2_max * p.h;
+    const double u1 = L.u1[l], u2 = L.u2[l];
+    in1 = clamp_sel(in1, u1 - du1, u1 + du1);
+    in2 = clamp_sel(in2, u2 - du2, u2 + du2);
+    in1 = clamp_sel(in1, -lim.u1_max, lim.u1_max);
+    in2 = clamp_sel(in2, -lim.u2_max, lim.u2_max);
+  }
+  // !isfinite(in1) || !isfinite(in2), as compares (NaN fails <=).
+  nonfinite = !((std::fabs(in1) <= kMax) & (std::fabs(in2) <= kMax));
+  if constexpr (!Plain) {
+    const bool capt = L.capt[l] != 0.0;
+    nonfinite = !capt & nonfinite;
+    in1 = select_bits(capt, 0.0, in1);
+    in2 = select_bits(capt, 0.0, in2);
+  }
+}
+
 // The substeps of one block (zoh_block): Plain = no lane is pushed or captured.
+//
+// The lane loop stores the committed state and one event word per lane, nothing else: on this
+// machine (AVX-512 stores at half the rate of loads) the stores bound it. Lanes with an event
+// (rare ones: an arc or a heading the loop does not cover; flagged ones: a non-finite input) are
+// then finished in scalar, when the block has any.
 template <bool Limits, bool Plain, int kLanes>
 [[gnu::always_inline]] inline void zoh_block_substeps(const ControlParams& p, int substeps, Lanes<kLanes>& L) {
-  const InputLimits& lim = p.limits;
-  const double h = p.h, gamma2 = p.gamma2;
-  const double du1 = lim.du1_max * h, du2 = lim.du2_max * h, u1_max = lim.u1_max, u2_max = lim.u2_max;
-  (void)gamma2, (void)du1, (void)du2, (void)u1_max, (void)u2_max;  // unused in some instantiations
-  constexpr double kMax = std::numeric_limits<double>::max();
+  const double h = p.h;
   for (int ks = 0; ks < substeps; ++ks) {
-    const double kd = static_cast<double>(ks);
-    // The rare lanes counted in the lane loop (a vector sum: a count, so any order gives it).
-    double rare_count = 0.0;
-#pragma omp simd reduction(+ : rare_count)
+    // The lanes with an event, counted in the lane loop (a vector sum: a count, so any order gives it).
+    double events = 0.0;
+#pragma omp simd reduction(+ : events)
     for (int l = 0; l < kLanes; ++l) {
       const double x = L.x[l], y = L.y[l], c = L.c[l], s = L.s[l];
       const double xd = L.xd[l], yd = L.yd[l], cd = L.cd[l], sd = L.sd[l];
-      const double vd = L.vd[l], wd = L.wd[l];
-      // Controller: as zoh_substeps_reference_range.
-      const double ex = xd - x, ey = yd - y;
-      const double zx = c * ex + s * ey, zy = -s * ex + c * ey;
-      const double czt = cd * c + sd * s;
-      const double szt = sd * c - cd * s;
-      double in1 = vd * czt + L.k1[l] * zx;                       // (5.12) / (5.31)
-      double in2 = L.k2v[l] * zy + wd + L.k3v[l] * szt;
-      if constexpr (!Plain) {
-        const double pushed = in1 + gamma2 * (L.pdx[l] * c + L.pdy[l] * s);  // (5.30)
-        in1 = select_bits(L.push[l] != 0.0, pushed, in1);
-      }
-      if constexpr (Limits) {
-        const double u1 = L.u1[l], u2 = L.u2[l];
-        in1 = clamp_sel(in1, u1 - du1, u1 + du1);
-        in2 = clamp_sel(in2, u2 - du2, u2 + du2);
-        in1 = clamp_sel(in1, -u1_max, u1_max);
-        in2 = clamp_sel(in2, -u2_max, u2_max);
-      }
-      // !isfinite(in1) || !isfinite(in2), as compares (NaN fails <=).
-      bool nonfinite = !((std::fabs(in1) <= kMax) & (std::fabs(in2) <= kMax));
-      if constexpr (!Plain) {
-        const bool capt = L.capt[l] != 0.0;
-        nonfinite = !capt & nonfinite;
-        in1 = select_bits(capt, 0.0, in1);
-        in2 = select_bits(capt, 0.0, in2);
-      }
+      double in1, in2;
+      bool nonfinite;
+      lane_inputs<Limits, Plain, kLanes>(p, L, l, in1, in2, nonfinite);
       // Plant on its exact arc, heading rotated by (cos phi, sin phi).
       const double phi = in2 * h;
       double sinc, cosc, cp, sp;
@@ -376,34 +397,43 @@ template <bool Limits, bool Plain, int kLanes>
       L.sd[l] = select_bits(commit, sdn, sd);
       L.u1[l] = select_bits(commit, in1, L.u1[l]);
       L.u2[l] = select_bits(commit, in2, L.u2[l]);
-      L.in1[l] = in1;
-      L.in2[l] = in2;
-      L.rare[l] = select_bits(rare, 1.0, 0.0);
-      rare_count += L.rare[l];
       const bool flagged = alive & nonfinite;
-      L.kflag[l] = select_bits(flagged, kd, L.kflag[l]);
-      L.alive[l] = select_bits(flagged, 0.0, L.alive[l]);
+      const double event = select_bits(rare, kEventRare, 0.0) + select_bits(flagged, kEventFlagged, 0.0);
+      L.event[l] = event;
+      events += event;
     }
-    if (rare_count == 0.0) continue;
-    for (int l = 0; l < kLanes; ++l) {  // the reference's plant and reference arcs, in scalar
-      if (L.rare[l] == 0.0) continue;
-      const double u1 = L.in1[l], u2 = L.in2[l], c = L.c[l], s = L.s[l], cd = L.cd[l], sd = L.sd[l];
-      L.u1[l] = u1;
-      L.u2[l] = u2;
-      const double phi = u2 * h;
-      const ArcFactors f = arc_factors(phi);
-      const double d = u1 * h;
-      L.x[l] = L.x[l] + d * (c * f.sinc - s * f.cosc);
-      L.y[l] = L.y[l] + d * (s * f.sinc + c * f.cosc);
-      L.th[l] = wrap_angle(L.th[l] + phi);
-      L.c[l] = c * f.cp - s * f.sp;
-      L.s[l] = s * f.cp + c * f.sp;
-      const double dd = L.dd[l];
-      L.xd[l] = L.xd[l] + dd * (cd * L.rsinc[l] - sd * L.rcosc[l]);
-      L.yd[l] = L.yd[l] + dd * (sd * L.rsinc[l] + cd * L.rcosc[l]);
-      L.thd[l] = wrap_angle(L.thd[l] + L.phid[l]);
-      L.cd[l] = cd * L.rcp[l] - sd * L.rsp[l];
-      L.sd[l] = sd * L.rcp[l] + cd * L.rsp[l];
+    if (events == 0.0) continue;
+    for (int l = 0; l < kLanes; ++l) {
+      const double event = L.event[l];
+      if (event == 0.0) continue;
+      if (event != kEventFlagged) {
+        // A rare lane, not committed: its controller again from the same state, then the
+        // reference's plant and reference arcs, in scalar.
+        double u1, u2;
+        bool nonfinite;
+        lane_inputs<Limits, Plain, kLanes>(p, L, l, u1, u2, nonfinite);
+        const double c = L.c[l], s = L.s[l], cd = L.cd[l], sd = L.sd[l];
+        L.u1[l] = u1;
+        L.u2[l] = u2;
+        const double phi = u2 * h;
+        const ArcFactors f = arc_factors(phi);
+        const double d = u1 * h;
+        L.x[l] = L.x[l] + d * (c * f.sinc - s * f.cosc);
+        L.y[l] = L.y[l] + d * (s * f.sinc + c * f.cosc);
+        L.th[l] = wrap_angle(L.th[l] + phi);
+        L.c[l] = c * f.cp - s * f.sp;
+        L.s[l] = s * f.cp + c * f.sp;
+        const double dd = L.dd[l];
+        L.xd[l] = L.xd[l] + dd * (cd * L.rsinc[l] - sd * L.rcosc[l]);
+        L.yd[l] = L.yd[l] + dd * (sd * L.rsinc[l] + cd * L.rcosc[l]);
+        L.thd[l] = wrap_angle(L.thd[l] + L.phid[l]);
+        L.cd[l] = cd * L.rcp[l] - sd * L.rsp[l];
+        L.sd[l] = sd * L.rcp[l] + cd * L.rsp[l];
+      }
+      if (event >= kEventFlagged) {
+        L.kflag[l] = static_cast<double>(ks);
+        L.alive[l] = 0.0;
+      }
     }
   }
 }
