@@ -347,10 +347,11 @@ template <bool Limits, bool Plain, int kLanes>
 
 // The substeps of one block (zoh_block): Plain = no lane is pushed or captured.
 //
-// The lane loop stores the committed state and one event word per lane, nothing else: on this
-// machine (AVX-512 stores at half the rate of loads) the stores bound it. Lanes with an event
-// (rare ones: an arc or a heading the loop does not cover; flagged ones: a non-finite input) are
-// then finished in scalar, when the block has any.
+// The lane loop stores the committed state and one event word per lane, nothing else (it stored
+// the controller's inputs, the rare mask, the flag substep and the alive mask too: 17 stores a
+// vector, now 13; worth 1-3 % once the file is scheduled, see kernels/CMakeLists.txt). Lanes with
+// an event (rare ones: an arc or a heading the loop does not cover; flagged ones: a non-finite
+// input) are then finished in scalar, when the block has any.
 template <bool Limits, bool Plain, int kLanes>
 [[gnu::always_inline]] inline void zoh_block_substeps(const ControlParams& p, int substeps, Lanes<kLanes>& L) {
   const double h = p.h;
