@@ -7,6 +7,7 @@
 #include <span>
 
 #include "kernels/grid.hpp"
+#include "kernels/isa.hpp"
 
 namespace shoal::kernels {
 
@@ -50,12 +51,19 @@ struct NavigationView {
 
 /// Runs the navigation of agents [begin, end) (see the header comment for the rules).
 void navigation_range(const NavigationParams& p, const NavigationView& v, std::size_t begin, std::size_t end);
-/// Runs navigation_range over all agents on the OpenMP team.
+/// navigation_range on the copy for `isa` (kernels/isa.hpp): the AVX-512 copy, for rows of up to 8,
+/// runs the potential field in lanes (potential_field_lanes); every copy gives the same bits.
+void navigation_range_isa(SimdIsa isa, const NavigationParams& p, const NavigationView& v, std::size_t begin,
+                          std::size_t end);
+/// Runs navigation_range_isa (the widest copy this CPU runs) over all agents on the OpenMP team.
 void navigation(const NavigationParams& p, const NavigationView& v);
 
 /// Potential field (4.19) of agent k over its neighbour row: mean of (1 - r/|d|) d, d = x_l - x_k;
 /// pairs closer than 1e-12 m have no direction and are skipped [choice]; (0, 0) with no neighbour.
 void potential_field(const NavigationView& v, std::size_t k, double spacing, double& dx, double& dy);
+/// potential_field in AVX-512 lanes, bitwise the same; false (nothing written) where this CPU has
+/// no AVX-512 or n_max > 8.
+bool potential_field_lanes(const NavigationView& v, std::size_t k, double spacing, double& dx, double& dy);
 
 /// Reunion term v^b (4.12)-(4.15) of agent k moving along unit (fx, fy): for each edge (front, left,
 /// right side with no agent within `sense` = R, m), the unit vector to the nearest agent on that

@@ -3,15 +3,19 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <random>
 #include <vector>
 
 #include "kernels/evasion.hpp"
+#include "kernels/isa.hpp"
 #include "kernels/navigation.hpp"
 #include "kernels/neighbors.hpp"
 #include "kernels/types.hpp"
+#include "kernels_grid_support.hpp"
 #include "sim/grid_buffers.hpp"
 
 using namespace shoal;
@@ -292,4 +296,64 @@ TEST(Navigation, LeavingEvasionHasAHysteresisBand) {
   p.exit_margin = 0.0;
   kernels::navigation(p, f.view());
   EXPECT_EQ(f.mode[0], static_cast<std::uint8_t>(Mode::kForage));
+}
+
+// The AVX-512 copy of the kernel (the potential field and the reunion's row in lanes) against the
+// plain one, bitwise, on fleets that reach every branch: clusters with coincident agents (pairs
+// with no direction), cell-border points and strays, a predator estimated among some agents
+// (evasion, areas II and III), evading and captured agents, short and full rows, and a NaN.
+TEST(NavigationLanes, TheAvx512CopyIsBitwiseThePlainKernel) {
+  if (!kernels::simd_isa_supported(kernels::SimdIsa::kAvx512)) GTEST_SKIP() << "this CPU has no AVX-512";
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    for (std::size_t n_max : {1u, 6u, 8u}) {
+      const std::size_t n = 3000;
+      Fleet f(n);
+      f.n_max = n_max;
+      f.nb.assign(n * n_max, -1);
+      shoal::test::mixed_points(seed, n, f.x, f.y);
+      std::mt19937_64 rng(seed * 7 + n_max);
+      std::uniform_real_distribution<double> u(-1.0, 1.0);
+      std::uniform_int_distribution<int> kind(0, 9);
+      for (std::size_t k = 0; k < n; ++k) {
+        f.th[k] = 3.0 * u(rng);
+        f.thd[k] = 3.0 * u(rng);
+        f.vx[k] = kind(rng) == 0 ? 0.0 : u(rng);  // some with no velocity: the heading frames the edges
+        f.vy[k] = kind(rng) == 0 ? 0.0 : u(rng);
+        f.vgx[k] = u(rng), f.vgy[k] = u(rng);
+        f.wfx[k] = 500.0 * u(rng), f.wfy[k] = 500.0 * u(rng);
+        // The predator estimated within 2 r_p of a third of the agents, far for the rest.
+        const bool near = kind(rng) < 3;
+        f.wpx[k] = f.x[k] + (near ? 20.0 * u(rng) : 1e6);
+        f.wpy[k] = f.y[k] + (near ? 20.0 * u(rng) : 1e6);
+        f.vpx[k] = u(rng), f.vpy[k] = u(rng);
+        const int m = kind(rng);
+        f.mode[k] = static_cast<std::uint8_t>(m == 0 ? Mode::kEvade : m == 1 ? Mode::kCaptured : Mode::kForage);
+      }
+      f.x[17] = std::nan("");  // a NaN neighbour poisons its rows' pulls alike in both copies
+      kernels::NavigationParams p = params(true);
+      p.predator_theta = 0.7;
+      p.reunion_range = 24.0;  // beyond R, so edges find agents to reunite with (at R they cannot)
+      Fleet g = f;
+      const kernels::NavigationView vf = f.view();
+      const kernels::NavigationView vg = g.view();
+      ASSERT_EQ(f.nb, g.nb);
+      for (std::size_t k = 0; k < n; ++k) {
+        double dx = 0, dy = 0, lx = 0, ly = 0;
+        kernels::potential_field(vf, k, p.spacing, dx, dy);
+        ASSERT_TRUE(kernels::potential_field_lanes(vf, k, p.spacing, lx, ly) == (n_max <= 8));
+        ASSERT_EQ(std::bit_cast<std::uint64_t>(dx), std::bit_cast<std::uint64_t>(lx)) << k;
+        ASSERT_EQ(std::bit_cast<std::uint64_t>(dy), std::bit_cast<std::uint64_t>(ly)) << k;
+      }
+      kernels::navigation_range(p, vf, 0, n);
+      kernels::navigation_range_isa(kernels::SimdIsa::kAvx512, p, vg, 0, n);
+      auto same = [](const std::vector<double>& a, const std::vector<double>& b) {
+        return std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+      };
+      EXPECT_TRUE(same(f.vx, g.vx) && same(f.vy, g.vy)) << "seed " << seed << " n_max " << n_max;
+      EXPECT_TRUE(same(f.dx, g.dx) && same(f.dy, g.dy)) << "seed " << seed << " n_max " << n_max;
+      EXPECT_TRUE(same(f.xd, g.xd) && same(f.yd, g.yd) && same(f.thd, g.thd)) << seed;
+      EXPECT_TRUE(same(f.vd, g.vd) && same(f.wd, g.wd) && same(f.ex, g.ex) && same(f.ey, g.ey)) << seed;
+      EXPECT_EQ(f.mode, g.mode);
+    }
+  }
 }
