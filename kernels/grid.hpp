@@ -6,6 +6,12 @@
 // Layout [choice, ours]: the plane is cut into square cells of side `cell`; cells are grouped in
 // 8 x 8 tiles, and a tile is hashed (Fibonacci hashing of its two coordinates) to one of T / 64
 // slots of a bucket table of T = bit_ceil(n) >= 128 buckets, bucket = slot * 64 + row * 8 + col.
+// From T = 2^11 on, tiles are hashed by 4 x 4 super tiles instead: the super tile picks 16
+// consecutive slots and its tiles take them in row-major order, so the tiles beside a tile lie
+// one slot (4 KB of entries at the fleet's density) or four slots away, not at a random place: the
+// kNN query at 10^6 agents then runs in 63-70 ms instead of 94 (one thread), and the build's
+// scatter is as local. Larger super tiles (8 x 8 tiles) lose that at 10^4 to 10^5 agents, where
+// too few hashed bits are left and whole super tiles collide.
 // Why a hash and not a bounding-box grid: the fleet splits, strays and drifts without bound (an
 // agent at (1e7, -1e7) is legal), and a bounding box either allocates by area or, when capped,
 // inflates the cells until a dense group falls into one cell and queries go O(N^2). A hash keeps
@@ -53,14 +59,27 @@ inline std::int32_t cell_coord(double v, double inv_cell) {
   return static_cast<std::int32_t>(c + kLim) - kCellLimit;
 }
 
+/// Tiles per super-tile side, as a shift: a super tile is 4 x 4 tiles (32 x 32 cells).
+inline constexpr int kSuperShift = 2;
+
 /// Bucket of cell (cx, cy) in a table of 2^log2_table buckets (log2_table >= 7).
 inline std::uint32_t cell_bucket(std::int32_t cx, std::int32_t cy, int log2_table) {
-  // Arithmetic shift (defined in C++20) keeps negative coordinates on the right tile.
-  const auto tx = static_cast<std::uint32_t>(cx >> 3);
-  const auto ty = static_cast<std::uint32_t>(cy >> 3);
+  // Tables of 2^11 buckets and more hash 4 x 4 super tiles and keep their 16 tiles in row-major
+  // order in 16 consecutive slots, so a window crossing into the next tile mostly reads memory a
+  // few kilobytes away rather than a random place; smaller tables hash single tiles.
+  const int local = log2_table >= 7 + 2 * kSuperShift ? 2 * kSuperShift : 0;
+  const int shift = 3 + (local != 0 ? kSuperShift : 0);
+  // Arithmetic shift (defined in C++20) keeps negative coordinates on the right (super) tile.
+  const auto tx = static_cast<std::uint32_t>(cx >> shift);
+  const auto ty = static_cast<std::uint32_t>(cy >> shift);
   const std::uint64_t key = (static_cast<std::uint64_t>(tx) << 32) | ty;
   // Fibonacci hashing: the high bits of key * 2^64/phi depend on every bit of the key.
-  const auto slot = static_cast<std::uint32_t>((key * 0x9e3779b97f4a7c15ull) >> (64 - (log2_table - 6)));
+  const auto hashed = static_cast<std::uint32_t>((key * 0x9e3779b97f4a7c15ull) >> (64 - (log2_table - 6 - local)));
+  constexpr std::uint32_t kMask = (1u << kSuperShift) - 1u;
+  const std::uint32_t inner = local != 0 ? ((static_cast<std::uint32_t>(cy >> 3) & kMask) << kSuperShift) |
+                                               (static_cast<std::uint32_t>(cx >> 3) & kMask)
+                                         : 0u;
+  const std::uint32_t slot = (hashed << local) | inner;
   return (slot << 6) | (static_cast<std::uint32_t>(cy & 7) << 3) | static_cast<std::uint32_t>(cx & 7);
 }
 

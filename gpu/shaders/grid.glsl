@@ -15,11 +15,19 @@ int cell_coord(double v, double inv_cell) {
   return int(shifted) - kCellLimit;
 }
 
-/// kernels::cell_bucket: Fibonacci hash of the 8 x 8 tile, then the cell's place in the tile.
+const int kSuperShift = 2;
+
+/// kernels::cell_bucket: Fibonacci hash of the 4 x 4 super tile of 8 x 8 tiles (tables of 2^11
+/// buckets and more; single tiles below), then the tile's place in it and the cell's in the tile.
 uint cell_bucket(int cx, int cy, int log2_table) {
-  const uvec2 key = uvec2(uint(cy >> 3), uint(cx >> 3));           // (tx << 32) | ty
+  const int local = log2_table >= 7 + 2 * kSuperShift ? 2 * kSuperShift : 0;
+  const int shift = 3 + (local != 0 ? kSuperShift : 0);
+  const uvec2 key = uvec2(uint(cy >> shift), uint(cx >> shift));   // (tx << 32) | ty
   const uvec2 h = mul64(key, uvec2(0x7f4a7c15u, 0x9e3779b9u));     // key * 0x9e3779b97f4a7c15
-  const uint slot = h.y >> uint(32 - (log2_table - 6));            // >> (64 - (log2_table - 6))
+  const uint hashed = h.y >> uint(32 - (log2_table - 6 - local));  // >> (64 - (log2_table - 6 - local))
+  const uint mask = (1u << uint(kSuperShift)) - 1u;
+  const uint inner = local != 0 ? ((uint(cy >> 3) & mask) << uint(kSuperShift)) | (uint(cx >> 3) & mask) : 0u;
+  const uint slot = (hashed << uint(local)) | inner;
   return (slot << 6) | (uint(cy & 7) << 3) | uint(cx & 7);
 }
 
