@@ -3,6 +3,10 @@
 // the predator, and 30 control substeps, on scenes/scale/fleet_1m.toml at fleet.count = n
 // (thesis density, predator present). With and without the per-step metrics (MODEL.md s9) the
 // CLI computes. items_per_second = agent-steps per second.
+#include <algorithm>
+#include <numeric>
+#include <random>
+
 #include "bench_support.hpp"
 #include "sim/metrics.hpp"
 
@@ -41,6 +45,59 @@ void BM_Metrics(benchmark::State& st) {
   bench::set_items(st);
 }
 BENCHMARK(BM_Metrics)->Apply([](auto* b) { bench::size_thread_args(b); });
+
+// BM_Step on the same fleet with its agent ids shuffled (every column and neighbour row permuted
+// by one seeded permutation): the positions are the same, but agents near each other are no
+// longer near in memory, as in a fleet that has mixed over a long run. The gap to BM_Step is what
+// storing agents in cell order could recover.
+void BM_StepShuffled(benchmark::State& st) {
+  const auto n = static_cast<std::size_t>(st.range(0));
+  static std::unique_ptr<sim::Simulation> sim;
+  static std::size_t cached = 0;
+  if (!sim || cached != n) {
+    sim.reset();
+    sim = std::make_unique<sim::Simulation>(bench::scale_scene(static_cast<std::int64_t>(n)));
+    sim->step();
+    std::vector<std::int32_t> to(n);  // agent i becomes agent to[i]
+    std::iota(to.begin(), to.end(), 0);
+    std::shuffle(to.begin(), to.end(), std::mt19937_64(7));
+    const sim::FleetState& s = sim->state();
+    sim::FleetState shuffled = s;
+    // The registry visits both states' columns in the same order, so the k-th of one is the k-th of
+    // the other (same type).
+    std::vector<const void*> from;
+    sim::FleetState::for_each_column(s, [&](const sim::ColumnInfo&, const auto& c) { from.push_back(&c); });
+    std::size_t k = 0;
+    sim::FleetState::for_each_column(shuffled, [&](const sim::ColumnInfo&, auto& column) {
+      const auto& source = *static_cast<const std::remove_reference_t<decltype(column)>*>(from[k++]);
+      if (source.size() != n) return;  // a per-fleet column of another length (none now)
+      for (std::size_t i = 0; i < n; ++i) column[static_cast<std::size_t>(to[i])] = source[i];
+    });
+    const std::span<const std::int32_t> rows = sim->neighbors();
+    const std::size_t stride = rows.size() / n;
+    std::vector<std::int32_t> moved(rows.size(), -1);
+    std::vector<std::uint8_t> counts(n, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto d = static_cast<std::size_t>(to[i]);
+      for (std::size_t j = 0; j < stride && rows[i * stride + j] >= 0; ++j) {
+        moved[d * stride + j] = to[static_cast<std::size_t>(rows[i * stride + j])];
+        ++counts[d];
+      }
+    }
+    sim->restore(shuffled, moved, counts, sim->substep_index(), sim->captures());
+    cached = n;
+  }
+  bench::set_threads(st);
+  for (auto _ : st) sim->step();
+  bench::set_items(st);
+}
+BENCHMARK(BM_StepShuffled)
+    ->Args({100000, 1})
+    ->Args({1000000, 1})
+    ->Args({1000000, 2})
+    ->ArgNames({"n", "threads"})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
