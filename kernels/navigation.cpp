@@ -212,7 +212,18 @@ template <bool Lanes>
 [[gnu::always_inline]] inline void navigation_agents(const NavigationParams& p, const NavigationView& v,
                                                      std::size_t begin, std::size_t end) {
   const NavConstants c = constants(p);
+  // The positions of the neighbours of the agent kAhead on are requested now: in a fleet whose ids
+  // have mixed they lie anywhere in memory (BM_StepShuffled at 10^6: 378 -> 342 ms a step, one
+  // thread), and in an ordered one the requests are cheap hits.
+  constexpr std::size_t kAhead = 16;
   for (std::size_t k = begin; k < end; ++k) {
+    if (k + kAhead < end) {
+      const std::int32_t* ahead = v.neighbors.data() + (k + kAhead) * v.n_max;
+      for (std::size_t j = 0; j < v.count[k + kAhead]; ++j) {
+        __builtin_prefetch(v.x.data() + ahead[j]);
+        __builtin_prefetch(v.y.data() + ahead[j]);
+      }
+    }
     if (v.mode[k] == static_cast<std::uint8_t>(Mode::kCaptured)) {
       v.v_x[k] = v.v_y[k] = v.delta_x[k] = v.delta_y[k] = 0.0;
       continue;
