@@ -276,8 +276,9 @@ template <bool Lanes>
 #if defined(__x86_64__)
 // Flattened: the lane functions are inlined here, where the target matches (an always_inline
 // chain through the generic navigation_agents would not type-check its target).
-[[gnu::flatten]] SHOAL_TARGET_AVX512_POPCNT void navigation_range_avx512(const NavigationParams& p, const NavigationView& v,
-                                                        std::size_t begin, std::size_t end) {
+[[gnu::flatten]] SHOAL_TARGET_AVX512_POPCNT void navigation_range_avx512(const NavigationParams& p,
+                                                                         const NavigationView& v, std::size_t begin,
+                                                                         std::size_t end) {
   navigation_agents<true>(p, v, begin, end);
 }
 #endif
