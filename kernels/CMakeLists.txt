@@ -11,9 +11,12 @@ add_library(shoal_kernels STATIC
 )
 target_include_directories(shoal_kernels PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shoal_kernels PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen shoal_options)
+# GCC's scheduler before register allocation (see integrate.cpp below); clang, which builds the
+# fuzzers and the TSan check, schedules on its own and has no such flags.
+set(shoal_schedule "$<$<CXX_COMPILER_ID:GNU>:-fschedule-insns>;$<$<CXX_COMPILER_ID:GNU>:-fsched-pressure>")
 # std::sqrt without errno (the results are the same IEEE square roots), so the ATC adapt lane loop
 # vectorises; scheduled as integrate.cpp is (below).
-set_source_files_properties(diffusion.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fschedule-insns;-fsched-pressure")
+set_source_files_properties(diffusion.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;${shoal_schedule}")
 # The control substeps' lane loop (about 200 instructions a vector of 8 lanes, four vectors a
 # block) runs latency-bound in the order GCC emits it: x86 GCC skips the pre-register-allocation
 # scheduler by default, and the out-of-order window cannot reach the next vector's independent
@@ -21,4 +24,4 @@ set_source_files_properties(diffusion.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-
 # the same bits (the order of independent operations only). The ATC adapt's lane loop (diffusion.cpp,
 # above) gains the same way, 8.2 -> 7.4 ms at 10^6. It slows the kNN query (bench_neighbors 98 ->
 # 115 ms at 10^6) and leaves navigation as it was, so it is set for these two files alone.
-set_source_files_properties(integrate.cpp PROPERTIES COMPILE_OPTIONS "-fschedule-insns;-fsched-pressure")
+set_source_files_properties(integrate.cpp PROPERTIES COMPILE_OPTIONS "${shoal_schedule}")
