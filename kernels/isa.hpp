@@ -1,9 +1,11 @@
 #pragma once
 // The one instruction-set dispatch of the vectorised kernels (the kNN query in neighbors.cpp, the
-// substeps in integrate.cpp): which copies exist, the CPU feature test that picks one, and the
-// target attributes each copy is compiled with. Every copy is the same source compiled for a wider
-// vector unit, with no FMA (and -ffp-contract=off), so every copy gives the same bits; tests run
-// each copy the CPU supports against the scalar reference.
+// substeps in integrate.cpp, the ATC adapt in diffusion.cpp, the potential field and reunion row in
+// navigation.cpp, the metrics' pair pass in sim/metrics.cpp): which copies exist, the CPU feature
+// test that picks one, and the target attributes each copy is compiled with. Every copy is the
+// same source compiled for a wider vector unit, or intrinsics doing the same IEEE operations, with
+// no FMA (and -ffp-contract=off), so every copy gives the same bits; tests run each copy the CPU
+// supports against the scalar reference.
 #include <cstdint>
 
 namespace shoal::kernels {
