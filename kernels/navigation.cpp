@@ -142,6 +142,15 @@ SHOAL_TARGET_AVX512_POPCNT inline unsigned row_sides_avx512(const NavigationView
   const bool right = _mm512_mask_cmp_pd_mask(m, l1, zero, _CMP_LT_OQ) != 0;
   return (front ? 1u : 0u) | (left ? 2u : 0u) | (right ? 4u : 0u);
 }
+#else
+// Off x86-64 no lane copy is instantiated (navigation_range_isa runs the plain one); these names
+// only let navigation_agents compile.
+inline void potential_field_avx512(const NavigationView& v, std::size_t k, double spacing, double& dx, double& dy) {
+  potential_field(v, k, spacing, dx, dy);
+}
+inline unsigned row_sides_avx512(const NavigationView& v, std::size_t k, double fx, double fy, double sense) {
+  return row_sides(v, k, fx, fy, sense);
+}
 #endif
 
 // reunion after the row: the visit (unless the row covers every side) and the edges' pulls.
@@ -235,15 +244,11 @@ template <bool Lanes>
                .thetad = v.thetad[k], .xd = 0, .yd = 0, .vd = 0, .wd = 0, .evade_x0 = 0, .evade_y0 = 0, .wrote = 0,
                .forage = 0, .ax = 0, .ay = 0, .fx = 0, .fy = 0};
     double dx = 0, dy = 0;  // locals: a reference into `a` would keep it in memory
-#if defined(__x86_64__)
     if constexpr (Lanes) {
       potential_field_avx512(v, k, p.spacing, dx, dy);
     } else {
       potential_field(v, k, p.spacing, dx, dy);
     }
-#else
-    potential_field(v, k, p.spacing, dx, dy);
-#endif
     v.delta_x[k] = a.dx = dx;
     v.delta_y[k] = a.dy = dy;
     // Areas and evasion (kernels/navigation_agent.hpp), the reunion term over the cell list, then
@@ -254,12 +259,8 @@ template <bool Lanes>
       // An edge has no agent within R on its side, so a search no wider than R finds none there:
       // the term is (0, 0) unless the reunion looks beyond R (the thesis scenes' [choice] is R).
       if (p.reunion_range > p.range) {
-#if defined(__x86_64__)
         const unsigned covered =
             Lanes ? row_sides_avx512(v, k, a.fx, a.fy, p.range) : row_sides(v, k, a.fx, a.fy, p.range);
-#else
-        const unsigned covered = row_sides(v, k, a.fx, a.fy, p.range);
-#endif
         reunion_from(v, k, a.fx, a.fy, p.reunion_range, p.range, covered, bx, by);
       }
       nav_end(c, bx, by, a);
