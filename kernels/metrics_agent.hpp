@@ -15,13 +15,11 @@
 namespace shoal::kernels {
 #endif
 
-/// Agent (x, y, theta) with input u1 and reference (xd, yd, thetad): (vx, vy) = u1 (cos, sin) of
-/// its heading, and the tracking errors (zx, zy, ztheta) of (5.15).
-SHOAL_FN void metrics_agent_terms(double x, double y, double theta, double u1, double xd, double yd, double thetad,
-                                  SHOAL_OUT(double) vx, SHOAL_OUT(double) vy, SHOAL_OUT(double) zx,
-                                  SHOAL_OUT(double) zy, SHOAL_OUT(double) zt) {
-  double sn, c;
-  sincos_poly(theta, sn, c);
+/// metrics_agent_terms with the heading's sine sn and cosine c already known (sincos_poly(theta)):
+/// the CPU computes them for many agents in one lane loop first.
+SHOAL_FN void metrics_agent_terms_sc(double x, double y, double theta, double sn, double c, double u1, double xd,
+                                     double yd, double thetad, SHOAL_OUT(double) vx, SHOAL_OUT(double) vy,
+                                     SHOAL_OUT(double) zx, SHOAL_OUT(double) zy, SHOAL_OUT(double) zt) {
   SHOAL_PRECISE double px = u1 * c;
   SHOAL_PRECISE double py = u1 * sn;
   vx = px, vy = py;
@@ -31,6 +29,16 @@ SHOAL_FN void metrics_agent_terms(double x, double y, double theta, double u1, d
   SHOAL_PRECISE double b = -sn * ex + c * ey;
   zx = a, zy = b;
   zt = wrap_angle(thetad - theta);
+}
+
+/// Agent (x, y, theta) with input u1 and reference (xd, yd, thetad): (vx, vy) = u1 (cos, sin) of
+/// its heading, and the tracking errors (zx, zy, ztheta) of (5.15).
+SHOAL_FN void metrics_agent_terms(double x, double y, double theta, double u1, double xd, double yd, double thetad,
+                                  SHOAL_OUT(double) vx, SHOAL_OUT(double) vy, SHOAL_OUT(double) zx,
+                                  SHOAL_OUT(double) zy, SHOAL_OUT(double) zt) {
+  double sn, c;
+  sincos_poly(theta, sn, c);
+  metrics_agent_terms_sc(x, y, theta, sn, c, u1, xd, yd, thetad, vx, vy, zx, zy, zt);
 }
 
 /// | |x_l - x_k| - r | of a neighbour pair (k at (xk, yk), l at (xl, yl)).

@@ -26,19 +26,72 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr std::size_t kPrefetch = 16;  // grid entries ahead whose agent columns are prefetched
 
-// Union-find over agent ids that several threads may join into at once: roots always link under
-// the smaller root by compare-and-swap, so no cycle can form. Only the partition is read, and the
-// partition of a graph is unique, so the component count does not depend on the order of joins.
-class ConcurrentSets {
+// Union-find over grid entries (or agent ids) in two phases, so that most joins take no lock.
+// Phase one runs per block of slots [b, e): a pair inside the block links the block's own slots
+// with plain loads and stores (no other thread touches them in this phase), and a pair leaving
+// the block is kept. Phase two, after every block's first, joins the kept pairs with
+// compare-and-swap. Roots always link under the smaller root, so no cycle can form. Only the
+// partition is read, and the partition of a graph is unique, so the component count depends on
+// neither the order of the joins nor the thread count. (A lock per join, as one phase needs,
+// drains the store buffer: 24 ms of 126 at 10^6 agents.)
+class BlockSets {
  public:
   // Uninitialised storage, then every slot its own set in parallel (no zero fill first).
-  explicit ConcurrentSets(std::size_t n) : parent_(new std::int32_t[n]) {
+  explicit BlockSets(std::size_t n) : parent_(new std::int32_t[n]), kept_(kernels::block_count(n)) {
     kernels::for_blocks(n, [&](std::size_t, std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i) parent_[i] = static_cast<std::int32_t>(i);
     });
   }
+
+  /// Phase one's view of block blk = [b, e): join(a, t) with a in the block.
+  class Block {
+   public:
+    Block(BlockSets& sets, std::size_t blk, std::size_t b, std::size_t e)
+        : p_(sets.parent_.get()), kept_(sets.kept_[blk]), b_(static_cast<std::int32_t>(b)),
+          e_(static_cast<std::int32_t>(e)) {}
+    bool inside(std::int32_t t) const { return t >= b_ && t < e_; }
+    std::int32_t find(std::int32_t a) const {
+      while (p_[a] != a) {
+        const std::int32_t g = p_[p_[a]];
+        p_[a] = g;  // path halving
+        a = g;
+      }
+      return a;
+    }
+    /// Joins a (in the block) and t; returns a's root afterwards.
+    std::int32_t join(std::int32_t a, std::int32_t t) {
+      a = find(a);
+      if (!inside(t)) {
+        kept_.emplace_back(a, t);
+        return a;
+      }
+      t = find(t);
+      if (a == t) return a;
+      if (a < t) std::swap(a, t);
+      p_[a] = t;  // the larger root under the smaller
+      return t;
+    }
+    /// The block's parent links (read-only: lanes gather them for slots inside the block).
+    const std::int32_t* parents() const { return p_; }
+
+   private:
+    std::int32_t* p_;
+    std::vector<std::pair<std::int32_t, std::int32_t>>& kept_;
+    std::int32_t b_, e_;
+  };
+
+  /// Phase two: every kept pair, joined under compare-and-swap (parallel over blocks).
+  void join_kept() {
+    kernels::for_blocks(kept_.size() * kernels::kBlock, [&](std::size_t blk, std::size_t, std::size_t) {
+      for (const auto& [a, t] : kept_[blk]) join(a, t);
+    });
+  }
+
+  /// After both phases: whether slot a is the root of its set.
+  bool is_root(std::int32_t a) const { return parent_[a] == a; }
+
+ private:
   std::int32_t find(std::int32_t a) {
     for (;;) {
       std::int32_t p = ref(a).load(std::memory_order_relaxed);
@@ -58,61 +111,100 @@ class ConcurrentSets {
       if (ref(a).compare_exchange_strong(expected, b, std::memory_order_acq_rel)) return;
     }
   }
-
- private:
   std::atomic_ref<std::int32_t> ref(std::int32_t i) { return std::atomic_ref<std::int32_t>(parent_[i]); }
   std::unique_ptr<std::int32_t[]> parent_;
+  std::vector<std::vector<std::pair<std::int32_t, std::int32_t>>> kept_;  // phase two's pairs, by block
 };
 
 using Partial = MetricsPartial;
 
 // Per-agent sums of agents [b, e) (id order, so the agent's own columns stream): modes, centroid,
-// reach, polarisation, tracking errors, predator distance. The heading's cos and sin once, from
-// sincos_poly, for both the velocity and the tracking errors (5.15).
-void agent_sums(const MetricsInput& in, std::size_t b, std::size_t e, Partial& q) {
+// reach, polarisation, tracking errors, predator distance. The headings' cos and sin once, for both
+// the velocity and the tracking errors (5.15): per chunk of kChunk agents in one branch-free loop
+// first (sincos_reduced vectorises; a heading beyond kSincosPolyLimit takes sincos_poly's libm path
+// below), then the sums in id order. One copy per instruction set, as the kNN query's.
+constexpr std::size_t kChunk = 64;
+
+[[gnu::always_inline]] inline void agent_sums_chunks(const MetricsInput& in, std::size_t b, std::size_t e,
+                                                     Partial& q) {
   const FleetState& s = in.s;
   const SceneParams& p = in.p;
   const double reach2 = p.food.reach_radius * p.food.reach_radius;
-  for (std::size_t i = b; i < e; ++i) {
-    const auto mode = static_cast<kernels::Mode>(s.mode[i]);
-    if (mode == kernels::Mode::kCaptured) {
-      ++q.captured;
-      continue;
-    }
-    (mode == kernels::Mode::kEvade ? q.evade : q.forage) += 1;
-    ++q.active;
-    q.cx += s.x[i];
-    q.cy += s.y[i];
-    const double fx = s.x[i] - p.food.x, fy = s.y[i] - p.food.y;
-    if (fx * fx + fy * fy <= reach2) ++q.reached;
-    double vx, vy, zx, zy, zt;
-    kernels::metrics_agent_terms(s.x[i], s.y[i], s.theta[i], s.u1[i], s.xd[i], s.yd[i], s.thetad[i], vx, vy, zx, zy, zt);
-    q.vx += vx;
-    q.vy += vy;
-    q.vsum += std::fabs(s.u1[i]);
-    q.zx2 += zx * zx;
-    q.zy2 += zy * zy;
-    q.zt2 += zt * zt;
-    if (s.predator.active) {
-      const double dx = s.x[i] - s.predator.x, dy = s.y[i] - s.predator.y;
-      q.min_pred2 = std::min(q.min_pred2, dx * dx + dy * dy);
+  double sn[kChunk], cs[kChunk];
+  for (std::size_t c0 = b; c0 < e; c0 += kChunk) {
+    const std::size_t m = std::min(kChunk, e - c0);
+    const double* __restrict theta = s.theta.data() + c0;
+#pragma omp simd
+    for (std::size_t j = 0; j < m; ++j) kernels::sincos_reduced(theta[j], sn[j], cs[j]);
+    for (std::size_t j = 0; j < m; ++j) {
+      const std::size_t i = c0 + j;
+      const auto mode = static_cast<kernels::Mode>(s.mode[i]);
+      if (mode == kernels::Mode::kCaptured) {
+        ++q.captured;
+        continue;
+      }
+      (mode == kernels::Mode::kEvade ? q.evade : q.forage) += 1;
+      ++q.active;
+      q.cx += s.x[i];
+      q.cy += s.y[i];
+      const double fx = s.x[i] - p.food.x, fy = s.y[i] - p.food.y;
+      if (fx * fx + fy * fy <= reach2) ++q.reached;
+      double si = sn[j], ci = cs[j];
+      if (!(std::fabs(theta[j]) < kernels::kSincosPolyLimit)) kernels::sincos_poly(theta[j], si, ci);
+      double vx, vy, zx, zy, zt;
+      kernels::metrics_agent_terms_sc(s.x[i], s.y[i], theta[j], si, ci, s.u1[i], s.xd[i], s.yd[i], s.thetad[i], vx, vy,
+                                      zx, zy, zt);
+      q.vx += vx;
+      q.vy += vy;
+      q.vsum += std::fabs(s.u1[i]);
+      q.zx2 += zx * zx;
+      q.zy2 += zy * zy;
+      q.zt2 += zt * zt;
+      if (s.predator.active) {
+        const double dx = s.x[i] - s.predator.x, dy = s.y[i] - s.predator.y;
+        q.min_pred2 = std::min(q.min_pred2, dx * dx + dy * dy);
+      }
     }
   }
 }
 
-// MODEL.md s9: | |x_l - x_k| - r | summed over the neighbour rows (of the last navigation step, at
-// the current positions) of agent i.
-// Pairs within r +- eps count into the band of (4.16)/(5.28).
-void spacing_of(const FleetState& s, std::span<const std::int32_t> nb, std::size_t stride, double r, double eps,
-                std::size_t i, Partial& q) {
-  for (std::size_t j = 0; j < stride; ++j) {
-    const std::int32_t l = nb[i * stride + j];
-    if (l < 0) break;
-    const double err = kernels::metrics_spacing_err(s.x[i], s.y[i], s.x[l], s.y[l], r);
-    q.spacing_sum += err;
-    if (err <= eps) ++q.in_band;  // (4.16)/(5.28): r - eps <= |x_l - x_k| <= r + eps
-    ++q.spacing_pairs;
+void agent_sums(const MetricsInput& in, std::size_t b, std::size_t e, Partial& q) { agent_sums_chunks(in, b, e, q); }
+
+#if defined(__x86_64__)
+SHOAL_TARGET_AVX512 void agent_sums_avx512(const MetricsInput& in, std::size_t b, std::size_t e, Partial& q) {
+  agent_sums_chunks(in, b, e, q);
+}
+#endif
+
+// MODEL.md s9: | |x_l - x_k| - r | over the neighbour rows (of the last navigation step, at the
+// current positions) of the active agents [b, e), in id order, so the rows stream. Slot j of a row
+// adds into accumulator j % kSpacingLanes and the accumulators are summed in lane order at the
+// block's end: the AVX-512 copy then adds a whole row at once, and the sum does not depend on the
+// grid's entry order. Pairs within r +- eps count into the band of (4.16)/(5.28).
+constexpr std::size_t kSpacingLanes = 8;
+
+double spacing_total(const double (&acc)[kSpacingLanes]) {
+  double t = 0;
+  for (const double a : acc) t += a;
+  return t;
+}
+
+void spacing_rows(const FleetState& s, std::span<const std::int32_t> nb, std::size_t stride, double r, double eps,
+                  std::size_t b, std::size_t e, Partial& q) {
+  const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
+  double acc[kSpacingLanes] = {};
+  for (std::size_t i = b; i < e; ++i) {
+    if (s.mode[i] == captured) continue;
+    for (std::size_t j = 0; j < stride; ++j) {
+      const std::int32_t l = nb[i * stride + j];
+      if (l < 0) break;
+      const double err = kernels::metrics_spacing_err(s.x[i], s.y[i], s.x[l], s.y[l], r);
+      acc[j % kSpacingLanes] += err;
+      if (err <= eps) ++q.in_band;  // (4.16)/(5.28): r - eps <= |x_l - x_k| <= r + eps
+      ++q.spacing_pairs;
+    }
   }
+  q.spacing_sum = spacing_total(acc);
 }
 
 // Pairs of active agents closer than R, each once: for the grid entries [b, e) (sorted order, so
@@ -174,7 +266,7 @@ void plain_pairs(const FleetState& s, double range, std::size_t b, std::size_t e
 // count, a union of sets), so the row is bitwise grid_pairs'.
 SHOAL_TARGET_AVX512_POPCNT void grid_pairs_avx512(const FleetState& s, const kernels::GridView& g, double range,
                                                   double safety2, std::size_t b, std::size_t e,
-                                                  ConcurrentSets& sets, Partial& q) {
+                                                  BlockSets::Block& sets, Partial& q) {
   const double r2 = range * range;
   const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
   const double* __restrict ex = g.x.data();
@@ -185,6 +277,7 @@ SHOAL_TARGET_AVX512_POPCNT void grid_pairs_avx512(const FleetState& s, const ker
   const std::int32_t* __restrict gstart = g.start.data();
   const __m512d vr2 = _mm512_set1_pd(r2), vsafe2 = _mm512_set1_pd(safety2);
   const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256i vb = _mm256_set1_epi32(static_cast<std::int32_t>(b)), ve = _mm256_set1_epi32(static_cast<std::int32_t>(e));
   __m512d vmin = _mm512_set1_pd(kInf);
   std::int64_t close = 0;
   for (std::size_t k = b; k < e; ++k) {
@@ -197,6 +290,7 @@ SHOAL_TARGET_AVX512_POPCNT void grid_pairs_avx512(const FleetState& s, const ker
     const std::int64_t own = g.cy[k];
     const __m512d vqx = _mm512_set1_pd(qx), vqy = _mm512_set1_pd(qy);
     const __m256i vself = _mm256_set1_epi32(static_cast<std::int32_t>(k));
+    std::int32_t root = sets.find(static_cast<std::int32_t>(k));
     for (std::int64_t cy = own; cy <= y1; ++cy) {
       const auto row = static_cast<std::int32_t>(cy);
       const __m256i vrow = _mm256_set1_epi32(row);
@@ -227,8 +321,12 @@ SHOAL_TARGET_AVX512_POPCNT void grid_pairs_avx512(const FleetState& s, const ker
           if (hit == 0) continue;
           vmin = _mm512_mask_min_pd(vmin, hit, vmin, d2);
           close += __builtin_popcount(_mm512_mask_cmp_pd_mask(hit, d2, vsafe2, _CMP_LT_OQ));
-          for (unsigned bits = hit; bits != 0; bits &= bits - 1)
-            sets.join(static_cast<std::int32_t>(k), t + __builtin_ctz(bits));
+          // Partners inside the block whose parent is already k's root are in k's set: no join.
+          const __m256i tid = _mm256_add_epi32(_mm256_set1_epi32(t), lane);
+          const __mmask8 inside = _mm256_mask_cmpge_epi32_mask(hit, tid, vb) & _mm256_cmplt_epi32_mask(tid, ve);
+          const __m256i parents = _mm256_mmask_i32gather_epi32(_mm256_setzero_si256(), inside, tid, sets.parents(), 4);
+          const __mmask8 join = hit & ~_mm256_mask_cmpeq_epi32_mask(inside, parents, _mm256_set1_epi32(root));
+          for (unsigned bits = join; bits != 0; bits &= bits - 1) root = sets.join(root, t + __builtin_ctz(bits));
         }
         c = ce + 1;
       }
@@ -238,6 +336,67 @@ SHOAL_TARGET_AVX512_POPCNT void grid_pairs_avx512(const FleetState& s, const ker
   _mm512_store_pd(lanes_min, vmin);
   for (const double d2 : lanes_min) q.min_pair2 = std::min(q.min_pair2, d2);
   q.close += close;
+}
+
+// spacing_rows in AVX-512 lanes: a row's slots j, j + 1, ... j + 7 at once (the accumulators are
+// the lanes), the neighbours' positions gathered, hypot_poly's unscaled path (the same IEEE
+// operations) where the larger side is in [2^-500, 2^500], and the scalar function in the rare
+// lanes outside it; bitwise spacing_rows'.
+SHOAL_TARGET_AVX512_POPCNT void spacing_rows_avx512(const FleetState& s, std::span<const std::int32_t> nb,
+                                                    std::size_t stride, double r, double eps, std::size_t b,
+                                                    std::size_t e, Partial& q) {
+  const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
+  const double* __restrict x = s.x.data();
+  const double* __restrict y = s.y.data();
+  const __m512d vr = _mm512_set1_pd(r), veps = _mm512_set1_pd(eps);
+  const __m512d big = _mm512_set1_pd(3.2733906078961418700e+150), tiny = _mm512_set1_pd(3.0549363634996046820e-151);
+  __m512d acc = _mm512_setzero_pd();
+  std::int64_t in_band = 0, pairs = 0;
+  for (std::size_t i = b; i < e; ++i) {
+    if (s.mode[i] == captured) continue;
+    const __m512d xi = _mm512_set1_pd(x[i]), yi = _mm512_set1_pd(y[i]);
+    for (std::size_t j = 0; j < stride; j += kSpacingLanes) {
+      const std::size_t left = stride - j;
+      const auto slots = static_cast<__mmask8>(left >= 8 ? 0xffu : (1u << left) - 1u);
+      const __m256i l = _mm256_maskz_loadu_epi32(slots, nb.data() + i * stride + j);
+      // The row ends at its first -1: the lanes before it.
+      const auto ended = static_cast<unsigned>(_mm256_mask_cmplt_epi32_mask(slots, l, _mm256_setzero_si256())) |
+                         (~static_cast<unsigned>(slots) & 0x1ffu);
+      const auto m = static_cast<__mmask8>((1u << __builtin_ctz(ended)) - 1u);
+      if (m == 0) break;
+      const __m512d xl = _mm512_mask_i32gather_pd(_mm512_setzero_pd(), m, l, x, 8);
+      const __m512d yl = _mm512_mask_i32gather_pd(_mm512_setzero_pd(), m, l, y, 8);
+      const __m512d a = _mm512_abs_pd(_mm512_sub_pd(xl, xi));
+      const __m512d c = _mm512_abs_pd(_mm512_sub_pd(yl, yi));
+      const __m512d hi = _mm512_maskz_max_pd(m, a, c);
+      const __m512d h = _mm512_maskz_sqrt_pd(m, _mm512_add_pd(_mm512_mul_pd(a, a), _mm512_mul_pd(c, c)));
+      __m512d err = _mm512_abs_pd(_mm512_sub_pd(h, vr));
+      // Both sides <= 2^500 (not NaN: max_pd would hide one) and the larger >= 2^-500.
+      const __mmask8 plain = _mm512_mask_cmp_pd_mask(m, a, big, _CMP_LE_OQ) & _mm512_cmp_pd_mask(c, big, _CMP_LE_OQ) &
+                             _mm512_cmp_pd_mask(hi, tiny, _CMP_GE_OQ);
+      if (plain != m) {
+        alignas(64) double lane_err[8];
+        alignas(32) std::int32_t lane_id[8];
+        _mm512_store_pd(lane_err, err);
+        _mm256_store_si256(reinterpret_cast<__m256i*>(lane_id), l);
+        for (unsigned bits = m & ~plain; bits != 0; bits &= bits - 1) {
+          const int k = __builtin_ctz(bits);
+          const auto t = static_cast<std::size_t>(lane_id[k]);
+          lane_err[k] = kernels::metrics_spacing_err(x[i], y[i], x[t], y[t], r);
+        }
+        err = _mm512_load_pd(lane_err);
+      }
+      acc = _mm512_mask_add_pd(acc, m, acc, err);
+      in_band += __builtin_popcount(_mm512_mask_cmp_pd_mask(m, err, veps, _CMP_LE_OQ));
+      pairs += __builtin_popcount(m);
+      if (m != slots) break;
+    }
+  }
+  alignas(64) double lanes[kSpacingLanes];
+  _mm512_store_pd(lanes, acc);
+  q.spacing_sum = spacing_total(lanes);
+  q.in_band += in_band;
+  q.spacing_pairs += pairs;
 }
 
 #endif
@@ -258,61 +417,50 @@ StepMetrics cpu_metrics_isa(const MetricsInput& in, kernels::SimdIsa isa) {
   const auto nb = in.neighbors;
   const std::size_t stride = nb.empty() ? 0 : nb.size() / s.n;
   const double spacing = p.navigation.spacing;
-  // Partials per block of agents (own columns, in id order) and per block of grid entries (pairs
-  // and neighbour rows, in cell order), each combined in block order: thread-count independent.
+  // Partials per block of agents (own columns and neighbour rows, in id order) and per block of
+  // grid entries (pairs, in cell order), each combined in block order: thread-count independent.
   const std::size_t entries = g.ok ? g.size() : s.n;
   std::vector<Partial> part(kernels::block_count(s.n)), pair_part(kernels::block_count(entries));
   // Sets over grid entries (cell order) with a cell list, else over agent ids.
-  ConcurrentSets sets(entries);
-  kernels::for_blocks(s.n, [&](std::size_t blk, std::size_t b, std::size_t e) { agent_sums(in, b, e, part[blk]); });
+  BlockSets sets(entries);
+  kernels::for_blocks(s.n, [&](std::size_t blk, std::size_t b, std::size_t e) {
+#if defined(__x86_64__)
+    if (lanes) {
+      agent_sums_avx512(in, b, e, part[blk]);
+      spacing_rows_avx512(s, nb, stride, spacing, p.metrics.epsilon, b, e, part[blk]);
+      return;
+    }
+#endif
+    agent_sums(in, b, e, part[blk]);
+    spacing_rows(s, nb, stride, spacing, p.metrics.epsilon, b, e, part[blk]);
+  });
   kernels::for_blocks(entries, [&](std::size_t blk, std::size_t b, std::size_t e) {
     Partial& q = pair_part[blk];
+    BlockSets::Block joins(sets, blk, b, e);
     auto visit = [&](std::size_t i, std::size_t j, double d2) {
       q.min_pair2 = std::min(q.min_pair2, d2);
       if (d2 < safety2) ++q.close;
-      sets.join(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
+      joins.join(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
     };
-    if (g.ok) {
-      for (std::size_t k = b; k < e; ++k) {
-        if (k + kPrefetch < e && stride > 0) {
-          // Agent ids of consecutive entries are scattered: fetch the columns and the neighbour
-          // row of the entry kPrefetch ahead, and the positions of the neighbours of the one
-          // kPrefetch / 2 ahead (its row is in cache by now), so the misses overlap.
-          const auto ia = static_cast<std::size_t>(g.id[k + kPrefetch]);
-          __builtin_prefetch(&s.mode[ia]);
-          __builtin_prefetch(&s.x[ia]);
-          __builtin_prefetch(&s.y[ia]);
-          __builtin_prefetch(&nb[ia * stride]);
-          const auto ih = static_cast<std::size_t>(g.id[k + kPrefetch / 2]);
-          for (std::size_t j = 0; j < stride; ++j) {
-            const std::int32_t l = nb[ih * stride + j];
-            if (l < 0) break;
-            __builtin_prefetch(&s.x[static_cast<std::size_t>(l)]);
-            __builtin_prefetch(&s.y[static_cast<std::size_t>(l)]);
-          }
-        }
-        const auto i = static_cast<std::size_t>(g.id[k]);
-        if (s.mode[i] != captured) spacing_of(s, nb, stride, spacing, p.metrics.epsilon, i, q);
-      }
-#if defined(__x86_64__)
-      if (lanes) {
-        grid_pairs_avx512(s, g, range, safety2, b, e, sets, q);
-        return;
-      }
-#endif
-      grid_pairs(s, g, range, b, e, visit);
-    } else {
-      for (std::size_t i = b; i < e; ++i)
-        if (s.mode[i] != captured) spacing_of(s, nb, stride, spacing, p.metrics.epsilon, i, q);
+    if (!g.ok) {
       plain_pairs(s, range, b, e, visit);
+      return;
     }
+#if defined(__x86_64__)
+    if (lanes) {
+      grid_pairs_avx512(s, g, range, safety2, b, e, joins, q);
+      return;
+    }
+#endif
+    grid_pairs(s, g, range, b, e, visit);
   });
+  sets.join_kept();
   // Roots are counted after every join has finished.
   // A grid entry or agent counts when it is not captured; agents outside the grid are all captured.
   kernels::for_blocks(entries, [&](std::size_t blk, std::size_t b, std::size_t e) {
     for (std::size_t k = b; k < e; ++k) {
       const std::size_t i = g.ok ? static_cast<std::size_t>(g.id[k]) : k;
-      if (s.mode[i] != captured && sets.find(static_cast<std::int32_t>(k)) == static_cast<std::int32_t>(k))
+      if (s.mode[i] != captured && sets.is_root(static_cast<std::int32_t>(k)))
         ++pair_part[blk].roots;
     }
   });

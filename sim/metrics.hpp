@@ -50,8 +50,8 @@ struct MetricsInput {
 };
 
 /// One block's partial results of the metrics' reduction: a block of kernels::kBlock agents (id
-/// order: modes, centroid, reach, polarisation, tracking errors, predator distance) or of grid
-/// entries (cell order: spacing over the neighbour rows, pairs within R, components' roots).
+/// order: modes, centroid, reach, polarisation, tracking errors, predator distance, spacing over
+/// the neighbour rows) or of grid entries (cell order: pairs within R, components' roots).
 struct MetricsPartial {
   double cx = 0, cy = 0, vx = 0, vy = 0, vsum = 0, zx2 = 0, zy2 = 0, zt2 = 0;
   double min_pred2 = std::numeric_limits<double>::infinity(), min_pair2 = std::numeric_limits<double>::infinity();

@@ -7,7 +7,9 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <numeric>
+#include <random>
 #include <vector>
 
 #include "kernels/types.hpp"
@@ -157,6 +159,8 @@ TEST(SimMetrics, LanePairPassBitwiseTheScalarOne) {
       {"scale/fleet_1m.toml", {"fleet.count=9000"}, 2},
       {"thesis/predator_q3_49.toml", {"predator.remove_captured=true", "predator.capture_radius=4.0"}, 8},
       {"scale/fleet_1m.toml", {"fleet.count=3000", "navigation.range=14.0"}, 1},
+      // Rows longer than the 8 lanes: slots 8 and on wrap onto the spacing accumulators.
+      {"scale/fleet_1m.toml", {"fleet.count=3000", "navigation.range=14.0", "navigation.n_max=20"}, 1},
   };
   for (const Case& c : cases) {
     sim::Simulation s(test::repo_scene(c.scene, c.sets));
@@ -182,6 +186,55 @@ TEST(SimMetrics, LanePairPassBitwiseTheScalarOne) {
     EXPECT_EQ(std::bit_cast<std::uint64_t>(lanes.min_pair_dist), std::bit_cast<std::uint64_t>(scalar.min_pair_dist));
     EXPECT_EQ(std::memcmp(&lanes, &scalar, sizeof(sim::StepMetrics)), 0);
   }
+}
+
+TEST(SimMetrics, LaneAgentPassesBitwiseTheScalarOnRandomInputs) {
+  // The agent blocks' lanes (headings' sine and cosine per chunk, the spacing rows 8 slots at a
+  // time) against the scalar loops on random states: headings beyond the polynomial's range (libm
+  // path), neighbour sides beyond 2^500 and below 2^-500, NaN and infinite positions (hypot_poly's
+  // special cases), rows of every length up to 20 with -1 padding, captured agents; no cell list,
+  // so the pairs come from the plain double loop.
+  if (!kernels::simd_isa_supported(kernels::SimdIsa::kAvx512)) GTEST_SKIP() << "no AVX-512 on this CPU";
+  sim::Simulation sim(test::repo_scene("thesis/forage_49.toml", {}));
+  const sim::SceneParams& p = sim.scene().params;
+  const std::size_t n = 5000, stride = 20;
+  sim::FleetState s;
+  s.resize(n, true);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> pick(0, 99);
+  for (std::size_t i = 0; i < n; ++i) {
+    const int kind = pick(rng);
+    s.x[i] = 50.0 * u(rng), s.y[i] = 50.0 * u(rng);
+    if (kind == 0) s.x[i] = 1e160 * u(rng);                     // sides beyond 2^500
+    if (kind == 1) s.y[i] = s.y[0], s.x[i] = s.x[0] + 1e-160;   // sides below 2^-500
+    if (kind == 2) s.x[i] = std::numeric_limits<double>::quiet_NaN();
+    if (kind == 3) s.y[i] = std::numeric_limits<double>::infinity();
+    s.theta[i] = kind == 4 ? 3e5 * u(rng) : 4.0 * u(rng);      // beyond kSincosPolyLimit
+    s.u1[i] = u(rng), s.xd[i] = s.x[i] + u(rng), s.yd[i] = s.y[i] + u(rng), s.thetad[i] = 4.0 * u(rng);
+    s.mode[i] = static_cast<std::uint8_t>(kind < 90 ? kernels::Mode::kForage
+                                                    : (kind < 95 ? kernels::Mode::kEvade : kernels::Mode::kCaptured));
+  }
+  std::vector<std::int32_t> rows(n * stride, -1);
+  std::uniform_int_distribution<std::int32_t> agent(0, static_cast<std::int32_t>(n) - 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t len = i % (stride + 1);
+    for (std::size_t j = 0; j < len; ++j) rows[i * stride + j] = (i % 7 == 0) ? 0 : agent(rng);
+  }
+  const sim::MetricsInput in{.p = p, .s = s, .neighbors = rows, .grid = {}, .step = 1, .t = 0.3, .captures = 0};
+  const sim::StepMetrics scalar = sim::cpu_metrics_isa(in, kernels::SimdIsa::kSse2);
+  const sim::StepMetrics lanes = sim::cpu_metrics_isa(in, kernels::SimdIsa::kAvx512);
+  EXPECT_TRUE(std::isnan(scalar.spacing_error));  // the NaN partners reach the sum
+  EXPECT_GT(scalar.spacing_in_band, 0.0);
+  EXPECT_EQ(std::memcmp(&lanes, &scalar, sizeof(sim::StepMetrics)), 0);
+  // Without the special positions the sums are finite, and still bitwise.
+  for (std::size_t i = 0; i < n; ++i)
+    if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) s.x[i] = s.y[i] = 1.0;
+  const sim::StepMetrics scalar2 = sim::cpu_metrics_isa(in, kernels::SimdIsa::kSse2);
+  const sim::StepMetrics lanes2 = sim::cpu_metrics_isa(in, kernels::SimdIsa::kAvx512);
+  EXPECT_TRUE(std::isfinite(scalar2.spacing_error));
+  EXPECT_TRUE(std::isfinite(scalar2.rms_ztheta));
+  EXPECT_EQ(std::memcmp(&lanes2, &scalar2, sizeof(sim::StepMetrics)), 0);
 }
 
 }  // namespace

@@ -4,15 +4,15 @@
 // invocation, the per-agent terms from kernels/metrics_agent.hpp (one source with the CPU). The
 // host reads the partials back and combines them with the CPU's own code (metrics_from_partials).
 //   PASS 0: one invocation per agent block: modes, centroid, reach, polarisation, tracking errors,
-//           predator distance.
+//           predator distance, the spacing over the neighbour rows (in id order).
 //   PASS 1: one invocation per grid entry: its half window of pairs within R (kernels' grid_pairs:
 //           the later entries of its own cell row, every entry of the rows above), their minimum
 //           d2 and the pairs closer than the safety distance, and the joins of the union-find
 //           over entries (roots hang under the smaller root by compare-and-swap; the partition,
 //           and so the root count, does not depend on the order).
 //   PASS 3 (first of the entry passes): every entry its own set.
-//   PASS 2: one invocation per entry block: the spacing over the neighbour rows in entry order,
-//           the block's pair minimum and count, and its roots (after every join).
+//   PASS 2: one invocation per entry block: the block's pair minimum and count, and its roots
+//           (after every join).
 #include "grid.glsl"
 #include "kernels/metrics_agent.hpp"
 
@@ -58,6 +58,7 @@ precise double cx_ = 0.0lf, cy_ = 0.0lf, vx_ = 0.0lf, vy_ = 0.0lf, vsum_ = 0.0lf
                zt2_ = 0.0lf;
 double min_pred2_ = kInf, min_pair2_ = kInf;
 precise double spacing_sum_ = 0.0lf;
+precise double spacing_acc[8] = double[8](0.0lf, 0.0lf, 0.0lf, 0.0lf, 0.0lf, 0.0lf, 0.0lf, 0.0lf);
 uint reached_ = 0u, active_ = 0u, forage_ = 0u, evade_ = 0u, captured_ = 0u, close_ = 0u, spacing_pairs_ = 0u;
 uint roots_ = 0u, in_band_ = 0u;
 
@@ -136,7 +137,17 @@ void agent_block(uint b) {
       precise double d2 = dx * dx + dy * dy;
       min_pred2_ = min_of(min_pred2_, d2);
     }
+    // The spacing over the agent's neighbour row: slot j into accumulator j % 8 (sim/metrics.cpp).
+    for (uint j = 0u; j < n_max; ++j) {
+      const int l = rows[i * n_max + j];
+      if (l < 0) break;
+      const double err = metrics_spacing_err(x, y, plant[uint(l)], plant[stride + uint(l)], spacing);
+      spacing_acc[j % 8u] += err;
+      if (err <= epsilon) ++in_band_;
+      ++spacing_pairs_;
+    }
   }
+  for (uint k = 0u; k < 8u; ++k) spacing_sum_ += spacing_acc[k];
   store(b);
 }
 
@@ -178,22 +189,9 @@ void entry_pairs_of(uint k) {
 void entry_block(uint b) {
   const uint end = min(entries, (b + 1u) * block_size);
   for (uint k = b * block_size; k < end; ++k) {
-    const uint i = uint(entry_int[k]);
-    if (mode_of(i) == kCaptured) continue;
-    const double xi = plant[i], yi = plant[stride + i];
-    for (uint j = 0u; j < n_max; ++j) {
-      const int l = rows[i * n_max + j];
-      if (l < 0) break;
-      const double err = metrics_spacing_err(xi, yi, plant[uint(l)], plant[stride + uint(l)], spacing);
-      spacing_sum_ += err;
-      if (err <= epsilon) ++in_band_;
-      ++spacing_pairs_;
-    }
-  }
-  for (uint k = b * block_size; k < end; ++k) {
     min_pair2_ = min_of(min_pair2_, entry_pairs[k]);
     close_ += uint(entry_pairs[entry_stride + k]);
-    if (mode_of(uint(entry_int[k])) != kCaptured && find(int(k)) == int(k)) ++roots_;
+    if (mode_of(uint(entry_int[k])) != kCaptured && parent[k] == int(k)) ++roots_;  // a root
   }
   store(b);
 }
