@@ -34,7 +34,9 @@ void BM_StepWithMetrics(benchmark::State& st) {
 }
 BENCHMARK(BM_StepWithMetrics)->Apply([](auto* b) { bench::size_thread_args(b); });
 
-// The metrics alone, on the state of a running fleet.
+// The metrics alone, on the state of a running fleet. Repeated on one state, the cell list is
+// built by the first call and held (as the step after a metrics row reuses it), so this is what a
+// metrics row adds to a step: BM_StepWithMetrics - BM_Step.
 void BM_Metrics(benchmark::State& st) {
   sim::Simulation& s = bench::cached_simulation(st.range(0));
   bench::set_threads(st);

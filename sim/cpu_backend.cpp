@@ -59,6 +59,7 @@ std::int64_t CpuBackend::navigate(std::int64_t step) {
 
 int CpuBackend::advance(int k, bool first) {
   FleetState& s = state_;
+  if (navigator_ && k > 0) navigator_->positions_moved();
   int flagged = -1;
   if (fused_) {
     // Each agent runs its k substeps while its columns sit in registers: trig-free, the unit
@@ -102,8 +103,8 @@ StepMetrics CpuBackend::metrics(std::int64_t step, double t, std::int64_t captur
   MetricsInput in{.p = p_, .s = state_, .neighbors = {}, .grid = {}, .step = step, .t = t, .captures = captures};
   if (navigator_) {
     in.neighbors = navigator_->neighbors();
-    // The navigator's cell-list scratch is free between steps: rebuilt on the current positions.
-    in.grid = navigator_->grid_buffers().build(p_.navigation.range, state_.x, state_.y, navigator_->active());
+    // Built in the navigator's scratch on the current positions; the next step reuses it.
+    in.grid = navigator_->current_grid(state_);
   }
   return cpu_metrics(in);
 }

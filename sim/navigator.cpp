@@ -61,6 +61,7 @@ Navigator::Navigator(const SceneParams& p, std::size_t n) : p_(p), grid_(0) {
 
 void Navigator::resize(std::size_t n) {
   const SceneParams& p = p_;
+  held_.reset();
   grid_.resize(n);
   neighbors_.assign(n * static_cast<std::size_t>(p.navigation.n_max), -1);
   count_.assign(n, 0);
@@ -77,7 +78,13 @@ std::size_t Navigator::bytes() const {
          (psi_x_.capacity() + psi_y_.capacity() + vp_x_.capacity() + vp_y_.capacity()) * sizeof(double);
 }
 
+kernels::GridView Navigator::current_grid(const FleetState& s) {
+  if (!held_) held_ = grid_.build(p_.navigation.range, s.x, s.y, active_);
+  return *held_;
+}
+
 void Navigator::restore(std::span<const std::int32_t> neighbors, std::span<const std::uint8_t> counts) {
+  held_.reset();
   std::copy(neighbors.begin(), neighbors.end(), neighbors_.begin());
   std::copy(counts.begin(), counts.end(), count_.begin());
 }
@@ -98,10 +105,18 @@ kernels::GridView Navigator::navigate_fleet(FleetState& s, std::int64_t step) {
   const std::size_t n = s.n;
   const auto n_max = static_cast<std::size_t>(p_.navigation.n_max);
   const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
-  for (std::size_t i = 0; i < n; ++i) active_[i] = s.mode[i] != captured;
+  bool mask_changed = false;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint8_t a = s.mode[i] != captured;
+    mask_changed |= a != active_[i];
+    active_[i] = a;
+  }
 
-  // 1. Cell list and neighbourhoods N_k (MODEL.md s3), ordered by (distance, id).
-  const kernels::GridView g = grid_.build(p_.navigation.range, s.x, s.y, active_);
+  // 1. Cell list and neighbourhoods N_k (MODEL.md s3), ordered by (distance, id): the one the
+  // metrics built on these positions if the mask is the same, else a new one.
+  const kernels::GridView g =
+      held_ && !mask_changed ? *held_ : grid_.build(p_.navigation.range, s.x, s.y, active_);
+  held_.reset();
   kernels::neighbors({p_.navigation.range, n_max}, g, {neighbors_, count_, s.flags});
 
   // 2. Sensing and ATC diffusion (4.4)-(4.7) of the food estimate, then of the predator's.

@@ -4,6 +4,7 @@
 // velocity with evasion decisions and new references, then the predator: captures and its
 // reference (4.34).
 #include <cstdint>
+#include <optional>
 #include <span>
 
 #include "kernels/diffusion.hpp"
@@ -54,8 +55,14 @@ class Navigator {
   std::span<const std::int32_t> neighbors() const { return neighbors_; }
   /// Neighbour counts of the last step.
   std::span<const std::uint8_t> counts() const { return count_; }
-  /// Cell-list scratch, free between navigation steps (metrics rebuild it on current positions).
-  GridBuffers& grid_buffers() { return grid_; }
+  /// The cell list of s's current positions with the last step's active mask (what the metrics
+  /// read), built in the navigation's scratch. It is held until positions_moved(): the next
+  /// navigate reuses it instead of building the same list again when no agent was captured in
+  /// between (a cell list is a pure function of the positions and the mask, so the bits are the
+  /// same).
+  kernels::GridView current_grid(const FleetState& s);
+  /// The positions changed (substeps, a restored checkpoint): a held cell list is stale.
+  void positions_moved() { held_.reset(); }
   /// Active mask of the last step (1 = not captured).
   std::span<const std::uint8_t> active() const { return active_; }
   /// Bytes of scratch held.
@@ -71,6 +78,7 @@ class Navigator {
   kernels::Weights weights_;
   kernels::NavigationParams nav_;
   GridBuffers grid_;
+  std::optional<kernels::GridView> held_;  // current_grid's list, until the positions move
   Column<std::int32_t> neighbors_;
   Column<std::uint8_t> count_, active_;
   Column<double> psi_x_, psi_y_;   // intermediate psi of the diffusion pass running now

@@ -16,6 +16,7 @@
 #include "sim/grid_buffers.hpp"
 #include "sim/metrics.hpp"
 #include "sim/simulation.hpp"
+#include "sim/state_hash.hpp"
 #include "support.hpp"
 
 using namespace shoal;
@@ -185,6 +186,53 @@ TEST(SimMetrics, LanePairPassBitwiseTheScalarOne) {
     EXPECT_EQ(lanes.components, scalar.components);
     EXPECT_EQ(std::bit_cast<std::uint64_t>(lanes.min_pair_dist), std::bit_cast<std::uint64_t>(scalar.min_pair_dist));
     EXPECT_EQ(std::memcmp(&lanes, &scalar, sizeof(sim::StepMetrics)), 0);
+  }
+}
+
+TEST(SimMetrics, MetricsBetweenStepsLeaveTheRunAsItWas) {
+  // The next step reuses the metrics' cell list when no agent was captured and no agent moved in
+  // between, and rebuilds it otherwise: either way the run is bitwise the run without metrics. The
+  // capture scene changes the mask on some steps; metrics twice in a row share one list.
+  struct Case {
+    const char* scene;
+    std::vector<std::string> sets;
+    int steps;
+  };
+  const std::vector<Case> cases = {
+      {"thesis/predator_q3_49.toml",
+       {"predator.remove_captured=true", "predator.capture_radius=4.0", "predator.x=8.0", "predator.y=8.0"},
+       30},
+      {"scale/fleet_1m.toml", {"fleet.count=6000"}, 3},
+      // Fast agents (8 m a step against the spacing of 4): stale positions would change the rows.
+      {"scale/fleet_1m.toml", {"fleet.count=6000", "navigation.v_max=8.0", "scene.dt=1.0"}, 3},
+  };
+  for (const Case& c : cases) {
+    sim::Simulation plain(test::repo_scene(c.scene, c.sets)), measured(test::repo_scene(c.scene, c.sets));
+    std::int64_t captured = 0;
+    for (int k = 0; k < c.steps; ++k) {
+      plain.step();
+      measured.step();
+      const sim::StepMetrics a = sim::compute_metrics(measured);
+      const sim::StepMetrics b = sim::compute_metrics(measured);
+      EXPECT_EQ(std::memcmp(&a, &b, sizeof(a)), 0) << c.scene << " step " << k;
+      captured = std::max(captured, a.captured);
+      EXPECT_EQ(sim::state_hash(measured.state()), sim::state_hash(plain.state())) << c.scene << " step " << k;
+    }
+    if (std::string(c.scene).find("q3") != std::string::npos) {
+      EXPECT_GT(captured, 0) << "no capture: no mask change";
+    }
+    // Metrics in the middle of a step: the substeps after them move the agents, so the next
+    // navigation step must not take the list built before they ran.
+    plain.advance(13);
+    measured.advance(13);
+    (void)sim::compute_metrics(measured);
+    plain.advance(17);
+    measured.advance(17);
+    for (int k = 0; k < 2; ++k) {
+      plain.step();
+      measured.step();
+      EXPECT_EQ(sim::state_hash(measured.state()), sim::state_hash(plain.state())) << c.scene << " mid-step";
+    }
   }
 }
 
