@@ -27,71 +27,20 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// Union-find over grid entries (or agent ids) in two phases, so that most joins take no lock.
-// Phase one runs per block of slots [b, e): a pair inside the block links the block's own slots
-// with plain loads and stores (no other thread touches them in this phase), and a pair leaving
-// the block is kept. Phase two, after every block's first, joins the kept pairs with
-// compare-and-swap. Roots always link under the smaller root, so no cycle can form. Only the
-// partition is read, and the partition of a graph is unique, so the component count depends on
-// neither the order of the joins nor the thread count. (A lock per join, as one phase needs,
-// drains the store buffer: 24 ms of 126 at 10^6 agents.)
-class BlockSets {
+// Union-find over grid entries (or agent ids) that several threads join into at once: roots
+// always link under the smaller root by compare-and-swap, so no cycle can form. Only the
+// partition is read, and the partition of a graph is unique, so the component count does not
+// depend on the order of joins. [A two-phase variant, plain stores inside a block and the pairs
+// leaving it kept for a locked second phase, measured no faster (round 9) and needs memory for
+// the kept pairs that grows with the square of a crowded window.]
+class ConcurrentSets {
  public:
   // Uninitialised storage, then every slot its own set in parallel (no zero fill first).
-  explicit BlockSets(std::size_t n) : parent_(new std::int32_t[n]), kept_(kernels::block_count(n)) {
+  explicit ConcurrentSets(std::size_t n) : parent_(new std::int32_t[n]) {
     kernels::for_blocks(n, [&](std::size_t, std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i) parent_[i] = static_cast<std::int32_t>(i);
     });
   }
-
-  /// Phase one's view of block blk = [b, e): join(a, t) with a in the block.
-  class Block {
-   public:
-    Block(BlockSets& sets, std::size_t blk, std::size_t b, std::size_t e)
-        : p_(sets.parent_.get()), kept_(sets.kept_[blk]), b_(static_cast<std::int32_t>(b)),
-          e_(static_cast<std::int32_t>(e)) {}
-    bool inside(std::int32_t t) const { return t >= b_ && t < e_; }
-    std::int32_t find(std::int32_t a) const {
-      while (p_[a] != a) {
-        const std::int32_t g = p_[p_[a]];
-        p_[a] = g;  // path halving
-        a = g;
-      }
-      return a;
-    }
-    /// Joins a (in the block) and t; returns a's root afterwards.
-    std::int32_t join(std::int32_t a, std::int32_t t) {
-      a = find(a);
-      if (!inside(t)) {
-        kept_.emplace_back(a, t);
-        return a;
-      }
-      t = find(t);
-      if (a == t) return a;
-      if (a < t) std::swap(a, t);
-      p_[a] = t;  // the larger root under the smaller
-      return t;
-    }
-    /// The block's parent links (read-only: lanes gather them for slots inside the block).
-    const std::int32_t* parents() const { return p_; }
-
-   private:
-    std::int32_t* p_;
-    std::vector<std::pair<std::int32_t, std::int32_t>>& kept_;
-    std::int32_t b_, e_;
-  };
-
-  /// Phase two: every kept pair, joined under compare-and-swap (parallel over blocks).
-  void join_kept() {
-    kernels::for_blocks(kept_.size() * kernels::kBlock, [&](std::size_t blk, std::size_t, std::size_t) {
-      for (const auto& [a, t] : kept_[blk]) join(a, t);
-    });
-  }
-
-  /// After both phases: whether slot a is the root of its set.
-  bool is_root(std::int32_t a) const { return parent_[a] == a; }
-
- private:
   std::int32_t find(std::int32_t a) {
     for (;;) {
       std::int32_t p = ref(a).load(std::memory_order_relaxed);
@@ -101,19 +50,26 @@ class BlockSets {
       a = g;
     }
   }
-  void join(std::int32_t a, std::int32_t b) {
+  /// Joins the sets of a and b; returns the root of the joined set (as seen by this thread).
+  std::int32_t join(std::int32_t a, std::int32_t b) {
     for (;;) {
       a = find(a);
       b = find(b);
-      if (a == b) return;
+      if (a == b) return a;
       if (a < b) std::swap(a, b);
       std::int32_t expected = a;  // a is a root (larger id): hang it under b if it still is one
-      if (ref(a).compare_exchange_strong(expected, b, std::memory_order_acq_rel)) return;
+      if (ref(a).compare_exchange_strong(expected, b, std::memory_order_acq_rel)) return b;
     }
   }
+  /// Whether t's parent is `root`: then t is in root's set (parents only ever move to an
+  /// ancestor, so a stale read can only say no).
+  bool under(std::int32_t t, std::int32_t root) { return ref(t).load(std::memory_order_relaxed) == root; }
+  /// After every join: whether slot a is the root of its set.
+  bool is_root(std::int32_t a) const { return parent_[a] == a; }
+
+ private:
   std::atomic_ref<std::int32_t> ref(std::int32_t i) { return std::atomic_ref<std::int32_t>(parent_[i]); }
   std::unique_ptr<std::int32_t[]> parent_;
-  std::vector<std::vector<std::pair<std::int32_t, std::int32_t>>> kept_;  // phase two's pairs, by block
 };
 
 using Partial = MetricsPartial;
@@ -266,7 +222,7 @@ void plain_pairs(const FleetState& s, double range, std::size_t b, std::size_t e
 // count, a union of sets), so the row is bitwise grid_pairs'.
 SHOAL_TARGET_AVX512_POPCNT void grid_pairs_avx512(const FleetState& s, const kernels::GridView& g, double range,
                                                   double safety2, std::size_t b, std::size_t e,
-                                                  BlockSets::Block& sets, Partial& q) {
+                                                  ConcurrentSets& sets, Partial& q) {
   const double r2 = range * range;
   const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
   const double* __restrict ex = g.x.data();
@@ -277,7 +233,6 @@ SHOAL_TARGET_AVX512_POPCNT void grid_pairs_avx512(const FleetState& s, const ker
   const std::int32_t* __restrict gstart = g.start.data();
   const __m512d vr2 = _mm512_set1_pd(r2), vsafe2 = _mm512_set1_pd(safety2);
   const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-  const __m256i vb = _mm256_set1_epi32(static_cast<std::int32_t>(b)), ve = _mm256_set1_epi32(static_cast<std::int32_t>(e));
   __m512d vmin = _mm512_set1_pd(kInf);
   std::int64_t close = 0;
   for (std::size_t k = b; k < e; ++k) {
@@ -321,12 +276,11 @@ SHOAL_TARGET_AVX512_POPCNT void grid_pairs_avx512(const FleetState& s, const ker
           if (hit == 0) continue;
           vmin = _mm512_mask_min_pd(vmin, hit, vmin, d2);
           close += __builtin_popcount(_mm512_mask_cmp_pd_mask(hit, d2, vsafe2, _CMP_LT_OQ));
-          // Partners inside the block whose parent is already k's root are in k's set: no join.
-          const __m256i tid = _mm256_add_epi32(_mm256_set1_epi32(t), lane);
-          const __mmask8 inside = _mm256_mask_cmpge_epi32_mask(hit, tid, vb) & _mm256_cmplt_epi32_mask(tid, ve);
-          const __m256i parents = _mm256_mmask_i32gather_epi32(_mm256_setzero_si256(), inside, tid, sets.parents(), 4);
-          const __mmask8 join = hit & ~_mm256_mask_cmpeq_epi32_mask(inside, parents, _mm256_set1_epi32(root));
-          for (unsigned bits = join; bits != 0; bits &= bits - 1) root = sets.join(root, t + __builtin_ctz(bits));
+          // A partner whose parent is already k's root is in k's set: no join.
+          for (unsigned bits = hit; bits != 0; bits &= bits - 1) {
+            const std::int32_t partner = t + __builtin_ctz(bits);
+            if (!sets.under(partner, root)) root = sets.join(root, partner);
+          }
         }
         c = ce + 1;
       }
@@ -422,7 +376,7 @@ StepMetrics cpu_metrics_isa(const MetricsInput& in, kernels::SimdIsa isa) {
   const std::size_t entries = g.ok ? g.size() : s.n;
   std::vector<Partial> part(kernels::block_count(s.n)), pair_part(kernels::block_count(entries));
   // Sets over grid entries (cell order) with a cell list, else over agent ids.
-  BlockSets sets(entries);
+  ConcurrentSets sets(entries);
   kernels::for_blocks(s.n, [&](std::size_t blk, std::size_t b, std::size_t e) {
 #if defined(__x86_64__)
     if (lanes) {
@@ -436,11 +390,10 @@ StepMetrics cpu_metrics_isa(const MetricsInput& in, kernels::SimdIsa isa) {
   });
   kernels::for_blocks(entries, [&](std::size_t blk, std::size_t b, std::size_t e) {
     Partial& q = pair_part[blk];
-    BlockSets::Block joins(sets, blk, b, e);
     auto visit = [&](std::size_t i, std::size_t j, double d2) {
       q.min_pair2 = std::min(q.min_pair2, d2);
       if (d2 < safety2) ++q.close;
-      joins.join(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
+      sets.join(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
     };
     if (!g.ok) {
       plain_pairs(s, range, b, e, visit);
@@ -448,13 +401,12 @@ StepMetrics cpu_metrics_isa(const MetricsInput& in, kernels::SimdIsa isa) {
     }
 #if defined(__x86_64__)
     if (lanes) {
-      grid_pairs_avx512(s, g, range, safety2, b, e, joins, q);
+      grid_pairs_avx512(s, g, range, safety2, b, e, sets, q);
       return;
     }
 #endif
     grid_pairs(s, g, range, b, e, visit);
   });
-  sets.join_kept();
   // Roots are counted after every join has finished.
   // A grid entry or agent counts when it is not captured; agents outside the grid are all captured.
   kernels::for_blocks(entries, [&](std::size_t blk, std::size_t b, std::size_t e) {
