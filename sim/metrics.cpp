@@ -235,6 +235,8 @@ SHOAL_TARGET_AVX512_POPCNT void grid_pairs_avx512(const FleetState& s, const ker
   const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   __m512d vmin = _mm512_set1_pd(kInf);
   std::int64_t close = 0;
+  constexpr std::size_t kPartners = 248;  // the list's fill mark; one vector of room above it
+  std::int32_t partners[kPartners + 8];
   for (std::size_t k = b; k < e; ++k) {
     const auto i = static_cast<std::size_t>(eid[k]);
     if (s.mode[i] == captured) continue;
@@ -245,7 +247,15 @@ SHOAL_TARGET_AVX512_POPCNT void grid_pairs_avx512(const FleetState& s, const ker
     const std::int64_t own = g.cy[k];
     const __m512d vqx = _mm512_set1_pd(qx), vqy = _mm512_set1_pd(qy);
     const __m256i vself = _mm256_set1_epi32(static_cast<std::int32_t>(k));
+    // The query's root, and its partners in a list (compressed in, branch-free) joined after the
+    // window or when the list fills: a partner whose parent is already the root is in its set.
     std::int32_t root = sets.find(static_cast<std::int32_t>(k));
+    std::size_t np = 0;
+    auto flush = [&] {
+      for (std::size_t j = 0; j < np; ++j)
+        if (!sets.under(partners[j], root)) root = sets.join(root, partners[j]);
+      np = 0;
+    };
     for (std::int64_t cy = own; cy <= y1; ++cy) {
       const auto row = static_cast<std::int32_t>(cy);
       const __m256i vrow = _mm256_set1_epi32(row);
@@ -273,18 +283,17 @@ SHOAL_TARGET_AVX512_POPCNT void grid_pairs_avx512(const FleetState& s, const ker
           hit &= _mm256_mask_cmple_epu32_mask(m, _mm256_sub_epi32(tcx, vlo), vspan);
           // In the entry's own row only the later entries (t > k).
           if (cy == own) hit &= _mm256_cmpgt_epi32_mask(_mm256_add_epi32(_mm256_set1_epi32(t), lane), vself);
-          if (hit == 0) continue;
           vmin = _mm512_mask_min_pd(vmin, hit, vmin, d2);
           close += __builtin_popcount(_mm512_mask_cmp_pd_mask(hit, d2, vsafe2, _CMP_LT_OQ));
-          // A partner whose parent is already k's root is in k's set: no join.
-          for (unsigned bits = hit; bits != 0; bits &= bits - 1) {
-            const std::int32_t partner = t + __builtin_ctz(bits);
-            if (!sets.under(partner, root)) root = sets.join(root, partner);
-          }
+          _mm256_storeu_si256(reinterpret_cast<__m256i*>(partners + np),
+                              _mm256_maskz_compress_epi32(hit, _mm256_add_epi32(_mm256_set1_epi32(t), lane)));
+          np += static_cast<std::size_t>(__builtin_popcount(hit));
+          if (np > kPartners) flush();
         }
         c = ce + 1;
       }
     }
+    flush();
   }
   alignas(64) double lanes_min[8];
   _mm512_store_pd(lanes_min, vmin);

@@ -160,6 +160,8 @@ TEST(SimMetrics, LanePairPassBitwiseTheScalarOne) {
       {"scale/fleet_1m.toml", {"fleet.count=9000"}, 2},
       {"thesis/predator_q3_49.toml", {"predator.remove_captured=true", "predator.capture_radius=4.0"}, 8},
       {"scale/fleet_1m.toml", {"fleet.count=3000", "navigation.range=14.0"}, 1},
+      // About 1,200 partners a window: the pair pass's partner list fills and is joined early.
+      {"scale/fleet_1m.toml", {"fleet.count=2000", "fleet.spacing=0.5", "navigation.range=14.0"}, 1},
       // Rows longer than the 8 lanes: slots 8 and on wrap onto the spacing accumulators.
       {"scale/fleet_1m.toml", {"fleet.count=3000", "navigation.range=14.0", "navigation.n_max=20"}, 1},
   };
