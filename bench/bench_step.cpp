@@ -63,16 +63,10 @@ void BM_StepShuffled(benchmark::State& st) {
     std::vector<std::int32_t> to(n);  // agent i becomes agent to[i]
     std::iota(to.begin(), to.end(), 0);
     std::shuffle(to.begin(), to.end(), std::mt19937_64(7));
-    const sim::FleetState& s = sim->state();
-    sim::FleetState shuffled = s;
-    // The registry visits both states' columns in the same order, so the k-th of one is the k-th of
-    // the other (same type).
-    std::vector<const void*> from;
-    sim::FleetState::for_each_column(s, [&](const sim::ColumnInfo&, const auto& c) { from.push_back(&c); });
-    std::size_t k = 0;
+    sim::FleetState shuffled = sim->state();
     sim::FleetState::for_each_column(shuffled, [&](const sim::ColumnInfo&, auto& column) {
-      const auto& source = *static_cast<const std::remove_reference_t<decltype(column)>*>(from[k++]);
-      if (source.size() != n) return;  // a per-fleet column of another length (none now)
+      if (column.size() != n) return;  // a per-fleet column of another length (none now)
+      const auto source = column;
       for (std::size_t i = 0; i < n; ++i) column[static_cast<std::size_t>(to[i])] = source[i];
     });
     const std::span<const std::int32_t> rows = sim->neighbors();
