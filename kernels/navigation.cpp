@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -215,72 +216,272 @@ void reunion(const NavigationView& v, std::size_t k, double fx, double fy, doubl
 
 namespace {
 
-// The agents [begin, end); Lanes: the potential field and the reunion's row in AVX-512 lanes
-// (potential_field_lanes, row_sides_avx512).
+// The positions of the neighbours of agent k are requested now (navigation_agents asks for the
+// agent kAhead on): in a fleet whose ids have mixed they lie anywhere in memory (BM_StepShuffled at
+// 10^6: 378 -> 342 ms a step, one thread), and in an ordered one the requests are cheap hits.
+constexpr std::size_t kAhead = 16;
+
+inline void prefetch_row(const NavigationView& v, std::size_t k) {
+  const std::int32_t* row = v.neighbors.data() + k * v.n_max;
+  for (std::size_t j = 0; j < v.count[k]; ++j) {
+    __builtin_prefetch(v.x.data() + row[j]);
+    __builtin_prefetch(v.y.data() + row[j]);
+  }
+}
+
+// Agent k; Lanes: the potential field and the reunion's row in AVX-512 lanes (potential_field_lanes,
+// row_sides_avx512).
+template <bool Lanes>
+[[gnu::always_inline]] inline void navigation_agent(const NavConstants& c, const NavigationParams& p,
+                                                    const NavigationView& v, std::size_t k) {
+  if (v.mode[k] == static_cast<std::uint8_t>(Mode::kCaptured)) {
+    v.v_x[k] = v.v_y[k] = v.delta_x[k] = v.delta_y[k] = 0.0;
+    return;
+  }
+  // The fields the rules read; the write-only ones are stored below where a.wrote says.
+  NavAgent a{.x = v.x[k], .y = v.y[k], .theta = v.theta[k], .wf_x = v.wf_x[k], .wf_y = v.wf_y[k],
+             .wp_x = v.wp_x[k], .wp_y = v.wp_y[k], .vp_x = v.vp_x[k], .vp_y = v.vp_y[k], .vg_x = v.vg_x[k],
+             .vg_y = v.vg_y[k], .dx = 0, .dy = 0, .mode = v.mode[k], .v_x = v.v_x[k], .v_y = v.v_y[k],
+             .thetad = v.thetad[k], .xd = 0, .yd = 0, .vd = 0, .wd = 0, .evade_x0 = 0, .evade_y0 = 0, .wrote = 0,
+             .forage = 0, .ax = 0, .ay = 0, .fx = 0, .fy = 0};
+  double dx = 0, dy = 0;  // locals: a reference into `a` would keep it in memory
+  if constexpr (Lanes) {
+    potential_field_avx512(v, k, p.spacing, dx, dy);
+  } else {
+    potential_field(v, k, p.spacing, dx, dy);
+  }
+  v.delta_x[k] = a.dx = dx;
+  v.delta_y[k] = a.dy = dy;
+  // Areas and evasion (kernels/navigation_agent.hpp), the reunion term over the cell list, then
+  // the combination and the reference.
+  nav_begin(c, a);
+  if (a.forage != 0) {
+    double bx = 0, by = 0;
+    // An edge has no agent within R on its side, so a search no wider than R finds none there:
+    // the term is (0, 0) unless the reunion looks beyond R (the thesis scenes' [choice] is R).
+    if (p.reunion_range > p.range) {
+      const unsigned covered =
+          Lanes ? row_sides_avx512(v, k, a.fx, a.fy, p.range) : row_sides(v, k, a.fx, a.fy, p.range);
+      reunion_from(v, k, a.fx, a.fy, p.reunion_range, p.range, covered, bx, by);
+    }
+    nav_end(c, bx, by, a);
+  }
+  v.mode[k] = static_cast<std::uint8_t>(a.mode);
+  v.v_x[k] = a.v_x, v.v_y[k] = a.v_y;
+  v.thetad[k] = a.thetad;
+  if (a.wrote & kWroteReference) v.xd[k] = a.xd, v.yd[k] = a.yd;
+  if (a.wrote & kWroteDrive) v.vd[k] = a.vd, v.wd[k] = a.wd;
+  if (a.wrote & kWroteAnchor) v.evade_x0[k] = a.evade_x0, v.evade_y0[k] = a.evade_y0;
+}
+
+// The agents [begin, end), one at a time.
 template <bool Lanes>
 [[gnu::always_inline]] inline void navigation_agents(const NavigationParams& p, const NavigationView& v,
                                                      std::size_t begin, std::size_t end) {
   const NavConstants c = constants(p);
-  // The positions of the neighbours of the agent kAhead on are requested now: in a fleet whose ids
-  // have mixed they lie anywhere in memory (BM_StepShuffled at 10^6: 378 -> 342 ms a step, one
-  // thread), and in an ordered one the requests are cheap hits.
-  constexpr std::size_t kAhead = 16;
   for (std::size_t k = begin; k < end; ++k) {
-    if (k + kAhead < end) {
-      const std::int32_t* ahead = v.neighbors.data() + (k + kAhead) * v.n_max;
-      for (std::size_t j = 0; j < v.count[k + kAhead]; ++j) {
-        __builtin_prefetch(v.x.data() + ahead[j]);
-        __builtin_prefetch(v.y.data() + ahead[j]);
-      }
-    }
-    if (v.mode[k] == static_cast<std::uint8_t>(Mode::kCaptured)) {
-      v.v_x[k] = v.v_y[k] = v.delta_x[k] = v.delta_y[k] = 0.0;
-      continue;
-    }
-    // The fields the rules read; the write-only ones are stored below where a.wrote says.
-    NavAgent a{.x = v.x[k], .y = v.y[k], .theta = v.theta[k], .wf_x = v.wf_x[k], .wf_y = v.wf_y[k],
-               .wp_x = v.wp_x[k], .wp_y = v.wp_y[k], .vp_x = v.vp_x[k], .vp_y = v.vp_y[k], .vg_x = v.vg_x[k],
-               .vg_y = v.vg_y[k], .dx = 0, .dy = 0, .mode = v.mode[k], .v_x = v.v_x[k], .v_y = v.v_y[k],
-               .thetad = v.thetad[k], .xd = 0, .yd = 0, .vd = 0, .wd = 0, .evade_x0 = 0, .evade_y0 = 0, .wrote = 0,
-               .forage = 0, .ax = 0, .ay = 0, .fx = 0, .fy = 0};
-    double dx = 0, dy = 0;  // locals: a reference into `a` would keep it in memory
-    if constexpr (Lanes) {
-      potential_field_avx512(v, k, p.spacing, dx, dy);
-    } else {
-      potential_field(v, k, p.spacing, dx, dy);
-    }
-    v.delta_x[k] = a.dx = dx;
-    v.delta_y[k] = a.dy = dy;
-    // Areas and evasion (kernels/navigation_agent.hpp), the reunion term over the cell list, then
-    // the combination and the reference.
-    nav_begin(c, a);
-    if (a.forage != 0) {
-      double bx = 0, by = 0;
-      // An edge has no agent within R on its side, so a search no wider than R finds none there:
-      // the term is (0, 0) unless the reunion looks beyond R (the thesis scenes' [choice] is R).
-      if (p.reunion_range > p.range) {
-        const unsigned covered =
-            Lanes ? row_sides_avx512(v, k, a.fx, a.fy, p.range) : row_sides(v, k, a.fx, a.fy, p.range);
-        reunion_from(v, k, a.fx, a.fy, p.reunion_range, p.range, covered, bx, by);
-      }
-      nav_end(c, bx, by, a);
-    }
-    v.mode[k] = static_cast<std::uint8_t>(a.mode);
-    v.v_x[k] = a.v_x, v.v_y[k] = a.v_y;
-    v.thetad[k] = a.thetad;
-    if (a.wrote & kWroteReference) v.xd[k] = a.xd, v.yd[k] = a.yd;
-    if (a.wrote & kWroteDrive) v.vd[k] = a.vd, v.wd[k] = a.wd;
-    if (a.wrote & kWroteAnchor) v.evade_x0[k] = a.evade_x0, v.evade_y0[k] = a.evade_y0;
+    if (k + kAhead < end) prefetch_row(v, k + kAhead);
+    navigation_agent<Lanes>(c, p, v, k);
   }
 }
 
 #if defined(__x86_64__)
+// Lanes of eight agents, AVX-512 (the forage lanes below). Negation flips the sign bit, as the
+// unary minus does.
+SHOAL_TARGET_AVX512 inline __m512d neg_lanes(__m512d a) {
+  return _mm512_castsi512_pd(
+      _mm512_xor_si512(_mm512_castpd_si512(a), _mm512_set1_epi64(static_cast<long long>(0x8000000000000000ull))));
+}
+
+// atan2_poly(y, x) in lanes where its arguments take the general path: both finite and nonzero,
+// x != 1 and |y / x| in [2^-29, 2^66), so that atan_poly reduces |y / x| on one of its five
+// intervals. The same IEEE operations in the same order (each interval's quotient is formed from
+// the blended numerator and denominator; the unreduced one is |y / x| / 1). `general` gets the
+// lanes of m that took this path; the others are the caller's to compute in scalar.
+SHOAL_TARGET_AVX512 inline __m512d atan2_lanes(__m512d y, __m512d x, __mmask8 m, __mmask8& general) {
+  const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0);
+  const __m512d inf = _mm512_set1_pd(std::numeric_limits<double>::infinity());
+  const __m512d q = _mm512_abs_pd(_mm512_div_pd(y, x));
+  __mmask8 g = _mm512_mask_cmp_pd_mask(m, _mm512_abs_pd(x), inf, _CMP_LT_OQ);
+  g = _mm512_mask_cmp_pd_mask(g, _mm512_abs_pd(y), inf, _CMP_LT_OQ);
+  g = _mm512_mask_cmp_pd_mask(g, x, zero, _CMP_NEQ_OQ);
+  g = _mm512_mask_cmp_pd_mask(g, y, zero, _CMP_NEQ_OQ);
+  g = _mm512_mask_cmp_pd_mask(g, x, one, _CMP_NEQ_OQ);
+  g = _mm512_mask_cmp_pd_mask(g, q, _mm512_set1_pd(1.86264514923095703125e-09), _CMP_GE_OQ);  // 2^-29
+  g = _mm512_mask_cmp_pd_mask(g, q, _mm512_set1_pd(7.3786976294838206464e+19), _CMP_LT_OQ);   // 2^66
+  general = g;
+  // atan_poly(q), q > 0: the interval of s_atan.c's reduction.
+  const __mmask8 r0 = _mm512_cmp_pd_mask(q, _mm512_set1_pd(0.4375), _CMP_LT_OQ);
+  const __mmask8 lt1 = _mm512_cmp_pd_mask(q, _mm512_set1_pd(0.6875), _CMP_LT_OQ);
+  const __mmask8 lt2 = _mm512_cmp_pd_mask(q, _mm512_set1_pd(1.1875), _CMP_LT_OQ);
+  const __mmask8 lt3 = _mm512_cmp_pd_mask(q, _mm512_set1_pd(2.4375), _CMP_LT_OQ);
+  const __mmask8 r1 = lt1 & ~r0, r2 = lt2 & ~lt1, r3 = lt3 & ~lt2;
+  const __m512d two = _mm512_set1_pd(2.0), one_half = _mm512_set1_pd(1.5);
+  __m512d num = _mm512_set1_pd(-1.0), den = q;  // c = infinity: -1 / q
+  num = _mm512_mask_sub_pd(num, r3, q, one_half);  // c = 3/2: (q - 1.5) / (1 + 1.5 q)
+  den = _mm512_mask_add_pd(den, r3, one, _mm512_mul_pd(one_half, q));
+  num = _mm512_mask_sub_pd(num, r2, q, one);  // c = 1: (q - 1) / (q + 1)
+  den = _mm512_mask_add_pd(den, r2, q, one);
+  num = _mm512_mask_sub_pd(num, r1, _mm512_mul_pd(two, q), one);  // c = 1/2: (2 q - 1) / (2 + q)
+  den = _mm512_mask_add_pd(den, r1, two, q);
+  num = _mm512_mask_mov_pd(num, r0, q);  // unreduced: q / 1
+  den = _mm512_mask_mov_pd(den, r0, one);
+  const __m512d t = _mm512_div_pd(num, den);
+  __m512d hi = _mm512_set1_pd(1.57079632679489655800e+00), lo = _mm512_set1_pd(6.12323399573676603587e-17);
+  hi = _mm512_mask_mov_pd(hi, r3, _mm512_set1_pd(9.82793723247329054082e-01));
+  lo = _mm512_mask_mov_pd(lo, r3, _mm512_set1_pd(1.39033110312309984516e-17));
+  hi = _mm512_mask_mov_pd(hi, r2, _mm512_set1_pd(7.85398163397448278999e-01));
+  lo = _mm512_mask_mov_pd(lo, r2, _mm512_set1_pd(3.06161699786838301793e-17));
+  hi = _mm512_mask_mov_pd(hi, r1, _mm512_set1_pd(4.63647609000806093515e-01));
+  lo = _mm512_mask_mov_pd(lo, r1, _mm512_set1_pd(2.26987774529616870924e-17));
+  const __m512d z = _mm512_mul_pd(t, t);
+  const __m512d w = _mm512_mul_pd(z, z);
+  __m512d s1 = _mm512_add_pd(_mm512_set1_pd(4.97687799461593236017e-02), _mm512_mul_pd(w, _mm512_set1_pd(1.62858201153657823623e-02)));
+  s1 = _mm512_add_pd(_mm512_set1_pd(6.66107313738753120669e-02), _mm512_mul_pd(w, s1));
+  s1 = _mm512_add_pd(_mm512_set1_pd(9.09088713343650656196e-02), _mm512_mul_pd(w, s1));
+  s1 = _mm512_add_pd(_mm512_set1_pd(1.42857142725034663711e-01), _mm512_mul_pd(w, s1));
+  s1 = _mm512_mul_pd(z, _mm512_add_pd(_mm512_set1_pd(3.33333333333329318027e-01), _mm512_mul_pd(w, s1)));
+  __m512d s2 = _mm512_add_pd(_mm512_set1_pd(-5.83357013379057348645e-02), _mm512_mul_pd(w, _mm512_set1_pd(-3.65315727442169155270e-02)));
+  s2 = _mm512_add_pd(_mm512_set1_pd(-7.69187620504482999495e-02), _mm512_mul_pd(w, s2));
+  s2 = _mm512_add_pd(_mm512_set1_pd(-1.11111104054623557880e-01), _mm512_mul_pd(w, s2));
+  s2 = _mm512_mul_pd(w, _mm512_add_pd(_mm512_set1_pd(-1.99999999998764832476e-01), _mm512_mul_pd(w, s2)));
+  const __m512d ts = _mm512_mul_pd(t, _mm512_add_pd(s1, s2));
+  const __m512d reduced = _mm512_sub_pd(hi, _mm512_sub_pd(_mm512_sub_pd(ts, lo), t));
+  const __m512d at = _mm512_mask_mov_pd(reduced, r0, _mm512_sub_pd(t, ts));
+  // atan2_poly's quadrant: x < 0 takes pi - (z - pi_lo), y < 0 the negative.
+  const __mmask8 nx = _mm512_cmp_pd_mask(x, zero, _CMP_LT_OQ), ny = _mm512_cmp_pd_mask(y, zero, _CMP_LT_OQ);
+  const __m512d left =
+      _mm512_sub_pd(_mm512_set1_pd(3.14159265358979311600e+00), _mm512_sub_pd(at, _mm512_set1_pd(1.22464679914735317720e-16)));
+  const __m512d a = _mm512_mask_mov_pd(at, nx, left);
+  return _mm512_mask_mov_pd(a, ny, neg_lanes(a));
+}
+
+// wrap_angle in lanes where it needs no remainder (|a| <= 9); `general` gets those lanes.
+SHOAL_TARGET_AVX512 inline __m512d wrap_lanes(__m512d a, __mmask8& general) {
+  constexpr double kPi = std::numbers::pi, kTwoPi = 2.0 * std::numbers::pi;
+  const __m512d pi = _mm512_set1_pd(kPi), two_pi = _mm512_set1_pd(kTwoPi);
+  const __mmask8 above = _mm512_cmp_pd_mask(a, pi, _CMP_GT_OQ);
+  const __mmask8 below = _mm512_cmp_pd_mask(a, pi, _CMP_LE_OQ) & _mm512_cmp_pd_mask(a, neg_lanes(pi), _CMP_LE_OQ);
+  const __mmask8 inside = _mm512_cmp_pd_mask(a, neg_lanes(pi), _CMP_GT_OQ) & _mm512_cmp_pd_mask(a, pi, _CMP_LE_OQ);
+  const __mmask8 up = _mm512_mask_cmp_pd_mask(above, a, _mm512_set1_pd(9.0), _CMP_LE_OQ);
+  const __mmask8 down = _mm512_mask_cmp_pd_mask(below, a, _mm512_set1_pd(-9.0), _CMP_GE_OQ);
+  general = inside | up | down;
+  __m512d r = _mm512_mask_sub_pd(a, up, a, two_pi);
+  r = _mm512_mask_add_pd(r, down, a, two_pi);
+  // a = -2 pi: remainder keeps a's sign, -0.
+  const __mmask8 minus_two_pi = _mm512_mask_cmp_pd_mask(down, a, neg_lanes(two_pi), _CMP_EQ_OQ);
+  return _mm512_mask_mov_pd(r, minus_two_pi, _mm512_set1_pd(-0.0));
+}
+
+// Agents k .. k + 7 at once where they forage far from the predator (mode kForage, and with a
+// predator an estimated distance above 2 r_p: area I) and the reunion looks no farther than R
+// (so v^b = 0): the potential field (4.19) over the rows, slot by slot across the eight agents
+// (each agent's pulls still added in row order), the food pull (4.9), the combination (4.24) and
+// the reference (5.1), with every operation of potential_field, nav_begin and nav_end in the same
+// order (intrinsics are never contracted), so the same bits. Returns the lanes it stored; the
+// others (evading, captured, areas II-IV, and the rare arguments atan2_lanes and wrap_lanes leave
+// out) are the caller's, one agent at a time, from the columns as they were.
+SHOAL_TARGET_AVX512_POPCNT inline __mmask8 forage_lanes(const NavConstants& c, const NavigationView& v,
+                                                        std::size_t k) {
+  const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0);
+  const __m256i mode = _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(v.mode.data() + k)));
+  __mmask8 m = _mm256_cmpeq_epi32_mask(mode, _mm256_set1_epi32(static_cast<int>(Mode::kForage)));
+  const __m512d x = _mm512_loadu_pd(v.x.data() + k), y = _mm512_loadu_pd(v.y.data() + k);
+  if (c.predator != 0) {
+    const __m512d rpx = _mm512_sub_pd(x, _mm512_loadu_pd(v.wp_x.data() + k));
+    const __m512d rpy = _mm512_sub_pd(y, _mm512_loadu_pd(v.wp_y.data() + k));
+    const __m512d d_p = _mm512_maskz_sqrt_pd(0xff, _mm512_add_pd(_mm512_mul_pd(rpx, rpx), _mm512_mul_pd(rpy, rpy)));
+    m = _mm512_mask_cmp_pd_mask(m, d_p, _mm512_set1_pd(c.r_p), _CMP_NLT_UQ);  // no evasion
+    m = _mm512_mask_cmp_pd_mask(m, d_p, _mm512_set1_pd(2.0 * c.r_p), _CMP_GT_OQ);  // area I
+  }
+  if (m == 0) return 0;
+  // (4.19) over the rows, slot j of the eight at a time.
+  const __m256i count =
+      _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(v.count.data() + k)));
+  const auto n_max = static_cast<std::int32_t>(v.n_max);
+  const __m256i slot0 = _mm256_mullo_epi32(_mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), _mm256_set1_epi32(n_max));
+  const std::int32_t* rows = v.neighbors.data() + k * v.n_max;
+  const __m512d spacing = _mm512_set1_pd(c.spacing), min_d = _mm512_set1_pd(1e-12);
+  __m512d sx = zero, sy = zero;
+  __m256i used = _mm256_setzero_si256();
+  for (std::int32_t j = 0; j < n_max; ++j) {
+    const __mmask8 valid = _mm256_mask_cmpgt_epi32_mask(m, count, _mm256_set1_epi32(j));
+    if (valid == 0) break;
+    const __m256i ids = _mm256_mmask_i32gather_epi32(_mm256_setzero_si256(), valid,
+                                                     _mm256_add_epi32(slot0, _mm256_set1_epi32(j)), rows, 4);
+    const __m512d ex = _mm512_sub_pd(_mm512_mask_i32gather_pd(zero, valid, ids, v.x.data(), 8), x);
+    const __m512d ey = _mm512_sub_pd(_mm512_mask_i32gather_pd(zero, valid, ids, v.y.data(), 8), y);
+    const __m512d d = _mm512_maskz_sqrt_pd(valid, _mm512_add_pd(_mm512_mul_pd(ex, ex), _mm512_mul_pd(ey, ey)));
+    const __mmask8 kept = _mm512_mask_cmp_pd_mask(valid, d, min_d, _CMP_NLT_UQ);  // NaN is kept
+    const __m512d f = _mm512_sub_pd(one, _mm512_maskz_div_pd(kept, spacing, d));
+    sx = _mm512_mask_add_pd(sx, kept, sx, _mm512_mul_pd(f, ex));
+    sy = _mm512_mask_add_pd(sy, kept, sy, _mm512_mul_pd(f, ey));
+    used = _mm256_mask_add_epi32(used, kept, used, _mm256_set1_epi32(1));
+  }
+  const __mmask8 any = _mm256_cmpgt_epi32_mask(used, _mm256_setzero_si256());
+  const __m512d nused = _mm512_maskz_cvtepi32_pd(0xff, used);
+  const __m512d dx = _mm512_maskz_div_pd(any, sx, nused), dy = _mm512_maskz_div_pd(any, sy, nused);
+  // (4.9), softened: (w^f - x) / max(|w^f - x|, food_softening).
+  const __m512d fx = _mm512_sub_pd(_mm512_loadu_pd(v.wf_x.data() + k), x);
+  const __m512d fy = _mm512_sub_pd(_mm512_loadu_pd(v.wf_y.data() + k), y);
+  const __m512d len = _mm512_maskz_sqrt_pd(0xff, _mm512_add_pd(_mm512_mul_pd(fx, fx), _mm512_mul_pd(fy, fy)));
+  const __m512d soft = _mm512_set1_pd(c.food_softening);
+  const __m512d scale = _mm512_mask_mov_pd(len, _mm512_cmp_pd_mask(len, soft, _CMP_LT_OQ), soft);
+  const __mmask8 pulls = _mm512_cmp_pd_mask(scale, min_d, _CMP_GT_OQ);
+  const __m512d ax = _mm512_maskz_div_pd(pulls, fx, scale), ay = _mm512_maskz_div_pd(pulls, fy, scale);
+  // nav_end with v^b = (0, 0).
+  const __mmask8 switched = _mm512_cmp_pd_mask(ax, zero, _CMP_NEQ_UQ) | _mm512_cmp_pd_mask(ay, zero, _CMP_NEQ_UQ);
+  const __m512d li = _mm512_maskz_mov_pd(switched, _mm512_set1_pd(c.lambda));
+  const __m512d alpha = _mm512_set1_pd(c.alpha), beta_b = _mm512_mul_pd(_mm512_set1_pd(c.beta), zero);
+  const __m512d gamma = _mm512_set1_pd(c.gamma), rest = _mm512_sub_pd(one, li);
+  __m512d vx = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(li, _mm512_add_pd(_mm512_mul_pd(alpha, ax), beta_b)),
+                                           _mm512_mul_pd(rest, _mm512_loadu_pd(v.vg_x.data() + k))),
+                             _mm512_mul_pd(gamma, dx));
+  __m512d vy = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(li, _mm512_add_pd(_mm512_mul_pd(alpha, ay), beta_b)),
+                                           _mm512_mul_pd(rest, _mm512_loadu_pd(v.vg_y.data() + k))),
+                             _mm512_mul_pd(gamma, dy));
+  const __m512d speed = _mm512_maskz_sqrt_pd(0xff, _mm512_add_pd(_mm512_mul_pd(vx, vx), _mm512_mul_pd(vy, vy)));
+  const __m512d v_max = _mm512_set1_pd(c.v_max);
+  const __mmask8 over = _mm512_cmp_pd_mask(speed, v_max, _CMP_GT_OQ);
+  const __m512d s = _mm512_maskz_div_pd(over, v_max, speed);
+  vx = _mm512_mask_mul_pd(vx, over, vx, s);
+  vy = _mm512_mask_mul_pd(vy, over, vy, s);
+  const __m512d vd = _mm512_mask_mov_pd(speed, _mm512_cmp_pd_mask(v_max, speed, _CMP_LT_OQ), v_max);
+  const __m512d thetad = _mm512_loadu_pd(v.thetad.data() + k);
+  const __mmask8 moving = _mm512_mask_cmp_pd_mask(m, vd, min_d, _CMP_GT_OQ);
+  __mmask8 turned = 0, wrapped = 0;
+  const __m512d th_new = _mm512_mask_mov_pd(thetad, moving, atan2_lanes(vy, vx, moving, turned));
+  const __m512d turn = wrap_lanes(_mm512_sub_pd(th_new, thetad), wrapped);
+  const __m512d wd = _mm512_div_pd(turn, _mm512_set1_pd(c.dt));
+  const __mmask8 done = m & ~(moving & ~turned) & wrapped;
+  _mm512_mask_storeu_pd(v.delta_x.data() + k, done, dx);
+  _mm512_mask_storeu_pd(v.delta_y.data() + k, done, dy);
+  _mm512_mask_storeu_pd(v.v_x.data() + k, done, vx);
+  _mm512_mask_storeu_pd(v.v_y.data() + k, done, vy);
+  _mm512_mask_storeu_pd(v.vd.data() + k, done, vd);
+  _mm512_mask_storeu_pd(v.wd.data() + k, done, wd);
+  return done;
+}
+
 // Flattened: the lane functions are inlined here, where the target matches (an always_inline
-// chain through the generic navigation_agents would not type-check its target).
+// chain through the generic navigation_agents would not type-check its target). With the thesis
+// scenes' reunion (no farther than R) eight agents at a time in forage_lanes, the rest one by one.
 [[gnu::flatten]] SHOAL_TARGET_AVX512_POPCNT void navigation_range_avx512(const NavigationParams& p,
                                                                          const NavigationView& v, std::size_t begin,
                                                                          std::size_t end) {
-  navigation_agents<true>(p, v, begin, end);
+  if (p.reunion_range > p.range) {
+    navigation_agents<true>(p, v, begin, end);
+    return;
+  }
+  const NavConstants c = constants(p);
+  std::size_t k = begin;
+  for (; k + 8 <= end; k += 8) {
+    for (std::size_t j = k + kAhead; j < k + kAhead + 8 && j < end; ++j) prefetch_row(v, j);
+    const unsigned done = forage_lanes(c, v, k);
+    for (unsigned rest = ~done & 0xffu; rest != 0; rest &= rest - 1)
+      navigation_agent<true>(c, p, v, k + static_cast<unsigned>(__builtin_ctz(rest)));
+  }
+  for (; k < end; ++k) navigation_agent<true>(c, p, v, k);
 }
 #endif
 

@@ -298,14 +298,19 @@ TEST(Navigation, LeavingEvasionHasAHysteresisBand) {
   EXPECT_EQ(f.mode[0], static_cast<std::uint8_t>(Mode::kForage));
 }
 
-// The AVX-512 copy of the kernel (the potential field and the reunion's row in lanes) against the
-// plain one, bitwise, on fleets that reach every branch: clusters with coincident agents (pairs
-// with no direction), cell-border points and strays, a predator estimated among some agents
-// (evasion, areas II and III), evading and captured agents, short and full rows, and a NaN.
+// The AVX-512 copy of the kernel against the plain one, bitwise, on fleets that reach every
+// branch: clusters with coincident agents (pairs with no direction), cell-border points and strays,
+// a predator estimated among some agents (evasion, areas II and III), evading and captured agents,
+// short and full rows, and a NaN. With the reunion beyond R the copy runs one agent at a time (the
+// potential field and the reunion's row in lanes); at R, eight foraging agents at a time
+// (forage_lanes), and the fleet also holds the arguments its lanes hand back to the scalar code:
+// velocities along an axis (atan2 of y = 0 or x = 0), x exactly 1, a turn beyond 9 rad (wrap_angle's
+// remainder), agents with no neighbour and no pull, and a NaN heading.
 TEST(NavigationLanes, TheAvx512CopyIsBitwiseThePlainKernel) {
   if (!kernels::simd_isa_supported(kernels::SimdIsa::kAvx512)) GTEST_SKIP() << "this CPU has no AVX-512";
   for (std::uint64_t seed : {1u, 2u, 3u}) {
     for (std::size_t n_max : {1u, 6u, 8u}) {
+     for (const double reunion : {24.0, 6.0}) {
       const std::size_t n = 3000;
       Fleet f(n);
       f.n_max = n_max;
@@ -332,7 +337,23 @@ TEST(NavigationLanes, TheAvx512CopyIsBitwiseThePlainKernel) {
       f.x[17] = std::nan("");  // a NaN neighbour poisons its rows' pulls alike in both copies
       kernels::NavigationParams p = params(true);
       p.predator_theta = 0.7;
-      p.reunion_range = 24.0;  // beyond R, so edges find agents to reunite with (at R they cannot)
+      p.reunion_range = reunion;  // beyond R, edges find agents to reunite with (at R they cannot)
+      p.v_max = 2.0;              // so that a velocity (1, 0.5) is not clipped
+      // Strays far apart (no neighbour, so no potential field) on the food (no pull), foraging
+      // far from the predator: v_k is (1 - lambda) v^g, here exactly the group velocity.
+      const double axis[][2] = {{1.0, 0.5}, {0.7, 0.0}, {-0.7, 0.0}, {0.0, 0.7},
+                                {0.0, -0.7}, {1.0, 0.0}, {0.3, -0.4}, {-0.6, 0.2}};
+      const double heading[] = {0.25, 20.0, -20.0, 6.5, -6.5};  // turns beyond 9 rad, and up to it
+      for (std::size_t i = 0; i < 40; ++i) {
+        const std::size_t k = 100 + i;
+        f.x[k] = 1e5 + 1e3 * static_cast<double>(i), f.y[k] = -1e5;
+        f.wfx[k] = f.x[k], f.wfy[k] = f.y[k];
+        f.wpx[k] = f.wpy[k] = 1e9;
+        f.mode[k] = static_cast<std::uint8_t>(Mode::kForage);
+        f.vgx[k] = axis[i % 8][0], f.vgy[k] = axis[i % 8][1];
+        f.thd[k] = heading[i / 8];
+      }
+      f.thd[99] = std::nan("");
       Fleet g = f;
       const kernels::NavigationView vf = f.view();
       const kernels::NavigationView vg = g.view();
@@ -354,6 +375,7 @@ TEST(NavigationLanes, TheAvx512CopyIsBitwiseThePlainKernel) {
       EXPECT_TRUE(same(f.xd, g.xd) && same(f.yd, g.yd) && same(f.thd, g.thd)) << seed;
       EXPECT_TRUE(same(f.vd, g.vd) && same(f.wd, g.wd) && same(f.ex, g.ex) && same(f.ey, g.ey)) << seed;
       EXPECT_EQ(f.mode, g.mode);
+     }
     }
   }
 }
