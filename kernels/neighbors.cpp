@@ -285,6 +285,11 @@ SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p
     const __m512d vqx = _mm512_set1_pd(qx), vqy = _mm512_set1_pd(qy);
     const __m256i vself = _mm256_set1_epi32(self);
     std::size_t a = 0;
+    // The first 8 accepted candidates are also kept in registers (expanded in after the ones
+    // before): a list that short is ranked from them, not reloaded from sel_d2 and sel_id, whose
+    // compressed stores at any offset a vector load could only read after they retire.
+    __m512d reg_d2 = _mm512_setzero_pd();
+    __m256i reg_id = _mm256_setzero_si256();
     for (std::size_t r = 0; r < nr; ++r) {
       const Run run = runs[r];
       const __m256i vrow = _mm256_set1_epi32(run.row);
@@ -306,14 +311,35 @@ SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p
         k &= _mm256_mask_cmpneq_epi32_mask(m, id, vself);
         k &= _mm256_mask_cmpeq_epi32_mask(m, cy, vrow);
         k &= _mm256_mask_cmple_epu32_mask(m, _mm256_sub_epi32(cx, vlo), vspan);
-        _mm512_storeu_pd(sel_d2 + a, _mm512_maskz_compress_pd(k, d2));
-        _mm256_storeu_si256(reinterpret_cast<__m256i*>(sel_id + a), _mm256_maskz_compress_epi32(k, id));
-        a += static_cast<std::size_t>(__builtin_popcount(k));
+        const __m512d kd2 = _mm512_maskz_compress_pd(k, d2);
+        const __m256i kid = _mm256_maskz_compress_epi32(k, id);
+        _mm512_storeu_pd(sel_d2 + a, kd2);
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(sel_id + a), kid);
+        const auto pc = static_cast<unsigned>(__builtin_popcount(k));
+        if (a < 8) {
+          const auto place = static_cast<__mmask8>(((1u << pc) - 1u) << a);  // lanes a .. a + pc - 1 (below 8)
+          reg_d2 = _mm512_mask_expand_pd(reg_d2, place, kd2);
+          reg_id = _mm256_mask_expand_epi32(reg_id, place, kid);
+        }
+        a += pc;
       }
     }
     std::int32_t* row = out + static_cast<std::size_t>(self) * n_max;
     const std::size_t kept = a < n_max ? a : n_max;
-    if (a <= kLaneRanked) {
+    if (a <= 8) {
+      // Rank i = how many of the list come before candidate i by (d^2, id), from the registers.
+      _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
+      const auto valid = static_cast<__mmask8>((1u << a) - 1u);
+      for (std::size_t i = 0; i < a; ++i) {
+        const __m512d di = _mm512_maskz_permutexvar_pd(0xff, _mm512_set1_epi64(static_cast<long long>(i)), reg_d2);
+        const __m256i ii = _mm256_permutexvar_epi32(_mm256_set1_epi32(static_cast<int>(i)), reg_id);
+        const __mmask8 lt = _mm512_mask_cmp_pd_mask(valid, reg_d2, di, _CMP_LT_OQ);
+        const __mmask8 eq = _mm512_mask_cmp_pd_mask(valid, reg_d2, di, _CMP_EQ_OQ);
+        const __mmask8 ahead = lt | (eq & _mm256_mask_cmplt_epi32_mask(valid, reg_id, ii));
+        ranked[__builtin_popcount(ahead)] = sel_id[i];
+      }
+      for (std::size_t j = 0; j < n_max; ++j) row[j] = ranked[j];  // scalar: each load reads one store
+    } else if (a <= kLaneRanked) {
       _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
       const std::size_t nv = (a + 7) / 8;
       for (std::size_t i = 0; i < a; ++i) {
