@@ -467,15 +467,10 @@ template <bool Limits, int kLanes>
     const auto mode = static_cast<Mode>(v.mode[i]);
     L.x[l] = v.x[i], L.y[l] = v.y[i], L.th[l] = v.theta[i];
     L.xd[l] = v.xd[i], L.yd[l] = v.yd[i], L.thd[l] = v.thetad[i];
-    if (resync) {
-      sincos_poly(L.th[l], L.s[l], L.c[l]);
-      sincos_poly(L.thd[l], L.sd[l], L.cd[l]);
-    } else {
+    if (!resync) {
       L.c[l] = v.cos_theta[i], L.s[l] = v.sin_theta[i], L.cd[l] = v.cos_thetad[i], L.sd[l] = v.sin_thetad[i];
     }
     L.vd[l] = v.vd[i], L.wd[l] = v.wd[i];
-    const ArcFactors rf = arc_factors(L.wd[l] * h);
-    L.rsinc[l] = rf.sinc, L.rcosc[l] = rf.cosc, L.rcp[l] = rf.cp, L.rsp[l] = rf.sp;
     L.phid[l] = L.wd[l] * h, L.dd[l] = L.vd[l] * h;
     const BacksteppingGains& k = mode == Mode::kEvade ? p.evade : p.forage;
     // k2 vd and k3 vd: the first products of (5.12)'s k2 vd zy and k3 vd szt (left to right), the
@@ -488,6 +483,29 @@ template <bool Limits, int kLanes>
     L.u1[l] = v.u1[i], L.u2[l] = v.u2[i];
     L.alive[l] = 1.0;
     L.kflag[l] = -1.0;
+  }
+  // The unit headings (at a step's start) and the reference's arc factors of the n agents in one
+  // branch-free lane loop: sincos_poly's and arc_factors' polynomial paths, for every lane, then
+  // their other paths (a heading beyond kSincosPolyLimit, an arc beyond kSmallPhi, NaN) in scalar
+  // for the lanes that take them: the same operations per lane, so the same bits.
+  const int nn = static_cast<int>(n);
+#pragma omp simd
+  for (int l = 0; l < nn; ++l) {
+    if (resync) {
+      // The reduced argument only where it is used (a heading past the limit may be NaN or huge).
+      const double th = L.th[l], thd = L.thd[l];
+      sincos_reduced(std::fabs(th) < kSincosPolyLimit ? th : 0.0, L.s[l], L.c[l]);
+      sincos_reduced(std::fabs(thd) < kSincosPolyLimit ? thd : 0.0, L.sd[l], L.cd[l]);
+    }
+    arc_factors_small(L.phid[l], L.rsinc[l], L.rcosc[l], L.rcp[l], L.rsp[l]);
+  }
+  for (int l = 0; l < nn; ++l) {
+    if (resync && !(std::fabs(L.th[l]) < kSincosPolyLimit)) sincos_poly(L.th[l], L.s[l], L.c[l]);
+    if (resync && !(std::fabs(L.thd[l]) < kSincosPolyLimit)) sincos_poly(L.thd[l], L.sd[l], L.cd[l]);
+    if (!(std::fabs(L.phid[l]) <= kSmallPhi)) {
+      const ArcFactors rf = arc_factors(L.phid[l]);
+      L.rsinc[l] = rf.sinc, L.rcosc[l] = rf.cosc, L.rcp[l] = rf.cp, L.rsp[l] = rf.sp;
+    }
   }
   // A block with no pushed and no captured lane (dummy lanes are captured) skips those selects:
   // they would keep every value, so both loops give the same bits.

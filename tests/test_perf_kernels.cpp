@@ -158,8 +158,8 @@ TEST(ZohSubsteps, ReportsTheFirstFlaggedSubstep) {
 namespace {
 
 // Inputs that reach every path of the vectorised kernel: large turn rates (|phi| > 0.78, the
-// scalar fix-up), unwrapped headings, non-finite inputs at a few agents, odd lengths (a partial
-// last block of lanes).
+// scalar fix-up), unwrapped headings (some beyond the polynomial sin/cos), non-finite inputs at a
+// few agents, odd lengths (a partial last block of lanes).
 void stress(Columns& c, std::uint64_t seed) {
   c.random(seed);
   std::mt19937_64 r(seed ^ 0x5eed);
@@ -171,6 +171,12 @@ void stress(Columns& c, std::uint64_t seed) {
     if (u(r) < 0.05) c.u2[i] = 300.0 * (u(r) - 0.5);
     if (u(r) < 0.002) c.vd[i] = std::numeric_limits<double>::quiet_NaN();
     if (u(r) < 0.002) c.xd[i] = std::numeric_limits<double>::infinity();
+    // Headings beyond sincos_poly's polynomial range or not finite, and a NaN turn rate: the lane
+    // set-up's scalar paths.
+    if (u(r) < 0.004) c.th[i] = 4e5 * (u(r) - 0.5) + (u(r) < 0.5 ? 3e5 : -3e5);
+    if (u(r) < 0.004) c.thd[i] = 4e5 * (u(r) - 0.5) + (u(r) < 0.5 ? 3e5 : -3e5);
+    if (u(r) < 0.002) c.th[i] = std::numeric_limits<double>::quiet_NaN();
+    if (u(r) < 0.002) c.wd[i] = std::numeric_limits<double>::quiet_NaN();
   }
   for (std::size_t i = 0; i < c.x.size(); ++i) {
     double sn, cs;
