@@ -257,6 +257,17 @@ SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p
       wx0 = x0, wx1 = x1, wy0 = y0, wy1 = y1;
       nr = 0, total = 0;
       runs_ok = true;
+      // The entries of the cells that a window two columns on adds, requested now, so that a cell
+      // list just built streams in ahead of the queries (one column ahead gained less).
+      for (std::int64_t cy = y0; cy <= y1; ++cy) {
+        const std::int32_t rn =
+            gstart[cell_bucket(static_cast<std::int32_t>(x1 + 2), static_cast<std::int32_t>(cy), g.log2_table)];
+        __builtin_prefetch(ex + rn);
+        __builtin_prefetch(ey + rn);
+        __builtin_prefetch(eid + rn);
+        __builtin_prefetch(ecx + rn);
+        __builtin_prefetch(ecy + rn);
+      }
       for (std::int64_t cy = y0; cy <= y1 && runs_ok; ++cy) {
         const auto row = static_cast<std::int32_t>(cy);
         std::int64_t cc = x0;
