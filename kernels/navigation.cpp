@@ -336,12 +336,14 @@ SHOAL_TARGET_AVX512 inline __m512d atan2_lanes(__m512d y, __m512d x, __mmask8 m,
   lo = _mm512_mask_mov_pd(lo, r1, _mm512_set1_pd(2.26987774529616870924e-17));
   const __m512d z = _mm512_mul_pd(t, t);
   const __m512d w = _mm512_mul_pd(z, z);
-  __m512d s1 = _mm512_add_pd(_mm512_set1_pd(4.97687799461593236017e-02), _mm512_mul_pd(w, _mm512_set1_pd(1.62858201153657823623e-02)));
+  __m512d s1 = _mm512_add_pd(_mm512_set1_pd(4.97687799461593236017e-02),
+                             _mm512_mul_pd(w, _mm512_set1_pd(1.62858201153657823623e-02)));
   s1 = _mm512_add_pd(_mm512_set1_pd(6.66107313738753120669e-02), _mm512_mul_pd(w, s1));
   s1 = _mm512_add_pd(_mm512_set1_pd(9.09088713343650656196e-02), _mm512_mul_pd(w, s1));
   s1 = _mm512_add_pd(_mm512_set1_pd(1.42857142725034663711e-01), _mm512_mul_pd(w, s1));
   s1 = _mm512_mul_pd(z, _mm512_add_pd(_mm512_set1_pd(3.33333333333329318027e-01), _mm512_mul_pd(w, s1)));
-  __m512d s2 = _mm512_add_pd(_mm512_set1_pd(-5.83357013379057348645e-02), _mm512_mul_pd(w, _mm512_set1_pd(-3.65315727442169155270e-02)));
+  __m512d s2 = _mm512_add_pd(_mm512_set1_pd(-5.83357013379057348645e-02),
+                             _mm512_mul_pd(w, _mm512_set1_pd(-3.65315727442169155270e-02)));
   s2 = _mm512_add_pd(_mm512_set1_pd(-7.69187620504482999495e-02), _mm512_mul_pd(w, s2));
   s2 = _mm512_add_pd(_mm512_set1_pd(-1.11111104054623557880e-01), _mm512_mul_pd(w, s2));
   s2 = _mm512_mul_pd(w, _mm512_add_pd(_mm512_set1_pd(-1.99999999998764832476e-01), _mm512_mul_pd(w, s2)));
@@ -350,8 +352,8 @@ SHOAL_TARGET_AVX512 inline __m512d atan2_lanes(__m512d y, __m512d x, __mmask8 m,
   const __m512d at = _mm512_mask_mov_pd(reduced, r0, _mm512_sub_pd(t, ts));
   // atan2_poly's quadrant: x < 0 takes pi - (z - pi_lo), y < 0 the negative.
   const __mmask8 nx = _mm512_cmp_pd_mask(x, zero, _CMP_LT_OQ), ny = _mm512_cmp_pd_mask(y, zero, _CMP_LT_OQ);
-  const __m512d left =
-      _mm512_sub_pd(_mm512_set1_pd(3.14159265358979311600e+00), _mm512_sub_pd(at, _mm512_set1_pd(1.22464679914735317720e-16)));
+  const __m512d left = _mm512_sub_pd(_mm512_set1_pd(3.14159265358979311600e+00),
+                                     _mm512_sub_pd(at, _mm512_set1_pd(1.22464679914735317720e-16)));
   const __m512d a = _mm512_mask_mov_pd(at, nx, left);
   return _mm512_mask_mov_pd(a, ny, neg_lanes(a));
 }
