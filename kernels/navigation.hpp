@@ -52,7 +52,8 @@ struct NavigationView {
 /// Runs the navigation of agents [begin, end) (see the header comment for the rules).
 void navigation_range(const NavigationParams& p, const NavigationView& v, std::size_t begin, std::size_t end);
 /// navigation_range on the copy for `isa` (kernels/isa.hpp): the AVX-512 copy, for rows of up to 8,
-/// runs the potential field in lanes (potential_field_lanes); every copy gives the same bits.
+/// runs the potential field in lanes (potential_field_lanes) and, with a reunion no farther than
+/// R, eight foraging agents of area I at a time; every copy gives the same bits.
 void navigation_range_isa(SimdIsa isa, const NavigationParams& p, const NavigationView& v, std::size_t begin,
                           std::size_t end);
 /// Runs navigation_range_isa (the widest copy this CPU runs) over all agents on the OpenMP team.

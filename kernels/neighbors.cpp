@@ -214,6 +214,14 @@ struct Run {
   std::uint32_t lo, span;  // cell columns lo .. lo + span
 };
 
+// The lanes of (d, id) (among `valid`) that come before (di, ii) by (d^2, id): the lane query's
+// rank of a candidate is the count of these over its list.
+SHOAL_TARGET_AVX512 inline __mmask8 ranked_ahead(__mmask8 valid, __m512d d, __m256i id, __m512d di, __m256i ii) {
+  const __mmask8 lt = _mm512_mask_cmp_pd_mask(valid, d, di, _CMP_LT_OQ);
+  const __mmask8 eq = _mm512_mask_cmp_pd_mask(valid, d, di, _CMP_EQ_OQ);
+  return lt | (eq & _mm256_mask_cmplt_epi32_mask(valid, id, ii));
+}
+
 SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p, const GridView& g,
                                                          const NeighborView& v, std::size_t begin,
                                                          std::size_t end) {
@@ -344,12 +352,10 @@ SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p
       for (std::size_t i = 0; i < a; ++i) {
         const __m512d di = _mm512_maskz_permutexvar_pd(0xff, _mm512_set1_epi64(static_cast<long long>(i)), reg_d2);
         const __m256i ii = _mm256_permutexvar_epi32(_mm256_set1_epi32(static_cast<int>(i)), reg_id);
-        const __mmask8 lt = _mm512_mask_cmp_pd_mask(valid, reg_d2, di, _CMP_LT_OQ);
-        const __mmask8 eq = _mm512_mask_cmp_pd_mask(valid, reg_d2, di, _CMP_EQ_OQ);
-        const __mmask8 ahead = lt | (eq & _mm256_mask_cmplt_epi32_mask(valid, reg_id, ii));
-        ranked[__builtin_popcount(ahead)] = sel_id[i];
+        ranked[__builtin_popcount(ranked_ahead(valid, reg_d2, reg_id, di, ii))] = sel_id[i];
       }
-      for (std::size_t j = 0; j < n_max; ++j) row[j] = ranked[j];  // scalar: each load reads one store
+      // Copied element by element (no vector load over the scalar stores just made).
+      for (std::size_t j = 0; j < n_max; ++j) row[j] = ranked[j];
     } else if (a <= kLaneRanked) {
       _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
       const std::size_t nv = (a + 7) / 8;
@@ -362,10 +368,7 @@ SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p
           const auto valid = static_cast<__mmask8>(left >= 8 ? 0xffu : (1u << left) - 1u);
           const __m512d d = _mm512_load_pd(sel_d2 + 8 * w);
           const __m256i id = _mm256_load_si256(reinterpret_cast<const __m256i*>(sel_id + 8 * w));
-          const __mmask8 lt = _mm512_mask_cmp_pd_mask(valid, d, di, _CMP_LT_OQ);
-          const __mmask8 eq = _mm512_mask_cmp_pd_mask(valid, d, di, _CMP_EQ_OQ);
-          const __mmask8 ahead = lt | (eq & _mm256_mask_cmplt_epi32_mask(valid, id, ii));
-          rank += static_cast<unsigned>(__builtin_popcount(ahead));
+          rank += static_cast<unsigned>(__builtin_popcount(ranked_ahead(valid, d, id, di, ii)));
         }
         ranked[rank] = sel_id[i];  // rank < a <= kLaneRanked
       }
