@@ -11,7 +11,7 @@ namespace shoal::kernels {
 
 std::size_t GridSizes::bytes() const {
   return (table + 1) * sizeof(std::int32_t) +
-         entries * (4 * sizeof(std::int32_t) + 4 * sizeof(double) + sizeof(std::uint32_t)) +
+         entries * (3 * sizeof(std::int32_t) + 2 * sizeof(double) + sizeof(SortEntry)) +
          block_hist * sizeof(std::int32_t) + digit_start * sizeof(std::int32_t);
 }
 
@@ -22,7 +22,7 @@ GridSizes grid_sizes(std::size_t n) {
   z.log2_table = std::countr_zero(z.table);
   z.coarse_bits = std::min(kCoarseBits, z.log2_table);
   z.entries = n;
-  z.block_hist = block_count(n) * (std::size_t{1} << z.coarse_bits);
+  z.block_hist = block_count(n, kSortBlock) * (std::size_t{1} << z.coarse_bits);
   z.digit_start = 2 * (std::size_t{1} << z.coarse_bits) + 1;  // offsets, then running cursors
   return z;
 }
@@ -32,14 +32,47 @@ namespace {
 bool storage_fits(const GridSizes& z, const GridStorage& s) {
   const std::size_t n = z.entries;
   return s.start.size() >= z.table + 1 && s.id.size() >= n && s.x.size() >= n && s.y.size() >= n &&
-         s.cx.size() >= n && s.cy.size() >= n && s.order.size() >= n && s.order_x.size() >= n &&
-         s.order_y.size() >= n && s.order_bucket.size() >= n &&
-         s.block_hist.size() >= z.block_hist && s.digit_start.size() >= z.digit_start;
+         s.cx.size() >= n && s.cy.size() >= n && s.order.size() >= n && s.block_hist.size() >= z.block_hist && s.digit_start.size() >= z.digit_start;
+}
+
+}  // namespace
+
+namespace {
+
+// The bucket of every point in [b, e), in lanes (inactive ones too: the caller skips them), one
+// copy per instruction set. Integer and exact double operations only, so every copy gives the
+// same buckets as cell_bucket(cell_coord(x), cell_coord(y)) one point at a time.
+[[gnu::always_inline]] inline void buckets_of(const double* __restrict px, const double* __restrict py, double inv,
+                                              int log2t, std::int32_t* __restrict bucket, std::size_t b,
+                                              std::size_t e) {
+#pragma omp simd
+  for (std::size_t i = b; i < e; ++i) {
+    bucket[i] = static_cast<std::int32_t>(cell_bucket(cell_coord(px[i], inv), cell_coord(py[i], inv), log2t));
+  }
+}
+
+void buckets_sse2(const double* px, const double* py, double inv, int log2t, std::int32_t* bucket, std::size_t b,
+                  std::size_t e) {
+  buckets_of(px, py, inv, log2t, bucket, b, e);
+}
+
+SHOAL_TARGET_AVX2 void buckets_avx2(const double* px, const double* py, double inv, int log2t, std::int32_t* bucket,
+                                    std::size_t b, std::size_t e) {
+  buckets_of(px, py, inv, log2t, bucket, b, e);
+}
+
+SHOAL_TARGET_AVX512 void buckets_avx512(const double* px, const double* py, double inv, int log2t,
+                                        std::int32_t* bucket, std::size_t b, std::size_t e) {
+  buckets_of(px, py, inv, log2t, bucket, b, e);
 }
 
 }  // namespace
 
 GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage& s) {
+  return build_grid_isa(SimdIsa::kAuto, p, in, s);
+}
+
+GridView build_grid_isa(SimdIsa requested, const GridParams& p, const GridInput& in, const GridStorage& s) {
   const std::size_t n = in.x.size();
   const GridSizes z = grid_sizes(n);
   GridView g;
@@ -62,25 +95,26 @@ GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage&
   const std::uint8_t* __restrict act = in.active.data();
   std::int32_t* __restrict hist = s.block_hist.data();
   std::int32_t* __restrict dstart = s.digit_start.data();
-  std::int32_t* __restrict order = s.order.data();
-  double* __restrict ox = s.order_x.data();
-  double* __restrict oy = s.order_y.data();
-  std::uint32_t* __restrict ob = s.order_bucket.data();
-  const std::size_t nblocks = block_count(n);
+  SortEntry* __restrict order = s.order.data();
+  const std::size_t nblocks = block_count(n, kSortBlock);
+  const SimdIsa isa = resolve_simd_isa(requested);
 
   {  // The scope of `bucket`, which aliases s.cx (restrict pointers must not meet).
     // Pass 1a: bucket of every agent and a coarse-digit histogram per fixed block. The buckets are
     // kept by id for 1c (the hash costs more than reading them back) in the entry array cx, which is
     // free until pass 2 writes it; buckets are < 2^31, so the int32 holds them exactly.
     std::int32_t* __restrict bucket = s.cx.data();
-    for_blocks(n, [&](std::size_t blk, std::size_t b, std::size_t e) {
+    for_blocks(n, kSortBlock, [&](std::size_t blk, std::size_t b, std::size_t e) {
       std::int32_t* __restrict h = hist + blk * digits;
       std::fill(h, h + digits, 0);
+      switch (isa) {
+        case SimdIsa::kAvx512: buckets_avx512(px, py, inv, log2t, bucket, b, e); break;
+        case SimdIsa::kAvx2: buckets_avx2(px, py, inv, log2t, bucket, b, e); break;
+        default: buckets_sse2(px, py, inv, log2t, bucket, b, e); break;
+      }
       for (std::size_t i = b; i < e; ++i) {
         if (masked && act[i] == 0) continue;
-        const std::uint32_t bk = cell_bucket(cell_coord(px[i], inv), cell_coord(py[i], inv), log2t);
-        bucket[i] = static_cast<std::int32_t>(bk);
-        ++h[bk >> shift];
+        ++h[static_cast<std::uint32_t>(bucket[i]) >> shift];
       }
     });
 
@@ -113,16 +147,13 @@ GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage&
     // Pass 1c: scatter by coarse digit, within a block in id order, blocks in order. The payload
     // (id, position, bucket) travels along so that pass 2 reads it contiguously: gathering it by id
     // there would cost a cache miss per value (ids are random within a digit).
-    for_blocks(n, [&](std::size_t blk, std::size_t b, std::size_t e) {
+    for_blocks(n, kSortBlock, [&](std::size_t blk, std::size_t b, std::size_t e) {
       std::int32_t* __restrict cur = hist + blk * digits;
       for (std::size_t i = b; i < e; ++i) {
         if (masked && act[i] == 0) continue;
         const auto bk = static_cast<std::uint32_t>(bucket[i]);
         const std::int32_t pos = cur[bk >> shift]++;
-        order[pos] = static_cast<std::int32_t>(i);
-        ox[pos] = px[i];
-        oy[pos] = py[i];
-        ob[pos] = bk;
+        order[pos] = SortEntry{px[i], py[i], static_cast<std::int32_t>(i), bk};
       }
     });
   }
@@ -148,7 +179,7 @@ GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage&
       // cursor, ending at the end of b == the begin of b + 1: the final table, start[0] = 0.
       std::int32_t* __restrict cnt = start + base + 1;
       std::fill(cnt, cnt + per_digit, 0);
-      for (std::int32_t t = t0; t < t1; ++t) ++cnt[ob[t] - base];
+      for (std::int32_t t = t0; t < t1; ++t) ++cnt[order[t].bucket - base];
       std::int32_t run = t0;
       for (std::size_t j = 0; j < per_digit; ++j) {
         const std::int32_t k = cnt[j];
@@ -156,12 +187,13 @@ GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage&
         run += k;
       }
       for (std::int32_t t = t0; t < t1; ++t) {
-        const std::int32_t pos = cnt[ob[t] - base]++;
-        eid[pos] = order[t];
-        ex[pos] = ox[t];
-        ey[pos] = oy[t];
-        ecx[pos] = cell_coord(ox[t], inv);
-        ecy[pos] = cell_coord(oy[t], inv);
+        const SortEntry o = order[t];
+        const std::int32_t pos = cnt[o.bucket - base]++;
+        eid[pos] = o.id;
+        ex[pos] = o.x;
+        ey[pos] = o.y;
+        ecx[pos] = cell_coord(o.x, inv);
+        ecy[pos] = cell_coord(o.y, inv);
       }
     }
     start[0] = 0;

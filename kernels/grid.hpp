@@ -29,6 +29,9 @@
 #include <cstdint>
 #include <span>
 
+#include "kernels/isa.hpp"
+#include "kernels/parallel.hpp"
+
 namespace shoal::kernels {
 
 /// Cell coordinates are clamped to [-kCellLimit, kCellLimit - 1]: beyond about kCellLimit * cell (6.4e9 m
@@ -43,6 +46,11 @@ inline constexpr std::size_t kMinTable = 128;
 
 /// Most bits of the bucket index the first (parallel) sort pass splits on.
 inline constexpr int kCoarseBits = 10;
+
+/// Agents per block of the build's first pass, which keeps one coarse-digit histogram per block
+/// and sweeps them all serially for the prefix sum: at 2^kCoarseBits digits a histogram per
+/// kBlock agents would be 2 bytes an agent (2 MiB at 10^6).
+inline constexpr std::size_t kSortBlock = 8 * kBlock;
 
 /// Cell coordinate of a position (m) for cells of side 1 / inv_cell: about floor(v * inv_cell), clamped
 /// to [-kCellLimit, kCellLimit - 1]; NaN maps to -kCellLimit. Monotone in v.
@@ -87,7 +95,7 @@ inline std::uint32_t cell_bucket(std::int32_t cx, std::int32_t cy, int log2_tabl
 struct GridSizes {
   std::size_t table = 0;        ///< buckets T = bit_ceil(n), at least kMinTable
   std::size_t entries = 0;      ///< n: one per point
-  std::size_t block_hist = 0;   ///< block_count(n) * coarse digits
+  std::size_t block_hist = 0;   ///< block_count(n, kSortBlock) * coarse digits
   std::size_t digit_start = 0;  ///< 2 * coarse digits + 1
   int log2_table = 0;           ///< log2(table)
   int coarse_bits = 0;          ///< bits of the first sort pass
@@ -109,15 +117,21 @@ struct GridInput {
   std::span<const std::uint8_t> active;   ///< optional: nonzero = insert; empty = all agents
 };
 
+/// A point after the build's first pass (by coarse digit), with what the second pass needs: one
+/// record, so that the first pass scatters each point to one place rather than four.
+struct SortEntry {
+  double x, y;           ///< position, m
+  std::int32_t id;       ///< agent id
+  std::uint32_t bucket;  ///< cell_bucket of the position
+};
+
 /// Caller-owned scratch, at least the sizes grid_sizes(n) gives. The grid view points into it.
 struct GridStorage {
   std::span<std::int32_t> start;        ///< table + 1: bucket b holds sorted entries [start[b], start[b+1])
   std::span<std::int32_t> id;           ///< entries: agent id of each sorted entry
   std::span<double> x, y;               ///< entries: position of each sorted entry, m
   std::span<std::int32_t> cx, cy;       ///< entries: cell coordinates of each sorted entry
-  std::span<std::int32_t> order;        ///< entries: temporary, agent ids after the first pass
-  std::span<double> order_x, order_y;   ///< entries: temporary, positions after the first pass, m
-  std::span<std::uint32_t> order_bucket;  ///< entries: temporary, buckets after the first pass
+  std::span<SortEntry> order;           ///< entries: temporary, the points after the first pass
   std::span<std::int32_t> block_hist;   ///< block_hist: temporary, per-block coarse histograms
   std::span<std::int32_t> digit_start;  ///< digit_start: temporary, coarse digit offsets
 };
@@ -139,6 +153,10 @@ struct GridView {
 /// Builds the cell list of the active points into s; O(n), parallel, deterministic. An invalid cell
 /// size or too small scratch gives a view with ok == false and no entries.
 GridView build_grid(const GridParams& p, const GridInput& in, const GridStorage& s);
+
+/// build_grid with the first pass's buckets computed by one instruction set's copy
+/// (kernels/isa.hpp); the same grid bit for bit (tests compare them).
+GridView build_grid_isa(SimdIsa isa, const GridParams& p, const GridInput& in, const GridStorage& s);
 
 namespace detail {
 

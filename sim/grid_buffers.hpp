@@ -24,9 +24,9 @@ class GridBuffers {
 
  private:
   kernels::GridSizes sizes_;
-  Column<std::int32_t> start_, id_, cx_, cy_, order_, block_hist_, digit_start_;
-  Column<double> x_, y_, order_x_, order_y_;
-  Column<std::uint32_t> order_bucket_;
+  Column<std::int32_t> start_, id_, cx_, cy_, block_hist_, digit_start_;
+  Column<double> x_, y_;
+  Column<kernels::SortEntry> order_;
 };
 
 }  // namespace shoal::sim

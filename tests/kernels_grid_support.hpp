@@ -10,9 +10,9 @@ namespace shoal::test {
 
 /// Owns scratch of the sizes kernels::grid_sizes(n) asks for and builds grids into it.
 struct GridBuffers {
-  std::vector<std::int32_t> start, id, cx, cy, order, block_hist, digit_start;
-  std::vector<double> x, y, order_x, order_y;
-  std::vector<std::uint32_t> order_bucket;
+  std::vector<std::int32_t> start, id, cx, cy, block_hist, digit_start;
+  std::vector<double> x, y;
+  std::vector<kernels::SortEntry> order;
 
   explicit GridBuffers(std::size_t n) {
     const kernels::GridSizes z = kernels::grid_sizes(n);
@@ -23,14 +23,11 @@ struct GridBuffers {
     order.resize(n);
     x.resize(n);
     y.resize(n);
-    order_x.resize(n);
-    order_y.resize(n);
-    order_bucket.resize(n);
     block_hist.resize(z.block_hist);
     digit_start.resize(z.digit_start);
   }
   kernels::GridStorage storage() {
-    return {start, id, x, y, cx, cy, order, order_x, order_y, order_bucket, block_hist, digit_start};
+    return {start, id, x, y, cx, cy, order, block_hist, digit_start};
   }
   kernels::GridView build(double cell, const std::vector<double>& px, const std::vector<double>& py,
                           const std::vector<std::uint8_t>& active = {}) {

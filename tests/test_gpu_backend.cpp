@@ -634,7 +634,9 @@ TEST(GpuBackend, TheDensityFieldOnTheDeviceIsTheHostsSums) {
           device->splat_density(m.cx, m.cy, m.ppm, 0.5 * m.width, 0.5 * m.height, 1.0 / g.cell_px, g.cols, g.rows);
       ASSERT_EQ(got.size(), want.size());
       EXPECT_TRUE(got == want) << n << " agents, cells of " << cell_px << " px";
-      if (n == 70000) EXPECT_GT(*std::max_element(want.begin(), want.end()), std::uint64_t{1} << 32);
+      if (n == 70000) {
+        EXPECT_GT(*std::max_element(want.begin(), want.end()), std::uint64_t{1} << 32);
+      }
     }
   }
 }

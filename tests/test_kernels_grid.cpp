@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <bit>
 #include <cstring>
 #include <tuple>
 #include <cmath>
@@ -47,8 +48,8 @@ void check_structure(const k::GridView& g, double cell, const std::vector<double
     ASSERT_LE(g.start[b], g.start[b + 1]);
     for (std::int32_t s = g.start[b]; s < g.start[b + 1]; ++s) {
       const auto i = static_cast<std::size_t>(g.id[s]);
-      ASSERT_EQ(g.x[s], x[i]);
-      ASSERT_EQ(g.y[s], y[i]);
+      ASSERT_EQ(std::bit_cast<std::uint64_t>(g.x[s]), std::bit_cast<std::uint64_t>(x[i]));  // NaN too
+      ASSERT_EQ(std::bit_cast<std::uint64_t>(g.y[s]), std::bit_cast<std::uint64_t>(y[i]));
       ASSERT_EQ(g.cx[s], k::cell_coord(x[i], 1.0 / cell));
       ASSERT_EQ(g.cy[s], k::cell_coord(y[i], 1.0 / cell));
       ASSERT_EQ(k::cell_bucket(g.cx[s], g.cy[s], g.log2_table), b);
@@ -95,6 +96,43 @@ TEST(KernelsGrid, SortMatchesStableReferenceOnRandomInputs) {
       GridBuffers buf(n);
       SCOPED_TRACE(testing::Message() << "seed " << seed << " n " << n);
       check_structure(buf.build(6.0, x, y), 6.0, x, y);
+    }
+  }
+}
+
+// The first pass computes buckets in lanes, one copy per instruction set: each copy must give
+// the plain stable sort's grid, bit for bit, at positions every lane path meets: NaN, infinities,
+// beyond the clamp at kCellLimit cells, on cell borders, negative, and inactive agents among them.
+TEST(KernelsGrid, EveryInstructionSetBuildsTheSameGrid) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const double edge = 6.0 * static_cast<double>(k::kCellLimit);
+  const std::vector<double> odd{std::nan(""), kInf, -kInf, 1e300, -1e300, edge, -edge, edge - 6.0, -edge - 6.0,
+                                edge + 6.0, 0.0, -0.0, -6.0, 6.0, -1e-300, 5.999999999999999, -3.0, 1e7};
+  for (std::size_t n : {7u, 33u, 5000u, 40000u}) {
+    std::vector<double> x, y;
+    shoal::test::mixed_points(97 + n, n, x, y);
+    std::mt19937_64 rng(n);
+    std::uniform_int_distribution<std::size_t> pick(0, odd.size() - 1);
+    for (std::size_t i = 0; i < n; i += 3) (i % 2 ? x : y)[i] = odd[pick(rng)];
+    std::vector<std::uint8_t> active(n);
+    for (std::size_t i = 0; i < n; ++i) active[i] = (i % 5) != 1;
+    for (const auto& mask : {std::vector<std::uint8_t>{}, active}) {
+      GridBuffers plain(n);
+      const k::GridView base = k::build_grid_isa(k::SimdIsa::kSse2, {6.0}, {x, y, mask}, plain.storage());
+      check_structure(base, 6.0, x, y, mask);
+      for (k::SimdIsa isa : {k::SimdIsa::kAvx2, k::SimdIsa::kAvx512}) {
+        if (!k::simd_isa_supported(isa)) continue;
+        SCOPED_TRACE(testing::Message() << "n " << n << " isa " << static_cast<int>(isa) << " masked " << !mask.empty());
+        GridBuffers other(n);
+        const k::GridView g = k::build_grid_isa(isa, {6.0}, {x, y, mask}, other.storage());
+        ASSERT_TRUE(g.ok);
+        EXPECT_EQ(plain.start, other.start);
+        EXPECT_EQ(plain.id, other.id);
+        EXPECT_EQ(plain.cx, other.cx);
+        EXPECT_EQ(plain.cy, other.cy);
+        EXPECT_EQ(0, std::memcmp(plain.x.data(), other.x.data(), n * sizeof(double)));
+        EXPECT_EQ(0, std::memcmp(plain.y.data(), other.y.data(), n * sizeof(double)));
+      }
     }
   }
 }

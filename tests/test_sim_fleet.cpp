@@ -131,7 +131,9 @@ TEST(ThesisFleet, TwoUavsEvadeAtDifferentOrientationsAndTheUnchasedOneRetracksTh
     }
     ASSERT_TRUE(entered[0] && entered[1]) << seed;
     const double apart = std::fabs(kernels::wrap_angle(heading[0] - heading[1]));
-    if (seed != 3) EXPECT_GT(apart, 0.5) << seed;  // different orientations
+    if (seed != 3) {
+      EXPECT_GT(apart, 0.5) << seed;  // different orientations
+    }
     const auto chased = static_cast<std::size_t>(s.state().predator.target);
     ASSERT_LT(chased, 2u);
     const std::size_t other = 1 - chased;
