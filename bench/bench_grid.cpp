@@ -3,6 +3,9 @@
 // nearest-agent search (kernels::nearest) from inside the fleet and from far outside it (as
 // fleet_1m's predator starts), items_per_second = queries per second.
 #include <algorithm>
+#include <numeric>
+#include <random>
+#include <vector>
 
 #include "bench_support.hpp"
 
@@ -22,6 +25,29 @@ void BM_GridBuild(benchmark::State& st) {
   bench::set_items(st);
 }
 BENCHMARK(BM_GridBuild)->Apply([](auto* b) { bench::size_thread_args(b); });
+
+// The same points with ids in random order (a fleet whose ids no longer follow its layout): the
+// first pass's runs of one coarse digit, and the second's of one cell, are then a point long.
+void BM_GridBuildShuffled(benchmark::State& st) {
+  const auto n = st.range(0);
+  bench::Points pts(n);
+  std::vector<std::size_t> order(pts.x.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::shuffle(order.begin(), order.end(), std::mt19937_64(7));
+  const std::vector<double> x = pts.x, y = pts.y;
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    pts.x[i] = x[order[i]];
+    pts.y[i] = y[order[i]];
+  }
+  bench::set_threads(st);
+  sim::GridBuffers buffers(static_cast<std::size_t>(n));
+  for (auto _ : st) {
+    const kernels::GridView g = buffers.build(6.0, pts.x, pts.y, pts.active);
+    benchmark::DoNotOptimize(g.start.data());
+  }
+  bench::set_items(st);
+}
+BENCHMARK(BM_GridBuildShuffled)->Apply([](auto* b) { bench::size_thread_args(b); });
 
 // One query a step, from the fleet's centre (found in the first rings) or from 4 km beyond its
 // corner (no agent near: the rings give up and the entries are scanned).

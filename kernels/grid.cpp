@@ -112,10 +112,22 @@ GridView build_grid_isa(SimdIsa requested, const GridParams& p, const GridInput&
         case SimdIsa::kAvx2: buckets_avx2(px, py, inv, log2t, bucket, b, e); break;
         default: buckets_sse2(px, py, inv, log2t, bucket, b, e); break;
       }
+      // Neighbours in id order mostly share a digit: a run of one digit is counted in a register
+      // and added once, not through a load and store of the same counter per agent (each of which
+      // waits for the one before).
+      std::uint32_t run_digit = 0;
+      std::int32_t run = 0;
       for (std::size_t i = b; i < e; ++i) {
         if (masked && act[i] == 0) continue;
-        ++h[static_cast<std::uint32_t>(bucket[i]) >> shift];
+        const std::uint32_t d = static_cast<std::uint32_t>(bucket[i]) >> shift;
+        if (d != run_digit) {
+          h[run_digit] += run;
+          run_digit = d;
+          run = 0;
+        }
+        ++run;
       }
+      h[run_digit] += run;
     });
 
     // Pass 1b: exclusive prefix sum in (digit, block) order, so block k's agents of digit d follow
@@ -149,12 +161,21 @@ GridView build_grid_isa(SimdIsa requested, const GridParams& p, const GridInput&
     // there would cost a cache miss per value (ids are random within a digit).
     for_blocks(n, kSortBlock, [&](std::size_t blk, std::size_t b, std::size_t e) {
       std::int32_t* __restrict cur = hist + blk * digits;
+      // The cursor of the current run of one digit lives in a register, as in 1a.
+      std::uint32_t run_digit = 0;
+      std::int32_t pos = cur[0];
       for (std::size_t i = b; i < e; ++i) {
         if (masked && act[i] == 0) continue;
         const auto bk = static_cast<std::uint32_t>(bucket[i]);
-        const std::int32_t pos = cur[bk >> shift]++;
-        order[pos] = SortEntry{px[i], py[i], static_cast<std::int32_t>(i), bk};
+        const std::uint32_t d = bk >> shift;
+        if (d != run_digit) {
+          cur[run_digit] = pos;
+          run_digit = d;
+          pos = cur[d];
+        }
+        order[pos++] = SortEntry{px[i], py[i], static_cast<std::int32_t>(i), bk};
       }
+      cur[run_digit] = pos;
     });
   }
 
