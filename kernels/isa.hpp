@@ -15,13 +15,18 @@ enum class SimdIsa : std::uint8_t {
   kAuto = 0,    ///< the widest one the CPU supports (what the kernels' plain entry points use)
   kSse2 = 1,    ///< baseline x86-64
   kAvx2 = 2,    ///< AVX2, no FMA
-  kAvx512 = 3,  ///< AVX-512F with VL (256- and 128-bit forms of the AVX-512 instructions), no FMA
+  kAvx512 = 3,  ///< AVX-512F with VL (256- and 128-bit forms of the AVX-512 instructions) and DQ, no FMA
 };
 
 /// The attributes of each copy (on a function definition). AVX-512 copies get VL too: GCC then
 /// uses the masked 256-bit forms for short loops and the 64-bit compares for blends.
 #define SHOAL_TARGET_AVX2 [[gnu::target("avx2")]]
 #define SHOAL_TARGET_AVX512 [[gnu::target("avx512f,avx512vl")]]
+/// The AVX-512 copy of a kernel whose lanes multiply and convert 64-bit integers (the ATC adapt's
+/// noise): DQ has those as single instructions (vpmullq, vcvtuqq2pd), which F emulates in three
+/// to five. Every CPU with AVX-512VL has DQ too. The other kernels keep F and VL: with DQ and BW
+/// the kNN query measured 4 % slower and the step no faster.
+#define SHOAL_TARGET_AVX512_DQ [[gnu::target("avx512f,avx512vl,avx512dq")]]
 /// The AVX2 copy of a kernel that counts mask bits (every AVX2 CPU has POPCNT; integer only).
 #define SHOAL_TARGET_AVX2_POPCNT [[gnu::target("avx2,popcnt")]]
 /// The AVX-512 copy of a kernel that counts mask bits (every AVX-512 CPU has POPCNT; integer only).
@@ -33,7 +38,7 @@ inline bool simd_isa_supported(SimdIsa isa) {
   switch (isa) {
     case SimdIsa::kAvx2: return __builtin_cpu_supports("avx2") != 0 && __builtin_cpu_supports("popcnt") != 0;
     case SimdIsa::kAvx512: return __builtin_cpu_supports("avx512f") != 0 && __builtin_cpu_supports("avx512vl") != 0 &&
-                                   __builtin_cpu_supports("popcnt") != 0;
+                                   __builtin_cpu_supports("avx512dq") != 0 && __builtin_cpu_supports("popcnt") != 0;
     default: return true;
   }
 }
