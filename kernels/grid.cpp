@@ -233,34 +233,82 @@ GridView build_grid_isa(SimdIsa requested, const GridParams& p, const GridInput&
 
 namespace {
 
-// The lexicographic (d2, id) minimum over every entry other than exclude_id, in two vectorisable
-// passes: the least d2 (NaN never wins a `<`), then the least id at that d2. Exact minima, so the
-// answer is the ring search's and the brute force's.
-std::int32_t nearest_scan(const GridView& g, double qx, double qy, std::int32_t exclude_id) {
-  const auto n = static_cast<std::int32_t>(g.size());
+// The lexicographic (d2, id) minimum so far: (inf, INT32_MAX) before any entry.
+struct Nearest {
+  double d2 = std::numeric_limits<double>::infinity();
+  std::int32_t id = std::numeric_limits<std::int32_t>::max();
+};
+
+// (d2, id) before (best_d2, best_id): NaN is never before anything.
+inline bool nearer(double d2, std::int32_t id, double best_d2, std::int32_t best_id) {
+  return (d2 < best_d2) | ((d2 == best_d2) & (id < best_id));
+}
+
+// Entries per lane group of the scan: each lane keeps its own minimum, merged at the end.
+constexpr std::size_t kScanLanes = 8;
+
+// The minimum over entries [begin, end) other than exclude_id (NaN distances never win; an
+// excluded entry counts as NaN), in one pass: kScanLanes independent minima in a branch-free
+// loop, then merged. A minimum under a strict total order, so it does not depend on the order
+// the entries are visited in.
+Nearest nearest_scan_range(const GridView& g, double qx, double qy, std::int32_t exclude_id, std::size_t begin,
+                           std::size_t end) {
   const double* __restrict ex = g.x.data();
   const double* __restrict ey = g.y.data();
   const std::int32_t* __restrict eid = g.id.data();
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  double least = kInf;
-#pragma omp simd reduction(min : least)
-  for (std::int32_t s = 0; s < n; ++s) {
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  double lane_d2[kScanLanes];
+  std::int32_t lane_id[kScanLanes];
+  for (std::size_t l = 0; l < kScanLanes; ++l) {
+    lane_d2[l] = Nearest{}.d2;
+    lane_id[l] = Nearest{}.id;
+  }
+  std::size_t s = begin;
+  for (; s + kScanLanes <= end; s += kScanLanes) {
+#pragma omp simd
+    for (std::size_t l = 0; l < kScanLanes; ++l) {
+      const double dx = ex[s + l] - qx;
+      const double dy = ey[s + l] - qy;
+      const std::int32_t id = eid[s + l];
+      const double d2 = id == exclude_id ? kNaN : dx * dx + dy * dy;
+      const bool take = nearer(d2, id, lane_d2[l], lane_id[l]);
+      lane_d2[l] = take ? d2 : lane_d2[l];
+      lane_id[l] = take ? id : lane_id[l];
+    }
+  }
+  Nearest best;
+  for (; s < end; ++s) {
     const double dx = ex[s] - qx;
     const double dy = ey[s] - qy;
-    const double d2 = eid[s] == exclude_id ? kInf : dx * dx + dy * dy;
-    least = d2 < least ? d2 : least;
+    const double d2 = eid[s] == exclude_id ? kNaN : dx * dx + dy * dy;
+    if (nearer(d2, eid[s], best.d2, best.id)) best = {d2, eid[s]};
   }
-  std::int32_t best = std::numeric_limits<std::int32_t>::max();
-#pragma omp simd reduction(min : best)
-  for (std::int32_t s = 0; s < n; ++s) {
-    const double dx = ex[s] - qx;
-    const double dy = ey[s] - qy;
-    const double d2 = dx * dx + dy * dy;
-    const std::int32_t id = eid[s];
-    const bool tie = (d2 == least) & (id != exclude_id);  // d2 = inf ties least = inf, as in the rings
-    best = tie && id < best ? id : best;
+  for (std::size_t l = 0; l < kScanLanes; ++l) {
+    if (nearer(lane_d2[l], lane_id[l], best.d2, best.id)) best = {lane_d2[l], lane_id[l]};
   }
-  return best == std::numeric_limits<std::int32_t>::max() ? -1 : best;
+  return best;
+}
+
+// The lexicographic (d2, id) minimum over every entry other than exclude_id, on the OpenMP team
+// for a large grid: each thread's minimum over its blocks, then the least of those (the same
+// entry whatever the thread count: the minimum is unique). d2 = inf ties d2 = inf, as in the
+// rings; -1 when no entry has a comparable distance.
+std::int32_t nearest_scan(const GridView& g, double qx, double qy, std::int32_t exclude_id) {
+  const std::size_t n = g.size();
+  Nearest best;
+#pragma omp parallel if (n > 8 * kBlock)
+  {
+    Nearest mine;
+#pragma omp for schedule(static)
+    for (std::ptrdiff_t b = 0; b < static_cast<std::ptrdiff_t>(block_count(n)); ++b) {
+      const std::size_t begin = static_cast<std::size_t>(b) * kBlock;
+      const Nearest r = nearest_scan_range(g, qx, qy, exclude_id, begin, std::min(n, begin + kBlock));
+      if (nearer(r.d2, r.id, mine.d2, mine.id)) mine = r;
+    }
+#pragma omp critical(shoal_nearest_scan)
+    if (nearer(mine.d2, mine.id, best.d2, best.id)) best = mine;
+  }
+  return best.id == Nearest{}.id ? -1 : best.id;
 }
 
 }  // namespace

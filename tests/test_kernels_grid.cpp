@@ -321,6 +321,41 @@ TEST(KernelsGrid, NearestMatchesBruteForce) {
   }
 }
 
+// The full scan behind nearest() (a query far from every agent) runs on the OpenMP team in lane
+// groups: against the brute force at every thread count, with exact ties (coincident agents), the
+// query's own agent excluded, infinite and NaN positions, and tails shorter than a lane group.
+TEST(KernelsGrid, NearestFullScanMatchesBruteForceAtAnyThreadCount) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  for (std::size_t n : {3u, 13u, 40001u}) {
+    std::vector<double> x, y;
+    shoal::test::mixed_points(71 + n, n, x, y);
+    for (std::size_t i = 7; i < n; i += 977) {
+      x[i] = i % 2 ? std::nan("") : kInf;
+      y[i] = 1.0;
+    }
+    GridBuffers buf(n);
+    const auto g = buf.build(6.0, x, y);
+    const std::vector<std::pair<double, double>> far{{5e8, -5e8}, {-3e9, 2.0}, {kInf, 0.0}, {std::nan(""), 0.0}};
+    for (int threads : {1, 2, 7}) {
+      omp_set_num_threads(threads);
+      for (auto [qx, qy] : far) {
+        for (std::int32_t ex : {-1, 0, static_cast<std::int32_t>(n / 2)}) {
+          ASSERT_EQ(k::nearest(g, qx, qy, ex), k::nearest_reference({x, y, {}}, qx, qy, ex))
+              << "n " << n << " threads " << threads << " q " << qx << " exclude " << ex;
+        }
+      }
+    }
+    omp_set_num_threads(omp_get_num_procs());
+  }
+  // Only NaN positions, or only the excluded agent: nothing to find.
+  std::vector<double> nx(20000, std::nan("")), ny(20000, 0.0);
+  GridBuffers nan_buf(nx.size());
+  EXPECT_EQ(k::nearest(nan_buf.build(6.0, nx, ny), 1e9, 1e9), -1);
+  std::vector<double> one_x{3.0}, one_y{4.0};
+  GridBuffers one_buf(1);
+  EXPECT_EQ(k::nearest(one_buf.build(6.0, one_x, one_y), 1e9, 1e9, 0), -1);
+}
+
 TEST(KernelsGrid, CoincidentAgentsTieById) {
   std::vector<double> x(50, 2.5), y(50, -3.5);
   x.push_back(2.5);
