@@ -338,11 +338,12 @@ std::int32_t nearest(const GridView& g, double qx, double qy, std::int32_t exclu
   // to 2^-22 cells; the stop test below leaves a margin for both so a point just across a border
   // is never missed.
   const double qabs = std::fabs(qx) + std::fabs(qy);
-  // A ring cell costs a hashed bucket lookup (a cache miss in a large table), about ten times an
-  // entry of the full scan, and ring k costs about 4.5 k lookups; rings stop once the cells they
-  // covered number n / 16, so a query far from every agent (a predator closing in on the fleet
-  // from afar) pays under a full scan's time before the scan instead of some forty times it.
-  const double budget = static_cast<double>(n) / 16.0 + 64.0;
+  // A ring cell costs a hashed bucket lookup (a cache miss in a large table), about twenty times an
+  // entry of the one-pass full scan, and ring k costs about 4.5 k lookups; rings stop once the
+  // cells they covered number n / 32, so a query far from every agent (a predator closing in on
+  // the fleet from afar) pays under a full scan's time before the scan instead of some forty times
+  // it.
+  const double budget = static_cast<double>(n) / 32.0 + 64.0;
   const bool finite = std::isfinite(qx) && std::isfinite(qy);
   for (std::int64_t k = 0; finite; ++k) {
     const double side = static_cast<double>(2 * k + 1);
