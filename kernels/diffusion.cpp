@@ -134,24 +134,34 @@ void adapt(const SensingParams& p, const AdaptView& v) {
   });
 }
 
+namespace {
+// Two doubles as one vector (GCC's vector extension: SSE2 on x86-64), for an (x, y) sum.
+using Pair = double __attribute__((vector_size(16)));
+}  // namespace
+
 void combine_range(Weights weights, const CombineView& v, std::size_t begin, std::size_t end) {
   const std::size_t stride = v.n_max;
   for (std::size_t k = begin; k < end; ++k) {
     if (!v.active[k]) continue;
     const std::size_t ck = v.count[k];
     const std::int32_t* row = v.neighbors.data() + k * stride;
-    // Sum in a fixed order, self last with the remaining weight so that (4.3) holds exactly.
-    double sx = 0, sy = 0, wsum = 0;
+    // Sum in a fixed order, self last with the remaining weight so that (4.3) holds exactly. The
+    // x and y sums are the two lanes of one vector: per lane the same IEEE operations as two
+    // scalar sums, in half the instructions and one chain of additions instead of two.
+    Pair s = {0.0, 0.0};
+    double wsum = 0;
     for (std::size_t j = 0; j < ck; ++j) {
       const auto l = static_cast<std::size_t>(row[j]);
       const double a = combination_weight(weights, ck, v.count[l]);
-      sx += a * v.psi_x[l];
-      sy += a * v.psi_y[l];
+      const Pair psi = {v.psi_x[l], v.psi_y[l]};
+      s += a * psi;
       wsum += a;
     }
     const double a_kk = weights == Weights::kUniform ? 1.0 / static_cast<double>(ck + 1) : 1.0 - wsum;
-    v.wx[k] = sx + a_kk * v.psi_x[k];
-    v.wy[k] = sy + a_kk * v.psi_y[k];
+    const Pair self = {v.psi_x[k], v.psi_y[k]};
+    const Pair w = s + a_kk * self;
+    v.wx[k] = w[0];
+    v.wy[k] = w[1];
   }
 }
 
