@@ -113,7 +113,7 @@ void adapt_lanes_any(const SensingParams& p, const AdaptView& v, std::size_t b, 
   adapt_lanes_either(p, v, b, e);
 }
 SHOAL_TARGET_AVX512_DQ void adapt_lanes_avx512(const SensingParams& p, const AdaptView& v, std::size_t b,
-                                            std::size_t e) {
+                                               std::size_t e) {
   adapt_lanes_either(p, v, b, e);
 }
 

@@ -32,12 +32,9 @@ namespace {
 bool storage_fits(const GridSizes& z, const GridStorage& s) {
   const std::size_t n = z.entries;
   return s.start.size() >= z.table + 1 && s.id.size() >= n && s.x.size() >= n && s.y.size() >= n &&
-         s.cx.size() >= n && s.cy.size() >= n && s.order.size() >= n && s.block_hist.size() >= z.block_hist && s.digit_start.size() >= z.digit_start;
+         s.cx.size() >= n && s.cy.size() >= n && s.order.size() >= n && s.block_hist.size() >= z.block_hist &&
+         s.digit_start.size() >= z.digit_start;
 }
-
-}  // namespace
-
-namespace {
 
 // The bucket of every point in [b, e), in lanes (inactive ones too: the caller skips them), one
 // copy per instruction set. Integer and exact double operations only, so every copy gives the
@@ -157,8 +154,8 @@ GridView build_grid_isa(SimdIsa requested, const GridParams& p, const GridInput&
     }
 
     // Pass 1c: scatter by coarse digit, within a block in id order, blocks in order. The payload
-    // (id, position, bucket) travels along so that pass 2 reads it contiguously: gathering it by id
-    // there would cost a cache miss per value (ids are random within a digit).
+    // (id, position, bucket: one SortEntry) travels along so that pass 2 reads it contiguously:
+    // gathering it by id there would cost a cache miss per value (ids are random within a digit).
     for_blocks(n, kSortBlock, [&](std::size_t blk, std::size_t b, std::size_t e) {
       std::int32_t* __restrict cur = hist + blk * digits;
       // The cursor of the current run of one digit lives in a register, as in 1a.

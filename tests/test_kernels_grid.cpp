@@ -122,7 +122,8 @@ TEST(KernelsGrid, EveryInstructionSetBuildsTheSameGrid) {
       check_structure(base, 6.0, x, y, mask);
       for (k::SimdIsa isa : {k::SimdIsa::kAvx2, k::SimdIsa::kAvx512}) {
         if (!k::simd_isa_supported(isa)) continue;
-        SCOPED_TRACE(testing::Message() << "n " << n << " isa " << static_cast<int>(isa) << " masked " << !mask.empty());
+        SCOPED_TRACE(testing::Message() << "n " << n << " isa " << static_cast<int>(isa) << " masked "
+                                        << !mask.empty());
         GridBuffers other(n);
         const k::GridView g = k::build_grid_isa(isa, {6.0}, {x, y, mask}, other.storage());
         ASSERT_TRUE(g.ok);
