@@ -13,24 +13,24 @@ namespace {
 
 using namespace shoal;
 
-void BM_GridBuild(benchmark::State& st) {
-  const auto n = st.range(0);
-  const bench::Points pts(n);
+// The build of the cell list over pts, again and again.
+void grid_build_bench(benchmark::State& st, const bench::Points& pts) {
   bench::set_threads(st);
-  sim::GridBuffers buffers(static_cast<std::size_t>(n));
+  sim::GridBuffers buffers(pts.x.size());
   for (auto _ : st) {
     const kernels::GridView g = buffers.build(6.0, pts.x, pts.y, pts.active);
     benchmark::DoNotOptimize(g.start.data());
   }
   bench::set_items(st);
 }
+
+void BM_GridBuild(benchmark::State& st) { grid_build_bench(st, bench::Points(st.range(0))); }
 BENCHMARK(BM_GridBuild)->Apply([](auto* b) { bench::size_thread_args(b); });
 
 // The same points with ids in random order (a fleet whose ids no longer follow its layout): the
 // first pass's runs of one coarse digit, and the second's of one cell, are then a point long.
 void BM_GridBuildShuffled(benchmark::State& st) {
-  const auto n = st.range(0);
-  bench::Points pts(n);
+  bench::Points pts(st.range(0));
   std::vector<std::size_t> order(pts.x.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::shuffle(order.begin(), order.end(), std::mt19937_64(7));
@@ -39,13 +39,7 @@ void BM_GridBuildShuffled(benchmark::State& st) {
     pts.x[i] = x[order[i]];
     pts.y[i] = y[order[i]];
   }
-  bench::set_threads(st);
-  sim::GridBuffers buffers(static_cast<std::size_t>(n));
-  for (auto _ : st) {
-    const kernels::GridView g = buffers.build(6.0, pts.x, pts.y, pts.active);
-    benchmark::DoNotOptimize(g.start.data());
-  }
-  bench::set_items(st);
+  grid_build_bench(st, pts);
 }
 BENCHMARK(BM_GridBuildShuffled)->Apply([](auto* b) { bench::size_thread_args(b); });
 
