@@ -243,6 +243,8 @@ inline bool nearer(double d2, std::int32_t id, double best_d2, std::int32_t best
 
 // Entries per lane group of the scan: each lane keeps its own minimum, merged at the end.
 constexpr std::size_t kScanLanes = 8;
+// Entries per block of the scan (a block's minimum is merged under a lock: few blocks, few locks).
+constexpr std::size_t kScanBlock = 8 * kBlock;
 
 // The minimum over entries [begin, end) other than exclude_id (NaN distances never win; an
 // excluded entry counts as NaN), in one pass: kScanLanes independent minima in a branch-free
@@ -286,26 +288,17 @@ Nearest nearest_scan_range(const GridView& g, double qx, double qy, std::int32_t
   return best;
 }
 
-// The lexicographic (d2, id) minimum over every entry other than exclude_id, on the OpenMP team
-// for a large grid: each thread's minimum over its blocks, then the least of those (the same
-// entry whatever the thread count: the minimum is unique). d2 = inf ties d2 = inf, as in the
-// rings; -1 when no entry has a comparable distance.
-std::int32_t nearest_scan(const GridView& g, double qx, double qy, std::int32_t exclude_id) {
-  const std::size_t n = g.size();
+// The lexicographic (d2, id) minimum over every entry other than exclude_id: each block's minimum,
+// on the OpenMP team, kept if it comes before the least so far (the same entry whatever the order
+// the blocks finish in: the minimum is unique). d2 = inf ties d2 = inf, as in the rings.
+Nearest nearest_scan(const GridView& g, double qx, double qy, std::int32_t exclude_id) {
   Nearest best;
-#pragma omp parallel if (n > 8 * kBlock)
-  {
-    Nearest mine;
-#pragma omp for schedule(static)
-    for (std::ptrdiff_t b = 0; b < static_cast<std::ptrdiff_t>(block_count(n)); ++b) {
-      const std::size_t begin = static_cast<std::size_t>(b) * kBlock;
-      const Nearest r = nearest_scan_range(g, qx, qy, exclude_id, begin, std::min(n, begin + kBlock));
-      if (nearer(r.d2, r.id, mine.d2, mine.id)) mine = r;
-    }
+  for_blocks(g.size(), kScanBlock, [&](std::size_t, std::size_t b, std::size_t e) {
+    const Nearest r = nearest_scan_range(g, qx, qy, exclude_id, b, e);
 #pragma omp critical(shoal_nearest_scan)
-    if (nearer(mine.d2, mine.id, best.d2, best.id)) best = mine;
-  }
-  return best.id == Nearest{}.id ? -1 : best.id;
+    if (nearer(r.d2, r.id, best.d2, best.id)) best = r;
+  });
+  return best;
 }
 
 }  // namespace
@@ -316,20 +309,18 @@ std::int32_t nearest(const GridView& g, double qx, double qy, std::int32_t exclu
   const double* __restrict ex = g.x.data();
   const double* __restrict ey = g.y.data();
   const std::int32_t* __restrict eid = g.id.data();
-  double best_d2 = std::numeric_limits<double>::infinity();
-  std::int32_t best = -1;
+  Nearest best;
   auto test = [&](std::int32_t s) {
     const std::int32_t id = eid[s];
     if (id == exclude_id) return;
     const double dx = ex[s] - qx;
     const double dy = ey[s] - qy;
     const double d2 = dx * dx + dy * dy;
-    // Lexicographic (d2, id): the answer does not depend on the visit order.
-    if (d2 < best_d2 || (d2 == best_d2 && (best < 0 || id < best))) {
-      best_d2 = d2;
-      best = id;
-    }
+    // Lexicographic (d2, id), as nearer() but with branches (one or two entries a cell: cheaper
+    // than computing both tests): the answer does not depend on the visit order.
+    if (d2 < best.d2 || (d2 == best.d2 && id < best.id)) best = {d2, id};
   };
+  const auto found = [](const Nearest& m) { return m.id == Nearest{}.id ? std::int32_t{-1} : m.id; };
   const std::int64_t cqx = cell_coord(qx, g.inv_cell), cqy = cell_coord(qy, g.inv_cell);
   // Cell borders are fuzzy: q * inv_cell rounds by ulps of the coordinates and cell_coord rounds
   // to 2^-22 cells; the stop test below leaves a margin for both so a point just across a border
@@ -357,14 +348,14 @@ std::int32_t nearest(const GridView& g, double qx, double qy, std::int32_t exclu
     }
     // Every unvisited cell is at least k whole cells away from q's cell, so its points are at a
     // distance >= k * cell (less the margin): a strictly nearer best can no longer change.
-    if (best >= 0) {
+    if (found(best) >= 0) {
       const double reach = static_cast<double>(k) * g.cell;
       const double bound = reach - (qabs + reach + g.cell) * 1e-13 - g.cell * 1e-6;
-      if (bound > 0.0 && best_d2 < bound * bound) return best;
+      if (bound > 0.0 && best.d2 < bound * bound) return best.id;
     }
   }
   // Full scan: same lexicographic minimum, so the switch never changes the answer.
-  return nearest_scan(g, qx, qy, exclude_id);
+  return found(nearest_scan(g, qx, qy, exclude_id));
 }
 
 }  // namespace shoal::kernels
