@@ -222,6 +222,126 @@ SHOAL_TARGET_AVX512 inline __mmask8 ranked_ahead(__mmask8 valid, __m512d d, __m2
   return lt | (eq & _mm256_mask_cmplt_epi32_mask(valid, id, ii));
 }
 
+// One query's accepted candidates in the lane query: the list, compressed in run order, and its
+// first 8 also in registers.
+struct LaneList {
+  __m512d qx, qy;
+  __m256i self;
+  __m512d reg_d2;
+  __m256i reg_id;
+  std::size_t a;
+  double* sel_d2;
+  std::int32_t* sel_id;
+};
+
+SHOAL_TARGET_AVX512_POPCNT inline void lane_start(LaneList& q, double qx, double qy, std::int32_t self) {
+  q.qx = _mm512_set1_pd(qx);
+  q.qy = _mm512_set1_pd(qy);
+  q.self = _mm256_set1_epi32(self);
+  q.reg_d2 = _mm512_setzero_pd();
+  q.reg_id = _mm256_setzero_si256();
+  q.a = 0;
+}
+
+// Eight entries of a run, `in` the lanes in the run whose cell is in the window: those within the
+// radius (d^2 <= r2) that are not the query join its list.
+SHOAL_TARGET_AVX512_POPCNT inline void lane_accept(LaneList& q, __mmask8 in, __m512d x, __m512d y, __m256i id,
+                                                   __m512d vr2) {
+  const __m512d dx = _mm512_sub_pd(x, q.qx);
+  const __m512d dy = _mm512_sub_pd(y, q.qy);
+  const __m512d d2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
+  const __mmask8 k = _mm512_mask_cmp_pd_mask(in, d2, vr2, _CMP_LE_OQ) & _mm256_mask_cmpneq_epi32_mask(in, id, q.self);
+  const __m512d kd2 = _mm512_maskz_compress_pd(k, d2);
+  const __m256i kid = _mm256_maskz_compress_epi32(k, id);
+  _mm512_storeu_pd(q.sel_d2 + q.a, kd2);
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(q.sel_id + q.a), kid);
+  const auto pc = static_cast<unsigned>(__builtin_popcount(k));
+  if (q.a < 8) {
+    // The first 8 accepted are also expanded into registers after the ones before: a list that
+    // short is ranked from them, not reloaded from sel_d2 and sel_id, whose compressed stores at
+    // any offset a vector load could only read after they retire.
+    const auto place = static_cast<__mmask8>(((1u << pc) - 1u) << q.a);  // lanes a .. a + pc - 1 (below 8)
+    q.reg_d2 = _mm512_mask_expand_pd(q.reg_d2, place, kd2);
+    q.reg_id = _mm256_mask_expand_epi32(q.reg_id, place, kid);
+  }
+  q.a += pc;
+}
+
+// The window's runs, 8 entries per step (masked at the run's end), for Q queries that share the
+// window: the loads and the window test once, the distances and lists per query.
+template <int Q>
+SHOAL_TARGET_AVX512_POPCNT inline void lane_scan(LaneList (&qs)[2], const Run* runs, std::size_t nr,
+                                                 const GridView& g, __m512d vr2) {
+  const std::int32_t* __restrict eid = g.id.data();
+  const double* __restrict ex = g.x.data();
+  const double* __restrict ey = g.y.data();
+  const std::int32_t* __restrict ecx = g.cx.data();
+  const std::int32_t* __restrict ecy = g.cy.data();
+  for (std::size_t r = 0; r < nr; ++r) {
+    const Run run = runs[r];
+    const __m256i vrow = _mm256_set1_epi32(run.row);
+    const __m256i vlo = _mm256_set1_epi32(static_cast<std::int32_t>(run.lo));
+    const __m256i vspan = _mm256_set1_epi32(static_cast<std::int32_t>(run.span));
+    for (std::int32_t e = run.r0; e < run.r1; e += 8) {
+      const std::int32_t rem = run.r1 - e;
+      const auto m = static_cast<__mmask8>(rem >= 8 ? 0xffu : (1u << rem) - 1u);
+      const __m512d x = _mm512_maskz_loadu_pd(m, ex + e);
+      const __m512d y = _mm512_maskz_loadu_pd(m, ey + e);
+      const __m256i id = _mm256_maskz_loadu_epi32(m, eid + e);
+      const __m256i cx = _mm256_maskz_loadu_epi32(m, ecx + e);
+      const __m256i cy = _mm256_maskz_loadu_epi32(m, ecy + e);
+      // cx in [lo, lo + span] as one unsigned test (wraps below lo), as in query_range.
+      const __mmask8 in = _mm256_mask_cmpeq_epi32_mask(m, cy, vrow) &
+                          _mm256_mask_cmple_epu32_mask(m, _mm256_sub_epi32(cx, vlo), vspan);
+      for (int i = 0; i < Q; ++i) lane_accept(qs[i], in, x, y, id, vr2);
+    }
+  }
+}
+
+// The row of a query from its list: ranked by (d^2, id) in lanes (an entry's rank is the number of
+// list entries before it, a permutation since the keys are unique), -1 padded; its count.
+SHOAL_TARGET_AVX512_POPCNT inline void lane_finish(const LaneList& q, std::size_t n_max, std::int32_t* row,
+                                                   std::uint8_t& count, std::int32_t* ranked, double* top_d2) {
+  const std::size_t a = q.a;
+  const double* sel_d2 = q.sel_d2;
+  const std::int32_t* sel_id = q.sel_id;
+  const auto row_mask = static_cast<__mmask8>((1u << n_max) - 1u);
+  if (a <= 8) {
+    // Rank i = how many of the list come before candidate i by (d^2, id), from the registers.
+    _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
+    const auto valid = static_cast<__mmask8>((1u << a) - 1u);
+    for (std::size_t i = 0; i < a; ++i) {
+      const __m512d di = _mm512_maskz_permutexvar_pd(0xff, _mm512_set1_epi64(static_cast<long long>(i)), q.reg_d2);
+      const __m256i ii = _mm256_permutexvar_epi32(_mm256_set1_epi32(static_cast<int>(i)), q.reg_id);
+      ranked[__builtin_popcount(ranked_ahead(valid, q.reg_d2, q.reg_id, di, ii))] = sel_id[i];
+    }
+    // Copied element by element (no vector load over the scalar stores just made).
+    for (std::size_t j = 0; j < n_max; ++j) row[j] = ranked[j];
+  } else if (a <= kLaneRanked) {
+    _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
+    const std::size_t nv = (a + 7) / 8;
+    for (std::size_t i = 0; i < a; ++i) {
+      const __m512d di = _mm512_set1_pd(sel_d2[i]);
+      const __m256i ii = _mm256_set1_epi32(sel_id[i]);
+      unsigned rank = 0;
+      for (std::size_t w = 0; w < nv; ++w) {
+        const std::size_t left = a - 8 * w;
+        const auto valid = static_cast<__mmask8>(left >= 8 ? 0xffu : (1u << left) - 1u);
+        const __m512d d = _mm512_load_pd(sel_d2 + 8 * w);
+        const __m256i id = _mm256_load_si256(reinterpret_cast<const __m256i*>(sel_id + 8 * w));
+        rank += static_cast<unsigned>(__builtin_popcount(ranked_ahead(valid, d, id, di, ii)));
+      }
+      ranked[rank] = sel_id[i];  // rank < a <= kLaneRanked
+    }
+    _mm256_mask_storeu_epi32(row, row_mask, _mm256_load_si256(reinterpret_cast<const __m256i*>(ranked)));
+  } else {
+    TopK top{top_d2, row, n_max};
+    for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
+    for (std::size_t j = top.k; j < n_max; ++j) row[j] = -1;
+  }
+  count = static_cast<std::uint8_t>(a < n_max ? a : n_max);
+}
+
 SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p, const GridView& g,
                                                          const NeighborView& v, std::size_t begin,
                                                          std::size_t end) {
@@ -236,29 +356,40 @@ SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p
   const std::int32_t* __restrict gstart = g.start.data();
   std::int32_t* __restrict out = v.neighbors.data();
   std::uint8_t* __restrict cnt = v.count.data();
-  alignas(64) double sel_d2[kLaneList + 8];
-  alignas(64) std::int32_t sel_id[kLaneList + 8];
-  alignas(64) std::int32_t ranked[kLaneRanked + 8];
+  alignas(64) double sel_d2[2][kLaneList + 8];
+  alignas(64) std::int32_t sel_id[2][kLaneList + 8];
+  alignas(64) std::int32_t ranked[2][kLaneRanked + 8];
   double top_d2[kMaxNearest];
+  LaneList lists[2];
+  for (int i = 0; i < 2; ++i) lists[i].sel_d2 = sel_d2[i], lists[i].sel_id = sel_id[i];
   Run runs[kLaneRuns];
   std::size_t nr = 0, total = 0;
   bool runs_ok = false;
   std::int64_t wx0 = 0, wx1 = -1, wy0 = 0, wy1 = -1;
-  const __mmask8 row_mask = static_cast<__mmask8>((1u << n_max) - 1u);
   const __m512d vr2 = _mm512_set1_pd(r2);
-  for (std::size_t s = begin; s < end; ++s) {
-    const std::int32_t self = eid[s];
-    const double qx = ex[s], qy = ey[s];
+  // The rows are indexed by id, a random place in memory for sorted entries: the row and the
+  // count of the query kLanePrefetch ahead are requested (for writing) so their misses overlap.
+  auto prefetch_row = [&](std::size_t s) {
     if (s + kLanePrefetch < end) {
-      // The rows are indexed by id, a random place in memory for sorted entries: ask for the row
-      // and the count of the query kLanePrefetch ahead (for writing) so their misses overlap.
       const auto ahead = static_cast<std::size_t>(eid[s + kLanePrefetch]);
       __builtin_prefetch(out + ahead * n_max, 1);
       __builtin_prefetch(cnt + ahead, 1);
     }
-    const double px = detail::window_pad(qx, radius), py = detail::window_pad(qy, radius);
-    const std::int64_t x0 = cell_coord(qx - px, g.inv_cell), x1 = cell_coord(qx + px, g.inv_cell);
-    const std::int64_t y0 = cell_coord(qy - py, g.inv_cell), y1 = cell_coord(qy + py, g.inv_cell);
+  };
+  // The window for_each_within would use (same padding, same cell mapping).
+  struct Window {
+    std::int64_t x0, x1, y0, y1;
+  };
+  auto window_of = [&](std::size_t s) {
+    const double px = detail::window_pad(ex[s], radius), py = detail::window_pad(ey[s], radius);
+    return Window{cell_coord(ex[s] - px, g.inv_cell), cell_coord(ex[s] + px, g.inv_cell),
+                  cell_coord(ey[s] - py, g.inv_cell), cell_coord(ey[s] + py, g.inv_cell)};
+  };
+  Window w = begin < end ? window_of(begin) : Window{};
+  for (std::size_t s = begin; s < end;) {
+    const std::int32_t self = eid[s];
+    prefetch_row(s);
+    const std::int64_t x0 = w.x0, x1 = w.x1, y0 = w.y0, y1 = w.y1;
     const bool small = (x1 - x0 + 1) * (y1 - y0 + 1) <= 64;
     if (small && !(x0 == wx0 && x1 == wx1 && y0 == wy0 && y1 == wy1)) {
       // The window's runs, as scan_row cuts them (one per tile row segment).
@@ -297,88 +428,32 @@ SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p
         }
       }
     }
+    // The next query's window; when it is this one's (most of a cell's queries share it), both
+    // are scanned in one pass over the runs: two independent chains of accepts instead of one.
+    const Window next = s + 1 < end ? window_of(s + 1) : Window{};
+    const bool pair = s + 1 < end && next.x0 == x0 && next.x1 == x1 && next.y0 == y0 && next.y1 == y1;
     if (!small || !runs_ok || total > kLaneList) {
       query_range(p, g, v, s, s + 1);  // the general query for this one agent
+      w = next;
+      ++s;
       continue;
     }
-    const __m512d vqx = _mm512_set1_pd(qx), vqy = _mm512_set1_pd(qy);
-    const __m256i vself = _mm256_set1_epi32(self);
-    std::size_t a = 0;
-    // The first 8 accepted candidates are also kept in registers (expanded in after the ones
-    // before): a list that short is ranked from them, not reloaded from sel_d2 and sel_id, whose
-    // compressed stores at any offset a vector load could only read after they retire.
-    __m512d reg_d2 = _mm512_setzero_pd();
-    __m256i reg_id = _mm256_setzero_si256();
-    for (std::size_t r = 0; r < nr; ++r) {
-      const Run run = runs[r];
-      const __m256i vrow = _mm256_set1_epi32(run.row);
-      const __m256i vlo = _mm256_set1_epi32(static_cast<std::int32_t>(run.lo));
-      const __m256i vspan = _mm256_set1_epi32(static_cast<std::int32_t>(run.span));
-      for (std::int32_t e = run.r0; e < run.r1; e += 8) {
-        const std::int32_t rem = run.r1 - e;
-        const auto m = static_cast<__mmask8>(rem >= 8 ? 0xffu : (1u << rem) - 1u);
-        const __m512d x = _mm512_maskz_loadu_pd(m, ex + e);
-        const __m512d y = _mm512_maskz_loadu_pd(m, ey + e);
-        const __m256i id = _mm256_maskz_loadu_epi32(m, eid + e);
-        const __m256i cx = _mm256_maskz_loadu_epi32(m, ecx + e);
-        const __m256i cy = _mm256_maskz_loadu_epi32(m, ecy + e);
-        const __m512d dx = _mm512_sub_pd(x, vqx);
-        const __m512d dy = _mm512_sub_pd(y, vqy);
-        const __m512d d2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
-        // cx in [lo, lo + span] as one unsigned test (wraps below lo), as in query_range.
-        __mmask8 k = _mm512_mask_cmp_pd_mask(m, d2, vr2, _CMP_LE_OQ);
-        k &= _mm256_mask_cmpneq_epi32_mask(m, id, vself);
-        k &= _mm256_mask_cmpeq_epi32_mask(m, cy, vrow);
-        k &= _mm256_mask_cmple_epu32_mask(m, _mm256_sub_epi32(cx, vlo), vspan);
-        const __m512d kd2 = _mm512_maskz_compress_pd(k, d2);
-        const __m256i kid = _mm256_maskz_compress_epi32(k, id);
-        _mm512_storeu_pd(sel_d2 + a, kd2);
-        _mm256_storeu_si256(reinterpret_cast<__m256i*>(sel_id + a), kid);
-        const auto pc = static_cast<unsigned>(__builtin_popcount(k));
-        if (a < 8) {
-          const auto place = static_cast<__mmask8>(((1u << pc) - 1u) << a);  // lanes a .. a + pc - 1 (below 8)
-          reg_d2 = _mm512_mask_expand_pd(reg_d2, place, kd2);
-          reg_id = _mm256_mask_expand_epi32(reg_id, place, kid);
-        }
-        a += pc;
-      }
-    }
-    std::int32_t* row = out + static_cast<std::size_t>(self) * n_max;
-    const std::size_t kept = a < n_max ? a : n_max;
-    if (a <= 8) {
-      // Rank i = how many of the list come before candidate i by (d^2, id), from the registers.
-      _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
-      const auto valid = static_cast<__mmask8>((1u << a) - 1u);
-      for (std::size_t i = 0; i < a; ++i) {
-        const __m512d di = _mm512_maskz_permutexvar_pd(0xff, _mm512_set1_epi64(static_cast<long long>(i)), reg_d2);
-        const __m256i ii = _mm256_permutexvar_epi32(_mm256_set1_epi32(static_cast<int>(i)), reg_id);
-        ranked[__builtin_popcount(ranked_ahead(valid, reg_d2, reg_id, di, ii))] = sel_id[i];
-      }
-      // Copied element by element (no vector load over the scalar stores just made).
-      for (std::size_t j = 0; j < n_max; ++j) row[j] = ranked[j];
-    } else if (a <= kLaneRanked) {
-      _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
-      const std::size_t nv = (a + 7) / 8;
-      for (std::size_t i = 0; i < a; ++i) {
-        const __m512d di = _mm512_set1_pd(sel_d2[i]);
-        const __m256i ii = _mm256_set1_epi32(sel_id[i]);
-        unsigned rank = 0;
-        for (std::size_t w = 0; w < nv; ++w) {
-          const std::size_t left = a - 8 * w;
-          const auto valid = static_cast<__mmask8>(left >= 8 ? 0xffu : (1u << left) - 1u);
-          const __m512d d = _mm512_load_pd(sel_d2 + 8 * w);
-          const __m256i id = _mm256_load_si256(reinterpret_cast<const __m256i*>(sel_id + 8 * w));
-          rank += static_cast<unsigned>(__builtin_popcount(ranked_ahead(valid, d, id, di, ii)));
-        }
-        ranked[rank] = sel_id[i];  // rank < a <= kLaneRanked
-      }
-      _mm256_mask_storeu_epi32(row, row_mask, _mm256_load_si256(reinterpret_cast<const __m256i*>(ranked)));
+    lane_start(lists[0], ex[s], ey[s], self);
+    if (pair) {
+      prefetch_row(s + 1);
+      lane_start(lists[1], ex[s + 1], ey[s + 1], eid[s + 1]);
+      lane_scan<2>(lists, runs, nr, g, vr2);
+      lane_finish(lists[0], n_max, out + static_cast<std::size_t>(self) * n_max, cnt[self], ranked[0], top_d2);
+      const auto other = static_cast<std::size_t>(eid[s + 1]);
+      lane_finish(lists[1], n_max, out + other * n_max, cnt[other], ranked[1], top_d2);
+      w = s + 2 < end ? window_of(s + 2) : Window{};
+      s += 2;
     } else {
-      TopK top{top_d2, row, n_max};
-      for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
-      for (std::size_t j = top.k; j < n_max; ++j) row[j] = -1;
+      lane_scan<1>(lists, runs, nr, g, vr2);
+      lane_finish(lists[0], n_max, out + static_cast<std::size_t>(self) * n_max, cnt[self], ranked[0], top_d2);
+      w = next;
+      ++s;
     }
-    cnt[self] = static_cast<std::uint8_t>(kept);
   }
 }
 
