@@ -205,14 +205,75 @@ SHOAL_TARGET_AVX512 void query_range_avx512(const NeighborParams& p, const GridV
 constexpr std::size_t kLaneNearest = 8;   // one 256-bit vector of int32 ids per row
 constexpr std::size_t kLaneRanked = 32;   // lists up to this length are ranked in lanes
 constexpr std::size_t kLaneList = 4096;   // longer lists (a window this crowded) take query_range
-constexpr std::size_t kLaneRuns = 160;
-constexpr std::size_t kLanePrefetch = 16;  // queries ahead whose output row is prefetched    // runs of a window of <= 64 cells: <= 2 per cell row + slack
+constexpr std::size_t kLaneRuns = 160;     // runs of a window of <= 64 cells: <= 2 per cell row + slack
+constexpr std::size_t kLanePrefetch = 16;  // queries ahead whose output row is prefetched
 
 struct Run {
   std::int32_t r0, r1;   // sorted entries [r0, r1)
   std::int32_t row;      // cell row cy
   std::uint32_t lo, span;  // cell columns lo .. lo + span
 };
+
+// The cells of the query at sorted entry s: the window for_each_within would use (same padding,
+// same cell mapping).
+struct Window {
+  std::int64_t x0 = 0, x1 = -1, y0 = 0, y1 = -1;
+  bool operator==(const Window&) const = default;
+  bool small() const { return (x1 - x0 + 1) * (y1 - y0 + 1) <= 64; }
+};
+
+inline Window window_of(const GridView& g, std::size_t s, double radius) {
+  const double qx = g.x[s], qy = g.y[s];
+  const double px = detail::window_pad(qx, radius), py = detail::window_pad(qy, radius);
+  return {cell_coord(qx - px, g.inv_cell), cell_coord(qx + px, g.inv_cell), cell_coord(qy - py, g.inv_cell),
+          cell_coord(qy + py, g.inv_cell)};
+}
+
+// The runs of a small window, as scan_row cuts them (one per tile row segment), into runs[0, nr)
+// with `total` entries; false if they do not fit in kLaneRuns. The entries of the cells that a
+// window two columns on adds are requested first, so that a cell list just built streams in ahead
+// of the queries (one column ahead gained less).
+inline bool window_runs(const GridView& g, const Window& w, Run* runs, std::size_t& nr, std::size_t& total) {
+  nr = 0, total = 0;
+  for (std::int64_t cy = w.y0; cy <= w.y1; ++cy) {
+    const std::int32_t rn =
+        g.start[cell_bucket(static_cast<std::int32_t>(w.x1 + 2), static_cast<std::int32_t>(cy), g.log2_table)];
+    __builtin_prefetch(g.x.data() + rn);
+    __builtin_prefetch(g.y.data() + rn);
+    __builtin_prefetch(g.id.data() + rn);
+    __builtin_prefetch(g.cx.data() + rn);
+    __builtin_prefetch(g.cy.data() + rn);
+  }
+  for (std::int64_t cy = w.y0; cy <= w.y1; ++cy) {
+    const auto row = static_cast<std::int32_t>(cy);
+    std::int64_t cc = w.x0;
+    while (cc <= w.x1) {
+      const std::int64_t tile_end = (cc & ~static_cast<std::int64_t>(kTileSide - 1)) + (kTileSide - 1);
+      const std::int64_t ce = tile_end < w.x1 ? tile_end : w.x1;
+      const std::uint32_t b0 = cell_bucket(static_cast<std::int32_t>(cc), row, g.log2_table);
+      const std::uint32_t b1 = b0 + static_cast<std::uint32_t>(ce - cc);
+      const std::int32_t r0 = g.start[b0], r1 = g.start[b1 + 1];
+      if (nr == kLaneRuns) return false;
+      if (r1 > r0) {
+        runs[nr++] = {r0, r1, row, static_cast<std::uint32_t>(cc), static_cast<std::uint32_t>(ce - cc)};
+        total += static_cast<std::size_t>(r1 - r0);
+      }
+      cc = ce + 1;
+    }
+  }
+  return true;
+}
+
+// The rows are indexed by id, a random place in memory for sorted entries: the row and the count
+// of the query kLanePrefetch after s are requested (for writing) so that their misses overlap.
+inline void prefetch_row(const GridView& g, const NeighborView& v, std::size_t n_max, std::size_t s,
+                         std::size_t end) {
+  if (s + kLanePrefetch < end) {
+    const auto ahead = static_cast<std::size_t>(g.id[s + kLanePrefetch]);
+    __builtin_prefetch(v.neighbors.data() + ahead * n_max, 1);
+    __builtin_prefetch(v.count.data() + ahead, 1);
+  }
+}
 
 // The lanes of (d, id) (among `valid`) that come before (di, ii) by (d^2, id): the lane query's
 // rank of a candidate is the count of these over its list.
@@ -300,8 +361,11 @@ SHOAL_TARGET_AVX512_POPCNT inline void lane_scan(LaneList (&qs)[2], const Run* r
 
 // The row of a query from its list: ranked by (d^2, id) in lanes (an entry's rank is the number of
 // list entries before it, a permutation since the keys are unique), -1 padded; its count.
-SHOAL_TARGET_AVX512_POPCNT inline void lane_finish(const LaneList& q, std::size_t n_max, std::int32_t* row,
-                                                   std::uint8_t& count, std::int32_t* ranked, double* top_d2) {
+SHOAL_TARGET_AVX512_POPCNT inline void lane_finish(const LaneList& q, const GridView& g, const NeighborView& v,
+                                                   std::size_t n_max, std::size_t s, std::int32_t* ranked,
+                                                   double* top_d2) {
+  const auto self = static_cast<std::size_t>(g.id[s]);
+  std::int32_t* row = v.neighbors.data() + self * n_max;
   const std::size_t a = q.a;
   const double* sel_d2 = q.sel_d2;
   const std::int32_t* sel_id = q.sel_id;
@@ -339,7 +403,7 @@ SHOAL_TARGET_AVX512_POPCNT inline void lane_finish(const LaneList& q, std::size_
     for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
     for (std::size_t j = top.k; j < n_max; ++j) row[j] = -1;
   }
-  count = static_cast<std::uint8_t>(a < n_max ? a : n_max);
+  v.count[self] = static_cast<std::uint8_t>(a < n_max ? a : n_max);
 }
 
 SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p, const GridView& g,
@@ -347,15 +411,7 @@ SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p
                                                          std::size_t end) {
   const std::size_t n_max = p.n_max;
   const double radius = p.radius;
-  const double r2 = radius * radius;
-  const std::int32_t* __restrict eid = g.id.data();
-  const double* __restrict ex = g.x.data();
-  const double* __restrict ey = g.y.data();
-  const std::int32_t* __restrict ecx = g.cx.data();
-  const std::int32_t* __restrict ecy = g.cy.data();
-  const std::int32_t* __restrict gstart = g.start.data();
-  std::int32_t* __restrict out = v.neighbors.data();
-  std::uint8_t* __restrict cnt = v.count.data();
+  const __m512d vr2 = _mm512_set1_pd(radius * radius);
   alignas(64) double sel_d2[2][kLaneList + 8];
   alignas(64) std::int32_t sel_id[2][kLaneList + 8];
   alignas(64) std::int32_t ranked[2][kLaneRanked + 8];
@@ -365,92 +421,35 @@ SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p
   Run runs[kLaneRuns];
   std::size_t nr = 0, total = 0;
   bool runs_ok = false;
-  std::int64_t wx0 = 0, wx1 = -1, wy0 = 0, wy1 = -1;
-  const __m512d vr2 = _mm512_set1_pd(r2);
-  // The rows are indexed by id, a random place in memory for sorted entries: the row and the
-  // count of the query kLanePrefetch ahead are requested (for writing) so their misses overlap.
-  auto prefetch_row = [&](std::size_t s) {
-    if (s + kLanePrefetch < end) {
-      const auto ahead = static_cast<std::size_t>(eid[s + kLanePrefetch]);
-      __builtin_prefetch(out + ahead * n_max, 1);
-      __builtin_prefetch(cnt + ahead, 1);
-    }
-  };
-  // The window for_each_within would use (same padding, same cell mapping).
-  struct Window {
-    std::int64_t x0, x1, y0, y1;
-  };
-  auto window_of = [&](std::size_t s) {
-    const double px = detail::window_pad(ex[s], radius), py = detail::window_pad(ey[s], radius);
-    return Window{cell_coord(ex[s] - px, g.inv_cell), cell_coord(ex[s] + px, g.inv_cell),
-                  cell_coord(ey[s] - py, g.inv_cell), cell_coord(ey[s] + py, g.inv_cell)};
-  };
-  Window w = begin < end ? window_of(begin) : Window{};
+  Window held;  // the window whose runs are in runs[0, nr)
+  Window w = begin < end ? window_of(g, begin, radius) : Window{};
   for (std::size_t s = begin; s < end;) {
-    const std::int32_t self = eid[s];
-    prefetch_row(s);
-    const std::int64_t x0 = w.x0, x1 = w.x1, y0 = w.y0, y1 = w.y1;
-    const bool small = (x1 - x0 + 1) * (y1 - y0 + 1) <= 64;
-    if (small && !(x0 == wx0 && x1 == wx1 && y0 == wy0 && y1 == wy1)) {
-      // The window's runs, as scan_row cuts them (one per tile row segment).
-      wx0 = x0, wx1 = x1, wy0 = y0, wy1 = y1;
-      nr = 0, total = 0;
-      runs_ok = true;
-      // The entries of the cells that a window two columns on adds, requested now, so that a cell
-      // list just built streams in ahead of the queries (one column ahead gained less).
-      for (std::int64_t cy = y0; cy <= y1; ++cy) {
-        const std::int32_t rn =
-            gstart[cell_bucket(static_cast<std::int32_t>(x1 + 2), static_cast<std::int32_t>(cy), g.log2_table)];
-        __builtin_prefetch(ex + rn);
-        __builtin_prefetch(ey + rn);
-        __builtin_prefetch(eid + rn);
-        __builtin_prefetch(ecx + rn);
-        __builtin_prefetch(ecy + rn);
-      }
-      for (std::int64_t cy = y0; cy <= y1 && runs_ok; ++cy) {
-        const auto row = static_cast<std::int32_t>(cy);
-        std::int64_t cc = x0;
-        while (cc <= x1) {
-          const std::int64_t tile_end = (cc & ~static_cast<std::int64_t>(kTileSide - 1)) + (kTileSide - 1);
-          const std::int64_t ce = tile_end < x1 ? tile_end : x1;
-          const std::uint32_t b0 = cell_bucket(static_cast<std::int32_t>(cc), row, g.log2_table);
-          const std::uint32_t b1 = b0 + static_cast<std::uint32_t>(ce - cc);
-          const std::int32_t r0 = gstart[b0], r1 = gstart[b1 + 1];
-          if (nr == kLaneRuns) {
-            runs_ok = false;
-            break;
-          }
-          if (r1 > r0) {
-            runs[nr++] = {r0, r1, row, static_cast<std::uint32_t>(cc), static_cast<std::uint32_t>(ce - cc)};
-            total += static_cast<std::size_t>(r1 - r0);
-          }
-          cc = ce + 1;
-        }
-      }
+    prefetch_row(g, v, n_max, s, end);
+    if (w.small() && !(w == held)) {
+      held = w;
+      runs_ok = window_runs(g, w, runs, nr, total);
     }
     // The next query's window; when it is this one's (most of a cell's queries share it), both
     // are scanned in one pass over the runs: two independent chains of accepts instead of one.
-    const Window next = s + 1 < end ? window_of(s + 1) : Window{};
-    const bool pair = s + 1 < end && next.x0 == x0 && next.x1 == x1 && next.y0 == y0 && next.y1 == y1;
-    if (!small || !runs_ok || total > kLaneList) {
+    const Window next = s + 1 < end ? window_of(g, s + 1, radius) : Window{};
+    if (!w.small() || !runs_ok || total > kLaneList) {
       query_range(p, g, v, s, s + 1);  // the general query for this one agent
       w = next;
       ++s;
       continue;
     }
-    lane_start(lists[0], ex[s], ey[s], self);
-    if (pair) {
-      prefetch_row(s + 1);
-      lane_start(lists[1], ex[s + 1], ey[s + 1], eid[s + 1]);
+    lane_start(lists[0], g.x[s], g.y[s], g.id[s]);
+    if (s + 1 < end && next == w) {
+      prefetch_row(g, v, n_max, s + 1, end);
+      lane_start(lists[1], g.x[s + 1], g.y[s + 1], g.id[s + 1]);
       lane_scan<2>(lists, runs, nr, g, vr2);
-      lane_finish(lists[0], n_max, out + static_cast<std::size_t>(self) * n_max, cnt[self], ranked[0], top_d2);
-      const auto other = static_cast<std::size_t>(eid[s + 1]);
-      lane_finish(lists[1], n_max, out + other * n_max, cnt[other], ranked[1], top_d2);
-      w = s + 2 < end ? window_of(s + 2) : Window{};
+      lane_finish(lists[0], g, v, n_max, s, ranked[0], top_d2);
+      lane_finish(lists[1], g, v, n_max, s + 1, ranked[1], top_d2);
+      w = s + 2 < end ? window_of(g, s + 2, radius) : Window{};
       s += 2;
     } else {
       lane_scan<1>(lists, runs, nr, g, vr2);
-      lane_finish(lists[0], n_max, out + static_cast<std::size_t>(self) * n_max, cnt[self], ranked[0], top_d2);
+      lane_finish(lists[0], g, v, n_max, s, ranked[0], top_d2);
       w = next;
       ++s;
     }
@@ -478,139 +477,161 @@ struct Avx2Compress {
 };
 constexpr Avx2Compress kAvx2Compress{};
 
-SHOAL_TARGET_AVX2_POPCNT void query_range_lanes_avx2(const NeighborParams& p, const GridView& g,
-                                                     const NeighborView& v, std::size_t begin, std::size_t end) {
-  const std::size_t n_max = p.n_max;
-  const double radius = p.radius;
-  const double r2 = radius * radius;
+// One query's accepted candidates in the AVX2 lane query: the list, compressed in run order.
+struct LaneListAvx2 {
+  __m256d qx, qy;
+  __m128i self;
+  std::size_t a;
+  double* sel_d2;
+  std::int32_t* sel_id;
+};
+
+SHOAL_TARGET_AVX2_POPCNT inline void lane_start_avx2(LaneListAvx2& q, double qx, double qy, std::int32_t self) {
+  q.qx = _mm256_set1_pd(qx);
+  q.qy = _mm256_set1_pd(qy);
+  q.self = _mm_set1_epi32(self);
+  q.a = 0;
+}
+
+// Four entries of a run, `in` the bits of the lanes in the run whose cell is in the window: those
+// within the radius that are not the query join its list.
+SHOAL_TARGET_AVX2_POPCNT inline void lane_accept_avx2(LaneListAvx2& q, int in, __m256d x, __m256d y, __m128i id,
+                                                      __m256d vr2) {
+  const __m256d dx = _mm256_sub_pd(x, q.qx);
+  const __m256d dy = _mm256_sub_pd(y, q.qy);
+  const __m256d d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+  const int in_r = _mm256_movemask_pd(_mm256_cmp_pd(d2, vr2, _CMP_LE_OQ));
+  const int is_self = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(id, q.self)));
+  const int k = in & in_r & ~is_self;
+  const __m256i pd = _mm256_load_si256(reinterpret_cast<const __m256i*>(kAvx2Compress.pd[k]));
+  const __m256i pi = _mm256_load_si256(reinterpret_cast<const __m256i*>(kAvx2Compress.id[k]));
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(q.sel_d2 + q.a), _mm256_permutevar8x32_epi32(_mm256_castpd_si256(d2), pd));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(q.sel_id + q.a),
+                   _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(id), pi)));
+  q.a += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(k)));
+}
+
+// lane_scan with 4 entries per step.
+template <int Q>
+SHOAL_TARGET_AVX2_POPCNT inline void lane_scan_avx2(LaneListAvx2 (&qs)[2], const Run* runs, std::size_t nr,
+                                                    const GridView& g, __m256d vr2) {
   const std::int32_t* __restrict eid = g.id.data();
   const double* __restrict ex = g.x.data();
   const double* __restrict ey = g.y.data();
   const std::int32_t* __restrict ecx = g.cx.data();
   const std::int32_t* __restrict ecy = g.cy.data();
-  const std::int32_t* __restrict gstart = g.start.data();
-  std::int32_t* __restrict out = v.neighbors.data();
-  std::uint8_t* __restrict cnt = v.count.data();
-  alignas(64) double sel_d2[kLaneList + 8];
-  alignas(64) std::int32_t sel_id[kLaneList + 8];
-  alignas(64) std::int32_t ranked[kLaneRanked + 8];
-  double top_d2[kMaxNearest];
-  Run runs[kLaneRuns];
-  std::size_t nr = 0, total = 0;
-  bool runs_ok = false;
-  std::int64_t wx0 = 0, wx1 = -1, wy0 = 0, wy1 = -1;
-  const __m256i lane8 = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-  const __m256i row_mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<std::int32_t>(n_max)), lane8);
   const __m256i lane64 = _mm256_setr_epi64x(0, 1, 2, 3);
   const __m128i lane32 = _mm_setr_epi32(0, 1, 2, 3);
   const __m128i sign = _mm_set1_epi32(std::numeric_limits<std::int32_t>::min());
-  const __m256d vr2 = _mm256_set1_pd(r2);
-  for (std::size_t s = begin; s < end; ++s) {
-    const std::int32_t self = eid[s];
-    const double qx = ex[s], qy = ey[s];
-    if (s + kLanePrefetch < end) {
-      const auto ahead = static_cast<std::size_t>(eid[s + kLanePrefetch]);
-      __builtin_prefetch(out + ahead * n_max, 1);
-      __builtin_prefetch(cnt + ahead, 1);
+  for (std::size_t r = 0; r < nr; ++r) {
+    const Run run = runs[r];
+    const __m128i vrow = _mm_set1_epi32(run.row);
+    const __m128i vlo = _mm_set1_epi32(static_cast<std::int32_t>(run.lo));
+    // cx - lo <= span (unsigned) as a signed test with both sides' sign bits flipped.
+    const __m128i vspan = _mm_xor_si128(_mm_set1_epi32(static_cast<std::int32_t>(run.span)), sign);
+    for (std::int32_t e = run.r0; e < run.r1; e += 4) {
+      const std::int32_t rem = run.r1 - e;
+      const __m256i m64 = _mm256_cmpgt_epi64(_mm256_set1_epi64x(rem), lane64);
+      const __m128i m32 = _mm_cmpgt_epi32(_mm_set1_epi32(rem), lane32);
+      const __m256d x = _mm256_maskload_pd(ex + e, m64);
+      const __m256d y = _mm256_maskload_pd(ey + e, m64);
+      const __m128i id = _mm_maskload_epi32(eid + e, m32);
+      const __m128i cx = _mm_maskload_epi32(ecx + e, m32);
+      const __m128i cy = _mm_maskload_epi32(ecy + e, m32);
+      const int on_row = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(cy, vrow)));
+      const __m128i off = _mm_xor_si128(_mm_sub_epi32(cx, vlo), sign);
+      const int past = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(off, vspan)));
+      const int valid = _mm_movemask_ps(_mm_castsi128_ps(m32));
+      const int in = valid & on_row & ~past;
+      for (int i = 0; i < Q; ++i) lane_accept_avx2(qs[i], in, x, y, id, vr2);
     }
-    const double px = detail::window_pad(qx, radius), py = detail::window_pad(qy, radius);
-    const std::int64_t x0 = cell_coord(qx - px, g.inv_cell), x1 = cell_coord(qx + px, g.inv_cell);
-    const std::int64_t y0 = cell_coord(qy - py, g.inv_cell), y1 = cell_coord(qy + py, g.inv_cell);
-    const bool small = (x1 - x0 + 1) * (y1 - y0 + 1) <= 64;
-    if (small && !(x0 == wx0 && x1 == wx1 && y0 == wy0 && y1 == wy1)) {
-      wx0 = x0, wx1 = x1, wy0 = y0, wy1 = y1;
-      nr = 0, total = 0;
-      runs_ok = true;
-      for (std::int64_t cy = y0; cy <= y1 && runs_ok; ++cy) {
-        const auto row = static_cast<std::int32_t>(cy);
-        std::int64_t cc = x0;
-        while (cc <= x1) {
-          const std::int64_t tile_end = (cc & ~static_cast<std::int64_t>(kTileSide - 1)) + (kTileSide - 1);
-          const std::int64_t ce = tile_end < x1 ? tile_end : x1;
-          const std::uint32_t b0 = cell_bucket(static_cast<std::int32_t>(cc), row, g.log2_table);
-          const std::uint32_t b1 = b0 + static_cast<std::uint32_t>(ce - cc);
-          const std::int32_t r0 = gstart[b0], r1 = gstart[b1 + 1];
-          if (nr == kLaneRuns) {
-            runs_ok = false;
-            break;
-          }
-          if (r1 > r0) {
-            runs[nr++] = {r0, r1, row, static_cast<std::uint32_t>(cc), static_cast<std::uint32_t>(ce - cc)};
-            total += static_cast<std::size_t>(r1 - r0);
-          }
-          cc = ce + 1;
-        }
+  }
+}
+
+// lane_finish for the AVX2 lists (ranked 4 lanes at a time, or by TopK past kLaneRanked).
+SHOAL_TARGET_AVX2_POPCNT inline void lane_finish_avx2(const LaneListAvx2& q, const GridView& g,
+                                                      const NeighborView& v, std::size_t n_max, std::size_t s,
+                                                      std::int32_t* ranked, double* top_d2) {
+  const auto self = static_cast<std::size_t>(g.id[s]);
+  std::int32_t* row = v.neighbors.data() + self * n_max;
+  const std::size_t a = q.a;
+  const double* sel_d2 = q.sel_d2;
+  const std::int32_t* sel_id = q.sel_id;
+  if (a <= kLaneRanked) {
+    const __m256i row_mask =
+        _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<std::int32_t>(n_max)), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+    _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
+    const std::size_t nv = (a + 3) / 4;
+    for (std::size_t i = 0; i < a; ++i) {
+      const __m256d di = _mm256_set1_pd(sel_d2[i]);
+      const __m128i ii = _mm_set1_epi32(sel_id[i]);
+      unsigned rank = 0;
+      for (std::size_t w = 0; w < nv; ++w) {
+        const std::size_t left = a - 4 * w;
+        const int valid = left >= 4 ? 0xf : (1 << left) - 1;
+        const __m256d d = _mm256_load_pd(sel_d2 + 4 * w);
+        const __m128i id = _mm_load_si128(reinterpret_cast<const __m128i*>(sel_id + 4 * w));
+        const int lt = _mm256_movemask_pd(_mm256_cmp_pd(d, di, _CMP_LT_OQ));
+        const int eq = _mm256_movemask_pd(_mm256_cmp_pd(d, di, _CMP_EQ_OQ));
+        const int id_lt = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(ii, id)));
+        rank += static_cast<unsigned>(__builtin_popcount(static_cast<unsigned>((lt | (eq & id_lt)) & valid)));
       }
+      ranked[rank] = sel_id[i];
     }
-    if (!small || !runs_ok || total > kLaneList) {
+    _mm256_maskstore_epi32(row, row_mask, _mm256_load_si256(reinterpret_cast<const __m256i*>(ranked)));
+  } else {
+    TopK top{top_d2, row, n_max};
+    for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
+    for (std::size_t j = top.k; j < n_max; ++j) row[j] = -1;
+  }
+  v.count[self] = static_cast<std::uint8_t>(a < n_max ? a : n_max);
+}
+
+SHOAL_TARGET_AVX2_POPCNT void query_range_lanes_avx2(const NeighborParams& p, const GridView& g,
+                                                     const NeighborView& v, std::size_t begin, std::size_t end) {
+  const std::size_t n_max = p.n_max;
+  const double radius = p.radius;
+  const __m256d vr2 = _mm256_set1_pd(radius * radius);
+  alignas(64) double sel_d2[2][kLaneList + 8];
+  alignas(64) std::int32_t sel_id[2][kLaneList + 8];
+  alignas(64) std::int32_t ranked[2][kLaneRanked + 8];
+  double top_d2[kMaxNearest];
+  LaneListAvx2 lists[2];
+  for (int i = 0; i < 2; ++i) lists[i].sel_d2 = sel_d2[i], lists[i].sel_id = sel_id[i];
+  Run runs[kLaneRuns];
+  std::size_t nr = 0, total = 0;
+  bool runs_ok = false;
+  Window held;  // the window whose runs are in runs[0, nr)
+  Window w = begin < end ? window_of(g, begin, radius) : Window{};
+  // The same walk as query_range_lanes_avx512's.
+  for (std::size_t s = begin; s < end;) {
+    prefetch_row(g, v, n_max, s, end);
+    if (w.small() && !(w == held)) {
+      held = w;
+      runs_ok = window_runs(g, w, runs, nr, total);
+    }
+    const Window next = s + 1 < end ? window_of(g, s + 1, radius) : Window{};
+    if (!w.small() || !runs_ok || total > kLaneList) {
       query_range(p, g, v, s, s + 1);
+      w = next;
+      ++s;
       continue;
     }
-    const __m256d vqx = _mm256_set1_pd(qx), vqy = _mm256_set1_pd(qy);
-    const __m128i vself = _mm_set1_epi32(self);
-    std::size_t a = 0;
-    for (std::size_t r = 0; r < nr; ++r) {
-      const Run run = runs[r];
-      const __m128i vrow = _mm_set1_epi32(run.row);
-      const __m128i vlo = _mm_set1_epi32(static_cast<std::int32_t>(run.lo));
-      // cx - lo <= span (unsigned) as a signed test with both sides' sign bits flipped.
-      const __m128i vspan = _mm_xor_si128(_mm_set1_epi32(static_cast<std::int32_t>(run.span)), sign);
-      for (std::int32_t e = run.r0; e < run.r1; e += 4) {
-        const std::int32_t rem = run.r1 - e;
-        const __m256i m64 = _mm256_cmpgt_epi64(_mm256_set1_epi64x(rem), lane64);
-        const __m128i m32 = _mm_cmpgt_epi32(_mm_set1_epi32(rem), lane32);
-        const __m256d x = _mm256_maskload_pd(ex + e, m64);
-        const __m256d y = _mm256_maskload_pd(ey + e, m64);
-        const __m128i id = _mm_maskload_epi32(eid + e, m32);
-        const __m128i cx = _mm_maskload_epi32(ecx + e, m32);
-        const __m128i cy = _mm_maskload_epi32(ecy + e, m32);
-        const __m256d dx = _mm256_sub_pd(x, vqx);
-        const __m256d dy = _mm256_sub_pd(y, vqy);
-        const __m256d d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-        const int in_r = _mm256_movemask_pd(_mm256_cmp_pd(d2, vr2, _CMP_LE_OQ));
-        const int is_self = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(id, vself)));
-        const int on_row = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(cy, vrow)));
-        const __m128i off = _mm_xor_si128(_mm_sub_epi32(cx, vlo), sign);
-        const int past = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(off, vspan)));
-        const int valid = _mm_movemask_ps(_mm_castsi128_ps(m32));
-        const int k = valid & in_r & ~is_self & on_row & ~past;
-        const __m256i pd = _mm256_load_si256(reinterpret_cast<const __m256i*>(kAvx2Compress.pd[k]));
-        const __m256i pi = _mm256_load_si256(reinterpret_cast<const __m256i*>(kAvx2Compress.id[k]));
-        _mm256_storeu_si256(reinterpret_cast<__m256i*>(sel_d2 + a),
-                            _mm256_permutevar8x32_epi32(_mm256_castpd_si256(d2), pd));
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(sel_id + a),
-                         _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(id), pi)));
-        a += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(k)));
-      }
-    }
-    std::int32_t* row = out + static_cast<std::size_t>(self) * n_max;
-    const std::size_t kept = a < n_max ? a : n_max;
-    if (a <= kLaneRanked) {
-      _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
-      const std::size_t nv = (a + 3) / 4;
-      for (std::size_t i = 0; i < a; ++i) {
-        const __m256d di = _mm256_set1_pd(sel_d2[i]);
-        const __m128i ii = _mm_set1_epi32(sel_id[i]);
-        unsigned rank = 0;
-        for (std::size_t w = 0; w < nv; ++w) {
-          const std::size_t left = a - 4 * w;
-          const int valid = left >= 4 ? 0xf : (1 << left) - 1;
-          const __m256d d = _mm256_load_pd(sel_d2 + 4 * w);
-          const __m128i id = _mm_load_si128(reinterpret_cast<const __m128i*>(sel_id + 4 * w));
-          const int lt = _mm256_movemask_pd(_mm256_cmp_pd(d, di, _CMP_LT_OQ));
-          const int eq = _mm256_movemask_pd(_mm256_cmp_pd(d, di, _CMP_EQ_OQ));
-          const int id_lt = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(ii, id)));
-          rank += static_cast<unsigned>(__builtin_popcount(static_cast<unsigned>((lt | (eq & id_lt)) & valid)));
-        }
-        ranked[rank] = sel_id[i];
-      }
-      _mm256_maskstore_epi32(row, row_mask, _mm256_load_si256(reinterpret_cast<const __m256i*>(ranked)));
+    lane_start_avx2(lists[0], g.x[s], g.y[s], g.id[s]);
+    if (s + 1 < end && next == w) {
+      prefetch_row(g, v, n_max, s + 1, end);
+      lane_start_avx2(lists[1], g.x[s + 1], g.y[s + 1], g.id[s + 1]);
+      lane_scan_avx2<2>(lists, runs, nr, g, vr2);
+      lane_finish_avx2(lists[0], g, v, n_max, s, ranked[0], top_d2);
+      lane_finish_avx2(lists[1], g, v, n_max, s + 1, ranked[1], top_d2);
+      w = s + 2 < end ? window_of(g, s + 2, radius) : Window{};
+      s += 2;
     } else {
-      TopK top{top_d2, row, n_max};
-      for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
-      for (std::size_t j = top.k; j < n_max; ++j) row[j] = -1;
+      lane_scan_avx2<1>(lists, runs, nr, g, vr2);
+      lane_finish_avx2(lists[0], g, v, n_max, s, ranked[0], top_d2);
+      w = next;
+      ++s;
     }
-    cnt[self] = static_cast<std::uint8_t>(kept);
   }
 }
 
