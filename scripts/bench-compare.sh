@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Two builds side by side on one machine: the step, neighbour, control and navigation benchmarks
-# at 10^6 agents (and the step at 10^4 and 10^5), each binary of BEFORE then of AFTER, alternated
-# ROUNDS times, medians of 3 repetitions. On a shared machine the alternation is what makes the
-# two columns comparable: both see the same load. Prints one line per benchmark and round.
+# Two builds side by side on one machine: the step (with and without metrics), neighbour, control
+# and navigation benchmarks at 10^6 agents (and the step at 10^4 and 10^5), each binary of BEFORE
+# then of AFTER, alternated ROUNDS times, medians of 3 repetitions. On a shared machine the
+# alternation is what makes the two columns comparable: both see the same load. Prints one line
+# per benchmark and round.
 # Usage: bash scripts/bench-compare.sh BEFORE_BUILD_DIR AFTER_BUILD_DIR [ROUNDS] (default 2).
 # A BEFORE build of an older commit: git worktree add /tmp/before REV && cmake --preset release
 # there, then build its bench_step bench_neighbors bench_control bench_navigation.
@@ -40,8 +41,9 @@ for ((r = 1; r <= rounds; ++r)); do
   for side in before after; do
     dir="$before"
     [[ $side == after ]] && dir="$after"
-    run "$side" "$dir/bench_step" 'BM_Step/n:(10000|100000|1000000)/|BM_Metrics/n:1000000/'
-    run "$side" "$dir/bench_neighbors" 'BM_NeighborsWithBuild/n:1000000/|BM_NeighborsQueryOnly/n:1000000/threads:1'
+    run "$side" "$dir/bench_step" 'BM_Step/n:(10000|100000|1000000)/|BM_(Metrics|StepWithMetrics)/n:1000000/'
+    run "$side" "$dir/bench_neighbors" \
+      'BM_NeighborsWithBuild/n:1000000/|BM_NeighborsQueryOnly(Avx2)?/n:1000000/threads:1'
     run "$side" "$dir/bench_control" 'BM_ControlFused30/n:1000000/'
     run "$side" "$dir/bench_navigation" 'BM_Navigation/n:1000000/'
   done
