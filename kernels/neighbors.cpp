@@ -295,166 +295,122 @@ struct LaneList {
   std::int32_t* sel_id;
 };
 
-SHOAL_TARGET_AVX512_POPCNT inline void lane_start(LaneList& q, double qx, double qy, std::int32_t self) {
-  q.qx = _mm512_set1_pd(qx);
-  q.qy = _mm512_set1_pd(qy);
-  q.self = _mm256_set1_epi32(self);
-  q.reg_d2 = _mm512_setzero_pd();
-  q.reg_id = _mm256_setzero_si256();
-  q.a = 0;
-}
+// The AVX-512 lists of lane_walk (below): start a query's list, scan a window's runs for Q
+// queries, finish a query's row.
+struct LanesAvx512 {
+  using List = LaneList;
 
-// Eight entries of a run, `in` the lanes in the run whose cell is in the window: those within the
-// radius (d^2 <= r2) that are not the query join its list.
-SHOAL_TARGET_AVX512_POPCNT inline void lane_accept(LaneList& q, __mmask8 in, __m512d x, __m512d y, __m256i id,
-                                                   __m512d vr2) {
-  const __m512d dx = _mm512_sub_pd(x, q.qx);
-  const __m512d dy = _mm512_sub_pd(y, q.qy);
-  const __m512d d2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
-  const __mmask8 k = _mm512_mask_cmp_pd_mask(in, d2, vr2, _CMP_LE_OQ) & _mm256_mask_cmpneq_epi32_mask(in, id, q.self);
-  const __m512d kd2 = _mm512_maskz_compress_pd(k, d2);
-  const __m256i kid = _mm256_maskz_compress_epi32(k, id);
-  _mm512_storeu_pd(q.sel_d2 + q.a, kd2);
-  _mm256_storeu_si256(reinterpret_cast<__m256i*>(q.sel_id + q.a), kid);
-  const auto pc = static_cast<unsigned>(__builtin_popcount(k));
-  if (q.a < 8) {
-    // The first 8 accepted are also expanded into registers after the ones before: a list that
-    // short is ranked from them, not reloaded from sel_d2 and sel_id, whose compressed stores at
-    // any offset a vector load could only read after they retire.
-    const auto place = static_cast<__mmask8>(((1u << pc) - 1u) << q.a);  // lanes a .. a + pc - 1 (below 8)
-    q.reg_d2 = _mm512_mask_expand_pd(q.reg_d2, place, kd2);
-    q.reg_id = _mm256_mask_expand_epi32(q.reg_id, place, kid);
+  SHOAL_TARGET_AVX512_POPCNT static void start(List& q, double qx, double qy, std::int32_t self) {
+    q.qx = _mm512_set1_pd(qx);
+    q.qy = _mm512_set1_pd(qy);
+    q.self = _mm256_set1_epi32(self);
+    q.reg_d2 = _mm512_setzero_pd();
+    q.reg_id = _mm256_setzero_si256();
+    q.a = 0;
   }
-  q.a += pc;
-}
 
-// The window's runs, 8 entries per step (masked at the run's end), for Q queries that share the
-// window: the loads and the window test once, the distances and lists per query.
-template <int Q>
-SHOAL_TARGET_AVX512_POPCNT inline void lane_scan(LaneList (&qs)[2], const Run* runs, std::size_t nr,
-                                                 const GridView& g, __m512d vr2) {
-  const std::int32_t* __restrict eid = g.id.data();
-  const double* __restrict ex = g.x.data();
-  const double* __restrict ey = g.y.data();
-  const std::int32_t* __restrict ecx = g.cx.data();
-  const std::int32_t* __restrict ecy = g.cy.data();
-  for (std::size_t r = 0; r < nr; ++r) {
-    const Run run = runs[r];
-    const __m256i vrow = _mm256_set1_epi32(run.row);
-    const __m256i vlo = _mm256_set1_epi32(static_cast<std::int32_t>(run.lo));
-    const __m256i vspan = _mm256_set1_epi32(static_cast<std::int32_t>(run.span));
-    for (std::int32_t e = run.r0; e < run.r1; e += 8) {
-      const std::int32_t rem = run.r1 - e;
-      const auto m = static_cast<__mmask8>(rem >= 8 ? 0xffu : (1u << rem) - 1u);
-      const __m512d x = _mm512_maskz_loadu_pd(m, ex + e);
-      const __m512d y = _mm512_maskz_loadu_pd(m, ey + e);
-      const __m256i id = _mm256_maskz_loadu_epi32(m, eid + e);
-      const __m256i cx = _mm256_maskz_loadu_epi32(m, ecx + e);
-      const __m256i cy = _mm256_maskz_loadu_epi32(m, ecy + e);
-      // cx in [lo, lo + span] as one unsigned test (wraps below lo), as in query_range.
-      const __mmask8 in = _mm256_mask_cmpeq_epi32_mask(m, cy, vrow) &
-                          _mm256_mask_cmple_epu32_mask(m, _mm256_sub_epi32(cx, vlo), vspan);
-      for (int i = 0; i < Q; ++i) lane_accept(qs[i], in, x, y, id, vr2);
+  // Eight entries of a run, `in` the lanes in the run whose cell is in the window: those within the
+  // radius (d^2 <= r2) that are not the query join its list.
+  SHOAL_TARGET_AVX512_POPCNT static void accept(List& q, __mmask8 in, __m512d x, __m512d y, __m256i id, __m512d vr2) {
+    const __m512d dx = _mm512_sub_pd(x, q.qx);
+    const __m512d dy = _mm512_sub_pd(y, q.qy);
+    const __m512d d2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
+    const __mmask8 k = _mm512_mask_cmp_pd_mask(in, d2, vr2, _CMP_LE_OQ) & _mm256_mask_cmpneq_epi32_mask(in, id, q.self);
+    const __m512d kd2 = _mm512_maskz_compress_pd(k, d2);
+    const __m256i kid = _mm256_maskz_compress_epi32(k, id);
+    _mm512_storeu_pd(q.sel_d2 + q.a, kd2);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(q.sel_id + q.a), kid);
+    const auto pc = static_cast<unsigned>(__builtin_popcount(k));
+    if (q.a < 8) {
+      // The first 8 accepted are also expanded into registers after the ones before: a list that
+      // short is ranked from them, not reloaded from sel_d2 and sel_id, whose compressed stores at
+      // any offset a vector load could only read after they retire.
+      const auto place = static_cast<__mmask8>(((1u << pc) - 1u) << q.a);  // lanes a .. a + pc - 1 (below 8)
+      q.reg_d2 = _mm512_mask_expand_pd(q.reg_d2, place, kd2);
+      q.reg_id = _mm256_mask_expand_epi32(q.reg_id, place, kid);
     }
+    q.a += pc;
   }
-}
 
-// The row of a query from its list: ranked by (d^2, id) in lanes (an entry's rank is the number of
-// list entries before it, a permutation since the keys are unique), -1 padded; its count.
-SHOAL_TARGET_AVX512_POPCNT inline void lane_finish(const LaneList& q, const GridView& g, const NeighborView& v,
-                                                   std::size_t n_max, std::size_t s, std::int32_t* ranked,
-                                                   double* top_d2) {
-  const auto self = static_cast<std::size_t>(g.id[s]);
-  std::int32_t* row = v.neighbors.data() + self * n_max;
-  const std::size_t a = q.a;
-  const double* sel_d2 = q.sel_d2;
-  const std::int32_t* sel_id = q.sel_id;
-  const auto row_mask = static_cast<__mmask8>((1u << n_max) - 1u);
-  if (a <= 8) {
-    // Rank i = how many of the list come before candidate i by (d^2, id), from the registers.
-    _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
-    const auto valid = static_cast<__mmask8>((1u << a) - 1u);
-    for (std::size_t i = 0; i < a; ++i) {
-      const __m512d di = _mm512_maskz_permutexvar_pd(0xff, _mm512_set1_epi64(static_cast<long long>(i)), q.reg_d2);
-      const __m256i ii = _mm256_permutexvar_epi32(_mm256_set1_epi32(static_cast<int>(i)), q.reg_id);
-      ranked[__builtin_popcount(ranked_ahead(valid, q.reg_d2, q.reg_id, di, ii))] = sel_id[i];
-    }
-    // Copied element by element (no vector load over the scalar stores just made).
-    for (std::size_t j = 0; j < n_max; ++j) row[j] = ranked[j];
-  } else if (a <= kLaneRanked) {
-    _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
-    const std::size_t nv = (a + 7) / 8;
-    for (std::size_t i = 0; i < a; ++i) {
-      const __m512d di = _mm512_set1_pd(sel_d2[i]);
-      const __m256i ii = _mm256_set1_epi32(sel_id[i]);
-      unsigned rank = 0;
-      for (std::size_t w = 0; w < nv; ++w) {
-        const std::size_t left = a - 8 * w;
-        const auto valid = static_cast<__mmask8>(left >= 8 ? 0xffu : (1u << left) - 1u);
-        const __m512d d = _mm512_load_pd(sel_d2 + 8 * w);
-        const __m256i id = _mm256_load_si256(reinterpret_cast<const __m256i*>(sel_id + 8 * w));
-        rank += static_cast<unsigned>(__builtin_popcount(ranked_ahead(valid, d, id, di, ii)));
+  // The window's runs, 8 entries per step (masked at the run's end), for Q queries that share the
+  // window: the loads and the window test once, the distances and lists per query.
+  template <int Q>
+  SHOAL_TARGET_AVX512_POPCNT static void scan(List (&qs)[2], const Run* runs, std::size_t nr, const GridView& g,
+                                              double r2) {
+    const __m512d vr2 = _mm512_set1_pd(r2);
+    const std::int32_t* __restrict eid = g.id.data();
+    const double* __restrict ex = g.x.data();
+    const double* __restrict ey = g.y.data();
+    const std::int32_t* __restrict ecx = g.cx.data();
+    const std::int32_t* __restrict ecy = g.cy.data();
+    for (std::size_t r = 0; r < nr; ++r) {
+      const Run run = runs[r];
+      const __m256i vrow = _mm256_set1_epi32(run.row);
+      const __m256i vlo = _mm256_set1_epi32(static_cast<std::int32_t>(run.lo));
+      const __m256i vspan = _mm256_set1_epi32(static_cast<std::int32_t>(run.span));
+      for (std::int32_t e = run.r0; e < run.r1; e += 8) {
+        const std::int32_t rem = run.r1 - e;
+        const auto m = static_cast<__mmask8>(rem >= 8 ? 0xffu : (1u << rem) - 1u);
+        const __m512d x = _mm512_maskz_loadu_pd(m, ex + e);
+        const __m512d y = _mm512_maskz_loadu_pd(m, ey + e);
+        const __m256i id = _mm256_maskz_loadu_epi32(m, eid + e);
+        const __m256i cx = _mm256_maskz_loadu_epi32(m, ecx + e);
+        const __m256i cy = _mm256_maskz_loadu_epi32(m, ecy + e);
+        // cx in [lo, lo + span] as one unsigned test (wraps below lo), as in query_range.
+        const __mmask8 in = _mm256_mask_cmpeq_epi32_mask(m, cy, vrow) &
+                            _mm256_mask_cmple_epu32_mask(m, _mm256_sub_epi32(cx, vlo), vspan);
+        for (int i = 0; i < Q; ++i) accept(qs[i], in, x, y, id, vr2);
       }
-      ranked[rank] = sel_id[i];  // rank < a <= kLaneRanked
     }
-    _mm256_mask_storeu_epi32(row, row_mask, _mm256_load_si256(reinterpret_cast<const __m256i*>(ranked)));
-  } else {
-    TopK top{top_d2, row, n_max};
-    for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
-    for (std::size_t j = top.k; j < n_max; ++j) row[j] = -1;
   }
-  v.count[self] = static_cast<std::uint8_t>(a < n_max ? a : n_max);
-}
 
-SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p, const GridView& g,
-                                                         const NeighborView& v, std::size_t begin,
-                                                         std::size_t end) {
-  const std::size_t n_max = p.n_max;
-  const double radius = p.radius;
-  const __m512d vr2 = _mm512_set1_pd(radius * radius);
-  alignas(64) double sel_d2[2][kLaneList + 8];
-  alignas(64) std::int32_t sel_id[2][kLaneList + 8];
-  alignas(64) std::int32_t ranked[2][kLaneRanked + 8];
-  double top_d2[kMaxNearest];
-  LaneList lists[2];
-  for (int i = 0; i < 2; ++i) lists[i].sel_d2 = sel_d2[i], lists[i].sel_id = sel_id[i];
-  Run runs[kLaneRuns];
-  std::size_t nr = 0, total = 0;
-  bool runs_ok = false;
-  Window held;  // the window whose runs are in runs[0, nr)
-  Window w = begin < end ? window_of(g, begin, radius) : Window{};
-  for (std::size_t s = begin; s < end;) {
-    prefetch_row(g, v, n_max, s, end);
-    if (w.small() && !(w == held)) {
-      held = w;
-      runs_ok = window_runs(g, w, runs, nr, total);
-    }
-    // The next query's window; when it is this one's (most of a cell's queries share it), both
-    // are scanned in one pass over the runs: two independent chains of accepts instead of one.
-    const Window next = s + 1 < end ? window_of(g, s + 1, radius) : Window{};
-    if (!w.small() || !runs_ok || total > kLaneList) {
-      query_range(p, g, v, s, s + 1);  // the general query for this one agent
-      w = next;
-      ++s;
-      continue;
-    }
-    lane_start(lists[0], g.x[s], g.y[s], g.id[s]);
-    if (s + 1 < end && next == w) {
-      prefetch_row(g, v, n_max, s + 1, end);
-      lane_start(lists[1], g.x[s + 1], g.y[s + 1], g.id[s + 1]);
-      lane_scan<2>(lists, runs, nr, g, vr2);
-      lane_finish(lists[0], g, v, n_max, s, ranked[0], top_d2);
-      lane_finish(lists[1], g, v, n_max, s + 1, ranked[1], top_d2);
-      w = s + 2 < end ? window_of(g, s + 2, radius) : Window{};
-      s += 2;
+  // The row of a query from its list: ranked by (d^2, id) in lanes (an entry's rank is the number of
+  // list entries before it, a permutation since the keys are unique), -1 padded; its count.
+  SHOAL_TARGET_AVX512_POPCNT static void finish(const List& q, const GridView& g, const NeighborView& v,
+                                                std::size_t n_max, std::size_t s, std::int32_t* ranked,
+                                                double* top_d2) {
+    const auto self = static_cast<std::size_t>(g.id[s]);
+    std::int32_t* row = v.neighbors.data() + self * n_max;
+    const std::size_t a = q.a;
+    const double* sel_d2 = q.sel_d2;
+    const std::int32_t* sel_id = q.sel_id;
+    const auto row_mask = static_cast<__mmask8>((1u << n_max) - 1u);
+    if (a <= 8) {
+      // Rank i = how many of the list come before candidate i by (d^2, id), from the registers.
+      _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
+      const auto valid = static_cast<__mmask8>((1u << a) - 1u);
+      for (std::size_t i = 0; i < a; ++i) {
+        const __m512d di = _mm512_maskz_permutexvar_pd(0xff, _mm512_set1_epi64(static_cast<long long>(i)), q.reg_d2);
+        const __m256i ii = _mm256_permutexvar_epi32(_mm256_set1_epi32(static_cast<int>(i)), q.reg_id);
+        ranked[__builtin_popcount(ranked_ahead(valid, q.reg_d2, q.reg_id, di, ii))] = sel_id[i];
+      }
+      // Copied element by element (no vector load over the scalar stores just made).
+      for (std::size_t j = 0; j < n_max; ++j) row[j] = ranked[j];
+    } else if (a <= kLaneRanked) {
+      _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
+      const std::size_t nv = (a + 7) / 8;
+      for (std::size_t i = 0; i < a; ++i) {
+        const __m512d di = _mm512_set1_pd(sel_d2[i]);
+        const __m256i ii = _mm256_set1_epi32(sel_id[i]);
+        unsigned rank = 0;
+        for (std::size_t w = 0; w < nv; ++w) {
+          const std::size_t left = a - 8 * w;
+          const auto valid = static_cast<__mmask8>(left >= 8 ? 0xffu : (1u << left) - 1u);
+          const __m512d d = _mm512_load_pd(sel_d2 + 8 * w);
+          const __m256i id = _mm256_load_si256(reinterpret_cast<const __m256i*>(sel_id + 8 * w));
+          rank += static_cast<unsigned>(__builtin_popcount(ranked_ahead(valid, d, id, di, ii)));
+        }
+        ranked[rank] = sel_id[i];  // rank < a <= kLaneRanked
+      }
+      _mm256_mask_storeu_epi32(row, row_mask, _mm256_load_si256(reinterpret_cast<const __m256i*>(ranked)));
     } else {
-      lane_scan<1>(lists, runs, nr, g, vr2);
-      lane_finish(lists[0], g, v, n_max, s, ranked[0], top_d2);
-      w = next;
-      ++s;
+      TopK top{top_d2, row, n_max};
+      for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
+      for (std::size_t j = top.k; j < n_max; ++j) row[j] = -1;
     }
+    v.count[self] = static_cast<std::uint8_t>(a < n_max ? a : n_max);
   }
-}
+};
 
 // The lane query for AVX2 (4 lanes of doubles): the same steps as query_range_lanes_avx512, with
 // the compress done by a permutation table indexed by the 4-bit accept mask (AVX2 has no compress)
@@ -486,124 +442,135 @@ struct LaneListAvx2 {
   std::int32_t* sel_id;
 };
 
-SHOAL_TARGET_AVX2_POPCNT inline void lane_start_avx2(LaneListAvx2& q, double qx, double qy, std::int32_t self) {
-  q.qx = _mm256_set1_pd(qx);
-  q.qy = _mm256_set1_pd(qy);
-  q.self = _mm_set1_epi32(self);
-  q.a = 0;
-}
+// The AVX2 lists of lane_walk: LanesAvx512's steps 4 lanes wide.
+struct LanesAvx2 {
+  using List = LaneListAvx2;
 
-// Four entries of a run, `in` the bits of the lanes in the run whose cell is in the window: those
-// within the radius that are not the query join its list.
-SHOAL_TARGET_AVX2_POPCNT inline void lane_accept_avx2(LaneListAvx2& q, int in, __m256d x, __m256d y, __m128i id,
-                                                      __m256d vr2) {
-  const __m256d dx = _mm256_sub_pd(x, q.qx);
-  const __m256d dy = _mm256_sub_pd(y, q.qy);
-  const __m256d d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-  const int in_r = _mm256_movemask_pd(_mm256_cmp_pd(d2, vr2, _CMP_LE_OQ));
-  const int is_self = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(id, q.self)));
-  const int k = in & in_r & ~is_self;
-  const __m256i pd = _mm256_load_si256(reinterpret_cast<const __m256i*>(kAvx2Compress.pd[k]));
-  const __m256i pi = _mm256_load_si256(reinterpret_cast<const __m256i*>(kAvx2Compress.id[k]));
-  _mm256_storeu_si256(reinterpret_cast<__m256i*>(q.sel_d2 + q.a), _mm256_permutevar8x32_epi32(_mm256_castpd_si256(d2), pd));
-  _mm_storeu_si128(reinterpret_cast<__m128i*>(q.sel_id + q.a),
-                   _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(id), pi)));
-  q.a += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(k)));
-}
-
-// lane_scan with 4 entries per step.
-template <int Q>
-SHOAL_TARGET_AVX2_POPCNT inline void lane_scan_avx2(LaneListAvx2 (&qs)[2], const Run* runs, std::size_t nr,
-                                                    const GridView& g, __m256d vr2) {
-  const std::int32_t* __restrict eid = g.id.data();
-  const double* __restrict ex = g.x.data();
-  const double* __restrict ey = g.y.data();
-  const std::int32_t* __restrict ecx = g.cx.data();
-  const std::int32_t* __restrict ecy = g.cy.data();
-  const __m256i lane64 = _mm256_setr_epi64x(0, 1, 2, 3);
-  const __m128i lane32 = _mm_setr_epi32(0, 1, 2, 3);
-  const __m128i sign = _mm_set1_epi32(std::numeric_limits<std::int32_t>::min());
-  for (std::size_t r = 0; r < nr; ++r) {
-    const Run run = runs[r];
-    const __m128i vrow = _mm_set1_epi32(run.row);
-    const __m128i vlo = _mm_set1_epi32(static_cast<std::int32_t>(run.lo));
-    // cx - lo <= span (unsigned) as a signed test with both sides' sign bits flipped.
-    const __m128i vspan = _mm_xor_si128(_mm_set1_epi32(static_cast<std::int32_t>(run.span)), sign);
-    for (std::int32_t e = run.r0; e < run.r1; e += 4) {
-      const std::int32_t rem = run.r1 - e;
-      const __m256i m64 = _mm256_cmpgt_epi64(_mm256_set1_epi64x(rem), lane64);
-      const __m128i m32 = _mm_cmpgt_epi32(_mm_set1_epi32(rem), lane32);
-      const __m256d x = _mm256_maskload_pd(ex + e, m64);
-      const __m256d y = _mm256_maskload_pd(ey + e, m64);
-      const __m128i id = _mm_maskload_epi32(eid + e, m32);
-      const __m128i cx = _mm_maskload_epi32(ecx + e, m32);
-      const __m128i cy = _mm_maskload_epi32(ecy + e, m32);
-      const int on_row = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(cy, vrow)));
-      const __m128i off = _mm_xor_si128(_mm_sub_epi32(cx, vlo), sign);
-      const int past = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(off, vspan)));
-      const int valid = _mm_movemask_ps(_mm_castsi128_ps(m32));
-      const int in = valid & on_row & ~past;
-      for (int i = 0; i < Q; ++i) lane_accept_avx2(qs[i], in, x, y, id, vr2);
-    }
+  SHOAL_TARGET_AVX2_POPCNT static void start(List& q, double qx, double qy, std::int32_t self) {
+    q.qx = _mm256_set1_pd(qx);
+    q.qy = _mm256_set1_pd(qy);
+    q.self = _mm_set1_epi32(self);
+    q.a = 0;
   }
-}
 
-// lane_finish for the AVX2 lists (ranked 4 lanes at a time, or by TopK past kLaneRanked).
-SHOAL_TARGET_AVX2_POPCNT inline void lane_finish_avx2(const LaneListAvx2& q, const GridView& g,
-                                                      const NeighborView& v, std::size_t n_max, std::size_t s,
-                                                      std::int32_t* ranked, double* top_d2) {
-  const auto self = static_cast<std::size_t>(g.id[s]);
-  std::int32_t* row = v.neighbors.data() + self * n_max;
-  const std::size_t a = q.a;
-  const double* sel_d2 = q.sel_d2;
-  const std::int32_t* sel_id = q.sel_id;
-  if (a <= kLaneRanked) {
-    const __m256i row_mask =
-        _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<std::int32_t>(n_max)), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
-    _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
-    const std::size_t nv = (a + 3) / 4;
-    for (std::size_t i = 0; i < a; ++i) {
-      const __m256d di = _mm256_set1_pd(sel_d2[i]);
-      const __m128i ii = _mm_set1_epi32(sel_id[i]);
-      unsigned rank = 0;
-      for (std::size_t w = 0; w < nv; ++w) {
-        const std::size_t left = a - 4 * w;
-        const int valid = left >= 4 ? 0xf : (1 << left) - 1;
-        const __m256d d = _mm256_load_pd(sel_d2 + 4 * w);
-        const __m128i id = _mm_load_si128(reinterpret_cast<const __m128i*>(sel_id + 4 * w));
-        const int lt = _mm256_movemask_pd(_mm256_cmp_pd(d, di, _CMP_LT_OQ));
-        const int eq = _mm256_movemask_pd(_mm256_cmp_pd(d, di, _CMP_EQ_OQ));
-        const int id_lt = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(ii, id)));
-        rank += static_cast<unsigned>(__builtin_popcount(static_cast<unsigned>((lt | (eq & id_lt)) & valid)));
+  // Four entries of a run, `in` the bits of the lanes in the run whose cell is in the window: those
+  // within the radius that are not the query join its list.
+  SHOAL_TARGET_AVX2_POPCNT static void accept(List& q, int in, __m256d x, __m256d y, __m128i id, __m256d vr2) {
+    const __m256d dx = _mm256_sub_pd(x, q.qx);
+    const __m256d dy = _mm256_sub_pd(y, q.qy);
+    const __m256d d2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+    const int in_r = _mm256_movemask_pd(_mm256_cmp_pd(d2, vr2, _CMP_LE_OQ));
+    const int is_self = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(id, q.self)));
+    const int k = in & in_r & ~is_self;
+    const __m256i pd = _mm256_load_si256(reinterpret_cast<const __m256i*>(kAvx2Compress.pd[k]));
+    const __m256i pi = _mm256_load_si256(reinterpret_cast<const __m256i*>(kAvx2Compress.id[k]));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(q.sel_d2 + q.a),
+                        _mm256_permutevar8x32_epi32(_mm256_castpd_si256(d2), pd));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(q.sel_id + q.a),
+                     _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(id), pi)));
+    q.a += static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(k)));
+  }
+
+  // scan with 4 entries per step.
+  template <int Q>
+  SHOAL_TARGET_AVX2_POPCNT static void scan(List (&qs)[2], const Run* runs, std::size_t nr, const GridView& g,
+                                            double r2) {
+    const __m256d vr2 = _mm256_set1_pd(r2);
+    const std::int32_t* __restrict eid = g.id.data();
+    const double* __restrict ex = g.x.data();
+    const double* __restrict ey = g.y.data();
+    const std::int32_t* __restrict ecx = g.cx.data();
+    const std::int32_t* __restrict ecy = g.cy.data();
+    const __m256i lane64 = _mm256_setr_epi64x(0, 1, 2, 3);
+    const __m128i lane32 = _mm_setr_epi32(0, 1, 2, 3);
+    const __m128i sign = _mm_set1_epi32(std::numeric_limits<std::int32_t>::min());
+    for (std::size_t r = 0; r < nr; ++r) {
+      const Run run = runs[r];
+      const __m128i vrow = _mm_set1_epi32(run.row);
+      const __m128i vlo = _mm_set1_epi32(static_cast<std::int32_t>(run.lo));
+      // cx - lo <= span (unsigned) as a signed test with both sides' sign bits flipped.
+      const __m128i vspan = _mm_xor_si128(_mm_set1_epi32(static_cast<std::int32_t>(run.span)), sign);
+      for (std::int32_t e = run.r0; e < run.r1; e += 4) {
+        const std::int32_t rem = run.r1 - e;
+        const __m256i m64 = _mm256_cmpgt_epi64(_mm256_set1_epi64x(rem), lane64);
+        const __m128i m32 = _mm_cmpgt_epi32(_mm_set1_epi32(rem), lane32);
+        const __m256d x = _mm256_maskload_pd(ex + e, m64);
+        const __m256d y = _mm256_maskload_pd(ey + e, m64);
+        const __m128i id = _mm_maskload_epi32(eid + e, m32);
+        const __m128i cx = _mm_maskload_epi32(ecx + e, m32);
+        const __m128i cy = _mm_maskload_epi32(ecy + e, m32);
+        const int on_row = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(cy, vrow)));
+        const __m128i off = _mm_xor_si128(_mm_sub_epi32(cx, vlo), sign);
+        const int past = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(off, vspan)));
+        const int valid = _mm_movemask_ps(_mm_castsi128_ps(m32));
+        const int in = valid & on_row & ~past;
+        for (int i = 0; i < Q; ++i) accept(qs[i], in, x, y, id, vr2);
       }
-      ranked[rank] = sel_id[i];
     }
-    _mm256_maskstore_epi32(row, row_mask, _mm256_load_si256(reinterpret_cast<const __m256i*>(ranked)));
-  } else {
-    TopK top{top_d2, row, n_max};
-    for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
-    for (std::size_t j = top.k; j < n_max; ++j) row[j] = -1;
   }
-  v.count[self] = static_cast<std::uint8_t>(a < n_max ? a : n_max);
-}
 
-SHOAL_TARGET_AVX2_POPCNT void query_range_lanes_avx2(const NeighborParams& p, const GridView& g,
-                                                     const NeighborView& v, std::size_t begin, std::size_t end) {
+  // The row, ranked 4 lanes at a time (or by TopK past kLaneRanked).
+  SHOAL_TARGET_AVX2_POPCNT static void finish(const List& q, const GridView& g, const NeighborView& v,
+                                              std::size_t n_max, std::size_t s, std::int32_t* ranked,
+                                              double* top_d2) {
+    const auto self = static_cast<std::size_t>(g.id[s]);
+    std::int32_t* row = v.neighbors.data() + self * n_max;
+    const std::size_t a = q.a;
+    const double* sel_d2 = q.sel_d2;
+    const std::int32_t* sel_id = q.sel_id;
+    if (a <= kLaneRanked) {
+      const __m256i row_mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<std::int32_t>(n_max)),
+                                                  _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+      _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
+      const std::size_t nv = (a + 3) / 4;
+      for (std::size_t i = 0; i < a; ++i) {
+        const __m256d di = _mm256_set1_pd(sel_d2[i]);
+        const __m128i ii = _mm_set1_epi32(sel_id[i]);
+        unsigned rank = 0;
+        for (std::size_t w = 0; w < nv; ++w) {
+          const std::size_t left = a - 4 * w;
+          const int valid = left >= 4 ? 0xf : (1 << left) - 1;
+          const __m256d d = _mm256_load_pd(sel_d2 + 4 * w);
+          const __m128i id = _mm_load_si128(reinterpret_cast<const __m128i*>(sel_id + 4 * w));
+          const int lt = _mm256_movemask_pd(_mm256_cmp_pd(d, di, _CMP_LT_OQ));
+          const int eq = _mm256_movemask_pd(_mm256_cmp_pd(d, di, _CMP_EQ_OQ));
+          const int id_lt = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(ii, id)));
+          rank += static_cast<unsigned>(__builtin_popcount(static_cast<unsigned>((lt | (eq & id_lt)) & valid)));
+        }
+        ranked[rank] = sel_id[i];
+      }
+      _mm256_maskstore_epi32(row, row_mask, _mm256_load_si256(reinterpret_cast<const __m256i*>(ranked)));
+    } else {
+      TopK top{top_d2, row, n_max};
+      for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
+      for (std::size_t j = top.k; j < n_max; ++j) row[j] = -1;
+    }
+    v.count[self] = static_cast<std::uint8_t>(a < n_max ? a : n_max);
+  }
+};
+
+// The walk of both lane queries over the sorted entries [begin, end), Lanes the instruction set's
+// lists (LanesAvx512, LanesAvx2), inlined into each copy below. A query whose window is wide, or
+// whose runs or candidates do not fit, takes query_range. The next query's window is computed
+// ahead; when it is this one's (most of a cell's queries share it), both are scanned in one pass
+// over the runs: two independent chains of accepts instead of one.
+template <class Lanes>
+[[gnu::always_inline]] inline void lane_walk(const NeighborParams& p, const GridView& g, const NeighborView& v,
+                                             std::size_t begin, std::size_t end) {
   const std::size_t n_max = p.n_max;
   const double radius = p.radius;
-  const __m256d vr2 = _mm256_set1_pd(radius * radius);
+  const double r2 = radius * radius;
   alignas(64) double sel_d2[2][kLaneList + 8];
   alignas(64) std::int32_t sel_id[2][kLaneList + 8];
   alignas(64) std::int32_t ranked[2][kLaneRanked + 8];
   double top_d2[kMaxNearest];
-  LaneListAvx2 lists[2];
+  typename Lanes::List lists[2];
   for (int i = 0; i < 2; ++i) lists[i].sel_d2 = sel_d2[i], lists[i].sel_id = sel_id[i];
   Run runs[kLaneRuns];
   std::size_t nr = 0, total = 0;
   bool runs_ok = false;
   Window held;  // the window whose runs are in runs[0, nr)
   Window w = begin < end ? window_of(g, begin, radius) : Window{};
-  // The same walk as query_range_lanes_avx512's.
   for (std::size_t s = begin; s < end;) {
     prefetch_row(g, v, n_max, s, end);
     if (w.small() && !(w == held)) {
@@ -612,27 +579,38 @@ SHOAL_TARGET_AVX2_POPCNT void query_range_lanes_avx2(const NeighborParams& p, co
     }
     const Window next = s + 1 < end ? window_of(g, s + 1, radius) : Window{};
     if (!w.small() || !runs_ok || total > kLaneList) {
-      query_range(p, g, v, s, s + 1);
+      query_range(p, g, v, s, s + 1);  // the general query for this one agent
       w = next;
       ++s;
       continue;
     }
-    lane_start_avx2(lists[0], g.x[s], g.y[s], g.id[s]);
+    Lanes::start(lists[0], g.x[s], g.y[s], g.id[s]);
     if (s + 1 < end && next == w) {
       prefetch_row(g, v, n_max, s + 1, end);
-      lane_start_avx2(lists[1], g.x[s + 1], g.y[s + 1], g.id[s + 1]);
-      lane_scan_avx2<2>(lists, runs, nr, g, vr2);
-      lane_finish_avx2(lists[0], g, v, n_max, s, ranked[0], top_d2);
-      lane_finish_avx2(lists[1], g, v, n_max, s + 1, ranked[1], top_d2);
+      Lanes::start(lists[1], g.x[s + 1], g.y[s + 1], g.id[s + 1]);
+      Lanes::template scan<2>(lists, runs, nr, g, r2);
+      Lanes::finish(lists[0], g, v, n_max, s, ranked[0], top_d2);
+      Lanes::finish(lists[1], g, v, n_max, s + 1, ranked[1], top_d2);
       w = s + 2 < end ? window_of(g, s + 2, radius) : Window{};
       s += 2;
     } else {
-      lane_scan_avx2<1>(lists, runs, nr, g, vr2);
-      lane_finish_avx2(lists[0], g, v, n_max, s, ranked[0], top_d2);
+      Lanes::template scan<1>(lists, runs, nr, g, r2);
+      Lanes::finish(lists[0], g, v, n_max, s, ranked[0], top_d2);
       w = next;
       ++s;
     }
   }
+}
+
+SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p, const GridView& g,
+                                                         const NeighborView& v, std::size_t begin,
+                                                         std::size_t end) {
+  lane_walk<LanesAvx512>(p, g, v, begin, end);
+}
+
+SHOAL_TARGET_AVX2_POPCNT void query_range_lanes_avx2(const NeighborParams& p, const GridView& g,
+                                                     const NeighborView& v, std::size_t begin, std::size_t end) {
+  lane_walk<LanesAvx2>(p, g, v, begin, end);
 }
 
 #endif
