@@ -303,7 +303,11 @@ TEST(SweepMpi, AKilledRankEndsTheSweepWithAMessageNotAHang) {
     if (!fs::exists(s / m / "run.json")) continue;
     const auto j = nlohmann::json::parse(std::ifstream(s / m / "run.json"));
     if (j["status"] != "complete") {
-      EXPECT_TRUE(fs::exists(s / m / "checkpoint.bin")) << m;
+      // On failure, what the member recorded and said, and what the sweep said.
+      EXPECT_TRUE(fs::exists(s / m / "checkpoint.bin"))
+          << m << " run.json: " << j.dump() << "\nmember log:\n"
+          << slurp(s / "logs" / (std::string(m) + ".log")) << "\nsweep log:\n"
+          << slurp(d / "log");
     }
   }
   fs::remove_all(d);
