@@ -283,6 +283,14 @@ SHOAL_TARGET_AVX512 inline __mmask8 ranked_ahead(__mmask8 valid, __m512d d, __m2
   return lt | (eq & _mm256_mask_cmplt_epi32_mask(valid, id, ii));
 }
 
+// A lane query's list too long to rank in lanes: its n_max nearest by TopK into the row, -1 padded.
+inline void top_row(const double* sel_d2, const std::int32_t* sel_id, std::size_t a, std::size_t n_max,
+                    std::int32_t* row, double* top_d2) {
+  TopK top{top_d2, row, n_max};
+  for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
+  for (std::size_t j = top.k; j < n_max; ++j) row[j] = -1;
+}
+
 // One query's accepted candidates in the lane query: the list, compressed in run order, and its
 // first 8 also in registers.
 struct LaneList {
@@ -365,12 +373,10 @@ struct LanesAvx512 {
   }
 
   // The row of a query from its list: ranked by (d^2, id) in lanes (an entry's rank is the number of
-  // list entries before it, a permutation since the keys are unique), -1 padded; its count.
-  SHOAL_TARGET_AVX512_POPCNT static void finish(const List& q, const GridView& g, const NeighborView& v,
-                                                std::size_t n_max, std::size_t s, std::int32_t* ranked,
-                                                double* top_d2) {
-    const auto self = static_cast<std::size_t>(g.id[s]);
-    std::int32_t* row = v.neighbors.data() + self * n_max;
+  // list entries before it, a permutation since the keys are unique), -1 padded; past kLaneRanked
+  // by TopK (top_row). Its count.
+  SHOAL_TARGET_AVX512_POPCNT static void finish(const List& q, std::size_t n_max, std::int32_t* row,
+                                                std::uint8_t& count, std::int32_t* ranked, double* top_d2) {
     const std::size_t a = q.a;
     const double* sel_d2 = q.sel_d2;
     const std::int32_t* sel_id = q.sel_id;
@@ -404,11 +410,9 @@ struct LanesAvx512 {
       }
       _mm256_mask_storeu_epi32(row, row_mask, _mm256_load_si256(reinterpret_cast<const __m256i*>(ranked)));
     } else {
-      TopK top{top_d2, row, n_max};
-      for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
-      for (std::size_t j = top.k; j < n_max; ++j) row[j] = -1;
+      top_row(q.sel_d2, q.sel_id, a, n_max, row, top_d2);
     }
-    v.count[self] = static_cast<std::uint8_t>(a < n_max ? a : n_max);
+    count = static_cast<std::uint8_t>(a < n_max ? a : n_max);
   }
 };
 
@@ -510,11 +514,8 @@ struct LanesAvx2 {
   }
 
   // The row, ranked 4 lanes at a time (or by TopK past kLaneRanked).
-  SHOAL_TARGET_AVX2_POPCNT static void finish(const List& q, const GridView& g, const NeighborView& v,
-                                              std::size_t n_max, std::size_t s, std::int32_t* ranked,
-                                              double* top_d2) {
-    const auto self = static_cast<std::size_t>(g.id[s]);
-    std::int32_t* row = v.neighbors.data() + self * n_max;
+  SHOAL_TARGET_AVX2_POPCNT static void finish(const List& q, std::size_t n_max, std::int32_t* row,
+                                              std::uint8_t& count, std::int32_t* ranked, double* top_d2) {
     const std::size_t a = q.a;
     const double* sel_d2 = q.sel_d2;
     const std::int32_t* sel_id = q.sel_id;
@@ -541,11 +542,9 @@ struct LanesAvx2 {
       }
       _mm256_maskstore_epi32(row, row_mask, _mm256_load_si256(reinterpret_cast<const __m256i*>(ranked)));
     } else {
-      TopK top{top_d2, row, n_max};
-      for (std::size_t j = 0; j < a; ++j) top.offer(sel_d2[j], sel_id[j]);
-      for (std::size_t j = top.k; j < n_max; ++j) row[j] = -1;
+      top_row(q.sel_d2, q.sel_id, a, n_max, row, top_d2);
     }
-    v.count[self] = static_cast<std::uint8_t>(a < n_max ? a : n_max);
+    count = static_cast<std::uint8_t>(a < n_max ? a : n_max);
   }
 };
 
@@ -584,18 +583,21 @@ template <class Lanes>
       ++s;
       continue;
     }
+    // The rows are indexed by id.
+    const auto id0 = static_cast<std::size_t>(g.id[s]);
     Lanes::start(lists[0], g.x[s], g.y[s], g.id[s]);
     if (s + 1 < end && next == w) {
       prefetch_row(g, v, n_max, s + 1, end);
       Lanes::start(lists[1], g.x[s + 1], g.y[s + 1], g.id[s + 1]);
       Lanes::template scan<2>(lists, runs, nr, g, r2);
-      Lanes::finish(lists[0], g, v, n_max, s, ranked[0], top_d2);
-      Lanes::finish(lists[1], g, v, n_max, s + 1, ranked[1], top_d2);
+      const auto id1 = static_cast<std::size_t>(g.id[s + 1]);
+      Lanes::finish(lists[0], n_max, v.neighbors.data() + id0 * n_max, v.count[id0], ranked[0], top_d2);
+      Lanes::finish(lists[1], n_max, v.neighbors.data() + id1 * n_max, v.count[id1], ranked[1], top_d2);
       w = s + 2 < end ? window_of(g, s + 2, radius) : Window{};
       s += 2;
     } else {
       Lanes::template scan<1>(lists, runs, nr, g, r2);
-      Lanes::finish(lists[0], g, v, n_max, s, ranked[0], top_d2);
+      Lanes::finish(lists[0], n_max, v.neighbors.data() + id0 * n_max, v.count[id0], ranked[0], top_d2);
       w = next;
       ++s;
     }
