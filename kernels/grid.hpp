@@ -164,6 +164,65 @@ namespace detail {
 /// is <= radius: pads for rounding in q +- r, in the cell mapping and in the distance test.
 inline double window_pad(double q, double radius) { return radius + (std::fabs(q) + radius) * 4e-15; }
 
+/// The cells x0 .. x1 by y0 .. y1 of a query window (empty by default).
+struct CellWindow {
+  std::int64_t x0 = 0, x1 = -1, y0 = 0, y1 = -1;
+  bool operator==(const CellWindow&) const = default;
+  double cells() const { return static_cast<double>(x1 - x0 + 1) * static_cast<double>(y1 - y0 + 1); }
+};
+
+/// The window of cells that surely holds every entry within `radius` of (qx, qy): window_pad's
+/// padding through the cell mapping.
+inline CellWindow cell_window(const GridView& g, double qx, double qy, double radius) {
+  const double px = window_pad(qx, radius), py = window_pad(qy, radius);
+  return {cell_coord(qx - px, g.inv_cell), cell_coord(qx + px, g.inv_cell), cell_coord(qy - py, g.inv_cell),
+          cell_coord(qy + py, g.inv_cell)};
+}
+
+/// The sorted entries [r0, r1) of the buckets of cells lo .. lo + span of cell row `row`: one tile
+/// row segment, as scan_row cuts a row. Entries of colliding tiles are included (filter by cell).
+struct CellRun {
+  std::int32_t r0, r1;
+  std::int32_t row;
+  std::uint32_t lo, span;
+};
+
+/// The non-empty runs of window w in (row, column) order into runs[0, nr), `total` entries in
+/// all; false if there are more than max_runs. The entries of the cells that a window two columns
+/// on adds are requested first, so that a cell list just built streams in ahead of a walk that
+/// moves along its rows (one column ahead gained less).
+inline bool window_runs(const GridView& g, const CellWindow& w, CellRun* runs, std::size_t max_runs,
+                        std::size_t& nr, std::size_t& total) {
+  nr = 0, total = 0;
+  for (std::int64_t cy = w.y0; cy <= w.y1; ++cy) {
+    const std::int32_t rn =
+        g.start[cell_bucket(static_cast<std::int32_t>(w.x1 + 2), static_cast<std::int32_t>(cy), g.log2_table)];
+    __builtin_prefetch(g.x.data() + rn);
+    __builtin_prefetch(g.y.data() + rn);
+    __builtin_prefetch(g.id.data() + rn);
+    __builtin_prefetch(g.cx.data() + rn);
+    __builtin_prefetch(g.cy.data() + rn);
+  }
+  for (std::int64_t cy = w.y0; cy <= w.y1; ++cy) {
+    const auto row = static_cast<std::int32_t>(cy);
+    std::int64_t cc = w.x0;
+    while (cc <= w.x1) {
+      const std::int64_t tile_end = (cc & ~static_cast<std::int64_t>(kTileSide - 1)) + (kTileSide - 1);
+      const std::int64_t ce = tile_end < w.x1 ? tile_end : w.x1;
+      const std::uint32_t b0 = cell_bucket(static_cast<std::int32_t>(cc), row, g.log2_table);
+      const std::uint32_t b1 = b0 + static_cast<std::uint32_t>(ce - cc);
+      const std::int32_t r0 = g.start[b0], r1 = g.start[b1 + 1];
+      if (nr == max_runs) return false;
+      if (r1 > r0) {
+        runs[nr++] = {r0, r1, row, static_cast<std::uint32_t>(cc), static_cast<std::uint32_t>(ce - cc)};
+        total += static_cast<std::size_t>(r1 - r0);
+      }
+      cc = ce + 1;
+    }
+  }
+  return true;
+}
+
 /// Calls visit(s) for every sorted entry s whose cell is (cx, cy) with cx in [x0, x1], in (cx, id)
 /// order. Consecutive cells of one tile row are consecutive buckets, so each tile is one run.
 template <class V>
@@ -207,17 +266,14 @@ void for_each_within(const GridView& g, double qx, double qy, double radius, F&&
     const double d2 = dx * dx + dy * dy;
     if (d2 <= r2) f(eid[s], dx, dy, d2);
   };
-  const double px = detail::window_pad(qx, radius), py = detail::window_pad(qy, radius);
-  const std::int64_t x0 = cell_coord(qx - px, g.inv_cell), x1 = cell_coord(qx + px, g.inv_cell);
-  const std::int64_t y0 = cell_coord(qy - py, g.inv_cell), y1 = cell_coord(qy + py, g.inv_cell);
-  const double cells = static_cast<double>(x1 - x0 + 1) * static_cast<double>(y1 - y0 + 1);
-  if (cells > 4.0 * static_cast<double>(g.size()) + 64.0) {
+  const detail::CellWindow w = detail::cell_window(g, qx, qy, radius);
+  if (w.cells() > 4.0 * static_cast<double>(g.size()) + 64.0) {
     // A window wider than the fleet: scanning every entry once is cheaper than visiting empty cells.
     const auto n = static_cast<std::int32_t>(g.size());
     for (std::int32_t s = 0; s < n; ++s) test(s);
     return;
   }
-  for (std::int64_t cy = y0; cy <= y1; ++cy) detail::scan_row(g, cy, x0, x1, test);
+  for (std::int64_t cy = w.y0; cy <= w.y1; ++cy) detail::scan_row(g, cy, w.x0, w.x1, test);
 }
 
 /// Id of the entry nearest to (qx, qy) (m) other than exclude_id, by (squared distance, id); -1 if

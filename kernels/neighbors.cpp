@@ -88,11 +88,10 @@ struct TopK {
     const std::int32_t self = eid[s];
     const double qx = ex[s], qy = ey[s];
     TopK top{d2s, out + static_cast<std::size_t>(self) * n_max, n_max};
-    // The window for_each_within would use (same padding, same cell mapping).
-    const double px = detail::window_pad(qx, radius), py = detail::window_pad(qy, radius);
-    const std::int64_t x0 = cell_coord(qx - px, g.inv_cell), x1 = cell_coord(qx + px, g.inv_cell);
-    const std::int64_t y0 = cell_coord(qy - py, g.inv_cell), y1 = cell_coord(qy + py, g.inv_cell);
-    const bool small = (x1 - x0 + 1) * (y1 - y0 + 1) <= 64;
+    // The window for_each_within would use.
+    const detail::CellWindow w = detail::cell_window(g, qx, qy, radius);
+    const std::int64_t x0 = w.x0, x1 = w.x1, y0 = w.y0, y1 = w.y1;
+    const bool small = w.cells() <= 64.0;
     if (small && !(c.valid && x0 == c.x0 && x1 == c.x1 && y0 == c.y0 && y1 == c.y1)) {
       c.n = 0;
       c.valid = true;
@@ -208,60 +207,12 @@ constexpr std::size_t kLaneList = 4096;   // longer lists (a window this crowded
 constexpr std::size_t kLaneRuns = 160;     // runs of a window of <= 64 cells: <= 2 per cell row + slack
 constexpr std::size_t kLanePrefetch = 16;  // queries ahead whose output row is prefetched
 
-struct Run {
-  std::int32_t r0, r1;   // sorted entries [r0, r1)
-  std::int32_t row;      // cell row cy
-  std::uint32_t lo, span;  // cell columns lo .. lo + span
-};
+using detail::CellRun;
+using detail::CellWindow;
 
-// The cells of the query at sorted entry s: the window for_each_within would use (same padding,
-// same cell mapping).
-struct Window {
-  std::int64_t x0 = 0, x1 = -1, y0 = 0, y1 = -1;
-  bool operator==(const Window&) const = default;
-  bool small() const { return (x1 - x0 + 1) * (y1 - y0 + 1) <= 64; }
-};
-
-inline Window window_of(const GridView& g, std::size_t s, double radius) {
-  const double qx = g.x[s], qy = g.y[s];
-  const double px = detail::window_pad(qx, radius), py = detail::window_pad(qy, radius);
-  return {cell_coord(qx - px, g.inv_cell), cell_coord(qx + px, g.inv_cell), cell_coord(qy - py, g.inv_cell),
-          cell_coord(qy + py, g.inv_cell)};
-}
-
-// The runs of a small window, as scan_row cuts them (one per tile row segment), into runs[0, nr)
-// with `total` entries; false if they do not fit in kLaneRuns. The entries of the cells that a
-// window two columns on adds are requested first, so that a cell list just built streams in ahead
-// of the queries (one column ahead gained less).
-inline bool window_runs(const GridView& g, const Window& w, Run* runs, std::size_t& nr, std::size_t& total) {
-  nr = 0, total = 0;
-  for (std::int64_t cy = w.y0; cy <= w.y1; ++cy) {
-    const std::int32_t rn =
-        g.start[cell_bucket(static_cast<std::int32_t>(w.x1 + 2), static_cast<std::int32_t>(cy), g.log2_table)];
-    __builtin_prefetch(g.x.data() + rn);
-    __builtin_prefetch(g.y.data() + rn);
-    __builtin_prefetch(g.id.data() + rn);
-    __builtin_prefetch(g.cx.data() + rn);
-    __builtin_prefetch(g.cy.data() + rn);
-  }
-  for (std::int64_t cy = w.y0; cy <= w.y1; ++cy) {
-    const auto row = static_cast<std::int32_t>(cy);
-    std::int64_t cc = w.x0;
-    while (cc <= w.x1) {
-      const std::int64_t tile_end = (cc & ~static_cast<std::int64_t>(kTileSide - 1)) + (kTileSide - 1);
-      const std::int64_t ce = tile_end < w.x1 ? tile_end : w.x1;
-      const std::uint32_t b0 = cell_bucket(static_cast<std::int32_t>(cc), row, g.log2_table);
-      const std::uint32_t b1 = b0 + static_cast<std::uint32_t>(ce - cc);
-      const std::int32_t r0 = g.start[b0], r1 = g.start[b1 + 1];
-      if (nr == kLaneRuns) return false;
-      if (r1 > r0) {
-        runs[nr++] = {r0, r1, row, static_cast<std::uint32_t>(cc), static_cast<std::uint32_t>(ce - cc)};
-        total += static_cast<std::size_t>(r1 - r0);
-      }
-      cc = ce + 1;
-    }
-  }
-  return true;
+// A query's window: the one for_each_within would use.
+inline CellWindow window_of(const GridView& g, std::size_t s, double radius) {
+  return detail::cell_window(g, g.x[s], g.y[s], radius);
 }
 
 // The rows are indexed by id, a random place in memory for sorted entries: the row and the count
@@ -343,8 +294,8 @@ struct LanesAvx512 {
   // The window's runs, 8 entries per step (masked at the run's end), for Q queries that share the
   // window: the loads and the window test once, the distances and lists per query.
   template <int Q>
-  SHOAL_TARGET_AVX512_POPCNT static void scan(List (&qs)[2], const Run* runs, std::size_t nr, const GridView& g,
-                                              double r2) {
+  SHOAL_TARGET_AVX512_POPCNT static void scan(List (&qs)[2], const CellRun* runs, std::size_t nr,
+                                              const GridView& g, double r2) {
     const __m512d vr2 = _mm512_set1_pd(r2);
     const std::int32_t* __restrict eid = g.id.data();
     const double* __restrict ex = g.x.data();
@@ -352,7 +303,7 @@ struct LanesAvx512 {
     const std::int32_t* __restrict ecx = g.cx.data();
     const std::int32_t* __restrict ecy = g.cy.data();
     for (std::size_t r = 0; r < nr; ++r) {
-      const Run run = runs[r];
+      const CellRun run = runs[r];
       const __m256i vrow = _mm256_set1_epi32(run.row);
       const __m256i vlo = _mm256_set1_epi32(static_cast<std::int32_t>(run.lo));
       const __m256i vspan = _mm256_set1_epi32(static_cast<std::int32_t>(run.span));
@@ -477,8 +428,8 @@ struct LanesAvx2 {
 
   // scan with 4 entries per step.
   template <int Q>
-  SHOAL_TARGET_AVX2_POPCNT static void scan(List (&qs)[2], const Run* runs, std::size_t nr, const GridView& g,
-                                            double r2) {
+  SHOAL_TARGET_AVX2_POPCNT static void scan(List (&qs)[2], const CellRun* runs, std::size_t nr,
+                                            const GridView& g, double r2) {
     const __m256d vr2 = _mm256_set1_pd(r2);
     const std::int32_t* __restrict eid = g.id.data();
     const double* __restrict ex = g.x.data();
@@ -489,7 +440,7 @@ struct LanesAvx2 {
     const __m128i lane32 = _mm_setr_epi32(0, 1, 2, 3);
     const __m128i sign = _mm_set1_epi32(std::numeric_limits<std::int32_t>::min());
     for (std::size_t r = 0; r < nr; ++r) {
-      const Run run = runs[r];
+      const CellRun run = runs[r];
       const __m128i vrow = _mm_set1_epi32(run.row);
       const __m128i vlo = _mm_set1_epi32(static_cast<std::int32_t>(run.lo));
       // cx - lo <= span (unsigned) as a signed test with both sides' sign bits flipped.
@@ -565,19 +516,20 @@ template <class Lanes>
   double top_d2[kMaxNearest];
   typename Lanes::List lists[2];
   for (int i = 0; i < 2; ++i) lists[i].sel_d2 = sel_d2[i], lists[i].sel_id = sel_id[i];
-  Run runs[kLaneRuns];
+  CellRun runs[kLaneRuns];
   std::size_t nr = 0, total = 0;
   bool runs_ok = false;
-  Window held;  // the window whose runs are in runs[0, nr)
-  Window w = begin < end ? window_of(g, begin, radius) : Window{};
+  CellWindow held;  // the window whose runs are in runs[0, nr)
+  CellWindow w = begin < end ? window_of(g, begin, radius) : CellWindow{};
   for (std::size_t s = begin; s < end;) {
     prefetch_row(g, v, n_max, s, end);
-    if (w.small() && !(w == held)) {
+    const bool small = w.cells() <= 64.0;
+    if (small && !(w == held)) {
       held = w;
-      runs_ok = window_runs(g, w, runs, nr, total);
+      runs_ok = detail::window_runs(g, w, runs, kLaneRuns, nr, total);
     }
-    const Window next = s + 1 < end ? window_of(g, s + 1, radius) : Window{};
-    if (!w.small() || !runs_ok || total > kLaneList) {
+    const CellWindow next = s + 1 < end ? window_of(g, s + 1, radius) : CellWindow{};
+    if (!small || !runs_ok || total > kLaneList) {
       query_range(p, g, v, s, s + 1);  // the general query for this one agent
       w = next;
       ++s;
@@ -593,7 +545,7 @@ template <class Lanes>
       const auto id1 = static_cast<std::size_t>(g.id[s + 1]);
       Lanes::finish(lists[0], n_max, v.neighbors.data() + id0 * n_max, v.count[id0], ranked[0], top_d2);
       Lanes::finish(lists[1], n_max, v.neighbors.data() + id1 * n_max, v.count[id1], ranked[1], top_d2);
-      w = s + 2 < end ? window_of(g, s + 2, radius) : Window{};
+      w = s + 2 < end ? window_of(g, s + 2, radius) : CellWindow{};
       s += 2;
     } else {
       Lanes::template scan<1>(lists, runs, nr, g, r2);

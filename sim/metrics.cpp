@@ -222,6 +222,17 @@ void plain_pairs(const FleetState& s, double range, std::size_t b, std::size_t e
 // count, a union of sets), so the row is bitwise grid_pairs'. Two consecutive entries with the
 // same half window (most of a cell's) are scanned in one pass over its runs: the loads and the
 // cell test once, two independent chains of tests and partner lists.
+
+// The half window of an entry at (qx, qy) in cell row `own`, as grid_pairs computes it: the
+// columns of its window (cell_window's), the rows from its own up. (grid_pairs keeps its own
+// spelling: through this helper its scalar pass measured 2 % more instructions.)
+inline kernels::detail::CellWindow half_window(double qx, double qy, std::int64_t own, double inv_cell,
+                                               double range) {
+  const double px = kernels::detail::window_pad(qx, range), py = kernels::detail::window_pad(qy, range);
+  return {kernels::cell_coord(qx - px, inv_cell), kernels::cell_coord(qx + px, inv_cell), own,
+          kernels::cell_coord(qy + py, inv_cell)};
+}
+
 constexpr std::size_t kPartners = 248;  // a partner list's fill mark; one vector of room above it
 
 // One entry's half-window scan: its position and sorted index, the root of its set, and its
@@ -250,57 +261,48 @@ inline void pair_flush(PairQuery& q, ConcurrentSets& sets) {
   q.np = 0;
 }
 
-// The half window of the Q entries [k, k + Q) (their window, cell row and so runs the same): x0 ..
-// x1 on the cell rows own .. y1, in the own row only the later entries of each.
+// The runs of the half window of the Q entries [k, k + Q) (the same window, so the same runs),
+// own their cell row: in it only the later entries of each.
 template <int Q>
-SHOAL_TARGET_AVX512_POPCNT inline void pair_scan(PairQuery (&qs)[Q], const kernels::GridView& g, std::int64_t own,
-                                                 std::int64_t x0, std::int64_t x1, std::int64_t y1, __m512d vr2,
-                                                 __m512d vsafe2, __m512d& vmin, std::int64_t& close,
-                                                 ConcurrentSets& sets) {
+SHOAL_TARGET_AVX512_POPCNT inline void pair_scan(PairQuery (&qs)[Q], const kernels::GridView& g,
+                                                 const kernels::detail::CellRun* runs, std::size_t nr,
+                                                 std::int64_t own, __m512d vr2, __m512d vsafe2, __m512d& vmin,
+                                                 std::int64_t& close, ConcurrentSets& sets) {
   const double* __restrict ex = g.x.data();
   const double* __restrict ey = g.y.data();
   const std::int32_t* __restrict ecx = g.cx.data();
   const std::int32_t* __restrict ecy = g.cy.data();
-  const std::int32_t* __restrict gstart = g.start.data();
   const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-  for (std::int64_t cy = own; cy <= y1; ++cy) {
-    const auto row = static_cast<std::int32_t>(cy);
-    const __m256i vrow = _mm256_set1_epi32(row);
-    // scan_row's runs: one per tile segment of the row.
-    std::int64_t c = x0;
-    while (c <= x1) {
-      const std::int64_t tile_end = (c & ~static_cast<std::int64_t>(kernels::kTileSide - 1)) + (kernels::kTileSide - 1);
-      const std::int64_t ce = tile_end < x1 ? tile_end : x1;
-      const std::uint32_t b0 = kernels::cell_bucket(static_cast<std::int32_t>(c), row, g.log2_table);
-      const std::uint32_t b1 = b0 + static_cast<std::uint32_t>(ce - c);
-      const __m256i vlo = _mm256_set1_epi32(static_cast<std::int32_t>(c));
-      const __m256i vspan = _mm256_set1_epi32(static_cast<std::int32_t>(ce - c));
-      for (std::int32_t t = gstart[b0], t1 = gstart[b1 + 1]; t < t1; t += 8) {
-        const std::int32_t rem = t1 - t;
-        const auto m = static_cast<__mmask8>(rem >= 8 ? 0xffu : (1u << rem) - 1u);
-        const __m512d x = _mm512_maskz_loadu_pd(m, ex + t);
-        const __m512d y = _mm512_maskz_loadu_pd(m, ey + t);
-        const __m256i tcx = _mm256_maskz_loadu_epi32(m, ecx + t);
-        const __m256i tcy = _mm256_maskz_loadu_epi32(m, ecy + t);
-        const __m256i index = _mm256_add_epi32(_mm256_set1_epi32(t), lane);
-        const __mmask8 in = _mm256_mask_cmpeq_epi32_mask(m, tcy, vrow) &
-                            _mm256_mask_cmple_epu32_mask(m, _mm256_sub_epi32(tcx, vlo), vspan);
-        for (int i = 0; i < Q; ++i) {
-          PairQuery& q = qs[i];
-          const __m512d dx = _mm512_sub_pd(x, q.qx);
-          const __m512d dy = _mm512_sub_pd(y, q.qy);
-          const __m512d d2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
-          __mmask8 hit = _mm512_mask_cmp_pd_mask(in, d2, vr2, _CMP_LT_OQ);
-          // In the entry's own row only the later entries (t > k).
-          if (cy == own) hit &= _mm256_cmpgt_epi32_mask(index, q.self);
-          vmin = _mm512_mask_min_pd(vmin, hit, vmin, d2);
-          close += __builtin_popcount(_mm512_mask_cmp_pd_mask(hit, d2, vsafe2, _CMP_LT_OQ));
-          _mm256_storeu_si256(reinterpret_cast<__m256i*>(q.partners + q.np), _mm256_maskz_compress_epi32(hit, index));
-          q.np += static_cast<std::size_t>(__builtin_popcount(hit));
-          if (q.np > kPartners) pair_flush(q, sets);
-        }
+  for (std::size_t r = 0; r < nr; ++r) {
+    const kernels::detail::CellRun run = runs[r];
+    const bool own_row = run.row == own;
+    const __m256i vrow = _mm256_set1_epi32(run.row);
+    const __m256i vlo = _mm256_set1_epi32(static_cast<std::int32_t>(run.lo));
+    const __m256i vspan = _mm256_set1_epi32(static_cast<std::int32_t>(run.span));
+    for (std::int32_t t = run.r0; t < run.r1; t += 8) {
+      const std::int32_t rem = run.r1 - t;
+      const auto m = static_cast<__mmask8>(rem >= 8 ? 0xffu : (1u << rem) - 1u);
+      const __m512d x = _mm512_maskz_loadu_pd(m, ex + t);
+      const __m512d y = _mm512_maskz_loadu_pd(m, ey + t);
+      const __m256i tcx = _mm256_maskz_loadu_epi32(m, ecx + t);
+      const __m256i tcy = _mm256_maskz_loadu_epi32(m, ecy + t);
+      const __m256i index = _mm256_add_epi32(_mm256_set1_epi32(t), lane);
+      const __mmask8 in = _mm256_mask_cmpeq_epi32_mask(m, tcy, vrow) &
+                          _mm256_mask_cmple_epu32_mask(m, _mm256_sub_epi32(tcx, vlo), vspan);
+      for (int i = 0; i < Q; ++i) {
+        PairQuery& q = qs[i];
+        const __m512d dx = _mm512_sub_pd(x, q.qx);
+        const __m512d dy = _mm512_sub_pd(y, q.qy);
+        const __m512d d2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
+        __mmask8 hit = _mm512_mask_cmp_pd_mask(in, d2, vr2, _CMP_LT_OQ);
+        // In the entry's own row only the later entries (t > k).
+        if (own_row) hit &= _mm256_cmpgt_epi32_mask(index, q.self);
+        vmin = _mm512_mask_min_pd(vmin, hit, vmin, d2);
+        close += __builtin_popcount(_mm512_mask_cmp_pd_mask(hit, d2, vsafe2, _CMP_LT_OQ));
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(q.partners + q.np), _mm256_maskz_compress_epi32(hit, index));
+        q.np += static_cast<std::size_t>(__builtin_popcount(hit));
+        if (q.np > kPartners) pair_flush(q, sets);
       }
-      c = ce + 1;
     }
   }
 }
@@ -313,38 +315,56 @@ SHOAL_TARGET_AVX512_POPCNT void grid_pairs_avx512(const FleetState& s, const ker
   const double* __restrict ex = g.x.data();
   const double* __restrict ey = g.y.data();
   const std::int32_t* __restrict eid = g.id.data();
+  const std::int32_t* __restrict ecy = g.cy.data();
+  const double inv_cell = g.inv_cell;
+  auto half_of = [&](std::size_t k) { return half_window(ex[k], ey[k], ecy[k], inv_cell, range); };
   const __m512d vr2 = _mm512_set1_pd(r2), vsafe2 = _mm512_set1_pd(safety2);
   __m512d vmin = _mm512_set1_pd(kInf);
   std::int64_t close = 0;
-  // The half window of entry k: its columns x0 .. x1 and its rows own .. y1.
-  struct Half {
-    std::int64_t x0, x1, y1, own;
-    bool operator==(const Half&) const = default;
-  };
-  auto half_of = [&](std::size_t k) {
-    const double qx = ex[k], qy = ey[k];
-    const double px = kernels::detail::window_pad(qx, range), py = kernels::detail::window_pad(qy, range);
-    return Half{kernels::cell_coord(qx - px, g.inv_cell), kernels::cell_coord(qx + px, g.inv_cell),
-                kernels::cell_coord(qy + py, g.inv_cell), g.cy[k]};
-  };
+  // Entry k's half window and its runs, kept for the entries after it with the same one.
+  constexpr std::size_t kPairRuns = 160;
+  kernels::detail::CellRun runs[kPairRuns];
+  std::size_t nr = 0, total = 0;
+  bool runs_ok = false;
+  kernels::detail::CellWindow held;
+  std::size_t ahead_k = e;  // the entry whose half window is `ahead`
+  kernels::detail::CellWindow ahead;
   PairQuery one[1], two[2];
   for (std::size_t k = b; k < e;) {
     if (s.mode[static_cast<std::size_t>(eid[k])] == captured) {
       ++k;
       continue;
     }
-    const Half h = half_of(k);
-    const bool pair = k + 1 < e && s.mode[static_cast<std::size_t>(eid[k + 1])] != captured && half_of(k + 1) == h;
-    if (pair) {
+    const kernels::detail::CellWindow h = ahead_k == k ? ahead : half_of(k);
+    if (!(h == held)) {
+      held = h;
+      runs_ok = kernels::detail::window_runs(g, h, runs, kPairRuns, nr, total);
+    }
+    if (!runs_ok) {
+      // A half window of more runs than kPairRuns (a range far wider than the cells): the entry's
+      // pairs one at a time.
+      grid_pairs(s, g, range, k, k + 1, [&](std::size_t i, std::size_t j, double d2) {
+        q.min_pair2 = std::min(q.min_pair2, d2);
+        if (d2 < safety2) ++q.close;
+        sets.join(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
+      });
+      ++k;
+      continue;
+    }
+    if (k + 1 < e && s.mode[static_cast<std::size_t>(eid[k + 1])] != captured) {
+      ahead = half_of(k + 1);
+      ahead_k = k + 1;
+    }
+    if (ahead_k == k + 1 && ahead == h) {
       pair_start(two[0], g, k, sets);
       pair_start(two[1], g, k + 1, sets);
-      pair_scan<2>(two, g, h.own, h.x0, h.x1, h.y1, vr2, vsafe2, vmin, close, sets);
+      pair_scan<2>(two, g, runs, nr, h.y0, vr2, vsafe2, vmin, close, sets);
       pair_flush(two[0], sets);
       pair_flush(two[1], sets);
       k += 2;
     } else {
       pair_start(one[0], g, k, sets);
-      pair_scan<1>(one, g, h.own, h.x0, h.x1, h.y1, vr2, vsafe2, vmin, close, sets);
+      pair_scan<1>(one, g, runs, nr, h.y0, vr2, vsafe2, vmin, close, sets);
       pair_flush(one[0], sets);
       ++k;
     }

@@ -155,9 +155,14 @@ TEST(SimMetrics, LanePairPassBitwiseTheScalarOne) {
     const char* scene;
     std::vector<std::string> sets;
     int steps;
+    double cell = 1.0;  // the cell list's cell, in units of R
   };
   const std::vector<Case> cases = {
       {"scale/fleet_1m.toml", {"fleet.count=9000"}, 2},
+      // Cells of R / 4: several runs a row of the half window. Cells of R / 40: more runs than the
+      // lane pass keeps, so each entry takes the scalar pass.
+      {"scale/fleet_1m.toml", {"fleet.count=3000", "navigation.range=14.0"}, 1, 0.25},
+      {"scale/fleet_1m.toml", {"fleet.count=3000", "navigation.range=14.0"}, 1, 0.025},
       {"thesis/predator_q3_49.toml", {"predator.remove_captured=true", "predator.capture_radius=4.0"}, 8},
       {"scale/fleet_1m.toml", {"fleet.count=3000", "navigation.range=14.0"}, 1},
       // About 1,200 partners a window: the pair pass's partner list fills and is joined early.
@@ -176,7 +181,7 @@ TEST(SimMetrics, LanePairPassBitwiseTheScalarOne) {
     const sim::MetricsInput in{.p = s.scene().params,
                                .s = st,
                                .neighbors = s.neighbors(),
-                               .grid = buf.build(s.scene().params.navigation.range, st.x, st.y, in_grid),
+                               .grid = buf.build(c.cell * s.scene().params.navigation.range, st.x, st.y, in_grid),
                                .step = 3,
                                .t = 1.5,
                                .captures = 0};
