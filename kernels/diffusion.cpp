@@ -135,33 +135,53 @@ void adapt(const SensingParams& p, const AdaptView& v) {
 }
 
 namespace {
+
 // Two doubles as one vector (GCC's vector extension: SSE2 on x86-64), for an (x, y) sum.
 using Pair = double __attribute__((vector_size(16)));
+
+template <bool kRate>
+void combine_rows(Weights weights, const CombineView& v, std::size_t begin, std::size_t end) {
+  const std::size_t stride = v.n_max;
+  for (std::size_t k = begin; k < end; ++k) {
+    const Pair prev = {v.wx[k], v.wy[k]};
+    if constexpr (kRate) v.prev_x[k] = prev[0], v.prev_y[k] = prev[1];
+    if (v.active[k]) {
+      const std::size_t ck = v.count[k];
+      const std::int32_t* row = v.neighbors.data() + k * stride;
+      // Sum in a fixed order, self last with the remaining weight so that (4.3) holds exactly. The
+      // x and y sums are the two lanes of one vector: per lane the same IEEE operations as two
+      // scalar sums, in half the instructions and one chain of additions instead of two.
+      Pair s = {0.0, 0.0};
+      double wsum = 0;
+      for (std::size_t j = 0; j < ck; ++j) {
+        const auto l = static_cast<std::size_t>(row[j]);
+        const double a = combination_weight(weights, ck, v.count[l]);
+        const Pair psi = {v.psi_x[l], v.psi_y[l]};
+        s += a * psi;
+        wsum += a;
+      }
+      const double a_kk = weights == Weights::kUniform ? 1.0 / static_cast<double>(ck + 1) : 1.0 - wsum;
+      const Pair self = {v.psi_x[k], v.psi_y[k]};
+      const Pair w = s + a_kk * self;
+      v.wx[k] = w[0];
+      v.wy[k] = w[1];
+    }
+    if constexpr (kRate) {
+      // (w - prev) / dt as the step wrote it before: the stored w less the stored prev, times 1/dt.
+      const Pair rate = (Pair{v.wx[k], v.wy[k]} - prev) * v.inv_dt;
+      v.rate_x[k] = rate[0], v.rate_y[k] = rate[1];
+    }
+  }
+}
+
 }  // namespace
 
 void combine_range(Weights weights, const CombineView& v, std::size_t begin, std::size_t end) {
-  const std::size_t stride = v.n_max;
-  for (std::size_t k = begin; k < end; ++k) {
-    if (!v.active[k]) continue;
-    const std::size_t ck = v.count[k];
-    const std::int32_t* row = v.neighbors.data() + k * stride;
-    // Sum in a fixed order, self last with the remaining weight so that (4.3) holds exactly. The
-    // x and y sums are the two lanes of one vector: per lane the same IEEE operations as two
-    // scalar sums, in half the instructions and one chain of additions instead of two.
-    Pair s = {0.0, 0.0};
-    double wsum = 0;
-    for (std::size_t j = 0; j < ck; ++j) {
-      const auto l = static_cast<std::size_t>(row[j]);
-      const double a = combination_weight(weights, ck, v.count[l]);
-      const Pair psi = {v.psi_x[l], v.psi_y[l]};
-      s += a * psi;
-      wsum += a;
-    }
-    const double a_kk = weights == Weights::kUniform ? 1.0 / static_cast<double>(ck + 1) : 1.0 - wsum;
-    const Pair self = {v.psi_x[k], v.psi_y[k]};
-    const Pair w = s + a_kk * self;
-    v.wx[k] = w[0];
-    v.wy[k] = w[1];
+  // The rate's copy and difference ride on the combine's walk over the agents: no pass of their own.
+  if (v.rate_x.empty()) {
+    combine_rows<false>(weights, v, begin, end);
+  } else {
+    combine_rows<true>(weights, v, begin, end);
   }
 }
 

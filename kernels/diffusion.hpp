@@ -59,9 +59,13 @@ struct CombineView {
   std::span<const std::uint8_t> active;     ///< nonzero = agent takes part (others keep w)
   std::span<const double> psi_x, psi_y;     ///< intermediate values of every agent
   std::span<double> wx, wy;                 ///< out: combined estimates
+  /// optional, the predator estimate's (4.33): when set, prev gets every agent's w before the
+  /// combine and rate = (w - prev) * inv_dt after it (an inactive agent keeps w: rate 0)
+  std::span<double> prev_x = {}, prev_y = {}, rate_x = {}, rate_y = {};
+  double inv_dt = 1.0;  ///< 1 / dt, 1/s
 };
 
-/// The combine line of (4.4) (or of (4.23)) for agents [begin, end).
+/// The combine line of (4.4) (or of (4.23)) for agents [begin, end), and (4.33) when v asks.
 void combine_range(Weights weights, const CombineView& v, std::size_t begin, std::size_t end);
 /// Runs combine_range over all agents on the OpenMP team.
 void combine(Weights weights, const CombineView& v);

@@ -89,10 +89,17 @@ void Navigator::restore(std::span<const std::int32_t> neighbors, std::span<const
   std::copy(counts.begin(), counts.end(), count_.begin());
 }
 
-void Navigator::diffuse(FleetState& s, const kernels::SensingParams& sp, Column<double>& wx, Column<double>& wy) {
+void Navigator::diffuse(FleetState& s, const kernels::SensingParams& sp, Column<double>& wx, Column<double>& wy,
+                        bool predator) {
   kernels::adapt(sp, {s.x, s.y, wx, wy, active_, psi_x_, psi_y_, ids_});
-  kernels::combine(weights_, {neighbors_, count_, static_cast<std::size_t>(p_.navigation.n_max), active_, psi_x_,
-                              psi_y_, wx, wy});
+  kernels::CombineView cv{neighbors_, count_, static_cast<std::size_t>(p_.navigation.n_max), active_, psi_x_, psi_y_,
+                          wx, wy};
+  if (predator) {
+    cv.prev_x = s.wp_prev_x, cv.prev_y = s.wp_prev_y;
+    cv.rate_x = vp_x_, cv.rate_y = vp_y_;
+    cv.inv_dt = 1.0 / p_.scene.dt;
+  }
+  kernels::combine(weights_, cv);
 }
 
 void Navigator::navigate(FleetState& s, std::int64_t step, std::int64_t& captures) {
@@ -119,21 +126,10 @@ kernels::GridView Navigator::navigate_fleet(FleetState& s, std::int64_t step) {
   held_.reset();
   kernels::neighbors({p_.navigation.range, n_max}, g, {neighbors_, count_, s.flags});
 
-  // 2. Sensing and ATC diffusion (4.4)-(4.7) of the food estimate, then of the predator's.
-  diffuse(s, food_sensing(p_, step), s.wf_x, s.wf_y);
-  if (s.predator.active) {
-    s.wp_prev_x = s.wp_x;
-    s.wp_prev_y = s.wp_y;
-    diffuse(s, predator_sensing(p_, step, s.predator.x, s.predator.y), s.wp_x, s.wp_y);
-    // (4.33): predator velocity from the change of the estimate.
-    const double inv_dt = 1.0 / p_.scene.dt;
-    kernels::for_blocks(n, [&](std::size_t, std::size_t b, std::size_t e) {
-      for (std::size_t i = b; i < e; ++i) {
-        vp_x_[i] = (s.wp_x[i] - s.wp_prev_x[i]) * inv_dt;
-        vp_y_[i] = (s.wp_y[i] - s.wp_prev_y[i]) * inv_dt;
-      }
-    });
-  }
+  // 2. Sensing and ATC diffusion (4.4)-(4.7) of the food estimate, then of the predator's, whose
+  // combine also keeps the estimate it replaces and the predator velocity (4.33) from the change.
+  diffuse(s, food_sensing(p_, step), s.wf_x, s.wf_y, false);
+  if (s.predator.active) diffuse(s, predator_sensing(p_, step, s.predator.x, s.predator.y), s.wp_x, s.wp_y, true);
 
   // 3. Group velocity (4.23) from the velocities of the last step.
   kernels::group_adapt(p_.navigation.mu_v, {s.vg_x, s.vg_y, s.v_x, s.v_y, psi_x_, psi_y_});

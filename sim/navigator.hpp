@@ -71,7 +71,10 @@ class Navigator {
   void restore(std::span<const std::int32_t> neighbors, std::span<const std::uint8_t> counts);
 
  private:
-  void diffuse(FleetState& s, const kernels::SensingParams& sp, Column<double>& wx, Column<double>& wy);
+  // Adapt and combine of one estimate, (wx, wy); the predator's also keeps the estimate it
+  // replaces (wp_prev) and the predator velocity (4.33) from the change.
+  void diffuse(FleetState& s, const kernels::SensingParams& sp, Column<double>& wx, Column<double>& wy,
+               bool predator);
   void predator_step(FleetState& s, const kernels::GridView& g, std::int64_t step, std::int64_t& captures);
 
   const SceneParams& p_;

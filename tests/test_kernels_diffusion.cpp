@@ -234,3 +234,47 @@ TEST(Diffusion, AdaptLanesAreBitwiseThePlainAdaptOnRandomInputs) {
   }
   EXPECT_GE(compared, 48);
 }
+
+// The predator's combine also keeps the estimate it replaces and the velocity (4.33) from the
+// change: bitwise what the step did before in three passes (copy w, combine, (w - prev) / dt over
+// every agent), with inactive agents (rate 0) and both weight rules.
+TEST(Diffusion, CombineWithTheRateIsBitwiseCopyCombineAndDifference) {
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(-30, 30), p01(0, 1);
+  for (Weights w : {Weights::kUniform, Weights::kMetropolis}) {
+    Net net(30, 3.0, 6.0);
+    for (std::size_t i = 0; i < net.n; ++i) {
+      net.x[i] += 0.5 * u(rng) / 30.0;
+      net.wx[i] = u(rng), net.wy[i] = u(rng), net.px[i] = u(rng), net.py[i] = u(rng);
+      net.active[i] = p01(rng) < 0.9;
+    }
+    neighbors_reference({net.x, net.y, {}}, 6.0, net.n_max, net.nb, net.count);
+    const double inv_dt = 1.0 / 0.3;
+    // Before: three passes.
+    std::vector<double> ax = net.wx, ay = net.wy;
+    const std::vector<double> aprev_x = ax, aprev_y = ay;
+    combine(w, {net.nb, net.count, net.n_max, net.active, net.px, net.py, ax, ay});
+    std::vector<double> arate_x(net.n), arate_y(net.n);
+    for (std::size_t i = 0; i < net.n; ++i)
+      arate_x[i] = (ax[i] - aprev_x[i]) * inv_dt, arate_y[i] = (ay[i] - aprev_y[i]) * inv_dt;
+    // Now: one.
+    std::vector<double> bx = net.wx, by = net.wy, bprev_x(net.n), bprev_y(net.n), brate_x(net.n), brate_y(net.n);
+    CombineView cv{net.nb, net.count, net.n_max, net.active, net.px, net.py, bx, by};
+    cv.prev_x = bprev_x, cv.prev_y = bprev_y, cv.rate_x = brate_x, cv.rate_y = brate_y, cv.inv_dt = inv_dt;
+    combine(w, cv);
+    std::size_t moved = 0;
+    for (std::size_t i = 0; i < net.n; ++i) {
+      ASSERT_EQ(std::memcmp(&ax[i], &bx[i], 8), 0) << i;
+      ASSERT_EQ(std::memcmp(&ay[i], &by[i], 8), 0) << i;
+      ASSERT_EQ(std::memcmp(&aprev_x[i], &bprev_x[i], 8), 0) << i;
+      ASSERT_EQ(std::memcmp(&aprev_y[i], &bprev_y[i], 8), 0) << i;
+      ASSERT_EQ(std::memcmp(&arate_x[i], &brate_x[i], 8), 0) << i;
+      ASSERT_EQ(std::memcmp(&arate_y[i], &brate_y[i], 8), 0) << i;
+      if (!net.active[i]) {
+        EXPECT_EQ(brate_x[i], 0.0);
+      }
+      moved += brate_x[i] != 0.0;
+    }
+    EXPECT_GT(moved, net.n / 2);
+  }
+}
