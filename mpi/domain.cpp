@@ -484,12 +484,10 @@ int Domain::advance(int k, bool first) {
 std::optional<sim::FlaggedAgent> Domain::first_flag() {
   // own_ is in increasing id: the first flagged owned agent is this rank's lowest.
   double local[2] = {std::numeric_limits<double>::infinity(), 0};
-  for (std::size_t i = 0; i < own_.n; ++i)
-    if (own_.flags[i] != 0) {
-      local[0] = static_cast<double>(own_id_[i]);
-      local[1] = own_.flags[i];
-      break;
-    }
+  if (const auto i = sim::first_flagged(std::span<const std::uint8_t>(own_.flags).first(own_.n))) {
+    local[0] = static_cast<double>(own_id_[*i]);
+    local[1] = own_.flags[*i];
+  }
   std::vector<double> all(2 * static_cast<std::size_t>(size_));
   {
     CommTimer t;

@@ -27,6 +27,19 @@ std::optional<NonFinite> find_non_finite(const FleetState& s) {
   return find_non_finite_predator(s.predator);
 }
 
+std::optional<std::size_t> first_flagged(std::span<const std::uint8_t> flags) {
+  constexpr std::size_t kChunk = 4096;
+  for (std::size_t b = 0; b < flags.size(); b += kChunk) {
+    const std::size_t e = std::min(flags.size(), b + kChunk);
+    std::uint8_t any = 0;
+    for (std::size_t i = b; i < e; ++i) any |= flags[i];
+    if (any == 0) continue;
+    for (std::size_t i = b; i < e; ++i)
+      if (flags[i] != 0) return i;
+  }
+  return std::nullopt;
+}
+
 std::optional<NonFinite> find_non_finite_predator(const PredatorState& q) {
   std::optional<NonFinite> found;
   if (!q.active) return found;

@@ -42,6 +42,10 @@ std::optional<NonFinite> find_non_finite(const FleetState& s);
 /// The predator's part of find_non_finite alone (nullopt when it is inactive or finite).
 std::optional<NonFinite> find_non_finite_predator(const PredatorState& q);
 
+/// The index of the first nonzero flag (nullopt: none). It runs after every navigation step on one
+/// thread: chunks are OR-ed in vector lanes and only a chunk with a flag is scanned byte by byte.
+std::optional<std::size_t> first_flagged(std::span<const std::uint8_t> flags);
+
 /// The neighbour lists of the last navigation step (what checkpoints save and renderers draw).
 struct NeighborLists {
   std::span<const std::int32_t> ids;      ///< n_max entries per agent, -1 = none

@@ -87,8 +87,7 @@ int CpuBackend::advance(int k, bool first) {
 
 std::optional<FlaggedAgent> CpuBackend::first_flag() {
   // The lowest agent id, so the report does not depend on the thread count.
-  for (std::size_t i = 0; i < state_.n; ++i)
-    if (state_.flags[i] != 0) return FlaggedAgent{i, state_.flags[i]};
+  if (const auto i = first_flagged(state_.flags)) return FlaggedAgent{*i, state_.flags[*i]};
   return std::nullopt;
 }
 

@@ -112,12 +112,17 @@ kernels::GridView Navigator::navigate_fleet(FleetState& s, std::int64_t step) {
   const std::size_t n = s.n;
   const auto n_max = static_cast<std::size_t>(p_.navigation.n_max);
   const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
-  bool mask_changed = false;
+  // One thread, in vector lanes (the byte columns do not overlap; a bool reduction would not
+  // vectorise).
+  const std::uint8_t* __restrict mode = s.mode.data();
+  std::uint8_t* __restrict active = active_.data();
+  std::uint8_t changed = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const std::uint8_t a = s.mode[i] != captured;
-    mask_changed |= a != active_[i];
-    active_[i] = a;
+    const std::uint8_t a = mode[i] != captured;
+    changed |= a ^ active[i];
+    active[i] = a;
   }
+  const bool mask_changed = changed != 0;
 
   // 1. Cell list and neighbourhoods N_k (MODEL.md s3), ordered by (distance, id): the one the
   // metrics built on these positions if the mask is the same, else a new one.

@@ -7,6 +7,7 @@
 #include <set>
 #include <vector>
 
+#include "sim/backend.hpp"
 #include "sim/checkpoint.hpp"
 #include "sim/simulation.hpp"
 #include "sim/state_hash.hpp"
@@ -108,4 +109,22 @@ TEST(Seam, ClockListsEveryEventOnce) {
   EXPECT_EQ(thin.due(150 * 30) & sim::kEventMetrics, sim::kEventMetrics);
   EXPECT_EQ(thin.due(151 * 30) & sim::kEventMetrics, 0u);
   EXPECT_EQ(thin.due(155 * 30) & sim::kEventMetrics, sim::kEventMetrics);
+}
+
+// The flag scan every backend's first_flag runs: the lowest flagged index, in the first chunk, on
+// a chunk's edges, in the last partial chunk, or none.
+TEST(Seam, FirstFlaggedIsTheLowestSetIndex) {
+  std::vector<std::uint8_t> flags(10000, 0);
+  EXPECT_FALSE(sim::first_flagged(flags).has_value());
+  EXPECT_FALSE(sim::first_flagged({}).has_value());
+  for (const std::size_t at : {std::size_t{0}, std::size_t{1}, std::size_t{4095}, std::size_t{4096},
+                               std::size_t{8191}, std::size_t{9999}}) {
+    std::fill(flags.begin(), flags.end(), 0);
+    flags[at] = 2;
+    if (at + 3 < flags.size()) flags[at + 3] = 1;  // a later one is not the first
+    flags.back() = flags.back() == 0 ? 4 : flags.back();
+    const auto found = sim::first_flagged(flags);
+    ASSERT_TRUE(found.has_value()) << at;
+    EXPECT_EQ(*found, at);
+  }
 }
