@@ -3,6 +3,7 @@
 // + arc_range (the reference path), all substeps at once against one at a time (bitwise), and
 // 1, 2 and 7 threads (bitwise); the vectorised substep kernel against its scalar reference loop
 // and every instruction-set copy against the others (bitwise), and the fast normal deviates.
+// Also the columns' allocator: large columns on distinct lines of a page.
 #include <gtest/gtest.h>
 #include <omp.h>
 
@@ -10,6 +11,7 @@
 #include <cstring>
 #include <limits>
 #include <random>
+#include <set>
 #include <tuple>
 #include <vector>
 
@@ -18,6 +20,7 @@
 #include "kernels/random.hpp"
 #include "kernels/sincos.hpp"
 #include "kernels/types.hpp"
+#include "sim/column.hpp"
 
 using namespace shoal::kernels;
 
@@ -324,4 +327,26 @@ TEST(NormalPair, IsBoxMullerToWithinUlpsAndStandardNormal) {
   EXPECT_NEAR(sum4 / m, 3.0, 0.05);
   // The prefix split is the same chain.
   EXPECT_EQ(random_bits_from(random_prefix(1, 2, 3), Stream::kFoodDistance, 1), random_bits(1, 2, 3, Stream::kFoodDistance, 1));
+}
+
+// The state's large columns start on distinct lines of a page (sim::AlignedAllocator), so a loop
+// over many columns does not map them all to one L1 set; small ones are plain 64-byte aligned, and
+// every column keeps its values through a copy and a reallocation.
+TEST(Columns, LargeColumnsStartOnDistinctLinesOfAPage) {
+  std::vector<shoal::sim::Column<double>> columns;
+  std::set<std::uintptr_t> offsets;
+  for (int c = 0; c < 40; ++c) {
+    columns.emplace_back(100000, static_cast<double>(c));
+    const auto a = reinterpret_cast<std::uintptr_t>(columns.back().data());
+    EXPECT_EQ(a % 64, 0u);
+    offsets.insert(a % 4096);
+  }
+  EXPECT_EQ(offsets.size(), 40u);
+  const shoal::sim::Column<std::uint8_t> small(100, 7);
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(small.data()) % 64, 0u);
+  shoal::sim::Column<double> copy = columns[3];
+  copy.resize(300000, -1.0);
+  EXPECT_EQ(copy[99999], 3.0);
+  EXPECT_EQ(copy[299999], -1.0);
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(copy.data()) % 64, 0u);
 }
