@@ -20,13 +20,13 @@ inline std::atomic<unsigned> g_column_stagger{0};
 
 /// Allocator giving 64-byte (cache line) aligned storage, so SIMD loops start on a boundary.
 ///
-/// A large column (64 KiB or more) also starts at its own line offset within a 4 KiB page. Large
-/// blocks come from mmap at a page's start, so without the offsets every column starts at the same
-/// offset in its page and the values of one agent share their low 12 address bits in every
-/// column. A loop over agents that reads and writes many columns (the substeps touch about 25)
-/// then maps all of them to the same sets of the 8-way L1 cache, which evicts lines before they are
-/// used, and loads wait on stores to other columns that they seem to alias (4K aliasing).
-/// Successive columns take successive line offsets (results never depend on addresses).
+/// A large column (64 KiB or more) also starts at its own line of a 4 KiB page, successive
+/// columns on successive lines. Large blocks come from mmap at a page's start, so otherwise every
+/// column starts at the same byte of its page and one agent's values share their low 12 address
+/// bits in all columns: a loop over agents that reads and writes many columns (the substeps touch
+/// about 25) then crowds the same cache sets and meets 4 KiB aliasing between its loads and
+/// stores. The substeps ran 3 % slower on such a state at 10^6 (docs/performance.md, round 13).
+/// Results never depend on addresses.
 template <class T>
 struct AlignedAllocator {
   using value_type = T;
