@@ -2,9 +2,9 @@
 // Aligned, contiguous columns for the structure-of-arrays state.
 #include <atomic>
 #include <cstddef>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
-#include <cstdlib>
 #include <new>
 #include <span>
 #include <vector>
@@ -62,7 +62,7 @@ struct AlignedAllocator {
       return;
     }
     void* base = nullptr;
-    std::memcpy(&base, reinterpret_cast<unsigned char*>(p) - sizeof(void*), sizeof(void*));
+    std::memcpy(&base, static_cast<unsigned char*>(static_cast<void*>(p)) - sizeof(void*), sizeof(void*));
     std::free(base);
   }
   template <class U>
