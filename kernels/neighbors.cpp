@@ -7,6 +7,7 @@
 #include <immintrin.h>
 #endif
 
+#include "kernels/grid_lanes.hpp"
 #include "kernels/isa.hpp"
 #include "kernels/parallel.hpp"
 #include "kernels/types.hpp"
@@ -209,6 +210,10 @@ constexpr std::size_t kLanePrefetch = 16;  // queries ahead whose output row is 
 
 using detail::CellRun;
 using detail::CellWindow;
+using detail::in_run_cells;
+using detail::run_cells;
+using detail::run_tail;
+using detail::RunCells;
 
 // A query's window: the one for_each_within would use.
 inline CellWindow window_of(const GridView& g, std::size_t s, double radius) {
@@ -304,20 +309,14 @@ struct LanesAvx512 {
     const std::int32_t* __restrict ecy = g.cy.data();
     for (std::size_t r = 0; r < nr; ++r) {
       const CellRun run = runs[r];
-      const __m256i vrow = _mm256_set1_epi32(run.row);
-      const __m256i vlo = _mm256_set1_epi32(static_cast<std::int32_t>(run.lo));
-      const __m256i vspan = _mm256_set1_epi32(static_cast<std::int32_t>(run.span));
+      const RunCells cells = run_cells(run);
       for (std::int32_t e = run.r0; e < run.r1; e += 8) {
-        const std::int32_t rem = run.r1 - e;
-        const auto m = static_cast<__mmask8>(rem >= 8 ? 0xffu : (1u << rem) - 1u);
+        const __mmask8 m = run_tail(e, run.r1);
         const __m512d x = _mm512_maskz_loadu_pd(m, ex + e);
         const __m512d y = _mm512_maskz_loadu_pd(m, ey + e);
         const __m256i id = _mm256_maskz_loadu_epi32(m, eid + e);
-        const __m256i cx = _mm256_maskz_loadu_epi32(m, ecx + e);
-        const __m256i cy = _mm256_maskz_loadu_epi32(m, ecy + e);
-        // cx in [lo, lo + span] as one unsigned test (wraps below lo), as in query_range.
-        const __mmask8 in = _mm256_mask_cmpeq_epi32_mask(m, cy, vrow) &
-                            _mm256_mask_cmple_epu32_mask(m, _mm256_sub_epi32(cx, vlo), vspan);
+        const __mmask8 in =
+            in_run_cells(cells, m, _mm256_maskz_loadu_epi32(m, ecx + e), _mm256_maskz_loadu_epi32(m, ecy + e));
         for (int i = 0; i < Q; ++i) accept(qs[i], in, x, y, id, vr2);
       }
     }

@@ -14,6 +14,7 @@
 
 #include "kernels/agent_math.hpp"
 #include "kernels/grid.hpp"
+#include "kernels/grid_lanes.hpp"
 #include "kernels/isa.hpp"
 #include "kernels/metrics_agent.hpp"
 #include "kernels/parallel.hpp"
@@ -276,19 +277,14 @@ SHOAL_TARGET_AVX512_POPCNT inline void pair_scan(PairQuery (&qs)[Q], const kerne
   for (std::size_t r = 0; r < nr; ++r) {
     const kernels::detail::CellRun run = runs[r];
     const bool own_row = run.row == own;
-    const __m256i vrow = _mm256_set1_epi32(run.row);
-    const __m256i vlo = _mm256_set1_epi32(static_cast<std::int32_t>(run.lo));
-    const __m256i vspan = _mm256_set1_epi32(static_cast<std::int32_t>(run.span));
+    const kernels::detail::RunCells cells = kernels::detail::run_cells(run);
     for (std::int32_t t = run.r0; t < run.r1; t += 8) {
-      const std::int32_t rem = run.r1 - t;
-      const auto m = static_cast<__mmask8>(rem >= 8 ? 0xffu : (1u << rem) - 1u);
+      const __mmask8 m = kernels::detail::run_tail(t, run.r1);
       const __m512d x = _mm512_maskz_loadu_pd(m, ex + t);
       const __m512d y = _mm512_maskz_loadu_pd(m, ey + t);
-      const __m256i tcx = _mm256_maskz_loadu_epi32(m, ecx + t);
-      const __m256i tcy = _mm256_maskz_loadu_epi32(m, ecy + t);
       const __m256i index = _mm256_add_epi32(_mm256_set1_epi32(t), lane);
-      const __mmask8 in = _mm256_mask_cmpeq_epi32_mask(m, tcy, vrow) &
-                          _mm256_mask_cmple_epu32_mask(m, _mm256_sub_epi32(tcx, vlo), vspan);
+      const __mmask8 in = kernels::detail::in_run_cells(cells, m, _mm256_maskz_loadu_epi32(m, ecx + t),
+                                                        _mm256_maskz_loadu_epi32(m, ecy + t));
       for (int i = 0; i < Q; ++i) {
         PairQuery& q = qs[i];
         const __m512d dx = _mm512_sub_pd(x, q.qx);
