@@ -326,24 +326,26 @@ struct LanesAvx512 {
   // list entries before it, a permutation since the keys are unique), -1 padded; past kLaneRanked
   // by TopK (top_row). Its count.
   SHOAL_TARGET_AVX512_POPCNT static void finish(const List& q, std::size_t n_max, std::int32_t* row,
-                                                std::uint8_t& count, std::int32_t* ranked, double* top_d2) {
+                                                std::uint8_t& count, double* top_d2) {
     const std::size_t a = q.a;
     const double* sel_d2 = q.sel_d2;
     const std::int32_t* sel_id = q.sel_id;
     const auto row_mask = static_cast<__mmask8>((1u << n_max) - 1u);
+    // The row is built in a register, candidate i's id put in lane rank(i) (ranks past the 8
+    // lanes fall off the mask), and stored once under the row's mask: no scalar stores for a
+    // vector load to wait on, and no copy loop (which the compiler makes a call to memcpy).
+    __m256i ranked = _mm256_set1_epi32(-1);
     if (a <= 8) {
       // Rank i = how many of the list come before candidate i by (d^2, id), from the registers.
-      _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
       const auto valid = static_cast<__mmask8>((1u << a) - 1u);
       for (std::size_t i = 0; i < a; ++i) {
         const __m512d di = _mm512_maskz_permutexvar_pd(0xff, _mm512_set1_epi64(static_cast<long long>(i)), q.reg_d2);
         const __m256i ii = _mm256_permutexvar_epi32(_mm256_set1_epi32(static_cast<int>(i)), q.reg_id);
-        ranked[__builtin_popcount(ranked_ahead(valid, q.reg_d2, q.reg_id, di, ii))] = sel_id[i];
+        const auto rank = static_cast<unsigned>(__builtin_popcount(ranked_ahead(valid, q.reg_d2, q.reg_id, di, ii)));
+        ranked = _mm256_mask_mov_epi32(ranked, static_cast<__mmask8>(1u << rank), ii);
       }
-      // Copied element by element (no vector load over the scalar stores just made).
-      for (std::size_t j = 0; j < n_max; ++j) row[j] = ranked[j];
+      _mm256_mask_storeu_epi32(row, row_mask, ranked);
     } else if (a <= kLaneRanked) {
-      _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
       const std::size_t nv = (a + 7) / 8;
       for (std::size_t i = 0; i < a; ++i) {
         const __m512d di = _mm512_set1_pd(sel_d2[i]);
@@ -356,9 +358,9 @@ struct LanesAvx512 {
           const __m256i id = _mm256_load_si256(reinterpret_cast<const __m256i*>(sel_id + 8 * w));
           rank += static_cast<unsigned>(__builtin_popcount(ranked_ahead(valid, d, id, di, ii)));
         }
-        ranked[rank] = sel_id[i];  // rank < a <= kLaneRanked
+        ranked = _mm256_mask_mov_epi32(ranked, static_cast<__mmask8>(1u << rank), ii);  // rank < a <= 32
       }
-      _mm256_mask_storeu_epi32(row, row_mask, _mm256_load_si256(reinterpret_cast<const __m256i*>(ranked)));
+      _mm256_mask_storeu_epi32(row, row_mask, ranked);
     } else {
       top_row(q.sel_d2, q.sel_id, a, n_max, row, top_d2);
     }
@@ -463,16 +465,17 @@ struct LanesAvx2 {
     }
   }
 
-  // The row, ranked 4 lanes at a time (or by TopK past kLaneRanked).
+  // The row, ranked 4 lanes at a time (or by TopK past kLaneRanked), built in a register as
+  // LanesAvx512::finish builds it: candidate i's id blended into lane rank(i).
   SHOAL_TARGET_AVX2_POPCNT static void finish(const List& q, std::size_t n_max, std::int32_t* row,
-                                              std::uint8_t& count, std::int32_t* ranked, double* top_d2) {
+                                              std::uint8_t& count, double* top_d2) {
     const std::size_t a = q.a;
     const double* sel_d2 = q.sel_d2;
     const std::int32_t* sel_id = q.sel_id;
     if (a <= kLaneRanked) {
-      const __m256i row_mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<std::int32_t>(n_max)),
-                                                  _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
-      _mm256_store_si256(reinterpret_cast<__m256i*>(ranked), _mm256_set1_epi32(-1));
+      const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+      const __m256i row_mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<std::int32_t>(n_max)), lanes);
+      __m256i ranked = _mm256_set1_epi32(-1);
       const std::size_t nv = (a + 3) / 4;
       for (std::size_t i = 0; i < a; ++i) {
         const __m256d di = _mm256_set1_pd(sel_d2[i]);
@@ -488,9 +491,10 @@ struct LanesAvx2 {
           const int id_lt = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(ii, id)));
           rank += static_cast<unsigned>(__builtin_popcount(static_cast<unsigned>((lt | (eq & id_lt)) & valid)));
         }
-        ranked[rank] = sel_id[i];
+        const __m256i at = _mm256_cmpeq_epi32(lanes, _mm256_set1_epi32(static_cast<std::int32_t>(rank)));
+        ranked = _mm256_blendv_epi8(ranked, _mm256_set1_epi32(sel_id[i]), at);  // rank < a <= 32
       }
-      _mm256_maskstore_epi32(row, row_mask, _mm256_load_si256(reinterpret_cast<const __m256i*>(ranked)));
+      _mm256_maskstore_epi32(row, row_mask, ranked);
     } else {
       top_row(q.sel_d2, q.sel_id, a, n_max, row, top_d2);
     }
@@ -511,7 +515,6 @@ template <class Lanes>
   const double r2 = radius * radius;
   alignas(64) double sel_d2[2][kLaneList + 8];
   alignas(64) std::int32_t sel_id[2][kLaneList + 8];
-  alignas(64) std::int32_t ranked[2][kLaneRanked + 8];
   double top_d2[kMaxNearest];
   typename Lanes::List lists[2];
   for (int i = 0; i < 2; ++i) lists[i].sel_d2 = sel_d2[i], lists[i].sel_id = sel_id[i];
@@ -542,13 +545,13 @@ template <class Lanes>
       Lanes::start(lists[1], g.x[s + 1], g.y[s + 1], g.id[s + 1]);
       Lanes::template scan<2>(lists, runs, nr, g, r2);
       const auto id1 = static_cast<std::size_t>(g.id[s + 1]);
-      Lanes::finish(lists[0], n_max, v.neighbors.data() + id0 * n_max, v.count[id0], ranked[0], top_d2);
-      Lanes::finish(lists[1], n_max, v.neighbors.data() + id1 * n_max, v.count[id1], ranked[1], top_d2);
+      Lanes::finish(lists[0], n_max, v.neighbors.data() + id0 * n_max, v.count[id0], top_d2);
+      Lanes::finish(lists[1], n_max, v.neighbors.data() + id1 * n_max, v.count[id1], top_d2);
       w = s + 2 < end ? window_of(g, s + 2, radius) : CellWindow{};
       s += 2;
     } else {
       Lanes::template scan<1>(lists, runs, nr, g, r2);
-      Lanes::finish(lists[0], n_max, v.neighbors.data() + id0 * n_max, v.count[id0], ranked[0], top_d2);
+      Lanes::finish(lists[0], n_max, v.neighbors.data() + id0 * n_max, v.count[id0], top_d2);
       w = next;
       ++s;
     }
