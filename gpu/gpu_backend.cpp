@@ -271,8 +271,8 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
       c_.zoh.flags.download_bytes(0, state_.flags);
       current_ |= kFlags;
     }
-    for (std::size_t i = 0; i < state_.n; ++i)
-      if (state_.flags[i] != 0) return sim::FlaggedAgent{i, state_.flags[i]};
+    if (const auto i = sim::first_flagged(std::span<const std::uint8_t>(state_.flags).first(state_.n)))
+      return sim::FlaggedAgent{*i, state_.flags[*i]};
     return std::nullopt;
   }
   std::optional<sim::NonFinite> first_non_finite() override {

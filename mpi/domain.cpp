@@ -466,7 +466,7 @@ int Domain::advance(int k, bool first) {
         }
         kernels::arc(s.reference_view(), control_.h);
       }
-      int any = std::any_of(s.flags.begin(), s.flags.end(), [](std::uint8_t f) { return f != 0; }) ? 1 : 0, all = 0;
+      int any = sim::first_flagged(s.flags).has_value() ? 1 : 0, all = 0;
       {
         CommTimer t;
         check(MPI_Allreduce(&any, &all, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD), "MPI_Allreduce (flags)");
@@ -673,8 +673,8 @@ void MpiBackend::sync() {
 
 std::optional<sim::FlaggedAgent> MpiBackend::first_flag() {
   if (!dirty_) {
-    for (std::size_t i = 0; i < g_.n; ++i)
-      if (g_.flags[i] != 0) return sim::FlaggedAgent{i, g_.flags[i]};
+    if (const auto i = sim::first_flagged(std::span<const std::uint8_t>(g_.flags).first(g_.n)))
+      return sim::FlaggedAgent{*i, g_.flags[*i]};
     return std::nullopt;
   }
   command(kFlag);  // every navigation step: reduced, never a gather

@@ -1,6 +1,5 @@
 #include "sim/cpu_backend.hpp"
 
-#include <algorithm>
 #include <cmath>
 
 #include "kernels/integrate.hpp"
@@ -77,7 +76,7 @@ int CpuBackend::advance(int k, bool first) {
         kernels::arc(s.plant_view(), control_.h);
       }
       kernels::arc(s.reference_view(), control_.h);
-      if (std::any_of(s.flags.begin(), s.flags.end(), [](std::uint8_t f) { return f != 0; })) flagged = i;
+      if (first_flagged(s.flags)) flagged = i;
     }
   }
   const int predator_substeps = flagged < 0 ? k : flagged + 1;
