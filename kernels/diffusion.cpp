@@ -139,49 +139,76 @@ namespace {
 // Two doubles as one vector (GCC's vector extension: SSE2 on x86-64), for an (x, y) sum.
 using Pair = double __attribute__((vector_size(16)));
 
-template <bool kRate>
-void combine_rows(Weights weights, const CombineView& v, std::size_t begin, std::size_t end) {
+// The weights are a template argument: with uniform ones a row's weight 1 / (|N_k|) is one
+// division before the walk (the same value combination_weight gives every neighbour), and no
+// neighbour's count is read.
+template <Weights kWeights, bool kRate>
+void combine_rows(const CombineView& v, std::size_t begin, std::size_t end) {
   const std::size_t stride = v.n_max;
+  const std::int32_t* __restrict rows = v.neighbors.data();
+  const std::uint8_t* __restrict count = v.count.data();
+  const std::uint8_t* __restrict active = v.active.data();
+  const double* __restrict psi_x = v.psi_x.data();
+  const double* __restrict psi_y = v.psi_y.data();
+  double* __restrict wx = v.wx.data();
+  double* __restrict wy = v.wy.data();
   for (std::size_t k = begin; k < end; ++k) {
-    const Pair prev = {v.wx[k], v.wy[k]};
+    const Pair prev = {wx[k], wy[k]};
     if constexpr (kRate) v.prev_x[k] = prev[0], v.prev_y[k] = prev[1];
-    if (v.active[k]) {
-      const std::size_t ck = v.count[k];
-      const std::int32_t* row = v.neighbors.data() + k * stride;
+    if (active[k]) {
+      const std::size_t ck = count[k];
+      const std::int32_t* row = rows + k * stride;
       // Sum in a fixed order, self last with the remaining weight so that (4.3) holds exactly. The
       // x and y sums are the two lanes of one vector: per lane the same IEEE operations as two
       // scalar sums, in half the instructions and one chain of additions instead of two.
       Pair s = {0.0, 0.0};
-      double wsum = 0;
-      for (std::size_t j = 0; j < ck; ++j) {
-        const auto l = static_cast<std::size_t>(row[j]);
-        const double a = combination_weight(weights, ck, v.count[l]);
-        const Pair psi = {v.psi_x[l], v.psi_y[l]};
-        s += a * psi;
-        wsum += a;
+      double a_kk;
+      if constexpr (kWeights == Weights::kUniform) {
+        const double a = combination_weight(kWeights, ck, 0);
+        for (std::size_t j = 0; j < ck; ++j) {
+          const auto l = static_cast<std::size_t>(row[j]);
+          s += a * Pair{psi_x[l], psi_y[l]};
+        }
+        a_kk = 1.0 / static_cast<double>(ck + 1);
+      } else {
+        double wsum = 0;
+        for (std::size_t j = 0; j < ck; ++j) {
+          const auto l = static_cast<std::size_t>(row[j]);
+          const double a = combination_weight(kWeights, ck, count[l]);
+          s += a * Pair{psi_x[l], psi_y[l]};
+          wsum += a;
+        }
+        a_kk = 1.0 - wsum;
       }
-      const double a_kk = weights == Weights::kUniform ? 1.0 / static_cast<double>(ck + 1) : 1.0 - wsum;
-      const Pair self = {v.psi_x[k], v.psi_y[k]};
-      const Pair w = s + a_kk * self;
-      v.wx[k] = w[0];
-      v.wy[k] = w[1];
+      const Pair w = s + a_kk * Pair{psi_x[k], psi_y[k]};
+      wx[k] = w[0];
+      wy[k] = w[1];
     }
     if constexpr (kRate) {
       // (w - prev) / dt as the step wrote it before: the stored w less the stored prev, times 1/dt.
-      const Pair rate = (Pair{v.wx[k], v.wy[k]} - prev) * v.inv_dt;
+      const Pair rate = (Pair{wx[k], wy[k]} - prev) * v.inv_dt;
       v.rate_x[k] = rate[0], v.rate_y[k] = rate[1];
     }
+  }
+}
+
+template <Weights kWeights>
+void combine_rows_either(const CombineView& v, std::size_t begin, std::size_t end) {
+  // The rate's copy and difference ride on the combine's walk over the agents: no pass of their own.
+  if (v.rate_x.empty()) {
+    combine_rows<kWeights, false>(v, begin, end);
+  } else {
+    combine_rows<kWeights, true>(v, begin, end);
   }
 }
 
 }  // namespace
 
 void combine_range(Weights weights, const CombineView& v, std::size_t begin, std::size_t end) {
-  // The rate's copy and difference ride on the combine's walk over the agents: no pass of their own.
-  if (v.rate_x.empty()) {
-    combine_rows<false>(weights, v, begin, end);
+  if (weights == Weights::kUniform) {
+    combine_rows_either<Weights::kUniform>(v, begin, end);
   } else {
-    combine_rows<true>(weights, v, begin, end);
+    combine_rows_either<Weights::kMetropolis>(v, begin, end);
   }
 }
 
