@@ -15,13 +15,13 @@ void BM_DiffusionAdaptCombine(benchmark::State& st) {
   bench::set_threads(st);
   bench::NeighborScratch s(un, 6);
   s.query(s.build(pts, 6.0), 6.0, 6);
-  std::vector<double> wx(un, 100.0), wy(un, 100.0), px(un), py(un);
+  std::vector<double> wx(un, 100.0), wy(un, 100.0), psi(2 * un);
   kernels::SensingParams sp{1, 0, kernels::Stream::kFoodDirection, kernels::Stream::kFoodDistance, 0.01, 0.05,
                             1.0, 118.0, 118.0};
   for (auto _ : st) {
     ++sp.step;
-    kernels::adapt(sp, {pts.x, pts.y, wx, wy, pts.active, px, py});
-    kernels::combine(kernels::Weights::kUniform, {s.rows, s.count, 6, pts.active, px, py, wx, wy});
+    kernels::adapt(sp, {pts.x, pts.y, wx, wy, pts.active, psi});
+    kernels::combine(kernels::Weights::kUniform, {s.rows, s.count, 6, pts.active, psi, wx, wy});
     benchmark::DoNotOptimize(wx.data());
   }
   bench::set_items(st);
@@ -35,10 +35,10 @@ void adapt_only(benchmark::State& st, bool lanes) {
   const auto un = static_cast<std::size_t>(n);
   const bench::Points pts(n);
   bench::set_threads(st);
-  std::vector<double> wx(un, 100.0), wy(un, 100.0), px(un), py(un);
+  std::vector<double> wx(un, 100.0), wy(un, 100.0), psi(2 * un);
   kernels::SensingParams sp{1, 0, kernels::Stream::kPredatorDirection, kernels::Stream::kPredatorDistance, 0.01, 0.05,
                             1.0, 118.0, 118.0};
-  const kernels::AdaptView v{pts.x, pts.y, wx, wy, pts.active, px, py};
+  const kernels::AdaptView v{pts.x, pts.y, wx, wy, pts.active, psi};
   for (auto _ : st) {
     ++sp.step;
     kernels::for_blocks(un, [&](std::size_t, std::size_t b, std::size_t e) {
@@ -48,7 +48,7 @@ void adapt_only(benchmark::State& st, bool lanes) {
         kernels::adapt_range(sp, v, b, e);
       }
     });
-    benchmark::DoNotOptimize(px.data());
+    benchmark::DoNotOptimize(psi.data());
   }
   bench::set_items(st);
 }

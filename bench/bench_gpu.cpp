@@ -135,12 +135,12 @@ BENCHMARK(BM_Gpu_ZohUploadDownload)->Apply(gpu_sizes);
 struct DiffusionFixture {
   bench::Points pts;
   bench::NeighborScratch s;
-  std::vector<double> wx, wy, px, py;
+  std::vector<double> wx, wy, psi;
   kernels::SensingParams sp{1, 0, kernels::Stream::kFoodDirection, kernels::Stream::kFoodDistance, 0.01, 0.05,
                             1.0, 118.0, 118.0};
   explicit DiffusionFixture(std::int64_t n)
       : pts(n), s(static_cast<std::size_t>(n), kNmax), wx(pts.x.size(), 100.0), wy(pts.x.size(), 100.0),
-        px(pts.x.size()), py(pts.x.size()) {
+        psi(2 * pts.x.size()) {
     s.query(s.build(pts, kRange), kRange, kNmax);
   }
 };
@@ -150,8 +150,8 @@ void BM_Cpu_AdaptCombine(benchmark::State& st) {
   bench::set_threads(st);
   for (auto _ : st) {
     ++f.sp.step;
-    kernels::adapt(f.sp, {f.pts.x, f.pts.y, f.wx, f.wy, f.pts.active, f.px, f.py});
-    kernels::combine(kernels::Weights::kUniform, {f.s.rows, f.s.count, kNmax, f.pts.active, f.px, f.py, f.wx, f.wy});
+    kernels::adapt(f.sp, {f.pts.x, f.pts.y, f.wx, f.wy, f.pts.active, f.psi});
+    kernels::combine(kernels::Weights::kUniform, {f.s.rows, f.s.count, kNmax, f.pts.active, f.psi, f.wx, f.wy});
     benchmark::DoNotOptimize(f.wx.data());
   }
   bench::set_items(st);

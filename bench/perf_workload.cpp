@@ -34,7 +34,7 @@ struct Workload {
   kernels::GridView g;
   std::vector<std::int32_t> rows;
   std::vector<std::uint8_t> count, flags, active;
-  std::vector<double> psi_x, psi_y, vp_x, vp_y;
+  std::vector<double> psi, vp_x, vp_y;  // psi: (x, y) pairs
   explicit Workload(sim::Scene scene)
       : sim(std::move(scene)), grid(static_cast<std::size_t>(sim.state().n)) {
     sim.step();  // a running fleet: estimates, velocities and references set
@@ -45,8 +45,7 @@ struct Workload {
     count.assign(n, 0);
     flags.assign(n, 0);
     active.assign(n, 1);
-    psi_x.assign(n, 0.0);
-    psi_y.assign(n, 0.0);
+    psi.assign(2 * n, 0.0);
     vp_x.assign(n, 0.5);
     vp_y.assign(n, -0.5);
   }
@@ -73,8 +72,8 @@ __attribute__((noinline)) void shoal_gate_diffusion(Workload& w) {
   for (int r = repeats("diffusion"); r > 0; --r) {
     const kernels::SensingParams sp{1, 3, kernels::Stream::kFoodDirection, kernels::Stream::kFoodDistance, 0.01, 0.05,
                                     1.0, 1947.0, 1947.0};
-    kernels::adapt(sp, {w.s.x, w.s.y, w.s.wf_x, w.s.wf_y, w.active, w.psi_x, w.psi_y});
-    kernels::combine(kernels::Weights::kUniform, {w.rows, w.count, 6, w.active, w.psi_x, w.psi_y, w.s.wf_x, w.s.wf_y});
+    kernels::adapt(sp, {w.s.x, w.s.y, w.s.wf_x, w.s.wf_y, w.active, w.psi});
+    kernels::combine(kernels::Weights::kUniform, {w.rows, w.count, 6, w.active, w.psi, w.s.wf_x, w.s.wf_y});
   }
 }
 

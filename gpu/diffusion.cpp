@@ -1,7 +1,9 @@
 #include "gpu/diffusion.hpp"
 
 #include <cstdint>
+#include <span>
 #include <string>
+#include <vector>
 
 #include "gpu/gl_context.hpp"
 
@@ -25,6 +27,21 @@ namespace {
 
 std::vector<std::string> local_size() { return {"LOCAL_SIZE " + std::to_string(DiffusionKernels::kLocalSize)}; }
 
+// The CPU kernels keep psi as (x, y) pairs; the GPU buffer keeps its two components as columns.
+void upload_pairs(ColumnBuffer& b, std::span<const double> pairs) {
+  const std::size_t n = pairs.size() / 2;
+  std::vector<double> x(n), y(n);
+  for (std::size_t i = 0; i < n; ++i) x[i] = pairs[2 * i], y[i] = pairs[2 * i + 1];
+  b.upload(0, x), b.upload(1, y);
+}
+
+void download_pairs(const ColumnBuffer& b, std::span<double> pairs) {
+  const std::size_t n = pairs.size() / 2;
+  std::vector<double> x(n), y(n);
+  b.download(0, x), b.download(1, y);
+  for (std::size_t i = 0; i < n; ++i) pairs[2 * i] = x[i], pairs[2 * i + 1] = y[i];
+}
+
 }  // namespace
 
 DiffusionKernels::DiffusionKernels(GlContext& ctx)
@@ -46,7 +63,7 @@ void DiffusionKernels::operator()(double mu_v, const kernels::GroupAdaptView& v)
   scratch_.estimate.upload(0, v.vg_x), scratch_.estimate.upload(1, v.vg_y);
   scratch_.velocity.upload(0, v.v_x), scratch_.velocity.upload(1, v.v_y);
   group_adapt(mu_v, scratch_);
-  scratch_.psi.download(0, v.psi_x), scratch_.psi.download(1, v.psi_y);
+  download_pairs(scratch_.psi, v.psi);
 }
 
 void DiffusionKernels::adapt(const kernels::SensingParams& p, DiffusionBuffers& b, const DiffusionInputs& in) const {
@@ -79,7 +96,7 @@ void DiffusionKernels::operator()(const kernels::SensingParams& p, const kernels
   scratch_.estimate.upload(0, v.wx), scratch_.estimate.upload(1, v.wy);
   scratch_.active.upload_bytes(0, v.active);
   adapt(p, scratch_);
-  scratch_.psi.download(0, v.psi_x), scratch_.psi.download(1, v.psi_y);
+  download_pairs(scratch_.psi, v.psi);
 }
 
 void DiffusionKernels::operator()(kernels::Weights w, const kernels::CombineView& v) {
@@ -87,7 +104,7 @@ void DiffusionKernels::operator()(kernels::Weights w, const kernels::CombineView
   scratch_.rows.upload(0, v.neighbors);
   scratch_.counts.upload_bytes(0, v.count);
   scratch_.active.upload_bytes(0, v.active);
-  scratch_.psi.upload(0, v.psi_x), scratch_.psi.upload(1, v.psi_y);
+  upload_pairs(scratch_.psi, v.psi);
   scratch_.estimate.upload(0, std::span<const double>(v.wx)), scratch_.estimate.upload(1, std::span<const double>(v.wy));
   combine(w, scratch_);
   scratch_.estimate.download(0, v.wx), scratch_.estimate.download(1, v.wy);

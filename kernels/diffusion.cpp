@@ -1,6 +1,7 @@
 #include "kernels/diffusion.hpp"
 
 #include <cmath>
+#include <cstring>
 #include <numbers>
 
 #include "kernels/isa.hpp"
@@ -11,8 +12,8 @@ namespace shoal::kernels {
 void adapt_range(const SensingParams& p, const AdaptView& v, std::size_t begin, std::size_t end) {
   for (std::size_t k = begin; k < end; ++k) {
     if (!v.active[k]) {
-      v.psi_x[k] = v.wx[k];
-      v.psi_y[k] = v.wy[k];
+      v.psi[2 * k] = v.wx[k];
+      v.psi[2 * k + 1] = v.wy[k];
       continue;
     }
     const double ex = p.target_x - v.x[k], ey = p.target_y - v.y[k];
@@ -30,8 +31,8 @@ void adapt_range(const SensingParams& p, const AdaptView& v, std::size_t begin, 
     const double dhat = d + (ux * v.x[k] + uy * v.y[k]);
     // (4.4) adapt: psi = w + mu u^T (d^ - u w).
     const double innovation = dhat - (ux * v.wx[k] + uy * v.wy[k]);
-    v.psi_x[k] = v.wx[k] + p.mu * ux * innovation;
-    v.psi_y[k] = v.wy[k] + p.mu * uy * innovation;
+    v.psi[2 * k] = v.wx[k] + p.mu * ux * innovation;
+    v.psi[2 * k + 1] = v.wy[k] + p.mu * uy * innovation;
   }
 }
 
@@ -51,8 +52,7 @@ template <bool kIds>
   const double* __restrict wy = v.wy.data();
   const std::uint8_t* __restrict active = v.active.data();
   const std::uint64_t* __restrict ids = v.id.data();
-  double* __restrict psi_x = v.psi_x.data();
-  double* __restrict psi_y = v.psi_y.data();
+  double* __restrict psi = v.psi.data();
   // The parameters in locals (p could alias the outputs as far as the compiler knows).
   const bool noise_u = p.noise_u > 0, noise_d = p.noise_d > 0;
   const std::uint64_t seed = p.seed, step = p.step;
@@ -86,14 +86,14 @@ template <bool kIds>
     const double innovation = dhat - (ux * wx[k] + uy * wy[k]);
     const double px = wx[k] + mu * ux * innovation;
     const double py = wy[k] + mu * uy * innovation;
-    psi_x[k] = px;
-    psi_y[k] = py;
+    psi[2 * k] = px;
+    psi[2 * k + 1] = py;
   }
   // Inactive agents keep w (a second pass: a byte mask in the lane loop keeps it from vectorising).
   for (std::size_t k = begin; k < end; ++k) {
     if (!active[k]) {
-      psi_x[k] = wx[k];
-      psi_y[k] = wy[k];
+      psi[2 * k] = wx[k];
+      psi[2 * k + 1] = wy[k];
     }
   }
 }
@@ -139,6 +139,13 @@ namespace {
 // Two doubles as one vector (GCC's vector extension: SSE2 on x86-64), for an (x, y) sum.
 using Pair = double __attribute__((vector_size(16)));
 
+// Agent l's (x, y) pair of psi, one 16-byte load.
+inline Pair pair_at(const double* psi, std::size_t l) {
+  Pair v;
+  std::memcpy(&v, psi + 2 * l, sizeof v);
+  return v;
+}
+
 // The weights are a template argument: with uniform ones a row's weight 1 / (|N_k|) is one
 // division before the walk (the same value combination_weight gives every neighbour), and no
 // neighbour's count is read.
@@ -148,8 +155,7 @@ void combine_rows(const CombineView& v, std::size_t begin, std::size_t end) {
   const std::int32_t* __restrict rows = v.neighbors.data();
   const std::uint8_t* __restrict count = v.count.data();
   const std::uint8_t* __restrict active = v.active.data();
-  const double* __restrict psi_x = v.psi_x.data();
-  const double* __restrict psi_y = v.psi_y.data();
+  const double* __restrict psi = v.psi.data();
   double* __restrict wx = v.wx.data();
   double* __restrict wy = v.wy.data();
   for (std::size_t k = begin; k < end; ++k) {
@@ -167,7 +173,7 @@ void combine_rows(const CombineView& v, std::size_t begin, std::size_t end) {
         const double a = combination_weight(kWeights, ck, 0);
         for (std::size_t j = 0; j < ck; ++j) {
           const auto l = static_cast<std::size_t>(row[j]);
-          s += a * Pair{psi_x[l], psi_y[l]};
+          s += a * pair_at(psi, l);
         }
         a_kk = 1.0 / static_cast<double>(ck + 1);
       } else {
@@ -175,12 +181,12 @@ void combine_rows(const CombineView& v, std::size_t begin, std::size_t end) {
         for (std::size_t j = 0; j < ck; ++j) {
           const auto l = static_cast<std::size_t>(row[j]);
           const double a = combination_weight(kWeights, ck, count[l]);
-          s += a * Pair{psi_x[l], psi_y[l]};
+          s += a * pair_at(psi, l);
           wsum += a;
         }
         a_kk = 1.0 - wsum;
       }
-      const Pair w = s + a_kk * Pair{psi_x[k], psi_y[k]};
+      const Pair w = s + a_kk * pair_at(psi, k);
       wx[k] = w[0];
       wy[k] = w[1];
     }
@@ -221,12 +227,11 @@ void group_adapt_range(double mu_v, const GroupAdaptView& v, std::size_t begin, 
   const double* __restrict gy = v.vg_y.data();
   const double* __restrict vx = v.v_x.data();
   const double* __restrict vy = v.v_y.data();
-  double* __restrict px = v.psi_x.data();
-  double* __restrict py = v.psi_y.data();
+  double* __restrict psi = v.psi.data();
 #pragma omp simd
   for (std::size_t k = begin; k < end; ++k) {
-    px[k] = (1.0 - mu_v) * gx[k] + mu_v * vx[k];
-    py[k] = (1.0 - mu_v) * gy[k] + mu_v * vy[k];
+    psi[2 * k] = (1.0 - mu_v) * gx[k] + mu_v * vx[k];
+    psi[2 * k + 1] = (1.0 - mu_v) * gy[k] + mu_v * vy[k];
   }
 }
 

@@ -1,7 +1,9 @@
 #pragma once
 // Adapt-then-combine diffusion (4.4) of the food and predator estimates from noisy measurements
 // (4.5)-(4.7), and the diffusion of the group velocity (4.23). Two passes per estimate: adapt
-// writes every agent's intermediate psi_k, combine reads the neighbours' psi_l.
+// writes every agent's intermediate psi_k, combine reads the neighbours' psi_l. psi is stored as
+// (x, y) pairs, psi[2k] and psi[2k + 1]: the combine reads both components of a neighbour at once,
+// from one cache line where two columns would take two.
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -34,7 +36,7 @@ struct AdaptView {
   std::span<const double> x, y;        ///< agent positions x_k, m
   std::span<const double> wx, wy;      ///< current estimates w_{k,i-1}, m
   std::span<const std::uint8_t> active;  ///< nonzero = agent takes part
-  std::span<double> psi_x, psi_y;      ///< out: psi_k, m
+  std::span<double> psi;               ///< out: psi_k as (x, y) pairs (2 per agent), m
   /// optional: the global id of each agent, keying its noise (empty: the index is the id). A
   /// backend holding a subset of the fleet (an MPI domain) passes it so the noise never depends
   /// on where an agent sits in memory.
@@ -57,7 +59,7 @@ struct CombineView {
   std::span<const std::uint8_t> count;      ///< valid ids per row
   std::size_t n_max = 6;
   std::span<const std::uint8_t> active;     ///< nonzero = agent takes part (others keep w)
-  std::span<const double> psi_x, psi_y;     ///< intermediate values of every agent
+  std::span<const double> psi;              ///< intermediate values of every agent, (x, y) pairs
   std::span<double> wx, wy;                 ///< out: combined estimates
   /// optional, the predator estimate's (4.33): when set, prev gets every agent's w before the
   /// combine and rate = (w - prev) * inv_dt after it (an inactive agent keeps w: rate 0)
@@ -74,7 +76,7 @@ void combine(Weights weights, const CombineView& v);
 struct GroupAdaptView {
   std::span<const double> vg_x, vg_y;  ///< group velocity estimates v^g_{k,i-1}, m/s
   std::span<const double> v_x, v_y;    ///< own velocities v_{k,i}, m/s
-  std::span<double> psi_x, psi_y;      ///< out, m/s
+  std::span<double> psi;               ///< out: (x, y) pairs, m/s
 };
 
 /// The adapt line of (4.23) for agents [begin, end).

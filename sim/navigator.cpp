@@ -66,8 +66,7 @@ void Navigator::resize(std::size_t n) {
   neighbors_.assign(n * static_cast<std::size_t>(p.navigation.n_max), -1);
   count_.assign(n, 0);
   active_.assign(n, 1);
-  psi_x_.assign(n, 0.0);
-  psi_y_.assign(n, 0.0);
+  psi_.assign(2 * n, 0.0);
   const std::size_t m = p.predator.enabled ? n : 0;
   vp_x_.assign(m, 0.0);
   vp_y_.assign(m, 0.0);
@@ -75,7 +74,7 @@ void Navigator::resize(std::size_t n) {
 
 std::size_t Navigator::bytes() const {
   return grid_.bytes() + neighbors_.capacity() * 4 + count_.capacity() + active_.capacity() +
-         (psi_x_.capacity() + psi_y_.capacity() + vp_x_.capacity() + vp_y_.capacity()) * sizeof(double);
+         (psi_.capacity() + vp_x_.capacity() + vp_y_.capacity()) * sizeof(double);
 }
 
 kernels::GridView Navigator::current_grid(const FleetState& s) {
@@ -91,9 +90,8 @@ void Navigator::restore(std::span<const std::int32_t> neighbors, std::span<const
 
 void Navigator::diffuse(FleetState& s, const kernels::SensingParams& sp, Column<double>& wx, Column<double>& wy,
                         bool predator) {
-  kernels::adapt(sp, {s.x, s.y, wx, wy, active_, psi_x_, psi_y_, ids_});
-  kernels::CombineView cv{neighbors_, count_, static_cast<std::size_t>(p_.navigation.n_max), active_, psi_x_, psi_y_,
-                          wx, wy};
+  kernels::adapt(sp, {s.x, s.y, wx, wy, active_, psi_, ids_});
+  kernels::CombineView cv{neighbors_, count_, static_cast<std::size_t>(p_.navigation.n_max), active_, psi_, wx, wy};
   if (predator) {
     cv.prev_x = s.wp_prev_x, cv.prev_y = s.wp_prev_y;
     cv.rate_x = vp_x_, cv.rate_y = vp_y_;
@@ -137,8 +135,8 @@ kernels::GridView Navigator::navigate_fleet(FleetState& s, std::int64_t step) {
   if (s.predator.active) diffuse(s, predator_sensing(p_, step, s.predator.x, s.predator.y), s.wp_x, s.wp_y, true);
 
   // 3. Group velocity (4.23) from the velocities of the last step.
-  kernels::group_adapt(p_.navigation.mu_v, {s.vg_x, s.vg_y, s.v_x, s.v_y, psi_x_, psi_y_});
-  kernels::combine(weights_, {neighbors_, count_, n_max, active_, psi_x_, psi_y_, s.vg_x, s.vg_y});
+  kernels::group_adapt(p_.navigation.mu_v, {s.vg_x, s.vg_y, s.v_x, s.v_y, psi_});
+  kernels::combine(weights_, {neighbors_, count_, n_max, active_, psi_, s.vg_x, s.vg_y});
 
   // 4. Fish-prey velocity (4.8)-(4.24), evasion decisions (4.25)-(4.31), new references (5.1).
   const bool pred = s.predator.active;
@@ -150,8 +148,8 @@ kernels::GridView Navigator::navigate_fleet(FleetState& s, std::int64_t step) {
       .wf_y = s.wf_y,
       .wp_x = s.wp_x,
       .wp_y = s.wp_y,
-      .vp_x = pred ? std::span<const double>(vp_x_) : std::span<const double>(psi_x_),
-      .vp_y = pred ? std::span<const double>(vp_y_) : std::span<const double>(psi_y_),
+      .vp_x = pred ? std::span<const double>(vp_x_) : std::span<const double>(psi_).first(n),
+      .vp_y = pred ? std::span<const double>(vp_y_) : std::span<const double>(psi_).last(n),
       .vg_x = s.vg_x,
       .vg_y = s.vg_y,
       .neighbors = neighbors_,
@@ -236,10 +234,10 @@ void update_target_estimate(const SceneParams& p, std::int64_t step, double tx, 
                             p.sensing.noise_d, p.navigation.mu, tx, ty};
   const double px[1] = {q.x}, py[1] = {q.y}, wx[1] = {q.wn_x}, wy[1] = {q.wn_y};
   const std::uint8_t on[1] = {1};
-  double psi_x[1] = {0}, psi_y[1] = {0};
-  kernels::adapt_range(sp, {px, py, wx, wy, on, psi_x, psi_y}, 0, 1);
-  q.wn_x = psi_x[0];
-  q.wn_y = psi_y[0];
+  double psi[2] = {0, 0};
+  kernels::adapt_range(sp, {px, py, wx, wy, on, psi}, 0, 1);
+  q.wn_x = psi[0];
+  q.wn_y = psi[1];
 }
 
 }  // namespace shoal::sim

@@ -84,7 +84,7 @@ class Navigator {
   std::optional<kernels::GridView> held_;  // current_grid's list, until the positions move
   Column<std::int32_t> neighbors_;
   Column<std::uint8_t> count_, active_;
-  Column<double> psi_x_, psi_y_;   // intermediate psi of the diffusion pass running now
+  Column<double> psi_;             // intermediate psi of the diffusion pass running now, (x, y) pairs
   Column<double> vp_x_, vp_y_;     // predator velocity estimates (4.33)
   std::span<const std::uint64_t> ids_;  // global ids (empty: index = id)
 };

@@ -357,7 +357,7 @@ namespace {
 // estimates, an active mask with gaps, and brute-force neighbour rows.
 struct Fleet {
   std::size_t n, n_max;
-  std::vector<double> x, y, wx, wy, px, py;
+  std::vector<double> x, y, wx, wy, psi;  // psi: (x, y) pairs
   std::vector<std::int32_t> rows;
   std::vector<std::uint8_t> count, active;
   Fleet(std::size_t agents, std::size_t row, std::uint64_t seed) : n(agents), n_max(row) {
@@ -371,7 +371,7 @@ struct Fleet {
       if (i % 97 == 5) x[i] = 12.0, y[i] = -4.0;  // on the target: dist = 0
     }
     if (n > 50) x[41] = std::numeric_limits<double>::quiet_NaN();
-    px.assign(n, 0.0), py.assign(n, 0.0);
+    psi.assign(2 * n, 0.0);
     rows.assign(n * n_max, -1), count.assign(n, 0);
     if (n_max > 0) neighbors_reference({x, y, active}, 6.0, n_max, rows, count);
   }
@@ -387,10 +387,9 @@ TEST(GpuDiffusion, AdaptIsBitwiseTheCpuKernel) {
       Fleet cpu(n, 6, 11 + n), gpu(n, 6, 11 + n);
       const SensingParams p{0x9e3779b97f4a7c15ull + n, 1ull << 40 | 3, Stream::kPredatorDirection,
                             Stream::kPredatorDistance, nu, nd, 0.8, 12.0, -4.0};
-      adapt(p, {cpu.x, cpu.y, cpu.wx, cpu.wy, cpu.active, cpu.px, cpu.py});
-      kernels(p, AdaptView{gpu.x, gpu.y, gpu.wx, gpu.wy, gpu.active, gpu.px, gpu.py});
-      EXPECT_EQ(first_difference(cpu.px, gpu.px), -1) << "n " << n << " noise " << nu << " " << nd;
-      EXPECT_EQ(first_difference(cpu.py, gpu.py), -1) << "n " << n << " noise " << nu << " " << nd;
+      adapt(p, {cpu.x, cpu.y, cpu.wx, cpu.wy, cpu.active, cpu.psi});
+      kernels(p, AdaptView{gpu.x, gpu.y, gpu.wx, gpu.wy, gpu.active, gpu.psi});
+      EXPECT_EQ(first_difference(cpu.psi, gpu.psi), -1) << "n " << n << " noise " << nu << " " << nd;
     }
 }
 
@@ -403,10 +402,9 @@ TEST(GpuDiffusion, NormalsAreBitwiseTheCpuNormals) {
   Fleet cpu(n, 0, 3), gpu(n, 0, 3);
   for (std::uint64_t step : {0ull, 1ull, 12345678901ull}) {
     const SensingParams p{step * 31 + 1, step, Stream::kFoodDirection, Stream::kFoodDistance, 1.0, 1.0, 1.0, 1.0, 0.0};
-    adapt(p, {cpu.x, cpu.y, cpu.wx, cpu.wy, cpu.active, cpu.px, cpu.py});
-    kernels(p, AdaptView{gpu.x, gpu.y, gpu.wx, gpu.wy, gpu.active, gpu.px, gpu.py});
-    EXPECT_EQ(first_difference(cpu.px, gpu.px), -1) << step;
-    EXPECT_EQ(first_difference(cpu.py, gpu.py), -1) << step;
+    adapt(p, {cpu.x, cpu.y, cpu.wx, cpu.wy, cpu.active, cpu.psi});
+    kernels(p, AdaptView{gpu.x, gpu.y, gpu.wx, gpu.wy, gpu.active, gpu.psi});
+    EXPECT_EQ(first_difference(cpu.psi, gpu.psi), -1) << step;
   }
 }
 
@@ -416,14 +414,13 @@ TEST(GpuDiffusion, GroupAdaptIsBitwiseTheCpuKernel) {
   for (const std::size_t n : {std::size_t{1}, std::size_t{129}, std::size_t{7000}}) {
     std::mt19937_64 r(n);
     std::uniform_real_distribution<double> u(-3, 3);
-    std::vector<double> gx(n), gy(n), vx(n), vy(n), cpu_x(n), cpu_y(n), gpu_x(n), gpu_y(n);
+    std::vector<double> gx(n), gy(n), vx(n), vy(n), cpu_psi(2 * n), gpu_psi(2 * n);
     for (std::size_t i = 0; i < n; ++i) gx[i] = u(r), gy[i] = u(r), vx[i] = u(r), vy[i] = u(r);
     gx[0] = std::numeric_limits<double>::quiet_NaN();
     for (const double mu_v : {0.0, 0.3, 1.0}) {
-      group_adapt(mu_v, {gx, gy, vx, vy, cpu_x, cpu_y});
-      kernels(mu_v, GroupAdaptView{gx, gy, vx, vy, gpu_x, gpu_y});
-      EXPECT_EQ(first_difference(cpu_x, gpu_x), -1) << n << " " << mu_v;
-      EXPECT_EQ(first_difference(cpu_y, gpu_y), -1) << n << " " << mu_v;
+      group_adapt(mu_v, {gx, gy, vx, vy, cpu_psi});
+      kernels(mu_v, GroupAdaptView{gx, gy, vx, vy, gpu_psi});
+      EXPECT_EQ(first_difference(cpu_psi, gpu_psi), -1) << n << " " << mu_v;
     }
   }
 }
@@ -437,9 +434,9 @@ TEST(GpuDiffusion, CombineIsBitwiseTheCpuKernel) {
         Fleet cpu(n, n_max, 5 + n), gpu(n, n_max, 5 + n);
         std::mt19937_64 r(n);
         std::uniform_real_distribution<double> u(-30, 30);
-        for (std::size_t i = 0; i < n; ++i) cpu.px[i] = gpu.px[i] = u(r), cpu.py[i] = gpu.py[i] = u(r);
-        combine(w, {cpu.rows, cpu.count, n_max, cpu.active, cpu.px, cpu.py, cpu.wx, cpu.wy});
-        kernels(w, CombineView{gpu.rows, gpu.count, n_max, gpu.active, gpu.px, gpu.py, gpu.wx, gpu.wy});
+        for (std::size_t i = 0; i < 2 * n; ++i) cpu.psi[i] = gpu.psi[i] = u(r);
+        combine(w, {cpu.rows, cpu.count, n_max, cpu.active, cpu.psi, cpu.wx, cpu.wy});
+        kernels(w, CombineView{gpu.rows, gpu.count, n_max, gpu.active, gpu.psi, gpu.wx, gpu.wy});
         EXPECT_EQ(first_difference(cpu.wx, gpu.wx), -1) << "n " << n << " n_max " << n_max;
         EXPECT_EQ(first_difference(cpu.wy, gpu.wy), -1) << "n " << n << " n_max " << n_max;
       }
@@ -633,12 +630,12 @@ TEST(GpuChain, ThePerceptionStagesOfAFleetStepStayOnTheDeviceAndMatchTheCpu) {
   std::vector<std::int32_t> rows(n * n_max);
   std::vector<std::uint8_t> count(n);
   neighbors({range, n_max}, g, {rows, count, {}});
-  std::vector<double> psi_x(n), psi_y(n), wf_x(s.wf_x.begin(), s.wf_x.end()), wf_y(s.wf_y.begin(), s.wf_y.end()),
+  std::vector<double> psi(2 * n), wf_x(s.wf_x.begin(), s.wf_x.end()), wf_y(s.wf_y.begin(), s.wf_y.end()),
       wp_x(s.wp_x.begin(), s.wp_x.end()), wp_y(s.wp_y.begin(), s.wp_y.end());
-  adapt(food, {s.x, s.y, wf_x, wf_y, active, psi_x, psi_y});
-  combine(w, {rows, count, n_max, active, psi_x, psi_y, wf_x, wf_y});
-  adapt(pred, {s.x, s.y, wp_x, wp_y, active, psi_x, psi_y});
-  combine(w, {rows, count, n_max, active, psi_x, psi_y, wp_x, wp_y});
+  adapt(food, {s.x, s.y, wf_x, wf_y, active, psi});
+  combine(w, {rows, count, n_max, active, psi, wf_x, wf_y});
+  adapt(pred, {s.x, s.y, wp_x, wp_y, active, psi});
+  combine(w, {rows, count, n_max, active, psi, wp_x, wp_y});
   sim::FleetState cpu_zoh = s;
   const ControlParams cp = sim::control_params(p);
   const int cpu_first = zoh_substeps(cp, cpu_zoh.zoh_view(), 30, true);

@@ -17,7 +17,7 @@ namespace {
 
 struct Net {
   std::size_t n, n_max = 6;
-  std::vector<double> x, y, wx, wy, px, py;
+  std::vector<double> x, y, wx, wy, psi;  // psi: (x, y) pairs
   std::vector<std::int32_t> nb;
   std::vector<std::uint8_t> count, active;
   Net(std::size_t side, double spacing, double radius) : n(side * side) {
@@ -27,16 +27,15 @@ struct Net {
     }
     wx.assign(n, 0);
     wy.assign(n, 0);
-    px.assign(n, 0);
-    py.assign(n, 0);
+    psi.assign(2 * n, 0);
     nb.assign(n * n_max, -1);
     count.assign(n, 0);
     active.assign(n, 1);
     neighbors_reference({x, y, {}}, radius, n_max, nb, count);
   }
   void iterate(const SensingParams& p, Weights w) {
-    adapt(p, {x, y, wx, wy, active, px, py});
-    combine(w, {nb, count, n_max, active, px, py, wx, wy});
+    adapt(p, {x, y, wx, wy, active, psi});
+    combine(w, {nb, count, n_max, active, psi, wx, wy});
   }
   double rms_error(double tx, double ty) const {
     double s = 0;
@@ -135,8 +134,8 @@ TEST(Diffusion, GroupVelocityConsensusOnAStaticNetwork) {
   std::vector<double> vx(net.n), vy(net.n, 0.0), gx(net.n, 0.0), gy(net.n, 0.0);
   for (std::size_t i = 0; i < net.n; ++i) vx[i] = i < 25 ? 1.0 : 0.0;
   for (int it = 0; it < 500; ++it) {
-    group_adapt(0.5, {gx, gy, vx, vy, net.px, net.py});
-    combine(Weights::kUniform, {net.nb, net.count, net.n_max, net.active, net.px, net.py, gx, gy});
+    group_adapt(0.5, {gx, gy, vx, vy, net.psi});
+    combine(Weights::kUniform, {net.nb, net.count, net.n_max, net.active, net.psi, gx, gy});
   }
   double mean = 0;
   for (std::size_t i = 0; i < net.n; ++i) {
@@ -156,7 +155,7 @@ TEST(Diffusion, AdaptOnASubsetWithGlobalIdsMatchesTheWholeFleet) {
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(-30, 30);
   const std::size_t n = 200;
-  std::vector<double> x(n), y(n), wx(n), wy(n), px(n), py(n);
+  std::vector<double> x(n), y(n), wx(n), wy(n), psi(2 * n);
   const std::vector<std::uint8_t> on(n, 1);
   for (std::size_t i = 0; i < n; ++i) {
     x[i] = u(rng);
@@ -165,13 +164,13 @@ TEST(Diffusion, AdaptOnASubsetWithGlobalIdsMatchesTheWholeFleet) {
     wy[i] = u(rng);
   }
   const SensingParams p{5, 9, Stream::kPredatorDirection, Stream::kPredatorDistance, 0.1, 0.3, 0.7, 3.0, 8.0};
-  adapt(p, {x, y, wx, wy, on, px, py});
+  adapt(p, {x, y, wx, wy, on, psi});
   // Every third agent, in reverse order.
   std::vector<std::uint64_t> ids;
   for (std::size_t i = n; i-- > 0;)
     if (i % 3 == 1) ids.push_back(i);
   const std::size_t m = ids.size();
-  std::vector<double> sx(m), sy(m), swx(m), swy(m), spx(m), spy(m);
+  std::vector<double> sx(m), sy(m), swx(m), swy(m), spsi(2 * m);
   for (std::size_t j = 0; j < m; ++j) {
     sx[j] = x[ids[j]];
     sy[j] = y[ids[j]];
@@ -179,15 +178,15 @@ TEST(Diffusion, AdaptOnASubsetWithGlobalIdsMatchesTheWholeFleet) {
     swy[j] = wy[ids[j]];
   }
   const std::vector<std::uint8_t> son(m, 1);
-  adapt(p, {sx, sy, swx, swy, son, spx, spy, ids});
+  adapt(p, {sx, sy, swx, swy, son, spsi, ids});
   std::size_t differ_without_ids = 0;
   for (std::size_t j = 0; j < m; ++j) {
-    EXPECT_EQ(spx[j], px[ids[j]]) << "agent " << ids[j];
-    EXPECT_EQ(spy[j], py[ids[j]]) << "agent " << ids[j];
+    EXPECT_EQ(spsi[2 * j], psi[2 * ids[j]]) << "agent " << ids[j];
+    EXPECT_EQ(spsi[2 * j + 1], psi[2 * ids[j] + 1]) << "agent " << ids[j];
   }
   // Without the ids the subset's noise is keyed by its indices: different bits.
-  adapt(p, {sx, sy, swx, swy, son, spx, spy});
-  for (std::size_t j = 0; j < m; ++j) differ_without_ids += spx[j] != px[ids[j]];
+  adapt(p, {sx, sy, swx, swy, son, spsi});
+  for (std::size_t j = 0; j < m; ++j) differ_without_ids += spsi[2 * j] != psi[2 * ids[j]];
   EXPECT_GT(differ_without_ids, m / 2);
 }
 
@@ -218,16 +217,15 @@ TEST(Diffusion, AdaptLanesAreBitwiseThePlainAdaptOnRandomInputs) {
             if (!simd_isa_supported(isa)) continue;
             const SensingParams sp{7, 42, Stream::kPredatorDirection, Stream::kPredatorDistance, noise_u, noise_d,
                                    0.7, 12.5, -3.0};
-            std::vector<double> ax(n), ay(n), bx(n), by(n);
+            std::vector<double> a(2 * n), b(2 * n);
             const std::span<const std::uint64_t> id = with_ids ? std::span<const std::uint64_t>(ids) : std::span<const std::uint64_t>();
-            adapt_range(sp, {x, y, wx, wy, active, ax, ay, id}, 0, n);
-            adapt_lanes_range_isa(isa, sp, {x, y, wx, wy, active, bx, by, id}, 0, n);
-            for (std::size_t i = 0; i < n; ++i) {
-              const bool same_x = std::memcmp(&ax[i], &bx[i], 8) == 0 || (std::isnan(ax[i]) && std::isnan(bx[i]));
-              const bool same_y = std::memcmp(&ay[i], &by[i], 8) == 0 || (std::isnan(ay[i]) && std::isnan(by[i]));
-              ASSERT_TRUE(same_x && same_y) << "n " << n << " agent " << i << " isa " << static_cast<int>(isa)
-                                            << " noise " << noise_u << "/" << noise_d << " ids " << with_ids << ": "
-                                            << ax[i] << " vs " << bx[i];
+            adapt_range(sp, {x, y, wx, wy, active, a, id}, 0, n);
+            adapt_lanes_range_isa(isa, sp, {x, y, wx, wy, active, b, id}, 0, n);
+            for (std::size_t i = 0; i < 2 * n; ++i) {
+              const bool same = std::memcmp(&a[i], &b[i], 8) == 0 || (std::isnan(a[i]) && std::isnan(b[i]));
+              ASSERT_TRUE(same) << "n " << n << " agent " << i / 2 << " component " << i % 2 << " isa "
+                                << static_cast<int>(isa) << " noise " << noise_u << "/" << noise_d << " ids "
+                                << with_ids << ": " << a[i] << " vs " << b[i];
             }
             ++compared;
           }
@@ -245,7 +243,7 @@ TEST(Diffusion, CombineWithTheRateIsBitwiseCopyCombineAndDifference) {
     Net net(30, 3.0, 6.0);
     for (std::size_t i = 0; i < net.n; ++i) {
       net.x[i] += 0.5 * u(rng) / 30.0;
-      net.wx[i] = u(rng), net.wy[i] = u(rng), net.px[i] = u(rng), net.py[i] = u(rng);
+      net.wx[i] = u(rng), net.wy[i] = u(rng), net.psi[2 * i] = u(rng), net.psi[2 * i + 1] = u(rng);
       net.active[i] = p01(rng) < 0.9;
     }
     neighbors_reference({net.x, net.y, {}}, 6.0, net.n_max, net.nb, net.count);
@@ -253,13 +251,13 @@ TEST(Diffusion, CombineWithTheRateIsBitwiseCopyCombineAndDifference) {
     // Before: three passes.
     std::vector<double> ax = net.wx, ay = net.wy;
     const std::vector<double> aprev_x = ax, aprev_y = ay;
-    combine(w, {net.nb, net.count, net.n_max, net.active, net.px, net.py, ax, ay});
+    combine(w, {net.nb, net.count, net.n_max, net.active, net.psi, ax, ay});
     std::vector<double> arate_x(net.n), arate_y(net.n);
     for (std::size_t i = 0; i < net.n; ++i)
       arate_x[i] = (ax[i] - aprev_x[i]) * inv_dt, arate_y[i] = (ay[i] - aprev_y[i]) * inv_dt;
     // Now: one.
     std::vector<double> bx = net.wx, by = net.wy, bprev_x(net.n), bprev_y(net.n), brate_x(net.n), brate_y(net.n);
-    CombineView cv{net.nb, net.count, net.n_max, net.active, net.px, net.py, bx, by};
+    CombineView cv{net.nb, net.count, net.n_max, net.active, net.psi, bx, by};
     cv.prev_x = bprev_x, cv.prev_y = bprev_y, cv.rate_x = brate_x, cv.rate_y = brate_y, cv.inv_dt = inv_dt;
     combine(w, cv);
     std::size_t moved = 0;
