@@ -139,6 +139,7 @@ kernels::GridView Navigator::navigate_fleet(FleetState& s, std::int64_t step) {
   kernels::combine(weights_, {neighbors_, count_, n_max, active_, psi_, s.vg_x, s.vg_y});
 
   // 4. Fish-prey velocity (4.8)-(4.24), evasion decisions (4.25)-(4.31), new references (5.1).
+  // The predator velocity is read only with an active predator; without one, any n values serve.
   const bool pred = s.predator.active;
   const kernels::NavigationView nv{
       .x = s.x,
