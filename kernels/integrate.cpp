@@ -288,13 +288,24 @@ constexpr int kLanes = 32;
 // The width of the AVX2 and SSE2 copies (see zoh_substeps_range_isa).
 constexpr int kLanesNarrow = 16;
 
-// The lanes of one block: every column a W array, masks as 0.0 / 1.0 so the lane loop is
-// all doubles.
+// The state of a block's lanes that a substep changes, every column a W array.
 template <int W>
-struct alignas(64) Lanes {
+struct alignas(64) LaneState {
   double x[W], y[W], th[W], c[W], s[W];
   double xd[W], yd[W], thd[W], cd[W], sd[W];
-  double u1[W], u2[W], vd[W], wd[W];
+  double u1[W], u2[W];
+};
+
+// The lanes of one block: every column a W array, masks as 0.0 / 1.0 so the lane loop is
+// all doubles. The state is double-buffered: a substep reads one copy and writes every lane of the
+// other (even substeps now -> next, odd ones next -> now), so the lane loop stores its results
+// unconditionally and a lane that must keep its state (a rare one, redone in scalar, or a stopped
+// one) is put right in the scalar pass after it. Where the loop kept the old values by a select
+// per column, that select cost two vector operations (a masked zeroing and an OR) of each 12.
+template <int W>
+struct alignas(64) Lanes {
+  LaneState<W> now, next;
+  double vd[W], wd[W];
   double k1[W], k2v[W], k3v[W], pdx[W], pdy[W], push[W], capt[W];
   double rsinc[W], rcosc[W], rcp[W], rsp[W], phid[W], dd[W];
   double alive[W], kflag[W], event[W];
@@ -304,17 +315,19 @@ struct alignas(64) Lanes {
 // pass after it does for the lane.
 constexpr double kEventRare = 1.0;     // redo the plant and reference arcs in scalar
 constexpr double kEventFlagged = 2.0;  // a non-finite input: the agent stops at this substep
+constexpr double kEventStopped = 4.0;  // stopped at an earlier substep: its state stays as it is
 
 // The controller of one lane in the lane loop (zoh_substeps_reference_range's, the branches as
-// selects): the inputs (in1, in2) and whether one of them is not finite. A pure function of the
-// lane's state before the substep, so the scalar pass recomputes it for a lane the loop did not
-// commit, with the same operations and so the same bits.
+// selects): the inputs (in1, in2) and whether one of them is not finite, from the lane's state S
+// before the substep. A pure function of that state, so the scalar pass recomputes it for a lane
+// the loop's results do not stand for, with the same operations and so the same bits.
 template <bool Limits, bool Plain, int kLanes>
-[[gnu::always_inline]] inline void lane_inputs(const ControlParams& p, const Lanes<kLanes>& L, int l, double& in1,
-                                               double& in2, bool& nonfinite) {
+[[gnu::always_inline]] inline void lane_inputs(const ControlParams& p, const Lanes<kLanes>& L,
+                                               const LaneState<kLanes>& S, int l, double& in1, double& in2,
+                                               bool& nonfinite) {
   constexpr double kMax = std::numeric_limits<double>::max();
-  const double x = L.x[l], y = L.y[l], c = L.c[l], s = L.s[l];
-  const double xd = L.xd[l], yd = L.yd[l], cd = L.cd[l], sd = L.sd[l];
+  const double x = S.x[l], y = S.y[l], c = S.c[l], s = S.s[l];
+  const double xd = S.xd[l], yd = S.yd[l], cd = S.cd[l], sd = S.sd[l];
   const double vd = L.vd[l], wd = L.wd[l];
   const double ex = xd - x, ey = yd - y;
   const double zx = c * ex + s * ey, zy = -s * ex + c * ey;
@@ -329,7 +342,7 @@ template <bool Limits, bool Plain, int kLanes>
   if constexpr (Limits) {
     const InputLimits& lim = p.limits;
     const double du1 = lim.du1_max * p.h, du2 = lim.du2_max * p.h;
-    const double u1 = L.u1[l], u2 = L.u2[l];
+    const double u1 = S.u1[l], u2 = S.u2[l];
     in1 = clamp_sel(in1, u1 - du1, u1 + du1);
     in2 = clamp_sel(in2, u2 - du2, u2 + du2);
     in1 = clamp_sel(in1, -lim.u1_max, lim.u1_max);
@@ -345,98 +358,111 @@ template <bool Limits, bool Plain, int kLanes>
   }
 }
 
-// The substeps of one block (zoh_block): Plain = no lane is pushed or captured.
-//
-// The lane loop stores the committed state and one event word per lane, nothing else (it stored
-// the controller's inputs, the rare mask, the flag substep and the alive mask too: 17 stores a
-// vector, now 13; worth 1-3 % once the file is scheduled, see kernels/CMakeLists.txt). Lanes with
-// an event (rare ones: an arc or a heading the loop does not cover; flagged ones: a non-finite
-// input) are then finished in scalar, when the block has any.
+// One substep of a block's lanes from state F into state T (zoh_block_substeps). Returns nothing;
+// every lane of T is written: by the lane loop, or by the scalar pass for a lane with an event.
 template <bool Limits, bool Plain, int kLanes>
-[[gnu::always_inline]] inline void zoh_block_substeps(const ControlParams& p, int substeps, Lanes<kLanes>& L) {
+[[gnu::always_inline]] inline void zoh_lanes_substep(const ControlParams& p, int ks, Lanes<kLanes>& L,
+                                                     const LaneState<kLanes>& F, LaneState<kLanes>& T) {
   const double h = p.h;
-  for (int ks = 0; ks < substeps; ++ks) {
-    // The lanes with an event, counted in the lane loop (a vector sum: a count, so any order gives it).
-    double events = 0.0;
+  // The lanes with an event, counted in the lane loop (a vector sum: a count, so any order gives it).
+  double events = 0.0;
 #pragma omp simd reduction(+ : events)
-    for (int l = 0; l < kLanes; ++l) {
-      const double x = L.x[l], y = L.y[l], c = L.c[l], s = L.s[l];
-      const double xd = L.xd[l], yd = L.yd[l], cd = L.cd[l], sd = L.sd[l];
-      double in1, in2;
-      bool nonfinite;
-      lane_inputs<Limits, Plain, kLanes>(p, L, l, in1, in2, nonfinite);
-      // Plant on its exact arc, heading rotated by (cos phi, sin phi).
-      const double phi = in2 * h;
-      double sinc, cosc, cp, sp;
-      arc_factors_small(phi, sinc, cosc, cp, sp);
-      const double d = in1 * h;
-      const double xn = x + d * (c * sinc - s * cosc);
-      const double yn = y + d * (s * sinc + c * cosc);
-      const double a = L.th[l] + phi;
-      const double thn = wrap_near(a);
-      const double cn = c * cp - s * sp, sn = s * cp + c * sp;
-      // Reference on its exact arc.
-      const double dd = L.dd[l];
-      const double xdn = xd + dd * (cd * L.rsinc[l] - sd * L.rcosc[l]);
-      const double ydn = yd + dd * (sd * L.rsinc[l] + cd * L.rcosc[l]);
-      const double ad = L.thd[l] + L.phid[l];
-      const double thdn = wrap_near(ad);
-      const double cdn = cd * L.rcp[l] - sd * L.rsp[l], sdn = sd * L.rcp[l] + cd * L.rsp[l];
-      const bool alive = L.alive[l] != 0.0;
-      const bool rare = alive & !((std::fabs(phi) <= kSmallPhi) & (std::fabs(a) <= kWrapNear) &
-                                  (std::fabs(ad) <= kWrapNear));
-      const bool commit = alive & !rare;
-      L.x[l] = select_bits(commit, xn, x);
-      L.y[l] = select_bits(commit, yn, y);
-      L.th[l] = select_bits(commit, thn, L.th[l]);
-      L.c[l] = select_bits(commit, cn, c);
-      L.s[l] = select_bits(commit, sn, s);
-      L.xd[l] = select_bits(commit, xdn, xd);
-      L.yd[l] = select_bits(commit, ydn, yd);
-      L.thd[l] = select_bits(commit, thdn, L.thd[l]);
-      L.cd[l] = select_bits(commit, cdn, cd);
-      L.sd[l] = select_bits(commit, sdn, sd);
-      L.u1[l] = select_bits(commit, in1, L.u1[l]);
-      L.u2[l] = select_bits(commit, in2, L.u2[l]);
-      const bool flagged = alive & nonfinite;
-      const double event = select_bits(rare, kEventRare, 0.0) + select_bits(flagged, kEventFlagged, 0.0);
-      L.event[l] = event;
-      events += event;
+  for (int l = 0; l < kLanes; ++l) {
+    const double x = F.x[l], y = F.y[l], c = F.c[l], s = F.s[l];
+    const double xd = F.xd[l], yd = F.yd[l], cd = F.cd[l], sd = F.sd[l];
+    double in1, in2;
+    bool nonfinite;
+    lane_inputs<Limits, Plain, kLanes>(p, L, F, l, in1, in2, nonfinite);
+    // Plant on its exact arc, heading rotated by (cos phi, sin phi).
+    const double phi = in2 * h;
+    double sinc, cosc, cp, sp;
+    arc_factors_small(phi, sinc, cosc, cp, sp);
+    const double d = in1 * h;
+    const double a = F.th[l] + phi;
+    T.x[l] = x + d * (c * sinc - s * cosc);
+    T.y[l] = y + d * (s * sinc + c * cosc);
+    T.th[l] = wrap_near(a);
+    T.c[l] = c * cp - s * sp;
+    T.s[l] = s * cp + c * sp;
+    // Reference on its exact arc.
+    const double dd = L.dd[l];
+    const double ad = F.thd[l] + L.phid[l];
+    T.xd[l] = xd + dd * (cd * L.rsinc[l] - sd * L.rcosc[l]);
+    T.yd[l] = yd + dd * (sd * L.rsinc[l] + cd * L.rcosc[l]);
+    T.thd[l] = wrap_near(ad);
+    T.cd[l] = cd * L.rcp[l] - sd * L.rsp[l];
+    T.sd[l] = sd * L.rcp[l] + cd * L.rsp[l];
+    T.u1[l] = in1;
+    T.u2[l] = in2;
+    const bool alive = L.alive[l] != 0.0;
+    const bool rare = alive & !((std::fabs(phi) <= kSmallPhi) & (std::fabs(a) <= kWrapNear) &
+                                (std::fabs(ad) <= kWrapNear));
+    const bool flagged = alive & nonfinite;
+    const double event = select_bits(rare, kEventRare, 0.0) + select_bits(flagged, kEventFlagged, 0.0) +
+                         select_bits(!alive, kEventStopped, 0.0);
+    L.event[l] = event;
+    events += event;
+  }
+  if (events == 0.0) return;
+  for (int l = 0; l < kLanes; ++l) {
+    const double event = L.event[l];
+    if (event == 0.0) continue;
+    if (event == kEventStopped) {
+      // Stopped at an earlier substep: the state it stopped with.
+      T.x[l] = F.x[l], T.y[l] = F.y[l], T.th[l] = F.th[l], T.c[l] = F.c[l], T.s[l] = F.s[l];
+      T.xd[l] = F.xd[l], T.yd[l] = F.yd[l], T.thd[l] = F.thd[l], T.cd[l] = F.cd[l], T.sd[l] = F.sd[l];
+      T.u1[l] = F.u1[l], T.u2[l] = F.u2[l];
+      continue;
     }
-    if (events == 0.0) continue;
-    for (int l = 0; l < kLanes; ++l) {
-      const double event = L.event[l];
-      if (event == 0.0) continue;
-      if (event != kEventFlagged) {
-        // A rare lane, not committed: its controller again from the same state, then the
-        // reference's plant and reference arcs, in scalar.
-        double u1, u2;
-        bool nonfinite;
-        lane_inputs<Limits, Plain, kLanes>(p, L, l, u1, u2, nonfinite);
-        const double c = L.c[l], s = L.s[l], cd = L.cd[l], sd = L.sd[l];
-        L.u1[l] = u1;
-        L.u2[l] = u2;
-        const double phi = u2 * h;
-        const ArcFactors f = arc_factors(phi);
-        const double d = u1 * h;
-        L.x[l] = L.x[l] + d * (c * f.sinc - s * f.cosc);
-        L.y[l] = L.y[l] + d * (s * f.sinc + c * f.cosc);
-        L.th[l] = wrap_angle(L.th[l] + phi);
-        L.c[l] = c * f.cp - s * f.sp;
-        L.s[l] = s * f.cp + c * f.sp;
-        const double dd = L.dd[l];
-        L.xd[l] = L.xd[l] + dd * (cd * L.rsinc[l] - sd * L.rcosc[l]);
-        L.yd[l] = L.yd[l] + dd * (sd * L.rsinc[l] + cd * L.rcosc[l]);
-        L.thd[l] = wrap_angle(L.thd[l] + L.phid[l]);
-        L.cd[l] = cd * L.rcp[l] - sd * L.rsp[l];
-        L.sd[l] = sd * L.rcp[l] + cd * L.rsp[l];
-      }
-      if (event >= kEventFlagged) {
-        L.kflag[l] = static_cast<double>(ks);
-        L.alive[l] = 0.0;
-      }
+    if (event != kEventFlagged) {
+      // A rare lane, whose loop results do not stand: its controller again from the same state,
+      // then the plant and reference arcs, in scalar.
+      double u1, u2;
+      bool nonfinite;
+      lane_inputs<Limits, Plain, kLanes>(p, L, F, l, u1, u2, nonfinite);
+      const double c = F.c[l], s = F.s[l], cd = F.cd[l], sd = F.sd[l];
+      T.u1[l] = u1;
+      T.u2[l] = u2;
+      const double phi = u2 * h;
+      const ArcFactors f = arc_factors(phi);
+      const double d = u1 * h;
+      T.x[l] = F.x[l] + d * (c * f.sinc - s * f.cosc);
+      T.y[l] = F.y[l] + d * (s * f.sinc + c * f.cosc);
+      T.th[l] = wrap_angle(F.th[l] + phi);
+      T.c[l] = c * f.cp - s * f.sp;
+      T.s[l] = s * f.cp + c * f.sp;
+      const double dd = L.dd[l];
+      T.xd[l] = F.xd[l] + dd * (cd * L.rsinc[l] - sd * L.rcosc[l]);
+      T.yd[l] = F.yd[l] + dd * (sd * L.rsinc[l] + cd * L.rcosc[l]);
+      T.thd[l] = wrap_angle(F.thd[l] + L.phid[l]);
+      T.cd[l] = cd * L.rcp[l] - sd * L.rsp[l];
+      T.sd[l] = sd * L.rcp[l] + cd * L.rsp[l];
+    }
+    if (event >= kEventFlagged) {
+      L.kflag[l] = static_cast<double>(ks);
+      L.alive[l] = 0.0;
     }
   }
+}
+
+// The substeps of one block (zoh_block): Plain = no lane is pushed or captured. The lane loop
+// stores the new state and one event word per lane, nothing else; lanes with an event (rare ones:
+// an arc or a heading the loop does not cover; flagged ones: a non-finite input; stopped ones)
+// are then finished in scalar, when the block has any. Returns the copy that holds the state after
+// the last substep.
+template <bool Limits, bool Plain, int kLanes>
+[[gnu::always_inline]] inline const LaneState<kLanes>& zoh_block_substeps(const ControlParams& p, int substeps,
+                                                                         Lanes<kLanes>& L) {
+  int ks = 0;
+  for (; ks + 1 < substeps; ks += 2) {
+    zoh_lanes_substep<Limits, Plain, kLanes>(p, ks, L, L.now, L.next);
+    zoh_lanes_substep<Limits, Plain, kLanes>(p, ks + 1, L, L.next, L.now);
+  }
+  if (ks < substeps) {
+    zoh_lanes_substep<Limits, Plain, kLanes>(p, ks, L, L.now, L.next);
+    return L.next;
+  }
+  return L.now;
 }
 
 // zoh_substeps_reference_range for agents [i0, i0 + n), n <= kLanes, all lanes at once: the same
@@ -450,11 +476,12 @@ template <bool Limits, int kLanes>
                                             std::size_t i0, std::size_t n, Lanes<kLanes>& L) {
   const bool has_delta = !v.delta_x.empty();
   const double h = p.h;
+  LaneState<kLanes>& S = L.now;
   for (std::size_t l = 0; l < static_cast<std::size_t>(kLanes); ++l) {
     if (l >= n) {  // a dummy lane: captured at the origin, nothing moves
-      L.x[l] = L.y[l] = L.th[l] = L.s[l] = L.xd[l] = L.yd[l] = L.thd[l] = L.sd[l] = 0.0;
-      L.c[l] = L.cd[l] = 1.0;
-      L.u1[l] = L.u2[l] = L.vd[l] = L.wd[l] = L.k1[l] = L.k2v[l] = L.k3v[l] = L.pdx[l] = L.pdy[l] = 0.0;
+      S.x[l] = S.y[l] = S.th[l] = S.s[l] = S.xd[l] = S.yd[l] = S.thd[l] = S.sd[l] = 0.0;
+      S.c[l] = S.cd[l] = 1.0;
+      S.u1[l] = S.u2[l] = L.vd[l] = L.wd[l] = L.k1[l] = L.k2v[l] = L.k3v[l] = L.pdx[l] = L.pdy[l] = 0.0;
       L.push[l] = 0.0;
       L.capt[l] = 1.0;
       L.rsinc[l] = L.rcp[l] = 1.0;
@@ -465,10 +492,10 @@ template <bool Limits, int kLanes>
     }
     const std::size_t i = i0 + l;
     const auto mode = static_cast<Mode>(v.mode[i]);
-    L.x[l] = v.x[i], L.y[l] = v.y[i], L.th[l] = v.theta[i];
-    L.xd[l] = v.xd[i], L.yd[l] = v.yd[i], L.thd[l] = v.thetad[i];
+    S.x[l] = v.x[i], S.y[l] = v.y[i], S.th[l] = v.theta[i];
+    S.xd[l] = v.xd[i], S.yd[l] = v.yd[i], S.thd[l] = v.thetad[i];
     if (!resync) {
-      L.c[l] = v.cos_theta[i], L.s[l] = v.sin_theta[i], L.cd[l] = v.cos_thetad[i], L.sd[l] = v.sin_thetad[i];
+      S.c[l] = v.cos_theta[i], S.s[l] = v.sin_theta[i], S.cd[l] = v.cos_thetad[i], S.sd[l] = v.sin_thetad[i];
     }
     L.vd[l] = v.vd[i], L.wd[l] = v.wd[i];
     L.phid[l] = L.wd[l] * h, L.dd[l] = L.vd[l] * h;
@@ -480,7 +507,7 @@ template <bool Limits, int kLanes>
     L.push[l] = push ? 1.0 : 0.0;
     L.pdx[l] = push ? v.delta_x[i] : 0.0, L.pdy[l] = push ? v.delta_y[i] : 0.0;
     L.capt[l] = mode == Mode::kCaptured ? 1.0 : 0.0;
-    L.u1[l] = v.u1[i], L.u2[l] = v.u2[i];
+    S.u1[l] = v.u1[i], S.u2[l] = v.u2[i];
     L.alive[l] = 1.0;
     L.kflag[l] = -1.0;
   }
@@ -493,15 +520,15 @@ template <bool Limits, int kLanes>
   for (int l = 0; l < nn; ++l) {
     if (resync) {
       // The reduced argument only where it is used (a heading past the limit may be NaN or huge).
-      const double th = L.th[l], thd = L.thd[l];
-      sincos_reduced(std::fabs(th) < kSincosPolyLimit ? th : 0.0, L.s[l], L.c[l]);
-      sincos_reduced(std::fabs(thd) < kSincosPolyLimit ? thd : 0.0, L.sd[l], L.cd[l]);
+      const double th = S.th[l], thd = S.thd[l];
+      sincos_reduced(std::fabs(th) < kSincosPolyLimit ? th : 0.0, S.s[l], S.c[l]);
+      sincos_reduced(std::fabs(thd) < kSincosPolyLimit ? thd : 0.0, S.sd[l], S.cd[l]);
     }
     arc_factors_small(L.phid[l], L.rsinc[l], L.rcosc[l], L.rcp[l], L.rsp[l]);
   }
   for (int l = 0; l < nn; ++l) {
-    if (resync && !(std::fabs(L.th[l]) < kSincosPolyLimit)) sincos_poly(L.th[l], L.s[l], L.c[l]);
-    if (resync && !(std::fabs(L.thd[l]) < kSincosPolyLimit)) sincos_poly(L.thd[l], L.sd[l], L.cd[l]);
+    if (resync && !(std::fabs(S.th[l]) < kSincosPolyLimit)) sincos_poly(S.th[l], S.s[l], S.c[l]);
+    if (resync && !(std::fabs(S.thd[l]) < kSincosPolyLimit)) sincos_poly(S.thd[l], S.sd[l], S.cd[l]);
     if (!(std::fabs(L.phid[l]) <= kSmallPhi)) {
       const ArcFactors rf = arc_factors(L.phid[l]);
       L.rsinc[l] = rf.sinc, L.rcosc[l] = rf.cosc, L.rcp[l] = rf.cp, L.rsp[l] = rf.sp;
@@ -511,26 +538,23 @@ template <bool Limits, int kLanes>
   // they would keep every value, so both loops give the same bits.
   bool plain = n == static_cast<std::size_t>(kLanes);
   for (int l = 0; l < kLanes; ++l) plain = plain & (L.push[l] == 0.0) & (L.capt[l] == 0.0);
-  if (plain) {
-    zoh_block_substeps<Limits, true, kLanes>(p, substeps, L);
-  } else {
-    zoh_block_substeps<Limits, false, kLanes>(p, substeps, L);
-  }
+  const LaneState<kLanes>& E = plain ? zoh_block_substeps<Limits, true, kLanes>(p, substeps, L)
+                                      : zoh_block_substeps<Limits, false, kLanes>(p, substeps, L);
   int first_flag = -1;
   for (std::size_t l = 0; l < n; ++l) {
     const std::size_t i = i0 + l;
-    v.x[i] = L.x[l];
-    v.y[i] = L.y[l];
-    v.theta[i] = L.th[l];
-    v.cos_theta[i] = L.c[l];
-    v.sin_theta[i] = L.s[l];
-    v.xd[i] = L.xd[l];
-    v.yd[i] = L.yd[l];
-    v.thetad[i] = L.thd[l];
-    v.cos_thetad[i] = L.cd[l];
-    v.sin_thetad[i] = L.sd[l];
-    v.u1[i] = L.u1[l];
-    v.u2[i] = L.u2[l];
+    v.x[i] = E.x[l];
+    v.y[i] = E.y[l];
+    v.theta[i] = E.th[l];
+    v.cos_theta[i] = E.c[l];
+    v.sin_theta[i] = E.s[l];
+    v.xd[i] = E.xd[l];
+    v.yd[i] = E.yd[l];
+    v.thetad[i] = E.thd[l];
+    v.cos_thetad[i] = E.cd[l];
+    v.sin_thetad[i] = E.sd[l];
+    v.u1[i] = E.u1[l];
+    v.u2[i] = E.u2[l];
     if (L.capt[l] != 0.0) v.x3[i] = 0.0;
     if (L.kflag[l] >= 0.0) {
       v.flags[i] |= kFlagNonFinite;
