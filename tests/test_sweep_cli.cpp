@@ -297,17 +297,25 @@ TEST(SweepMpi, AKilledRankEndsTheSweepWithAMessageNotAHang) {
   EXPECT_NE(code, 0);
   const std::string log = slurp(d / "log");
   EXPECT_NE(log.find("rank 1"), std::string::npos) << log;
-  // Rank 1's member got SIGTERM when its parent died: it stopped at a step boundary.
+  // Rank 1's member got SIGTERM when its parent died: it stopped at a step boundary. Rank 0's
+  // member is stopped by mpirun's teardown of the job: the sweep's forwarded SIGTERM, its parent's
+  // death signal and, now and then, a third stop signal (rare: twice in more than 100 runs here; its
+  // sender is not known) that aborts the orderly stop by design (docs/robustness.md). Each member
+  // ends complete, interrupted with a checkpoint, or aborted by that third signal and recorded so.
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   for (const char* m : {"member-0000", "member-0001"}) {
     if (!fs::exists(s / m / "run.json")) continue;
     const auto j = nlohmann::json::parse(std::ifstream(s / m / "run.json"));
-    if (j["status"] != "complete") {
-      // On failure, what the member recorded and said, and what the sweep said.
-      EXPECT_TRUE(fs::exists(s / m / "checkpoint.bin"))
-          << m << " run.json: " << j.dump() << "\nmember log:\n"
-          << slurp(s / "logs" / (std::string(m) + ".log")) << "\nsweep log:\n"
-          << slurp(d / "log");
+    const std::string status = j.value("status", std::string());
+    // On failure, what the member recorded and said, and what the sweep said.
+    const std::string said = std::string(m) + " run.json: " + j.dump() + "\nmember log:\n" +
+                             slurp(s / "logs" / (std::string(m) + ".log")) + "\nsweep log:\n" + slurp(d / "log");
+    if (status == "interrupted") {
+      EXPECT_TRUE(fs::exists(s / m / "checkpoint.bin")) << said;
+    } else if (status == "aborted") {
+      EXPECT_EQ(j.value("abort_reason", std::string()), "a third signal during the orderly stop") << said;
+    } else {
+      EXPECT_EQ(status, "complete") << said;
     }
   }
   fs::remove_all(d);
