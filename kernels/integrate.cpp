@@ -358,8 +358,8 @@ template <bool Limits, bool Plain, int kLanes>
   }
 }
 
-// One substep of a block's lanes from state F into state T (zoh_block_substeps). Returns nothing;
-// every lane of T is written: by the lane loop, or by the scalar pass for a lane with an event.
+// One substep of a block's lanes from state F into state T (zoh_block_substeps). Every lane of T
+// is written: by the lane loop, or by the scalar pass after it for a lane with an event.
 template <bool Limits, bool Plain, int kLanes>
 [[gnu::always_inline]] inline void zoh_lanes_substep(const ControlParams& p, int ks, Lanes<kLanes>& L,
                                                      const LaneState<kLanes>& F, LaneState<kLanes>& T) {
