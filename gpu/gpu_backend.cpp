@@ -271,9 +271,7 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
       c_.zoh.flags.download_bytes(0, state_.flags);
       current_ |= kFlags;
     }
-    if (const auto i = sim::first_flagged(std::span<const std::uint8_t>(state_.flags).first(state_.n)))
-      return sim::FlaggedAgent{*i, state_.flags[*i]};
-    return std::nullopt;
+    return sim::first_flagged_agent(std::span<const std::uint8_t>(state_.flags).first(state_.n));
   }
   std::optional<sim::NonFinite> first_non_finite() override {
     if (current_ != kAll) {

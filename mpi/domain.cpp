@@ -672,11 +672,7 @@ void MpiBackend::sync() {
 }
 
 std::optional<sim::FlaggedAgent> MpiBackend::first_flag() {
-  if (!dirty_) {
-    if (const auto i = sim::first_flagged(std::span<const std::uint8_t>(g_.flags).first(g_.n)))
-      return sim::FlaggedAgent{*i, g_.flags[*i]};
-    return std::nullopt;
-  }
+  if (!dirty_) return sim::first_flagged_agent(std::span<const std::uint8_t>(g_.flags).first(g_.n));
   command(kFlag);  // every navigation step: reduced, never a gather
   return domain_.first_flag();
 }

@@ -40,6 +40,11 @@ std::optional<std::size_t> first_flagged(std::span<const std::uint8_t> flags) {
   return std::nullopt;
 }
 
+std::optional<FlaggedAgent> first_flagged_agent(std::span<const std::uint8_t> flags) {
+  if (const auto i = first_flagged(flags)) return FlaggedAgent{*i, flags[*i]};
+  return std::nullopt;
+}
+
 std::optional<NonFinite> find_non_finite_predator(const PredatorState& q) {
   std::optional<NonFinite> found;
   if (!q.active) return found;

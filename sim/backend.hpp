@@ -45,6 +45,8 @@ std::optional<NonFinite> find_non_finite_predator(const PredatorState& q);
 /// The index of the first nonzero flag (nullopt: none). It runs after every navigation step on one
 /// thread: chunks are OR-ed in vector lanes and only a chunk with a flag is scanned byte by byte.
 std::optional<std::size_t> first_flagged(std::span<const std::uint8_t> flags);
+/// first_flagged's agent and its flags (what Backend::first_flag reports for a host flag column).
+std::optional<FlaggedAgent> first_flagged_agent(std::span<const std::uint8_t> flags);
 
 /// The neighbour lists of the last navigation step (what checkpoints save and renderers draw).
 struct NeighborLists {

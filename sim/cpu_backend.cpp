@@ -86,8 +86,7 @@ int CpuBackend::advance(int k, bool first) {
 
 std::optional<FlaggedAgent> CpuBackend::first_flag() {
   // The lowest agent id, so the report does not depend on the thread count.
-  if (const auto i = first_flagged(state_.flags)) return FlaggedAgent{*i, state_.flags[*i]};
-  return std::nullopt;
+  return first_flagged_agent(state_.flags);
 }
 
 std::optional<NonFinite> CpuBackend::first_non_finite() { return find_non_finite(state_); }
