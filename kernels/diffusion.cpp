@@ -170,12 +170,13 @@ void combine_rows(const CombineView& v, std::size_t begin, std::size_t end) {
       Pair s = {0.0, 0.0};
       double a_kk;
       if constexpr (kWeights == Weights::kUniform) {
+        // Every weight, the agent's own too, is 1 / (|N_k|) (combination_weight's uniform rule).
         const double a = combination_weight(kWeights, ck, 0);
         for (std::size_t j = 0; j < ck; ++j) {
           const auto l = static_cast<std::size_t>(row[j]);
           s += a * pair_at(psi, l);
         }
-        a_kk = 1.0 / static_cast<double>(ck + 1);
+        a_kk = a;
       } else {
         double wsum = 0;
         for (std::size_t j = 0; j < ck; ++j) {
