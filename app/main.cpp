@@ -259,6 +259,7 @@ int main(int argc, char** argv) {
     if (!backend.empty()) sets.push_back("scene.backend=" + backend);
     const sim::Scene scene = checkpoint ? checkpoint->scene(fs::path(resume_dir) / sim::kCheckpointName, backend)
                                         : sim::load_scene(scene_path, sets);
+    sim::check_sizes(scene);
     if (*validate) {
       std::printf("%s: ok (%lld agent%s, %lld steps of %.3g s, %lld substeps each, about %llu MiB)\n",
                   scene_path.c_str(), static_cast<long long>(scene.agent_count()), scene.agent_count() == 1 ? "" : "s",

@@ -5,6 +5,7 @@
 
 #include "sim/fleet_state.hpp"
 #include "sim/navigator.hpp"
+#include "sim/input_file.hpp"
 #include "sim/row_snapshot.hpp"
 
 namespace shoal::sim {
@@ -34,6 +35,30 @@ std::uint64_t estimated_memory_bytes(const SceneParams& p) {
   const std::uint64_t n = p.fleet.layout == Layout::kList ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
   // Plus a fixed allowance for the program itself.
   return n * estimated_bytes_per_agent(p) + (64ull << 20);
+}
+
+void check_sizes(const Scene& scene) {
+  const SceneParams& p = scene.params;
+  auto at_key = [&](std::initializer_list<std::string_view> keys) {
+    return key_location(scene.where, scene.origin, keys);
+  };
+  const std::uint64_t need = estimated_memory_bytes(p);
+  const std::uint64_t have = physical_memory_bytes();
+  if (need > have)
+    throw SceneError(at_key({"fleet.count", "agents", "navigation.n_max"}) + "the fleet needs about " +
+                     std::to_string(need >> 20) + " MiB, more than this machine's " + std::to_string(have >> 20) +
+                     " MiB");
+  const std::uint64_t limit = address_space_limit_bytes();
+  if (limit != 0 && need > limit)
+    throw SceneError(at_key({"fleet.count", "agents", "navigation.n_max"}) + "the fleet needs about " +
+                     std::to_string(need >> 20) + " MiB, more than the address-space limit (ulimit -v) of " +
+                     std::to_string(limit >> 20) + " MiB");
+  const std::uint64_t n = p.fleet.layout == Layout::kList ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
+  if (p.output.agents && p.output.format == OutputFormat::kCsv && n > static_cast<std::uint64_t>(p.output.agents_max))
+    throw SceneError(at_key({"fleet.count", "agents", "output.agents_max", "output.format", "output.agents"}) +
+                     "output.agents: the fleet has " + std::to_string(n) + " agents, more than output.agents_max = " +
+                     std::to_string(p.output.agents_max) +
+                     "; set output.format = \"hdf5\", output.agents = false or raise output.agents_max");
 }
 
 std::uint64_t estimated_trajectory_bytes(const SceneParams& p) {

@@ -12,6 +12,13 @@ namespace shoal::sim {
 /// Simulation::bytes() by a test).
 std::uint64_t estimated_memory_bytes(const SceneParams& p);
 
+/// The size checks of validation, made after the scene is loaded (the scene layer cannot size the
+/// state it does not know): a fleet that needs more memory than this machine has or than the
+/// address-space limit (ulimit -v) allows, then an agents.csv of more than output.agents_max
+/// agents. Throws SceneError citing the first given of the keys involved. Everything that loads a
+/// scene to run or validate it calls this after load_scene / parse_scene.
+void check_sizes(const Scene& scene);
+
 /// Bytes per agent of that estimate (excluding the fixed allowance for the program).
 std::uint64_t estimated_bytes_per_agent(const SceneParams& p);
 

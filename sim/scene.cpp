@@ -9,7 +9,6 @@
 #include <toml++/toml.h>
 
 #include "sim/input_file.hpp"
-#include "sim/memory_estimate.hpp"
 #include "sim/sha256.hpp"
 #include "sim/scene_schema.hpp"
 
@@ -112,16 +111,19 @@ std::int64_t Scene::agent_count() const {
 
 void check_scene(const SceneParams& p, const std::string& origin) { check_scene(p, origin, KeyLocations{}); }
 
-void check_scene(const SceneParams& p, const std::string& origin, const KeyLocations& where) {
+std::string key_location(const KeyLocations& where, const std::string& origin,
+                         std::initializer_list<std::string_view> keys) {
   // A cross-key refusal names where the first of its keys that was given is: "file:line: " for
   // a key of the file, "--set key=value: " for an override, the file alone when all are defaults.
-  auto at_key = [&](std::initializer_list<std::string_view> keys) -> std::string {
-    for (std::string_view k : keys) {
-      auto it = where.find(std::string(k));
-      if (it != where.end()) return it->second + ": ";
-    }
-    return origin + ": ";
-  };
+  for (std::string_view k : keys) {
+    auto it = where.find(std::string(k));
+    if (it != where.end()) return it->second + ": ";
+  }
+  return origin + ": ";
+}
+
+void check_scene(const SceneParams& p, const std::string& origin, const KeyLocations& where) {
+  auto at_key = [&](std::initializer_list<std::string_view> keys) { return key_location(where, origin, keys); };
   if (p.fleet.layout == Layout::kList && p.agents.empty())
     throw SceneError(at_key({"fleet.layout"}) + "fleet.layout = \"list\" needs at least one [[agents]] table");
   if (p.fleet.layout == Layout::kLattice && !p.agents.empty())
@@ -148,23 +150,6 @@ void check_scene(const SceneParams& p, const std::string& origin, const KeyLocat
   if (p.video.width % 2 != 0 || p.video.height % 2 != 0)
     throw SceneError(at_key({"video.width", "video.height"}) + "video.width and video.height must be even (got " +
                      std::to_string(p.video.width) + "x" + std::to_string(p.video.height) + ")");
-  const std::uint64_t need = estimated_memory_bytes(p);
-  const std::uint64_t have = physical_memory_bytes();
-  if (need > have)
-    throw SceneError(at_key({"fleet.count", "agents", "navigation.n_max"}) + "the fleet needs about " +
-                     std::to_string(need >> 20) + " MiB, more than this machine's " + std::to_string(have >> 20) +
-                     " MiB");
-  const std::uint64_t limit = address_space_limit_bytes();
-  if (limit != 0 && need > limit)
-    throw SceneError(at_key({"fleet.count", "agents", "navigation.n_max"}) + "the fleet needs about " +
-                     std::to_string(need >> 20) + " MiB, more than the address-space limit (ulimit -v) of " +
-                     std::to_string(limit >> 20) + " MiB");
-  const std::uint64_t n = p.fleet.layout == Layout::kList ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
-  if (p.output.agents && p.output.format == OutputFormat::kCsv && n > static_cast<std::uint64_t>(p.output.agents_max))
-    throw SceneError(at_key({"fleet.count", "agents", "output.agents_max", "output.format", "output.agents"}) +
-                     "output.agents: the fleet has " + std::to_string(n) + " agents, more than output.agents_max = " +
-                     std::to_string(p.output.agents_max) +
-                     "; set output.format = \"hdf5\", output.agents = false or raise output.agents_max");
 }
 
 namespace {
@@ -334,6 +319,7 @@ Scene parse_scene_text(std::string_view text, const std::string& origin, const s
   scene.text = std::string(text);
   scene.origin = origin;
   scene.overrides = overrides;
+  scene.where = std::move(where);
   return scene;
 }
 

@@ -3,9 +3,11 @@
 // (scene_schema.cpp) that also drives --set, run.json and docs/scene-reference.md.
 #include <cstdint>
 #include <filesystem>
+#include <initializer_list>
 #include <map>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "kernels/control.hpp"
@@ -161,6 +163,10 @@ struct SceneParams {
   } video;
 };
 
+/// Where each key was given: "file:line" for a key of the scene file, "--set key=value" for an
+/// override ("agents" for the [[agents]] array).
+using KeyLocations = std::map<std::string, std::string>;
+
 /// A loaded, validated scene.
 struct Scene {
   std::filesystem::path path;  ///< file it came from ("" when built in code)
@@ -168,6 +174,7 @@ struct Scene {
   std::string text;            ///< the scene file's bytes (kept for checkpoints)
   std::string origin;          ///< the name used in messages (the path as given)
   std::vector<std::string> overrides;  ///< the --set values applied, in order
+  KeyLocations where;                  ///< where each key was given, for checks made after loading
   SceneParams params;
 
   /// Navigation steps in the run: duration / dt, rounded to the nearest integer.
@@ -186,15 +193,17 @@ Scene load_scene(const std::filesystem::path& path, const std::vector<std::strin
 Scene parse_scene(std::string_view text, const std::string& origin,
                   const std::vector<std::string>& overrides = {});
 
-/// Where each key was given: "file:line" for a key of the scene file, "--set key=value" for an
-/// override ("agents" for the [[agents]] array).
-using KeyLocations = std::map<std::string, std::string>;
-
-/// Cross-key checks (ranges that depend on other keys, sizes, memory: sim/memory_estimate.hpp,
-/// the limits of this machine); throws SceneError naming `origin`.
+/// Cross-key checks (ranges that depend on other keys); throws SceneError naming `origin`. Whether
+/// the fleet fits this machine's memory, and agents.csv its row limit, is checked after loading
+/// (sim::check_sizes, sim/memory_estimate.hpp): the scene layer cannot size the state.
 void check_scene(const SceneParams& p, const std::string& origin);
 
 /// The same, citing the line (or --set value) of the first involved key found in `where`.
 void check_scene(const SceneParams& p, const std::string& origin, const KeyLocations& where);
+
+/// "file:line: " (or "--set key=value: ") of the first of `keys` found in `where`, else "origin: ":
+/// how a refusal that involves several keys names the place to change.
+std::string key_location(const KeyLocations& where, const std::string& origin,
+                         std::initializer_list<std::string_view> keys);
 
 }  // namespace shoal::sim

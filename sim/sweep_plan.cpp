@@ -10,6 +10,7 @@
 
 #include "sim/input_file.hpp"
 #include "sim/scene_schema.hpp"
+#include "sim/memory_estimate.hpp"
 #include "sim/sha256.hpp"
 
 namespace shoal::sim {
@@ -353,7 +354,7 @@ SweepPlan parse_plan_text(std::string_view text, const std::string& origin, cons
     }
     // The point's scene must resolve (cross-key checks); the seed cannot change that.
     try {
-      (void)parse_scene(base.text, base.origin, overrides);
+      check_sizes(parse_scene(base.text, base.origin, overrides));
     } catch (const SceneError& e) {
       throw PlanError(origin + ": point " + std::to_string(point) + " (" +
                       (plan.varied.empty() ? std::string("no varied keys") : point_label(plan, m)) + "): " + e.what());

@@ -6,6 +6,7 @@
 
 #include "sim/scene.hpp"
 #include "sim/scene_schema.hpp"
+#include "sim/memory_estimate.hpp"
 #include "support.hpp"
 
 using namespace shoal;
@@ -99,9 +100,25 @@ TEST(Scene, SetOverridesUseTheSameChecks) {
 }
 
 TEST(Scene, RefusesFleetsThatCannotFitInMemory) {
-  const std::string e = error_of("[fleet]\ncount = 1000000000\n");
-  EXPECT_NE(e.find("the fleet needs about"), std::string::npos) << e;
+  // The scene parses (the scene layer cannot size the state); the size checks after it refuse it,
+  // citing the line of fleet.count, before the agents.csv row limit that it also breaks.
+  const std::string text = "[fleet]\ncount = 1000000000\n";
+  ASSERT_EQ(error_of(text), "");
+  std::string e;
+  try {
+    sim::check_sizes(sim::parse_scene(text, "bad.toml"));
+  } catch (const sim::SceneError& x) {
+    e = x.what();
+  }
+  EXPECT_EQ(e.rfind("bad.toml:2: the fleet needs about", 0), 0u) << e;
   EXPECT_NE(e.find("MiB"), std::string::npos) << e;
+  try {
+    sim::check_sizes(sim::parse_scene("[fleet]\ncount = 200000\n", "bad.toml"));
+    e.clear();
+  } catch (const sim::SceneError& x) {
+    e = x.what();
+  }
+  EXPECT_EQ(e.rfind("bad.toml:2: output.agents: the fleet has 200000 agents, more than output.agents_max", 0), 0u) << e;
 }
 
 TEST(Scene, CrossKeyRules) {
