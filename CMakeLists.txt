@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
 project(shoal VERSION 0.1.0 LANGUAGES CXX)
 
-# Layout (see README "Architecture"): kernels <- sim <- gpu <- render <- app; tests and bench use anything.
+# Layout: docs/architecture.md. Tests and benchmarks may use any layer.
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
@@ -52,16 +52,24 @@ if(NOT SHOAL_GIT_REVISION)
 endif()
 configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/shoal/version.hpp @ONLY)
 
-add_subdirectory(kernels)
-add_subdirectory(sim)
-add_subdirectory(mpi)  # only with MPI: one run over ranks
+# The layers, bottom up; each folder is one library whose headers only the layers above it see
+# (cmake/layers.cmake, docs/architecture.md).
+include(cmake/layers.cmake)
+add_subdirectory(core)     # files you can trust, SHA-256, locks: nothing about agents
+add_subdirectory(kernels)  # pure data-parallel functions over SoA views
+add_subdirectory(scene)    # scenes and their schema
+add_subdirectory(sim)      # the state, the seam, the CPU backend, the step, the metrics
+add_subdirectory(io)       # trajectories, their reader, the output thread, checkpoints
+add_subdirectory(run)      # one run: the loop, its outputs, its folder and run.json
+add_subdirectory(mpi)      # only with MPI: one run over ranks
 if(SHOAL_BUILD_GPU)
-  add_subdirectory(gpu)
+  add_subdirectory(gpu)    # the EGL/GL 4.3 context and the GPU backend
 endif()
 if(SHOAL_BUILD_RENDER)
-  add_subdirectory(render)
+  add_subdirectory(render) # drawing, readback, video, plots
 endif()
-add_subdirectory(app)
+add_subdirectory(sweep)    # ensembles of runs
+add_subdirectory(app)      # build/bin/shoal
 
 if(SHOAL_BUILD_TESTS)
   enable_testing()

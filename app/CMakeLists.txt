@@ -1,6 +1,8 @@
-add_executable(shoal main.cpp commands_user.cpp alloc.cpp sweep.cpp)
+# The command line, build/bin/shoal: arguments, dispatch, exit codes.
+add_executable(shoal main.cpp commands_user.cpp alloc.cpp)
+shoal_include_root(shoal app)
 target_compile_definitions(shoal PRIVATE SHOAL_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes")
-target_link_libraries(shoal PRIVATE shoal_sim CLI11::CLI11 shoal_options)
+target_link_libraries(shoal PRIVATE shoal_sweep CLI11::CLI11 shoal_options)
 if(TARGET shoal_gpu)
   target_link_libraries(shoal PRIVATE shoal_gpu)
   target_compile_definitions(shoal PRIVATE SHOAL_HAVE_GPU=1)
@@ -12,20 +14,4 @@ endif()
 if(TARGET shoal_render)
   target_link_libraries(shoal PRIVATE shoal_render)
   target_compile_definitions(shoal PRIVATE SHOAL_HAVE_RENDER=1)
-endif()
-# MPI is optional (Debian's libopenmpi-dev): with it, `mpirun -np P shoal sweep PLAN` spreads the
-# members over the ranks; without it shoal builds and every MPI test is skipped with a note.
-if(SHOAL_WITH_MPI)
-  enable_language(C)  # FindMPI test-compiles a C program
-  find_package(MPI COMPONENTS C)
-endif()
-if(MPI_C_FOUND)
-  target_link_libraries(shoal PRIVATE MPI::MPI_C)
-  # The C API only: no C++ bindings (libmpi_cxx).
-  target_compile_definitions(shoal PRIVATE SHOAL_HAVE_MPI=1 OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
-  set(SHOAL_MPI_ENABLED ON CACHE INTERNAL "shoal is built with MPI")
-  message(STATUS "shoal: MPI found (${MPI_C_LIBRARY_VERSION_STRING}): shoal sweep runs under mpirun")
-else()
-  set(SHOAL_MPI_ENABLED OFF CACHE INTERNAL "shoal is built with MPI")
-  message(STATUS "shoal: MPI not found: shoal sweep runs on one machine; MPI tests will be skipped")
 endif()

@@ -4,7 +4,7 @@
 #include <cstdlib>
 #include <new>
 
-#include "sim/alloc_error.hpp"
+#include "core/alloc_error.hpp"
 
 // ThreadSanitizer's runtime (linked statically by clang) defines these itself: a TSan build keeps
 // its own (scripts/sanitize.sh tsan), with the plain std::bad_alloc.

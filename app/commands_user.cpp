@@ -11,8 +11,8 @@
 #include <toml++/toml.h>
 #include <vector>
 
-#include "sim/scene.hpp"
-#include "sim/scene_schema.hpp"
+#include "scene/scene.hpp"
+#include "scene/scene_schema.hpp"
 #ifdef SHOAL_HAVE_RENDER
 #include "render/replay.hpp"
 #endif

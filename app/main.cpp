@@ -14,18 +14,18 @@
 #include <vector>
 
 #include "app/commands_user.hpp"
-#include "app/sweep.hpp"
+#include "sweep/sweep.hpp"
 #include "shoal/version.hpp"
-#include "sim/alloc_error.hpp"
-#include "sim/checkpoint.hpp"
-#include "sim/folder_lock.hpp"
-#include "sim/input_file.hpp"
+#include "core/alloc_error.hpp"
+#include "io/checkpoint.hpp"
+#include "core/folder_lock.hpp"
+#include "core/input_file.hpp"
 #include "sim/memory_estimate.hpp"
-#include "sim/output.hpp"
-#include "sim/run.hpp"
-#include "sim/run_folder.hpp"
-#include "sim/scene.hpp"
-#include "sim/scene_schema.hpp"
+#include "core/output.hpp"
+#include "run/run.hpp"
+#include "run/run_folder.hpp"
+#include "scene/scene.hpp"
+#include "scene/scene_schema.hpp"
 #include "sim/simulation.hpp"
 #ifdef SHOAL_HAVE_GPU
 #include "gpu/gpu_backend.hpp"
@@ -142,7 +142,7 @@ int main(int argc, char** argv) {
   CLI::App app{"shoal: data-parallel simulator of nonholonomic UAV swarms (fish-prey navigation)"};
   app.set_version_flag("--version", std::string("shoal ") + kVersion + " (" + kGitRevision + ")");
   app.require_subcommand(1);
-  shoal::app::add_sweep_command(app);  // shoal sweep PLAN.toml (app/sweep.cpp)
+  shoal::app::add_sweep_command(app);  // shoal sweep PLAN.toml (sweep/sweep.cpp)
 
   std::string scene_path;
   std::vector<std::string> sets;

@@ -16,7 +16,7 @@
 #include "kernels/neighbors.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/grid_buffers.hpp"
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 #include "sim/simulation.hpp"
 
 namespace shoal::bench {

@@ -10,10 +10,10 @@ shoal_add_bench(bench_step SOURCES bench_step.cpp)
 shoal_add_bench(bench_peers SOURCES bench_peers.cpp)
 # Resident memory per agent (VmHWM) of a run at N agents: perf_memory N [steps].
 add_executable(perf_memory perf_memory.cpp)
-target_link_libraries(perf_memory PRIVATE shoal_sim shoal_options)
+target_link_libraries(perf_memory PRIVATE shoal_run shoal_options)
 target_compile_definitions(perf_memory PRIVATE SHOAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Fixed single-threaded workload per kernel family, run under callgrind by scripts/perf-gate.sh.
 # Built with -g so that callgrind names the gate functions; -O as the release build.
 add_executable(perf_workload perf_workload.cpp)
-target_link_libraries(perf_workload PRIVATE shoal_sim shoal_options)
+target_link_libraries(perf_workload PRIVATE shoal_run shoal_options)
 target_compile_definitions(perf_workload PRIVATE SHOAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

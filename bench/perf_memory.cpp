@@ -12,7 +12,7 @@
 #include <string>
 
 #include "sim/metrics.hpp"
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 #include "sim/simulation.hpp"
 
 namespace {

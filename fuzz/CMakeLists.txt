@@ -8,13 +8,14 @@ find_package(Freetype REQUIRED)
 set(SHOAL_FONT_SOURCES ${PROJECT_SOURCE_DIR}/render/font_atlas.cpp)
 
 add_executable(fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_scene.cpp ${CMAKE_CURRENT_SOURCE_DIR}/replay_main.cpp)
-target_link_libraries(fuzz_replay PRIVATE shoal_sim shoal_options)
+target_link_libraries(fuzz_replay PRIVATE shoal_run shoal_options)
 add_executable(fuzz_checkpoint_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_checkpoint.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/replay_main.cpp)
-target_link_libraries(fuzz_checkpoint_replay PRIVATE shoal_sim shoal_options)
+target_link_libraries(fuzz_checkpoint_replay PRIVATE shoal_run shoal_options)
 add_executable(fuzz_font_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_font.cpp ${CMAKE_CURRENT_SOURCE_DIR}/replay_main.cpp
   ${SHOAL_FONT_SOURCES})
-target_link_libraries(fuzz_font_replay PRIVATE shoal_sim shoal_options Freetype::Freetype)
+target_link_libraries(fuzz_font_replay PRIVATE shoal_run shoal_options Freetype::Freetype)
+shoal_include_root(fuzz_font_replay render)  # font_atlas.cpp, built here without the renderer
 
 add_test(NAME fuzz_corpus_replay
   COMMAND fuzz_replay ${PROJECT_SOURCE_DIR}/fuzz/corpus ${PROJECT_SOURCE_DIR}/fuzz/regressions
@@ -35,11 +36,12 @@ if(SHOAL_FUZZ)
     message(FATAL_ERROR "SHOAL_FUZZ needs clang (CXX=clang++-14)")
   endif()
   add_executable(fuzz_scene ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_scene.cpp)
-  target_link_libraries(fuzz_scene PRIVATE shoal_sim shoal_options)
+  target_link_libraries(fuzz_scene PRIVATE shoal_run shoal_options)
   add_executable(fuzz_checkpoint ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_checkpoint.cpp)
-  target_link_libraries(fuzz_checkpoint PRIVATE shoal_sim shoal_options)
+  target_link_libraries(fuzz_checkpoint PRIVATE shoal_run shoal_options)
   add_executable(fuzz_font ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_font.cpp ${SHOAL_FONT_SOURCES})
-  target_link_libraries(fuzz_font PRIVATE shoal_sim shoal_options Freetype::Freetype)
+  target_link_libraries(fuzz_font PRIVATE shoal_run shoal_options Freetype::Freetype)
+  shoal_include_root(fuzz_font render)
   foreach(t fuzz_scene fuzz_checkpoint fuzz_font)
     target_link_options(${t} PRIVATE -fsanitize=fuzzer)
   endforeach()

@@ -13,7 +13,7 @@
 #include <string>
 #include <string_view>
 
-#include "sim/checkpoint.hpp"
+#include "io/checkpoint.hpp"
 #include "sim/simulation.hpp"
 
 using namespace shoal;

@@ -11,8 +11,8 @@
 #include <string_view>
 #include <vector>
 
-#include "sim/scene.hpp"
-#include "sim/scene_schema.hpp"
+#include "scene/scene.hpp"
+#include "scene/scene_schema.hpp"
 
 using namespace shoal;
 

@@ -53,7 +53,7 @@ add_library(shoal_gpu STATIC
   zoh_substeps.cpp
   ${SHOAL_GPU_EMBEDDED}
 )
-target_include_directories(shoal_gpu PUBLIC ${PROJECT_SOURCE_DIR})
+shoal_include_root(shoal_gpu gpu)
 target_include_directories(shoal_gpu SYSTEM PRIVATE ${SHOAL_GLCOREARB_INCLUDE_DIR} ${SHOAL_EGL_INCLUDE_DIR})
 # libOpenGL (glvnd) exports the GL 4.5 core entry points; libEGL makes the context. No GLX, no X11.
 target_link_libraries(shoal_gpu PUBLIC shoal_sim PRIVATE ${SHOAL_EGL_LIBRARY} ${SHOAL_OPENGL_LIBRARY} shoal_options)

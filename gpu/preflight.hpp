@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 
 namespace shoal::gpu {
 

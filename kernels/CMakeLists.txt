@@ -9,7 +9,7 @@ add_library(shoal_kernels STATIC
   neighbors.cpp
   neighbors_reference.cpp
 )
-target_include_directories(shoal_kernels PUBLIC ${PROJECT_SOURCE_DIR})
+shoal_include_root(shoal_kernels kernels)
 target_link_libraries(shoal_kernels PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen shoal_options)
 # GCC's scheduler before register allocation (see integrate.cpp below); clang, which builds the
 # fuzzers and the TSan check, schedules on its own and has no such flags.

@@ -6,7 +6,7 @@ if(SHOAL_WITH_MPI)
 endif()
 if(MPI_C_FOUND)
   add_library(shoal_mpi STATIC domain.cpp run_session.cpp)
-  target_include_directories(shoal_mpi PUBLIC ${PROJECT_SOURCE_DIR})
+  shoal_include_root(shoal_mpi mpi)
   target_link_libraries(shoal_mpi PUBLIC shoal_sim MPI::MPI_C PRIVATE shoal_options)
   # The C API only: no C++ bindings (libmpi_cxx).
   target_compile_definitions(shoal_mpi PUBLIC OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)

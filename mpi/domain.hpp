@@ -15,7 +15,7 @@
 #include "kernels/control.hpp"
 #include "sim/backend.hpp"
 #include "sim/fleet_state.hpp"
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 
 namespace shoal::sim {
 class Navigator;

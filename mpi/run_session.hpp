@@ -1,6 +1,6 @@
 #pragma once
 // `shoal run` / `shoal resume` under mpirun: one run split over the ranks (mpi/domain.hpp).
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 
 namespace shoal::mpi {
 

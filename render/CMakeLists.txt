@@ -25,12 +25,11 @@ add_library(shoal_render STATIC
   png_sequence.cpp
   renderer.cpp
   replay.cpp
-  sweep_plots.cpp
   readback.cpp
   text_overlay.cpp
   video_encoder.cpp
   video_recorder.cpp
 )
-target_include_directories(shoal_render PUBLIC ${PROJECT_SOURCE_DIR})
+shoal_include_root(shoal_render render)
 target_include_directories(shoal_render SYSTEM PRIVATE ${SHOAL_GLES3_INCLUDE_DIR} ${SHOAL_STB_INCLUDE_DIR})
-target_link_libraries(shoal_render PUBLIC shoal_sim shoal_gpu PRIVATE ${SHOAL_EGL_LIBRARY} ${SHOAL_OPENGL_LIBRARY} Freetype::Freetype OpenMP::OpenMP_CXX shoal_options)
+target_link_libraries(shoal_render PUBLIC shoal_run shoal_gpu PRIVATE ${SHOAL_EGL_LIBRARY} ${SHOAL_OPENGL_LIBRARY} Freetype::Freetype OpenMP::OpenMP_CXX shoal_options)

@@ -5,7 +5,7 @@
 #include <string>
 
 #include "sim/frame.hpp"
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 
 namespace shoal::render {
 

@@ -7,7 +7,7 @@
 #include <cstring>
 
 #include "render/render_error.hpp"
-#include "sim/input_file.hpp"
+#include "core/input_file.hpp"
 
 namespace shoal::render {
 

@@ -7,8 +7,8 @@
 #include <cstring>
 
 #include "render/render_error.hpp"
-#include "sim/input_file.hpp"
-#include "sim/output.hpp"
+#include "core/input_file.hpp"
+#include "core/output.hpp"
 
 namespace shoal::render {
 

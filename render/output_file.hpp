@@ -3,7 +3,7 @@
 // temporary-name-then-rename protocol of every output, with the renderer's checks on top.
 #include <filesystem>
 
-#include "sim/partial_path.hpp"
+#include "core/partial_path.hpp"
 
 namespace shoal::render {
 

@@ -20,8 +20,8 @@
 #include "render/child_process.hpp"
 #include "render/output_file.hpp"
 #include "render/render_error.hpp"
-#include "sim/trajectory_reader.hpp"
-#include "sim/trajectory_writer.hpp"
+#include "io/trajectory_reader.hpp"
+#include "io/trajectory_writer.hpp"
 
 namespace shoal::render {
 

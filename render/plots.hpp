@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 
 namespace shoal::render {
 

@@ -4,7 +4,7 @@
 #include <string>
 
 #include "render/render_error.hpp"
-#include "sim/input_file.hpp"
+#include "core/input_file.hpp"
 
 #define STB_IMAGE_WRITE_STATIC
 #define STB_IMAGE_WRITE_IMPLEMENTATION

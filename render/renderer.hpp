@@ -12,7 +12,7 @@
 #include "render/egl_context.hpp"
 #include "render/text_overlay.hpp"
 #include "sim/frame.hpp"
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 
 namespace shoal::render {
 

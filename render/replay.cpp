@@ -8,8 +8,8 @@
 #include "render/plots.hpp"
 #include "render/render_error.hpp"
 #include "render/video_recorder.hpp"
-#include "sim/scene_schema.hpp"
-#include "sim/trajectory_reader.hpp"
+#include "scene/scene_schema.hpp"
+#include "io/trajectory_reader.hpp"
 
 namespace shoal::render {
 

@@ -6,7 +6,7 @@
 #include <thread>
 
 #include "render/render_error.hpp"
-#include "sim/run.hpp"
+#include "run/run.hpp"
 
 namespace shoal::render {
 

@@ -10,7 +10,7 @@
 #include "render/renderer.hpp"
 #include "render/video_encoder.hpp"
 #include "sim/frame.hpp"
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 
 namespace shoal::render {
 

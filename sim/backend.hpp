@@ -1,5 +1,5 @@
 #pragma once
-// The backend seam: what runs a step. The run loop (sim/run.cpp) and Simulation talk to the
+// The backend seam: what runs a step. The run loop (run/run.cpp) and Simulation talk to the
 // fleet only through this interface; a backend owns the state wherever it lives (CPU memory
 // today; GPU buffers or the ranks of an MPI decomposition later) and hands it out as a read-only
 // FleetState (a readback for a backend whose state lives elsewhere). See docs/architecture.md.
@@ -18,7 +18,7 @@
 #include "sim/frame.hpp"
 #include "sim/metrics.hpp"
 #include "sim/row_snapshot.hpp"
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 
 namespace shoal::sim {
 

@@ -9,7 +9,7 @@
 #include <span>
 #include <vector>
 
-#include "sim/alloc_error.hpp"
+#include "core/alloc_error.hpp"
 
 namespace shoal::sim {
 

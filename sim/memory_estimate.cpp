@@ -5,7 +5,7 @@
 
 #include "sim/fleet_state.hpp"
 #include "sim/navigator.hpp"
-#include "sim/input_file.hpp"
+#include "core/input_file.hpp"
 #include "sim/row_snapshot.hpp"
 
 namespace shoal::sim {

@@ -3,7 +3,7 @@
 // too big for RAM; the run refuses outputs too big for the disk). The one place these are derived.
 #include <cstdint>
 
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 
 namespace shoal::sim {
 

@@ -8,7 +8,7 @@
 #include "kernels/grid.hpp"
 #include "kernels/isa.hpp"
 #include "sim/fleet_state.hpp"
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 
 namespace shoal::sim {
 

@@ -12,7 +12,7 @@
 #include "sim/column.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/grid_buffers.hpp"
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 
 namespace shoal::sim {
 

@@ -1,7 +1,7 @@
 #pragma once
 // One instant's trajectory rows (agents.csv or agents.h5, and predator.csv), taken from the
 // backend when they are due and held apart from the state, so that the output thread
-// (sim/output_worker.hpp) formats and writes them while the run steps on. A backend whose state
+// (io/output_worker.hpp) formats and writes them while the run steps on. A backend whose state
 // lives in device memory fills one by an asynchronous copy: `ready` says when it has landed.
 #include <array>
 #include <cstddef>

@@ -13,7 +13,7 @@
 #include "sim/fleet_state.hpp"
 #include "sim/frame.hpp"
 #include "sim/metrics.hpp"
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 #include "sim/step_clock.hpp"
 
 namespace shoal::sim {

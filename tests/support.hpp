@@ -17,7 +17,7 @@
 #include <thread>
 #include <vector>
 
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 
 namespace shoal::test {
 

@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
-#include "sim/run_folder.hpp"
+#include "run/run_folder.hpp"
 #include "support.hpp"
 
 namespace fs = std::filesystem;

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "sim/trajectory_reader.hpp"
+#include "io/trajectory_reader.hpp"
 #include "support.hpp"
 
 namespace fs = std::filesystem;

@@ -6,7 +6,7 @@
 
 #include "render/renderer.hpp"
 #include "sim/frame.hpp"
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 
 namespace shoal::test {
 

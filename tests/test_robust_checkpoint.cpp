@@ -7,9 +7,9 @@
 #include <string>
 #include <string_view>
 
-#include "sim/checkpoint.hpp"
+#include "io/checkpoint.hpp"
 #include "sim/memory_estimate.hpp"
-#include "sim/scene_schema.hpp"
+#include "scene/scene_schema.hpp"
 #include "sim/simulation.hpp"
 #include "sim/state_hash.hpp"
 #include "support.hpp"

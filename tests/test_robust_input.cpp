@@ -16,10 +16,10 @@
 #include <string>
 #include <vector>
 
-#include "sim/alloc_error.hpp"
-#include "sim/checkpoint.hpp"
+#include "core/alloc_error.hpp"
+#include "io/checkpoint.hpp"
 #include "sim/column.hpp"
-#include "sim/input_file.hpp"
+#include "core/input_file.hpp"
 #include "sim/simulation.hpp"
 #include "support.hpp"
 #ifdef SHOAL_TEST_RENDER

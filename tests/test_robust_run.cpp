@@ -22,8 +22,8 @@
 #include <thread>
 #include <vector>
 
-#include "sim/output.hpp"
-#include "sim/partial_path.hpp"
+#include "core/output.hpp"
+#include "core/partial_path.hpp"
 #include "support.hpp"
 
 namespace fs = std::filesystem;

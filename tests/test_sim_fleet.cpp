@@ -12,7 +12,7 @@
 #include "kernels/unicycle.hpp"
 #include "kernels/types.hpp"
 #include "sim/metrics.hpp"
-#include "sim/scene.hpp"
+#include "scene/scene.hpp"
 #include "sim/navigator.hpp"
 #include "sim/simulation.hpp"
 #include "support.hpp"

@@ -1,4 +1,4 @@
-// The output thread (sim/output_worker.hpp) and the snapshots it writes from: jobs run in the order
+// The output thread (io/output_worker.hpp) and the snapshots it writes from: jobs run in the order
 // handed in, each after its snapshot is ready; a failing job's error comes back on the run's thread
 // and the jobs after it are not run; a host snapshot is a copy that the state changing later does
 // not touch; and a run's files are the same whatever the output thread's timing.
@@ -12,7 +12,7 @@
 #include <thread>
 #include <vector>
 
-#include "sim/output_worker.hpp"
+#include "io/output_worker.hpp"
 #include "sim/row_snapshot.hpp"
 #include "sim/simulation.hpp"
 #include "support.hpp"

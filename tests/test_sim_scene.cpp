@@ -4,8 +4,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include "sim/scene.hpp"
-#include "sim/scene_schema.hpp"
+#include "scene/scene.hpp"
+#include "scene/scene_schema.hpp"
 #include "sim/memory_estimate.hpp"
 #include "support.hpp"
 

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "sim/backend.hpp"
-#include "sim/checkpoint.hpp"
+#include "io/checkpoint.hpp"
 #include "sim/simulation.hpp"
 #include "sim/state_hash.hpp"
 #include "sim/step_clock.hpp"

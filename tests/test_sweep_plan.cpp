@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include "sim/sweep_plan.hpp"
-#include "sim/sweep_summary.hpp"
+#include "sweep/sweep_plan.hpp"
+#include "sweep/sweep_summary.hpp"
 
 namespace fs = std::filesystem;
 using namespace shoal::sim;

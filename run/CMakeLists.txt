@@ -1,0 +1,9 @@
+# One run: the loop over the step clock's events, the outputs it keeps (open, mark, cut back,
+# commit), the run folder and run.json, signals and the terminal summary.
+add_library(shoal_run STATIC
+  run.cpp
+  run_folder.cpp
+  run_outputs.cpp
+)
+shoal_include_root(shoal_run run)
+target_link_libraries(shoal_run PUBLIC shoal_io shoal_options)
