@@ -41,7 +41,7 @@ void BM_NeighborsQueryOnly(benchmark::State& st) {
 BENCHMARK(BM_NeighborsQueryOnly)->Apply([](auto* b) { bench::size_thread_args(b); });
 
 // The same two figures for the round-4 query (kernels::neighbors_range_round4_isa, the copy for
-// this CPU), side by side with the lane query in one run: the before of docs/performance.md.
+// this CPU), side by side with the lane query in one run: the before of docs/performance-history.md, round 5.
 void round4_query(bench::NeighborScratch& s, const kernels::GridView& g) {
   const kernels::NeighborParams p{kRange, kNmax};
   const kernels::NeighborView v{s.rows, s.count, s.flags};

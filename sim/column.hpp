@@ -25,7 +25,7 @@ inline std::atomic<unsigned> g_column_stagger{0};
 /// column starts at the same byte of its page and one agent's values share their low 12 address
 /// bits in all columns: a loop over agents that reads and writes many columns (the substeps touch
 /// about 25) then crowds the same cache sets and meets 4 KiB aliasing between its loads and
-/// stores. The substeps ran 3 % slower on such a state at 10^6 (docs/performance.md, round 13).
+/// stores. The substeps ran 3 % slower on such a state at 10^6 (docs/performance-history.md, round 13).
 /// Results never depend on addresses.
 template <class T>
 struct AlignedAllocator {
