@@ -30,10 +30,7 @@ case "$mode" in
     [ -f "$archer" ] || { echo "sanitize tsan: $archer missing (apt-get install libomp-14-dev)" >&2; exit 1; }
     # GCC's TSan does not understand libgomp's synchronisation and reports false races: build with
     # clang and libomp, and let Archer (an OMPT tool) tell TSan about OpenMP's barriers and tasks.
-    CC=clang-14 CXX=clang++-14 cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-      -DSHOAL_BUILD_BENCH=OFF -DSHOAL_BUILD_RENDER=OFF \
-      -DCMAKE_CXX_FLAGS="-fsanitize=thread -fno-omit-frame-pointer" \
-      -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" >/dev/null
+    cmake --preset tsan >/dev/null
     cmake --build build-tsan -j"$jobs" --target test_robust_hashes test_sim_output_worker shoal
     export OMP_TOOL_LIBRARIES=$archer TSAN_OPTIONS="halt_on_error=1 ignore_noninstrumented_modules=1"
     export ARCHER_OPTIONS="verbose=1"
@@ -51,10 +48,7 @@ case "$mode" in
     ;;
   fuzz)
     secs=${2:-60}
-    CC=clang-14 CXX=clang++-14 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSHOAL_FUZZ=ON \
-      -DSHOAL_BUILD_BENCH=OFF -DSHOAL_BUILD_RENDER=OFF \
-      -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined" \
-      -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
+    cmake --preset fuzz >/dev/null
     cmake --build build-fuzz -j"$jobs" --target fuzz_scene fuzz_checkpoint fuzz_font
     # Three targets share the session: the scene parser half of it, the checkpoint reader and the
     # font loader a quarter each. New inputs go to scratch corpora; the seeds (real scenes,
