@@ -1,6 +1,7 @@
 // shoal plot / render / new / scenes: pictures of finished runs, and scene files for new users.
 #include "app/commands_user.hpp"
 
+#include <toml++/toml.h>
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -8,7 +9,6 @@
 #include <fstream>
 #include <memory>
 #include <string>
-#include <toml++/toml.h>
 #include <vector>
 
 #include "scene/scene.hpp"
@@ -34,15 +34,14 @@ fs::path scenes_dir() {
 // The commented template `shoal new` writes: the keys a new scene usually sets, uncommented,
 // then every other key commented out with its default, unit and meaning.
 std::string scene_template(const std::string& name) {
-  const std::vector<std::string> active = {"scene.name", "scene.description", "scene.seed", "scene.duration",
-                                           "fleet.count", "food.x", "food.y", "predator.enabled"};
+  const std::vector<std::string> active = {"scene.name",     "scene.description", "scene.seed",
+                                           "scene.duration", "fleet.count",       "food.x",
+                                           "food.y",         "predator.enabled"};
   sim::SceneParams d;
   d.scene.name = name;
   d.scene.description = "describe the scene here (shoal scenes lists this line)";
   d.scene.duration = 60;
-  std::string o = "# " + name +
-                  ".toml: a shoal scene. Run it with\n#   shoal run " + name +
-                  ".toml --video " + name +
+  std::string o = "# " + name + ".toml: a shoal scene. Run it with\n#   shoal run " + name + ".toml --video " + name +
                   ".mp4\n# Every key is optional; the commented lines show the defaults. The full list with ranges is\n"
                   "# docs/scene-reference.md (or `shoal keys`). Lengths in m, times in s, angles in degrees.\n";
   std::string section;
@@ -54,8 +53,8 @@ std::string scene_template(const std::string& name) {
     }
     const bool on = std::find(active.begin(), active.end(), std::string(k.key)) != active.end();
     std::string unit = k.unit.empty() || k.unit == "1" ? "" : " [" + std::string(k.unit) + "]";
-    std::string line = std::string(on ? "" : "# ") + std::string(k.key.substr(k.key.find('.') + 1)) + " = " +
-                       sim::value_text(k, d);
+    std::string line =
+        std::string(on ? "" : "# ") + std::string(k.key.substr(k.key.find('.') + 1)) + " = " + sim::value_text(k, d);
     line.resize(std::max<std::size_t>(line.size() + 1, 34), ' ');
     o += line + "# " + std::string(k.doc) + unit + "\n";
   }
@@ -140,9 +139,10 @@ void add_user_commands(CLI::App& app) {
   render->add_option("--camera", a->camera,
                      "fixed, fit, follow (the centroid) or action (the predator and the agents near it) "
                      "(default: the run's video.camera)");
-  render->add_option("--color-by", a->color_by,
-                     "mode, speed, tracking_error, heading, food_estimate_error or predator_estimate_error "
-                     "(the estimate errors need a run with output.estimates = true; default: the run's video.color_by)");
+  render->add_option(
+      "--color-by", a->color_by,
+      "mode, speed, tracking_error, heading, food_estimate_error or predator_estimate_error "
+      "(the estimate errors need a run with output.estimates = true; default: the run's video.color_by)");
   render->add_option("--draw", a->draw,
                      "auto, points or density (a density field for sub-pixel fleets; default: the run's video.draw)");
   render->add_flag("--force", a->force, "replace an existing --video file");

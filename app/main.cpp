@@ -3,30 +3,30 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
-#include <csignal>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "app/commands_user.hpp"
-#include "sweep/sweep.hpp"
-#include "shoal/version.hpp"
 #include "core/alloc_error.hpp"
-#include "io/checkpoint.hpp"
 #include "core/folder_lock.hpp"
 #include "core/input_file.hpp"
-#include "sim/memory_estimate.hpp"
 #include "core/output.hpp"
+#include "io/checkpoint.hpp"
 #include "run/run.hpp"
 #include "run/run_folder.hpp"
 #include "scene/scene.hpp"
 #include "scene/scene_schema.hpp"
+#include "shoal/version.hpp"
+#include "sim/memory_estimate.hpp"
 #include "sim/simulation.hpp"
+#include "sweep/sweep.hpp"
 #ifdef SHOAL_HAVE_GPU
 #include "gpu/gpu_backend.hpp"
 #include "gpu/preflight.hpp"
@@ -97,8 +97,10 @@ std::vector<sim::OutputFile> previous_files_for_resume(const fs::path& dir) {
   std::vector<sim::OutputFile> keep;
   for (const sim::OutputFile& f : sim::recorded_files(dir)) {
     std::error_code ec;
-    if (f.role == "plot") fs::remove(f.path, ec);
-    else if ((f.role == "video" || f.role == "frame") && fs::exists(f.path, ec)) keep.push_back(f);
+    if (f.role == "plot")
+      fs::remove(f.path, ec);
+    else if ((f.role == "video" || f.role == "frame") && fs::exists(f.path, ec))
+      keep.push_back(f);
   }
   return keep;
 }
@@ -184,8 +186,9 @@ int main(int argc, char** argv) {
   resume->add_flag("--force", force, "replace an existing --video file");
   resume->add_flag("--no-plots", no_plots, "do not write PNG plots");
   resume->add_flag("--quiet", quiet, "no progress output");
-  resume->add_option("--backend", backend,
-                     "continue on this backend, cpu or gpu (checkpoints are backend-independent: same bits)")
+  resume
+      ->add_option("--backend", backend,
+                   "continue on this backend, cpu or gpu (checkpoints are backend-independent: same bits)")
       ->check(CLI::IsMember({"cpu", "gpu"}));
 
   CLI::App* validate = app.add_subcommand("validate", "check a scene file and print its resolved size");
@@ -232,7 +235,9 @@ int main(int argc, char** argv) {
 #endif
     // issue 15: a path with a control character is refused before anything is read or created.
     for (const auto& [what, path] : {std::pair<const char*, const std::string*>{"scene", &scene_path},
-                                     {"--out", &out_dir}, {"--video", &video_path}, {"--frames", &frames_dir},
+                                     {"--out", &out_dir},
+                                     {"--video", &video_path},
+                                     {"--frames", &frames_dir},
                                      {"resume folder", &resume_dir}})
       if (!path->empty())
         if (const std::string why = sim::path_problem(what, *path); !why.empty()) throw sim::SceneError(why);
@@ -275,8 +280,10 @@ int main(int argc, char** argv) {
 #else
     if (const char* ranks = std::getenv("OMPI_COMM_WORLD_SIZE"); ranks && std::atoi(ranks) > 1) {
       if (const char* r = std::getenv("OMPI_COMM_WORLD_RANK"); r == nullptr || std::atoi(r) == 0)  // once
-        std::fprintf(stderr, "shoal: error: %s under mpirun with %s ranks: this build has no MPI (install "
-                     "libopenmpi-dev and reconfigure)\n", *resume ? "resume" : "run", ranks);
+        std::fprintf(stderr,
+                     "shoal: error: %s under mpirun with %s ranks: this build has no MPI (install "
+                     "libopenmpi-dev and reconfigure)\n",
+                     *resume ? "resume" : "run", ranks);
       return 1;
     }
 #endif
@@ -291,8 +298,9 @@ int main(int argc, char** argv) {
 #endif
     if (threads > 0) omp_set_num_threads(threads);
     sim::RunOptions opt;
-    opt.out_dir = checkpoint ? fs::path(resume_dir)
-                  : out_dir.empty() ? fs::path("runs") / scene.params.scene.name : fs::path(out_dir);
+    opt.out_dir = checkpoint        ? fs::path(resume_dir)
+                  : out_dir.empty() ? fs::path("runs") / scene.params.scene.name
+                                    : fs::path(out_dir);
     opt.checkpoint_every = checkpoint_every;
     opt.resume = checkpoint ? &*checkpoint : nullptr;
     opt.threads = threads > 0 ? threads : omp_get_max_threads();
@@ -321,7 +329,8 @@ int main(int argc, char** argv) {
     if (checkpoint) verified = sim::check_resume_folder(scene, opt.out_dir, *checkpoint);
     opt.verified = verified ? &*verified : nullptr;
     std::vector<sim::OutputFile> carried;  // a resumed video keeps its first segment
-    if (checkpoint) carried = previous_files_for_resume(opt.out_dir);
+    if (checkpoint)
+      carried = previous_files_for_resume(opt.out_dir);
     else
       for (const std::string& note : sim::prepare_output_dir(opt.out_dir, force))
         std::fprintf(stderr, "shoal: note: %s\n", note.c_str());
@@ -374,8 +383,10 @@ int main(int argc, char** argv) {
     return 2;
   } catch (const std::bad_alloc& e) {
     // issue 15: say how much could not be allocated (sim::AllocationError) rather than "std::bad_alloc".
-    std::fprintf(stderr, "shoal: error: out of memory: %s (raise the memory limit, ulimit -v, or make the fleet "
-                 "smaller)\n", dynamic_cast<const sim::AllocationError*>(&e) ? e.what() : "an allocation failed");
+    std::fprintf(stderr,
+                 "shoal: error: out of memory: %s (raise the memory limit, ulimit -v, or make the fleet "
+                 "smaller)\n",
+                 dynamic_cast<const sim::AllocationError*>(&e) ? e.what() : "an allocation failed");
     return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "shoal: error: %s\n", e.what());

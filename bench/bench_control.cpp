@@ -3,9 +3,9 @@
 // the plain path (control + arc + arc, libm trig; the reference implementation).
 // items_per_second = agent-substeps per second.
 #include "bench_support.hpp"
-#include "sim/cpu_backend.hpp"
 #include "kernels/control.hpp"
 #include "kernels/integrate.hpp"
+#include "sim/cpu_backend.hpp"
 
 namespace {
 

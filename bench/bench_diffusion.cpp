@@ -16,8 +16,8 @@ void BM_DiffusionAdaptCombine(benchmark::State& st) {
   bench::NeighborScratch s(un, 6);
   s.query(s.build(pts, 6.0), 6.0, 6);
   std::vector<double> wx(un, 100.0), wy(un, 100.0), psi(2 * un);
-  kernels::SensingParams sp{1, 0, kernels::Stream::kFoodDirection, kernels::Stream::kFoodDistance, 0.01, 0.05,
-                            1.0, 118.0, 118.0};
+  kernels::SensingParams sp{
+      1, 0, kernels::Stream::kFoodDirection, kernels::Stream::kFoodDistance, 0.01, 0.05, 1.0, 118.0, 118.0};
   for (auto _ : st) {
     ++sp.step;
     kernels::adapt(sp, {pts.x, pts.y, wx, wy, pts.active, psi});
@@ -36,8 +36,8 @@ void adapt_only(benchmark::State& st, bool lanes) {
   const bench::Points pts(n);
   bench::set_threads(st);
   std::vector<double> wx(un, 100.0), wy(un, 100.0), psi(2 * un);
-  kernels::SensingParams sp{1, 0, kernels::Stream::kPredatorDirection, kernels::Stream::kPredatorDistance, 0.01, 0.05,
-                            1.0, 118.0, 118.0};
+  kernels::SensingParams sp{
+      1, 0, kernels::Stream::kPredatorDirection, kernels::Stream::kPredatorDistance, 0.01, 0.05, 1.0, 118.0, 118.0};
   const kernels::AdaptView v{pts.x, pts.y, wx, wy, pts.active, psi};
   for (auto _ : st) {
     ++sp.step;

@@ -6,8 +6,8 @@
 // the Gpu benchmarks report the reason as an error and the Cpu ones still run.
 #include <cstdlib>
 #include <memory>
-#include <vector>
 #include <string>
+#include <vector>
 
 #include "bench_support.hpp"
 #include "gpu/diffusion.hpp"
@@ -20,8 +20,8 @@
 #include "kernels/diffusion.hpp"
 #include "kernels/integrate.hpp"
 #include "kernels/navigation.hpp"
-#include "sim/navigator.hpp"
 #include "sim/cpu_backend.hpp"
+#include "sim/navigator.hpp"
 #include "sim/simulation.hpp"
 #if defined(SHOAL_BENCH_FRAMES)
 #include "render/video_recorder.hpp"
@@ -51,12 +51,12 @@ gpu::GlContext* context(std::string& why) {
   return ctx.get();
 }
 
-#define SHOAL_NEED_GPU(st)          \
-  std::string why_;                 \
+#define SHOAL_NEED_GPU(st)             \
+  std::string why_;                    \
   gpu::GlContext* ctx = context(why_); \
-  if (ctx == nullptr) {             \
-    (st).SkipWithError(why_.c_str()); \
-    return;                         \
+  if (ctx == nullptr) {                \
+    (st).SkipWithError(why_.c_str());  \
+    return;                            \
   }
 
 // Sizes of this suite: 1e4 to 1e6 (llvmpipe runs the GPU kernels on the same two cores), and 1e7
@@ -136,10 +136,13 @@ struct DiffusionFixture {
   bench::Points pts;
   bench::NeighborScratch s;
   std::vector<double> wx, wy, psi;
-  kernels::SensingParams sp{1, 0, kernels::Stream::kFoodDirection, kernels::Stream::kFoodDistance, 0.01, 0.05,
-                            1.0, 118.0, 118.0};
+  kernels::SensingParams sp{
+      1, 0, kernels::Stream::kFoodDirection, kernels::Stream::kFoodDistance, 0.01, 0.05, 1.0, 118.0, 118.0};
   explicit DiffusionFixture(std::int64_t n)
-      : pts(n), s(static_cast<std::size_t>(n), kNmax), wx(pts.x.size(), 100.0), wy(pts.x.size(), 100.0),
+      : pts(n),
+        s(static_cast<std::size_t>(n), kNmax),
+        wx(pts.x.size(), 100.0),
+        wy(pts.x.size(), 100.0),
         psi(2 * pts.x.size()) {
     s.query(s.build(pts, kRange), kRange, kNmax);
   }
@@ -282,15 +285,19 @@ struct NavigationFixture {
   kernels::GridView g;
   std::vector<double> vp_x, vp_y;
   explicit NavigationFixture(std::int64_t n)
-      : s(bench::cached_simulation(n).state()), np(sim::navigation_params(bench::cached_simulation(n).scene().params)),
-        pts(n), nb(static_cast<std::size_t>(n), kNmax), g(nb.build(pts, kRange)),
-        vp_x(static_cast<std::size_t>(n), 0.5), vp_y(static_cast<std::size_t>(n), -0.5) {
+      : s(bench::cached_simulation(n).state()),
+        np(sim::navigation_params(bench::cached_simulation(n).scene().params)),
+        pts(n),
+        nb(static_cast<std::size_t>(n), kNmax),
+        g(nb.build(pts, kRange)),
+        vp_x(static_cast<std::size_t>(n), 0.5),
+        vp_y(static_cast<std::size_t>(n), -0.5) {
     nb.query(g, kRange, kNmax);
   }
   kernels::NavigationView view() {
-    return {s.x,  s.y,  s.theta, s.wf_x, s.wf_y, s.wp_x,     s.wp_y,     vp_x, vp_y, s.vg_x, s.vg_y, nb.rows, nb.count,
-            kNmax, g,   s.v_x,   s.v_y,  s.delta_x, s.delta_y, s.mode, s.xd, s.yd, s.thetad, s.vd, s.wd,
-            s.evade_x0, s.evade_y0};
+    return {s.x,       s.y,    s.theta, s.wf_x,   s.wf_y,   s.wp_x, s.wp_y, vp_x,       vp_y,
+            s.vg_x,    s.vg_y, nb.rows, nb.count, kNmax,    g,      s.v_x,  s.v_y,      s.delta_x,
+            s.delta_y, s.mode, s.xd,    s.yd,     s.thetad, s.vd,   s.wd,   s.evade_x0, s.evade_y0};
   }
 };
 
@@ -316,10 +323,14 @@ void BM_Gpu_Navigation(benchmark::State& st) {
   zb.upload(f.s.zoh_view());
   gpu::DiffusionBuffers food, pred, group;
   for (gpu::DiffusionBuffers* b : {&food, &pred, &group}) b->reshape(n, 0);
-  food.estimate.upload(0, std::span<const double>(f.s.wf_x)), food.estimate.upload(1, std::span<const double>(f.s.wf_y));
-  pred.estimate.upload(0, std::span<const double>(f.s.wp_x)), pred.estimate.upload(1, std::span<const double>(f.s.wp_y));
-  group.estimate.upload(0, std::span<const double>(f.s.vg_x)), group.estimate.upload(1, std::span<const double>(f.s.vg_y));
-  group.velocity.upload(0, std::span<const double>(f.s.v_x)), group.velocity.upload(1, std::span<const double>(f.s.v_y));
+  food.estimate.upload(0, std::span<const double>(f.s.wf_x)),
+      food.estimate.upload(1, std::span<const double>(f.s.wf_y));
+  pred.estimate.upload(0, std::span<const double>(f.s.wp_x)),
+      pred.estimate.upload(1, std::span<const double>(f.s.wp_y));
+  group.estimate.upload(0, std::span<const double>(f.s.vg_x)),
+      group.estimate.upload(1, std::span<const double>(f.s.vg_y));
+  group.velocity.upload(0, std::span<const double>(f.s.v_x)),
+      group.velocity.upload(1, std::span<const double>(f.s.v_y));
   gpu::NavigationBuffers nav;
   nav.reshape(n);
   nav.nav.upload(0, std::span<const double>(f.vp_x)), nav.nav.upload(1, std::span<const double>(f.vp_y));

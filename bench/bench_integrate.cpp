@@ -1,8 +1,8 @@
 // Integration of the unicycle (kernels/integrate.hpp): one exact-arc pass (the plant or the
 // references) and one RK4 closed-loop step. items_per_second = agents per second.
 #include "bench_support.hpp"
-#include "sim/cpu_backend.hpp"
 #include "kernels/integrate.hpp"
+#include "sim/cpu_backend.hpp"
 
 namespace {
 

@@ -24,9 +24,10 @@ void BM_Navigation(benchmark::State& st) {
   np.predator = true;
   np.range = p.navigation.range;
   np.reunion_range = p.navigation.reunion_range;
-  const kernels::NavigationView v{s.x, s.y, s.theta, s.wf_x, s.wf_y, s.wp_x, s.wp_y, vp_x, vp_y, s.vg_x, s.vg_y,
-                                  nb.rows, nb.count, 6, g, s.v_x, s.v_y, s.delta_x, s.delta_y, s.mode, s.xd, s.yd,
-                                  s.thetad, s.vd, s.wd, s.evade_x0, s.evade_y0};
+  const kernels::NavigationView v{s.x,  s.y,      s.theta, s.wf_x,    s.wf_y,     s.wp_x,    s.wp_y,
+                                  vp_x, vp_y,     s.vg_x,  s.vg_y,    nb.rows,    nb.count,  6,
+                                  g,    s.v_x,    s.v_y,   s.delta_x, s.delta_y,  s.mode,    s.xd,
+                                  s.yd, s.thetad, s.vd,    s.wd,      s.evade_x0, s.evade_y0};
   for (auto _ : st) {
     kernels::navigation(np, v);
     benchmark::DoNotOptimize(s.v_x.data());

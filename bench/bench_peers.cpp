@@ -41,7 +41,9 @@ struct Cloud {
   std::size_t kdtree_get_point_count() const { return p->x.size(); }
   double kdtree_get_pt(std::size_t i, std::size_t dim) const { return dim == 0 ? p->x[i] : p->y[i]; }
   template <class B>
-  bool kdtree_get_bbox(B&) const { return false; }
+  bool kdtree_get_bbox(B&) const {
+    return false;
+  }
 };
 using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 2, std::size_t>;
 
@@ -95,7 +97,12 @@ void BM_PeerTriad(benchmark::State& st) {
   st.SetBytesProcessed(static_cast<std::int64_t>(st.iterations()) * static_cast<std::int64_t>(3 * kN * sizeof(double)));
   st.SetItemsProcessed(static_cast<std::int64_t>(st.iterations()) * static_cast<std::int64_t>(kN));
 }
-BENCHMARK(BM_PeerTriad)->Args({16777216, 1})->Args({16777216, 2})->ArgNames({"n", "threads"})->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PeerTriad)
+    ->Args({16777216, 1})
+    ->Args({16777216, 2})
+    ->ArgNames({"n", "threads"})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

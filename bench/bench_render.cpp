@@ -4,12 +4,12 @@
 // items_per_second is frames per second. Run: bench_render --benchmark_format=json
 #include <benchmark/benchmark.h>
 
+#include <unistd.h>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <numbers>
 #include <random>
-#include <unistd.h>
 #include <vector>
 
 #include "render/video_recorder.hpp"
@@ -130,13 +130,31 @@ void BM_DrawReadbackEncode(benchmark::State& state) {
 }
 
 // Args: agents, msaa samples (4 = the scene default, 0 = none).
-BENCHMARK(BM_DrawReadback)->Args({1000, 4})->Args({100000, 4})->Args({1000000, 4})->Args({100000, 0})
-    ->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_DrawReadback)
+    ->Args({1000, 4})
+    ->Args({100000, 4})
+    ->Args({1000000, 4})
+    ->Args({100000, 0})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
 // Args: agents, video.draw (1 = points, 2 = density).
-BENCHMARK(BM_DrawReadbackDraw)->Args({100000, 1})->Args({100000, 2})->Args({1000000, 1})->Args({1000000, 2})
-    ->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(2.0);
-BENCHMARK(BM_DrawReadbackEncode)->Args({1000, 4})->Args({100000, 4})->Args({1000000, 4})->Args({100000, 0})
-    ->UseRealTime()->Unit(benchmark::kMillisecond)->Iterations(2);
+BENCHMARK(BM_DrawReadbackDraw)
+    ->Args({100000, 1})
+    ->Args({100000, 2})
+    ->Args({1000000, 1})
+    ->Args({1000000, 2})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
+BENCHMARK(BM_DrawReadbackEncode)
+    ->Args({1000, 4})
+    ->Args({100000, 4})
+    ->Args({1000000, 4})
+    ->Args({100000, 0})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(2);
 
 }  // namespace
 

@@ -14,9 +14,9 @@
 
 #include "kernels/grid.hpp"
 #include "kernels/neighbors.hpp"
+#include "scene/scene.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/grid_buffers.hpp"
-#include "scene/scene.hpp"
 #include "sim/simulation.hpp"
 
 namespace shoal::bench {
@@ -89,8 +89,8 @@ struct NeighborScratch {
 
 /// Items per second = agents per iteration times `per_agent` (substeps, steps).
 inline void set_items(benchmark::State& st, double per_agent = 1.0) {
-  st.SetItemsProcessed(static_cast<std::int64_t>(static_cast<double>(st.iterations()) *
-                                                 static_cast<double>(st.range(0)) * per_agent));
+  st.SetItemsProcessed(
+      static_cast<std::int64_t>(static_cast<double>(st.iterations()) * static_cast<double>(st.range(0)) * per_agent));
   st.counters["agents"] = static_cast<double>(st.range(0));
 }
 

@@ -11,8 +11,8 @@
 #include <fstream>
 #include <string>
 
-#include "sim/metrics.hpp"
 #include "scene/scene.hpp"
+#include "sim/metrics.hpp"
 #include "sim/simulation.hpp"
 
 namespace {

@@ -17,9 +17,9 @@
 #include "kernels/integrate.hpp"
 #include "kernels/navigation.hpp"
 #include "kernels/neighbors.hpp"
+#include "sim/cpu_backend.hpp"
 #include "sim/grid_buffers.hpp"
 #include "sim/metrics.hpp"
-#include "sim/cpu_backend.hpp"
 #include "sim/simulation.hpp"
 
 using namespace shoal;
@@ -35,8 +35,7 @@ struct Workload {
   std::vector<std::int32_t> rows;
   std::vector<std::uint8_t> count, flags, active;
   std::vector<double> psi, vp_x, vp_y;  // psi: (x, y) pairs
-  explicit Workload(sim::Scene scene)
-      : sim(std::move(scene)), grid(static_cast<std::size_t>(sim.state().n)) {
+  explicit Workload(sim::Scene scene) : sim(std::move(scene)), grid(static_cast<std::size_t>(sim.state().n)) {
     sim.step();  // a running fleet: estimates, velocities and references set
     s = sim.state();
     control = sim::control_params(sim.scene().params);
@@ -70,8 +69,8 @@ __attribute__((noinline)) void shoal_gate_neighbors(Workload& w) {
 
 __attribute__((noinline)) void shoal_gate_diffusion(Workload& w) {
   for (int r = repeats("diffusion"); r > 0; --r) {
-    const kernels::SensingParams sp{1, 3, kernels::Stream::kFoodDirection, kernels::Stream::kFoodDistance, 0.01, 0.05,
-                                    1.0, 1947.0, 1947.0};
+    const kernels::SensingParams sp{
+        1, 3, kernels::Stream::kFoodDirection, kernels::Stream::kFoodDistance, 0.01, 0.05, 1.0, 1947.0, 1947.0};
     kernels::adapt(sp, {w.s.x, w.s.y, w.s.wf_x, w.s.wf_y, w.active, w.psi});
     kernels::combine(kernels::Weights::kUniform, {w.rows, w.count, 6, w.active, w.psi, w.s.wf_x, w.s.wf_y});
   }
@@ -81,9 +80,10 @@ __attribute__((noinline)) void shoal_gate_navigation(Workload& w) {
   kernels::NavigationParams np;
   np.predator = true;
   sim::FleetState& s = w.s;
-  const kernels::NavigationView v{s.x, s.y, s.theta, s.wf_x, s.wf_y, s.wp_x, s.wp_y, w.vp_x, w.vp_y, s.vg_x, s.vg_y,
-                                  w.rows, w.count, 6, w.g, s.v_x, s.v_y, s.delta_x, s.delta_y, s.mode, s.xd, s.yd,
-                                  s.thetad, s.vd, s.wd, s.evade_x0, s.evade_y0};
+  const kernels::NavigationView v{s.x,    s.y,      s.theta, s.wf_x,    s.wf_y,     s.wp_x,    s.wp_y,
+                                  w.vp_x, w.vp_y,   s.vg_x,  s.vg_y,    w.rows,     w.count,   6,
+                                  w.g,    s.v_x,    s.v_y,   s.delta_x, s.delta_y,  s.mode,    s.xd,
+                                  s.yd,   s.thetad, s.vd,    s.wd,      s.evade_x0, s.evade_y0};
   for (int r = repeats("navigation"); r > 0; --r) kernels::navigation(np, v);
 }
 

@@ -25,7 +25,8 @@ FolderLock::FolderLock(const std::filesystem::path& dir) {
     ::close(fd_);
     fd_ = -1;
     if (e == EWOULDBLOCK)
-      throw FolderBusyError(dir.string() + ": another shoal is writing this folder; wait for it to end or use "
+      throw FolderBusyError(dir.string() +
+                            ": another shoal is writing this folder; wait for it to end or use "
                             "another --out");
     throw std::runtime_error(file.string() + ": cannot lock the folder: " + std::strerror(e));
   }

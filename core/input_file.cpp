@@ -53,8 +53,7 @@ std::string read_input_file(const std::filesystem::path& path, std::string_view 
   if (!S_ISREG(st.st_mode))
     throw InputFileError(p + ": " + w + " is " + type_name(st.st_mode) + ", not a regular file");
   const auto size = static_cast<std::uint64_t>(st.st_size);
-  if (size > limit)
-    throw InputFileError(p + ": " + w + " has " + mib(size) + ", more than the limit of " + mib(limit));
+  if (size > limit) throw InputFileError(p + ": " + w + " has " + mib(size) + ", more than the limit of " + mib(limit));
   // Back to blocking reads for a regular file (O_NONBLOCK has no effect there, but be plain).
   const int flags = ::fcntl(f.fd, F_GETFL);
   if (flags >= 0) (void)::fcntl(f.fd, F_SETFL, flags & ~O_NONBLOCK);
@@ -102,9 +101,12 @@ std::string escape_control(std::string_view m) {
   out.reserve(m.size());
   for (const char c : m) {
     const auto u = static_cast<unsigned char>(c);
-    if (c == '\n') out += "\\n";
-    else if (c == '\r') out += "\\r";
-    else if (c == '\t') out += "\\t";
+    if (c == '\n')
+      out += "\\n";
+    else if (c == '\r')
+      out += "\\r";
+    else if (c == '\t')
+      out += "\\t";
     else if (u < 0x20 || u == 0x7f) {
       static const char* hex = "0123456789abcdef";
       out += "\\x";

@@ -61,7 +61,7 @@ class AtomicFile {
   std::FILE* f_ = nullptr;
   std::string buf_;
   std::uint64_t size_ = 0;
-  Sha256 hash_;             // of the size_ bytes written, when hash_valid_
+  Sha256 hash_;  // of the size_ bytes written, when hash_valid_
   bool hash_valid_ = true;
 };
 
@@ -81,15 +81,24 @@ class CsvWriter {
   /// Ends the row.
   void end_row();
   /// Completes the file (see AtomicFile::commit).
-  void commit() { flush(); file_.commit(); }
+  void commit() {
+    flush();
+    file_.commit();
+  }
   /// Final path.
   const std::filesystem::path& path() const { return file_.path(); }
   /// Bytes of complete rows so far.
   std::uint64_t size() const { return file_.size() + row_.size(); }
   /// Hands complete rows to the OS (before a checkpoint records size()).
-  void sync() { flush(); file_.flush(); }
+  void sync() {
+    flush();
+    file_.flush();
+  }
   /// Cuts the file back to `bytes`, a size() taken earlier at a row boundary.
-  void truncate(std::uint64_t bytes) { flush(); file_.truncate(bytes); }
+  void truncate(std::uint64_t bytes) {
+    flush();
+    file_.truncate(bytes);
+  }
   /// Hex SHA-256 of the size() bytes of complete rows so far (see AtomicFile::sha256).
   std::string sha256() {
     flush();

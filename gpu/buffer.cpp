@@ -64,7 +64,8 @@ void ColumnBuffer::upload_raw(std::size_t c, const void* data, std::size_t bytes
 }
 
 void ColumnBuffer::download_raw(std::size_t c, void* data, std::size_t bytes, std::size_t offset) const {
-  if (c >= columns_ || offset + bytes > stride_ * elem_) throw GpuError("gpu: download past the end of a column buffer");
+  if (c >= columns_ || offset + bytes > stride_ * elem_)
+    throw GpuError("gpu: download past the end of a column buffer");
   if (bytes == 0) return;
   glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, id_);
@@ -78,8 +79,12 @@ void ColumnBuffer::upload(std::size_t c, std::span<const double> v) { upload_raw
 void ColumnBuffer::upload(std::size_t c, std::span<const std::int32_t> v) { upload_raw(c, v.data(), v.size_bytes()); }
 void ColumnBuffer::upload(std::size_t c, std::span<const std::uint32_t> v) { upload_raw(c, v.data(), v.size_bytes()); }
 void ColumnBuffer::download(std::size_t c, std::span<double> v) const { download_raw(c, v.data(), v.size_bytes()); }
-void ColumnBuffer::download(std::size_t c, std::span<std::int32_t> v) const { download_raw(c, v.data(), v.size_bytes()); }
-void ColumnBuffer::download(std::size_t c, std::span<std::uint32_t> v) const { download_raw(c, v.data(), v.size_bytes()); }
+void ColumnBuffer::download(std::size_t c, std::span<std::int32_t> v) const {
+  download_raw(c, v.data(), v.size_bytes());
+}
+void ColumnBuffer::download(std::size_t c, std::span<std::uint32_t> v) const {
+  download_raw(c, v.data(), v.size_bytes());
+}
 
 void ColumnBuffer::download(std::size_t c, std::size_t first, std::span<double> v) const {
   download_raw(c, v.data(), v.size_bytes(), first * sizeof(double));

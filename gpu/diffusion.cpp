@@ -105,7 +105,8 @@ void DiffusionKernels::operator()(kernels::Weights w, const kernels::CombineView
   scratch_.counts.upload_bytes(0, v.count);
   scratch_.active.upload_bytes(0, v.active);
   upload_pairs(scratch_.psi, v.psi);
-  scratch_.estimate.upload(0, std::span<const double>(v.wx)), scratch_.estimate.upload(1, std::span<const double>(v.wy));
+  scratch_.estimate.upload(0, std::span<const double>(v.wx)),
+      scratch_.estimate.upload(1, std::span<const double>(v.wy));
   combine(w, scratch_);
   scratch_.estimate.download(0, v.wx), scratch_.estimate.download(1, v.wy);
 }

@@ -16,23 +16,40 @@ namespace shoal::gpu {
 
 const char* egl_error_name(int code) {
   switch (code) {
-    case EGL_SUCCESS: return "EGL_SUCCESS";
-    case EGL_NOT_INITIALIZED: return "EGL_NOT_INITIALIZED";
-    case EGL_BAD_ACCESS: return "EGL_BAD_ACCESS";
-    case EGL_BAD_ALLOC: return "EGL_BAD_ALLOC";
-    case EGL_BAD_ATTRIBUTE: return "EGL_BAD_ATTRIBUTE";
-    case EGL_BAD_CONTEXT: return "EGL_BAD_CONTEXT";
-    case EGL_BAD_CONFIG: return "EGL_BAD_CONFIG";
-    case EGL_BAD_DISPLAY: return "EGL_BAD_DISPLAY";
-    case EGL_BAD_MATCH: return "EGL_BAD_MATCH";
-    case EGL_BAD_PARAMETER: return "EGL_BAD_PARAMETER";
-    case EGL_CONTEXT_LOST: return "EGL_CONTEXT_LOST";
-    case EGL_BAD_DEVICE_EXT: return "EGL_BAD_DEVICE_EXT";
-    case EGL_BAD_CURRENT_SURFACE: return "EGL_BAD_CURRENT_SURFACE";
-    case EGL_BAD_SURFACE: return "EGL_BAD_SURFACE";
-    case EGL_BAD_NATIVE_PIXMAP: return "EGL_BAD_NATIVE_PIXMAP";
-    case EGL_BAD_NATIVE_WINDOW: return "EGL_BAD_NATIVE_WINDOW";
-    default: return "unknown EGL error";
+    case EGL_SUCCESS:
+      return "EGL_SUCCESS";
+    case EGL_NOT_INITIALIZED:
+      return "EGL_NOT_INITIALIZED";
+    case EGL_BAD_ACCESS:
+      return "EGL_BAD_ACCESS";
+    case EGL_BAD_ALLOC:
+      return "EGL_BAD_ALLOC";
+    case EGL_BAD_ATTRIBUTE:
+      return "EGL_BAD_ATTRIBUTE";
+    case EGL_BAD_CONTEXT:
+      return "EGL_BAD_CONTEXT";
+    case EGL_BAD_CONFIG:
+      return "EGL_BAD_CONFIG";
+    case EGL_BAD_DISPLAY:
+      return "EGL_BAD_DISPLAY";
+    case EGL_BAD_MATCH:
+      return "EGL_BAD_MATCH";
+    case EGL_BAD_PARAMETER:
+      return "EGL_BAD_PARAMETER";
+    case EGL_CONTEXT_LOST:
+      return "EGL_CONTEXT_LOST";
+    case EGL_BAD_DEVICE_EXT:
+      return "EGL_BAD_DEVICE_EXT";
+    case EGL_BAD_CURRENT_SURFACE:
+      return "EGL_BAD_CURRENT_SURFACE";
+    case EGL_BAD_SURFACE:
+      return "EGL_BAD_SURFACE";
+    case EGL_BAD_NATIVE_PIXMAP:
+      return "EGL_BAD_NATIVE_PIXMAP";
+    case EGL_BAD_NATIVE_WINDOW:
+      return "EGL_BAD_NATIVE_WINDOW";
+    default:
+      return "unknown EGL error";
   }
 }
 
@@ -92,9 +109,7 @@ bool gl_lists(std::string_view name) {
 // the reason (and leaves nothing behind) so the caller can try the next device.
 Attempt try_display(EGLDisplay dpy, ContextNeeds needs) {
   Attempt a;
-  auto egl_failed = [&](const std::string& step) {
-    a.why = step + " failed (" + egl_error_name(eglGetError()) + ")";
-  };
+  auto egl_failed = [&](const std::string& step) { a.why = step + " failed (" + egl_error_name(eglGetError()) + ")"; };
   if (eglInitialize(dpy, nullptr, nullptr) != EGL_TRUE) {
     egl_failed("eglInitialize");
     return a;
@@ -125,17 +140,20 @@ Attempt try_display(EGLDisplay dpy, ContextNeeds needs) {
   if (!no_config) {
     // Drawing goes into our own framebuffer objects, so the config only has to allow desktop GL
     // (and a pbuffer where surfaceless contexts are not supported).
-    const EGLint attribs[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_SURFACE_TYPE,
-                              surfaceless ? 0 : EGL_PBUFFER_BIT, EGL_NONE};
+    const EGLint attribs[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_SURFACE_TYPE, surfaceless ? 0 : EGL_PBUFFER_BIT,
+                              EGL_NONE};
     EGLint n = 0;
     if (eglChooseConfig(dpy, attribs, &config, 1, &n) != EGL_TRUE || n < 1) {
-      if (eglGetError() == EGL_SUCCESS) a.why = "eglChooseConfig found no desktop-GL config";
-      else egl_failed("eglChooseConfig");
+      if (eglGetError() == EGL_SUCCESS)
+        a.why = "eglChooseConfig found no desktop-GL config";
+      else
+        egl_failed("eglChooseConfig");
       return give_up();
     }
   }
-  const EGLint attribs[] = {EGL_CONTEXT_MAJOR_VERSION, 4, EGL_CONTEXT_MINOR_VERSION, 3,
-                            EGL_CONTEXT_OPENGL_PROFILE_MASK, EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
+  const EGLint attribs[] = {
+      EGL_CONTEXT_MAJOR_VERSION,           4,       EGL_CONTEXT_MINOR_VERSION, 3, EGL_CONTEXT_OPENGL_PROFILE_MASK,
+      EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
   a.context = eglCreateContext(dpy, config, EGL_NO_CONTEXT, attribs);
   if (a.context == EGL_NO_CONTEXT) {
     egl_failed("eglCreateContext(OpenGL 4.3 core)");
@@ -188,9 +206,10 @@ std::string gl_string(GLenum name) {
 
 GlContext::GlContext(ContextNeeds needs) {
   const std::string prefix = needs == ContextNeeds::kCompute ? "gpu: no usable OpenGL 4.3 core context with fp64"
-                                                              : "gpu: no usable OpenGL 4.3 core context";
+                                                             : "gpu: no usable OpenGL 4.3 core context";
   const char* client = eglQueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS);
-  if (client == nullptr) throw GpuError(prefix + ": EGL has no client extensions (no EGL 1.5 / EGL_EXT_client_extensions)");
+  if (client == nullptr)
+    throw GpuError(prefix + ": EGL has no client extensions (no EGL 1.5 / EGL_EXT_client_extensions)");
   auto get_platform_display = load<PFNEGLGETPLATFORMDISPLAYEXTPROC>("eglGetPlatformDisplayEXT");
   if (get_platform_display == nullptr || !listed(client, "EGL_EXT_platform_base"))
     throw GpuError(prefix + ": eglGetPlatformDisplayEXT unavailable (no EGL_EXT_platform_base)");
@@ -203,7 +222,8 @@ GlContext::GlContext(ContextNeeds needs) {
     char* end = nullptr;
     want = std::strtol(choice.c_str(), &end, 10);
     if (end == choice.c_str() || *end != '\0' || want < 0)
-      throw GpuError(std::string("gpu: ") + kEglDeviceEnv + "='" + choice + "' is neither a device index nor 'surfaceless'");
+      throw GpuError(std::string("gpu: ") + kEglDeviceEnv + "='" + choice +
+                     "' is neither a device index nor 'surfaceless'");
   }
   std::vector<Candidate> candidates;
   const bool can_enumerate = listed(client, "EGL_EXT_device_enumeration") && listed(client, "EGL_EXT_platform_device");
@@ -239,8 +259,10 @@ GlContext::GlContext(ContextNeeds needs) {
   std::string tried;
   for (const Candidate& c : candidates) {
     Attempt a;
-    if (c.display == EGL_NO_DISPLAY) a.why = "eglGetPlatformDisplayEXT failed";
-    else a = try_display(c.display, needs);
+    if (c.display == EGL_NO_DISPLAY)
+      a.why = "eglGetPlatformDisplayEXT failed";
+    else
+      a = try_display(c.display, needs);
     if (a.context != EGL_NO_CONTEXT) {
       display_ = c.display;
       context_ = a.context;

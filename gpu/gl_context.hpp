@@ -24,11 +24,11 @@ struct MemoryInfo {
 
 /// Limits of the context that the kernels size their dispatches and buffers by.
 struct ComputeLimits {
-  std::int64_t max_ssbo_bytes = 0;     ///< GL_MAX_SHADER_STORAGE_BLOCK_SIZE
-  int max_compute_ssbo_blocks = 0;     ///< GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS
-  int max_group_count_x = 0;           ///< GL_MAX_COMPUTE_WORK_GROUP_COUNT[0]
-  int max_group_count_y = 0;           ///< GL_MAX_COMPUTE_WORK_GROUP_COUNT[1]
-  int ssbo_offset_alignment = 1;       ///< GL_SHADER_STORAGE_BUFFER_OFFSET_ALIGNMENT, bytes
+  std::int64_t max_ssbo_bytes = 0;  ///< GL_MAX_SHADER_STORAGE_BLOCK_SIZE
+  int max_compute_ssbo_blocks = 0;  ///< GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS
+  int max_group_count_x = 0;        ///< GL_MAX_COMPUTE_WORK_GROUP_COUNT[0]
+  int max_group_count_y = 0;        ///< GL_MAX_COMPUTE_WORK_GROUP_COUNT[1]
+  int ssbo_offset_alignment = 1;    ///< GL_SHADER_STORAGE_BUFFER_OFFSET_ALIGNMENT, bytes
 };
 
 /// What a user of the context needs beyond a GL 4.3 core profile.

@@ -1,29 +1,29 @@
 #include "gpu/gpu_backend.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
-#include <array>
 #include <future>
-#include <optional>
 #include <initializer_list>
+#include <optional>
 #include <type_traits>
 
+#include "gpu/diffusion.hpp"
 #include "gpu/gl.hpp"
 #include "gpu/gl_context.hpp"
-#include "gpu/shader.hpp"
 #include "gpu/gpu_error.hpp"
-#include "gpu/diffusion.hpp"
 #include "gpu/grid.hpp"
 #include "gpu/navigation.hpp"
+#include "gpu/shader.hpp"
 #include "gpu/zoh_substeps.hpp"
 #include "kernels/fleet_summary.hpp"
 #include "kernels/neighbors.hpp"
 #include "kernels/parallel.hpp"
-#include "sim/metrics.hpp"
-#include "sim/grid_buffers.hpp"
-#include "sim/navigator.hpp"
 #include "sim/cpu_backend.hpp"
+#include "sim/grid_buffers.hpp"
+#include "sim/metrics.hpp"
+#include "sim/navigator.hpp"
 
 namespace shoal::gpu {
 
@@ -76,11 +76,16 @@ struct DeviceColumns {
 // cell list for the metrics.
 struct DeviceNavigation {
   DeviceNavigation(GlContext& ctx, const sim::SceneParams& p, std::size_t n)
-      : grid_kernels(ctx), diffusion(ctx), kernels(ctx),
+      : grid_kernels(ctx),
+        diffusion(ctx),
+        kernels(ctx),
         metrics{metrics_program(0), metrics_program(1), metrics_program(2), metrics_program(3)},
         params(sim::navigation_params(p)),
-        n_max(static_cast<std::size_t>(p.navigation.n_max)), host_grid(n),
-        host_rows(n * n_max, -1), host_counts(n, 0), host_active(n, 1) {}
+        n_max(static_cast<std::size_t>(p.navigation.n_max)),
+        host_grid(n),
+        host_rows(n * n_max, -1),
+        host_counts(n, 0),
+        host_active(n, 1) {}
   static ComputeProgram metrics_program(int pass) {
     return ComputeProgram("metrics.comp", {"LOCAL_SIZE 64", "PASS " + std::to_string(pass)});
   }
@@ -312,11 +317,20 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     const std::size_t n = state_.n, cols = needs.estimates && nav_ ? R::kColumns : R::kPlainColumns;
     const std::size_t mode_bytes = (n + 3) / 4 * 4, bytes = cols * n * 8 + mode_bytes;
     if (!rows_ || rows_->size() != bytes) rows_ = std::make_unique<ReadbackBuffer>(bytes);
-    const std::array<std::pair<const ColumnBuffer*, std::size_t>, R::kColumns> from = {{
-        {&c_.zoh.plant, 0}, {&c_.zoh.plant, 1}, {&c_.zoh.plant, 2}, {&c_.zoh.inputs, 0}, {&c_.zoh.inputs, 1},
-        {&c_.zoh.reference, 0}, {&c_.zoh.reference, 1}, {&c_.zoh.reference, 2}, {&c_.zoh.drive, 0},
-        {&c_.zoh.drive, 1}, {&c_.food.estimate, 0}, {&c_.food.estimate, 1}, {&c_.pred.estimate, 0},
-        {&c_.pred.estimate, 1}}};
+    const std::array<std::pair<const ColumnBuffer*, std::size_t>, R::kColumns> from = {{{&c_.zoh.plant, 0},
+                                                                                        {&c_.zoh.plant, 1},
+                                                                                        {&c_.zoh.plant, 2},
+                                                                                        {&c_.zoh.inputs, 0},
+                                                                                        {&c_.zoh.inputs, 1},
+                                                                                        {&c_.zoh.reference, 0},
+                                                                                        {&c_.zoh.reference, 1},
+                                                                                        {&c_.zoh.reference, 2},
+                                                                                        {&c_.zoh.drive, 0},
+                                                                                        {&c_.zoh.drive, 1},
+                                                                                        {&c_.food.estimate, 0},
+                                                                                        {&c_.food.estimate, 1},
+                                                                                        {&c_.pred.estimate, 0},
+                                                                                        {&c_.pred.estimate, 1}}};
     snap_ = {};
     for (std::size_t k = 0; k < cols; ++k) {
       from[k].first->copy_to(from[k].second, rows_->id(), k * n * 8, n * 8);
@@ -405,11 +419,16 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     if (!nav_) return;
     DeviceNavigation& d = *nav_;
     const sim::FleetState& s = state_;
-    c_.food.estimate.upload(0, std::span<const double>(s.wf_x)), c_.food.estimate.upload(1, std::span<const double>(s.wf_y));
-    c_.pred.estimate.upload(0, std::span<const double>(s.wp_x)), c_.pred.estimate.upload(1, std::span<const double>(s.wp_y));
-    c_.group.estimate.upload(0, std::span<const double>(s.vg_x)), c_.group.estimate.upload(1, std::span<const double>(s.vg_y));
-    c_.group.velocity.upload(0, std::span<const double>(s.v_x)), c_.group.velocity.upload(1, std::span<const double>(s.v_y));
-    c_.nav.nav.upload(2, std::span<const double>(s.evade_x0)), c_.nav.nav.upload(3, std::span<const double>(s.evade_y0));
+    c_.food.estimate.upload(0, std::span<const double>(s.wf_x)),
+        c_.food.estimate.upload(1, std::span<const double>(s.wf_y));
+    c_.pred.estimate.upload(0, std::span<const double>(s.wp_x)),
+        c_.pred.estimate.upload(1, std::span<const double>(s.wp_y));
+    c_.group.estimate.upload(0, std::span<const double>(s.vg_x)),
+        c_.group.estimate.upload(1, std::span<const double>(s.vg_y));
+    c_.group.velocity.upload(0, std::span<const double>(s.v_x)),
+        c_.group.velocity.upload(1, std::span<const double>(s.v_y));
+    c_.nav.nav.upload(2, std::span<const double>(s.evade_x0)),
+        c_.nav.nav.upload(3, std::span<const double>(s.evade_y0));
     c_.nav.wp_prev.upload(0, std::span<const double>(s.wp_prev_x));
     c_.nav.wp_prev.upload(1, std::span<const double>(s.wp_prev_y));
     c_.nav.caught.upload_bytes(0, s.caught);
@@ -477,7 +496,8 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
       m.reached = count(11), m.active = count(12), m.forage = count(13), m.evade = count(14), m.captured = count(15);
       m.close = count(16), m.spacing_pairs = count(17), m.roots = count(18), m.in_band = count(19);
     }
-    const sim::MetricsInput in{.p = p_, .s = state_, .neighbors = {}, .grid = {}, .step = step, .t = t, .captures = captures};
+    const sim::MetricsInput in{
+        .p = p_, .s = state_, .neighbors = {}, .grid = {}, .step = step, .t = t, .captures = captures};
     ++device_metrics_;
     return sim::metrics_from_partials(in, std::span(parts).first(agent_blocks), std::span(parts).subspan(agent_blocks));
   }
@@ -491,7 +511,14 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
 
   // The parts of the host mirror that readers ask to be current (bits).
   enum Part : unsigned {
-    kPlant = 1, kReference = 2, kInputs = 4, kMode = 8, kFlags = 16, kEstimates = 32, kRest = 64, kAll = 127
+    kPlant = 1,
+    kReference = 2,
+    kInputs = 4,
+    kMode = 8,
+    kFlags = 16,
+    kEstimates = 32,
+    kRest = 64,
+    kAll = 127
   };
   // Brings `parts` of the host mirror up to date with the device (only those that are not).
   void bring(unsigned parts) {
@@ -530,26 +557,26 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
 
   const sim::SceneParams& p_;
   std::shared_ptr<GlContext> ctx_;  // the process's one context (the renderer draws in it too)
-  sim::FleetState state_;  // the host mirror: current after state(), restore() or construction
+  sim::FleetState state_;           // the host mirror: current after state(), restore() or construction
   kernels::ControlParams control_;
   ZohKernel zoh_;
-  DeviceColumns c_;  // every device buffer
+  DeviceColumns c_;                        // every device buffer
   std::unique_ptr<DeviceNavigation> nav_;  // null without navigation
-  unsigned current_ = kAll;  // Part bits of the host mirror that hold the device's values
-  std::unique_ptr<ReadbackBuffer> rows_;  // the row snapshot's client memory (GL 4.4)
+  unsigned current_ = kAll;                // Part bits of the host mirror that hold the device's values
+  std::unique_ptr<ReadbackBuffer> rows_;   // the row snapshot's client memory (GL 4.4)
   sim::RowSnapshot snap_;
   std::promise<void> rows_ready_;
   bool rows_pending_ = false;
   std::int64_t async_snapshots_ = 0, device_metrics_ = 0;
   static constexpr unsigned kFrameLocalSize = 128;
-  ComputeProgram frame_;               // gpu/shaders/frame_instances.comp
-  ComputeProgram guard_, first_flag_;  // first_non_finite.comp, first_flag.comp
-  ComputeProgram summary_;             // fleet_summary.comp
+  ComputeProgram frame_;                // gpu/shaders/frame_instances.comp
+  ComputeProgram guard_, first_flag_;   // first_non_finite.comp, first_flag.comp
+  ComputeProgram summary_;              // fleet_summary.comp
   mutable ColumnBuffer summary_parts_;  // its block partials, then the total (shaped per call)
   ComputeProgram density_;              // density_splat.comp
   mutable ColumnBuffer density_sums_;   // its low and high words per cell (shaped per call)
   mutable std::int64_t device_density_ = 0;
-  ColumnBuffer first_;                 // their result
+  ColumnBuffer first_;  // their result
   mutable std::int64_t device_frames_ = 0;
 };
 

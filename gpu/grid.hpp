@@ -21,16 +21,16 @@ class GlContext;
 /// Device columns of a GPU cell list over n agents: the inputs (positions, active bytes), the
 /// built grid (start table, entries' x, y and id, cx, cy) and the scratch of the build.
 struct GridBuffers {
-  std::size_t n = 0;          ///< agents
-  std::size_t table = 0;      ///< buckets (kernels::grid_sizes(n).table)
+  std::size_t n = 0;      ///< agents
+  std::size_t table = 0;  ///< buckets (kernels::grid_sizes(n).table)
   int log2_table = 0;
-  double cell = 1.0, inv_cell = 1.0;  ///< of the last build, m and 1/m
-  bool ok = false;            ///< false when the last build's cell size was invalid (grid empty)
-  ColumnBuffer position;      ///< in: x, y by agent (2 columns)
-  ColumnBuffer active;        ///< in: active bytes (used when masked)
-  ColumnBuffer start;         ///< out: table + 1 offsets
-  ColumnBuffer entry_pos;     ///< out: x, y by entry (2 columns)
-  ColumnBuffer entry_int;     ///< out: id, cx, cy by entry (3 columns)
+  double cell = 1.0, inv_cell = 1.0;       ///< of the last build, m and 1/m
+  bool ok = false;                         ///< false when the last build's cell size was invalid (grid empty)
+  ColumnBuffer position;                   ///< in: x, y by agent (2 columns)
+  ColumnBuffer active;                     ///< in: active bytes (used when masked)
+  ColumnBuffer start;                      ///< out: table + 1 offsets
+  ColumnBuffer entry_pos;                  ///< out: x, y by entry (2 columns)
+  ColumnBuffer entry_int;                  ///< out: id, cx, cy by entry (3 columns)
   ColumnBuffer bucket_of, cursor, staged;  ///< scratch
   std::vector<ColumnBuffer> scan_sums;     ///< scratch: block totals per level of the scan
   /// Shapes every buffer for n agents.

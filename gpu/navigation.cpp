@@ -34,7 +34,8 @@ void check_navigation_limits(GlContext& ctx) {
   if (blocks < kNavigationStorageBlocks)
     throw GpuError("gpu: " + ctx.renderer() + " gives " + std::to_string(blocks) +
                    " shader storage blocks per compute shader (GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS); the "
-                   "navigation kernel needs " + std::to_string(kNavigationStorageBlocks));
+                   "navigation kernel needs " +
+                   std::to_string(kNavigationStorageBlocks));
 }
 
 NavigationKernels::NavigationKernels(GlContext& ctx)

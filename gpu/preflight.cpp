@@ -67,9 +67,9 @@ Preflight preflight(const sim::SceneParams& p) {
     return out;
   }
   if (need > free->bytes)
-    throw sim::SceneError("scene.backend = \"gpu\": the fleet needs about " + mib(need) + " of GPU memory, more than the " +
-                          std::to_string(free->bytes >> 20) + " MiB free on " + out.context->renderer() + " (" +
-                          free->source + ")");
+    throw sim::SceneError("scene.backend = \"gpu\": the fleet needs about " + mib(need) +
+                          " of GPU memory, more than the " + std::to_string(free->bytes >> 20) + " MiB free on " +
+                          out.context->renderer() + " (" + free->source + ")");
   return out;
 }
 

@@ -1,8 +1,8 @@
 #include "gpu/shader.hpp"
 
 #include <algorithm>
-#include <regex>
 #include <cstring>
+#include <regex>
 #include <sstream>
 
 #include "gpu/gl.hpp"
@@ -55,8 +55,7 @@ void expand(const std::string& file, std::string& out, std::vector<std::string>&
       continue;
     }
     if (top && line_no == 1) {
-      if (line.rfind("#version", 0) != 0)
-        throw GpuError("gpu: " + files[0] + ":1: the first line must be #version");
+      if (line.rfind("#version", 0) != 0) throw GpuError("gpu: " + files[0] + ":1: the first line must be #version");
       out += line + "\n";
       for (const std::string& d : defines) out += "#define " + d + "\n";
       out += "#line 2 0\n";
@@ -69,11 +68,15 @@ void expand(const std::string& file, std::string& out, std::vector<std::string>&
 
 std::string info_log(GLuint object, bool program) {
   GLint len = 0;
-  if (program) glGetProgramiv(object, GL_INFO_LOG_LENGTH, &len);
-  else glGetShaderiv(object, GL_INFO_LOG_LENGTH, &len);
+  if (program)
+    glGetProgramiv(object, GL_INFO_LOG_LENGTH, &len);
+  else
+    glGetShaderiv(object, GL_INFO_LOG_LENGTH, &len);
   std::string log(static_cast<std::size_t>(std::max(len, 1)), '\0');
-  if (program) glGetProgramInfoLog(object, len, nullptr, log.data());
-  else glGetShaderInfoLog(object, len, nullptr, log.data());
+  if (program)
+    glGetProgramInfoLog(object, len, nullptr, log.data());
+  else
+    glGetShaderInfoLog(object, len, nullptr, log.data());
   log.resize(std::strlen(log.c_str()));
   return log;
 }
@@ -172,7 +175,9 @@ int ComputeProgram::uniform(const char* name) const {
 }
 
 // Setters follow GL: a uniform the driver optimised away (location -1) is ignored.
-void ComputeProgram::set(const char* name, double v) const { glProgramUniform1d(id_, glGetUniformLocation(id_, name), v); }
+void ComputeProgram::set(const char* name, double v) const {
+  glProgramUniform1d(id_, glGetUniformLocation(id_, name), v);
+}
 void ComputeProgram::set(const char* name, std::int32_t v) const {
   glProgramUniform1i(id_, glGetUniformLocation(id_, name), v);
 }
@@ -184,7 +189,8 @@ void ComputeProgram::set(const char* name, double a, double b, double c) const {
 }
 void ComputeProgram::set_u64(const char* name, std::uint64_t v) const {
   // uvec2(lo, hi), the order unpackUint2x32-style helpers in common.glsl use.
-  glProgramUniform2ui(id_, glGetUniformLocation(id_, name), static_cast<GLuint>(v & 0xffffffffu), static_cast<GLuint>(v >> 32));
+  glProgramUniform2ui(id_, glGetUniformLocation(id_, name), static_cast<GLuint>(v & 0xffffffffu),
+                      static_cast<GLuint>(v >> 32));
 }
 
 void ComputeProgram::dispatch(std::size_t items, unsigned local_size) const {
@@ -200,7 +206,8 @@ void ComputeProgram::dispatch(std::size_t items, unsigned local_size) const {
   // The next kernel or readback sees this one's writes.
   glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT | GL_BUFFER_UPDATE_BARRIER_BIT);
   const GLenum e = glGetError();
-  if (e != GL_NO_ERROR) throw GpuError("gpu: glDispatchCompute of " + name_ + " failed (GL error " + std::to_string(e) + ")");
+  if (e != GL_NO_ERROR)
+    throw GpuError("gpu: glDispatchCompute of " + name_ + " failed (GL error " + std::to_string(e) + ")");
 }
 
 }  // namespace shoal::gpu

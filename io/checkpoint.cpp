@@ -15,11 +15,11 @@
 #include <sstream>
 #include <type_traits>
 
-#include "shoal/version.hpp"
 #include "core/input_file.hpp"
 #include "core/output.hpp"
-#include "scene/scene_schema.hpp"
 #include "core/sha256.hpp"
+#include "scene/scene_schema.hpp"
+#include "shoal/version.hpp"
 #include "sim/simulation.hpp"
 
 namespace shoal::sim {
@@ -135,7 +135,8 @@ class Reader {
     if (v.size() % sizeof(T) != 0) throw error("record " + name + " has the wrong size");
     const std::size_t n = v.size() / sizeof(T);
     if (count != static_cast<std::size_t>(-1) && n != count)
-      throw error("column " + name + " has " + std::to_string(n) + " entries, the scene needs " + std::to_string(count));
+      throw error("column " + name + " has " + std::to_string(n) + " entries, the scene needs " +
+                  std::to_string(count));
     c.resize(n);
     if (n) std::memcpy(c.data(), v.data(), v.size());
   }
@@ -191,7 +192,8 @@ std::string checkpoint_bytes(const Simulation& sim, const RunTotals& progress, c
   w.scalar("sim.captures", sim.captures());
   const FleetState& st = sim.state();
   w.scalar("state.n", static_cast<std::uint64_t>(st.n));
-  FleetState::for_each_column(st, [&](const ColumnInfo& c, const auto& col) { w.array("column." + std::string(c.name), col); });
+  FleetState::for_each_column(
+      st, [&](const ColumnInfo& c, const auto& col) { w.array("column." + std::string(c.name), col); });
   const std::uint8_t active = st.predator.active ? 1 : 0;
   w.scalar("predator.active", active);
   w.array("predator.fields", predator_fields(st.predator));
@@ -208,7 +210,8 @@ std::string checkpoint_bytes(const Simulation& sim, const RunTotals& progress, c
   w.scalar("run.last_metrics", progress.last);
   w.scalar("run.wall_seconds", progress.wall_seconds);
   w.scalar("run.samples", static_cast<std::uint64_t>(progress.samples.size()));
-  for (std::size_t i = 0; i < progress.samples.size(); ++i) w.array("run.sample." + std::to_string(i), progress.samples[i]);
+  for (std::size_t i = 0; i < progress.samples.size(); ++i)
+    w.array("run.sample." + std::to_string(i), progress.samples[i]);
   w.text("run.id", progress.run_id);
   w.scalar("run.outputs", static_cast<std::uint64_t>(progress.outputs.size()));
   for (std::size_t i = 0; i < progress.outputs.size(); ++i) {

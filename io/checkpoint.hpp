@@ -13,10 +13,10 @@
 #include <vector>
 
 #include "kernels/unicycle.hpp"
-#include "sim/fleet_state.hpp"
-#include "sim/simulation.hpp"
-#include "sim/metrics.hpp"
 #include "scene/scene.hpp"
+#include "sim/fleet_state.hpp"
+#include "sim/metrics.hpp"
+#include "sim/simulation.hpp"
 
 namespace shoal::sim {
 
@@ -38,9 +38,9 @@ inline constexpr std::string_view kCheckpointName = "checkpoint.bin";
 /// SHA-256 binding the checkpoint to exactly those contents (the file's first `length` bytes for
 /// the CSVs; for agents.h5 the frame chain of io/trajectory_writer.hpp).
 struct OutputState {
-  std::string name;         ///< file name inside the folder
+  std::string name;          ///< file name inside the folder
   std::uint64_t length = 0;  ///< bytes (CSV) or frames (HDF5)
-  std::string sha256;       ///< 64 hex digits
+  std::string sha256;        ///< 64 hex digits
   bool operator==(const OutputState&) const = default;
 };
 
@@ -53,12 +53,12 @@ struct RunTotals {
   double min_pair_dist = kInfinity;      ///< minimum so far, m (+inf before any pair)
   double min_predator_dist = kInfinity;  ///< minimum so far, m (+inf before any)
   std::int64_t max_components = 0;
-  double reach_time = -1;          ///< first t with >= 90% of agents within reach, s; -1 = not yet
-  StepMetrics last;                ///< metrics of the last step that computed them
+  double reach_time = -1;  ///< first t with >= 90% of agents within reach, s; -1 = not yet
+  StepMetrics last;        ///< metrics of the last step that computed them
   std::vector<std::vector<kernels::TrackingError>> samples;  ///< single-agent error samples taken so far
-  std::vector<OutputState> outputs;  ///< every output's length and SHA-256 at the checkpoint
-  std::string run_id;              ///< the run's id (run.json, every checkpoint, agents.h5)
-  double wall_seconds = 0;         ///< wall time spent so far, s (not part of the trajectory)
+  std::vector<OutputState> outputs;                          ///< every output's length and SHA-256 at the checkpoint
+  std::string run_id;                                        ///< the run's id (run.json, every checkpoint, agents.h5)
+  double wall_seconds = 0;                                   ///< wall time spent so far, s (not part of the trajectory)
 
   /// Folds one step's metrics into the totals.
   void add(const StepMetrics& m);
@@ -70,10 +70,10 @@ struct RunTotals {
 struct Checkpoint {
   std::string scene_text, scene_origin, scene_sha256;
   std::vector<std::string> overrides;
-  std::string parameters;     ///< "key=value" lines of the resolved scene, to detect a changed schema
-  std::string git_revision;   ///< build that wrote it
-  std::string command_line;   ///< of the original run
-  std::int64_t substep = 0;   ///< control substeps completed
+  std::string parameters;    ///< "key=value" lines of the resolved scene, to detect a changed schema
+  std::string git_revision;  ///< build that wrote it
+  std::string command_line;  ///< of the original run
+  std::int64_t substep = 0;  ///< control substeps completed
   std::int64_t captures = 0;
   FleetState state;
   std::vector<std::int32_t> neighbors;

@@ -42,10 +42,13 @@ class CsvTrajectoryReader final : public TrajectoryReader {
     std::string header;
     if (!std::getline(in_, header)) throw TrajectoryError(path_.string() + ": empty");
     if (!header.empty() && header.back() == '\r') header.pop_back();
-    if (header == kAgentsHeader) fields_ = 17;
-    else if (header == std::string(kAgentsHeader) + std::string(kEstimateColumns)) fields_ = 21;
+    if (header == kAgentsHeader)
+      fields_ = 17;
+    else if (header == std::string(kAgentsHeader) + std::string(kEstimateColumns))
+      fields_ = 21;
     else
-      throw TrajectoryError(path_.string() + ": not a shoal agents.csv (header is not " + std::string(kAgentsHeader) + ")");
+      throw TrajectoryError(path_.string() + ": not a shoal agents.csv (header is not " + std::string(kAgentsHeader) +
+                            ")");
     line_no_ = 1;
     have_pending_ = read_row();
   }
@@ -56,8 +59,8 @@ class CsvTrajectoryReader final : public TrajectoryReader {
     f.t = row_[1];
     do {
       if (row_[2] != static_cast<double>(f.size()))
-        throw TrajectoryError(path_.string() + ":" + std::to_string(line_no_) + ": agent id " + std::to_string(row_[2]) +
-                              " out of order (expected " + std::to_string(f.size()) + ")");
+        throw TrajectoryError(path_.string() + ":" + std::to_string(line_no_) + ": agent id " +
+                              std::to_string(row_[2]) + " out of order (expected " + std::to_string(f.size()) + ")");
       auto cols = columns(f);
       for (std::size_t c = 0; c < cols.size(); ++c) cols[c]->push_back(row_[3 + c]);
       f.mode.push_back(static_cast<std::uint8_t>(row_[16]));
@@ -93,15 +96,16 @@ class CsvTrajectoryReader final : public TrajectoryReader {
         double v = std::numeric_limits<double>::quiet_NaN();
         if (!s.empty() && s != "\r") {
           const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-          if (r.ec != std::errc()) throw TrajectoryError(path_.string() + ":" + std::to_string(line_no_) + ": not a number");
+          if (r.ec != std::errc())
+            throw TrajectoryError(path_.string() + ":" + std::to_string(line_no_) + ": not a number");
         }
         row_[field++] = v;
         if (end == line.size()) break;
         start = end + 1;
       }
       if (field != fields_)
-        throw TrajectoryError(path_.string() + ":" + std::to_string(line_no_) + ": expected " + std::to_string(fields_) +
-                              " fields");
+        throw TrajectoryError(path_.string() + ":" + std::to_string(line_no_) + ": expected " +
+                              std::to_string(fields_) + " fields");
       return true;
     }
     return false;
@@ -123,7 +127,8 @@ class Hdf5TrajectoryReader final : public TrajectoryReader {
     if (file_ < 0) throw TrajectoryError(path_.string() + ": not a readable HDF5 file");
     for (std::size_t d = 0; d < kNames.size(); ++d) {
       ids_[d] = H5Dopen2(file_, kNames[d], H5P_DEFAULT);
-      if (ids_[d] < 0) throw TrajectoryError(path_.string() + ": no dataset /" + kNames[d] + " (not a shoal agents.h5)");
+      if (ids_[d] < 0)
+        throw TrajectoryError(path_.string() + ": no dataset /" + kNames[d] + " (not a shoal agents.h5)");
     }
     // The estimates (output.estimates) are optional datasets.
     for (std::size_t e = 0; e < kEstimateNames.size(); ++e) {
@@ -173,7 +178,9 @@ class Hdf5TrajectoryReader final : public TrajectoryReader {
   }
 
  private:
-  void read(std::size_t d, void* out, hsize_t count, hid_t type) { read_id(ids_[d], kNames[d], out, count, type, d >= 2); }
+  void read(std::size_t d, void* out, hsize_t count, hid_t type) {
+    read_id(ids_[d], kNames[d], out, count, type, d >= 2);
+  }
   void read_id(hid_t id, const char* name, void* out, hsize_t count, hid_t type, bool) {
     const hid_t space = H5Dget_space(id);
     const hsize_t start[2] = {next_, 0}, cnt[2] = {1, count};
@@ -185,7 +192,7 @@ class Hdf5TrajectoryReader final : public TrajectoryReader {
     H5Sclose(space);
     if (r < 0) throw TrajectoryError(path_.string() + ": cannot read /" + name + " at frame " + std::to_string(next_));
   }
-  static constexpr std::array<const char*, 16> kNames = {"t",  "step", "x",      "y",  "theta", "u1", "u2", "xd",
+  static constexpr std::array<const char*, 16> kNames = {"t",  "step",   "x",  "y",  "theta", "u1", "u2",     "xd",
                                                          "yd", "thetad", "vd", "wd", "zx",    "zy", "ztheta", "mode"};
   fs::path path_;
   hid_t file_ = -1;
@@ -206,7 +213,8 @@ std::unique_ptr<TrajectoryReader> open_trajectory(const fs::path& run_dir) {
   std::error_code ec;
   if (fs::exists(run_dir / "agents.h5", ec)) return std::make_unique<Hdf5TrajectoryReader>(run_dir / "agents.h5");
   if (fs::exists(run_dir / "agents.csv", ec)) return std::make_unique<CsvTrajectoryReader>(run_dir / "agents.csv");
-  throw TrajectoryError(run_dir.string() + ": no agents.csv or agents.h5 (the run was made with output.agents = false)");
+  throw TrajectoryError(run_dir.string() +
+                        ": no agents.csv or agents.h5 (the run was made with output.agents = false)");
 }
 
 }  // namespace shoal::sim

@@ -18,8 +18,8 @@ class TrajectoryError : public std::runtime_error {
 
 /// Every agent at one written instant; the columns of agents.csv, SI units, angles in radians.
 struct TrajectoryFrame {
-  double t = 0;            ///< s
-  std::int64_t step = 0;   ///< navigation steps completed at t
+  double t = 0;           ///< s
+  std::int64_t step = 0;  ///< navigation steps completed at t
   std::vector<double> x, y, theta, u1, u2, xd, yd, thetad, vd, wd, zx, zy, ztheta;
   std::vector<std::uint8_t> mode;  ///< kernels::Mode
   /// Food and predator estimates w^f, w^p (4.4), m: stored only with output.estimates (else empty).

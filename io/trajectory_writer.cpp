@@ -20,13 +20,13 @@
 #include <span>
 #include <vector>
 
-#include "kernels/unicycle.hpp"
-#include "shoal/version.hpp"
-#include "io/checkpoint.hpp"
 #include "core/input_file.hpp"
 #include "core/output.hpp"
-#include "scene/scene_schema.hpp"
 #include "core/sha256.hpp"
+#include "io/checkpoint.hpp"
+#include "kernels/unicycle.hpp"
+#include "scene/scene_schema.hpp"
+#include "shoal/version.hpp"
 #include "sim/row_snapshot.hpp"
 
 namespace shoal::sim {
@@ -39,16 +39,19 @@ namespace {
 class CsvTrajectory final : public TrajectoryWriter {
  public:
   CsvTrajectory(const fs::path& dir, bool estimates, const TrajectoryResume* resume) : estimates_(estimates) {
-    if (resume) w_.emplace(dir / "agents.csv", resume->position, resume->prefix ? &*resume->prefix : nullptr);
-    else if (estimates) w_.emplace(dir / "agents.csv", std::string(kAgentsHeader) + std::string(kEstimateColumns));
-    else w_.emplace(dir / "agents.csv", kAgentsHeader);
+    if (resume)
+      w_.emplace(dir / "agents.csv", resume->position, resume->prefix ? &*resume->prefix : nullptr);
+    else if (estimates)
+      w_.emplace(dir / "agents.csv", std::string(kAgentsHeader) + std::string(kEstimateColumns));
+    else
+      w_.emplace(dir / "agents.csv", kAgentsHeader);
   }
   void write(const RowSnapshot& r) override {
     using R = RowSnapshot;
     const auto& c = r.col;
     for (std::size_t i = 0; i < r.n; ++i) {
-      const kernels::TrackingError e =
-          kernels::tracking_error({c[R::kX][i], c[R::kY][i], c[R::kTheta][i]}, c[R::kXd][i], c[R::kYd][i], c[R::kThetad][i]);
+      const kernels::TrackingError e = kernels::tracking_error({c[R::kX][i], c[R::kY][i], c[R::kTheta][i]},
+                                                               c[R::kXd][i], c[R::kYd][i], c[R::kThetad][i]);
       *w_ << r.step << r.t << static_cast<std::int64_t>(i);
       for (std::size_t k = R::kX; k < R::kPlainColumns; ++k) *w_ << c[k][i];
       *w_ << e.zx << e.zy << e.ztheta << static_cast<std::int64_t>(r.mode[i]);
@@ -140,8 +143,8 @@ struct Dataset {
   const char* name;
   const char* units;
   const char* doc;
-  bool per_agent;  // shape (frames, agents), else (frames)
-  hid_t type;      // H5T_NATIVE_DOUBLE, H5T_NATIVE_INT64 or H5T_NATIVE_UINT8
+  bool per_agent;    // shape (frames, agents), else (frames)
+  hid_t type;        // H5T_NATIVE_DOUBLE, H5T_NATIVE_INT64 or H5T_NATIVE_UINT8
   std::size_t size;  // bytes per element
   hid_t id = -1;
 };
@@ -190,34 +193,41 @@ class Hdf5Trajectory final : public TrajectoryWriter {
  public:
   Hdf5Trajectory(const Scene& scene, const fs::path& dir, std::size_t agents, int deflate, bool estimates,
                  std::uint64_t expected_frames, const TrajectoryResume* resume, const std::string& run_id)
-      : scene_(&scene), name_(dir / "agents.h5"), path_(name_.final_path()), partial_(name_.temp()), xmf_(dir / "agents.xmf"),
-        n_(agents), run_id_(run_id) {
+      : scene_(&scene),
+        name_(dir / "agents.h5"),
+        path_(name_.final_path()),
+        partial_(name_.temp()),
+        xmf_(dir / "agents.xmf"),
+        n_(agents),
+        run_id_(run_id) {
     // No library shutdown at exit: after a failed write (full disk) HDF5 1.10 keeps the file it
     // could not close in its table and crashes closing it again at exit. Every file is closed here.
     H5dont_atexit();
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become OutputError, not stderr noise
     const hid_t f64 = H5T_NATIVE_DOUBLE, i64 = H5T_NATIVE_INT64, u8 = H5T_NATIVE_UINT8;
     sets_ = {{"t", "s", "simulated time of the frame", false, f64, 8},
-              {"step", "1", "navigation steps completed at t", false, i64, 8},
-              {"x", "m", "position x", true, f64, 8},
-              {"y", "m", "position y", true, f64, 8},
-              {"theta", "rad", "heading", true, f64, 8},
-              {"u1", "m/s", "control input: forward speed", true, f64, 8},
-              {"u2", "rad/s", "control input: turn rate", true, f64, 8},
-              {"xd", "m", "reference position x_d", true, f64, 8},
-              {"yd", "m", "reference position y_d", true, f64, 8},
-              {"thetad", "rad", "reference heading theta_d", true, f64, 8},
-              {"vd", "m/s", "reference speed v_d", true, f64, 8},
-              {"wd", "rad/s", "reference turn rate w_d", true, f64, 8},
-              {"zx", "m", "tracking error along the heading (5.15)", true, f64, 8},
-              {"zy", "m", "tracking error across the heading (5.15)", true, f64, 8},
-              {"ztheta", "rad", "heading error theta_d - theta, wrapped (5.15)", true, f64, 8},
-              {"mode", "1", "agent mode (see the legend attribute)", true, u8, 1}};
+             {"step", "1", "navigation steps completed at t", false, i64, 8},
+             {"x", "m", "position x", true, f64, 8},
+             {"y", "m", "position y", true, f64, 8},
+             {"theta", "rad", "heading", true, f64, 8},
+             {"u1", "m/s", "control input: forward speed", true, f64, 8},
+             {"u2", "rad/s", "control input: turn rate", true, f64, 8},
+             {"xd", "m", "reference position x_d", true, f64, 8},
+             {"yd", "m", "reference position y_d", true, f64, 8},
+             {"thetad", "rad", "reference heading theta_d", true, f64, 8},
+             {"vd", "m/s", "reference speed v_d", true, f64, 8},
+             {"wd", "rad/s", "reference turn rate w_d", true, f64, 8},
+             {"zx", "m", "tracking error along the heading (5.15)", true, f64, 8},
+             {"zy", "m", "tracking error across the heading (5.15)", true, f64, 8},
+             {"ztheta", "rad", "heading error theta_d - theta, wrapped (5.15)", true, f64, 8},
+             {"mode", "1", "agent mode (see the legend attribute)", true, u8, 1}};
     if (estimates) {  // output.estimates: datasets 16..19
       sets_.push_back({"wf_x", "m", "food estimate w^f x (4.4)", true, f64, 8});
       sets_.push_back({"wf_y", "m", "food estimate w^f y (4.4)", true, f64, 8});
-      sets_.push_back({"wp_x", "m", "predator estimate w^p x (4.4); meaningful while the predator is active", true, f64, 8});
-      sets_.push_back({"wp_y", "m", "predator estimate w^p y (4.4); meaningful while the predator is active", true, f64, 8});
+      sets_.push_back(
+          {"wp_x", "m", "predator estimate w^p x (4.4); meaningful while the predator is active", true, f64, 8});
+      sets_.push_back(
+          {"wp_y", "m", "predator estimate w^p y (4.4); meaningful while the predator is active", true, f64, 8});
     }
     if (resume) {
       Chain expect{};
@@ -260,8 +270,8 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     auto* zy = reinterpret_cast<double*>(frame_ptr(13, slot));
     auto* zt = reinterpret_cast<double*>(frame_ptr(14, slot));
     for (std::size_t i = 0; i < n_; ++i) {
-      const kernels::TrackingError e =
-          kernels::tracking_error({c[R::kX][i], c[R::kY][i], c[R::kTheta][i]}, c[R::kXd][i], c[R::kYd][i], c[R::kThetad][i]);
+      const kernels::TrackingError e = kernels::tracking_error({c[R::kX][i], c[R::kY][i], c[R::kTheta][i]},
+                                                               c[R::kXd][i], c[R::kYd][i], c[R::kThetad][i]);
       zx[i] = e.zx;
       zy[i] = e.zy;
       zt[i] = e.ztheta;
@@ -270,8 +280,10 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     if (sets_.size() > 16) {
       for (std::size_t k = R::kWfX; k < R::kColumns; ++k) {
         auto* out = reinterpret_cast<double*>(frame_ptr(16 + (k - R::kWfX), slot));
-        if (c[k].size() == n_) std::memcpy(out, c[k].data(), n_ * 8);
-        else std::fill(out, out + n_, std::numeric_limits<double>::quiet_NaN());  // navigation off
+        if (c[k].size() == n_)
+          std::memcpy(out, c[k].data(), n_ * 8);
+        else
+          std::fill(out, out + n_, std::numeric_limits<double>::quiet_NaN());  // navigation off
       }
     }
     end_frame(slot);
@@ -312,7 +324,8 @@ class Hdf5Trajectory final : public TrajectoryWriter {
       std::vector<hid_t> ids;
       for (const Dataset& d : sets_) ids.push_back(d.id);
       chain_ = chain_datasets(ids, 0, row_start_, chain_);
-      for (std::uint64_t f = row_start_; f < frames_; ++f) chain_ = chain_slot(static_cast<std::size_t>(f - row_start_));
+      for (std::uint64_t f = row_start_; f < frames_; ++f)
+        chain_ = chain_slot(static_cast<std::size_t>(f - row_start_));
       chain_valid_ = true;
     }
     return chain_hex(chain_);
@@ -349,8 +362,9 @@ class Hdf5Trajectory final : public TrajectoryWriter {
 
   // Frames [first, first + count) of the datasets `ids` (in sets_ order) of an open file, read in
   // blocks of bounded size and chained on from `c`; `copy` (optional) gets each block too.
-  Chain chain_datasets(const std::vector<hid_t>& ids, hsize_t first, hsize_t count, Chain c,
-                       const std::function<void(hsize_t, hsize_t, const std::vector<std::vector<std::uint8_t>>&)>& copy = {}) {
+  Chain chain_datasets(
+      const std::vector<hid_t>& ids, hsize_t first, hsize_t count, Chain c,
+      const std::function<void(hsize_t, hsize_t, const std::vector<std::vector<std::uint8_t>>&)>& copy = {}) {
     std::size_t frame_bytes = 16;
     for (std::size_t d = 2; d < sets_.size(); ++d) frame_bytes += n_ * sets_[d].size;
     const hsize_t block = std::max<hsize_t>(1, (hsize_t{64} << 20) / frame_bytes);
@@ -412,7 +426,8 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     auto refuse = [&](const std::string& why) {
       close_old();
       close();
-      return CheckpointError(partial_.string() + ": cannot resume: " + why + "; not resumed, the folder is left as it was");
+      return CheckpointError(partial_.string() + ": cannot resume: " + why +
+                             "; not resumed, the folder is left as it was");
     };
     if (old < 0) throw refuse("not a readable HDF5 file: " + hdf5_reason());
     for (std::size_t d = 0; d < sets_.size(); ++d)
@@ -455,14 +470,12 @@ class Hdf5Trajectory final : public TrajectoryWriter {
       close();
       throw OutputError(partial_.string() + ": cannot replace it with its rebuilt copy: " + std::strerror(e));
     }
-    name_.keep();  // the checkpoint refers to it
+    name_.keep();                 // the checkpoint refers to it
     attributes_written_ = false;  // the scene's attributes go on with the next frame
   }
 
   // Frame `slot` of the buffered chunk row of per-agent dataset `d`.
-  std::uint8_t* frame_ptr(std::size_t d, std::size_t slot) {
-    return rows_[d].data() + slot * n_ * sets_[d].size;
-  }
+  std::uint8_t* frame_ptr(std::size_t d, std::size_t slot) { return rows_[d].data() + slot * n_ * sets_[d].size; }
 
   void allocate() {
     times_.assign(chunk_frames_, 0.0);
@@ -507,7 +520,7 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     // The team of the calling thread (the output thread's): one pair of scratch buffers a thread.
     const auto team = 2 * static_cast<std::size_t>(std::max(1, omp_get_max_threads()));
     if (scratch_.size() < team) scratch_.resize(team);
-    // Uncompressed chunks are gathered and written one at a time below: nothing to do in parallel.
+      // Uncompressed chunks are gathered and written one at a time below: nothing to do in parallel.
 #pragma omp parallel for schedule(dynamic) if (n_ * count >= 4096 && level_ > 0)
     for (std::ptrdiff_t k = 0; k < nt; ++k) {
       Bytes& task = tasks_[static_cast<std::size_t>(k)];
@@ -674,7 +687,8 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     // folder as it was, and is an input problem (exit 2).
     const bool have_temp = fs::exists(partial_, ec);
     const fs::path& at = have_temp ? partial_ : path_;
-    if (!have_temp && !fs::exists(path_, ec)) throw CheckpointError(path_.string() + ": cannot resume: the file is missing");
+    if (!have_temp && !fs::exists(path_, ec))
+      throw CheckpointError(path_.string() + ": cannot resume: the file is missing");
     file_ = H5Fopen(at.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
     auto refuse = [&](const std::string& why) {
       for (Dataset& d : sets_)
@@ -729,14 +743,15 @@ class Hdf5Trajectory final : public TrajectoryWriter {
       return indent + "<DataItem ItemType=\"HyperSlab\" Dimensions=\"1 " + n + "\" Type=\"HyperSlab\">\n" + indent +
              " <DataItem Dimensions=\"3 2\" Format=\"XML\">\x01 0 1 1 1 " + n + "</DataItem>\n" + indent +
              " <DataItem Dimensions=\"" + shape + "\" NumberType=\"" +
-             (u8 ? "UChar\" Precision=\"1\"" : "Float\" Precision=\"8\"") + " Format=\"HDF\">" + file + ":/" +
-             d.name + "</DataItem>\n" + indent + "</DataItem>\n";
+             (u8 ? "UChar\" Precision=\"1\"" : "Float\" Precision=\"8\"") + " Format=\"HDF\">" + file + ":/" + d.name +
+             "</DataItem>\n" + indent + "</DataItem>\n";
     };
-    std::string t = "   <Grid Name=\"frame \x01\" GridType=\"Uniform\">\n    <Time Value=\"\x02\" />\n"
-                    "    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" + n +
-                    "\" NodesPerElement=\"1\" />\n    <Geometry GeometryType=\"X_Y_Z\">\n" + slab("     ", sets_[2]) +
-                    slab("     ", sets_[3]) + "     <DataItem Dimensions=\"" + n +
-                    "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" + file + ":/z</DataItem>\n    </Geometry>\n";
+    std::string t =
+        "   <Grid Name=\"frame \x01\" GridType=\"Uniform\">\n    <Time Value=\"\x02\" />\n"
+        "    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" +
+        n + "\" NodesPerElement=\"1\" />\n    <Geometry GeometryType=\"X_Y_Z\">\n" + slab("     ", sets_[2]) +
+        slab("     ", sets_[3]) + "     <DataItem Dimensions=\"" + n +
+        "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" + file + ":/z</DataItem>\n    </Geometry>\n";
     t += "    <Attribute Name=\"id\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"" + n +
          "\" NumberType=\"Int\" Precision=\"8\" Format=\"HDF\">" + file + ":/id</DataItem>\n    </Attribute>\n";
     for (std::size_t d = 4; d < sets_.size(); ++d)
@@ -756,11 +771,14 @@ class Hdf5Trajectory final : public TrajectoryWriter {
     char fbuf[32], tbuf[64];
     for (std::uint64_t f = 0; f < frames_; ++f) {
       const std::string_view fs(fbuf, static_cast<std::size_t>(std::to_chars(fbuf, fbuf + sizeof fbuf, f).ptr - fbuf));
-      const std::string_view ts(tbuf, static_cast<std::size_t>(std::to_chars(tbuf, tbuf + sizeof tbuf, times[f]).ptr - tbuf));
+      const std::string_view ts(tbuf,
+                                static_cast<std::size_t>(std::to_chars(tbuf, tbuf + sizeof tbuf, times[f]).ptr - tbuf));
       for (const auto& [text, marker] : pieces) {
         out.write(text);
-        if (marker == '\x01') out.write(fs);
-        else if (marker == '\x02') out.write(ts);
+        if (marker == '\x01')
+          out.write(fs);
+        else if (marker == '\x02')
+          out.write(ts);
       }
     }
     o += "  </Grid>\n </Domain>\n</Xdmf>\n";
@@ -805,7 +823,7 @@ class Hdf5Trajectory final : public TrajectoryWriter {
   }
 
   const Scene* scene_;  // recorded on the root group with the first frame
-  PartialPath name_;  // agents.h5 and its temporary (core/partial_path.hpp)
+  PartialPath name_;    // agents.h5 and its temporary (core/partial_path.hpp)
   const fs::path& path_;
   const fs::path& partial_;
   fs::path xmf_;
@@ -833,13 +851,27 @@ struct VerifyColumn {
   bool per_agent;
   std::size_t size;  // 8: double or int64 (t is double, step int64), 1: uint8
 };
-constexpr VerifyColumn kVerifyColumns[] = {{"t", false, 8},      {"step", false, 8},  {"x", true, 8},  {"y", true, 8},
-                                           {"theta", true, 8},   {"u1", true, 8},     {"u2", true, 8}, {"xd", true, 8},
-                                           {"yd", true, 8},      {"thetad", true, 8}, {"vd", true, 8}, {"wd", true, 8},
-                                           {"zx", true, 8},      {"zy", true, 8},     {"ztheta", true, 8},
+constexpr VerifyColumn kVerifyColumns[] = {{"t", false, 8},
+                                           {"step", false, 8},
+                                           {"x", true, 8},
+                                           {"y", true, 8},
+                                           {"theta", true, 8},
+                                           {"u1", true, 8},
+                                           {"u2", true, 8},
+                                           {"xd", true, 8},
+                                           {"yd", true, 8},
+                                           {"thetad", true, 8},
+                                           {"vd", true, 8},
+                                           {"wd", true, 8},
+                                           {"zx", true, 8},
+                                           {"zy", true, 8},
+                                           {"ztheta", true, 8},
                                            {"mode", true, 1},
                                            // output.estimates: four more
-                                           {"wf_x", true, 8},    {"wf_y", true, 8},   {"wp_x", true, 8}, {"wp_y", true, 8}};
+                                           {"wf_x", true, 8},
+                                           {"wf_y", true, 8},
+                                           {"wp_x", true, 8},
+                                           {"wp_y", true, 8}};
 
 // In the child: opens `file` read-only and returns "ok <chain>" or "no <why>".
 std::string verify_hdf5_here(const fs::path& file, std::size_t agents, std::uint64_t frames, const std::string& run_id,
@@ -973,9 +1005,9 @@ std::string verify_hdf5_trajectory(const fs::path& file, std::size_t agents, std
   while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
   }
   if (WIFSIGNALED(status))
-    throw CheckpointError(escape_control(file.string() + ": cannot resume: reading it crashed the HDF5 library (signal " +
-                                         std::to_string(WTERMSIG(status)) +
-                                         "): its metadata was damaged, by a hard kill or by hand" + refused));
+    throw CheckpointError(escape_control(
+        file.string() + ": cannot resume: reading it crashed the HDF5 library (signal " +
+        std::to_string(WTERMSIG(status)) + "): its metadata was damaged, by a hard kill or by hand" + refused));
   if (msg.rfind("ok ", 0) != 0)
     throw CheckpointError(escape_control(file.string() + ": cannot resume: " +
                                          (msg.size() > 3 ? msg.substr(3) : std::string("its check failed")) + refused));
@@ -983,11 +1015,14 @@ std::string verify_hdf5_trajectory(const fs::path& file, std::size_t agents, std
   if (got != chain)
     throw CheckpointError(file.string() + ": cannot resume: its first " + std::to_string(frames) +
                           " frames differ from what the checkpoint recorded (a checkpoint of another run, or frames "
-                          "damaged after it)" + refused);
+                          "damaged after it)" +
+                          refused);
   return got;
 }
 
-std::string trajectory_file_name(const SceneParams& p) { return p.output.format == OutputFormat::kHdf5 ? "agents.h5" : "agents.csv"; }
+std::string trajectory_file_name(const SceneParams& p) {
+  return p.output.format == OutputFormat::kHdf5 ? "agents.h5" : "agents.csv";
+}
 
 std::unique_ptr<TrajectoryWriter> make_trajectory_writer(const Scene& scene, std::size_t agents, const fs::path& dir,
                                                          const TrajectoryResume* resume, const std::string& run_id) {
@@ -997,8 +1032,8 @@ std::unique_ptr<TrajectoryWriter> make_trajectory_writer(const Scene& scene, std
     const double substeps = std::round(p.scene.duration / p.scene.dt) * static_cast<double>(p.scene.substeps);
     const double frames = std::floor(substeps / static_cast<double>(p.output.every)) + 1.0;
     const auto expected = static_cast<std::uint64_t>(std::min(frames, 1e12));
-    return std::make_unique<Hdf5Trajectory>(scene, dir, agents, static_cast<int>(p.output.deflate), p.output.estimates, expected,
-                                            resume, run_id);
+    return std::make_unique<Hdf5Trajectory>(scene, dir, agents, static_cast<int>(p.output.deflate), p.output.estimates,
+                                            expected, resume, run_id);
   }
   return std::make_unique<CsvTrajectory>(dir, p.output.estimates, resume);
 }

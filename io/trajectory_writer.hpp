@@ -10,16 +10,15 @@
 #include <string>
 #include <string_view>
 
-#include "scene/scene.hpp"
 #include "core/sha256.hpp"
+#include "scene/scene.hpp"
 
 namespace shoal::sim {
 
 struct RowSnapshot;
 
 /// Header line of agents.csv.
-inline constexpr std::string_view kAgentsHeader =
-    "step,t,id,x,y,theta,u1,u2,xd,yd,thetad,vd,wd,zx,zy,ztheta,mode";
+inline constexpr std::string_view kAgentsHeader = "step,t,id,x,y,theta,u1,u2,xd,yd,thetad,vd,wd,zx,zy,ztheta,mode";
 /// The columns output.estimates = true appends to agents.csv (and as datasets to agents.h5): each
 /// agent's food estimate w^f_k and predator estimate w^p_k (4.4), m.
 inline constexpr std::string_view kEstimateColumns = ",wf_x,wf_y,wp_x,wp_y";
@@ -60,9 +59,9 @@ struct TrajectoryResume {
 /// Checks agents.h5 at `file` against a checkpoint without changing anything: every dataset's
 /// shape (`agents` wide, at least `frames` long), the run id attribute, and the frame chain of
 /// its first `frames` frames (c0 = SHA-256("shoal agents.h5 frames"), c(k+1) = SHA-256(c(k), t,
-/// step, then frame k of x ... ztheta and mode as stored, then wf_x ... wp_y when `estimates`), hex). The HDF5 reads run in a child
-/// process: a file whose metadata a hard kill left inconsistent can crash the library, never
-/// shoal. Returns the chain; throws CheckpointError (one line naming the file) on any difference.
+/// step, then frame k of x ... ztheta and mode as stored, then wf_x ... wp_y when `estimates`), hex). The HDF5 reads
+/// run in a child process: a file whose metadata a hard kill left inconsistent can crash the library, never shoal.
+/// Returns the chain; throws CheckpointError (one line naming the file) on any difference.
 std::string verify_hdf5_trajectory(const std::filesystem::path& file, std::size_t agents, std::uint64_t frames,
                                    const std::string& run_id, const std::string& chain, bool estimates);
 

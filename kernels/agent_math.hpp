@@ -6,15 +6,13 @@
 //
 // The function bodies are written in the common subset of the two languages: double arithmetic
 // (+ - * / and sqrt, all correctly rounded in IEEE 754), comparisons, if/else, switch and ?:, an
-// int conversion and &, no pointers, no references (outputs through SHOAL_OUT and SHOAL_INOUT, structs in through SHOAL_IN;
-// SHOAL_PRECISE is GLSL's `precise`, nothing in C++), no std:: calls,
-// no library tables, every constant a decimal literal wrapped in SHOAL_D. GLSL needs the LF
-// suffix on a double literal (a bare one is a float), and glslang cannot paste a suffix onto a
-// number token, so a shader includes this file after the one textual step `sed 's/SHOAL_D(\([^()]*\))/\1LF/g'` (checked
-// with glslangValidator 11 -V on a compute shader calling every function). The few builtins
-// they need (fabs, sqrt, sign bit, NaN and infinity tests) are macros defined per language in the
-// preamble below. A value is then a pure function of the arguments on every
-// machine, thread count and backend, provided that:
+// int conversion and &, no pointers, no references (outputs through SHOAL_OUT and SHOAL_INOUT, structs in through
+// SHOAL_IN; SHOAL_PRECISE is GLSL's `precise`, nothing in C++), no std:: calls, no library tables, every constant a
+// decimal literal wrapped in SHOAL_D. GLSL needs the LF suffix on a double literal (a bare one is a float), and glslang
+// cannot paste a suffix onto a number token, so a shader includes this file after the one textual step `sed
+// 's/SHOAL_D(\([^()]*\))/\1LF/g'` (checked with glslangValidator 11 -V on a compute shader calling every function). The
+// few builtins they need (fabs, sqrt, sign bit, NaN and infinity tests) are macros defined per language in the preamble
+// below. A value is then a pure function of the arguments on every machine, thread count and backend, provided that:
 //  - C++ builds with -ffp-contract=off and no fast-math (the project's flags), and
 //  - the shader marks the results `precise` (or the whole function, e.g. by compiling with
 //    contraction off), because GLSL otherwise lets the compiler fuse a * b + c into an fma, and
@@ -97,11 +95,11 @@ SHOAL_FN double atan_poly(double x) {
                 w * (SHOAL_D(9.09088713343650656196e-02) +
                      w * (SHOAL_D(6.66107313738753120669e-02) +
                           w * (SHOAL_D(4.97687799461593236017e-02) + w * SHOAL_D(1.62858201153657823623e-02))))));
-  const double s2 = w * (SHOAL_D(-1.99999999998764832476e-01) +
-                         w * (SHOAL_D(-1.11111104054623557880e-01) +
-                              w * (SHOAL_D(-7.69187620504482999495e-02) +
-                                   w * (SHOAL_D(-5.83357013379057348645e-02) +
-                                        w * SHOAL_D(-3.65315727442169155270e-02)))));
+  const double s2 =
+      w * (SHOAL_D(-1.99999999998764832476e-01) +
+           w * (SHOAL_D(-1.11111104054623557880e-01) +
+                w * (SHOAL_D(-7.69187620504482999495e-02) +
+                     w * (SHOAL_D(-5.83357013379057348645e-02) + w * SHOAL_D(-3.65315727442169155270e-02)))));
   if (!reduced) return t - t * (s1 + s2);
   const double r = hi - ((t * (s1 + s2) - lo) - t);
   return SHOAL_SIGNBIT(x) ? -r : r;
@@ -145,9 +143,9 @@ SHOAL_FN double hypot_poly(double x, double y) {
   if (SHOAL_ISNAN(a) || SHOAL_ISNAN(b)) return a + b;
   const double hi = a > b ? a : b;
   double scale = SHOAL_D(1.0), down = SHOAL_D(1.0);
-  if (hi > SHOAL_D(3.2733906078961418700e+150)) {  // 2^500: squares could overflow
-    scale = SHOAL_D(4.1495155688809929586e+180);      // 2^600
-    down = SHOAL_D(2.4099198651028841177e-181);       // 2^-600
+  if (hi > SHOAL_D(3.2733906078961418700e+150)) {         // 2^500: squares could overflow
+    scale = SHOAL_D(4.1495155688809929586e+180);          // 2^600
+    down = SHOAL_D(2.4099198651028841177e-181);           // 2^-600
   } else if (hi < SHOAL_D(3.0549363634996046820e-151)) {  // 2^-500: squares could underflow
     scale = SHOAL_D(2.4099198651028841177e-181);
     down = SHOAL_D(4.1495155688809929586e+180);

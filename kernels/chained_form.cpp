@@ -16,9 +16,7 @@ Pose from_chained(const ChainedState& q) {
   return {q.x2 * c - q.x3 * s, q.x2 * s + q.x3 * c, wrap_angle(theta)};
 }
 
-ChainedInputs to_chained_inputs(const ChainedState& q, double u1, double u2) {
-  return {u1 + q.x3 * u2, -u2};
-}
+ChainedInputs to_chained_inputs(const ChainedState& q, double u1, double u2) { return {u1 + q.x3 * u2, -u2}; }
 
 void from_chained_inputs(const ChainedState& q, const ChainedInputs& v, double& u1, double& u2) {
   u2 = -v.v2;

@@ -36,24 +36,24 @@ struct InputLimits {
 /// Everything the control kernel needs besides the columns.
 struct ControlParams {
   ControlLaw law = ControlLaw::kBackstepping;
-  BacksteppingGains evade{1.0, 20.0, 90.0};   ///< thesis s6.1: k1, k2, k3
-  BacksteppingGains forage{0.5, 75.0, 20.0};  ///< thesis s6.3: k4, k5, k6
+  BacksteppingGains evade{1.0, 20.0, 90.0};       ///< thesis s6.1: k1, k2, k3
+  BacksteppingGains forage{0.5, 75.0, 20.0};      ///< thesis s6.3: k4, k5, k6
   double a1 = 2.0, a2 = 1.0, a3 = 2.0, a4 = 1.0;  ///< FL gains of (5.2), 1/s and 1/s^2
   FlVariant fl_variant = FlVariant::kWithReferenceVelocity;
   double fl_min_speed = 1e-3;  ///< FL guard: |x3| below this (m/s) is singular and flagged
   double gamma2 = 0.8;         ///< (5.30) weight of the potential field while evading, 1/s
   InputLimits limits;
-  double h = 0.01;             ///< control substep, s
+  double h = 0.01;  ///< control substep, s
 };
 
 /// Columns the control kernel reads and writes; one entry per agent.
 struct ControlView {
-  std::span<const double> x, y, theta;                ///< pose, m and rad
-  std::span<const double> xd, yd, thetad, vd, wd;     ///< reference (5.14), m, rad, m/s, rad/s
-  std::span<const std::uint8_t> mode;                 ///< Mode
-  std::span<const double> delta_x, delta_y;           ///< (5.29) potential field, m (may be empty)
-  std::span<double> u1, u2;   ///< in: previous inputs (for rate limits); out: inputs to hold over h
-  std::span<double> x3;       ///< FL dynamic extension x3 = u1 (m/s), advanced by h here
+  std::span<const double> x, y, theta;             ///< pose, m and rad
+  std::span<const double> xd, yd, thetad, vd, wd;  ///< reference (5.14), m, rad, m/s, rad/s
+  std::span<const std::uint8_t> mode;              ///< Mode
+  std::span<const double> delta_x, delta_y;        ///< (5.29) potential field, m (may be empty)
+  std::span<double> u1, u2;       ///< in: previous inputs (for rate limits); out: inputs to hold over h
+  std::span<double> x3;           ///< FL dynamic extension x3 = u1 (m/s), advanced by h here
   std::span<std::uint8_t> flags;  ///< out: Flag bits are OR-ed in
 };
 

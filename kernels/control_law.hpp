@@ -31,8 +31,7 @@ inline Inputs backstepping(const BacksteppingGains& k, const Pose& p, const Refe
 
 /// Feedback linearisation (5.2) with the dynamic extension x3 = u1, u3 = du1/dt (5.3).
 /// Returns false (and zero inputs) when |x3| < guard: the decoupling matrix is singular there.
-inline bool feedback_linearization(const ControlParams& p, const Pose& q, double x3, const Reference& r,
-                                   Inputs& out) {
+inline bool feedback_linearization(const ControlParams& p, const Pose& q, double x3, const Reference& r, Inputs& out) {
   out = Inputs{x3, 0.0, 0.0};
   if (!(std::fabs(x3) >= p.fl_min_speed)) return false;
   const double c = std::cos(q.theta), s = std::sin(q.theta);

@@ -129,9 +129,8 @@ void adapt_lanes_range_isa(SimdIsa isa, const SensingParams& p, const AdaptView&
 }
 
 void adapt(const SensingParams& p, const AdaptView& v) {
-  for_blocks(v.x.size(), [&](std::size_t, std::size_t b, std::size_t e) {
-    adapt_lanes_range_isa(SimdIsa::kAuto, p, v, b, e);
-  });
+  for_blocks(v.x.size(),
+             [&](std::size_t, std::size_t b, std::size_t e) { adapt_lanes_range_isa(SimdIsa::kAuto, p, v, b, e); });
 }
 
 namespace {

@@ -22,21 +22,21 @@ enum class Weights : std::uint8_t {
 /// Measurement and adaptation parameters of one estimate.
 struct SensingParams {
   std::uint64_t seed = 1;
-  std::uint64_t step = 0;         ///< navigation step index (keys the noise)
+  std::uint64_t step = 0;                            ///< navigation step index (keys the noise)
   Stream direction_stream = Stream::kFoodDirection;  ///< stream of n^u
   Stream distance_stream = Stream::kFoodDistance;    ///< stream of n^d
-  double noise_u = 0.0;           ///< std dev of each component of n^u, 1
-  double noise_d = 0.0;           ///< std dev of n^d, m
-  double mu = 1.0;                ///< step size mu_k of (4.4)
-  double target_x = 0, target_y = 0;  ///< true target w^o, m
+  double noise_u = 0.0;                              ///< std dev of each component of n^u, 1
+  double noise_d = 0.0;                              ///< std dev of n^d, m
+  double mu = 1.0;                                   ///< step size mu_k of (4.4)
+  double target_x = 0, target_y = 0;                 ///< true target w^o, m
 };
 
 /// Columns of the adapt pass.
 struct AdaptView {
-  std::span<const double> x, y;        ///< agent positions x_k, m
-  std::span<const double> wx, wy;      ///< current estimates w_{k,i-1}, m
+  std::span<const double> x, y;          ///< agent positions x_k, m
+  std::span<const double> wx, wy;        ///< current estimates w_{k,i-1}, m
   std::span<const std::uint8_t> active;  ///< nonzero = agent takes part
-  std::span<double> psi;               ///< out: psi_k as (x, y) pairs (2 per agent), m
+  std::span<double> psi;                 ///< out: psi_k as (x, y) pairs (2 per agent), m
   /// optional: the global id of each agent, keying its noise (empty: the index is the id). A
   /// backend holding a subset of the fleet (an MPI domain) passes it so the noise never depends
   /// on where an agent sits in memory.
@@ -48,8 +48,7 @@ struct AdaptView {
 void adapt_range(const SensingParams& p, const AdaptView& v, std::size_t begin, std::size_t end);
 /// adapt_range as a branch-free lane loop (vectorised on AVX-512), copy `isa` (kAuto: the widest
 /// the CPU has); the same bits as adapt_range, the plain reference.
-void adapt_lanes_range_isa(SimdIsa isa, const SensingParams& p, const AdaptView& v, std::size_t begin,
-                           std::size_t end);
+void adapt_lanes_range_isa(SimdIsa isa, const SensingParams& p, const AdaptView& v, std::size_t begin, std::size_t end);
 /// Runs adapt_lanes_range_isa over all agents on the OpenMP team.
 void adapt(const SensingParams& p, const AdaptView& v);
 
@@ -58,9 +57,9 @@ struct CombineView {
   std::span<const std::int32_t> neighbors;  ///< n_max ids per agent, by (distance, id), -1 = none
   std::span<const std::uint8_t> count;      ///< valid ids per row
   std::size_t n_max = 6;
-  std::span<const std::uint8_t> active;     ///< nonzero = agent takes part (others keep w)
-  std::span<const double> psi;              ///< intermediate values of every agent, (x, y) pairs
-  std::span<double> wx, wy;                 ///< out: combined estimates
+  std::span<const std::uint8_t> active;  ///< nonzero = agent takes part (others keep w)
+  std::span<const double> psi;           ///< intermediate values of every agent, (x, y) pairs
+  std::span<double> wx, wy;              ///< out: combined estimates
   /// optional, the predator estimate's (4.33): when set, prev gets every agent's w before the
   /// combine and rate = (w - prev) * inv_dt after it (an inactive agent keeps w: rate 0)
   std::span<double> prev_x = {}, prev_y = {}, rate_x = {}, rate_y = {};

@@ -14,7 +14,7 @@ namespace shoal::kernels {
 /// predator (+-180), theta_p the predator's heading. Returns theta_d in degrees, unwrapped.
 inline double evasion_heading_table_deg(double theta_p, double theta_np, double theta_c) {
   if (theta_np <= 0) return theta_p > theta_np + 180.0 ? theta_p - theta_c : theta_p + theta_c;  // rows 1, 2
-  return theta_p >= theta_np - 180.0 ? theta_p - theta_c : theta_p + theta_c;                      // rows 3, 4
+  return theta_p >= theta_np - 180.0 ? theta_p - theta_c : theta_p + theta_c;                    // rows 3, 4
 }
 
 }  // namespace shoal::kernels

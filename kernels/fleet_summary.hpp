@@ -28,8 +28,8 @@ struct SummaryPart {
   double live_sx, live_sy;                    // their position sums
   double all_x0, all_x1, all_y0, all_y1;      // box of every agent
   double all_sx, all_sy;
-  double int_x0, int_x1, int_y0, int_y1;      // box of the agents of interest
-  double interest;                            // how many
+  double int_x0, int_x1, int_y0, int_y1;  // box of the agents of interest
+  double interest;                        // how many
 };
 
 /// std::min(a, b) and std::max(a, b) as the camera took them: b replaces a only when it compares
@@ -52,10 +52,14 @@ SHOAL_FN void summary_start(SHOAL_OUT(SummaryPart) s) {
 /// whether there is one at (px, py).
 SHOAL_FN void summary_add(SHOAL_INOUT(SummaryPart) s, double x, double y, int mode, int predator, double px, double py,
                           double near2) {
-  if (mode == 0) s.forage += SHOAL_D(1.0);
-  else if (mode == 1) s.evade += SHOAL_D(1.0);
-  else if (mode == 2) s.captured += SHOAL_D(1.0);
-  else s.other += SHOAL_D(1.0);
+  if (mode == 0)
+    s.forage += SHOAL_D(1.0);
+  else if (mode == 1)
+    s.evade += SHOAL_D(1.0);
+  else if (mode == 2)
+    s.captured += SHOAL_D(1.0);
+  else
+    s.other += SHOAL_D(1.0);
   s.all_x0 = summary_min(s.all_x0, x), s.all_x1 = summary_max(s.all_x1, x);
   s.all_y0 = summary_min(s.all_y0, y), s.all_y1 = summary_max(s.all_y1, y);
   s.all_sx += x, s.all_sy += y;

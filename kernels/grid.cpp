@@ -31,8 +31,8 @@ namespace {
 
 bool storage_fits(const GridSizes& z, const GridStorage& s) {
   const std::size_t n = z.entries;
-  return s.start.size() >= z.table + 1 && s.id.size() >= n && s.x.size() >= n && s.y.size() >= n &&
-         s.cx.size() >= n && s.cy.size() >= n && s.order.size() >= n && s.block_hist.size() >= z.block_hist &&
+  return s.start.size() >= z.table + 1 && s.id.size() >= n && s.x.size() >= n && s.y.size() >= n && s.cx.size() >= n &&
+         s.cy.size() >= n && s.order.size() >= n && s.block_hist.size() >= z.block_hist &&
          s.digit_start.size() >= z.digit_start;
 }
 
@@ -58,8 +58,8 @@ SHOAL_TARGET_AVX2 void buckets_avx2(const double* px, const double* py, double i
   buckets_of(px, py, inv, log2t, bucket, b, e);
 }
 
-SHOAL_TARGET_AVX512 void buckets_avx512(const double* px, const double* py, double inv, int log2t,
-                                        std::int32_t* bucket, std::size_t b, std::size_t e) {
+SHOAL_TARGET_AVX512 void buckets_avx512(const double* px, const double* py, double inv, int log2t, std::int32_t* bucket,
+                                        std::size_t b, std::size_t e) {
   buckets_of(px, py, inv, log2t, bucket, b, e);
 }
 
@@ -105,9 +105,15 @@ GridView build_grid_isa(SimdIsa requested, const GridParams& p, const GridInput&
       std::int32_t* __restrict h = hist + blk * digits;
       std::fill(h, h + digits, 0);
       switch (isa) {
-        case SimdIsa::kAvx512: buckets_avx512(px, py, inv, log2t, bucket, b, e); break;
-        case SimdIsa::kAvx2: buckets_avx2(px, py, inv, log2t, bucket, b, e); break;
-        default: buckets_sse2(px, py, inv, log2t, bucket, b, e); break;
+        case SimdIsa::kAvx512:
+          buckets_avx512(px, py, inv, log2t, bucket, b, e);
+          break;
+        case SimdIsa::kAvx2:
+          buckets_avx2(px, py, inv, log2t, bucket, b, e);
+          break;
+        default:
+          buckets_sse2(px, py, inv, log2t, bucket, b, e);
+          break;
       }
       // Neighbours in id order mostly share a digit: a run of one digit is counted in a register
       // and added once, not through a load and store of the same counter per agent (each of which

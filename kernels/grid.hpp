@@ -113,8 +113,8 @@ struct GridParams {
 
 /// Points to insert; one entry per agent, id = index.
 struct GridInput {
-  std::span<const double> x, y;           ///< positions, m
-  std::span<const std::uint8_t> active;   ///< optional: nonzero = insert; empty = all agents
+  std::span<const double> x, y;          ///< positions, m
+  std::span<const std::uint8_t> active;  ///< optional: nonzero = insert; empty = all agents
 };
 
 /// A point after the build's first pass (by coarse digit), with what the second pass needs: one
@@ -138,14 +138,14 @@ struct GridStorage {
 
 /// A built cell list (read-only). Entries are the active agents sorted by (bucket, id).
 struct GridView {
-  double cell = 1.0;      ///< cell side, m
-  double inv_cell = 1.0;  ///< 1 / cell, 1/m
-  int log2_table = 7;     ///< log2 of the number of buckets
-  bool ok = false;        ///< false when the parameters or scratch sizes were invalid (grid is empty)
-  std::span<const std::int32_t> start;  ///< buckets + 1 offsets into the entry arrays
-  std::span<const std::int32_t> id;     ///< agent id per sorted entry
-  std::span<const double> x, y;         ///< position per sorted entry, m
-  std::span<const std::int32_t> cx, cy; ///< cell coordinates per sorted entry
+  double cell = 1.0;                     ///< cell side, m
+  double inv_cell = 1.0;                 ///< 1 / cell, 1/m
+  int log2_table = 7;                    ///< log2 of the number of buckets
+  bool ok = false;                       ///< false when the parameters or scratch sizes were invalid (grid is empty)
+  std::span<const std::int32_t> start;   ///< buckets + 1 offsets into the entry arrays
+  std::span<const std::int32_t> id;      ///< agent id per sorted entry
+  std::span<const double> x, y;          ///< position per sorted entry, m
+  std::span<const std::int32_t> cx, cy;  ///< cell coordinates per sorted entry
   /// Number of entries (active agents).
   std::size_t size() const { return id.size(); }
 };
@@ -191,8 +191,8 @@ struct CellRun {
 /// all; false if there are more than max_runs. The entries of the cells that a window two columns
 /// on adds are requested first, so that a cell list just built streams in ahead of a walk that
 /// moves along its rows (one column ahead gained less).
-inline bool window_runs(const GridView& g, const CellWindow& w, CellRun* runs, std::size_t max_runs,
-                        std::size_t& nr, std::size_t& total) {
+inline bool window_runs(const GridView& g, const CellWindow& w, CellRun* runs, std::size_t max_runs, std::size_t& nr,
+                        std::size_t& total) {
   nr = 0, total = 0;
   for (std::int64_t cy = w.y0; cy <= w.y1; ++cy) {
     const std::int32_t rn =

@@ -31,7 +31,7 @@ SHOAL_TARGET_AVX512 [[gnu::always_inline]] inline __mmask8 run_tail(std::int32_t
 /// The lanes of m whose entries lie in the run's cells (colliding tiles hold others): cell row
 /// equal, column in [lo, lo + span] as one unsigned test (it wraps below lo), as query_range's.
 SHOAL_TARGET_AVX512 [[gnu::always_inline]] inline __mmask8 in_run_cells(const RunCells& c, __mmask8 m, __m256i cx,
-                                                                         __m256i cy) {
+                                                                        __m256i cy) {
   return _mm256_mask_cmpeq_epi32_mask(m, cy, c.row) &
          _mm256_mask_cmple_epu32_mask(m, _mm256_sub_epi32(cx, c.lo), c.span);
 }

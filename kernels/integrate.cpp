@@ -40,8 +40,8 @@ struct LoopRate {
   bool singular;
 };
 
-LoopRate loop_rate(const ControlParams& p, Mode mode, const LoopState& s, const Reference& r,
-                   double delta_x, double delta_y) {
+LoopRate loop_rate(const ControlParams& p, Mode mode, const LoopState& s, const Reference& r, double delta_x,
+                   double delta_y) {
   const Pose q{s.x, s.y, s.theta};
   LoopRate d{};
   if (p.law == ControlLaw::kBackstepping) {
@@ -72,8 +72,8 @@ Reference at(const Reference& r, double tau) {
 
 }  // namespace
 
-void closed_loop_rk4_range(const ControlParams& p, const ControlView& v, const PoseColumns& out,
-                           std::size_t begin, std::size_t end) {
+void closed_loop_rk4_range(const ControlParams& p, const ControlView& v, const PoseColumns& out, std::size_t begin,
+                           std::size_t end) {
   const bool has_delta = !v.delta_x.empty();
   const double h = p.h;
   for (std::size_t i = begin; i < end; ++i) {
@@ -107,9 +107,7 @@ void closed_loop_rk4_range(const ControlParams& p, const ControlView& v, const P
 }
 
 void closed_loop_rk4(const ControlParams& p, const ControlView& v, const PoseColumns& out) {
-  for_blocks(v.x.size(), [&](std::size_t, std::size_t b, std::size_t e) {
-    closed_loop_rk4_range(p, v, out, b, e);
-  });
+  for_blocks(v.x.size(), [&](std::size_t, std::size_t b, std::size_t e) { closed_loop_rk4_range(p, v, out, b, e); });
 }
 
 namespace {
@@ -136,17 +134,17 @@ constexpr double kSmallPhi = 0.78;
 // on a straight line. Branch-free, so the vectorised kernel runs it in every lane.
 inline void arc_factors_small(double phi, double& sinc, double& cosc, double& cp, double& sp) {
   const double z = phi * phi;
-  const double sr = 8.33333333332248946124e-03 +
-                    z * (-1.98412698298579493134e-04 +
-                         z * (2.75573137070700676789e-06 +
-                              z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)));
+  const double sr =
+      8.33333333332248946124e-03 +
+      z * (-1.98412698298579493134e-04 +
+           z * (2.75573137070700676789e-06 + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)));
   const double cr = z * (4.16666666666666019037e-02 +
                          z * (-1.38888888888741095749e-03 +
                               z * (2.48015872894767294178e-05 +
                                    z * (-2.75573143513906633035e-07 +
                                         z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))));
   const double sq = -1.66666666666666324348e-01 + z * sr;  // sin = phi + phi z sq
-  const double hz = 0.5 * z, w = 1.0 - hz;                  // cos = 1 - z/2 + z cr
+  const double hz = 0.5 * z, w = 1.0 - hz;                 // cos = 1 - z/2 + z cr
   sinc = 1.0 + z * sq;
   cosc = phi * (0.5 - cr);
   sp = phi + (z * phi) * sq;
@@ -167,8 +165,8 @@ inline ArcFactors arc_factors(double phi) {
 
 }  // namespace
 
-int zoh_substeps_reference_range(const ControlParams& p, const ZohView& v, int substeps, bool resync,
-                                 std::size_t begin, std::size_t end) {
+int zoh_substeps_reference_range(const ControlParams& p, const ZohView& v, int substeps, bool resync, std::size_t begin,
+                                 std::size_t end) {
   const bool has_delta = !v.delta_x.empty();
   const InputLimits& lim = p.limits;
   const double h = p.h;
@@ -204,7 +202,7 @@ int zoh_substeps_reference_range(const ControlParams& p, const ZohView& v, int s
         const double zx = c * ex + s * ey, zy = -s * ex + c * ey;
         const double czt = cd * c + sd * s;  // cos(thetad - theta)
         const double szt = sd * c - cd * s;  // sin(thetad - theta)
-        in1 = vd * czt + k.k1 * zx;                       // (5.12) / (5.31)
+        in1 = vd * czt + k.k1 * zx;          // (5.12) / (5.31)
         in2 = k.k2 * vd * zy + wd + k.k3 * vd * szt;
         if (push) in1 += p.gamma2 * (pdx * c + pdy * s);  // (5.30), as in control_range
         if (lim.enabled) {
@@ -395,8 +393,8 @@ template <bool Limits, bool Plain, int kLanes>
     T.u1[l] = in1;
     T.u2[l] = in2;
     const bool alive = L.alive[l] != 0.0;
-    const bool rare = alive & !((std::fabs(phi) <= kSmallPhi) & (std::fabs(a) <= kWrapNear) &
-                                (std::fabs(ad) <= kWrapNear));
+    const bool rare =
+        alive & !((std::fabs(phi) <= kSmallPhi) & (std::fabs(a) <= kWrapNear) & (std::fabs(ad) <= kWrapNear));
     const bool flagged = alive & nonfinite;
     const double event = select_bits(rare, kEventRare, 0.0) + select_bits(flagged, kEventFlagged, 0.0) +
                          select_bits(!alive, kEventStopped, 0.0);
@@ -452,7 +450,7 @@ template <bool Limits, bool Plain, int kLanes>
 // the last substep.
 template <bool Limits, bool Plain, int kLanes>
 [[gnu::always_inline]] inline const LaneState<kLanes>& zoh_block_substeps(const ControlParams& p, int substeps,
-                                                                         Lanes<kLanes>& L) {
+                                                                          Lanes<kLanes>& L) {
   int ks = 0;
   for (; ks + 1 < substeps; ks += 2) {
     zoh_lanes_substep<Limits, Plain, kLanes>(p, ks, L, L.now, L.next);
@@ -539,7 +537,7 @@ template <bool Limits, int kLanes>
   bool plain = n == static_cast<std::size_t>(kLanes);
   for (int l = 0; l < kLanes; ++l) plain = plain & (L.push[l] == 0.0) & (L.capt[l] == 0.0);
   const LaneState<kLanes>& E = plain ? zoh_block_substeps<Limits, true, kLanes>(p, substeps, L)
-                                      : zoh_block_substeps<Limits, false, kLanes>(p, substeps, L);
+                                     : zoh_block_substeps<Limits, false, kLanes>(p, substeps, L);
   int first_flag = -1;
   for (std::size_t l = 0; l < n; ++l) {
     const std::size_t i = i0 + l;
@@ -609,9 +607,12 @@ template <int W>
 int zoh_range_width_isa(SimdIsa isa, const ControlParams& p, const ZohView& v, int substeps, bool resync,
                         std::size_t begin, std::size_t end) {
   switch (resolve_simd_isa(isa)) {
-    case SimdIsa::kAvx512: return zoh_range_avx512<W>(p, v, substeps, resync, begin, end);
-    case SimdIsa::kAvx2: return zoh_range_avx2<W>(p, v, substeps, resync, begin, end);
-    default: return zoh_range_sse2<W>(p, v, substeps, resync, begin, end);
+    case SimdIsa::kAvx512:
+      return zoh_range_avx512<W>(p, v, substeps, resync, begin, end);
+    case SimdIsa::kAvx2:
+      return zoh_range_avx2<W>(p, v, substeps, resync, begin, end);
+    default:
+      return zoh_range_sse2<W>(p, v, substeps, resync, begin, end);
   }
 }
 
@@ -622,18 +623,24 @@ int zoh_substeps_range_isa(SimdIsa isa, const ControlParams& p, const ZohView& v
   // AVX2 and SSE2 have two and four vectors per column at 16 lanes already; 32 measured slower
   // with AVX2 at 10^6 (more L1 traffic, no latency left to hide).
   switch (resolve_simd_isa(isa)) {
-    case SimdIsa::kAvx512: return zoh_range_avx512<kLanes>(p, v, substeps, resync, begin, end);
-    case SimdIsa::kAvx2: return zoh_range_avx2<kLanesNarrow>(p, v, substeps, resync, begin, end);
-    default: return zoh_range_sse2<kLanesNarrow>(p, v, substeps, resync, begin, end);
+    case SimdIsa::kAvx512:
+      return zoh_range_avx512<kLanes>(p, v, substeps, resync, begin, end);
+    case SimdIsa::kAvx2:
+      return zoh_range_avx2<kLanesNarrow>(p, v, substeps, resync, begin, end);
+    default:
+      return zoh_range_sse2<kLanesNarrow>(p, v, substeps, resync, begin, end);
   }
 }
 
 int zoh_substeps_range_lanes_isa(SimdIsa isa, int lanes, const ControlParams& p, const ZohView& v, int substeps,
                                  bool resync, std::size_t begin, std::size_t end) {
   switch (lanes) {
-    case 8: return zoh_range_width_isa<8>(isa, p, v, substeps, resync, begin, end);
-    case 16: return zoh_range_width_isa<16>(isa, p, v, substeps, resync, begin, end);
-    default: return zoh_range_width_isa<kLanes>(isa, p, v, substeps, resync, begin, end);
+    case 8:
+      return zoh_range_width_isa<8>(isa, p, v, substeps, resync, begin, end);
+    case 16:
+      return zoh_range_width_isa<16>(isa, p, v, substeps, resync, begin, end);
+    default:
+      return zoh_range_width_isa<kLanes>(isa, p, v, substeps, resync, begin, end);
   }
 }
 

@@ -35,8 +35,8 @@ struct PoseColumns {
 /// One RK4 step of the continuous closed loop for agents [begin, end): pose (and x3 for FL)
 /// advance by h with the control law evaluated at each stage; u1, u2 receive the stage-1 inputs.
 /// Rate limits do not apply (the scene validator refuses them with this scheme).
-void closed_loop_rk4_range(const ControlParams& p, const ControlView& v, const PoseColumns& out,
-                           std::size_t begin, std::size_t end);
+void closed_loop_rk4_range(const ControlParams& p, const ControlView& v, const PoseColumns& out, std::size_t begin,
+                           std::size_t end);
 
 /// Runs closed_loop_rk4_range over all agents on the OpenMP team.
 void closed_loop_rk4(const ControlParams& p, const ControlView& v, const PoseColumns& out);
@@ -44,16 +44,16 @@ void closed_loop_rk4(const ControlParams& p, const ControlView& v, const PoseCol
 /// Columns of the fused zero-order-hold substep (backstepping): the control and plant columns,
 /// writable references, and each heading kept as a unit vector (cos, sin) beside its angle.
 struct ZohView {
-  std::span<double> x, y, theta;                  ///< plant pose, m, rad
-  std::span<double> cos_theta, sin_theta;         ///< unit heading of the plant (resynced or carried)
-  std::span<double> xd, yd, thetad;               ///< reference pose (5.14), m, rad
-  std::span<double> cos_thetad, sin_thetad;       ///< unit heading of the reference
-  std::span<const double> vd, wd;                 ///< reference speed and turn rate, m/s, rad/s
-  std::span<const std::uint8_t> mode;             ///< Mode
-  std::span<const double> delta_x, delta_y;       ///< (5.29) potential field, m (may be empty)
-  std::span<double> u1, u2;                       ///< in: last held inputs; out: inputs of the last substep
-  std::span<double> x3;                           ///< zeroed for captured agents (as control_range does)
-  std::span<std::uint8_t> flags;                  ///< out: Flag bits are OR-ed in
+  std::span<double> x, y, theta;             ///< plant pose, m, rad
+  std::span<double> cos_theta, sin_theta;    ///< unit heading of the plant (resynced or carried)
+  std::span<double> xd, yd, thetad;          ///< reference pose (5.14), m, rad
+  std::span<double> cos_thetad, sin_thetad;  ///< unit heading of the reference
+  std::span<const double> vd, wd;            ///< reference speed and turn rate, m/s, rad/s
+  std::span<const std::uint8_t> mode;        ///< Mode
+  std::span<const double> delta_x, delta_y;  ///< (5.29) potential field, m (may be empty)
+  std::span<double> u1, u2;                  ///< in: last held inputs; out: inputs of the last substep
+  std::span<double> x3;                      ///< zeroed for captured agents (as control_range does)
+  std::span<std::uint8_t> flags;             ///< out: Flag bits are OR-ed in
 };
 
 /// `substeps` zero-order-hold substeps of h = p.h for agents [begin, end), each one the same loop
@@ -84,7 +84,7 @@ int zoh_substeps_range_lanes_isa(SimdIsa isa, int lanes, const ControlParams& p,
 
 /// The plain scalar loop zoh_substeps_range is checked against (one agent at a time, early exit at
 /// the first flag): the same arithmetic in the same order, so the results are bitwise equal.
-int zoh_substeps_reference_range(const ControlParams& p, const ZohView& v, int substeps, bool resync,
-                                 std::size_t begin, std::size_t end);
+int zoh_substeps_reference_range(const ControlParams& p, const ZohView& v, int substeps, bool resync, std::size_t begin,
+                                 std::size_t end);
 
 }  // namespace shoal::kernels

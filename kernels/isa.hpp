@@ -36,10 +36,13 @@ enum class SimdIsa : std::uint8_t {
 /// SHOAL_TARGET_* attributes above.
 inline bool simd_isa_supported(SimdIsa isa) {
   switch (isa) {
-    case SimdIsa::kAvx2: return __builtin_cpu_supports("avx2") != 0 && __builtin_cpu_supports("popcnt") != 0;
-    case SimdIsa::kAvx512: return __builtin_cpu_supports("avx512f") != 0 && __builtin_cpu_supports("avx512vl") != 0 &&
-                                   __builtin_cpu_supports("avx512dq") != 0 && __builtin_cpu_supports("popcnt") != 0;
-    default: return true;
+    case SimdIsa::kAvx2:
+      return __builtin_cpu_supports("avx2") != 0 && __builtin_cpu_supports("popcnt") != 0;
+    case SimdIsa::kAvx512:
+      return __builtin_cpu_supports("avx512f") != 0 && __builtin_cpu_supports("avx512vl") != 0 &&
+             __builtin_cpu_supports("avx512dq") != 0 && __builtin_cpu_supports("popcnt") != 0;
+    default:
+      return true;
   }
 }
 

@@ -20,9 +20,24 @@ namespace {
 
 // The scene's parameters in the common struct of kernels/navigation_agent.hpp.
 NavConstants constants(const NavigationParams& p) {
-  return {p.dt,     p.r_p,  p.spacing, p.reunion_range, p.range,         p.alpha,          p.beta,
-          p.lambda, p.gamma, p.v_max,  p.food_softening, p.v_e,          p.theta_c,        p.predator_theta,
-          p.exit_margin, p.predator ? 1 : 0, p.replan ? 1 : 0, p.side_from_truth ? 1 : 0};
+  return {p.dt,
+          p.r_p,
+          p.spacing,
+          p.reunion_range,
+          p.range,
+          p.alpha,
+          p.beta,
+          p.lambda,
+          p.gamma,
+          p.v_max,
+          p.food_softening,
+          p.v_e,
+          p.theta_c,
+          p.predator_theta,
+          p.exit_margin,
+          p.predator ? 1 : 0,
+          p.replan ? 1 : 0,
+          p.side_from_truth ? 1 : 0};
 }
 
 constexpr unsigned kAllSides = 1u | 2u | 4u;  // front, left, right (nav_sides)
@@ -57,7 +72,7 @@ constexpr std::size_t kLaneRow = 8;  // the longest row the lane copies take
 // which leaves a sum that started at +0.0 unchanged (it is never -0.0), so the bits are the same.
 namespace {
 SHOAL_TARGET_AVX512_POPCNT inline void potential_field_avx512(const NavigationView& v, std::size_t k, double spacing,
-                                                             double& dx, double& dy) {
+                                                              double& dx, double& dy) {
   const std::size_t c = v.count[k];
   const auto valid = static_cast<__mmask8>((1u << c) - 1u);
   const std::int32_t* row = v.neighbors.data() + k * v.n_max;
@@ -123,7 +138,7 @@ unsigned row_sides(const NavigationView& v, std::size_t k, double fx, double fy,
 // row_sides for a row of up to kLaneRow in AVX-512 lanes: the same compares on the same
 // products, OR-ed (any order gives the same bits).
 SHOAL_TARGET_AVX512_POPCNT inline unsigned row_sides_avx512(const NavigationView& v, std::size_t k, double fx,
-                                                           double fy, double sense) {
+                                                            double fy, double sense) {
   const std::size_t c = v.count[k];
   const auto valid = static_cast<__mmask8>((1u << c) - 1u);
   const std::int32_t* row = v.neighbors.data() + k * v.n_max;
@@ -239,11 +254,35 @@ template <bool Lanes>
     return;
   }
   // The fields the rules read; the write-only ones are stored below where a.wrote says.
-  NavAgent a{.x = v.x[k], .y = v.y[k], .theta = v.theta[k], .wf_x = v.wf_x[k], .wf_y = v.wf_y[k],
-             .wp_x = v.wp_x[k], .wp_y = v.wp_y[k], .vp_x = v.vp_x[k], .vp_y = v.vp_y[k], .vg_x = v.vg_x[k],
-             .vg_y = v.vg_y[k], .dx = 0, .dy = 0, .mode = v.mode[k], .v_x = v.v_x[k], .v_y = v.v_y[k],
-             .thetad = v.thetad[k], .xd = 0, .yd = 0, .vd = 0, .wd = 0, .evade_x0 = 0, .evade_y0 = 0, .wrote = 0,
-             .forage = 0, .ax = 0, .ay = 0, .fx = 0, .fy = 0};
+  NavAgent a{.x = v.x[k],
+             .y = v.y[k],
+             .theta = v.theta[k],
+             .wf_x = v.wf_x[k],
+             .wf_y = v.wf_y[k],
+             .wp_x = v.wp_x[k],
+             .wp_y = v.wp_y[k],
+             .vp_x = v.vp_x[k],
+             .vp_y = v.vp_y[k],
+             .vg_x = v.vg_x[k],
+             .vg_y = v.vg_y[k],
+             .dx = 0,
+             .dy = 0,
+             .mode = v.mode[k],
+             .v_x = v.v_x[k],
+             .v_y = v.v_y[k],
+             .thetad = v.thetad[k],
+             .xd = 0,
+             .yd = 0,
+             .vd = 0,
+             .wd = 0,
+             .evade_x0 = 0,
+             .evade_y0 = 0,
+             .wrote = 0,
+             .forage = 0,
+             .ax = 0,
+             .ay = 0,
+             .fx = 0,
+             .fy = 0};
   double dx = 0, dy = 0;  // locals: a reference into `a` would keep it in memory
   if constexpr (Lanes) {
     potential_field_avx512(v, k, p.spacing, dx, dy);
@@ -317,7 +356,7 @@ SHOAL_TARGET_AVX512 inline __m512d atan2_lanes(__m512d y, __m512d x, __mmask8 m,
   const __mmask8 lt3 = _mm512_cmp_pd_mask(q, _mm512_set1_pd(2.4375), _CMP_LT_OQ);
   const __mmask8 r1 = lt1 & ~r0, r2 = lt2 & ~lt1, r3 = lt3 & ~lt2;
   const __m512d two = _mm512_set1_pd(2.0), one_half = _mm512_set1_pd(1.5);
-  __m512d num = _mm512_set1_pd(-1.0), den = q;  // c = infinity: -1 / q
+  __m512d num = _mm512_set1_pd(-1.0), den = q;     // c = infinity: -1 / q
   num = _mm512_mask_sub_pd(num, r3, q, one_half);  // c = 3/2: (q - 1.5) / (1 + 1.5 q)
   den = _mm512_mask_add_pd(den, r3, one, _mm512_mul_pd(one_half, q));
   num = _mm512_mask_sub_pd(num, r2, q, one);  // c = 1: (q - 1) / (q + 1)
@@ -383,8 +422,7 @@ SHOAL_TARGET_AVX512 inline __m512d wrap_lanes(__m512d a, __mmask8& general) {
 // order (intrinsics are never contracted), so the same bits. Returns the lanes it stored; the
 // others (evading, captured, areas II-IV, and the rare arguments atan2_lanes and wrap_lanes leave
 // out) are the caller's, one agent at a time, from the columns as they were.
-SHOAL_TARGET_AVX512_POPCNT inline __mmask8 forage_lanes(const NavConstants& c, const NavigationView& v,
-                                                        std::size_t k) {
+SHOAL_TARGET_AVX512_POPCNT inline __mmask8 forage_lanes(const NavConstants& c, const NavigationView& v, std::size_t k) {
   const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0);
   const __m256i mode = _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(v.mode.data() + k)));
   __mmask8 m = _mm256_cmpeq_epi32_mask(mode, _mm256_set1_epi32(static_cast<int>(Mode::kForage)));
@@ -393,13 +431,12 @@ SHOAL_TARGET_AVX512_POPCNT inline __mmask8 forage_lanes(const NavConstants& c, c
     const __m512d rpx = _mm512_sub_pd(x, _mm512_loadu_pd(v.wp_x.data() + k));
     const __m512d rpy = _mm512_sub_pd(y, _mm512_loadu_pd(v.wp_y.data() + k));
     const __m512d d_p = _mm512_maskz_sqrt_pd(0xff, _mm512_add_pd(_mm512_mul_pd(rpx, rpx), _mm512_mul_pd(rpy, rpy)));
-    m = _mm512_mask_cmp_pd_mask(m, d_p, _mm512_set1_pd(c.r_p), _CMP_NLT_UQ);  // no evasion
+    m = _mm512_mask_cmp_pd_mask(m, d_p, _mm512_set1_pd(c.r_p), _CMP_NLT_UQ);       // no evasion
     m = _mm512_mask_cmp_pd_mask(m, d_p, _mm512_set1_pd(2.0 * c.r_p), _CMP_GT_OQ);  // area I
   }
   if (m == 0) return 0;
   // (4.19) over the rows, slot j of the eight at a time.
-  const __m256i count =
-      _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(v.count.data() + k)));
+  const __m256i count = _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(v.count.data() + k)));
   const auto n_max = static_cast<std::int32_t>(v.n_max);
   const __m256i slot0 = _mm256_mullo_epi32(_mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), _mm256_set1_epi32(n_max));
   const std::int32_t* rows = v.neighbors.data() + k * v.n_max;

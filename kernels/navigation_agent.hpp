@@ -34,18 +34,18 @@ struct NavConstants {
 
 /// One agent's columns as the step reads and writes them (mode: kernels::Mode as an int).
 struct NavAgent {
-  double x, y, theta;                      // pose
-  double wf_x, wf_y, wp_x, wp_y;           // food and predator estimates
-  double vp_x, vp_y, vg_x, vg_y;           // predator velocity (4.33), group velocity (4.23)
-  double dx, dy;                           // potential field (4.19), from the neighbour row
-  int mode;                                // in/out
-  double v_x, v_y;                         // in: last velocity; out: v_k (4.24)
-  double thetad;                           // in/out: reference heading
-  double xd, yd, vd, wd;                   // out where `wrote` says: reference point, speed, turn
-  double evade_x0, evade_y0;               // out where `wrote` says: the evasion anchor
-  int wrote;                               // out: kWroteReference | kWroteDrive | kWroteAnchor
-  int forage;                              // nav_begin: 1 = go on with the reunion term and nav_end
-  double ax, ay, fx, fy;                   // nav_begin -> nav_end: the pull, the reunion frame
+  double x, y, theta;             // pose
+  double wf_x, wf_y, wp_x, wp_y;  // food and predator estimates
+  double vp_x, vp_y, vg_x, vg_y;  // predator velocity (4.33), group velocity (4.23)
+  double dx, dy;                  // potential field (4.19), from the neighbour row
+  int mode;                       // in/out
+  double v_x, v_y;                // in: last velocity; out: v_k (4.24)
+  double thetad;                  // in/out: reference heading
+  double xd, yd, vd, wd;          // out where `wrote` says: reference point, speed, turn
+  double evade_x0, evade_y0;      // out where `wrote` says: the evasion anchor
+  int wrote;                      // out: kWroteReference | kWroteDrive | kWroteAnchor
+  int forage;                     // nav_begin: 1 = go on with the reunion term and nav_end
+  double ax, ay, fx, fy;          // nav_begin -> nav_end: the pull, the reunion frame
 };
 
 /// Bits of NavAgent::wrote: which of the write-only fields the step set (the others keep the
@@ -79,8 +79,7 @@ SHOAL_FN int nav_sides(double fx, double fy, double dx, double dy) {
 
 /// The pull (1 - r/|e|) e of one neighbour at offset e = x_l - x_k (4.19) into (px, py); false
 /// (and no pull) for coincident agents [choice: no direction to push along].
-SHOAL_FN bool nav_potential_pair(double ex, double ey, double spacing, SHOAL_OUT(double) px,
-                                 SHOAL_OUT(double) py) {
+SHOAL_FN bool nav_potential_pair(double ex, double ey, double spacing, SHOAL_OUT(double) px, SHOAL_OUT(double) py) {
   SHOAL_PRECISE double d = SHOAL_SQRT_FN(ex * ex + ey * ey);
   if (d < SHOAL_D(1e-12)) {
     px = SHOAL_D(0.0);
@@ -203,9 +202,9 @@ SHOAL_FN void nav_begin(SHOAL_IN(NavConstants) p, SHOAL_INOUT(NavAgent) a) {
 /// (bx, by) both vanish, bounded by v_max, and its reference (5.1) [choice]: V_d = |v_k|,
 /// theta_d = atan2(v_k), and w_d turning the reference from its old heading over the step.
 SHOAL_FN void nav_end(SHOAL_IN(NavConstants) p, double bx, double by, SHOAL_INOUT(NavAgent) a) {
-  const double li =
-      (a.ax != SHOAL_D(0.0) || a.ay != SHOAL_D(0.0) || bx != SHOAL_D(0.0) || by != SHOAL_D(0.0)) ? p.lambda
-                                                                                                 : SHOAL_D(0.0);
+  const double li = (a.ax != SHOAL_D(0.0) || a.ay != SHOAL_D(0.0) || bx != SHOAL_D(0.0) || by != SHOAL_D(0.0))
+                        ? p.lambda
+                        : SHOAL_D(0.0);
   SHOAL_PRECISE double vx = li * (p.alpha * a.ax + p.beta * bx) + (SHOAL_D(1.0) - li) * a.vg_x + p.gamma * a.dx;
   SHOAL_PRECISE double vy = li * (p.alpha * a.ay + p.beta * by) + (SHOAL_D(1.0) - li) * a.vg_y + p.gamma * a.dy;
   SHOAL_PRECISE double speed = SHOAL_SQRT_FN(vx * vx + vy * vy);

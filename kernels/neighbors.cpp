@@ -202,9 +202,9 @@ SHOAL_TARGET_AVX512 void query_range_avx512(const NeighborParams& p, const GridV
 // not self) compressed into a list. The list is ranked by (d2, id) in lanes: an entry's rank is
 // the number of list entries before it (one masked vector compare per 8 and a popcount), a
 // permutation since (d2, id) keys are unique, so no data-dependent branch orders the row.
-constexpr std::size_t kLaneNearest = 8;   // one 256-bit vector of int32 ids per row
-constexpr std::size_t kLaneRanked = 32;   // lists up to this length are ranked in lanes
-constexpr std::size_t kLaneList = 4096;   // longer lists (a window this crowded) take query_range
+constexpr std::size_t kLaneNearest = 8;    // one 256-bit vector of int32 ids per row
+constexpr std::size_t kLaneRanked = 32;    // lists up to this length are ranked in lanes
+constexpr std::size_t kLaneList = 4096;    // longer lists (a window this crowded) take query_range
 constexpr std::size_t kLaneRuns = 160;     // runs of a window of <= 64 cells: <= 2 per cell row + slack
 constexpr std::size_t kLanePrefetch = 16;  // queries ahead whose output row is prefetched
 
@@ -222,8 +222,7 @@ inline CellWindow window_of(const GridView& g, std::size_t s, double radius) {
 
 // The rows are indexed by id, a random place in memory for sorted entries: the row and the count
 // of the query kLanePrefetch after s are requested (for writing) so that their misses overlap.
-inline void prefetch_row(const GridView& g, const NeighborView& v, std::size_t n_max, std::size_t s,
-                         std::size_t end) {
+inline void prefetch_row(const GridView& g, const NeighborView& v, std::size_t n_max, std::size_t s, std::size_t end) {
   if (s + kLanePrefetch < end) {
     const auto ahead = static_cast<std::size_t>(g.id[s + kLanePrefetch]);
     __builtin_prefetch(v.neighbors.data() + ahead * n_max, 1);
@@ -299,8 +298,8 @@ struct LanesAvx512 {
   // The window's runs, 8 entries per step (masked at the run's end), for Q queries that share the
   // window: the loads and the window test once, the distances and lists per query.
   template <int Q>
-  SHOAL_TARGET_AVX512_POPCNT static void scan(List (&qs)[2], const CellRun* runs, std::size_t nr,
-                                              const GridView& g, double r2) {
+  SHOAL_TARGET_AVX512_POPCNT static void scan(List (&qs)[2], const CellRun* runs, std::size_t nr, const GridView& g,
+                                              double r2) {
     const __m512d vr2 = _mm512_set1_pd(r2);
     const std::int32_t* __restrict eid = g.id.data();
     const double* __restrict ex = g.x.data();
@@ -429,8 +428,8 @@ struct LanesAvx2 {
 
   // scan with 4 entries per step.
   template <int Q>
-  SHOAL_TARGET_AVX2_POPCNT static void scan(List (&qs)[2], const CellRun* runs, std::size_t nr,
-                                            const GridView& g, double r2) {
+  SHOAL_TARGET_AVX2_POPCNT static void scan(List (&qs)[2], const CellRun* runs, std::size_t nr, const GridView& g,
+                                            double r2) {
     const __m256d vr2 = _mm256_set1_pd(r2);
     const std::int32_t* __restrict eid = g.id.data();
     const double* __restrict ex = g.x.data();
@@ -467,8 +466,8 @@ struct LanesAvx2 {
 
   // The row, ranked 4 lanes at a time (or by TopK past kLaneRanked), built in a register as
   // LanesAvx512::finish builds it: candidate i's id blended into lane rank(i).
-  SHOAL_TARGET_AVX2_POPCNT static void finish(const List& q, std::size_t n_max, std::int32_t* row,
-                                              std::uint8_t& count, double* top_d2) {
+  SHOAL_TARGET_AVX2_POPCNT static void finish(const List& q, std::size_t n_max, std::int32_t* row, std::uint8_t& count,
+                                              double* top_d2) {
     const std::size_t a = q.a;
     const double* sel_d2 = q.sel_d2;
     const std::int32_t* sel_id = q.sel_id;
@@ -559,13 +558,12 @@ template <class Lanes>
 }
 
 SHOAL_TARGET_AVX512_POPCNT void query_range_lanes_avx512(const NeighborParams& p, const GridView& g,
-                                                         const NeighborView& v, std::size_t begin,
-                                                         std::size_t end) {
+                                                         const NeighborView& v, std::size_t begin, std::size_t end) {
   lane_walk<LanesAvx512>(p, g, v, begin, end);
 }
 
-SHOAL_TARGET_AVX2_POPCNT void query_range_lanes_avx2(const NeighborParams& p, const GridView& g,
-                                                     const NeighborView& v, std::size_t begin, std::size_t end) {
+SHOAL_TARGET_AVX2_POPCNT void query_range_lanes_avx2(const NeighborParams& p, const GridView& g, const NeighborView& v,
+                                                     std::size_t begin, std::size_t end) {
   lane_walk<LanesAvx2>(p, g, v, begin, end);
 }
 
@@ -592,18 +590,28 @@ void neighbors_range_isa(SimdIsa isa, const NeighborParams& p, const GridView& g
       }
       break;
 #else
-    case SimdIsa::kAvx2: query_range_avx2(p, g, v, begin, end); break;
+    case SimdIsa::kAvx2:
+      query_range_avx2(p, g, v, begin, end);
+      break;
 #endif
-    default: query_range_sse2(p, g, v, begin, end); break;
+    default:
+      query_range_sse2(p, g, v, begin, end);
+      break;
   }
 }
 
 void neighbors_range_round4_isa(SimdIsa isa, const NeighborParams& p, const GridView& g, const NeighborView& v,
                                 std::size_t begin, std::size_t end) {
   switch (resolve_simd_isa(isa)) {
-    case SimdIsa::kAvx512: query_range_avx512(p, g, v, begin, end); break;
-    case SimdIsa::kAvx2: query_range_avx2(p, g, v, begin, end); break;
-    default: query_range_sse2(p, g, v, begin, end); break;
+    case SimdIsa::kAvx512:
+      query_range_avx512(p, g, v, begin, end);
+      break;
+    case SimdIsa::kAvx2:
+      query_range_avx2(p, g, v, begin, end);
+      break;
+    default:
+      query_range_sse2(p, g, v, begin, end);
+      break;
   }
 }
 

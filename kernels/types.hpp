@@ -16,10 +16,11 @@ enum class Mode : std::uint8_t {
 /// Error flags a kernel sets per agent instead of throwing; sim turns them into one clear error.
 enum Flag : std::uint8_t {
   kFlagNone = 0,
-  kFlagFlSingular = 1u << 0,   ///< feedback linearisation (5.2): |u1| fell below the guard speed
-  kFlagNonFinite = 1u << 1,    ///< a non-finite value was produced
+  kFlagFlSingular = 1u << 0,        ///< feedback linearisation (5.2): |u1| fell below the guard speed
+  kFlagNonFinite = 1u << 1,         ///< a non-finite value was produced
   kFlagNeighborOverflow = 1u << 2,  ///< a neighbour query hit its capacity
-  kFlagBeyondPoly = 1u << 3,  ///< GPU only: an argument past the polynomials (sin/cos |x| >= 1e5 rad) has no bitwise copy of the CPU's libm result
+  kFlagBeyondPoly = 1u << 3,  ///< GPU only: an argument past the polynomials (sin/cos |x| >= 1e5 rad) has no bitwise
+                              ///< copy of the CPU's libm result
 };
 
 /// Wraps an angle to (-pi, pi], rad.
@@ -32,7 +33,7 @@ inline double wrap_angle(double a) {
   // a = -pi, a tie that remainder rounds to 0, ends at pi either way; remainder(-2 pi) is -0).
   if (a > kPi && a <= 9.0) return a - kTwoPi;
   if (a <= -kPi && a >= -9.0) return a == -kTwoPi ? -0.0 : a + kTwoPi;  // remainder keeps a's sign
-  a = std::remainder(a, kTwoPi);  // in [-pi, pi]
+  a = std::remainder(a, kTwoPi);                                        // in [-pi, pi]
   return a <= -kPi ? a + kTwoPi : a;
 }
 

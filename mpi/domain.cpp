@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <array>
-#include <string_view>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -10,6 +9,7 @@
 #include <limits>
 #include <numeric>
 #include <string>
+#include <string_view>
 #include <type_traits>
 
 #include "kernels/integrate.hpp"
@@ -37,8 +37,10 @@ void check(int rc, const char* what) {
   char text[MPI_MAX_ERROR_STRING] = {0};
   int len = 0;
   MPI_Error_string(rc, text, &len);
-  std::fprintf(stderr, "shoal: error: rank %d: %s failed (%s): another rank has died; the run stops, its last "
-               "checkpoint stays valid\n", rank, what, text);
+  std::fprintf(stderr,
+               "shoal: error: rank %d: %s failed (%s): another rank has died; the run stops, its last "
+               "checkpoint stays valid\n",
+               rank, what, text);
   MPI_Abort(MPI_COMM_WORLD, 1);
 }
 
@@ -108,8 +110,10 @@ std::size_t record_bytes(const std::vector<Col>& cols, bool full) {
 }
 
 inline void copy_elem(char* dst, const char* src, std::size_t size) {
-  if (size == 8) std::memcpy(dst, src, 8);
-  else std::memcpy(dst, src, 1);
+  if (size == 8)
+    std::memcpy(dst, src, 8);
+  else
+    std::memcpy(dst, src, 1);
 }
 
 // Sizes the used columns to m agents keeping their memory (no zeroing of what is kept).
@@ -201,7 +205,8 @@ void Domain::set_cuts(std::vector<double> xs) {
   cuts_.assign(static_cast<std::size_t>(size_ - 1), 0.0);
   const std::size_t m = xs.size();
   for (int r = 1; r < size_; ++r)
-    if (m > 0) cuts_[static_cast<std::size_t>(r - 1)] = xs[(static_cast<std::size_t>(r) * m) / static_cast<std::size_t>(size_)];
+    if (m > 0)
+      cuts_[static_cast<std::size_t>(r - 1)] = xs[(static_cast<std::size_t>(r) * m) / static_cast<std::size_t>(size_)];
 }
 
 void Domain::keep_owned(const sim::FleetState& all, const std::int32_t* rows, const std::uint8_t* counts) {
@@ -224,7 +229,9 @@ void Domain::keep_owned(const sim::FleetState& all, const std::int32_t* rows, co
     const char* in = rec.data();
     unpack_columns(own_, j, nav_, in);
     own_id_[j] = i;
-    if (n_max_ > 0) std::copy(rows + i * n_max_, rows + (i + 1) * n_max_, own_rows_.begin() + static_cast<std::ptrdiff_t>(j * n_max_));
+    if (n_max_ > 0)
+      std::copy(rows + i * n_max_, rows + (i + 1) * n_max_,
+                own_rows_.begin() + static_cast<std::ptrdiff_t>(j * n_max_));
     own_count_[j] = counts[i];
   }
 }
@@ -356,8 +363,10 @@ std::int64_t Domain::navigate(std::int64_t step) {
   stats_.ghost_sum += static_cast<double>(m - n_owned);
 
   // 3. The fleet's navigation (steps 1-4 of Navigator::navigate) on owned + ghosts.
-  if (!navigator_) navigator_ = std::make_unique<sim::Navigator>(p_, m);
-  else navigator_->resize(m);
+  if (!navigator_)
+    navigator_ = std::make_unique<sim::Navigator>(p_, m);
+  else
+    navigator_->resize(m);
   sim::Navigator& navigator = *navigator_;
   navigator.set_agent_ids(lid);
   const kernels::GridView g = navigator.navigate_fleet(L, step);
@@ -396,10 +405,12 @@ std::int64_t Domain::navigate(std::int64_t step) {
     std::size_t best = P;
     for (std::size_t r = 0; r < P; ++r) {
       if (all[4 * r + 1] < 0) continue;
-      if (best == P || all[4 * r] < all[4 * best] || (all[4 * r] == all[4 * best] && all[4 * r + 1] < all[4 * best + 1]))
+      if (best == P || all[4 * r] < all[4 * best] ||
+          (all[4 * r] == all[4 * best] && all[4 * r + 1] < all[4 * best + 1]))
         best = r;
     }
-    if (best == P) sim::predator_reference(p_, step, -1, 0.0, 0.0, q);
+    if (best == P)
+      sim::predator_reference(p_, step, -1, 0.0, 0.0, q);
     else
       sim::predator_reference(p_, step, static_cast<std::int64_t>(all[4 * best + 1]), all[4 * best + 2],
                               all[4 * best + 3], q);
@@ -554,8 +565,7 @@ void Domain::gather(sim::FleetState* g, std::vector<std::int32_t>* rows, std::ve
   std::vector<char> all(rank_ == 0 ? static_cast<std::size_t>(displs.back()) : 0);
   {
     CommTimer t;
-    check(MPI_Gatherv(buf.data(), mine, MPI_BYTE, all.data(), sizes.data(), displs.data(), MPI_BYTE, 0,
-                      MPI_COMM_WORLD),
+    check(MPI_Gatherv(buf.data(), mine, MPI_BYTE, all.data(), sizes.data(), displs.data(), MPI_BYTE, 0, MPI_COMM_WORLD),
           "MPI_Gatherv (state)");
   }
   if (rank_ != 0) stats_.gather_bytes += mine;
@@ -623,8 +633,14 @@ void Domain::restore(const sim::FleetState* g, const std::int32_t* rows, const s
 void Domain::report_stats() {
   const DomainStats& s = stats_;
   const double steps = s.steps > 0 ? static_cast<double>(s.steps) : 1.0;
-  double mine[9] = {s.owned_sum / steps, s.ghost_sum / steps, s.halo_bytes_sent / steps, s.comm_s,
-                    s.navigate_s, s.advance_s, s.gather_bytes, static_cast<double>(s.rebalances),
+  double mine[9] = {s.owned_sum / steps,
+                    s.ghost_sum / steps,
+                    s.halo_bytes_sent / steps,
+                    s.comm_s,
+                    s.navigate_s,
+                    s.advance_s,
+                    s.gather_bytes,
+                    static_cast<double>(s.rebalances),
                     static_cast<double>(s.migrated_in)};
   std::vector<double> all(9 * static_cast<std::size_t>(size_));
   MPI_Gather(mine, 9, MPI_DOUBLE, all.data(), 9, MPI_DOUBLE, 0, MPI_COMM_WORLD);
@@ -761,13 +777,26 @@ int serve_worker(const sim::Scene& scene) {
         initial = sim::FleetState{};
       }
       switch (c[0]) {
-        case kNavigate: d->navigate(c[1]); break;
-        case kAdvance: d->advance(static_cast<int>(c[1]), c[2] != 0); break;
-        case kGuard: d->first_non_finite(); break;
-        case kFlag: d->first_flag(); break;
-        case kGather: d->gather(nullptr, nullptr, nullptr, nullptr); break;
-        case kRestore: d->restore(nullptr, nullptr, nullptr); break;
-        default: break;
+        case kNavigate:
+          d->navigate(c[1]);
+          break;
+        case kAdvance:
+          d->advance(static_cast<int>(c[1]), c[2] != 0);
+          break;
+        case kGuard:
+          d->first_non_finite();
+          break;
+        case kFlag:
+          d->first_flag();
+          break;
+        case kGather:
+          d->gather(nullptr, nullptr, nullptr, nullptr);
+          break;
+        case kRestore:
+          d->restore(nullptr, nullptr, nullptr);
+          break;
+        default:
+          break;
       }
     }
   } catch (const std::exception& e) {

@@ -13,9 +13,9 @@
 #include <vector>
 
 #include "kernels/control.hpp"
+#include "scene/scene.hpp"
 #include "sim/backend.hpp"
 #include "sim/fleet_state.hpp"
-#include "scene/scene.hpp"
 
 namespace shoal::sim {
 class Navigator;
@@ -25,13 +25,13 @@ namespace shoal::mpi {
 
 /// Communication and load counters of one rank (printed at the end with SHOAL_MPI_STATS=1).
 struct DomainStats {
-  std::int64_t steps = 0;             ///< navigation steps run
-  std::int64_t rebalances = 0;        ///< cut recomputations after the first
-  std::int64_t migrated_in = 0;       ///< agents that crossed a border into this rank's strip
-  double owned_sum = 0, ghost_sum = 0;  ///< summed over steps (means = / steps)
-  double halo_bytes_sent = 0;         ///< bytes this rank sent to other ranks in the step exchanges
-  double gather_bytes = 0;            ///< bytes this rank sent to rank 0 for outputs and metrics
-  double comm_s = 0;                  ///< wall time inside MPI calls, s
+  std::int64_t steps = 0;                ///< navigation steps run
+  std::int64_t rebalances = 0;           ///< cut recomputations after the first
+  std::int64_t migrated_in = 0;          ///< agents that crossed a border into this rank's strip
+  double owned_sum = 0, ghost_sum = 0;   ///< summed over steps (means = / steps)
+  double halo_bytes_sent = 0;            ///< bytes this rank sent to other ranks in the step exchanges
+  double gather_bytes = 0;               ///< bytes this rank sent to rank 0 for outputs and metrics
+  double comm_s = 0;                     ///< wall time inside MPI calls, s
   double navigate_s = 0, advance_s = 0;  ///< wall time in the compute of navigate and advance, s
 };
 
@@ -84,17 +84,17 @@ class Domain {
   int rank_ = 0, size_ = 1;
   std::size_t n_ = 0, n_max_ = 0;
   bool nav_ = false;
-  double halo_ = 0;                  // ghost width W, m
+  double halo_ = 0;  // ghost width W, m
   kernels::ControlParams control_;
   bool fused_ = false;
-  std::vector<double> cuts_;         // size_ - 1 ascending cuts; rank r owns [cuts[r-1], cuts[r])
-  sim::FleetState own_;              // owned agents in increasing global id
+  std::vector<double> cuts_;  // size_ - 1 ascending cuts; rank r owns [cuts[r-1], cuts[r])
+  sim::FleetState own_;       // owned agents in increasing global id
   std::vector<std::uint64_t> own_id_;
   std::vector<std::int32_t> own_rows_;  // n_max global ids per owned agent (-1 = none)
   std::vector<std::uint8_t> own_count_, own_active_;
   DomainStats stats_;
   // Reused every step (their memory is kept: a fresh allocation per step costs page faults).
-  sim::FleetState local_;            // owned + ghosts of the current step, increasing global id
+  sim::FleetState local_;  // owned + ghosts of the current step, increasing global id
   std::unique_ptr<sim::Navigator> navigator_;
   std::vector<char> sendbuf_, recvbuf_;
 };

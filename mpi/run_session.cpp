@@ -6,9 +6,9 @@
 #include <unistd.h>
 
 #include <csignal>
-#include <string>
 #include <cstdlib>
 #include <memory>
+#include <string>
 
 #include "mpi/domain.hpp"
 #include "sim/backend.hpp"
@@ -50,7 +50,8 @@ void quiet_other_ranks() {
 
 int enter_run(const sim::Scene& scene) {
   if (scene.params.scene.backend == sim::BackendKind::kGpu)
-    throw sim::SceneError(scene.origin + ": scene.backend = \"gpu\" under mpirun: one run over MPI ranks runs the "
+    throw sim::SceneError(scene.origin +
+                          ": scene.backend = \"gpu\" under mpirun: one run over MPI ranks runs the "
                           "CPU kernels on each rank (use --backend cpu)");
   int provided = 0;
   MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided);

@@ -9,7 +9,6 @@
 
 namespace shoal::render {
 
-
 Camera::Camera(const sim::SceneParams::Video& v, int width, int height)
     : mode_(v.camera),
       action_height_(v.action_height),
@@ -109,7 +108,8 @@ ViewBounds Camera::action_view(const sim::FrameView& f) {
     const double hh = std::max({0.5 * (by1 - by0) + rp, 0.5 * (bx1 - bx0) / aspect + rp, least});
     // Centred on the predator (the box's centre jumps as agents start and stop evading), wide
     // enough for the box on either side.
-    const double hx = std::max(f.predator_x - bx0, bx1 - f.predator_x), hy = std::max(f.predator_y - by0, by1 - f.predator_y);
+    const double hx = std::max(f.predator_x - bx0, bx1 - f.predator_x),
+                 hy = std::max(f.predator_y - by0, by1 - f.predator_y);
     const double hh2 = std::max({hh, hy + rp, hx / aspect + rp});
     target = {f.predator_x - hh2 * aspect, f.predator_x + hh2 * aspect, f.predator_y - hh2, f.predator_y + hh2};
   } else {

@@ -4,8 +4,8 @@
 // and the agents near it, smoothed over simulated time. Always the frame's aspect.
 #include <string>
 
-#include "sim/frame.hpp"
 #include "scene/scene.hpp"
+#include "sim/frame.hpp"
 
 namespace shoal::render {
 
@@ -38,6 +38,7 @@ class Camera {
   CameraMode mode() const { return mode_; }
   /// The fixed bounds' view, widened to the frame's aspect (what a fixed camera always shows).
   ViewBounds fixed_view() const { return fit_aspect(fixed_); }
+
  private:
   ViewBounds fit_aspect(ViewBounds b) const;
   ViewBounds fit_view(const sim::FrameView& f) const;

@@ -37,8 +37,10 @@ ChildProcess::ChildProcess(const std::vector<std::string>& argv, bool pipe_stdin
   }
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
-  if (pipe_stdin) posix_spawn_file_actions_adddup2(&actions, fds[0], 0);  // dup2 clears CLOEXEC
-  else posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
+  if (pipe_stdin)
+    posix_spawn_file_actions_adddup2(&actions, fds[0], 0);  // dup2 clears CLOEXEC
+  else
+    posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
   posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
   posix_spawn_file_actions_adddup2(&actions, log_fd, 2);
   // The child starts with default SIGPIPE handling and an empty mask, whatever ours are.

@@ -1,9 +1,9 @@
 #pragma once
 // Child processes for ffmpeg and gnuplot: spawned from PATH with posix_spawnp (so a missing binary
 // is an error code, not a forked child that dies), stderr captured in a log for the error line.
+#include <sys/types.h>
 #include <filesystem>
 #include <string>
-#include <sys/types.h>
 #include <vector>
 
 namespace shoal::render {

@@ -35,13 +35,17 @@ void main() { o_color = texture(u_tex, v_uv); }
 // One pass of the [1 2 1] / 4 kernel along x, then along y (edges clamp: mass is kept).
 void smooth(std::vector<double>& v, int cols, int rows) {
   std::vector<double> t(v.size());
-  auto idx = [cols](int c, int r) { return static_cast<std::size_t>(r) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(c); };
+  auto idx = [cols](int c, int r) {
+    return static_cast<std::size_t>(r) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(c);
+  };
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c)
-      t[idx(c, r)] = 0.25 * v[idx(std::max(c - 1, 0), r)] + 0.5 * v[idx(c, r)] + 0.25 * v[idx(std::min(c + 1, cols - 1), r)];
+      t[idx(c, r)] =
+          0.25 * v[idx(std::max(c - 1, 0), r)] + 0.5 * v[idx(c, r)] + 0.25 * v[idx(std::min(c + 1, cols - 1), r)];
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c)
-      v[idx(c, r)] = 0.25 * t[idx(c, std::max(r - 1, 0))] + 0.5 * t[idx(c, r)] + 0.25 * t[idx(c, std::min(r + 1, rows - 1))];
+      v[idx(c, r)] =
+          0.25 * t[idx(c, std::max(r - 1, 0))] + 0.5 * t[idx(c, r)] + 0.25 * t[idx(c, std::min(r + 1, rows - 1))];
 }
 
 }  // namespace

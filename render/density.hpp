@@ -37,7 +37,9 @@ struct DensityGrid {
   std::vector<double> value;  ///< agents per r^2, cols * rows, row-major from the top
   double max = 0;             ///< largest value
   /// Value of cell (col, row).
-  double at(int col, int row) const { return value[static_cast<std::size_t>(row) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(col)]; }
+  double at(int col, int row) const {
+    return value[static_cast<std::size_t>(row) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(col)];
+  }
 };
 
 /// Cell side, px, for agents at spacing `spacing_px` on screen: about 3/4 of it, 2..16 px.

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <cstring>
 
-#include "render/render_error.hpp"
 #include "core/input_file.hpp"
+#include "render/render_error.hpp"
 
 namespace shoal::render {
 
@@ -56,8 +56,9 @@ FontAtlas bake_font(std::span<const std::uint8_t> font, float pixel_height, int 
   Ft ft;
   if (const FT_Error e = FT_Init_FreeType(&ft.lib)) throw RenderError("cannot start FreeType: " + ft_reason(e));
   if (const FT_Error e = FT_New_Memory_Face(ft.lib, font.data(), static_cast<FT_Long>(font.size()), 0, &ft.face))
-    throw RenderError(bad + (e == FT_Err_Unknown_File_Format ? std::string("not a TrueType or OpenType file (or a truncated one)")
-                                                              : ft_reason(e)));
+    throw RenderError(bad + (e == FT_Err_Unknown_File_Format
+                                 ? std::string("not a TrueType or OpenType file (or a truncated one)")
+                                 : ft_reason(e)));
   if (!FT_IS_SCALABLE(ft.face)) throw RenderError(bad + "not a scalable (outline) font");
   if (FT_Select_Charmap(ft.face, FT_ENCODING_UNICODE) != 0) throw RenderError(bad + "no Unicode character map");
   // Height from the highest ascender to the lowest descender, as stbtt_ScaleForPixelHeight.

@@ -28,7 +28,7 @@ struct GlyphQuad {
 struct FontAtlas {
   static constexpr int kFirstChar = 32, kCharCount = 95;
   int side = 0;
-  std::vector<std::uint8_t> pixels;               ///< side * side coverage values, row 0 first
+  std::vector<std::uint8_t> pixels;  ///< side * side coverage values, row 0 first
   std::array<AtlasGlyph, kCharCount> glyphs{};
 
   /// The quad of character `c` with the pen at (*x, *y) (baseline, y down); advances *x. False for

@@ -6,9 +6,9 @@
 #include <cerrno>
 #include <cstring>
 
-#include "render/render_error.hpp"
 #include "core/input_file.hpp"
 #include "core/output.hpp"
+#include "render/render_error.hpp"
 
 namespace shoal::render {
 

@@ -17,11 +17,11 @@
 #include <sstream>
 #include <string_view>
 
+#include "io/trajectory_reader.hpp"
+#include "io/trajectory_writer.hpp"
 #include "render/child_process.hpp"
 #include "render/output_file.hpp"
 #include "render/render_error.hpp"
-#include "io/trajectory_reader.hpp"
-#include "io/trajectory_writer.hpp"
 
 namespace shoal::render {
 
@@ -116,7 +116,8 @@ std::string gp_file(const fs::path& run_dir, const fs::path& file) {
   };
   const fs::path dir = norm(file.parent_path()), run = norm(run_dir);
   const char* arg = dir == run ? "ARG1" : dir.parent_path() == run ? "ARG2" : nullptr;
-  if (!plain || arg == nullptr) throw RenderError("plots: " + file.string() + " is not a file the plot script may name");
+  if (!plain || arg == nullptr)
+    throw RenderError("plots: " + file.string() + " is not a file the plot script may name");
   return "(" + std::string(arg) + ".'/" + name + "')";
 }
 
@@ -134,7 +135,8 @@ struct Scratch {
     std::error_code ec;
     fs::remove_all(dir, ec);
     if (!fs::create_directories(dir, ec) || ec)
-      throw RenderError("cannot write plots in " + run_dir.string() + ": " + (ec ? ec.message() : "cannot create scratch folder"));
+      throw RenderError("cannot write plots in " + run_dir.string() + ": " +
+                        (ec ? ec.message() : "cannot create scratch folder"));
   }
   ~Scratch() {
     std::error_code ec;
@@ -242,21 +244,23 @@ std::vector<Figure> single_agent_figures(const fs::path& run_dir, const sim::Sce
     while (pc.next()) out << pc.get(cx) << ' ' << pc.get(cy) << '\n';
     if (!out) throw RenderError("cannot write " + pdat.string());
     traj += ", " + gp_file(run_dir, pdat) + " using 1:2 with lines lw 1.5 lc rgb 'black' title 'predator', " +
-            gp_file(run_dir, pdat) + " every ::0::0 using 1:2 with points pt 5 ps 1.5 lc rgb 'black' title 'predator start'";
+            gp_file(run_dir, pdat) +
+            " every ::0::0 using 1:2 with points pt 5 ps 1.5 lc rgb 'black' title 'predator start'";
   }
   figs.push_back({run_dir / "plot_trajectory.png", preamble(1200, 1000) + traj + "\n"});
   // Figures 6.2-6.4: the chained-form tracking errors.
   figs.push_back({run_dir / "plot_errors.png",
                   preamble(1200, 1200) + "set multiplot layout 3,1 title " + title_of(p, "tracking errors") +
-                      "\nset xlabel 't [s]'\n" + time_axis + "set key right top\nset ylabel 'ζ_x [m]'\nplot " + curves(1, 6, "ζ_x", "lw 2") +
-                      "\nset ylabel 'ζ_y [m]'\nplot " + curves(1, 7, "ζ_y", "lw 2") +
+                      "\nset xlabel 't [s]'\n" + time_axis + "set key right top\nset ylabel 'ζ_x [m]'\nplot " +
+                      curves(1, 6, "ζ_x", "lw 2") + "\nset ylabel 'ζ_y [m]'\nplot " + curves(1, 7, "ζ_y", "lw 2") +
                       "\nset ylabel 'ζ_θ [rad]'\nplot " + curves(1, 8, "ζ_θ", "lw 2") + "\nunset multiplot\n"});
   // Figures 6.5-6.7: inputs against the reference velocities.
   figs.push_back({run_dir / "plot_inputs.png",
                   preamble(1200, 1000) + "set multiplot layout 2,1 title " + title_of(p, "control inputs") +
                       "\nset xlabel 't [s]'\n" + time_axis + "set key right top\nset ylabel 'speed [m/s]'\nplot " +
-                      curves(1, 9, "u_1", "lw 2") + ", " + curves(1, 11, "v_d", "dt 2 lw 2", true) + "\nset ylabel 'turn rate [rad/s]'\nplot " +
-                      curves(1, 10, "u_2", "lw 2") + ", " + curves(1, 12, "w_d", "dt 2 lw 2", true) + "\nunset multiplot\n"});
+                      curves(1, 9, "u_1", "lw 2") + ", " + curves(1, 11, "v_d", "dt 2 lw 2", true) +
+                      "\nset ylabel 'turn rate [rad/s]'\nplot " + curves(1, 10, "u_2", "lw 2") + ", " +
+                      curves(1, 12, "w_d", "dt 2 lw 2", true) + "\nunset multiplot\n"});
   return figs;
 }
 
@@ -294,8 +298,8 @@ std::vector<Figure> snapshot_figure(const fs::path& run_dir, const sim::ScenePar
   std::vector<std::uint64_t> chosen;
   for (int i = 0; i < k; ++i) {
     const auto idx = k == 1 ? 0
-                            : static_cast<std::uint64_t>(std::llround(static_cast<double>(i) *
-                                                                      static_cast<double>(frames - 1) / (k - 1)));
+                            : static_cast<std::uint64_t>(
+                                  std::llround(static_cast<double>(i) * static_cast<double>(frames - 1) / (k - 1)));
     if (chosen.empty() || chosen.back() != idx) chosen.push_back(idx);
   }
   std::vector<double> times;
@@ -316,7 +320,8 @@ std::vector<Figure> snapshot_figure(const fs::path& run_dir, const sim::ScenePar
         const std::size_t mode = f.mode[i] <= 2 ? f.mode[i] : 0;
         std::ostringstream& o = rows[next][mode];
         o.precision(9);
-        o << f.x[i] << ' ' << f.y[i] << ' ' << arrow * std::cos(f.theta[i]) << ' ' << arrow * std::sin(f.theta[i]) << '\n';
+        o << f.x[i] << ' ' << f.y[i] << ' ' << arrow * std::cos(f.theta[i]) << ' ' << arrow * std::sin(f.theta[i])
+          << '\n';
         ++counts[next][mode];
         xmin = std::min(xmin, f.x[i]);
         xmax = std::max(xmax, f.x[i]);
@@ -368,13 +373,13 @@ std::vector<Figure> snapshot_figure(const fs::path& run_dir, const sim::ScenePar
       if (counts[i][m] == 0) {
         // A mode absent here but present elsewhere still gets its legend entry in the first panel.
         if (i == 0 && present[m])
-          plot += std::string(plot.empty() ? "" : ", ") + "NaN with points pt 7 lc rgb '" + kModeColors[m] + "' title '" +
-                  kModeNames[m] + "'";
+          plot += std::string(plot.empty() ? "" : ", ") + "NaN with points pt 7 lc rgb '" + kModeColors[m] +
+                  "' title '" + kModeNames[m] + "'";
         continue;
       }
       out << rows[i][m].str() << "\n\n";
-      plot += std::string(plot.empty() ? "" : ", ") + gp_file(run_dir, data) + " index " + std::to_string(index++) + " " + style +
-              " lc rgb '" + kModeColors[m] + "' title '" + kModeNames[m] + "'";
+      plot += std::string(plot.empty() ? "" : ", ") + gp_file(run_dir, data) + " index " + std::to_string(index++) +
+              " " + style + " lc rgb '" + kModeColors[m] + "' title '" + kModeNames[m] + "'";
     }
     std::string objects;
     // The predator at this step (the last row at or before it), with its r_p and 2 r_p circles.
@@ -421,8 +426,8 @@ std::vector<Figure> metrics_figure(const fs::path& run_dir, const sim::ScenePara
        " with lines dt 2 lc rgb 'black' title 'safety distance'\n";
   s += "set ylabel 'count'\nplot " + line("close_pairs", "pairs closer than safety") + ", " +
        line("components", "connected components") + "\n";
-  s += "set ylabel 'agents'\nplot " + line("forage", "foraging", std::string("lw 2 lc rgb '") + kModeColors[0] + "'") + ", " +
-       line("evade", "evading", std::string("lw 2 lc rgb '") + kModeColors[1] + "'") + ", " +
+  s += "set ylabel 'agents'\nplot " + line("forage", "foraging", std::string("lw 2 lc rgb '") + kModeColors[0] + "'") +
+       ", " + line("evade", "evading", std::string("lw 2 lc rgb '") + kModeColors[1] + "'") + ", " +
        line("captured", "removed (captured)", std::string("lw 2 lc rgb '") + kModeColors[2] + "'") + "\n";
   s += "set ylabel 'RMS error'\nplot " + line("rms_zx", "ζ_x [m]") + ", " + line("rms_zy", "ζ_y [m]") + ", " +
        line("rms_ztheta", "ζ_θ [rad]") + "\n";

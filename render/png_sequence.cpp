@@ -3,8 +3,8 @@
 #include <cstdio>
 #include <string>
 
-#include "render/render_error.hpp"
 #include "core/input_file.hpp"
+#include "render/render_error.hpp"
 
 #define STB_IMAGE_WRITE_STATIC
 #define STB_IMAGE_WRITE_IMPLEMENTATION
@@ -31,7 +31,8 @@ PngSequence::PngSequence(std::filesystem::path dir, int width, int height)
     : dir_(std::move(dir)), width_(width), height_(height) {
   if (const std::string why = sim::path_problem("frames folder", dir_.string()); !why.empty()) throw RenderError(why);
   std::error_code ec;
-  if (std::filesystem::exists(dir_, ec) && !(std::filesystem::is_directory(dir_, ec) && std::filesystem::is_empty(dir_, ec)))
+  if (std::filesystem::exists(dir_, ec) &&
+      !(std::filesystem::is_directory(dir_, ec) && std::filesystem::is_empty(dir_, ec)))
     throw RenderError("frames folder " + dir_.string() + " exists and is not empty; not overwriting it");
   staging_ = dir_;
   staging_ += ".partial";

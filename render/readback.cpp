@@ -8,8 +8,11 @@
 namespace shoal::render {
 
 Readback::Readback(int width, int height, int depth)
-    : width_(width), height_(height), depth_(depth < 1 ? 1 : depth),
-      pbos_(static_cast<std::size_t>(depth_)), fences_(static_cast<std::size_t>(depth_), nullptr) {
+    : width_(width),
+      height_(height),
+      depth_(depth < 1 ? 1 : depth),
+      pbos_(static_cast<std::size_t>(depth_)),
+      fences_(static_cast<std::size_t>(depth_), nullptr) {
   glGenBuffers(depth_, pbos_.data());
   const auto bytes = static_cast<GLsizeiptr>(width_) * height_ * 4;
   for (unsigned pbo : pbos_) {

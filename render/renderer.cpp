@@ -9,10 +9,10 @@
 #include <numbers>
 
 #include "kernels/types.hpp"
-#include "sim/backend.hpp"
 #include "render/density.hpp"
 #include "render/gl_util.hpp"
 #include "render/render_error.hpp"
+#include "sim/backend.hpp"
 
 namespace shoal::render {
 
@@ -64,8 +64,8 @@ constexpr float kDart[] = {0.65f, 0.0f, -0.35f, 0.4f, -0.35f, -0.4f};
 
 // One agent as the GPU sees it (20 bytes).
 struct AgentInstance {
-  float x, y;   // relative to the view centre, m
-  float c, s;   // cos, sin of the heading
+  float x, y;  // relative to the view centre, m
+  float c, s;  // cos, sin of the heading
   Rgba8 color;
 };
 
@@ -75,10 +75,14 @@ constexpr float kFoodRadius = 7.0f;      // px
 
 Rgba8 mode_color(std::uint8_t m) {
   switch (m) {
-    case static_cast<std::uint8_t>(kernels::Mode::kForage): return palette::kForage;
-    case static_cast<std::uint8_t>(kernels::Mode::kEvade): return palette::kEvade;
-    case static_cast<std::uint8_t>(kernels::Mode::kCaptured): return palette::kCaptured;
-    default: return palette::kUnknown;
+    case static_cast<std::uint8_t>(kernels::Mode::kForage):
+      return palette::kForage;
+    case static_cast<std::uint8_t>(kernels::Mode::kEvade):
+      return palette::kEvade;
+    case static_cast<std::uint8_t>(kernels::Mode::kCaptured):
+      return palette::kCaptured;
+    default:
+      return palette::kUnknown;
   }
 }
 
@@ -97,15 +101,17 @@ ColorBy parse_color_by(const std::string& name) {
   if (name == "heading") return ColorBy::kHeading;
   if (name == "food_estimate_error") return ColorBy::kFoodEstimateError;
   if (name == "predator_estimate_error") return ColorBy::kPredatorEstimateError;
-  throw RenderError("video.color_by = '" + name +
-                    "' is not one of mode, speed, tracking_error, heading, food_estimate_error, predator_estimate_error");
+  throw RenderError(
+      "video.color_by = '" + name +
+      "' is not one of mode, speed, tracking_error, heading, food_estimate_error, predator_estimate_error");
 }
 
 Rgba8 ramp_color(double s, bool cyclic) {
   // Linear: five stops of viridis (dark blue-violet to yellow), readable on the dark plane.
   // Cyclic (heading): red, yellow, green, cyan, blue, magenta and back, so -pi and pi meet.
-  static constexpr std::uint8_t kLinear[5][3] = {{68, 1, 84}, {59, 82, 139}, {33, 145, 140}, {94, 201, 98}, {253, 231, 37}};
-  static constexpr std::uint8_t kCyclic[7][3] = {{230, 60, 60}, {230, 200, 50}, {80, 200, 80}, {60, 200, 220},
+  static constexpr std::uint8_t kLinear[5][3] = {
+      {68, 1, 84}, {59, 82, 139}, {33, 145, 140}, {94, 201, 98}, {253, 231, 37}};
+  static constexpr std::uint8_t kCyclic[7][3] = {{230, 60, 60},  {230, 200, 50}, {80, 200, 80}, {60, 200, 220},
                                                  {70, 100, 235}, {210, 80, 210}, {230, 60, 60}};
   if (!std::isfinite(s)) s = 0;
   s = std::clamp(s, 0.0, 1.0);
@@ -138,10 +144,16 @@ RenderOptions render_options(const sim::SceneParams& p) {
   // Bar tops: the fastest an agent is asked to go (forage or evade) plus a margin; one spacing r
   // for the tracking error; for an estimate error kEstimateErrorTop (see renderer.hpp).
   switch (o.color_by) {
-    case ColorBy::kSpeed: o.value_max = 1.25 * std::max(p.navigation.v_max, p.evasion.speed); break;
+    case ColorBy::kSpeed:
+      o.value_max = 1.25 * std::max(p.navigation.v_max, p.evasion.speed);
+      break;
     case ColorBy::kFoodEstimateError:
-    case ColorBy::kPredatorEstimateError: o.value_max = estimate_error_top(p, o.color_by); break;
-    default: o.value_max = p.navigation.spacing; break;
+    case ColorBy::kPredatorEstimateError:
+      o.value_max = estimate_error_top(p, o.color_by);
+      break;
+    default:
+      o.value_max = p.navigation.spacing;
+      break;
   }
   return o;
 }
@@ -273,7 +285,8 @@ void Renderer::build_lines(const sim::FrameView& f, double cx, double cy) {
   const auto fy = [&](double y) { return static_cast<float>(y - cy); };
   if (options_.links && !f.neighbors.empty() && f.max_neighbors > 0) {
     if (n > kMaxLinkAgents) {
-      if (!link_note_) std::cerr << "shoal: note: links skipped for " << n << " agents (limit " << kMaxLinkAgents << ")\n";
+      if (!link_note_)
+        std::cerr << "shoal: note: links skipped for " << n << " agents (limit " << kMaxLinkAgents << ")\n";
       link_note_ = true;
     } else {
       const auto stride = static_cast<std::size_t>(f.max_neighbors);
@@ -285,7 +298,8 @@ void Renderer::build_lines(const sim::FrameView& f, double cx, double cy) {
           // Draw each pair once: from the lower id, or from i when j does not list i back.
           if (uj < i) {
             bool mutual = false;
-            for (std::size_t q = 0; q < stride; ++q) mutual = mutual || f.neighbors[uj * stride + q] == static_cast<std::int32_t>(i);
+            for (std::size_t q = 0; q < stride; ++q)
+              mutual = mutual || f.neighbors[uj * stride + q] == static_cast<std::int32_t>(i);
             if (mutual) continue;
           }
           lines_.push_back({fx(f.x[i]), fy(f.y[i]), 0, 0, palette::kLink});
@@ -340,8 +354,10 @@ void Renderer::build_shapes(const sim::FrameView& f, double cx, double cy) {
     for (int s = 0; s < 48; ++s) {
       const double a0 = kTwoPi * s / 48, a1 = kTwoPi * (s + 1) / 48;
       push(f.food_x, f.food_y, 0, 0, palette::kFood);
-      push(f.food_x, f.food_y, kFoodRadius * static_cast<float>(std::cos(a0)), kFoodRadius * static_cast<float>(std::sin(a0)), palette::kFood);
-      push(f.food_x, f.food_y, kFoodRadius * static_cast<float>(std::cos(a1)), kFoodRadius * static_cast<float>(std::sin(a1)), palette::kFood);
+      push(f.food_x, f.food_y, kFoodRadius * static_cast<float>(std::cos(a0)),
+           kFoodRadius * static_cast<float>(std::sin(a0)), palette::kFood);
+      push(f.food_x, f.food_y, kFoodRadius * static_cast<float>(std::cos(a1)),
+           kFoodRadius * static_cast<float>(std::sin(a1)), palette::kFood);
     }
   }
   if (f.has_predator) {
@@ -409,7 +425,8 @@ Rgba8 Renderer::agent_color(const sim::FrameView& f, std::size_t i) const {
       if (f.has_predator && f.wp_x.size() == f.x.size() && f.wp_y.size() == f.x.size())
         return ramp_color(std::hypot(f.wp_x[i] - f.predator_x, f.wp_y[i] - f.predator_y) / options_.value_max, false);
       break;
-    case ColorBy::kMode: break;
+    case ColorBy::kMode:
+      break;
   }
   return mode_color(m);
 }
@@ -427,8 +444,10 @@ double nice_length(double max_m) {
 
 std::string metres_text(double m) {
   char buf[32];
-  if (m >= 1) std::snprintf(buf, sizeof buf, "%g m", m);
-  else std::snprintf(buf, sizeof buf, "%g cm", m * 100);
+  if (m >= 1)
+    std::snprintf(buf, sizeof buf, "%g m", m);
+  else
+    std::snprintf(buf, sizeof buf, "%g cm", m * 100);
   return buf;
 }
 
@@ -457,17 +476,31 @@ std::vector<std::string> Renderer::overlay_lines(const sim::FrameView& f, double
     text.push_back(format("0  ...  %.3g  (1 = spacing r)", kDensityTop));
   } else {
     switch (options_.color_by) {
-      case ColorBy::kMode: break;
-      case ColorBy::kSpeed: text.push_back("colour: speed u1"); break;
-      case ColorBy::kTrackingError: text.push_back("colour: tracking error |(zx, zy)|"); break;
-      case ColorBy::kHeading: text.push_back("colour: heading"); break;
-      case ColorBy::kFoodEstimateError: text.push_back("colour: food estimate error |w^f - food|"); break;
-      case ColorBy::kPredatorEstimateError: text.push_back("colour: predator estimate error |w^p - predator|"); break;
+      case ColorBy::kMode:
+        break;
+      case ColorBy::kSpeed:
+        text.push_back("colour: speed u1");
+        break;
+      case ColorBy::kTrackingError:
+        text.push_back("colour: tracking error |(zx, zy)|");
+        break;
+      case ColorBy::kHeading:
+        text.push_back("colour: heading");
+        break;
+      case ColorBy::kFoodEstimateError:
+        text.push_back("colour: food estimate error |w^f - food|");
+        break;
+      case ColorBy::kPredatorEstimateError:
+        text.push_back("colour: predator estimate error |w^p - predator|");
+        break;
     }
     if (options_.color_by != ColorBy::kMode) {
       text.emplace_back();  // the colour bar
-      if (options_.color_by == ColorBy::kHeading) text.push_back("-180 deg      0      180 deg");
-      else text.push_back(format("0  ...  %.3g %s", options_.value_max, options_.color_by == ColorBy::kSpeed ? "m/s" : "m"));
+      if (options_.color_by == ColorBy::kHeading)
+        text.push_back("-180 deg      0      180 deg");
+      else
+        text.push_back(
+            format("0  ...  %.3g %s", options_.value_max, options_.color_by == ColorBy::kSpeed ? "m/s" : "m"));
     }
   }
   text.emplace_back();  // the scale bar
@@ -493,11 +526,16 @@ void Renderer::build_legend(const std::vector<std::string>& lines, double, doubl
     Rgba8 c{};
     bool swatch = false;
     const bool by_mode = options_.color_by == ColorBy::kMode && !density_on_;
-    if (l.rfind("     foraging", 0) == 0) swatch = by_mode, c = palette::kForage;
-    else if (l.rfind("     evading", 0) == 0) swatch = by_mode, c = palette::kEvade;
-    else if (l.rfind("     removed", 0) == 0) swatch = true, c = palette::kCaptured;
-    else if (l.rfind("     predator", 0) == 0) swatch = true, c = palette::kPredator;
-    else if (l == "     food") swatch = true, c = palette::kFood;
+    if (l.rfind("     foraging", 0) == 0)
+      swatch = by_mode, c = palette::kForage;
+    else if (l.rfind("     evading", 0) == 0)
+      swatch = by_mode, c = palette::kEvade;
+    else if (l.rfind("     removed", 0) == 0)
+      swatch = true, c = palette::kCaptured;
+    else if (l.rfind("     predator", 0) == 0)
+      swatch = true, c = palette::kPredator;
+    else if (l == "     food")
+      swatch = true, c = palette::kFood;
     if (swatch) {
       const float r = line_row(i);
       rect(sc - sw, r - sw, sc + sw, r + sw, c);
@@ -566,8 +604,9 @@ bool Renderer::needs_host_columns(const sim::FrameView& f) const {
 void Renderer::draw(const sim::FrameView& frame) {
   const std::size_t n = frame.x.size();
   if (frame.y.size() != n || frame.theta.size() != n || (!frame.mode.empty() && frame.mode.size() != n))
-    throw RenderError("frame columns differ in length (x " + std::to_string(n) + ", y " + std::to_string(frame.y.size()) +
-                      ", theta " + std::to_string(frame.theta.size()) + ", mode " + std::to_string(frame.mode.size()) + ")");
+    throw RenderError("frame columns differ in length (x " + std::to_string(n) + ", y " +
+                      std::to_string(frame.y.size()) + ", theta " + std::to_string(frame.theta.size()) + ", mode " +
+                      std::to_string(frame.mode.size()) + ")");
   context_.make_current();
   view_ = camera_.view(frame);  // from the frame's summary: a device frame's is the device's
   ppm_ = camera_.pixels_per_metre(view_);
@@ -645,23 +684,23 @@ void Renderer::draw(const sim::FrameView& frame) {
       glBindVertexArray(agent_vao_);
       glDrawArraysInstanced(GL_TRIANGLES, 0, 3, static_cast<GLsizei>(n));
     } else {
-    // Invalidate-on-map lets the driver hand us fresh memory instead of waiting on last frame's draw.
-    auto* dst = static_cast<AgentInstance*>(
-        glMapBufferRange(GL_ARRAY_BUFFER, 0, bytes, GL_MAP_WRITE_BIT | GL_MAP_INVALIDATE_BUFFER_BIT));
-    if (dst == nullptr) check_gl("glMapBufferRange(agent instances)");
-    if (dst == nullptr) throw RenderError("GL: glMapBufferRange(agent instances) returned null");
-    const double* __restrict x = f.x.data();
-    const double* __restrict y = f.y.data();
-    const double* __restrict th = f.theta.data();
-    const auto count = static_cast<std::ptrdiff_t>(n);
+      // Invalidate-on-map lets the driver hand us fresh memory instead of waiting on last frame's draw.
+      auto* dst = static_cast<AgentInstance*>(
+          glMapBufferRange(GL_ARRAY_BUFFER, 0, bytes, GL_MAP_WRITE_BIT | GL_MAP_INVALIDATE_BUFFER_BIT));
+      if (dst == nullptr) check_gl("glMapBufferRange(agent instances)");
+      if (dst == nullptr) throw RenderError("GL: glMapBufferRange(agent instances) returned null");
+      const double* __restrict x = f.x.data();
+      const double* __restrict y = f.y.data();
+      const double* __restrict th = f.theta.data();
+      const auto count = static_cast<std::ptrdiff_t>(n);
 #pragma omp parallel for schedule(static) if (count > 65536)
-    for (std::ptrdiff_t i = 0; i < count; ++i) {
-      // cos/sin here, on all cores: llvmpipe runs vertex shaders on one thread.
-      dst[i] = {static_cast<float>(x[i] - cx), static_cast<float>(y[i] - cy), static_cast<float>(std::cos(th[i])),
-                static_cast<float>(std::sin(th[i])), agent_color(f, static_cast<std::size_t>(i))};
-    }
-    glUnmapBuffer(GL_ARRAY_BUFFER);
-    glDrawArraysInstanced(GL_TRIANGLES, 0, 3, static_cast<GLsizei>(n));
+      for (std::ptrdiff_t i = 0; i < count; ++i) {
+        // cos/sin here, on all cores: llvmpipe runs vertex shaders on one thread.
+        dst[i] = {static_cast<float>(x[i] - cx), static_cast<float>(y[i] - cy), static_cast<float>(std::cos(th[i])),
+                  static_cast<float>(std::sin(th[i])), agent_color(f, static_cast<std::size_t>(i))};
+      }
+      glUnmapBuffer(GL_ARRAY_BUFFER);
+      glDrawArraysInstanced(GL_TRIANGLES, 0, 3, static_cast<GLsizei>(n));
     }
   }
 
@@ -677,8 +716,8 @@ void Renderer::draw(const sim::FrameView& frame) {
   if (samples_ > 1) {
     glBindFramebuffer(GL_READ_FRAMEBUFFER, msaa_fbo_);
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, resolve_fbo_);
-    glBlitFramebuffer(0, 0, options_.width, options_.height, 0, 0, options_.width, options_.height,
-                      GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    glBlitFramebuffer(0, 0, options_.width, options_.height, 0, 0, options_.width, options_.height, GL_COLOR_BUFFER_BIT,
+                      GL_NEAREST);
   }
   glBindFramebuffer(GL_FRAMEBUFFER, resolve_fbo_);
   check_gl("drawing a frame");
@@ -688,9 +727,12 @@ void Renderer::draw(const sim::FrameView& frame) {
 // screen (density below kDensityEnterPx, points again above kDensityLeavePx).
 bool Renderer::choose_density() const {
   switch (options_.draw) {
-    case DrawMode::kDensity: return true;
-    case DrawMode::kPoints: return false;
-    case DrawMode::kAuto: break;
+    case DrawMode::kDensity:
+      return true;
+    case DrawMode::kPoints:
+      return false;
+    case DrawMode::kAuto:
+      break;
   }
   const double spacing_px = options_.spacing * ppm_;
   return density_on_ ? !(spacing_px > kDensityLeavePx) : spacing_px < kDensityEnterPx;
@@ -703,9 +745,9 @@ void Renderer::draw_density(const sim::FrameView& f) {
   if (f.device != nullptr) {
     // The sums from the device columns (the same integers as splat_sums), smoothed here.
     DensityGrid g = density_grid_for(m, cell_px);
-    finish_density(g,
-                   f.device->splat_density(m.cx, m.cy, m.ppm, 0.5 * m.width, 0.5 * m.height, 1.0 / g.cell_px, g.cols, g.rows),
-                   m, options_.spacing);
+    finish_density(
+        g, f.device->splat_density(m.cx, m.cy, m.ppm, 0.5 * m.width, 0.5 * m.height, 1.0 / g.cell_px, g.cols, g.rows),
+        m, options_.spacing);
     density_grid_ = std::make_unique<DensityGrid>(std::move(g));
   } else {
     density_grid_ = std::make_unique<DensityGrid>(splat_density(f, m, cell_px, options_.spacing));

@@ -11,8 +11,8 @@
 #include "render/camera.hpp"
 #include "render/egl_context.hpp"
 #include "render/text_overlay.hpp"
-#include "sim/frame.hpp"
 #include "scene/scene.hpp"
+#include "sim/frame.hpp"
 
 namespace shoal::render {
 
@@ -60,17 +60,17 @@ Rgba8 ramp_color(double s, bool cyclic);
 
 /// What to draw; from SceneParams::Video, with the overlay switchable for tests.
 struct RenderOptions {
-  int width = 1280, height = 720;  ///< frame size, px (even, for yuv420p)
-  int msaa = 4;                    ///< samples per pixel; 0 or 1 = no multisampling
-  bool trails = true;              ///< fading trails of the last trail_length frames
-  int trail_length = 40;           ///< frames
-  bool links = false;              ///< lines to each agent's neighbours
-  bool overlay = true;             ///< time, counts, legend or colour bar, scale bar (left of the agents)
+  int width = 1280, height = 720;     ///< frame size, px (even, for yuv420p)
+  int msaa = 4;                       ///< samples per pixel; 0 or 1 = no multisampling
+  bool trails = true;                 ///< fading trails of the last trail_length frames
+  int trail_length = 40;              ///< frames
+  bool links = false;                 ///< lines to each agent's neighbours
+  bool overlay = true;                ///< time, counts, legend or colour bar, scale bar (left of the agents)
   ColorBy color_by = ColorBy::kMode;  ///< agent colouring
   DrawMode draw = DrawMode::kAuto;    ///< darts/points, density field, or by zoom
-  double value_max = 1;            ///< top of the colour bar: m/s (speed), m (tracking and estimate errors)
-  double spacing = 4.0;            ///< desired inter-agent distance r, m (sets the triangle size)
-  std::string title;               ///< first overlay line (the scene's name)
+  double value_max = 1;               ///< top of the colour bar: m/s (speed), m (tracking and estimate errors)
+  double spacing = 4.0;               ///< desired inter-agent distance r, m (sets the triangle size)
+  std::string title;                  ///< first overlay line (the scene's name)
 };
 
 /// Top of an estimate-error colour bar, m [choice]: r / 4 for the food estimate (1 m at r = 4 m;
@@ -156,8 +156,8 @@ class Renderer {
   RenderOptions options_;
   Camera camera_;
   ViewBounds view_;
-  double ppm_ = 1;       // pixels per metre in the last frame
-  float agent_px_ = 8;   // triangle length, px
+  double ppm_ = 1;      // pixels per metre in the last frame
+  float agent_px_ = 8;  // triangle length, px
   int samples_ = 0;
   unsigned msaa_fbo_ = 0, msaa_rb_ = 0, resolve_fbo_ = 0, resolve_rb_ = 0;
   unsigned agent_program_ = 0, shape_program_ = 0;
@@ -175,7 +175,7 @@ class Renderer {
   std::vector<ShapeVertex> shapes_, lines_, legend_;
   ScaleBar scale_bar_;
   std::vector<Swatch> swatches_;
-  int strip_px_ = 0;  // width of the overlay's strip at the left, px (nothing else is drawn there)
+  int strip_px_ = 0;         // width of the overlay's strip at the left, px (nothing else is drawn there)
   bool density_on_ = false;  // the last frame drew the density field
   std::unique_ptr<DensityLayer> density_layer_;
   std::unique_ptr<DensityGrid> density_grid_;

@@ -4,12 +4,12 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "io/trajectory_reader.hpp"
 #include "kernels/types.hpp"
 #include "render/plots.hpp"
 #include "render/render_error.hpp"
 #include "render/video_recorder.hpp"
 #include "scene/scene_schema.hpp"
-#include "io/trajectory_reader.hpp"
 
 namespace shoal::render {
 
@@ -96,7 +96,8 @@ std::int64_t render_run(const fs::path& run_dir, const ReplayOptions& options) {
     try {
       sim::set_from_string(*sim::find_key(key), p, value);
     } catch (const sim::SceneError&) {
-      throw sim::SceneError(std::string(flag) + " " + value + ": must be one of " + std::string(sim::find_key(key)->choices));
+      throw sim::SceneError(std::string(flag) + " " + value + ": must be one of " +
+                            std::string(sim::find_key(key)->choices));
     }
   };
   set("video.camera", "--camera", options.camera);
@@ -105,7 +106,8 @@ std::int64_t render_run(const fs::path& run_dir, const ReplayOptions& options) {
   if (options.mp4.empty() && options.frames_dir.empty())
     throw sim::SceneError("shoal render: nothing to write (give --video FILE or --frames DIR)");
   if (!sim::has_trajectory(run_dir))
-    throw sim::SceneError(run_dir.string() + ": no agents.csv or agents.h5 to render (the run had output.agents = false)");
+    throw sim::SceneError(run_dir.string() +
+                          ": no agents.csv or agents.h5 to render (the run had output.agents = false)");
   if (!options.mp4.empty() && fs::exists(options.mp4) && !options.force)
     throw sim::SceneError(options.mp4.string() + ": file exists (use --force to replace it)");
   std::unique_ptr<sim::TrajectoryReader> reader = sim::open_trajectory(run_dir);
@@ -127,8 +129,8 @@ std::int64_t render_run(const fs::path& run_dir, const ReplayOptions& options) {
   sim::TrajectoryFrame f;
   bool more = reader->next(f);
   // Estimate errors need the estimates: stored only by a run with output.estimates = true.
-  const bool by_estimate = p.video.color_by == sim::ColorBy::kFoodEstimateError ||
-                           p.video.color_by == sim::ColorBy::kPredatorEstimateError;
+  const bool by_estimate =
+      p.video.color_by == sim::ColorBy::kFoodEstimateError || p.video.color_by == sim::ColorBy::kPredatorEstimateError;
   if (by_estimate && more && f.wf_x.size() != f.size())
     throw sim::SceneError(reader->path().string() + ": no estimate columns to colour by " +
                           std::string(sim::choice_name("video.color_by", static_cast<std::uint8_t>(p.video.color_by))) +
@@ -144,9 +146,12 @@ std::int64_t render_run(const fs::path& run_dir, const ReplayOptions& options) {
     v.theta = f.theta;
     v.mode = f.mode;
     for (std::uint8_t m : f.mode) {
-      if (m == static_cast<std::uint8_t>(kernels::Mode::kForage)) ++v.counts.forage;
-      else if (m == static_cast<std::uint8_t>(kernels::Mode::kEvade)) ++v.counts.evade;
-      else if (m == static_cast<std::uint8_t>(kernels::Mode::kCaptured)) ++v.counts.captured;
+      if (m == static_cast<std::uint8_t>(kernels::Mode::kForage))
+        ++v.counts.forage;
+      else if (m == static_cast<std::uint8_t>(kernels::Mode::kEvade))
+        ++v.counts.evade;
+      else if (m == static_cast<std::uint8_t>(kernels::Mode::kCaptured))
+        ++v.counts.captured;
     }
     // The predator row of this instant (predator.csv is written with agents.csv, row for row).
     while (prow + 1 < predator.rows.size() && predator.rows[prow + 1][pt] <= f.t) ++prow;

@@ -112,12 +112,11 @@ PixelRect TextOverlay::draw(const std::vector<std::string>& lines, int width, in
   const PixelRect box = measure(lines);
   std::vector<float> v;
   auto quad = [&v](float x0, float y0, float x1, float y1, float s0, float t0, float s1, float t1) {
-    const float q[] = {x0, y0, s0, t0, x1, y0, s1, t0, x1, y1, s1, t1,
-                       x0, y0, s0, t0, x1, y1, s1, t1, x0, y1, s0, t1};
+    const float q[] = {x0, y0, s0, t0, x1, y0, s1, t0, x1, y1, s1, t1, x0, y0, s0, t0, x1, y1, s1, t1, x0, y1, s0, t1};
     v.insert(v.end(), std::begin(q), std::end(q));
   };
-  quad(static_cast<float>(box.x0), static_cast<float>(box.y0), static_cast<float>(box.x1),
-       static_cast<float>(box.y1), 0, 0, 0, 0);
+  quad(static_cast<float>(box.x0), static_cast<float>(box.y0), static_cast<float>(box.x1), static_cast<float>(box.y1),
+       0, 0, 0, 0);
   const float line_h = std::ceil(pixel_height_ * 1.2f);
   for (std::size_t i = 0; i < lines.size(); ++i) {
     // stb's y is the baseline; put it about 0.95 em below the line's top.

@@ -6,9 +6,11 @@ namespace shoal::render {
 
 VideoRecorder::VideoRecorder(const sim::SceneParams& p, std::filesystem::path mp4, std::filesystem::path frames_dir)
     : renderer_(render_options(p), p.video), readback_(renderer_.width(), renderer_.height()) {
-  if (p.video.fps < 1 || p.video.fps > 240) throw RenderError("video.fps = " + std::to_string(p.video.fps) + " is outside 1..240");
+  if (p.video.fps < 1 || p.video.fps > 240)
+    throw RenderError("video.fps = " + std::to_string(p.video.fps) + " is outside 1..240");
   if (!mp4.empty())
-    encoder_ = std::make_unique<VideoEncoder>(mp4, renderer_.width(), renderer_.height(), static_cast<int>(p.video.fps));
+    encoder_ =
+        std::make_unique<VideoEncoder>(mp4, renderer_.width(), renderer_.height(), static_cast<int>(p.video.fps));
   if (!frames_dir.empty()) png_ = std::make_unique<PngSequence>(frames_dir, renderer_.width(), renderer_.height());
 }
 

@@ -9,8 +9,8 @@
 #include "render/readback.hpp"
 #include "render/renderer.hpp"
 #include "render/video_encoder.hpp"
-#include "sim/frame.hpp"
 #include "scene/scene.hpp"
+#include "sim/frame.hpp"
 
 namespace shoal::render {
 

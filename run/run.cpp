@@ -1,33 +1,33 @@
 #include "run/run.hpp"
 
+#include <fcntl.h>
 #include <sys/statvfs.h>
 #include <unistd.h>
-#include <fcntl.h>
 
 #include <algorithm>
 #include <chrono>
-#include <csignal>
-#include <cstring>
-#include <cstdlib>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <type_traits>
 
-#include "kernels/unicycle.hpp"
-#include "shoal/version.hpp"
-#include "io/checkpoint.hpp"
-#include "sim/memory_estimate.hpp"
 #include "core/output.hpp"
+#include "io/checkpoint.hpp"
+#include "io/trajectory_writer.hpp"
+#include "kernels/unicycle.hpp"
 #include "run/run_folder.hpp"
 #include "run/run_outputs.hpp"
 #include "scene/scene_schema.hpp"
+#include "shoal/version.hpp"
+#include "sim/memory_estimate.hpp"
 #include "sim/simulation.hpp"
 #include "sim/step_clock.hpp"
-#include "io/trajectory_writer.hpp"
 
 namespace shoal::sim {
 
@@ -108,8 +108,9 @@ void put(int fd, const char* s) {
       put(fd, g_run_id);
       put(fd, "\",\n  \"abort_reason\": \"");
       put(fd, why);
-      put(fd, "\",\n  \"note\": \"outputs not completed are left under their .partial names; checkpoint.bin, "
-              "if present, is the last one written before the stop\"\n}\n");
+      put(fd,
+          "\",\n  \"note\": \"outputs not completed are left under their .partial names; checkpoint.bin, "
+          "if present, is the last one written before the stop\"\n}\n");
       ::fsync(fd);
       ::close(fd);
       ::rename(tmp, fin);
@@ -156,7 +157,8 @@ void check_disk_space(const Scene& scene, const std::filesystem::path& dir) {
   const std::uint64_t free = static_cast<std::uint64_t>(fs.f_bavail) * fs.f_frsize;
   if (need > free) {
     auto mib = [](std::uint64_t b) { return std::to_string(b >> 20) + " MiB"; };
-    std::string parts = scene.params.output.agents ? trajectory_file_name(scene.params) + " " + mib(o.trajectory) + ", " : "";
+    std::string parts =
+        scene.params.output.agents ? trajectory_file_name(scene.params) + " " + mib(o.trajectory) + ", " : "";
     parts += "metrics.csv " + mib(o.metrics);
     if (o.predator) parts += ", predator.csv " + mib(o.predator);
     parts += ", checkpoints " + mib(o.checkpoint);
@@ -203,7 +205,6 @@ void set_stop_record_dir(const std::filesystem::path& dir) {
 int stop_signal() { return g_stop; }
 
 void request_stop(int signal) { g_stop = signal; }
-
 
 namespace {
 
@@ -298,7 +299,9 @@ nlohmann::ordered_json run_record(const Scene& scene, const RunOptions& o, const
   j["simulated_seconds"] = sim.clock().time(r.steps * sim.clock().substeps);
   j["wall_seconds"] = r.wall_seconds;
   switch (r.status) {
-    case RunStatus::kComplete: j["status"] = "complete"; break;
+    case RunStatus::kComplete:
+      j["status"] = "complete";
+      break;
     case RunStatus::kInterrupted:
       j["status"] = "interrupted";
       j["signal"] = r.signal == SIGINT ? "SIGINT" : r.signal == SIGTERM ? "SIGTERM" : std::to_string(r.signal);
@@ -335,13 +338,20 @@ nlohmann::ordered_json run_record(const Scene& scene, const RunOptions& o, const
 class Run {
  public:
   Run(const Scene& scene, const RunOptions& o, const std::vector<RunObserver*>& observers)
-      : scene_(scene), o_(o), observers_(observers), checkpoint_path_(o.out_dir / kCheckpointName),
-        run_id_(o.resume ? o.resume->progress.run_id : new_run_id()), sim_(scene),
-        outputs_(prepare(scene, o, sim_, run_id_)), totals_(o.resume ? o.resume->progress : RunTotals{}),
-        clock_(StepClock::of(scene, {.rows = outputs_.writes_rows(), .frames = wants_frames(observers),
+      : scene_(scene),
+        o_(o),
+        observers_(observers),
+        checkpoint_path_(o.out_dir / kCheckpointName),
+        run_id_(o.resume ? o.resume->progress.run_id : new_run_id()),
+        sim_(scene),
+        outputs_(prepare(scene, o, sim_, run_id_)),
+        totals_(o.resume ? o.resume->progress : RunTotals{}),
+        clock_(StepClock::of(scene, {.rows = outputs_.writes_rows(),
+                                     .frames = wants_frames(observers),
                                      .samples = !scene.params.navigation.enabled,
                                      .checkpoint_every = o.checkpoint_every})),
-        watch_(totals_.wall_seconds), first_step_(sim_.step_index()) {
+        watch_(totals_.wall_seconds),
+        first_step_(sim_.step_index()) {
     if (!o.resume) totals_.samples.resize(clock_.sample_at.size());
     if (totals_.samples.size() != clock_.sample_at.size())
       throw CheckpointError(checkpoint_path_.string() + ": not a usable checkpoint: wrong number of error samples");
@@ -400,7 +410,8 @@ class Run {
     r_.last = totals_.last;
     r_.notes = sample_notes(clock_, totals_);
     r_.files = o_.earlier_files;
-    for (OutputFile& f : watch_.time(time_().writing, [&] { return outputs_.commit(); })) r_.files.push_back(std::move(f));
+    for (OutputFile& f : watch_.time(time_().writing, [&] { return outputs_.commit(); }))
+      r_.files.push_back(std::move(f));
     time_().writing_in_background = outputs_.background_seconds();
     watch_.time(time_().finishing, [&] {
       for (RunObserver* x : observers_)
@@ -426,8 +437,10 @@ class Run {
   }
   // Before the outputs open: the disk check (a new run), or the checkpoint's state (a resume).
   static RunOutputs prepare(const Scene& scene, const RunOptions& o, Simulation& sim, const std::string& run_id) {
-    if (o.resume) restore_simulation(sim, *o.resume, o.out_dir / kCheckpointName);
-    else check_disk_space(scene, o.out_dir);
+    if (o.resume)
+      restore_simulation(sim, *o.resume, o.out_dir / kCheckpointName);
+    else
+      check_disk_space(scene, o.out_dir);
     return RunOutputs(scene, o.out_dir, o.resume, run_id, o.verified);
   }
   RunTiming& time_() { return r_.timing; }
@@ -503,7 +516,7 @@ RunResult run_scene(const Scene& scene, const RunOptions& options, const std::ve
   run.set_progress(progress);
   run.serve_first_instant();
   while (!run.done()) {
-    if (run.stop_requested()) break;         // a signal, seen at a step boundary
+    if (run.stop_requested()) break;          // a signal, seen at a step boundary
     if (!run.advance_to_next_event()) break;  // a failing step
   }
   return run.finish();
@@ -522,7 +535,8 @@ std::vector<std::string> summary_lines(const Scene& scene, const RunResult& r) {
   out.emplace_back(line);
   if (scene.params.navigation.enabled) {
     char reached[48] = "90% of the fleet never reached it";
-    if (r.reach_time >= 0) std::snprintf(reached, sizeof reached, "90%% of the fleet there at t = %.1f s", r.reach_time);
+    if (r.reach_time >= 0)
+      std::snprintf(reached, sizeof reached, "90%% of the fleet there at t = %.1f s", r.reach_time);
     std::snprintf(line, sizeof line, "food: centroid %.2f m away, %.1f%% of agents within %.0f m, %s",
                   m.centroid_food_dist, 100.0 * m.reach_fraction, scene.params.food.reach_radius, reached);
     out.emplace_back(line);

@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
-#include "sim/frame.hpp"
-#include "sim/metrics.hpp"
 #include "run/run_outputs.hpp"
 #include "scene/scene.hpp"
+#include "sim/frame.hpp"
+#include "sim/metrics.hpp"
 
 namespace shoal::sim {
 
@@ -33,13 +33,15 @@ void request_stop(int signal);
 
 /// How to run a scene.
 struct RunOptions {
-  std::filesystem::path out_dir;  ///< folder for the outputs (prepare_output_dir already ran for a new run)
-  int threads = 0;                ///< OpenMP threads recorded in run.json (the caller sets them)
-  std::string command_line;       ///< recorded in run.json
-  std::int64_t checkpoint_every = 0;  ///< navigation steps between checkpoints (0: only when stopped)
-  const Checkpoint* resume = nullptr; ///< continue this checkpoint's run in out_dir (shoal resume)
-  std::vector<OutputFile> earlier_files;  ///< files of this run written before (a resumed run's first video segment): listed in run.json again
-  const ResumeCheck* verified = nullptr;  ///< check_resume_folder's result, when the caller ran it before touching the folder
+  std::filesystem::path out_dir;          ///< folder for the outputs (prepare_output_dir already ran for a new run)
+  int threads = 0;                        ///< OpenMP threads recorded in run.json (the caller sets them)
+  std::string command_line;               ///< recorded in run.json
+  std::int64_t checkpoint_every = 0;      ///< navigation steps between checkpoints (0: only when stopped)
+  const Checkpoint* resume = nullptr;     ///< continue this checkpoint's run in out_dir (shoal resume)
+  std::vector<OutputFile> earlier_files;  ///< files of this run written before (a resumed run's first video segment):
+                                          ///< listed in run.json again
+  const ResumeCheck* verified =
+      nullptr;  ///< check_resume_folder's result, when the caller ran it before touching the folder
 };
 
 /// How a run ended.
@@ -75,18 +77,18 @@ struct RunTiming {
   double writing = 0;     ///< rows, metrics.csv, checkpoints, commits and run.json, on the run's thread
   /// the output thread formatting and writing rows and metrics.csv, beside the run's thread
   double writing_in_background = 0;
-  double rendering = 0;   ///< frames handed to observers (drawing, readback, encoding as it goes)
-  double finishing = 0;   ///< observers completing their files (the video's tail, plots)
+  double rendering = 0;  ///< frames handed to observers (drawing, readback, encoding as it goes)
+  double finishing = 0;  ///< observers completing their files (the video's tail, plots)
 };
 
 /// What a run ended with.
 struct RunResult {
   RunStatus status = RunStatus::kComplete;
-  int signal = 0;                   ///< the signal that stopped it (kInterrupted)
-  std::string error;                ///< one line (kFailed)
-  std::string run_id;               ///< 32 hex digits, made when the run started (kept by resumes)
-  std::int64_t steps = 0;           ///< navigation steps completed
-  std::int64_t total_steps = 0;     ///< navigation steps of the whole run
+  int signal = 0;                ///< the signal that stopped it (kInterrupted)
+  std::string error;             ///< one line (kFailed)
+  std::string run_id;            ///< 32 hex digits, made when the run started (kept by resumes)
+  std::int64_t steps = 0;        ///< navigation steps completed
+  std::int64_t total_steps = 0;  ///< navigation steps of the whole run
   double wall_seconds = 0;
   RunTiming timing;                 ///< this process's share of wall_seconds, by part
   StepMetrics last;                 ///< metrics of the last step

@@ -10,9 +10,9 @@
 #include <memory>
 #include <set>
 
-#include "io/checkpoint.hpp"
 #include "core/output.hpp"
 #include "core/sha256.hpp"
+#include "io/checkpoint.hpp"
 
 namespace shoal::sim {
 
@@ -23,8 +23,12 @@ namespace {
 // Names shoal writes into a run folder itself, whether or not a run.json lists them (a run killed
 // before its record was written leaves these and their .partial files).
 const std::set<std::string>& own_names() {
-  static const std::set<std::string> names = {"agents.csv",       "agents.h5",          "agents.xmf",          "metrics.csv",
-                                              "predator.csv",     std::string(kRunRecordName),
+  static const std::set<std::string> names = {"agents.csv",
+                                              "agents.h5",
+                                              "agents.xmf",
+                                              "metrics.csv",
+                                              "predator.csv",
+                                              std::string(kRunRecordName),
                                               std::string(kCheckpointName),
                                               "agents.h5.rebuild"};  // a resume's copy of a killed run's agents.h5
   return names;

@@ -8,8 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "run/run_outputs.hpp"
 #include "core/sha256.hpp"
+#include "run/run_outputs.hpp"
 
 namespace shoal::sim {
 

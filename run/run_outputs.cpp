@@ -4,11 +4,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include "io/checkpoint.hpp"
 #include "core/input_file.hpp"
 #include "core/partial_path.hpp"
-#include "sim/backend.hpp"
+#include "io/checkpoint.hpp"
 #include "run/run_folder.hpp"
+#include "sim/backend.hpp"
 #include "sim/simulation.hpp"
 
 namespace shoal::sim {
@@ -28,8 +28,8 @@ void check_run_id(const std::filesystem::path& dir, const Checkpoint& c) {
   if (j.is_discarded() || !j.is_object())
     throw CheckpointError(record.string() + ": not readable as a run record" + kRefused);
   if (!j.contains("run_id") || !j["run_id"].is_string())
-    throw CheckpointError(record.string() + ": records no run id, the checkpoint belongs to run " +
-                          c.progress.run_id + " (a checkpoint copied from another run?)" + kRefused);
+    throw CheckpointError(record.string() + ": records no run id, the checkpoint belongs to run " + c.progress.run_id +
+                          " (a checkpoint copied from another run?)" + kRefused);
   const std::string id = j["run_id"].get<std::string>();
   if (id != c.progress.run_id)
     throw CheckpointError(escape_control(record.string() + ": records run " + id + ", " + std::string(kCheckpointName) +
@@ -109,12 +109,14 @@ RunOutputs::RunOutputs(const Scene& scene, const std::filesystem::path& dir, con
   if (p.output.agents) agents_ = make_trajectory_writer(scene, n, dir, check ? &check->trajectory : nullptr, run_id);
   if (p.predator.enabled) {
     if (resume)
-      predator_.emplace(dir / "predator.csv", resume->output(ck, "predator.csv"), check->predator ? &*check->predator : nullptr);
+      predator_.emplace(dir / "predator.csv", resume->output(ck, "predator.csv"),
+                        check->predator ? &*check->predator : nullptr);
     else
       predator_.emplace(dir / "predator.csv", kPredatorHeader);
   }
   if (resume)
-    metrics_.emplace(dir / "metrics.csv", resume->output(ck, "metrics.csv"), check->metrics ? &*check->metrics : nullptr);
+    metrics_.emplace(dir / "metrics.csv", resume->output(ck, "metrics.csv"),
+                     check->metrics ? &*check->metrics : nullptr);
   else
     metrics_.emplace(dir / "metrics.csv", kMetricsHeader);
   kept_ = resume != nullptr;
@@ -144,8 +146,8 @@ void RunOutputs::write_rows(Simulation& sim) {
   // One snapshot at a time: the backend refills it, so the last row job must be done with it.
   wait_idle();
   Backend& b = sim.backend();
-  const RowSnapshot& snap =
-      b.snapshot_rows(sim.step_index(), sim.time(), {.agents = agents_ != nullptr, .estimates = scene_.params.output.estimates});
+  const RowSnapshot& snap = b.snapshot_rows(
+      sim.step_index(), sim.time(), {.agents = agents_ != nullptr, .estimates = scene_.params.output.estimates});
   snapshots_ = &b;
   worker_->submit(snap.ready, [this, &snap] {
     if (agents_) agents_->write(snap);

@@ -15,12 +15,12 @@
 #include <utility>
 #include <vector>
 
-#include "io/checkpoint.hpp"
-#include "sim/metrics.hpp"
 #include "core/output.hpp"
+#include "io/checkpoint.hpp"
 #include "io/output_worker.hpp"
-#include "scene/scene.hpp"
 #include "io/trajectory_writer.hpp"
+#include "scene/scene.hpp"
+#include "sim/metrics.hpp"
 
 namespace shoal::sim {
 

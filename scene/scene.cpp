@@ -2,11 +2,11 @@
 
 #include <unistd.h>
 
+#include <toml++/toml.h>
 #include <algorithm>
 #include <cmath>
 #include <initializer_list>
 #include <limits>
-#include <toml++/toml.h>
 
 #include "core/input_file.hpp"
 #include "core/sha256.hpp"
@@ -20,16 +20,22 @@ std::string at(const std::string& origin, const toml::source_region& src) {
   return origin + ":" + std::to_string(src.begin.line) + ": ";
 }
 
-
 const char* node_type_name(const toml::node& n) {
   switch (n.type()) {
-    case toml::node_type::table: return "a table";
-    case toml::node_type::array: return "an array";
-    case toml::node_type::string: return "a string";
-    case toml::node_type::integer: return "an integer";
-    case toml::node_type::floating_point: return "a float";
-    case toml::node_type::boolean: return "a boolean";
-    default: return "a date or time";
+    case toml::node_type::table:
+      return "a table";
+    case toml::node_type::array:
+      return "an array";
+    case toml::node_type::string:
+      return "a string";
+    case toml::node_type::integer:
+      return "an integer";
+    case toml::node_type::floating_point:
+      return "a float";
+    case toml::node_type::boolean:
+      return "a boolean";
+    default:
+      return "a date or time";
   }
 }
 
@@ -311,8 +317,9 @@ Scene parse_scene_text(std::string_view text, const std::string& origin, const s
   if (p.fleet.layout == Layout::kList) {
     for (const auto& [key, loc] : where)
       if (key.starts_with("fleet.") && key != "fleet.layout")
-        throw SceneError(loc + ": " + key + ": does not apply to fleet.layout = \"list\" (the fleet is the [[agents]] "
-                                            "tables); remove it or use fleet.layout = \"lattice\"");
+        throw SceneError(loc + ": " + key +
+                         ": does not apply to fleet.layout = \"list\" (the fleet is the [[agents]] "
+                         "tables); remove it or use fleet.layout = \"lattice\"");
   }
   check_scene(p, origin, where);
   scene.sha256 = sha256_hex(text);

@@ -55,12 +55,12 @@ class SceneError : public std::runtime_error {
 
 /// One agent given explicitly ([[agents]]): start pose and the reference it starts from.
 struct AgentInit {
-  double x = 0, y = 0;            ///< start position, m
-  double theta_deg = 0;           ///< start heading, degrees
-  double ref_x = 0, ref_y = 0;    ///< reference start (x_d, y_d), m
-  double ref_theta_deg = 0;       ///< reference heading theta_d, degrees
-  double ref_v = 0;               ///< reference speed v_d, m/s
-  double ref_w = 0;               ///< reference turn rate w_d, rad/s
+  double x = 0, y = 0;          ///< start position, m
+  double theta_deg = 0;         ///< start heading, degrees
+  double ref_x = 0, ref_y = 0;  ///< reference start (x_d, y_d), m
+  double ref_theta_deg = 0;     ///< reference heading theta_d, degrees
+  double ref_v = 0;             ///< reference speed v_d, m/s
+  double ref_w = 0;             ///< reference turn rate w_d, rad/s
 };
 
 /// All parameters of a run. Units are stated in scene_schema.cpp beside every key.
@@ -69,47 +69,48 @@ struct SceneParams {
     std::string name = "unnamed";
     std::string description;
     std::int64_t seed = 1;
-    double duration = 10.0;     // s
-    double dt = 0.3;            // navigation step, s (Table 6.1)
-    std::int64_t substeps = 30; // control substeps per navigation step
+    double duration = 10.0;      // s
+    double dt = 0.3;             // navigation step, s (Table 6.1)
+    std::int64_t substeps = 30;  // control substeps per navigation step
     Integrator integrator = Integrator::kZoh;
     BackendKind backend = BackendKind::kCpu;
   } scene;
   struct Output {
-    std::int64_t every = 30;    // control substeps between agents.csv rows
-    bool agents = true;         // write agents.csv
-    std::int64_t agents_max = 100000;  // refuse agents.csv for more agents than this (format csv)
+    std::int64_t every = 30;                   // control substeps between agents.csv rows
+    bool agents = true;                        // write agents.csv
+    std::int64_t agents_max = 100000;          // refuse agents.csv for more agents than this (format csv)
     OutputFormat format = OutputFormat::kCsv;  // agents.csv or agents.h5
-    std::int64_t deflate = 0;    // HDF5 deflate level, 0 = none (fastest; 1 shrinks agents.h5 ~1.6x at ~2x the write time)
+    std::int64_t deflate =
+        0;  // HDF5 deflate level, 0 = none (fastest; 1 shrinks agents.h5 ~1.6x at ~2x the write time)
     bool plots = true;
-    bool estimates = false;      // also store the food and predator estimates w^f, w^p (wf_x, wf_y, wp_x, wp_y)
+    bool estimates = false;  // also store the food and predator estimates w^f, w^p (wf_x, wf_y, wp_x, wp_y)
   } output;
   struct Fleet {
     Layout layout = Layout::kLattice;
     std::int64_t count = 49;
-    double spacing = 4.0;       // m
+    double spacing = 4.0;                   // m
     double origin_x = 0.0, origin_y = 0.0;  // m, lattice's first corner
-    double jitter = 0.1;        // m
-    double heading_deg = 45.0;  // deg
+    double jitter = 0.1;                    // m
+    double heading_deg = 45.0;              // deg
   } fleet;
   std::vector<AgentInit> agents;  ///< [[agents]] when fleet.layout = "list"
   struct Navigation {
     bool enabled = true;
     std::int64_t n_max = 6;
-    double range = 6.0;         // R, m
-    double spacing = 4.0;       // r, m
-    double r_p = 12.0;          // m
+    double range = 6.0;    // R, m
+    double spacing = 4.0;  // r, m
+    double r_p = 12.0;     // m
     double mu = 1.0;
     double mu_v = 0.5;
     double alpha = 1.0, beta = 2.0, lambda = 0.5, gamma = 3.0;
-    double v_max = 1.0;         // m/s
-    double reunion_range = 6.0;   // m, = R
+    double v_max = 1.0;            // m/s
+    double reunion_range = 6.0;    // m, = R
     double food_softening = 20.0;  // m
     kernels::Weights weights = kernels::Weights::kUniform;
   } navigation;
   struct Sensing {
-    double noise_u = 0.01;      // std dev of each component of the direction noise
-    double noise_d = 0.05;      // std dev of the distance noise, m
+    double noise_u = 0.01;  // std dev of each component of the direction noise
+    double noise_d = 0.05;  // std dev of the distance noise, m
   } sensing;
   struct Food {
     double x = 118.0, y = 118.0;  // m
@@ -117,7 +118,7 @@ struct SceneParams {
   } food;
   struct Predator {
     bool enabled = false;
-    double x = 50.0, y = 50.0;    // m
+    double x = 50.0, y = 50.0;  // m
     double theta_deg = -135.0;
     double speed_factor = 1.5;    // c of (4.34)
     double capture_radius = 1.0;  // m
@@ -126,11 +127,11 @@ struct SceneParams {
   } predator;
   struct Evasion {
     double theta_c_deg = 90.0;
-    double speed = 1.0;           // v_e, m/s
+    double speed = 1.0;  // v_e, m/s
     double gamma2 = 0.8;
     EvasionHeading heading = EvasionHeading::kReplan;
     EvasionSide side_from = EvasionSide::kTruth;
-    double exit_margin = 6.0;          // m: leave evasion at d_p >= r_p + this
+    double exit_margin = 6.0;  // m: leave evasion at d_p >= r_p + this
   } evasion;
   struct Control {
     kernels::ControlLaw law = kernels::ControlLaw::kBackstepping;
@@ -138,7 +139,7 @@ struct SceneParams {
     double k4 = 0.5, k5 = 75.0, k6 = 20.0;
     double a1 = 2.0, a2 = 1.0, a3 = 2.0, a4 = 1.0;
     kernels::FlVariant fl_variant = kernels::FlVariant::kWithReferenceVelocity;
-    double fl_min_speed = 1e-3;   // m/s
+    double fl_min_speed = 1e-3;  // m/s
     bool limits = false;
     double u1_max = 2.0, u2_max = 10.0, du1_max = 5.0, du2_max = 100.0;
   } control;
@@ -154,7 +155,7 @@ struct SceneParams {
     CameraMode camera = CameraMode::kFit;
     double xmin = -20, xmax = 140, ymin = -20, ymax = 140;  // m, for camera = "fixed"
     bool trails = true;
-    std::int64_t trail_length = 40;   // frames
+    std::int64_t trail_length = 40;  // frames
     bool links = false;
     std::int64_t msaa = 4;
     ColorBy color_by = ColorBy::kMode;
@@ -169,10 +170,10 @@ using KeyLocations = std::map<std::string, std::string>;
 
 /// A loaded, validated scene.
 struct Scene {
-  std::filesystem::path path;  ///< file it came from ("" when built in code)
-  std::string sha256;          ///< SHA-256 of the file's bytes, hex
-  std::string text;            ///< the scene file's bytes (kept for checkpoints)
-  std::string origin;          ///< the name used in messages (the path as given)
+  std::filesystem::path path;          ///< file it came from ("" when built in code)
+  std::string sha256;                  ///< SHA-256 of the file's bytes, hex
+  std::string text;                    ///< the scene file's bytes (kept for checkpoints)
+  std::string origin;                  ///< the name used in messages (the path as given)
   std::vector<std::string> overrides;  ///< the --set values applied, in order
   KeyLocations where;                  ///< where each key was given, for checks made after loading
   SceneParams params;
@@ -190,8 +191,7 @@ struct Scene {
 Scene load_scene(const std::filesystem::path& path, const std::vector<std::string>& overrides = {});
 
 /// Parses and validates scene text; `origin` names it in messages. Used by load_scene and the fuzzer.
-Scene parse_scene(std::string_view text, const std::string& origin,
-                  const std::vector<std::string>& overrides = {});
+Scene parse_scene(std::string_view text, const std::string& origin, const std::vector<std::string>& overrides = {});
 
 /// Cross-key checks (ranges that depend on other keys); throws SceneError naming `origin`. Whether
 /// the fleet fits this machine's memory, and agents.csv its row limit, is checked after loading

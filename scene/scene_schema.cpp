@@ -11,21 +11,22 @@
 namespace shoal::sim {
 namespace {
 
-
 // K(key, member, type, lo, hi, lo_open, choices, unit, doc)
-#define SHOAL_KEY(key, member, type, lo, hi, open, choices, unit, doc) \
-  KeySpec { key, type, lo, hi, open, choices, unit, doc, [](SceneParams& s) -> FieldRef { return &s.member; } }
+#define SHOAL_KEY(key, member, type, lo, hi, open, choices, unit, doc)                                \
+  KeySpec {                                                                                           \
+    key, type, lo, hi, open, choices, unit, doc, [](SceneParams& s) -> FieldRef { return &s.member; } \
+  }
 #define REAL(key, member, lo, hi, open, unit, doc) SHOAL_KEY(key, member, KeyType::kReal, lo, hi, open, "", unit, doc)
 #define INT(key, member, lo, hi, unit, doc) SHOAL_KEY(key, member, KeyType::kInt, lo, hi, false, "", unit, doc)
 #define BOOL(key, member, doc) SHOAL_KEY(key, member, KeyType::kBool, 0, 0, false, "", "", doc)
 #define TEXT(key, member, doc) SHOAL_KEY(key, member, KeyType::kString, 0, 0, false, "", "", doc)
 // A choice is an enum with std::uint8_t underneath, stored through its bytes (std::uint8_t may alias).
-#define CHOICE(key, member, choices, doc)                                                              \
-  KeySpec {                                                                                            \
-    key, KeyType::kChoice, 0, 0, false, choices, "", doc, [](SceneParams& s) -> FieldRef {             \
+#define CHOICE(key, member, choices, doc)                                                               \
+  KeySpec {                                                                                             \
+    key, KeyType::kChoice, 0, 0, false, choices, "", doc, [](SceneParams& s) -> FieldRef {              \
       static_assert(sizeof(s.member) == 1 && std::is_enum_v<decltype(s.member)>, "choice: uint8 enum"); \
-      return ChoiceRef{reinterpret_cast<std::uint8_t*>(&s.member)};                                    \
-    }                                                                                                  \
+      return ChoiceRef{reinterpret_cast<std::uint8_t*>(&s.member)};                                     \
+    }                                                                                                   \
   }
 
 const std::vector<KeySpec>& table() {
@@ -54,12 +55,14 @@ const std::vector<KeySpec>& table() {
       BOOL("output.estimates", output.estimates,
            "also store each agent's food and predator estimates (wf_x, wf_y, wp_x, wp_y) in agents.csv/agents.h5"),
 
-      CHOICE("fleet.layout", fleet.layout, "lattice|list", "lattice: square lattice of fleet.count agents; list: [[agents]]"),
+      CHOICE("fleet.layout", fleet.layout, "lattice|list",
+             "lattice: square lattice of fleet.count agents; list: [[agents]]"),
       INT("fleet.count", fleet.count, 1, 1e9, "1", "agents in the lattice (Table 6.1: 49)"),
       REAL("fleet.spacing", fleet.spacing, 0, 1e6, true, "m", "lattice spacing ([choice], docs/model-readings.md: r)"),
       REAL("fleet.origin_x", fleet.origin_x, -1e9, 1e9, false, "m", "x of the lattice's first corner"),
       REAL("fleet.origin_y", fleet.origin_y, -1e9, 1e9, false, "m", "y of the lattice's first corner"),
-      REAL("fleet.jitter", fleet.jitter, 0, 1e6, false, "m", "half-width of the seeded uniform jitter of lattice positions"),
+      REAL("fleet.jitter", fleet.jitter, 0, 1e6, false, "m",
+           "half-width of the seeded uniform jitter of lattice positions"),
       REAL("fleet.heading_deg", fleet.heading_deg, -360, 360, false, "deg", "initial heading of lattice agents"),
 
       BOOL("navigation.enabled", navigation.enabled,
@@ -74,7 +77,8 @@ const std::vector<KeySpec>& table() {
       REAL("navigation.beta", navigation.beta, 0, 1e6, false, "1", "weight beta of (4.24) (Table 6.1: 2)"),
       REAL("navigation.lambda", navigation.lambda, 0, 1, false, "1", "weight lambda of (4.24) (Table 6.1: 0.5)"),
       REAL("navigation.gamma", navigation.gamma, 0, 1e6, false, "1/s", "weight gamma of (4.24) (Table 6.1: 3)"),
-      REAL("navigation.v_max", navigation.v_max, 0, 1e6, true, "m/s", "speed bound of the fish-prey velocity [choice]: 1"),
+      REAL("navigation.v_max", navigation.v_max, 0, 1e6, true, "m/s",
+           "speed bound of the fish-prey velocity [choice]: 1"),
       REAL("navigation.reunion_range", navigation.reunion_range, 0, 1e6, false, "m",
            "search range of the reunion rule (4.14) [choice]: R (24 = 2 r_p was the old reading)"),
       REAL("navigation.food_softening", navigation.food_softening, 0, 1e6, false, "m",
@@ -86,13 +90,15 @@ const std::vector<KeySpec>& table() {
 
       REAL("food.x", food.x, -1e9, 1e9, false, "m", "food (target) x (Table 6.1: 118)"),
       REAL("food.y", food.y, -1e9, 1e9, false, "m", "food (target) y (Table 6.1: 118)"),
-      REAL("food.reach_radius", food.reach_radius, 0, 1e9, true, "m", "an agent this close to the food has reached it (metrics)"),
+      REAL("food.reach_radius", food.reach_radius, 0, 1e9, true, "m",
+           "an agent this close to the food has reached it (metrics)"),
 
       BOOL("predator.enabled", predator.enabled, "a predator chases the fleet (4.34)"),
       REAL("predator.x", predator.x, -1e9, 1e9, false, "m", "predator start x (Table 6.1: 50 or -30)"),
       REAL("predator.y", predator.y, -1e9, 1e9, false, "m", "predator start y (Table 6.1: 50 or -30)"),
       REAL("predator.theta_deg", predator.theta_deg, -360, 360, false, "deg", "predator start heading"),
-      REAL("predator.speed_factor", predator.speed_factor, 0, 100, true, "1", "c of (4.34): predator speed c v_max [choice]: 1.5"),
+      REAL("predator.speed_factor", predator.speed_factor, 0, 100, true, "1",
+           "c of (4.34): predator speed c v_max [choice]: 1.5"),
       REAL("predator.capture_radius", predator.capture_radius, 0, 1e6, false, "m", "capture distance [choice]: 1"),
       BOOL("predator.remove_captured", predator.remove_captured, "captured agents leave the loop (else only counted)"),
       CHOICE("predator.target_estimate", predator.target_estimate, "atc|truth",
@@ -100,7 +106,8 @@ const std::vector<KeySpec>& table() {
 
       REAL("evasion.theta_c_deg", evasion.theta_c_deg, 0, 180, false, "deg", "evasion angle theta_c of (4.28)-(4.31)"),
       REAL("evasion.speed", evasion.speed, 0, 1e6, true, "m/s", "evasion speed v_e (the thesis's v~_d = 1)"),
-      REAL("evasion.gamma2", evasion.gamma2, 0, 1e6, false, "1/s", "potential-field weight gamma_2 of (5.30) (Table 6.1: 0.8)"),
+      REAL("evasion.gamma2", evasion.gamma2, 0, 1e6, false, "1/s",
+           "potential-field weight gamma_2 of (5.30) (Table 6.1: 0.8)"),
       CHOICE("evasion.heading", evasion.heading, "replan|fixed",
              "theta_d(t) of (4.25) [choice]: re-planned each step from the reference's point, or fixed at entry"),
       CHOICE("evasion.side_from", evasion.side_from, "truth|estimate",
@@ -129,7 +136,8 @@ const std::vector<KeySpec>& table() {
       REAL("control.du1_max", control.du1_max, 0, 1e9, true, "m/s^2", "bound on |du1/dt|"),
       REAL("control.du2_max", control.du2_max, 0, 1e9, true, "rad/s^2", "bound on |du2/dt|"),
 
-      REAL("metrics.safety_distance", metrics.safety_distance, 0, 1e6, false, "m", "pairs closer than this are counted"),
+      REAL("metrics.safety_distance", metrics.safety_distance, 0, 1e6, false, "m",
+           "pairs closer than this are counted"),
       REAL("metrics.epsilon", metrics.epsilon, 0, 1e6, false, "m",
            "epsilon of (4.16)/(5.28): metrics count neighbour pairs within r +- this [choice]: 0.1 r"),
       INT("metrics.every", metrics.every, 1, 1e9, "1",
@@ -140,7 +148,8 @@ const std::vector<KeySpec>& table() {
       INT("video.fps", video.fps, 1, 240, "1/s", "frames per second of the video"),
       INT("video.frames_per_step", video.frames_per_step, 1, 1000, "1", "frames per navigation step"),
       CHOICE("video.camera", video.camera, "fixed|fit|follow|action",
-             "fixed bounds, fit the fleet, follow its centroid, or follow the action (the predator and the agents near it, smoothed)"),
+             "fixed bounds, fit the fleet, follow its centroid, or follow the action (the predator and the agents near "
+             "it, smoothed)"),
       REAL("video.xmin", video.xmin, -1e9, 1e9, false, "m", "left edge for camera = fixed"),
       REAL("video.xmax", video.xmax, -1e9, 1e9, false, "m", "right edge for camera = fixed"),
       REAL("video.ymin", video.ymin, -1e9, 1e9, false, "m", "bottom edge for camera = fixed"),
@@ -149,13 +158,17 @@ const std::vector<KeySpec>& table() {
       INT("video.trail_length", video.trail_length, 1, 10000, "1", "frames a trail lasts"),
       BOOL("video.links", video.links, "draw neighbour links"),
       INT("video.msaa", video.msaa, 1, 16, "1", "multisample count of the framebuffer"),
-      CHOICE("video.color_by", video.color_by, "mode|speed|tracking_error|heading|food_estimate_error|predator_estimate_error",
-             "agent colour: mode (legend), or on a colour bar speed u1, tracking error (norm of zx, zy), heading, or the "
-             "distance of the food / predator estimate w^f / w^p from the truth (docs/rendering.md)"),
-      REAL("video.action_height", video.action_height, 0, 1e9, false, "m",
-           "least height of the view for camera = action (0 = 4 r_p); more shows more of the fleet around the predator"),
+      CHOICE(
+          "video.color_by", video.color_by,
+          "mode|speed|tracking_error|heading|food_estimate_error|predator_estimate_error",
+          "agent colour: mode (legend), or on a colour bar speed u1, tracking error (norm of zx, zy), heading, or the "
+          "distance of the food / predator estimate w^f / w^p from the truth (docs/rendering.md)"),
+      REAL(
+          "video.action_height", video.action_height, 0, 1e9, false, "m",
+          "least height of the view for camera = action (0 = 4 r_p); more shows more of the fleet around the predator"),
       CHOICE("video.draw", video.draw, "auto|points|density",
-             "agents as darts shrinking to points, a density field (agents per r^2, colour bar), or auto: density when agents are under ~2 px apart"),
+             "agents as darts shrinking to points, a density field (agents per r^2, colour bar), or auto: density when "
+             "agents are under ~2 px apart"),
   };
   return keys;
 }
@@ -226,7 +239,8 @@ int choice_index(const KeySpec& k, std::string_view value) {
 
 void set_choice(const KeySpec& k, SceneParams& p, std::string_view value, const std::string& where) {
   const int i = choice_index(k, value);
-  if (i < 0) throw SceneError(where + "must be one of " + std::string(k.choices) + ", got \"" + std::string(value) + "\"");
+  if (i < 0)
+    throw SceneError(where + "must be one of " + std::string(k.choices) + ", got \"" + std::string(value) + "\"");
   *std::get<ChoiceRef>(k.field(p)).index = static_cast<std::uint8_t>(i);
 }
 
@@ -297,7 +311,8 @@ std::string integer_range_problem(const KeySpec& k, std::int64_t v) {
   // Compared as integers: above 2^53 a double cannot tell 9007199254740993 from the bound
   // 9007199254740992 (the seed's documented maximum), so the double check let it through.
   const auto lo = static_cast<std::int64_t>(k.lo), hi = static_cast<std::int64_t>(k.hi);
-  if (v < lo || v > hi) return "must be in [" + bound_text(k, k.lo) + ", " + bound_text(k, k.hi) + "], got " + std::to_string(v);
+  if (v < lo || v > hi)
+    return "must be in [" + bound_text(k, k.lo) + ", " + bound_text(k, k.hi) + "], got " + std::to_string(v);
   return {};
 }
 
@@ -318,13 +333,17 @@ void set_from_string(const KeySpec& k, SceneParams& p, std::string_view value) {
   const std::string where = "--set " + std::string(k.key) + "=" + std::string(value) + ": ";
   // Overrides are kept one per line (checkpoints, run.json): no newline or other control character.
   for (const char c : value)
-    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) throw SceneError(where + "control characters are not allowed");
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f)
+      throw SceneError(where + "control characters are not allowed");
   FieldRef f = k.field(p);
   switch (k.type) {
     case KeyType::kBool:
-      if (value == "true") *std::get<bool*>(f) = true;
-      else if (value == "false") *std::get<bool*>(f) = false;
-      else throw SceneError(where + "expected true or false");
+      if (value == "true")
+        *std::get<bool*>(f) = true;
+      else if (value == "false")
+        *std::get<bool*>(f) = false;
+      else
+        throw SceneError(where + "expected true or false");
       return;
     case KeyType::kInt: {
       std::int64_t v = 0;
@@ -363,11 +382,16 @@ void set_from_string(const KeySpec& k, SceneParams& p, std::string_view value) {
 std::string value_text(const KeySpec& k, SceneParams& p) {
   FieldRef f = k.field(p);
   switch (k.type) {
-    case KeyType::kBool: return *std::get<bool*>(f) ? "true" : "false";
-    case KeyType::kInt: return std::to_string(*std::get<std::int64_t*>(f));
-    case KeyType::kReal: return number_text(*std::get<double*>(f));
-    case KeyType::kChoice: return "\"" + std::string(nth_choice(k.choices, *std::get<ChoiceRef>(f).index)) + "\"";
-    case KeyType::kString: break;
+    case KeyType::kBool:
+      return *std::get<bool*>(f) ? "true" : "false";
+    case KeyType::kInt:
+      return std::to_string(*std::get<std::int64_t*>(f));
+    case KeyType::kReal:
+      return number_text(*std::get<double*>(f));
+    case KeyType::kChoice:
+      return "\"" + std::string(nth_choice(k.choices, *std::get<ChoiceRef>(f).index)) + "\"";
+    case KeyType::kString:
+      break;
   }
   return "\"" + *std::get<std::string*>(f) + "\"";
 }
@@ -388,11 +412,21 @@ std::string scene_reference_markdown() {
     }
     std::string type, range;
     switch (k.type) {
-      case KeyType::kBool: type = "bool"; break;
-      case KeyType::kInt: type = "integer"; break;
-      case KeyType::kReal: type = "real"; break;
-      case KeyType::kString: type = "string"; break;
-      case KeyType::kChoice: type = "string"; break;
+      case KeyType::kBool:
+        type = "bool";
+        break;
+      case KeyType::kInt:
+        type = "integer";
+        break;
+      case KeyType::kReal:
+        type = "real";
+        break;
+      case KeyType::kString:
+        type = "string";
+        break;
+      case KeyType::kChoice:
+        type = "string";
+        break;
     }
     if (k.type == KeyType::kInt || k.type == KeyType::kReal)
       range = std::string(k.lo_open ? "(" : "[") + bound_text(k, k.lo) + ", " + bound_text(k, k.hi) + "]";
@@ -400,8 +434,8 @@ std::string scene_reference_markdown() {
       range = std::string(k.choices);
       for (std::size_t i = 0; (i = range.find('|', i)) != std::string::npos; i += 3) range.replace(i, 1, ", ");
     }
-    o << "| `" << k.key.substr(k.key.find('.') + 1) << "` | " << type << " | " << range << " | " << k.unit
-      << " | `" << value_text(k, defaults) << "` | " << k.doc << " |\n";
+    o << "| `" << k.key.substr(k.key.find('.') + 1) << "` | " << type << " | " << range << " | " << k.unit << " | `"
+      << value_text(k, defaults) << "` | " << k.doc << " |\n";
   }
   o << "\n## [[agents]]\n\nUsed when `fleet.layout = \"list\"`: one table per agent, every key required.\n\n"
        "| key | unit | meaning |\n|---|---|---|\n";

@@ -24,7 +24,7 @@ using FieldRef = std::variant<bool*, std::int64_t*, double*, std::string*, Choic
 
 /// One scene key.
 struct KeySpec {
-  std::string_view key;      ///< dotted name, "section.key"
+  std::string_view key;  ///< dotted name, "section.key"
   KeyType type;
   double lo, hi;             ///< inclusive range for kInt and kReal (finite always required)
   bool lo_open;              ///< lower bound exclusive (> lo instead of >= lo)

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# The test command (also what CI runs): installs what is missing, builds everything, runs ctest,
+# The test command (also what CI runs): installs what is missing, checks the format, builds everything, runs ctest,
 # then the unit tests under ASan + UBSan and a 60-second fuzzing session (docs/robustness.md).
 # SHOAL_TEST_QUICK=1 skips the two sanitizer steps.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
+# The house format first: it takes seconds, and a file that differs fails the run (.clang-format).
+bash scripts/lint.sh format --check
 cmake --preset release >/dev/null
 cmake --build build -j"$(nproc)"
 # The GPU kernel tests must run here (Mesa llvmpipe is installed above), not skip.

@@ -80,7 +80,8 @@ std::unique_ptr<Backend> make_backend(const Scene& scene) {
   initialize_fleet(scene.params, initial);
   if (scene.params.scene.backend == BackendKind::kGpu) {
     if (g_gpu_maker == nullptr)
-      throw SceneError(scene.origin + ": scene.backend = \"gpu\" but this build has no GPU layer (SHOAL_BUILD_GPU=OFF)");
+      throw SceneError(scene.origin +
+                       ": scene.backend = \"gpu\" but this build has no GPU layer (SHOAL_BUILD_GPU=OFF)");
     return g_gpu_maker(scene.params, std::move(initial));
   }
   if (g_cpu_maker != nullptr) return g_cpu_maker(scene.params, std::move(initial));

@@ -14,11 +14,11 @@
 #include <vector>
 
 #include "kernels/fleet_summary.hpp"
+#include "scene/scene.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/frame.hpp"
 #include "sim/metrics.hpp"
 #include "sim/row_snapshot.hpp"
-#include "scene/scene.hpp"
 
 namespace shoal::sim {
 
@@ -50,8 +50,8 @@ std::optional<FlaggedAgent> first_flagged_agent(std::span<const std::uint8_t> fl
 
 /// The neighbour lists of the last navigation step (what checkpoints save and renderers draw).
 struct NeighborLists {
-  std::span<const std::int32_t> ids;      ///< n_max entries per agent, -1 = none
-  std::span<const std::uint8_t> counts;   ///< entries used per agent
+  std::span<const std::int32_t> ids;     ///< n_max entries per agent, -1 = none
+  std::span<const std::uint8_t> counts;  ///< entries used per agent
 };
 
 /// Agent poses that live in device memory (the GPU backend's state buffers), for a renderer that

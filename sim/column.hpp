@@ -66,7 +66,9 @@ struct AlignedAllocator {
     std::free(base);
   }
   template <class U>
-  bool operator==(const AlignedAllocator<U>&) const noexcept { return true; }
+  bool operator==(const AlignedAllocator<U>&) const noexcept {
+    return true;
+  }
 };
 
 /// One SoA column: n values of T, cache-line aligned.

@@ -14,10 +14,21 @@ void predator_substep(PredatorState& q, const kernels::ControlParams& control, d
   kernels::ControlParams pc = control;
   pc.law = kernels::ControlLaw::kBackstepping;
   pc.limits.enabled = false;
-  const kernels::ControlView qv{.x = {&q.x, 1}, .y = {&q.y, 1}, .theta = {&q.theta, 1}, .xd = {&q.xd, 1},
-                                .yd = {&q.yd, 1}, .thetad = {&q.thetad, 1}, .vd = {&q.vd, 1}, .wd = {&q.wd, 1},
-                                .mode = {&mode, 1}, .delta_x = {}, .delta_y = {}, .u1 = {&q.u1, 1},
-                                .u2 = {&q.u2, 1}, .x3 = {&q.x3, 1}, .flags = {&flag, 1}};
+  const kernels::ControlView qv{.x = {&q.x, 1},
+                                .y = {&q.y, 1},
+                                .theta = {&q.theta, 1},
+                                .xd = {&q.xd, 1},
+                                .yd = {&q.yd, 1},
+                                .thetad = {&q.thetad, 1},
+                                .vd = {&q.vd, 1},
+                                .wd = {&q.wd, 1},
+                                .mode = {&mode, 1},
+                                .delta_x = {},
+                                .delta_y = {},
+                                .u1 = {&q.u1, 1},
+                                .u2 = {&q.u2, 1},
+                                .x3 = {&q.x3, 1},
+                                .flags = {&flag, 1}};
   kernels::control_range(pc, qv, 0, 1);
   kernels::arc_range({{&q.x, 1}, {&q.y, 1}, {&q.theta, 1}, {&q.u1, 1}, {&q.u2, 1}}, h, 0, 1);
   kernels::arc_range({{&q.xd, 1}, {&q.yd, 1}, {&q.thetad, 1}, {&q.vd, 1}, {&q.wd, 1}}, h, 0, 1);

@@ -22,8 +22,8 @@ kernels::ArcView FleetState::plant_view() { return {x, y, theta, u1, u2}; }
 kernels::ArcView FleetState::reference_view() { return {xd, yd, thetad, vd, wd}; }
 
 kernels::ZohView FleetState::zoh_view() {
-  return {x,  y,  theta, cos_theta, sin_theta, xd,      yd,      thetad, cos_thetad, sin_thetad,
-          vd, wd, mode,  delta_x,   delta_y,   u1,      u2,      x3,     flags};
+  return {x,  y,  theta, cos_theta, sin_theta, xd, yd, thetad, cos_thetad, sin_thetad,
+          vd, wd, mode,  delta_x,   delta_y,   u1, u2, x3,     flags};
 }
 
 std::size_t FleetState::bytes() const {

@@ -28,23 +28,23 @@ struct FrameNeeds {
 
 /// One instant of the run, as the renderer sees it.
 struct FrameView {
-  double t = 0;                          ///< simulated time, s
-  std::int64_t step = 0;                 ///< navigation step index
-  std::span<const double> x, y, theta;   ///< agent poses, m, rad
-  std::span<const std::uint8_t> mode;    ///< kernels::Mode per agent
-  std::span<const double> u1;            ///< forward speed per agent, m/s (colour by speed; may be empty)
-  std::span<const double> xd, yd;        ///< reference positions, m (colour by tracking error; may be empty)
-  std::span<const double> wf_x, wf_y;    ///< food estimates w^f_k (4.4), m (colour by estimate error; may be empty)
-  std::span<const double> wp_x, wp_y;    ///< predator estimates w^p_k (4.4), m (may be empty)
-  std::span<const std::int32_t> neighbors;     ///< N_max entries per agent (-1 = none); may be empty
-  std::int32_t max_neighbors = 0;        ///< stride of `neighbors`
+  double t = 0;                             ///< simulated time, s
+  std::int64_t step = 0;                    ///< navigation step index
+  std::span<const double> x, y, theta;      ///< agent poses, m, rad
+  std::span<const std::uint8_t> mode;       ///< kernels::Mode per agent
+  std::span<const double> u1;               ///< forward speed per agent, m/s (colour by speed; may be empty)
+  std::span<const double> xd, yd;           ///< reference positions, m (colour by tracking error; may be empty)
+  std::span<const double> wf_x, wf_y;       ///< food estimates w^f_k (4.4), m (colour by estimate error; may be empty)
+  std::span<const double> wp_x, wp_y;       ///< predator estimates w^p_k (4.4), m (may be empty)
+  std::span<const std::int32_t> neighbors;  ///< N_max entries per agent (-1 = none); may be empty
+  std::int32_t max_neighbors = 0;           ///< stride of `neighbors`
   bool has_predator = false;
   double predator_x = 0, predator_y = 0, predator_theta = 0;  ///< m, rad
   bool has_food = false;
-  double food_x = 0, food_y = 0;         ///< m
-  double r_p = 0;                        ///< predator radius, m (rings at r_p and 2 r_p)
+  double food_x = 0, food_y = 0;  ///< m
+  double r_p = 0;                 ///< predator radius, m (rings at r_p and 2 r_p)
   ModeCounts counts;
-  std::int64_t captures = 0;             ///< captures so far
+  std::int64_t captures = 0;  ///< captures so far
   /// What the cameras read of the agents, when the frame's maker computed it (on the device, for a
   /// device frame); empty: summarize(*this) from the columns.
   std::optional<kernels::SummaryPart> summary;

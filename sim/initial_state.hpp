@@ -1,7 +1,7 @@
 #pragma once
 // The initial state of a scene (MODEL.md s8), the same for every backend.
-#include "sim/fleet_state.hpp"
 #include "scene/scene.hpp"
+#include "sim/fleet_state.hpp"
 
 namespace shoal::sim {
 

@@ -3,9 +3,9 @@
 #include <cmath>
 #include <limits>
 
+#include "core/input_file.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/navigator.hpp"
-#include "core/input_file.hpp"
 #include "sim/row_snapshot.hpp"
 
 namespace shoal::sim {
@@ -56,8 +56,8 @@ void check_sizes(const Scene& scene) {
   const std::uint64_t n = p.fleet.layout == Layout::kList ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
   if (p.output.agents && p.output.format == OutputFormat::kCsv && n > static_cast<std::uint64_t>(p.output.agents_max))
     throw SceneError(at_key({"fleet.count", "agents", "output.agents_max", "output.format", "output.agents"}) +
-                     "output.agents: the fleet has " + std::to_string(n) + " agents, more than output.agents_max = " +
-                     std::to_string(p.output.agents_max) +
+                     "output.agents: the fleet has " + std::to_string(n) +
+                     " agents, more than output.agents_max = " + std::to_string(p.output.agents_max) +
                      "; set output.format = \"hdf5\", output.agents = false or raise output.agents_max");
 }
 
@@ -94,7 +94,8 @@ OutputBytes estimated_output_bytes(const SceneParams& p) {
   o.trajectory = estimated_trajectory_bytes(p);
   o.metrics = saturate((steps + 1.0) * 300.0);
   if (p.predator.enabled) {
-    const double rows = std::floor(steps * static_cast<double>(p.scene.substeps) / static_cast<double>(p.output.every)) + 1.0;
+    const double rows =
+        std::floor(steps * static_cast<double>(p.scene.substeps) / static_cast<double>(p.output.every)) + 1.0;
     o.predator = saturate(rows * 140.0);
   }
   o.checkpoint = saturate(2.0 * static_cast<double>(n) * static_cast<double>(estimated_bytes_per_agent(p)));

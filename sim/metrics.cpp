@@ -82,8 +82,7 @@ using Partial = MetricsPartial;
 // below), then the sums in id order. One copy per instruction set, as the kNN query's.
 constexpr std::size_t kChunk = 64;
 
-[[gnu::always_inline]] inline void agent_sums_chunks(const MetricsInput& in, std::size_t b, std::size_t e,
-                                                     Partial& q) {
+[[gnu::always_inline]] inline void agent_sums_chunks(const MetricsInput& in, std::size_t b, std::size_t e, Partial& q) {
   const FleetState& s = in.s;
   const SceneParams& p = in.p;
   const double reach2 = p.food.reach_radius * p.food.reach_radius;
@@ -227,8 +226,7 @@ void plain_pairs(const FleetState& s, double range, std::size_t b, std::size_t e
 // The half window of an entry at (qx, qy) in cell row `own`, as grid_pairs computes it: the
 // columns of its window (cell_window's), the rows from its own up. (grid_pairs keeps its own
 // spelling: through this helper its scalar pass measured 2 % more instructions.)
-inline kernels::detail::CellWindow half_window(double qx, double qy, std::int64_t own, double inv_cell,
-                                               double range) {
+inline kernels::detail::CellWindow half_window(double qx, double qy, std::int64_t own, double inv_cell, double range) {
   const double px = kernels::detail::window_pad(qx, range), py = kernels::detail::window_pad(qy, range);
   return {kernels::cell_coord(qx - px, inv_cell), kernels::cell_coord(qx + px, inv_cell), own,
           kernels::cell_coord(qy + py, inv_cell)};
@@ -266,9 +264,9 @@ inline void pair_flush(PairQuery& q, ConcurrentSets& sets) {
 // own their cell row: in it only the later entries of each.
 template <int Q>
 SHOAL_TARGET_AVX512_POPCNT inline void pair_scan(PairQuery (&qs)[Q], const kernels::GridView& g,
-                                                 const kernels::detail::CellRun* runs, std::size_t nr,
-                                                 std::int64_t own, __m512d vr2, __m512d vsafe2, __m512d& vmin,
-                                                 std::int64_t& close, ConcurrentSets& sets) {
+                                                 const kernels::detail::CellRun* runs, std::size_t nr, std::int64_t own,
+                                                 __m512d vr2, __m512d vsafe2, __m512d& vmin, std::int64_t& close,
+                                                 ConcurrentSets& sets) {
   const double* __restrict ex = g.x.data();
   const double* __restrict ey = g.y.data();
   const std::int32_t* __restrict ecx = g.cx.data();
@@ -304,8 +302,8 @@ SHOAL_TARGET_AVX512_POPCNT inline void pair_scan(PairQuery (&qs)[Q], const kerne
 }
 
 SHOAL_TARGET_AVX512_POPCNT void grid_pairs_avx512(const FleetState& s, const kernels::GridView& g, double range,
-                                                  double safety2, std::size_t b, std::size_t e,
-                                                  ConcurrentSets& sets, Partial& q) {
+                                                  double safety2, std::size_t b, std::size_t e, ConcurrentSets& sets,
+                                                  Partial& q) {
   const double r2 = range * range;
   const auto captured = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
   const double* __restrict ex = g.x.data();
@@ -491,8 +489,7 @@ StepMetrics cpu_metrics_isa(const MetricsInput& in, kernels::SimdIsa isa) {
   kernels::for_blocks(entries, [&](std::size_t blk, std::size_t b, std::size_t e) {
     for (std::size_t k = b; k < e; ++k) {
       const std::size_t i = g.ok ? static_cast<std::size_t>(g.id[k]) : k;
-      if (s.mode[i] != captured && sets.is_root(static_cast<std::int32_t>(k)))
-        ++pair_part[blk].roots;
+      if (s.mode[i] != captured && sets.is_root(static_cast<std::int32_t>(k))) ++pair_part[blk].roots;
     }
   });
 

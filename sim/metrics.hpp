@@ -7,27 +7,27 @@
 
 #include "kernels/grid.hpp"
 #include "kernels/isa.hpp"
-#include "sim/fleet_state.hpp"
 #include "scene/scene.hpp"
+#include "sim/fleet_state.hpp"
 
 namespace shoal::sim {
 
 /// One row of metrics.csv. Distances in m; NaN where a metric does not apply (no food, no pairs).
 struct StepMetrics {
   std::int64_t step = 0;
-  double t = 0;                       ///< s
-  double centroid_food_dist = 0;      ///< distance of the fleet centroid to the food
-  double reach_fraction = 0;          ///< agents within food.reach_radius of the food
-  double min_pair_dist = 0;           ///< minimum pairwise distance
-  std::int64_t close_pairs = 0;       ///< pairs closer than metrics.safety_distance
-  double spacing_error = 0;           ///< mean | |x_l - x_k| - r | over neighbour pairs
-  double spacing_in_band = 0;         ///< fraction of neighbour pairs with r - eps <= |x_l - x_k| <= r + eps (4.16)
-  std::int64_t components = 0;        ///< connected components of the range-R graph
-  double polarization = 0;            ///< |sum v_k| / sum |v_k|, v_k = u1 (cos, sin)
+  double t = 0;                   ///< s
+  double centroid_food_dist = 0;  ///< distance of the fleet centroid to the food
+  double reach_fraction = 0;      ///< agents within food.reach_radius of the food
+  double min_pair_dist = 0;       ///< minimum pairwise distance
+  std::int64_t close_pairs = 0;   ///< pairs closer than metrics.safety_distance
+  double spacing_error = 0;       ///< mean | |x_l - x_k| - r | over neighbour pairs
+  double spacing_in_band = 0;     ///< fraction of neighbour pairs with r - eps <= |x_l - x_k| <= r + eps (4.16)
+  std::int64_t components = 0;    ///< connected components of the range-R graph
+  double polarization = 0;        ///< |sum v_k| / sum |v_k|, v_k = u1 (cos, sin)
   std::int64_t forage = 0, evade = 0, captured = 0;  ///< agents per mode
-  double min_predator_dist = 0;       ///< minimum agent-predator distance
-  std::int64_t captures = 0;          ///< captures so far
-  double rms_zx = 0, rms_zy = 0, rms_ztheta = 0;  ///< RMS tracking errors (5.15), m, m, rad
+  double min_predator_dist = 0;                      ///< minimum agent-predator distance
+  std::int64_t captures = 0;                         ///< captures so far
+  double rms_zx = 0, rms_zy = 0, rms_ztheta = 0;     ///< RMS tracking errors (5.15), m, m, rad
 };
 
 /// Header line of metrics.csv (matches the field order of StepMetrics).
@@ -45,7 +45,7 @@ struct MetricsInput {
   std::span<const std::int32_t> neighbors;  ///< stride n_max; may be empty
   kernels::GridView grid;
   std::int64_t step = 0;
-  double t = 0;                             ///< s
+  double t = 0;  ///< s
   std::int64_t captures = 0;
 };
 

@@ -17,7 +17,6 @@ bool evasion_replans(const SceneParams& p) { return p.evasion.heading == Evasion
 bool evasion_side_from_truth(const SceneParams& p) { return p.evasion.side_from == EvasionSide::kTruth; }
 bool predator_chases_estimate(const SceneParams& p) { return p.predator.target_estimate == PredatorAim::kAtc; }
 
-
 }  // namespace
 
 kernels::NavigationParams navigation_params(const SceneParams& p) {
@@ -43,14 +42,27 @@ kernels::NavigationParams navigation_params(const SceneParams& p) {
 }
 
 kernels::SensingParams food_sensing(const SceneParams& p, std::int64_t step) {
-  return {static_cast<std::uint64_t>(p.scene.seed), static_cast<std::uint64_t>(step), kernels::Stream::kFoodDirection,
-          kernels::Stream::kFoodDistance, p.sensing.noise_u, p.sensing.noise_d, p.navigation.mu, p.food.x, p.food.y};
+  return {static_cast<std::uint64_t>(p.scene.seed),
+          static_cast<std::uint64_t>(step),
+          kernels::Stream::kFoodDirection,
+          kernels::Stream::kFoodDistance,
+          p.sensing.noise_u,
+          p.sensing.noise_d,
+          p.navigation.mu,
+          p.food.x,
+          p.food.y};
 }
 
 kernels::SensingParams predator_sensing(const SceneParams& p, std::int64_t step, double qx, double qy) {
-  return {static_cast<std::uint64_t>(p.scene.seed), static_cast<std::uint64_t>(step),
-          kernels::Stream::kPredatorDirection, kernels::Stream::kPredatorDistance, p.sensing.noise_u, p.sensing.noise_d,
-          p.navigation.mu, qx, qy};
+  return {static_cast<std::uint64_t>(p.scene.seed),
+          static_cast<std::uint64_t>(step),
+          kernels::Stream::kPredatorDirection,
+          kernels::Stream::kPredatorDistance,
+          p.sensing.noise_u,
+          p.sensing.noise_d,
+          p.navigation.mu,
+          qx,
+          qy};
 }
 
 Navigator::Navigator(const SceneParams& p, std::size_t n) : p_(p), grid_(0) {
@@ -124,8 +136,7 @@ kernels::GridView Navigator::navigate_fleet(FleetState& s, std::int64_t step) {
 
   // 1. Cell list and neighbourhoods N_k (MODEL.md s3), ordered by (distance, id): the one the
   // metrics built on these positions if the mask is the same, else a new one.
-  const kernels::GridView g =
-      held_ && !mask_changed ? *held_ : grid_.build(p_.navigation.range, s.x, s.y, active_);
+  const kernels::GridView g = held_ && !mask_changed ? *held_ : grid_.build(p_.navigation.range, s.x, s.y, active_);
   held_.reset();
   kernels::neighbors({p_.navigation.range, n_max}, g, {neighbors_, count_, s.flags});
 
@@ -230,9 +241,15 @@ void update_target_estimate(const SceneParams& p, std::int64_t step, double tx, 
     q.wn_x = q.x;
     q.wn_y = q.y;
   }
-  kernels::SensingParams sp{static_cast<std::uint64_t>(p.scene.seed), static_cast<std::uint64_t>(step),
-                            kernels::Stream::kTargetDirection, kernels::Stream::kTargetDistance, p.sensing.noise_u,
-                            p.sensing.noise_d, p.navigation.mu, tx, ty};
+  kernels::SensingParams sp{static_cast<std::uint64_t>(p.scene.seed),
+                            static_cast<std::uint64_t>(step),
+                            kernels::Stream::kTargetDirection,
+                            kernels::Stream::kTargetDistance,
+                            p.sensing.noise_u,
+                            p.sensing.noise_d,
+                            p.navigation.mu,
+                            tx,
+                            ty};
   const double px[1] = {q.x}, py[1] = {q.y}, wx[1] = {q.wn_x}, wy[1] = {q.wn_y};
   const std::uint8_t on[1] = {1};
   double psi[2] = {0, 0};

@@ -9,10 +9,10 @@
 
 #include "kernels/diffusion.hpp"
 #include "kernels/navigation.hpp"
+#include "scene/scene.hpp"
 #include "sim/column.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/grid_buffers.hpp"
-#include "scene/scene.hpp"
 
 namespace shoal::sim {
 
@@ -73,8 +73,7 @@ class Navigator {
  private:
   // Adapt and combine of one estimate, (wx, wy); the predator's also keeps the estimate it
   // replaces (wp_prev) and the predator velocity (4.33) from the change.
-  void diffuse(FleetState& s, const kernels::SensingParams& sp, Column<double>& wx, Column<double>& wy,
-               bool predator);
+  void diffuse(FleetState& s, const kernels::SensingParams& sp, Column<double>& wx, Column<double>& wy, bool predator);
   void predator_step(FleetState& s, const kernels::GridView& g, std::int64_t step, std::int64_t& captures);
 
   const SceneParams& p_;
@@ -84,8 +83,8 @@ class Navigator {
   std::optional<kernels::GridView> held_;  // current_grid's list, until the positions move
   Column<std::int32_t> neighbors_;
   Column<std::uint8_t> count_, active_;
-  Column<double> psi_;             // intermediate psi of the diffusion pass running now, (x, y) pairs
-  Column<double> vp_x_, vp_y_;     // predator velocity estimates (4.33)
+  Column<double> psi_;                  // intermediate psi of the diffusion pass running now, (x, y) pairs
+  Column<double> vp_x_, vp_y_;          // predator velocity estimates (4.33)
   std::span<const std::uint64_t> ids_;  // global ids (empty: index = id)
 };
 

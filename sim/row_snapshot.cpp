@@ -5,8 +5,11 @@
 namespace shoal::sim {
 
 std::array<std::span<const double>, RowSnapshot::kColumns> row_columns(const FleetState& s, bool estimates) {
-  std::array<std::span<const double>, RowSnapshot::kColumns> c{s.x, s.y, s.theta, s.u1, s.u2, s.xd, s.yd, s.thetad, s.vd, s.wd};
-  if (estimates) c[RowSnapshot::kWfX] = s.wf_x, c[RowSnapshot::kWfY] = s.wf_y, c[RowSnapshot::kWpX] = s.wp_x, c[RowSnapshot::kWpY] = s.wp_y;
+  std::array<std::span<const double>, RowSnapshot::kColumns> c{s.x,  s.y,  s.theta,  s.u1, s.u2,
+                                                               s.xd, s.yd, s.thetad, s.vd, s.wd};
+  if (estimates)
+    c[RowSnapshot::kWfX] = s.wf_x, c[RowSnapshot::kWfY] = s.wf_y, c[RowSnapshot::kWpX] = s.wp_x,
+    c[RowSnapshot::kWpY] = s.wp_y;
   return c;
 }
 

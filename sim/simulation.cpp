@@ -11,7 +11,8 @@ namespace {
 std::string column_of(std::uint8_t flags) {
   if (flags & kernels::kFlagFlSingular) return "u1 (feedback linearisation singular: |u1| below control.fl_min_speed)";
   if (flags & kernels::kFlagNonFinite) return "a non-finite value";
-  if (flags & kernels::kFlagBeyondPoly) return "an angle past the GPU's polynomials (|x| >= 1e5 rad); use --backend cpu";
+  if (flags & kernels::kFlagBeyondPoly)
+    return "an angle past the GPU's polynomials (|x| >= 1e5 rad); use --backend cpu";
   return "flag " + std::to_string(flags);
 }
 
@@ -104,9 +105,15 @@ FrameView Simulation::frame_of(const FleetState& s, const DeviceAgents* device, 
   f.r_p = p.navigation.r_p;
   for (std::size_t i = 0; device == nullptr && i < s.n; ++i) {  // a device frame: from its summary
     switch (static_cast<kernels::Mode>(s.mode[i])) {
-      case kernels::Mode::kForage: ++f.counts.forage; break;
-      case kernels::Mode::kEvade: ++f.counts.evade; break;
-      case kernels::Mode::kCaptured: ++f.counts.captured; break;
+      case kernels::Mode::kForage:
+        ++f.counts.forage;
+        break;
+      case kernels::Mode::kEvade:
+        ++f.counts.evade;
+        break;
+      case kernels::Mode::kCaptured:
+        ++f.counts.captured;
+        break;
     }
   }
   f.captures = captures_;

@@ -9,11 +9,11 @@
 #include <span>
 #include <stdexcept>
 
+#include "scene/scene.hpp"
 #include "sim/backend.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/frame.hpp"
 #include "sim/metrics.hpp"
-#include "scene/scene.hpp"
 #include "sim/step_clock.hpp"
 
 namespace shoal::sim {

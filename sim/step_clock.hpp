@@ -30,15 +30,15 @@ struct ClockWatchers {
 
 /// The clock of one run.
 struct StepClock {
-  double dt = 0;                  ///< navigation step, s
-  double h = 0;                   ///< control substep dt / substeps, s
-  std::int64_t substeps = 1;      ///< control substeps per navigation step
-  std::int64_t steps = 0;         ///< navigation steps in the run
-  std::int64_t total = 0;         ///< control substeps in the run: steps * substeps
-  std::int64_t row_every = 0;     ///< substeps between rows (0: no rows)
-  std::int64_t frame_every = 0;   ///< substeps between frames (0: no frames)
-  std::int64_t checkpoint_every = 0;  ///< steps between checkpoints (0: none)
-  std::int64_t metrics_every = 1;     ///< steps between metrics rows (and always the last step)
+  double dt = 0;                        ///< navigation step, s
+  double h = 0;                         ///< control substep dt / substeps, s
+  std::int64_t substeps = 1;            ///< control substeps per navigation step
+  std::int64_t steps = 0;               ///< navigation steps in the run
+  std::int64_t total = 0;               ///< control substeps in the run: steps * substeps
+  std::int64_t row_every = 0;           ///< substeps between rows (0: no rows)
+  std::int64_t frame_every = 0;         ///< substeps between frames (0: no frames)
+  std::int64_t checkpoint_every = 0;    ///< steps between checkpoints (0: none)
+  std::int64_t metrics_every = 1;       ///< steps between metrics rows (and always the last step)
   std::vector<std::int64_t> sample_at;  ///< substeps of the error samples, ascending
   std::vector<double> sample_times;     ///< their times, s (same order)
 

@@ -27,10 +27,10 @@
 #include <thread>
 #include <vector>
 
-#include "shoal/version.hpp"
-#include "io/checkpoint.hpp"
 #include "core/output.hpp"
+#include "io/checkpoint.hpp"
 #include "run/run.hpp"
+#include "shoal/version.hpp"
 #include "sweep/sweep_plan.hpp"
 #include "sweep/sweep_summary.hpp"
 #ifdef SHOAL_HAVE_RENDER
@@ -167,10 +167,10 @@ std::string last_error_line(const fs::path& log, std::uint64_t from) {
 /// How one member process ended.
 struct Finished {
   std::int64_t member = -1;
-  int exit_code = -1;     // 128 + signal when killed; -2: not started (the sweep was stopping)
-  double wall = 0;        // s
-  std::string error;      // its last error line
-  int rank = 0;           // the MPI rank that ran it
+  int exit_code = -1;  // 128 + signal when killed; -2: not started (the sweep was stopping)
+  double wall = 0;     // s
+  std::string error;   // its last error line
+  int rank = 0;        // the MPI rank that ran it
 };
 
 /// What every member needs to know about the sweep.
@@ -201,7 +201,8 @@ std::vector<std::string> member_argv(const Context& c, std::int64_t m, Action a)
       argv.insert(argv.end(), {"--set", o});
   }
   argv.insert(argv.end(), {"--quiet", "--no-plots", "--threads", std::to_string(c.threads)});
-  if (c.plan.checkpoint_every > 0) argv.insert(argv.end(), {"--checkpoint-every", std::to_string(c.plan.checkpoint_every)});
+  if (c.plan.checkpoint_every > 0)
+    argv.insert(argv.end(), {"--checkpoint-every", std::to_string(c.plan.checkpoint_every)});
   return argv;
 }
 
@@ -280,13 +281,19 @@ class Pool {
 
 const char* status_of_exit(int code) {
   switch (code) {
-    case 0: return "complete";
-    case 1: return "failed";
-    case 2: return "refused";
+    case 0:
+      return "complete";
+    case 1:
+      return "failed";
+    case 2:
+      return "refused";
     case 130:
-    case 143: return "interrupted";
-    case -2: return "not started";
-    default: return code > 128 ? "killed" : "failed";
+    case 143:
+      return "interrupted";
+    case -2:
+      return "not started";
+    default:
+      return code > 128 ? "killed" : "failed";
   }
 }
 
@@ -305,7 +312,8 @@ nlohmann::ordered_json members_json(const sim::SweepPlan& plan) {
   nlohmann::ordered_json ms = nlohmann::ordered_json::array();
   const auto n = static_cast<std::int64_t>(plan.members.size());
   for (const sim::SweepMember& m : plan.members)
-    ms.push_back({{"folder", sim::member_name(m.index, n)}, {"point", m.point}, {"seed", m.seed}, {"set", m.overrides}});
+    ms.push_back(
+        {{"folder", sim::member_name(m.index, n)}, {"point", m.point}, {"seed", m.seed}, {"set", m.overrides}});
   return ms;
 }
 
@@ -394,9 +402,8 @@ sim::MemberRecord record_of(const Context& c, std::int64_t m, const std::optiona
   } else if (f && f->exit_code != -2) {
     r.status = f->exit_code > 128 ? "killed" : "failed";
     r.exit_code = f->exit_code;
-    r.error = f->error.empty() && f->exit_code > 128
-                  ? "killed by signal " + std::to_string(f->exit_code - 128)
-                  : f->error;
+    r.error =
+        f->error.empty() && f->exit_code > 128 ? "killed by signal " + std::to_string(f->exit_code - 128) : f->error;
   } else if (fs::exists(dir, ec) && !fs::is_empty(dir, ec)) {
     r.status = "incomplete";  // started by an earlier sweep that was killed before it ended
   }
@@ -409,7 +416,6 @@ int cpu_count() {
   if (sched_getaffinity(0, sizeof set, &set) == 0) return std::max(1, CPU_COUNT(&set));
   return std::max(1u, std::thread::hardware_concurrency());
 }
-
 
 // Writes runs.csv, summary.csv and the plots; returns the sweep's exit code.
 int finish(const Context& c, const std::map<std::int64_t, Finished>& ran, int stop_sig) {
@@ -432,7 +438,8 @@ int finish(const Context& c, const std::map<std::int64_t, Finished>& ran, int st
       std::fprintf(stderr, "shoal: warning: sweep plots not written: %s\n", e.what());
     }
 #else
-    std::fprintf(stderr, "shoal: note: this build has no renderer; sweep plots skipped (summary.csv has the numbers)\n");
+    std::fprintf(stderr,
+                 "shoal: note: this build has no renderer; sweep plots skipped (summary.csv has the numbers)\n");
 #endif
   }
   const std::size_t all = c.plan.members.size();
@@ -456,8 +463,10 @@ Todo todo_list(const Context& c, std::size_t& skipped) {
   skipped = 0;
   for (const sim::SweepMember& m : c.plan.members) {
     const Action a = action_for(c.member_dir(m.index));
-    if (a == Action::kSkip) ++skipped;
-    else todo.emplace_back(m.index, a);
+    if (a == Action::kSkip)
+      ++skipped;
+    else
+      todo.emplace_back(m.index, a);
   }
   return todo;
 }
@@ -664,8 +673,9 @@ void print_start(const Context& c, const Todo& todo, std::size_t skipped, int jo
 
 int sweep_local(const Options& o) {
   if (launcher_ranks() > 1)
-    throw Refusal{2, "this shoal was built without MPI: under mpirun every rank would run the whole sweep "
-                     "(run it as one process, or build with libopenmpi-dev)"};
+    throw Refusal{2,
+                  "this shoal was built without MPI: under mpirun every rank would run the whole sweep "
+                  "(run it as one process, or build with libopenmpi-dev)"};
   int jobs = 1;
   Context c = make_context(o, 1, jobs);
   int lock_fd = -1;
@@ -709,7 +719,9 @@ int sweep_mpi(const Options& o) {
   int worst = 0;
   MPI_Allreduce(&code, &worst, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
   if (worst != 0) {
-    if (rank == 0) std::fprintf(stderr, "shoal: error: %s\n", message.empty() ? "the plan was refused on another rank" : message.c_str());
+    if (rank == 0)
+      std::fprintf(stderr, "shoal: error: %s\n",
+                   message.empty() ? "the plan was refused on another rank" : message.c_str());
     MPI_Finalize();
     return worst;
   }
@@ -760,11 +772,11 @@ CLI::App* add_sweep_command(CLI::App& app) {
   auto opt = std::make_shared<Options>();
   CLI::App* s = app.add_subcommand("sweep", "run an ensemble of runs: seeds and parameter grids of a plan (TOML)");
   s->add_option("plan", opt->plan, "sweep plan file (TOML; docs/sweeps.md)")->required();
-  s->add_option("--out", opt->out, "sweep folder (default: sweeps/<plan name>); run again to resume")->check([](const std::string& v) {
-    return v.empty() ? std::string("must not be empty") : std::string();
-  });
+  s->add_option("--out", opt->out, "sweep folder (default: sweeps/<plan name>); run again to resume")
+      ->check([](const std::string& v) { return v.empty() ? std::string("must not be empty") : std::string(); });
   s->add_option("--jobs", opt->jobs, "members run at once (per MPI rank; default 1)")->check(CLI::Range(1, 1024));
-  s->add_option("--threads", opt->threads, "OpenMP threads per member (default: cores / jobs)")->check(CLI::Range(1, 1024));
+  s->add_option("--threads", opt->threads, "OpenMP threads per member (default: cores / jobs)")
+      ->check(CLI::Range(1, 1024));
   s->add_flag("--quiet", opt->quiet, "no progress lines");
   s->callback([opt] {
     const int code = sweep_main(*opt);

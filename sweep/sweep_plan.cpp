@@ -1,17 +1,17 @@
 #include "sweep/sweep_plan.hpp"
 
+#include <toml++/toml.h>
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <fstream>
 #include <set>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "core/input_file.hpp"
+#include "core/sha256.hpp"
 #include "scene/scene_schema.hpp"
 #include "sim/memory_estimate.hpp"
-#include "core/sha256.hpp"
 
 namespace shoal::sim {
 namespace {
@@ -23,16 +23,22 @@ std::string at(const std::string& origin, const toml::node& n) {
   return b.line == 0 ? origin + ": " : origin + ":" + std::to_string(b.line) + ": ";
 }
 
-
 const char* type_name(const toml::node& n) {
   switch (n.type()) {
-    case toml::node_type::table: return "a table";
-    case toml::node_type::array: return "a list";
-    case toml::node_type::string: return "a string";
-    case toml::node_type::integer: return "an integer";
-    case toml::node_type::floating_point: return "a float";
-    case toml::node_type::boolean: return "a boolean";
-    default: return "a date or time";
+    case toml::node_type::table:
+      return "a table";
+    case toml::node_type::array:
+      return "a list";
+    case toml::node_type::string:
+      return "a string";
+    case toml::node_type::integer:
+      return "an integer";
+    case toml::node_type::floating_point:
+      return "a float";
+    case toml::node_type::boolean:
+      return "a boolean";
+    default:
+      return "a date or time";
   }
 }
 
@@ -101,8 +107,10 @@ struct Leaf {
 void flatten(const toml::table& t, const std::string& prefix, std::vector<Leaf>& out) {
   for (const auto& [k, v] : t) {
     const std::string name = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
-    if (const toml::table* sub = v.as_table()) flatten(*sub, name, out);
-    else out.push_back({name, &v});
+    if (const toml::table* sub = v.as_table())
+      flatten(*sub, name, out);
+    else
+      out.push_back({name, &v});
   }
 }
 
@@ -130,7 +138,8 @@ VariedKey read_list(const std::string& section, const Leaf& leaf, const std::str
   const KeySpec& k = plan_key(section, leaf, origin);
   const std::string name = section + "." + leaf.key;
   const toml::array* arr = leaf.node->as_array();
-  if (!arr) throw PlanError(at(origin, *leaf.node) + name + ": expected a list of values, got " + type_name(*leaf.node));
+  if (!arr)
+    throw PlanError(at(origin, *leaf.node) + name + ": expected a list of values, got " + type_name(*leaf.node));
   if (arr->empty()) throw PlanError(at(origin, *leaf.node) + name + ": empty list");
   VariedKey v;
   v.key = std::string(k.key);
@@ -171,7 +180,9 @@ std::vector<std::int64_t> read_seeds(const toml::node& n, const std::string& ori
     return seeds;
   }
   const toml::array* arr = n.as_array();
-  if (!arr) throw PlanError(at(origin, n) + "sweep.seeds: expected a list of integers or { first, count }, got " + type_name(n));
+  if (!arr)
+    throw PlanError(at(origin, n) + "sweep.seeds: expected a list of integers or { first, count }, got " +
+                    type_name(n));
   if (arr->empty()) throw PlanError(at(origin, n) + "sweep.seeds: empty list");
   std::set<std::int64_t> seen;
   for (std::size_t i = 0; i < arr->size(); ++i) {
@@ -191,14 +202,13 @@ std::vector<std::int64_t> read_seeds(const toml::node& n, const std::string& ori
 std::string member_name(std::int64_t index, std::int64_t members) {
   const int width = std::max<int>(4, static_cast<int>(std::to_string(std::max<std::int64_t>(members - 1, 0)).size()));
   std::string digits = std::to_string(index);
-  return "member-" + std::string(static_cast<std::size_t>(std::max<int>(0, width - static_cast<int>(digits.size()))), '0') +
-         digits;
+  return "member-" +
+         std::string(static_cast<std::size_t>(std::max<int>(0, width - static_cast<int>(digits.size()))), '0') + digits;
 }
 
 std::string point_label(const SweepPlan& plan, const SweepMember& m) {
   std::string s;
-  for (std::size_t i = 0; i < plan.varied.size(); ++i)
-    s += (i ? ", " : "") + plan.varied[i].key + "=" + m.labels[i];
+  for (std::size_t i = 0; i < plan.varied.size(); ++i) s += (i ? ", " : "") + plan.varied[i].key + "=" + m.labels[i];
   return s;
 }
 

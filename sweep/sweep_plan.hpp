@@ -31,26 +31,26 @@ struct VariedKey {
 
 /// One member of a sweep: one parameter point and one seed.
 struct SweepMember {
-  std::int64_t index = 0;               ///< 0-based; the folder is member_name(index)
-  std::int64_t point = 0;               ///< parameter point (members of one point differ only by seed)
-  std::int64_t seed = 0;                ///< scene.seed of the member
-  std::vector<std::string> labels;      ///< label of each varied key's value, in SweepPlan::varied order
-  std::vector<std::string> overrides;   ///< every `--set KEY=VALUE` of the member: [set], varied keys, scene.seed
+  std::int64_t index = 0;              ///< 0-based; the folder is member_name(index)
+  std::int64_t point = 0;              ///< parameter point (members of one point differ only by seed)
+  std::int64_t seed = 0;               ///< scene.seed of the member
+  std::vector<std::string> labels;     ///< label of each varied key's value, in SweepPlan::varied order
+  std::vector<std::string> overrides;  ///< every `--set KEY=VALUE` of the member: [set], varied keys, scene.seed
 };
 
 /// A loaded, validated, expanded plan.
 struct SweepPlan {
-  std::filesystem::path path;               ///< the plan file
-  std::string text;                         ///< its bytes
-  std::string sha256;                       ///< SHA-256 of its bytes, hex
-  std::string name;                         ///< sweep.name (default: the plan file's stem)
-  std::filesystem::path scene;              ///< base scene, resolved against the plan file's folder
-  std::vector<std::string> fixed;           ///< [set]: overrides given to every member, "key=value"
-  std::vector<std::int64_t> seeds;          ///< sweep.seeds, in the plan's order
-  std::vector<VariedKey> varied;            ///< [grid] axes then [zip] keys, each in file order
-  std::int64_t checkpoint_every = 0;        ///< sweep.checkpoint_every (0: members checkpoint only when stopped)
-  std::int64_t points = 0;                  ///< parameter points: product of the grid sizes times the zip length
-  std::vector<SweepMember> members;         ///< points x seeds, seeds varying fastest
+  std::filesystem::path path;         ///< the plan file
+  std::string text;                   ///< its bytes
+  std::string sha256;                 ///< SHA-256 of its bytes, hex
+  std::string name;                   ///< sweep.name (default: the plan file's stem)
+  std::filesystem::path scene;        ///< base scene, resolved against the plan file's folder
+  std::vector<std::string> fixed;     ///< [set]: overrides given to every member, "key=value"
+  std::vector<std::int64_t> seeds;    ///< sweep.seeds, in the plan's order
+  std::vector<VariedKey> varied;      ///< [grid] axes then [zip] keys, each in file order
+  std::int64_t checkpoint_every = 0;  ///< sweep.checkpoint_every (0: members checkpoint only when stopped)
+  std::int64_t points = 0;            ///< parameter points: product of the grid sizes times the zip length
+  std::vector<SweepMember> members;   ///< points x seeds, seeds varying fastest
 };
 
 /// Reads, validates and expands a plan file. Every member's scene (base scene, [set], its varied

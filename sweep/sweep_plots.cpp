@@ -52,7 +52,8 @@ struct Scratch {
     std::error_code ec;
     fs::remove_all(dir, ec);
     if (!fs::create_directories(dir, ec) || ec)
-      throw RenderError("cannot write plots in " + parent.string() + ": " + (ec ? ec.message() : "cannot create scratch folder"));
+      throw RenderError("cannot write plots in " + parent.string() + ": " +
+                        (ec ? ec.message() : "cannot create scratch folder"));
   }
   ~Scratch() {
     std::error_code ec;
@@ -120,18 +121,19 @@ std::vector<fs::path> write_sweep_plots(const fs::path& dir, const sim::SweepPla
     std::string plot;
     for (std::size_t g = 0; g < groups.size(); ++g)
       plot += (g ? ", " : "") + q(data.string()) + " index " + std::to_string(g) +
-              " using 1:2:3:4 with yerrorlines lw 2 pt 7 title " + q(groups[g].empty() ? "mean, 95% interval" : groups[g]) +
-              " noenhanced";
-    script += "reset\nset output " + q(files.back()->temp().string()) + "\n" +
-              "set terminal pngcairo size 1200,800 enhanced font 'DejaVu Sans,13' linewidth 1.5\n"
-              "set encoding utf8\nset grid lc rgb '#d0d0d0'\nset key box opaque\nset tics out nomirror\nset border 3\n"
-              "set offsets graph 0.05, 0.05, 0.08, 0.08\n"
-              "set title " + q(plan.name + ": " + name + ", mean and 95% interval over " + std::to_string(plan.seeds.size()) +
-                                 " seeds") +
-              " noenhanced\n" + "set ylabel " + q(metric_label(name)) + "\n" +
-              (numeric_x ? "set xlabel " + q(plan.varied[0].key) + " noenhanced\n"
-                         : "set xlabel 'parameter point'\nset xtics rotate by -30 noenhanced (" + xtics + ")\n") +
-              "plot " + plot + "\nunset output\n";
+              " using 1:2:3:4 with yerrorlines lw 2 pt 7 title " +
+              q(groups[g].empty() ? "mean, 95% interval" : groups[g]) + " noenhanced";
+    script +=
+        "reset\nset output " + q(files.back()->temp().string()) + "\n" +
+        "set terminal pngcairo size 1200,800 enhanced font 'DejaVu Sans,13' linewidth 1.5\n"
+        "set encoding utf8\nset grid lc rgb '#d0d0d0'\nset key box opaque\nset tics out nomirror\nset border 3\n"
+        "set offsets graph 0.05, 0.05, 0.08, 0.08\n"
+        "set title " +
+        q(plan.name + ": " + name + ", mean and 95% interval over " + std::to_string(plan.seeds.size()) + " seeds") +
+        " noenhanced\n" + "set ylabel " + q(metric_label(name)) + "\n" +
+        (numeric_x ? "set xlabel " + q(plan.varied[0].key) + " noenhanced\n"
+                   : "set xlabel 'parameter point'\nset xtics rotate by -30 noenhanced (" + xtics + ")\n") +
+        "plot " + plot + "\nunset output\n";
   }
   if (files.empty()) return {};
   const fs::path script_path = scratch.dir / "sweep.gp";

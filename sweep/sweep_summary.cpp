@@ -45,9 +45,12 @@ std::string quoted(const std::string& s) {
   if (s.find_first_of(",\"\n") == std::string::npos) return s;
   std::string out = "\"";
   for (char c : s) {
-    if (c == '"') out += "\"\"";
-    else if (c == '\n') out += ' ';
-    else out += c;
+    if (c == '"')
+      out += "\"\"";
+    else if (c == '\n')
+      out += ' ';
+    else
+      out += c;
   }
   return out + "\"";
 }
@@ -83,10 +86,10 @@ std::vector<double> member_metrics(const fs::path& metrics_csv) {
     if (it == header.end()) throw OutputError(metrics_csv.string() + ": no column " + std::string(name));
     return static_cast<std::size_t>(it - header.begin());
   };
-  const std::size_t c_step = col("step"), c_t = col("t"), c_reach = col("reach_fraction"), c_pair = col("min_pair_dist"),
-                    c_cap = col("captures"), c_pred = col("min_predator_dist"), c_food = col("centroid_food_dist"),
-                    c_pol = col("polarization"), c_spacing = col("spacing_error"), c_comp = col("components"),
-                    c_zx = col("rms_zx"), c_zy = col("rms_zy"), c_zt = col("rms_ztheta");
+  const std::size_t c_step = col("step"), c_t = col("t"), c_reach = col("reach_fraction"),
+                    c_pair = col("min_pair_dist"), c_cap = col("captures"), c_pred = col("min_predator_dist"),
+                    c_food = col("centroid_food_dist"), c_pol = col("polarization"), c_spacing = col("spacing_error"),
+                    c_comp = col("components"), c_zx = col("rms_zx"), c_zy = col("rms_zy"), c_zt = col("rms_ztheta");
   double rows = 0, reach_time = kNaN, min_sep = kNaN, min_pred = kNaN, max_comp = kNaN;
   std::string last_line;
   while (std::getline(in, line)) {
@@ -125,7 +128,7 @@ std::vector<double> member_metrics(const fs::path& metrics_csv) {
 double student_t975(std::int64_t df) {
   // Exact to 3 decimals for df <= 30 (standard tables); above, the Cornish-Fisher expansion about
   // z = 1.959964, within 1e-4 of the exact quantile there.
-  static constexpr double kTable[31] = {0,      12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+  static constexpr double kTable[31] = {0,     12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
                                         2.201, 2.179,  2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080,
                                         2.074, 2.069,  2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042};
   if (df < 1) return kNaN;
@@ -152,7 +155,8 @@ std::string runs_csv(const SweepPlan& plan, const std::vector<MemberRecord>& rec
     field(out, r.status);
     field(out, r.exit_code >= 0 ? std::to_string(r.exit_code) : std::string());
     field(out, r.status == "not_started" ? std::string() : num(r.wall_seconds));
-    for (std::size_t i = 0; i < kSweepMetrics.size(); ++i) field(out, i < r.metrics.size() ? num(r.metrics[i]) : std::string());
+    for (std::size_t i = 0; i < kSweepMetrics.size(); ++i)
+      field(out, i < r.metrics.size() ? num(r.metrics[i]) : std::string());
     field(out, quoted(r.error));
     out += '\n';
   }

@@ -14,14 +14,23 @@
 namespace shoal::sim {
 
 /// Names of the summary metrics, the columns of runs.csv after the member's status, in order.
-/// steps: the last row's step (navigation steps completed); reach_time: first t with reach_fraction >= 0.9, s; captures: at the
-/// end; min_separation, min_predator_dist: minima over the run, m; final_*: the last row's value;
+/// steps: the last row's step (navigation steps completed); reach_time: first t with reach_fraction >= 0.9, s;
+/// captures: at the end; min_separation, min_predator_dist: minima over the run, m; final_*: the last row's value;
 /// max_components: maximum over the run. Minima, maxima and the reach time are taken over the rows
 /// metrics.csv holds (every navigation step, or every metrics.every steps where that key exists).
-inline constexpr std::array<std::string_view, 13> kSweepMetrics = {
-    "steps",           "reach_time",          "captures",           "min_separation",       "min_predator_dist",
-    "final_reach_fraction", "final_centroid_dist", "final_polarization", "final_spacing_error", "max_components",
-    "final_rms_zx",    "final_rms_zy",        "final_rms_ztheta"};
+inline constexpr std::array<std::string_view, 13> kSweepMetrics = {"steps",
+                                                                   "reach_time",
+                                                                   "captures",
+                                                                   "min_separation",
+                                                                   "min_predator_dist",
+                                                                   "final_reach_fraction",
+                                                                   "final_centroid_dist",
+                                                                   "final_polarization",
+                                                                   "final_spacing_error",
+                                                                   "max_components",
+                                                                   "final_rms_zx",
+                                                                   "final_rms_zy",
+                                                                   "final_rms_ztheta"};
 
 /// The summary metrics of one run from its metrics.csv, in kSweepMetrics order (NaN where a metric
 /// has no value: no pair within range, no predator, food never reached). Throws OutputError
@@ -49,7 +58,7 @@ struct MetricSummary {
 
 /// One parameter point of a sweep summarised over its seeds.
 struct PointSummary {
-  std::int64_t point = 0;            ///< index of the point
+  std::int64_t point = 0;              ///< index of the point
   const SweepMember* first = nullptr;  ///< its first member (the varied values)
   std::int64_t members = 0, complete = 0;
   std::vector<MetricSummary> metrics;  ///< kSweepMetrics order

@@ -26,9 +26,7 @@ struct GridBuffers {
     block_hist.resize(z.block_hist);
     digit_start.resize(z.digit_start);
   }
-  kernels::GridStorage storage() {
-    return {start, id, x, y, cx, cy, order, block_hist, digit_start};
-  }
+  kernels::GridStorage storage() { return {start, id, x, y, cx, cy, order, block_hist, digit_start}; }
   kernels::GridView build(double cell, const std::vector<double>& px, const std::vector<double>& py,
                           const std::vector<std::uint8_t>& active = {}) {
     return kernels::build_grid({cell}, {px, py, active}, storage());

@@ -30,9 +30,10 @@ inline sim::Scene repo_scene(const std::string& rel, const std::vector<std::stri
 inline std::string single_agent_toml(double x, double y, double theta_deg, double rx, double ry, double rtheta_deg,
                                      double v, const std::string& extra = "") {
   return "[scene]\nduration = 40.0\n" + extra + "\n[fleet]\nlayout = \"list\"\n[navigation]\nenabled = false\n" +
-         "[[agents]]\nx = " + std::to_string(x) + "\ny = " + std::to_string(y) + "\ntheta_deg = " +
-         std::to_string(theta_deg) + "\nref_x = " + std::to_string(rx) + "\nref_y = " + std::to_string(ry) +
-         "\nref_theta_deg = " + std::to_string(rtheta_deg) + "\nref_v = " + std::to_string(v) + "\nref_w = 0.0\n";
+         "[[agents]]\nx = " + std::to_string(x) + "\ny = " + std::to_string(y) +
+         "\ntheta_deg = " + std::to_string(theta_deg) + "\nref_x = " + std::to_string(rx) +
+         "\nref_y = " + std::to_string(ry) + "\nref_theta_deg = " + std::to_string(rtheta_deg) +
+         "\nref_v = " + std::to_string(v) + "\nref_w = 0.0\n";
 }
 
 /// A command's exit code and what it printed.

@@ -49,7 +49,8 @@ TEST(Cli, RefusesToOverwriteResultsWithoutForce) {
   const Result again = shoal_cli("run " + kQ1 + " --quiet --no-plots --out " + d.string() + " --set scene.duration=1");
   EXPECT_EQ(again.code, 1);
   EXPECT_NE(again.out.find("not empty (use --force"), std::string::npos) << again.out;
-  EXPECT_EQ(shoal_cli("run " + kQ1 + " --quiet --no-plots --force --out " + d.string() + " --set scene.duration=1").code, 0);
+  EXPECT_EQ(
+      shoal_cli("run " + kQ1 + " --quiet --no-plots --force --out " + d.string() + " --set scene.duration=1").code, 0);
   fs::remove_all(d);
 }
 
@@ -57,9 +58,9 @@ TEST(Cli, BadSceneOrSetIsOneLineAndExitCode2) {
   const fs::path d = temp_dir("bad");
   fs::create_directories(d);
   std::ofstream(d / "bad.toml") << "[scene]\ndt = -0.3\n";
-  for (const std::string& args :
-       {"run " + (d / "bad.toml").string(), "validate " + (d / "bad.toml").string(),
-        "run " + kQ1 + " --set scene.dt=nan", "run " + kQ1 + " --set control.k7=1", "run " + d.string() + "/missing.toml", "run " + kQ1 + " --threads 0"}) {
+  for (const std::string& args : {"run " + (d / "bad.toml").string(), "validate " + (d / "bad.toml").string(),
+                                  "run " + kQ1 + " --set scene.dt=nan", "run " + kQ1 + " --set control.k7=1",
+                                  "run " + d.string() + "/missing.toml", "run " + kQ1 + " --threads 0"}) {
     const Result r = shoal_cli(args);
     EXPECT_EQ(r.code, 2) << args << "\n" << r.out;
     EXPECT_EQ(r.out.rfind("shoal: error: ", 0), 0u) << r.out;
@@ -87,7 +88,9 @@ TEST(Cli, PlotRedrawsFromCsvAndHdf5) {
   for (const std::string format : {"csv", "hdf5"}) {
     const fs::path d = temp_dir("plot_" + format);
     ASSERT_EQ(shoal_cli("run " + predator + " --quiet --no-plots --out " + d.string() +
-                    " --set scene.duration=6 --set output.format=" + format).code, 0);
+                        " --set scene.duration=6 --set output.format=" + format)
+                  .code,
+              0);
     EXPECT_FALSE(fs::exists(d / "plot_snapshots.png"));
     const Result r = shoal_cli("plot " + d.string());
     EXPECT_EQ(r.code, 0) << r.out;
@@ -104,9 +107,13 @@ TEST(Cli, PlotRedrawsFromCsvAndHdf5) {
 // shoal render re-renders a stored run without simulating; bad options are one line, exit 2.
 TEST(Cli, RenderReplaysAStoredRun) {
   const fs::path d = temp_dir("render");
-  ASSERT_EQ(shoal_cli("run " + kQ1 + " --quiet --no-plots --out " + d.string() + " --set scene.duration=3 "
-                  "--set output.format=hdf5 --set video.width=320 --set video.height=240").code, 0);
-  const Result r = shoal_cli("render " + d.string() + " --video " + (d / "again.mp4").string() + " --camera fixed --color-by speed");
+  ASSERT_EQ(shoal_cli("run " + kQ1 + " --quiet --no-plots --out " + d.string() +
+                      " --set scene.duration=3 "
+                      "--set output.format=hdf5 --set video.width=320 --set video.height=240")
+                .code,
+            0);
+  const Result r =
+      shoal_cli("render " + d.string() + " --video " + (d / "again.mp4").string() + " --camera fixed --color-by speed");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("(101 frames)"), std::string::npos) << r.out;  // single_q1 writes a row every 0.03 s
   EXPECT_GT(fs::file_size(d / "again.mp4"), 1000u);
@@ -135,10 +142,14 @@ TEST(Cli, RenderByEstimateErrorNeedsStoredEstimates) {
                        ": no estimate columns to colour by food_estimate_error (run the scene with --set "
                        "output.estimates=true)\n");
   EXPECT_FALSE(fs::exists(d / "f"));
-  ASSERT_EQ(shoal_cli("run " + q1 + small + " --out " + e.string() + " --set output.estimates=true --set output.format=hdf5").code, 0);
+  ASSERT_EQ(
+      shoal_cli("run " + q1 + small + " --out " + e.string() + " --set output.estimates=true --set output.format=hdf5")
+          .code,
+      0);
   for (const char* by : {"food_estimate_error", "predator_estimate_error"}) {
     const fs::path f = e / by;
-    r = shoal_cli("render " + e.string() + " --frames " + f.string() + " --color-by " + by + " --camera action --draw density");
+    r = shoal_cli("render " + e.string() + " --frames " + f.string() + " --color-by " + by +
+                  " --camera action --draw density");
     ASSERT_EQ(r.code, 0) << r.out;
     EXPECT_TRUE(fs::exists(f / "frame_000010.png")) << by;
   }
@@ -158,10 +169,17 @@ TEST(Cli, LiveAndReplayedFramesAreTheSameOnAnyThreadCount) {
   for (const char* look : {"--set video.camera=action --set video.color_by=food_estimate_error",
                            "--set video.camera=fit --set video.draw=density"}) {
     const fs::path d = temp_dir("live"), d2 = temp_dir("live2");
-    const std::string s = std::string(" --quiet --no-plots --set scene.duration=6 --set video.width=320 --set video.height=240 ") +
-                          look + " --set output.estimates=true";
-    ASSERT_EQ(shoal_cli("run " + q1 + s + " --out " + d.string() + " --frames " + (d / "live").string() + " --threads 1").code, 0);
-    ASSERT_EQ(shoal_cli("run " + q1 + s + " --out " + d2.string() + " --frames " + (d2 / "live").string() + " --threads 2").code, 0);
+    const std::string s =
+        std::string(" --quiet --no-plots --set scene.duration=6 --set video.width=320 --set video.height=240 ") + look +
+        " --set output.estimates=true";
+    ASSERT_EQ(
+        shoal_cli("run " + q1 + s + " --out " + d.string() + " --frames " + (d / "live").string() + " --threads 1")
+            .code,
+        0);
+    ASSERT_EQ(
+        shoal_cli("run " + q1 + s + " --out " + d2.string() + " --frames " + (d2 / "live").string() + " --threads 2")
+            .code,
+        0);
     ASSERT_EQ(shoal_cli("render " + d.string() + " --frames " + (d / "again").string()).code, 0);
     int frames = 0;
     for (const auto& e : fs::directory_iterator(d / "live")) {

@@ -41,8 +41,8 @@ std::set<std::string> present(const fs::path& d) {
 TEST(Outputs, RunJsonListsEveryFileWithItsHash) {
   const fs::path d = fs::temp_directory_path() / ("shoal_outputs_list_" + std::to_string(::getpid()));
   fs::remove_all(d);
-  const Result r = shoal_cli("run " + scene("thesis/two_uav.toml") + " --quiet --out " + d.string() +
-                             " --set scene.duration=6");
+  const Result r =
+      shoal_cli("run " + scene("thesis/two_uav.toml") + " --quiet --out " + d.string() + " --set scene.duration=6");
   ASSERT_EQ(r.code, 0) << r.out;
   const nlohmann::json j = record(d);
   std::set<std::string> want = present(d);
@@ -64,8 +64,9 @@ TEST(Outputs, ForceRemovesWhatThePreviousRecordListsAndNothingElse) {
   const fs::path d = fs::temp_directory_path() / ("shoal_outputs_force_" + std::to_string(::getpid()));
   fs::remove_all(d);
   // A predator scene with a video, its plots and a predator.csv.
-  Result r = shoal_cli("run " + scene("thesis/two_uav.toml") + " --quiet --out " + d.string() + " --video " +
-                       (d / "video.mp4").string() + " --set scene.duration=3 --set video.width=320 --set video.height=240");
+  Result r =
+      shoal_cli("run " + scene("thesis/two_uav.toml") + " --quiet --out " + d.string() + " --video " +
+                (d / "video.mp4").string() + " --set scene.duration=3 --set video.width=320 --set video.height=240");
   ASSERT_EQ(r.code, 0) << r.out;
   ASSERT_TRUE(fs::exists(d / "video.mp4") && fs::exists(d / "predator.csv") && fs::exists(d / "plot_snapshots.png"));
   { std::ofstream(d / "my_notes.txt") << "keep me\n"; }

@@ -8,6 +8,7 @@
 #include <signal.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -16,21 +17,20 @@
 #include <filesystem>
 #include <fstream>
 #include <future>
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <random>
-#include <limits>
-#include <set>
-#include <type_traits>
-#include <algorithm>
 #include <ranges>
+#include <set>
 #include <sstream>
 #include <string>
+#include <type_traits>
 
 #include "gpu/gl_context.hpp"
 #include "gpu/gpu_backend.hpp"
-#include "gpu/preflight.hpp"
 #include "gpu/gpu_error.hpp"
+#include "gpu/preflight.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/simulation.hpp"
 #include "sim/state_hash.hpp"
@@ -76,7 +76,7 @@ std::string gpu_unavailable() {
   gpu::register_gpu_backend();                                                                   \
   if (const std::string why_ = gpu_unavailable(); !why_.empty()) {                               \
     const char* req = std::getenv("SHOAL_REQUIRE_GPU");                                          \
-    if (req != nullptr && std::string(req) == "1") FAIL() << "SHOAL_REQUIRE_GPU=1 but " << why_;  \
+    if (req != nullptr && std::string(req) == "1") FAIL() << "SHOAL_REQUIRE_GPU=1 but " << why_; \
     GTEST_SKIP() << why_;                                                                        \
   }
 
@@ -92,8 +92,8 @@ std::string first_different_column(const sim::FleetState& a, const sim::FleetSta
   std::vector<std::pair<std::string, std::string>> bytes_a, bytes_b;
   auto collect = [](const sim::FleetState& s, std::vector<std::pair<std::string, std::string>>& out) {
     sim::FleetState::for_each_column(s, [&](const sim::ColumnInfo& c, const auto& col) {
-      out.emplace_back(std::string(c.name), std::string(reinterpret_cast<const char*>(col.data()),
-                                                        col.size() * sizeof(*col.data())));
+      out.emplace_back(std::string(c.name),
+                       std::string(reinterpret_cast<const char*>(col.data()), col.size() * sizeof(*col.data())));
     });
   };
   collect(a, bytes_a), collect(b, bytes_b);
@@ -120,7 +120,8 @@ TEST(GpuBackend, ThesisScenesWriteTheCpuBackendsFilesByteForByte) {
     const std::string scene = source_dir() + "/scenes/thesis/" + name + ".toml";
     for (const char* backend : {"cpu", "gpu"}) {
       const fs::path d = root / name / backend;
-      const Result r = run_cli("run " + scene + " --quiet --no-plots --force --out " + d.string() + " --backend " + backend);
+      const Result r =
+          run_cli("run " + scene + " --quiet --no-plots --force --out " + d.string() + " --backend " + backend);
       ASSERT_EQ(r.code, 0) << name << " " << backend << ": " << r.out;
       const auto j = nlohmann::json::parse(std::ifstream(d / "run.json"));
       EXPECT_EQ(j["backend"], backend);
@@ -155,9 +156,9 @@ TEST(GpuBackend, TenThousandAgentFleetsWriteTheCpuBackendsFilesByteForByte) {
     const std::string name = fs::path(scene).filename().string();
     for (const char* backend : {"cpu", "gpu"}) {
       const fs::path d = root / name / backend;
-      const Result r = run_cli("run " + source_dir() + "/scenes/" + scene + ".toml --quiet --no-plots --force --out " +
-                               d.string() + " --backend " + backend +
-                               " --set scene.duration=24 --set output.agents=true --set output.every=5");
+      const Result r =
+          run_cli("run " + source_dir() + "/scenes/" + scene + ".toml --quiet --no-plots --force --out " + d.string() +
+                  " --backend " + backend + " --set scene.duration=24 --set output.agents=true --set output.every=5");
       ASSERT_EQ(r.code, 0) << name << " " << backend << ": " << r.out;
     }
     for (const char* f : {"agents.csv", "metrics.csv", "predator.csv"}) {
@@ -186,8 +187,7 @@ TEST(GpuBackend, SameBitsAfterEveryCallAndAnySplitOfTheSteps) {
   SHOAL_NEED_GPU();
   for (const char* name : kScenes) {
     sim::Simulation cpu(scene_file(std::string("thesis/") + name + ".toml", {"scene.duration=6"}));
-    sim::Simulation gpu(scene_file(std::string("thesis/") + name + ".toml",
-                                         {"scene.duration=6", "scene.backend=gpu"}));
+    sim::Simulation gpu(scene_file(std::string("thesis/") + name + ".toml", {"scene.duration=6", "scene.backend=gpu"}));
     ASSERT_EQ(gpu.backend().name(), "gpu");
     const std::int64_t total = cpu.clock().steps * cpu.clock().substeps;
     for (std::int64_t done = 0; done < total;) {
@@ -362,11 +362,12 @@ void expect_refusal(const std::string& env, int code, const std::vector<std::str
     names.push_back(w.substr(0, eq));
     ::setenv(names.back().c_str(), w.substr(eq + 1).c_str(), 1);
   }
-  const Result r = run_cli("run " + source_dir() + "/scenes/thesis/single_q1.toml --quiet --no-plots --backend gpu --out " +
-                           d.string());
+  const Result r = run_cli("run " + source_dir() +
+                           "/scenes/thesis/single_q1.toml --quiet --no-plots --backend gpu --out " + d.string());
   for (const std::string& n : names) ::unsetenv(n.c_str());
   EXPECT_EQ(r.code, code) << env << ": " << r.out;
-  for (const std::string& s : says) EXPECT_NE(r.out.find(s), std::string::npos) << env << ": wants '" << s << "' in " << r.out;
+  for (const std::string& s : says)
+    EXPECT_NE(r.out.find(s), std::string::npos) << env << ": wants '" << s << "' in " << r.out;
   EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << env << ": " << r.out;
   EXPECT_FALSE(fs::exists(d)) << env << ": the refused run made its folder";
   fs::remove_all(d);
@@ -405,8 +406,9 @@ TEST(GpuBackend, NoFp64IsRefusedNamingTheDevicesTried) {
 TEST(GpuBackend, TooLittleGpuMemoryIsRefusedWithTheEstimateAndWhatIsFree) {
   SHOAL_NEED_GPU();
   // The test hook stands in for GL_NVX_gpu_memory_info / GL_ATI_meminfo (llvmpipe has neither).
-  expect_refusal(std::string(gpu::kFakeFreeMemoryEnv) + "=0", 2,
-                 {"the fleet needs about 1 MiB of GPU memory, more than the 0 MiB free on", "(SHOAL_GPU_FREE_MIB (test hook))"});
+  expect_refusal(
+      std::string(gpu::kFakeFreeMemoryEnv) + "=0", 2,
+      {"the fleet needs about 1 MiB of GPU memory, more than the 0 MiB free on", "(SHOAL_GPU_FREE_MIB (test hook))"});
   // On llvmpipe the check uses the system's available memory: a thesis scene fits.
   sim::SceneParams p = scene_file("thesis/single_q1.toml").params;
   const std::string why_not = gpu_unavailable();
@@ -442,40 +444,40 @@ TEST(GpuBackend, VideoFramesAreTheCpuBackendsFrames) {
   const std::string base = " --set scene.duration=3 --set output.agents=false --set video.frames_per_step=3";
   const std::string plain = " --set video.trails=false --set video.links=false --set video.camera=";
   for (const char* scene : {"single_q3", "predator_q1_49"})
-  for (const std::string& how :
-       {plain + "fixed", plain + "fit", plain + "follow", plain + "action", std::string(),
-        std::string(" --set video.color_by=speed --set video.links=true"),
-        std::string(" --set video.color_by=tracking_error --set video.trails=false"),
-        std::string(" --set video.color_by=food_estimate_error --set video.draw=density")}) {
-    const bool device = how.rfind(plain, 0) == 0;  // the others read the columns they need back
-    const bool density = how.find("draw=density") != std::string::npos;  // splatted on the device
-    const fs::path root = fs::temp_directory_path() / ("shoal_gpu_frames_" + std::to_string(::getpid()));
-    for (const char* backend : {"cpu", "gpu"}) {
-      const fs::path d = root / backend;
-      const Result r = run_cli("run " + source_dir() + "/scenes/thesis/" + scene + ".toml --quiet --no-plots --force" + base +
-                               how + " --out " + d.string() + " --frames " + (d / "frames").string() + " --backend " +
-                               backend);
-      if (r.out.find("this build has no renderer") != std::string::npos) GTEST_SKIP() << r.out;
-      ASSERT_EQ(r.code, 0) << backend << ": " << r.out;
+    for (const std::string& how : {plain + "fixed", plain + "fit", plain + "follow", plain + "action", std::string(),
+                                   std::string(" --set video.color_by=speed --set video.links=true"),
+                                   std::string(" --set video.color_by=tracking_error --set video.trails=false"),
+                                   std::string(" --set video.color_by=food_estimate_error --set video.draw=density")}) {
+      const bool device = how.rfind(plain, 0) == 0;                        // the others read the columns they need back
+      const bool density = how.find("draw=density") != std::string::npos;  // splatted on the device
+      const fs::path root = fs::temp_directory_path() / ("shoal_gpu_frames_" + std::to_string(::getpid()));
+      for (const char* backend : {"cpu", "gpu"}) {
+        const fs::path d = root / backend;
+        const Result r =
+            run_cli("run " + source_dir() + "/scenes/thesis/" + scene + ".toml --quiet --no-plots --force" + base +
+                    how + " --out " + d.string() + " --frames " + (d / "frames").string() + " --backend " + backend);
+        if (r.out.find("this build has no renderer") != std::string::npos) GTEST_SKIP() << r.out;
+        ASSERT_EQ(r.code, 0) << backend << ": " << r.out;
+      }
+      std::size_t frames = 0;
+      std::set<std::string> distinct;
+      for (const auto& e : fs::directory_iterator(root / "cpu" / "frames")) {
+        const fs::path other = root / "gpu" / "frames" / e.path().filename();
+        ASSERT_TRUE(fs::exists(other)) << other;
+        const std::string cpu = slurp(e.path());
+        EXPECT_TRUE(cpu == slurp(other)) << scene << " " << e.path().filename() << " differs between the backends ("
+                                         << how << ")";
+        distinct.insert(cpu);
+        ++frames;
+      }
+      EXPECT_GE(frames, 20u);
+      EXPECT_EQ(distinct.size(), frames) << "the agent should move from frame to frame";
+      const auto j = nlohmann::json::parse(std::ifstream(root / "gpu" / "run.json"));
+      EXPECT_EQ(j["backend_device"]["frames_drawn_from_device"], device ? std::to_string(frames) : "0") << scene << how;
+      EXPECT_EQ(j["backend_device"]["density_fields_on_device"], density ? std::to_string(frames) : "0")
+          << scene << how;
+      fs::remove_all(root);
     }
-    std::size_t frames = 0;
-    std::set<std::string> distinct;
-    for (const auto& e : fs::directory_iterator(root / "cpu" / "frames")) {
-      const fs::path other = root / "gpu" / "frames" / e.path().filename();
-      ASSERT_TRUE(fs::exists(other)) << other;
-      const std::string cpu = slurp(e.path());
-      EXPECT_TRUE(cpu == slurp(other)) << scene << " " << e.path().filename() << " differs between the backends ("
-                                       << how << ")";
-      distinct.insert(cpu);
-      ++frames;
-    }
-    EXPECT_GE(frames, 20u);
-    EXPECT_EQ(distinct.size(), frames) << "the agent should move from frame to frame";
-    const auto j = nlohmann::json::parse(std::ifstream(root / "gpu" / "run.json"));
-    EXPECT_EQ(j["backend_device"]["frames_drawn_from_device"], device ? std::to_string(frames) : "0") << scene << how;
-    EXPECT_EQ(j["backend_device"]["density_fields_on_device"], density ? std::to_string(frames) : "0") << scene << how;
-    fs::remove_all(root);
-  }
 }
 
 // The cameras' summary (counts, boxes, sums of kernels/fleet_summary.hpp) computed on the device
@@ -506,7 +508,8 @@ TEST(GpuBackend, TheCamerasSummaryOnTheDeviceIsTheHostsBitForBit) {
       f.has_predator = predator;
       f.predator_x = s.x[s.n / 2] + 3.0, f.predator_y = s.y[s.n / 2];
       const kernels::SummaryPart want = sim::summarize(f);
-      const kernels::SummaryPart got = device->summarize(predator, f.predator_x, f.predator_y, sim::interest_near2(f.r_p));
+      const kernels::SummaryPart got =
+          device->summarize(predator, f.predator_x, f.predator_y, sim::interest_near2(f.r_p));
       EXPECT_EQ(std::memcmp(&want, &got, sizeof want), 0) << n << " agents, predator " << predator;
       EXPECT_EQ(want.forage + want.evade + want.captured, static_cast<double>(n));
     }
@@ -542,7 +545,8 @@ TEST(GpuBackend, ARowSnapshotHoldsItsInstantWhileTheBackendStepsOn) {
       ASSERT_EQ(first_different_column(cpu.state(), gpu.state()), "") << "round " << round;
     }
     const auto d = gpu.backend().describe();
-    EXPECT_TRUE(std::ranges::find(d, std::pair<std::string, std::string>{"rows_read_back_asynchronously", "3"}) != d.end());
+    EXPECT_TRUE(std::ranges::find(d, std::pair<std::string, std::string>{"rows_read_back_asynchronously", "3"}) !=
+                d.end());
   }
 }
 
@@ -564,7 +568,8 @@ TEST(GpuBackend, MetricsOnTheDeviceAreTheCpusBitForBit) {
     std::uniform_real_distribution<double> u(0.0, 1.0);
     const double range = cpu.scene().params.navigation.range;
     for (std::size_t i = 0; i < s.n; ++i) {
-      const double cx = 50.0 * range * static_cast<double>(rng() % 5), cy = 30.0 * range * static_cast<double>(rng() % 3);
+      const double cx = 50.0 * range * static_cast<double>(rng() % 5),
+                   cy = 30.0 * range * static_cast<double>(rng() % 3);
       s.x[i] = cx + 6.0 * range * u(rng);
       s.y[i] = cy + 6.0 * range * u(rng);
       s.theta[i] = 20.0 * (u(rng) - 0.5);
@@ -584,12 +589,15 @@ TEST(GpuBackend, MetricsOnTheDeviceAreTheCpusBitForBit) {
     cpu.restore(s, rows, counts, 0, 0);
     gpu.restore(s, rows, counts, 0, 0);
     const sim::StepMetrics a = cpu.metrics(), b = gpu.metrics();
-    const auto same = [](double x, double y) { return std::memcmp(&x, &y, sizeof x) == 0 || (std::isnan(x) && std::isnan(y)); };
-    const double fa[] = {a.centroid_food_dist, a.reach_fraction, a.min_pair_dist, a.spacing_error, a.spacing_in_band,
-                         a.polarization, a.min_predator_dist, a.rms_zx, a.rms_zy, a.rms_ztheta};
-    const double fb[] = {b.centroid_food_dist, b.reach_fraction, b.min_pair_dist, b.spacing_error, b.spacing_in_band,
-                         b.polarization, b.min_predator_dist, b.rms_zx, b.rms_zy, b.rms_ztheta};
-    for (std::size_t k = 0; k < std::size(fa); ++k) EXPECT_TRUE(same(fa[k], fb[k])) << n << " agents, field " << k << ": " << fa[k] << " vs " << fb[k];
+    const auto same = [](double x, double y) {
+      return std::memcmp(&x, &y, sizeof x) == 0 || (std::isnan(x) && std::isnan(y));
+    };
+    const double fa[] = {a.centroid_food_dist, a.reach_fraction,    a.min_pair_dist, a.spacing_error, a.spacing_in_band,
+                         a.polarization,       a.min_predator_dist, a.rms_zx,        a.rms_zy,        a.rms_ztheta};
+    const double fb[] = {b.centroid_food_dist, b.reach_fraction,    b.min_pair_dist, b.spacing_error, b.spacing_in_band,
+                         b.polarization,       b.min_predator_dist, b.rms_zx,        b.rms_zy,        b.rms_ztheta};
+    for (std::size_t k = 0; k < std::size(fa); ++k)
+      EXPECT_TRUE(same(fa[k], fb[k])) << n << " agents, field " << k << ": " << fa[k] << " vs " << fb[k];
     EXPECT_EQ(a.close_pairs, b.close_pairs) << n;
     EXPECT_EQ(a.components, b.components) << n;
     EXPECT_EQ(a.forage, b.forage);
@@ -616,8 +624,8 @@ TEST(GpuBackend, TheDensityFieldOnTheDeviceIsTheHostsSums) {
     std::uniform_real_distribution<double> u(-120.0, 120.0);
     for (std::size_t i = 0; i < s.n; ++i) {
       s.x[i] = u(rng), s.y[i] = u(rng);
-      if (i % 5 == 0) s.x[i] = 10.0, s.y[i] = -5.0;      // a crowd in one cell: the low word wraps
-      if (i % 11 == 1) s.x[i] = std::round(s.x[i]);      // on cell edges
+      if (i % 5 == 0) s.x[i] = 10.0, s.y[i] = -5.0;  // a crowd in one cell: the low word wraps
+      if (i % 11 == 1) s.x[i] = std::round(s.x[i]);  // on cell edges
       if (i % 97 == 3) s.y[i] = std::numeric_limits<double>::quiet_NaN();
       s.mode[i] = static_cast<std::uint8_t>(i % 13 == 0 ? 2 : i % 3);
     }

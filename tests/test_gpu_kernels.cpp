@@ -13,19 +13,19 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
-#include <regex>
 #include <limits>
 #include <memory>
 #include <random>
+#include <regex>
 #include <string>
 #include <tuple>
 #include <vector>
 
 #include "gpu/diffusion.hpp"
 #include "gpu/gl_context.hpp"
+#include "gpu/gpu_error.hpp"
 #include "gpu/grid.hpp"
 #include "gpu/navigation.hpp"
-#include "gpu/gpu_error.hpp"
 #include "gpu/shader.hpp"
 #include "gpu/zoh_substeps.hpp"
 #include "kernels/diffusion.hpp"
@@ -36,9 +36,9 @@
 #include "kernels/neighbors_reference.hpp"
 #include "kernels/sincos.hpp"
 #include "kernels/types.hpp"
+#include "kernels_grid_support.hpp"
 #include "sim/cpu_backend.hpp"
 #include "sim/simulation.hpp"
-#include "kernels_grid_support.hpp"
 
 using namespace shoal;
 using namespace shoal::kernels;
@@ -76,14 +76,14 @@ gpu::GlContext* context(std::string& why) {
   return ctx.get();
 }
 
-#define SHOAL_NEED_GPU()                                                                        \
-  std::string why_;                                                                             \
-  gpu::GlContext* ctx = context(why_);                                                   \
-  if (ctx == nullptr) {                                                                         \
-    const char* req = std::getenv("SHOAL_REQUIRE_GPU");                                         \
+#define SHOAL_NEED_GPU()                                                                         \
+  std::string why_;                                                                              \
+  gpu::GlContext* ctx = context(why_);                                                           \
+  if (ctx == nullptr) {                                                                          \
+    const char* req = std::getenv("SHOAL_REQUIRE_GPU");                                          \
     if (req != nullptr && std::string(req) == "1") FAIL() << "SHOAL_REQUIRE_GPU=1 but " << why_; \
-    GTEST_SKIP() << why_;                                                                       \
-  }                                                                                             \
+    GTEST_SKIP() << why_;                                                                        \
+  }                                                                                              \
   ctx->make_current()
 
 bool same(double a, double b) {
@@ -103,8 +103,25 @@ struct Columns {
   std::vector<double> x, y, th, ct, st, xd, yd, thd, cd, sd, vd, wd, dx, dy, u1, u2, x3;
   std::vector<std::uint8_t> mode, flags;
   explicit Columns(std::size_t n)
-      : x(n), y(n), th(n), ct(n), st(n), xd(n), yd(n), thd(n), cd(n), sd(n), vd(n), wd(n), dx(n), dy(n), u1(n),
-        u2(n), x3(n), mode(n), flags(n) {}
+      : x(n),
+        y(n),
+        th(n),
+        ct(n),
+        st(n),
+        xd(n),
+        yd(n),
+        thd(n),
+        cd(n),
+        sd(n),
+        vd(n),
+        wd(n),
+        dx(n),
+        dy(n),
+        u1(n),
+        u2(n),
+        x3(n),
+        mode(n),
+        flags(n) {}
   // The stress inputs of tests/test_perf_kernels.cpp: large turn rates (|phi| > 0.78), unwrapped
   // headings, NaN and infinity at a few agents, every mode.
   void stress(std::uint64_t seed) {
@@ -137,8 +154,8 @@ struct Columns {
   std::string compare(const Columns& o) const {
     const char* names[] = {"x", "y", "theta", "cos", "sin", "xd", "yd", "thetad", "cosd", "sind", "u1", "u2", "x3"};
     const std::vector<double>* mine[] = {&x, &y, &th, &ct, &st, &xd, &yd, &thd, &cd, &sd, &u1, &u2, &x3};
-    const std::vector<double>* theirs[] = {&o.x, &o.y, &o.th, &o.ct, &o.st, &o.xd, &o.yd, &o.thd, &o.cd, &o.sd,
-                                           &o.u1, &o.u2, &o.x3};
+    const std::vector<double>* theirs[] = {&o.x,   &o.y,  &o.th, &o.ct, &o.st, &o.xd, &o.yd,
+                                           &o.thd, &o.cd, &o.sd, &o.u1, &o.u2, &o.x3};
     for (std::size_t c = 0; c < 13; ++c) {
       const long i = first_difference(*mine[c], *theirs[c]);
       if (i >= 0) {
@@ -291,8 +308,8 @@ TEST(GpuZoh, BitwiseTheCpuKernelOnStressInputs) {
           const int want = zoh_substeps_reference_range(p, cpu.zoh_view(), substeps, resync, 0, n);
           const int got = kernel(p, gpu.zoh_view(), substeps, resync);
           EXPECT_EQ(got, want) << "n " << n;
-          EXPECT_EQ(gpu.compare(cpu), "") << "n " << n << " substeps " << substeps << " limits " << limits
-                                          << " resync " << resync;
+          EXPECT_EQ(gpu.compare(cpu), "")
+              << "n " << n << " substeps " << substeps << " limits " << limits << " resync " << resync;
         }
 }
 
@@ -385,8 +402,15 @@ TEST(GpuDiffusion, AdaptIsBitwiseTheCpuKernel) {
   for (const std::size_t n : {std::size_t{1}, std::size_t{127}, std::size_t{129}, std::size_t{5000}})
     for (const auto& [nu, nd] : {std::pair{0.05, 0.2}, {0.0, 0.3}, {0.1, 0.0}, {0.0, 0.0}}) {
       Fleet cpu(n, 6, 11 + n), gpu(n, 6, 11 + n);
-      const SensingParams p{0x9e3779b97f4a7c15ull + n, 1ull << 40 | 3, Stream::kPredatorDirection,
-                            Stream::kPredatorDistance, nu, nd, 0.8, 12.0, -4.0};
+      const SensingParams p{0x9e3779b97f4a7c15ull + n,
+                            1ull << 40 | 3,
+                            Stream::kPredatorDirection,
+                            Stream::kPredatorDistance,
+                            nu,
+                            nd,
+                            0.8,
+                            12.0,
+                            -4.0};
       adapt(p, {cpu.x, cpu.y, cpu.wx, cpu.wy, cpu.active, cpu.psi});
       kernels(p, AdaptView{gpu.x, gpu.y, gpu.wx, gpu.wy, gpu.active, gpu.psi});
       EXPECT_EQ(first_difference(cpu.psi, gpu.psi), -1) << "n " << n << " noise " << nu << " " << nd;
@@ -499,7 +523,7 @@ TEST(GpuGrid, OneCrowdedCellAndAnInvalidCellSize) {
   SHOAL_NEED_GPU();
   gpu::GridKernels kernels(*ctx);
   const std::size_t n = 3000;
-  std::vector<double> x(n, 1.5), y(n, 2.5);  // every agent on one point: one bucket, ties everywhere
+  std::vector<double> x(n, 1.5), y(n, 2.5);           // every agent on one point: one bucket, ties everywhere
   for (std::size_t i = 0; i < n; i += 3) x[i] = 6.0;  // and a third on the next cell's edge
   test::GridBuffers cpu(n);
   EXPECT_EQ(compare_grid(cpu.build(6.0, x, y), kernels.build({6.0}, {x, y, {}})), "");
@@ -559,8 +583,10 @@ TEST(GpuNeighbors, TheCasesWithoutAQueryMatchTheCpuDriver) {
   std::vector<double> x, y;
   std::vector<std::uint8_t> active;
   grid_points(3, 500, x, y, active);
-  for (const auto& [radius, n_max] : {std::pair{-1.0, std::size_t{6}}, {std::nan(""), std::size_t{6}},
-                                      {6.0, std::size_t{0}}, {6.0, std::size_t{300}}}) {
+  for (const auto& [radius, n_max] : {std::pair{-1.0, std::size_t{6}},
+                                      {std::nan(""), std::size_t{6}},
+                                      {6.0, std::size_t{0}},
+                                      {6.0, std::size_t{300}}}) {
     test::GridBuffers cpu_grid(x.size());
     const kernels::GridView g = cpu_grid.build(6.0, x, y, active);
     const std::size_t row = std::min<std::size_t>(n_max, 255);
@@ -620,10 +646,24 @@ TEST(GpuChain, ThePerceptionStagesOfAFleetStepStayOnTheDeviceAndMatchTheCpu) {
   for (std::size_t i = 0; i < n; ++i) active[i] = s.mode[i] != static_cast<std::uint8_t>(Mode::kCaptured);
   const Weights w = p.navigation.weights;
   const auto seed = static_cast<std::uint64_t>(p.scene.seed);
-  const SensingParams food{seed, 4, Stream::kFoodDirection, Stream::kFoodDistance, p.sensing.noise_u,
-                           p.sensing.noise_d, p.navigation.mu, p.food.x, p.food.y};
-  const SensingParams pred{seed, 4, Stream::kPredatorDirection, Stream::kPredatorDistance, p.sensing.noise_u,
-                           p.sensing.noise_d, p.navigation.mu, s.predator.x, s.predator.y};
+  const SensingParams food{seed,
+                           4,
+                           Stream::kFoodDirection,
+                           Stream::kFoodDistance,
+                           p.sensing.noise_u,
+                           p.sensing.noise_d,
+                           p.navigation.mu,
+                           p.food.x,
+                           p.food.y};
+  const SensingParams pred{seed,
+                           4,
+                           Stream::kPredatorDirection,
+                           Stream::kPredatorDistance,
+                           p.sensing.noise_u,
+                           p.sensing.noise_d,
+                           p.navigation.mu,
+                           s.predator.x,
+                           s.predator.y};
   // CPU.
   test::GridBuffers grid(n);
   const GridView g = grid.build(range, {s.x.begin(), s.x.end()}, {s.y.begin(), s.y.end()}, active);
@@ -654,8 +694,10 @@ TEST(GpuChain, ThePerceptionStagesOfAFleetStepStayOnTheDeviceAndMatchTheCpu) {
     b->position.upload(0, std::span<const double>(s.x)), b->position.upload(1, std::span<const double>(s.y));
     b->active.upload_bytes(0, active);
   }
-  food_b.estimate.upload(0, std::span<const double>(s.wf_x)), food_b.estimate.upload(1, std::span<const double>(s.wf_y));
-  pred_b.estimate.upload(0, std::span<const double>(s.wp_x)), pred_b.estimate.upload(1, std::span<const double>(s.wp_y));
+  food_b.estimate.upload(0, std::span<const double>(s.wf_x)),
+      food_b.estimate.upload(1, std::span<const double>(s.wf_y));
+  pred_b.estimate.upload(0, std::span<const double>(s.wp_x)),
+      pred_b.estimate.upload(1, std::span<const double>(s.wp_y));
   sim::FleetState gpu_zoh = s;
   gpu::ZohBuffers zb;
   zb.upload(gpu_zoh.zoh_view());
@@ -685,8 +727,12 @@ TEST(GpuChain, ThePerceptionStagesOfAFleetStepStayOnTheDeviceAndMatchTheCpu) {
   EXPECT_EQ(first_difference(wp_x, hx), -1);
   EXPECT_EQ(first_difference(wp_y, hy), -1);
   EXPECT_EQ(cpu_first, gpu_first);
-  for (const auto& [a, b] : {std::pair{&cpu_zoh.x, &gpu_zoh.x}, {&cpu_zoh.y, &gpu_zoh.y}, {&cpu_zoh.theta, &gpu_zoh.theta},
-                             {&cpu_zoh.xd, &gpu_zoh.xd}, {&cpu_zoh.u1, &gpu_zoh.u1}, {&cpu_zoh.u2, &gpu_zoh.u2}})
+  for (const auto& [a, b] : {std::pair{&cpu_zoh.x, &gpu_zoh.x},
+                             {&cpu_zoh.y, &gpu_zoh.y},
+                             {&cpu_zoh.theta, &gpu_zoh.theta},
+                             {&cpu_zoh.xd, &gpu_zoh.xd},
+                             {&cpu_zoh.u1, &gpu_zoh.u1},
+                             {&cpu_zoh.u2, &gpu_zoh.u2}})
     EXPECT_TRUE(std::equal(a->begin(), a->end(), b->begin(), [](double u, double v) { return same(u, v); }));
   EXPECT_TRUE(std::equal(cpu_zoh.flags.begin(), cpu_zoh.flags.end(), gpu_zoh.flags.begin()));
 }
@@ -707,7 +753,7 @@ sim::FleetState navigation_fleet(std::size_t n, std::uint64_t seed) {
     const double* c = centres[i % 4];
     const double spread = i % 11 == 0 ? 60.0 : 12.0;
     s.x[i] = c[0] + spread * u(r), s.y[i] = c[1] + spread * u(r);
-    if (i % 23 == 5) s.x[i] = 6.0 * std::round(s.x[i] / 6.0);  // on a cell border (R = 6)
+    if (i % 23 == 5) s.x[i] = 6.0 * std::round(s.x[i] / 6.0);            // on a cell border (R = 6)
     if (i % 31 == 7 && i > 0) s.x[i] = s.x[i - 1], s.y[i] = s.y[i - 1];  // coincident with the last
     s.theta[i] = a(r);
     s.wf_x[i] = 80 + 10 * u(r), s.wf_y[i] = 70 + 10 * u(r);
@@ -742,7 +788,8 @@ TEST(GpuNavigation, BitwiseTheCpuKernelOnStressInputs) {
   const double range = 6.0;
   const std::size_t n_max = 6;
   int evading = 0, reunions = 0;
-  for (const std::size_t n : {std::size_t{1}, std::size_t{127}, std::size_t{128}, std::size_t{129}, std::size_t{3001}}) {
+  for (const std::size_t n :
+       {std::size_t{1}, std::size_t{127}, std::size_t{128}, std::size_t{129}, std::size_t{3001}}) {
     for (int variant = 0; variant < 4; ++variant) {
       NavigationParams p;
       p.predator = variant != 3;
@@ -754,16 +801,21 @@ TEST(GpuNavigation, BitwiseTheCpuKernelOnStressInputs) {
       for (std::size_t i = 0; i < n; ++i) active[i] = cpu.mode[i] != static_cast<std::uint8_t>(Mode::kCaptured);
       std::vector<double> vp_x(n), vp_y(n);
       for (std::size_t i = 0; i < n; ++i)
-        vp_x[i] = (cpu.wp_x[i] - cpu.wp_prev_x[i]) * (1.0 / p.dt), vp_y[i] = (cpu.wp_y[i] - cpu.wp_prev_y[i]) * (1.0 / p.dt);
+        vp_x[i] = (cpu.wp_x[i] - cpu.wp_prev_x[i]) * (1.0 / p.dt),
+        vp_y[i] = (cpu.wp_y[i] - cpu.wp_prev_y[i]) * (1.0 / p.dt);
       // The device gets the same state.
       gpu::ZohBuffers zb;
       zb.upload(cpu.zoh_view());
       gpu::DiffusionBuffers food, pred, group;
       for (gpu::DiffusionBuffers* b : {&food, &pred, &group}) b->reshape(n, n_max);
-      food.estimate.upload(0, std::span<const double>(cpu.wf_x)), food.estimate.upload(1, std::span<const double>(cpu.wf_y));
-      pred.estimate.upload(0, std::span<const double>(cpu.wp_x)), pred.estimate.upload(1, std::span<const double>(cpu.wp_y));
-      group.estimate.upload(0, std::span<const double>(cpu.vg_x)), group.estimate.upload(1, std::span<const double>(cpu.vg_y));
-      group.velocity.upload(0, std::span<const double>(cpu.v_x)), group.velocity.upload(1, std::span<const double>(cpu.v_y));
+      food.estimate.upload(0, std::span<const double>(cpu.wf_x)),
+          food.estimate.upload(1, std::span<const double>(cpu.wf_y));
+      pred.estimate.upload(0, std::span<const double>(cpu.wp_x)),
+          pred.estimate.upload(1, std::span<const double>(cpu.wp_y));
+      group.estimate.upload(0, std::span<const double>(cpu.vg_x)),
+          group.estimate.upload(1, std::span<const double>(cpu.vg_y));
+      group.velocity.upload(0, std::span<const double>(cpu.v_x)),
+          group.velocity.upload(1, std::span<const double>(cpu.v_y));
       gpu::NavigationBuffers nb;
       nb.reshape(n);
       nb.nav.upload(0, std::span<const double>(vp_x)), nb.nav.upload(1, std::span<const double>(vp_y));
@@ -781,12 +833,33 @@ TEST(GpuNavigation, BitwiseTheCpuKernelOnStressInputs) {
       std::vector<std::int32_t> nbr(n * n_max);
       std::vector<std::uint8_t> count(n);
       neighbors({range, n_max}, g, {nbr, count, {}});
-      const NavigationView v{.x = cpu.x, .y = cpu.y, .theta = cpu.theta, .wf_x = cpu.wf_x, .wf_y = cpu.wf_y,
-                             .wp_x = cpu.wp_x, .wp_y = cpu.wp_y, .vp_x = vp_x, .vp_y = vp_y, .vg_x = cpu.vg_x,
-                             .vg_y = cpu.vg_y, .neighbors = nbr, .count = count, .n_max = n_max, .grid = g,
-                             .v_x = cpu.v_x, .v_y = cpu.v_y, .delta_x = cpu.delta_x, .delta_y = cpu.delta_y,
-                             .mode = cpu.mode, .xd = cpu.xd, .yd = cpu.yd, .thetad = cpu.thetad, .vd = cpu.vd,
-                             .wd = cpu.wd, .evade_x0 = cpu.evade_x0, .evade_y0 = cpu.evade_y0};
+      const NavigationView v{.x = cpu.x,
+                             .y = cpu.y,
+                             .theta = cpu.theta,
+                             .wf_x = cpu.wf_x,
+                             .wf_y = cpu.wf_y,
+                             .wp_x = cpu.wp_x,
+                             .wp_y = cpu.wp_y,
+                             .vp_x = vp_x,
+                             .vp_y = vp_y,
+                             .vg_x = cpu.vg_x,
+                             .vg_y = cpu.vg_y,
+                             .neighbors = nbr,
+                             .count = count,
+                             .n_max = n_max,
+                             .grid = g,
+                             .v_x = cpu.v_x,
+                             .v_y = cpu.v_y,
+                             .delta_x = cpu.delta_x,
+                             .delta_y = cpu.delta_y,
+                             .mode = cpu.mode,
+                             .xd = cpu.xd,
+                             .yd = cpu.yd,
+                             .thetad = cpu.thetad,
+                             .vd = cpu.vd,
+                             .wd = cpu.wd,
+                             .evade_x0 = cpu.evade_x0,
+                             .evade_y0 = cpu.evade_y0};
       p.reunion_range = variant == 0 ? 25.0 : 6.0;  // a reunion search past R too
       navigation_range(p, v, 0, n);
       nav_kernels.navigate(p, {zb, food, pred, group, nb, rows, gb});
@@ -799,11 +872,17 @@ TEST(GpuNavigation, BitwiseTheCpuKernelOnStressInputs) {
       group.velocity.download(0, dev.v_x), group.velocity.download(1, dev.v_y);
       nb.nav.download(2, dev.evade_x0), nb.nav.download(3, dev.evade_y0);
       const std::string at = "n " + std::to_string(n) + " variant " + std::to_string(variant);
-      for (const auto& [name, a, b] :
-           {std::tuple{"v_x", &cpu.v_x, &dev.v_x}, {"v_y", &cpu.v_y, &dev.v_y}, {"delta_x", &cpu.delta_x, &dev.delta_x},
-            {"delta_y", &cpu.delta_y, &dev.delta_y}, {"xd", &cpu.xd, &dev.xd}, {"yd", &cpu.yd, &dev.yd},
-            {"thetad", &cpu.thetad, &dev.thetad}, {"vd", &cpu.vd, &dev.vd}, {"wd", &cpu.wd, &dev.wd},
-            {"evade_x0", &cpu.evade_x0, &dev.evade_x0}, {"evade_y0", &cpu.evade_y0, &dev.evade_y0}}) {
+      for (const auto& [name, a, b] : {std::tuple{"v_x", &cpu.v_x, &dev.v_x},
+                                       {"v_y", &cpu.v_y, &dev.v_y},
+                                       {"delta_x", &cpu.delta_x, &dev.delta_x},
+                                       {"delta_y", &cpu.delta_y, &dev.delta_y},
+                                       {"xd", &cpu.xd, &dev.xd},
+                                       {"yd", &cpu.yd, &dev.yd},
+                                       {"thetad", &cpu.thetad, &dev.thetad},
+                                       {"vd", &cpu.vd, &dev.vd},
+                                       {"wd", &cpu.wd, &dev.wd},
+                                       {"evade_x0", &cpu.evade_x0, &dev.evade_x0},
+                                       {"evade_y0", &cpu.evade_y0, &dev.evade_y0}}) {
         const long i = first_difference(*a, *b);
         EXPECT_EQ(i, -1) << at << ": " << name << "[" << i << "] "
                          << (i >= 0 ? std::to_string((*a)[static_cast<std::size_t>(i)]) + " vs " +

@@ -77,7 +77,7 @@ TEST(IoHdf5, XdmfReaderSeesTheCsvNumbersUncompressedAndDeflated) {
   for (const char* deflate : {"0", "1"}) {
     const fs::path h5 = temp_dir(std::string("h5_") + deflate);
     const Result run = sh_stdout(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + h5.string() + kArgs +
-                          " --set output.format=hdf5 --set output.deflate=" + deflate + " 2>&1");
+                                 " --set output.format=hdf5 --set output.deflate=" + deflate + " 2>&1");
     ASSERT_EQ(run.code, 0) << run.out;
     ASSERT_TRUE(fs::exists(h5 / "agents.xmf"));
     const Result read = sh_stdout(std::string(SHOAL_XDMF_READER) + " " + h5.string());
@@ -90,8 +90,9 @@ TEST(IoHdf5, XdmfReaderSeesTheCsvNumbersUncompressedAndDeflated) {
     for (std::size_t r = 0; r < want.size(); ++r)
       for (std::size_t c = 0; c < want[r].size(); ++c)
         if (!(got[r][c] == want[r][c] || (std::isnan(got[r][c]) && std::isnan(want[r][c])))) {
-          if (differ++ < 5) ADD_FAILURE() << "deflate " << deflate << ": row " << r << " column " << c << ": "
-                                          << got[r][c] << " vs " << want[r][c];
+          if (differ++ < 5)
+            ADD_FAILURE() << "deflate " << deflate << ": row " << r << " column " << c << ": " << got[r][c] << " vs "
+                          << want[r][c];
         }
     EXPECT_EQ(differ, 0u);
     fs::remove_all(h5);
@@ -101,8 +102,9 @@ TEST(IoHdf5, XdmfReaderSeesTheCsvNumbersUncompressedAndDeflated) {
 
 TEST(IoHdf5, FileCarriesSceneParametersSeedAndUnits) {
   const fs::path h5 = temp_dir("attrs");
-  const Result run = sh_stdout(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + h5.string() +
-                        " --no-plots --quiet --set scene.duration=3 --set scene.seed=42 --set output.format=hdf5 2>&1");
+  const Result run =
+      sh_stdout(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + h5.string() +
+                " --no-plots --quiet --set scene.duration=3 --set scene.seed=42 --set output.format=hdf5 2>&1");
   ASSERT_EQ(run.code, 0) << run.out;
   const hid_t f = H5Fopen((h5 / "agents.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   ASSERT_GE(f, 0);
@@ -113,8 +115,8 @@ TEST(IoHdf5, FileCarriesSceneParametersSeedAndUnits) {
   EXPECT_NE(params.find("scene.seed = 42\n"), std::string::npos) << params;
   EXPECT_NE(params.find("predator.enabled = true\n"), std::string::npos) << params;
   EXPECT_EQ(string_attribute(f, "overrides"), "scene.duration=3\nscene.seed=42\noutput.format=hdf5\n");
-  const std::pair<const char*, const char*> units[] = {{"t", "s"}, {"x", "m"}, {"theta", "rad"}, {"u1", "m/s"},
-                                                       {"u2", "rad/s"}, {"ztheta", "rad"}, {"mode", "1"}};
+  const std::pair<const char*, const char*> units[] = {
+      {"t", "s"}, {"x", "m"}, {"theta", "rad"}, {"u1", "m/s"}, {"u2", "rad/s"}, {"ztheta", "rad"}, {"mode", "1"}};
   for (const auto& [name, unit] : units) {
     const hid_t d = H5Dopen2(f, name, H5P_DEFAULT);
     ASSERT_GE(d, 0) << name;
@@ -145,7 +147,8 @@ TEST(IoHdf5, FailedRunKeepsTheSameFramesAsTheCsv) {
                            "--set control.k1=1e6 --set scene.substeps=1 --set output.every=1";
   const fs::path csv = temp_dir("nan_csv"), h5 = temp_dir("nan_h5");
   ASSERT_EQ(sh_stdout(std::string(SHOAL_BINARY) + args + " --out " + csv.string() + " 2>&1").code, 1);
-  ASSERT_EQ(sh_stdout(std::string(SHOAL_BINARY) + args + " --out " + h5.string() + " --set output.format=hdf5 2>&1").code, 1);
+  ASSERT_EQ(
+      sh_stdout(std::string(SHOAL_BINARY) + args + " --out " + h5.string() + " --set output.format=hdf5 2>&1").code, 1);
   const Result read = sh_stdout(std::string(SHOAL_XDMF_READER) + " " + h5.string());
   ASSERT_EQ(read.code, 0) << read.out;
   std::string a, b;
@@ -165,9 +168,13 @@ TEST(IoHdf5, EstimatesAreStoredOnRequestAndReadBackEqual) {
   const fs::path csv = temp_dir("est_csv"), h5 = temp_dir("est_h5"), plain = temp_dir("est_plain");
   ASSERT_EQ(sh_stdout(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + csv.string() + args).code, 0);
   ASSERT_EQ(sh_stdout(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + h5.string() + args +
-               " --set output.format=hdf5").code, 0);
+                      " --set output.format=hdf5")
+                .code,
+            0);
   ASSERT_EQ(sh_stdout(std::string(SHOAL_BINARY) + " run " + kScene + " --out " + plain.string() +
-               " --no-plots --quiet --set scene.duration=6").code, 0);
+                      " --no-plots --quiet --set scene.duration=6")
+                .code,
+            0);
   std::string header;
   numbers(slurp(csv / "agents.csv"), header);
   EXPECT_EQ(header, "step,t,id,x,y,theta,u1,u2,xd,yd,thetad,vd,wd,zx,zy,ztheta,mode,wf_x,wf_y,wp_x,wp_y");
@@ -189,13 +196,14 @@ TEST(IoHdf5, EstimatesAreStoredOnRequestAndReadBackEqual) {
     EXPECT_EQ(fa.wf_y, fb.wf_y);
     EXPECT_EQ(fa.wp_x, fb.wp_x);
     EXPECT_EQ(fa.wp_y, fb.wp_y);
-    for (std::size_t i = 0; i < fa.size(); ++i) worst_food = std::max(worst_food, std::hypot(fa.wf_x[i] - 118, fa.wf_y[i] - 118));
+    for (std::size_t i = 0; i < fa.size(); ++i)
+      worst_food = std::max(worst_food, std::hypot(fa.wf_x[i] - 118, fa.wf_y[i] - 118));
     ++frames;
   }
   EXPECT_FALSE(b->next(fb));
   EXPECT_EQ(frames, 21u);
-  EXPECT_GT(worst_food, 0);    // noisy measurements: not the truth
-  EXPECT_LT(worst_food, 10);   // but an estimate of it
+  EXPECT_GT(worst_food, 0);   // noisy measurements: not the truth
+  EXPECT_LT(worst_food, 10);  // but an estimate of it
   fs::remove_all(csv);
   fs::remove_all(h5);
   fs::remove_all(plain);

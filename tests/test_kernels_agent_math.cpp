@@ -53,23 +53,33 @@ void sincos_int_quadrant(double x, double& s, double& c) {
   const double r = (x - fn * kPio2_1) - fn * kPio2_2;
   const double y = r - fn * kPio2_2t;
   const double z = y * y;
-  constexpr double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
-                   S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
-                   S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
+  constexpr double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03, S3 = -1.98412698298579493134e-04,
+                   S4 = 2.75573137070700676789e-06, S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
   const double sr = S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)));
   const double sy = y + (z * y) * (S1 + z * sr);
-  constexpr double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
-                   C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
-                   C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
+  constexpr double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03, C3 = 2.48015872894767294178e-05,
+                   C4 = -2.75573143513906633035e-07, C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
   const double cr = z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
   const double hz = 0.5 * z;
   const double w = 1.0 - hz;
   const double cy = w + (((1.0 - w) - hz) + z * cr);
   switch (n & 3) {
-    case 0: s = sy; c = cy; break;
-    case 1: s = cy; c = -sy; break;
-    case 2: s = -sy; c = -cy; break;
-    default: s = -cy; c = sy; break;
+    case 0:
+      s = sy;
+      c = cy;
+      break;
+    case 1:
+      s = cy;
+      c = -sy;
+      break;
+    case 2:
+      s = -sy;
+      c = -cy;
+      break;
+    default:
+      s = -cy;
+      c = sy;
+      break;
   }
 }
 
@@ -155,8 +165,8 @@ void expect_same(double got, double want, const char* what) {
     EXPECT_TRUE(std::isnan(got)) << what;
     return;
   }
-  EXPECT_EQ(std::bit_cast<std::uint64_t>(got), std::bit_cast<std::uint64_t>(want)) << what << ": " << got << " vs "
-                                                                                   << want;
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(got), std::bit_cast<std::uint64_t>(want))
+      << what << ": " << got << " vs " << want;
 }
 
 TEST(AgentMath, Atan2SpecialCasesAsC) {

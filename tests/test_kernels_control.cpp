@@ -73,10 +73,18 @@ TEST(ControlKernel, OneAgentAndTenThousandCopiesAgreeBitwise) {
       one.random(11);
       Columns many(10000);
       for (std::size_t i = 0; i < 10000; ++i) {
-        for (auto [dst, src] : {std::pair{&many.x, &one.x}, {&many.y, &one.y}, {&many.th, &one.th},
-                                {&many.xd, &one.xd}, {&many.yd, &one.yd}, {&many.thd, &one.thd},
-                                {&many.vd, &one.vd}, {&many.wd, &one.wd}, {&many.dx, &one.dx},
-                                {&many.dy, &one.dy}, {&many.u1, &one.u1}, {&many.u2, &one.u2},
+        for (auto [dst, src] : {std::pair{&many.x, &one.x},
+                                {&many.y, &one.y},
+                                {&many.th, &one.th},
+                                {&many.xd, &one.xd},
+                                {&many.yd, &one.yd},
+                                {&many.thd, &one.thd},
+                                {&many.vd, &one.vd},
+                                {&many.wd, &one.wd},
+                                {&many.dx, &one.dx},
+                                {&many.dy, &one.dy},
+                                {&many.u1, &one.u1},
+                                {&many.u2, &one.u2},
                                 {&many.x3, &one.x3}})
           (*dst)[i] = (*src)[0];
         many.mode[i] = one.mode[0];

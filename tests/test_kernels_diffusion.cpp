@@ -4,8 +4,8 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <span>
 #include <random>
+#include <span>
 #include <vector>
 
 #include "kernels/diffusion.hpp"
@@ -78,8 +78,9 @@ TEST(Diffusion, MatchesAPlainReferenceOnRandomInputs) {
       double sx = 0, sy = 0, wsum = 0;
       for (std::size_t j = 0; j < ck; ++j) {
         const auto l = static_cast<std::size_t>(net.nb[k * 6 + j]);
-        const double a = w == Weights::kUniform ? 1.0 / static_cast<double>(ck + 1)
-                                                : 1.0 / static_cast<double>(std::max(ck, std::size_t{net.count[l]}) + 1);
+        const double a = w == Weights::kUniform
+                             ? 1.0 / static_cast<double>(ck + 1)
+                             : 1.0 / static_cast<double>(std::max(ck, std::size_t{net.count[l]}) + 1);
         sx += a * psx[l];
         sy += a * psy[l];
         wsum += a;
@@ -197,8 +198,8 @@ TEST(Diffusion, AdaptLanesAreBitwiseThePlainAdaptOnRandomInputs) {
   std::mt19937_64 r(91);
   std::uniform_real_distribution<double> u(-50, 50), p01(0, 1);
   int compared = 0;
-  for (const std::size_t n : {std::size_t{1}, std::size_t{7}, std::size_t{8}, std::size_t{9}, std::size_t{63},
-                              std::size_t{1000}}) {
+  for (const std::size_t n :
+       {std::size_t{1}, std::size_t{7}, std::size_t{8}, std::size_t{9}, std::size_t{63}, std::size_t{1000}}) {
     std::vector<double> x(n), y(n), wx(n), wy(n);
     std::vector<std::uint8_t> active(n);
     std::vector<std::uint64_t> ids(n);
@@ -215,10 +216,11 @@ TEST(Diffusion, AdaptLanesAreBitwiseThePlainAdaptOnRandomInputs) {
         for (const bool with_ids : {false, true})
           for (const SimdIsa isa : {SimdIsa::kSse2, SimdIsa::kAvx2, SimdIsa::kAvx512}) {
             if (!simd_isa_supported(isa)) continue;
-            const SensingParams sp{7, 42, Stream::kPredatorDirection, Stream::kPredatorDistance, noise_u, noise_d,
-                                   0.7, 12.5, -3.0};
+            const SensingParams sp{
+                7, 42, Stream::kPredatorDirection, Stream::kPredatorDistance, noise_u, noise_d, 0.7, 12.5, -3.0};
             std::vector<double> a(2 * n), b(2 * n);
-            const std::span<const std::uint64_t> id = with_ids ? std::span<const std::uint64_t>(ids) : std::span<const std::uint64_t>();
+            const std::span<const std::uint64_t> id =
+                with_ids ? std::span<const std::uint64_t>(ids) : std::span<const std::uint64_t>();
             adapt_range(sp, {x, y, wx, wy, active, a, id}, 0, n);
             adapt_lanes_range_isa(isa, sp, {x, y, wx, wy, active, b, id}, 0, n);
             for (std::size_t i = 0; i < 2 * n; ++i) {

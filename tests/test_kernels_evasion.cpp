@@ -27,8 +27,8 @@ TEST(Evasion, SideRuleAgreesWithTheLiteralTableWhereTheTableIsUnambiguous) {
     const double vx = s * std::cos(theta_p * kDeg), vy = s * std::sin(theta_p * kDeg);
     const double to_agent = std::atan2(ay - py, ax - px) / kDeg;  // bearing predator -> agent
     const double theta_np = std::atan2(py - ay, px - ax) / kDeg;  // bearing agent -> predator
-    if (vx * (ax - px) + vy * (ay - py) <= 0) continue;              // not approaching
-    if (std::fabs(theta_p - to_agent) >= 90.0) continue;            // also excludes straddling the cut
+    if (vx * (ax - px) + vy * (ay - py) <= 0) continue;           // not approaching
+    if (std::fabs(theta_p - to_agent) >= 90.0) continue;          // also excludes straddling the cut
     ++compared;
     const double rule = evasion_heading(ax, ay, px, py, vx, vy, theta_c * kDeg) / kDeg;
     const double table = deg_wrap(evasion_heading_table_deg(theta_p, theta_np, theta_c));

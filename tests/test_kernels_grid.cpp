@@ -4,12 +4,12 @@
 
 #include <algorithm>
 #include <bit>
-#include <cstring>
-#include <tuple>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
 #include <random>
+#include <tuple>
 #include <vector>
 
 #include "kernels/grid.hpp"
@@ -106,8 +106,9 @@ TEST(KernelsGrid, SortMatchesStableReferenceOnRandomInputs) {
 TEST(KernelsGrid, EveryInstructionSetBuildsTheSameGrid) {
   constexpr double kInf = std::numeric_limits<double>::infinity();
   const double edge = 6.0 * static_cast<double>(k::kCellLimit);
-  const std::vector<double> odd{std::nan(""), kInf, -kInf, 1e300, -1e300, edge, -edge, edge - 6.0, -edge - 6.0,
-                                edge + 6.0, 0.0, -0.0, -6.0, 6.0, -1e-300, 5.999999999999999, -3.0, 1e7};
+  const std::vector<double> odd{std::nan(""), kInf,       -kInf, 1e300, -1e300, edge, -edge,   edge - 6.0,
+                                -edge - 6.0,  edge + 6.0, 0.0,   -0.0,  -6.0,   6.0,  -1e-300, 5.999999999999999,
+                                -3.0,         1e7};
   for (std::size_t n : {7u, 33u, 5000u, 40000u}) {
     std::vector<double> x, y;
     shoal::test::mixed_points(97 + n, n, x, y);
@@ -315,8 +316,7 @@ TEST(KernelsGrid, NearestMatchesBruteForce) {
         } else {
           ex = static_cast<std::int32_t>(a);  // an agent's own nearest other (coincident ties by id)
         }
-        ASSERT_EQ(k::nearest(g, qx, qy, ex), k::nearest_reference({x, y, {}}, qx, qy, ex))
-            << "n " << n << " q " << q;
+        ASSERT_EQ(k::nearest(g, qx, qy, ex), k::nearest_reference({x, y, {}}, qx, qy, ex)) << "n " << n << " q " << q;
       }
     }
   }

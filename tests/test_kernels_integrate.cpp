@@ -58,8 +58,7 @@ TEST(Arc, IsTheExactSolutionForConstantInputs) {
     if (w != 0.0) {
       // Closed form of the circular arc.
       const Pose c{p.x + v / w * (std::sin(p.theta + w * t) - std::sin(p.theta)),
-                   p.y - v / w * (std::cos(p.theta + w * t) - std::cos(p.theta)),
-                   kernels::wrap_angle(p.theta + w * t)};
+                   p.y - v / w * (std::cos(p.theta + w * t) - std::cos(p.theta)), kernels::wrap_angle(p.theta + w * t)};
       EXPECT_LT(distance(a, c), 1e-13);
     }
   }

@@ -32,14 +32,39 @@ struct Fleet {
   sim::GridBuffers buffers;
   kernels::GridView grid;
   explicit Fleet(std::size_t agents)
-      : n(agents), x(n), y(n), th(n), wfx(n, 118), wfy(n, 118), wpx(n, 1e6), wpy(n, 1e6), vpx(n), vpy(n), vgx(n),
-        vgy(n), vx(n), vy(n), dx(n), dy(n), xd(n), yd(n), thd(n), vd(n), wd(n), ex(n), ey(n), nb(n * 6, -1),
-        count(n), mode(n, 0), active(n, 1), buffers(n) {}
+      : n(agents),
+        x(n),
+        y(n),
+        th(n),
+        wfx(n, 118),
+        wfy(n, 118),
+        wpx(n, 1e6),
+        wpy(n, 1e6),
+        vpx(n),
+        vpy(n),
+        vgx(n),
+        vgy(n),
+        vx(n),
+        vy(n),
+        dx(n),
+        dy(n),
+        xd(n),
+        yd(n),
+        thd(n),
+        vd(n),
+        wd(n),
+        ex(n),
+        ey(n),
+        nb(n * 6, -1),
+        count(n),
+        mode(n, 0),
+        active(n, 1),
+        buffers(n) {}
   kernels::NavigationView view(double cell = 6.0, double range = 6.0) {
     grid = buffers.build(cell, x, y, active);
     kernels::neighbors({range, n_max}, grid, {nb, count, {}});
-    return {x, y, th, wfx, wfy, wpx, wpy, vpx, vpy, vgx, vgy, nb, count, n_max, grid, vx, vy, dx, dy, mode, xd, yd,
-            thd, vd, wd, ex, ey};
+    return {x,    y,  th, wfx, wfy, wpx,  wpy, vpx, vpy, vgx, vgy, nb, count, n_max,
+            grid, vx, vy, dx,  dy,  mode, xd,  yd,  thd, vd,  wd,  ex, ey};
   }
 };
 
@@ -154,7 +179,8 @@ TEST(Navigation, ResultsDoNotDependOnTheCellListLayout) {
     }
     kernels::navigation(params(true), f.view(cell));
     std::vector<double> o;
-    for (auto* c : {&f.vx, &f.vy, &f.dx, &f.dy, &f.xd, &f.yd, &f.thd, &f.vd, &f.wd}) o.insert(o.end(), c->begin(), c->end());
+    for (auto* c : {&f.vx, &f.vy, &f.dx, &f.dy, &f.xd, &f.yd, &f.thd, &f.vd, &f.wd})
+      o.insert(o.end(), c->begin(), c->end());
     for (std::uint8_t m : f.mode) o.push_back(m);
     outs.push_back(o);
   }
@@ -310,72 +336,72 @@ TEST(NavigationLanes, TheAvx512CopyIsBitwiseThePlainKernel) {
   if (!kernels::simd_isa_supported(kernels::SimdIsa::kAvx512)) GTEST_SKIP() << "this CPU has no AVX-512";
   for (std::uint64_t seed : {1u, 2u, 3u}) {
     for (std::size_t n_max : {1u, 6u, 8u}) {
-     for (const double reunion : {24.0, 6.0}) {
-      const std::size_t n = 3000;
-      Fleet f(n);
-      f.n_max = n_max;
-      f.nb.assign(n * n_max, -1);
-      shoal::test::mixed_points(seed, n, f.x, f.y);
-      std::mt19937_64 rng(seed * 7 + n_max);
-      std::uniform_real_distribution<double> u(-1.0, 1.0);
-      std::uniform_int_distribution<int> kind(0, 9);
-      for (std::size_t k = 0; k < n; ++k) {
-        f.th[k] = 3.0 * u(rng);
-        f.thd[k] = 3.0 * u(rng);
-        f.vx[k] = kind(rng) == 0 ? 0.0 : u(rng);  // some with no velocity: the heading frames the edges
-        f.vy[k] = kind(rng) == 0 ? 0.0 : u(rng);
-        f.vgx[k] = u(rng), f.vgy[k] = u(rng);
-        f.wfx[k] = 500.0 * u(rng), f.wfy[k] = 500.0 * u(rng);
-        // The predator estimated within 2 r_p of a third of the agents, far for the rest.
-        const bool near = kind(rng) < 3;
-        f.wpx[k] = f.x[k] + (near ? 20.0 * u(rng) : 1e6);
-        f.wpy[k] = f.y[k] + (near ? 20.0 * u(rng) : 1e6);
-        f.vpx[k] = u(rng), f.vpy[k] = u(rng);
-        const int m = kind(rng);
-        f.mode[k] = static_cast<std::uint8_t>(m == 0 ? Mode::kEvade : m == 1 ? Mode::kCaptured : Mode::kForage);
+      for (const double reunion : {24.0, 6.0}) {
+        const std::size_t n = 3000;
+        Fleet f(n);
+        f.n_max = n_max;
+        f.nb.assign(n * n_max, -1);
+        shoal::test::mixed_points(seed, n, f.x, f.y);
+        std::mt19937_64 rng(seed * 7 + n_max);
+        std::uniform_real_distribution<double> u(-1.0, 1.0);
+        std::uniform_int_distribution<int> kind(0, 9);
+        for (std::size_t k = 0; k < n; ++k) {
+          f.th[k] = 3.0 * u(rng);
+          f.thd[k] = 3.0 * u(rng);
+          f.vx[k] = kind(rng) == 0 ? 0.0 : u(rng);  // some with no velocity: the heading frames the edges
+          f.vy[k] = kind(rng) == 0 ? 0.0 : u(rng);
+          f.vgx[k] = u(rng), f.vgy[k] = u(rng);
+          f.wfx[k] = 500.0 * u(rng), f.wfy[k] = 500.0 * u(rng);
+          // The predator estimated within 2 r_p of a third of the agents, far for the rest.
+          const bool near = kind(rng) < 3;
+          f.wpx[k] = f.x[k] + (near ? 20.0 * u(rng) : 1e6);
+          f.wpy[k] = f.y[k] + (near ? 20.0 * u(rng) : 1e6);
+          f.vpx[k] = u(rng), f.vpy[k] = u(rng);
+          const int m = kind(rng);
+          f.mode[k] = static_cast<std::uint8_t>(m == 0 ? Mode::kEvade : m == 1 ? Mode::kCaptured : Mode::kForage);
+        }
+        f.x[17] = std::nan("");  // a NaN neighbour poisons its rows' pulls alike in both copies
+        kernels::NavigationParams p = params(true);
+        p.predator_theta = 0.7;
+        p.reunion_range = reunion;  // beyond R, edges find agents to reunite with (at R they cannot)
+        p.v_max = 2.0;              // so that a velocity (1, 0.5) is not clipped
+        // Strays far apart (no neighbour, so no potential field) on the food (no pull), foraging
+        // far from the predator: v_k is (1 - lambda) v^g, here exactly the group velocity.
+        const double axis[][2] = {{1.0, 0.5},  {0.7, 0.0}, {-0.7, 0.0}, {0.0, 0.7},
+                                  {0.0, -0.7}, {1.0, 0.0}, {0.3, -0.4}, {-0.6, 0.2}};
+        const double heading[] = {0.25, 20.0, -20.0, 6.5, -6.5};  // turns beyond 9 rad, and up to it
+        for (std::size_t i = 0; i < 40; ++i) {
+          const std::size_t k = 100 + i;
+          f.x[k] = 1e5 + 1e3 * static_cast<double>(i), f.y[k] = -1e5;
+          f.wfx[k] = f.x[k], f.wfy[k] = f.y[k];
+          f.wpx[k] = f.wpy[k] = 1e9;
+          f.mode[k] = static_cast<std::uint8_t>(Mode::kForage);
+          f.vgx[k] = axis[i % 8][0], f.vgy[k] = axis[i % 8][1];
+          f.thd[k] = heading[i / 8];
+        }
+        f.thd[99] = std::nan("");
+        Fleet g = f;
+        const kernels::NavigationView vf = f.view();
+        const kernels::NavigationView vg = g.view();
+        ASSERT_EQ(f.nb, g.nb);
+        for (std::size_t k = 0; k < n; ++k) {
+          double dx = 0, dy = 0, lx = 0, ly = 0;
+          kernels::potential_field(vf, k, p.spacing, dx, dy);
+          ASSERT_TRUE(kernels::potential_field_lanes(vf, k, p.spacing, lx, ly) == (n_max <= 8));
+          ASSERT_EQ(std::bit_cast<std::uint64_t>(dx), std::bit_cast<std::uint64_t>(lx)) << k;
+          ASSERT_EQ(std::bit_cast<std::uint64_t>(dy), std::bit_cast<std::uint64_t>(ly)) << k;
+        }
+        kernels::navigation_range(p, vf, 0, n);
+        kernels::navigation_range_isa(kernels::SimdIsa::kAvx512, p, vg, 0, n);
+        auto same = [](const std::vector<double>& a, const std::vector<double>& b) {
+          return std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+        };
+        EXPECT_TRUE(same(f.vx, g.vx) && same(f.vy, g.vy)) << "seed " << seed << " n_max " << n_max;
+        EXPECT_TRUE(same(f.dx, g.dx) && same(f.dy, g.dy)) << "seed " << seed << " n_max " << n_max;
+        EXPECT_TRUE(same(f.xd, g.xd) && same(f.yd, g.yd) && same(f.thd, g.thd)) << seed;
+        EXPECT_TRUE(same(f.vd, g.vd) && same(f.wd, g.wd) && same(f.ex, g.ex) && same(f.ey, g.ey)) << seed;
+        EXPECT_EQ(f.mode, g.mode);
       }
-      f.x[17] = std::nan("");  // a NaN neighbour poisons its rows' pulls alike in both copies
-      kernels::NavigationParams p = params(true);
-      p.predator_theta = 0.7;
-      p.reunion_range = reunion;  // beyond R, edges find agents to reunite with (at R they cannot)
-      p.v_max = 2.0;              // so that a velocity (1, 0.5) is not clipped
-      // Strays far apart (no neighbour, so no potential field) on the food (no pull), foraging
-      // far from the predator: v_k is (1 - lambda) v^g, here exactly the group velocity.
-      const double axis[][2] = {{1.0, 0.5}, {0.7, 0.0}, {-0.7, 0.0}, {0.0, 0.7},
-                                {0.0, -0.7}, {1.0, 0.0}, {0.3, -0.4}, {-0.6, 0.2}};
-      const double heading[] = {0.25, 20.0, -20.0, 6.5, -6.5};  // turns beyond 9 rad, and up to it
-      for (std::size_t i = 0; i < 40; ++i) {
-        const std::size_t k = 100 + i;
-        f.x[k] = 1e5 + 1e3 * static_cast<double>(i), f.y[k] = -1e5;
-        f.wfx[k] = f.x[k], f.wfy[k] = f.y[k];
-        f.wpx[k] = f.wpy[k] = 1e9;
-        f.mode[k] = static_cast<std::uint8_t>(Mode::kForage);
-        f.vgx[k] = axis[i % 8][0], f.vgy[k] = axis[i % 8][1];
-        f.thd[k] = heading[i / 8];
-      }
-      f.thd[99] = std::nan("");
-      Fleet g = f;
-      const kernels::NavigationView vf = f.view();
-      const kernels::NavigationView vg = g.view();
-      ASSERT_EQ(f.nb, g.nb);
-      for (std::size_t k = 0; k < n; ++k) {
-        double dx = 0, dy = 0, lx = 0, ly = 0;
-        kernels::potential_field(vf, k, p.spacing, dx, dy);
-        ASSERT_TRUE(kernels::potential_field_lanes(vf, k, p.spacing, lx, ly) == (n_max <= 8));
-        ASSERT_EQ(std::bit_cast<std::uint64_t>(dx), std::bit_cast<std::uint64_t>(lx)) << k;
-        ASSERT_EQ(std::bit_cast<std::uint64_t>(dy), std::bit_cast<std::uint64_t>(ly)) << k;
-      }
-      kernels::navigation_range(p, vf, 0, n);
-      kernels::navigation_range_isa(kernels::SimdIsa::kAvx512, p, vg, 0, n);
-      auto same = [](const std::vector<double>& a, const std::vector<double>& b) {
-        return std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
-      };
-      EXPECT_TRUE(same(f.vx, g.vx) && same(f.vy, g.vy)) << "seed " << seed << " n_max " << n_max;
-      EXPECT_TRUE(same(f.dx, g.dx) && same(f.dy, g.dy)) << "seed " << seed << " n_max " << n_max;
-      EXPECT_TRUE(same(f.xd, g.xd) && same(f.yd, g.yd) && same(f.thd, g.thd)) << seed;
-      EXPECT_TRUE(same(f.vd, g.vd) && same(f.wd, g.wd) && same(f.ex, g.ex) && same(f.ey, g.ey)) << seed;
-      EXPECT_EQ(f.mode, g.mode);
-     }
     }
   }
 }

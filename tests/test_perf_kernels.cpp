@@ -30,8 +30,25 @@ struct Columns {
   std::vector<double> x, y, th, ct, st, xd, yd, thd, cd, sd, vd, wd, dx, dy, u1, u2, x3;
   std::vector<std::uint8_t> mode, flags;
   explicit Columns(std::size_t n)
-      : x(n), y(n), th(n), ct(n), st(n), xd(n), yd(n), thd(n), cd(n), sd(n), vd(n), wd(n), dx(n), dy(n), u1(n),
-        u2(n), x3(n), mode(n), flags(n) {}
+      : x(n),
+        y(n),
+        th(n),
+        ct(n),
+        st(n),
+        xd(n),
+        yd(n),
+        thd(n),
+        cd(n),
+        sd(n),
+        vd(n),
+        wd(n),
+        dx(n),
+        dy(n),
+        u1(n),
+        u2(n),
+        x3(n),
+        mode(n),
+        flags(n) {}
   void random(std::uint64_t seed) {
     std::mt19937_64 r(seed);
     std::uniform_real_distribution<double> u(-5, 5), a(-3.1, 3.1), s(0.2, 1.5);
@@ -76,7 +93,10 @@ TEST(SincosPoly, AgreesWithLibmWithinTwoUlp) {
       double s, c;
       sincos_poly(x, s, c);
       const double es = std::sin(x), ec = std::cos(x);
-      const auto ulp = [](double v) { v = std::fabs(v); return std::nextafter(v, 2.0 * v + 1.0) - v; };
+      const auto ulp = [](double v) {
+        v = std::fabs(v);
+        return std::nextafter(v, 2.0 * v + 1.0) - v;
+      };
       EXPECT_LE(std::fabs(s - es), 2.0 * ulp(es)) << x;
       EXPECT_LE(std::fabs(c - ec), 2.0 * ulp(ec)) << x;
     }
@@ -90,8 +110,8 @@ TEST(SincosPoly, AgreesWithLibmWithinTwoUlp) {
 }
 
 TEST(ZohSubsteps, MatchesTheReferenceKernelsOnRandomInputs) {
-  for (const auto& [limits, substeps, tol] : {std::tuple{false, 1, 1e-13}, {true, 1, 1e-13}, {false, 30, 1e-11},
-                                              {true, 30, 1e-8}}) {
+  for (const auto& [limits, substeps, tol] :
+       {std::tuple{false, 1, 1e-13}, {true, 1, 1e-13}, {false, 30, 1e-11}, {true, 30, 1e-8}}) {
     const ControlParams p = params(limits);
     Columns fast(3000), ref(3000);
     fast.random(11);
@@ -104,8 +124,12 @@ TEST(ZohSubsteps, MatchesTheReferenceKernelsOnRandomInputs) {
     }
     double worst = 0;
     for (std::size_t i = 0; i < fast.x.size(); ++i) {
-      for (const auto& [a, b] : {std::pair{fast.x[i], ref.x[i]}, {fast.y[i], ref.y[i]}, {fast.xd[i], ref.xd[i]},
-                                 {fast.yd[i], ref.yd[i]}, {fast.u1[i], ref.u1[i]}, {fast.u2[i], ref.u2[i]}})
+      for (const auto& [a, b] : {std::pair{fast.x[i], ref.x[i]},
+                                 {fast.y[i], ref.y[i]},
+                                 {fast.xd[i], ref.xd[i]},
+                                 {fast.yd[i], ref.yd[i]},
+                                 {fast.u1[i], ref.u1[i]},
+                                 {fast.u2[i], ref.u2[i]}})
         worst = std::max(worst, std::fabs(a - b) / std::max(1.0, std::fabs(b)));
       worst = std::max(worst, std::fabs(wrap_angle(fast.th[i] - ref.th[i])));
       worst = std::max(worst, std::fabs(wrap_angle(fast.thd[i] - ref.thd[i])));
@@ -168,8 +192,8 @@ void stress(Columns& c, std::uint64_t seed) {
   std::mt19937_64 r(seed ^ 0x5eed);
   std::uniform_real_distribution<double> u(0, 1);
   for (std::size_t i = 0; i < c.x.size(); ++i) {
-    if (u(r) < 0.05) c.wd[i] = 200.0 * (u(r) - 0.5);         // reference phi up to 1 rad
-    if (u(r) < 0.05) c.th[i] = 40.0 * (u(r) - 0.5);          // unwrapped plant heading
+    if (u(r) < 0.05) c.wd[i] = 200.0 * (u(r) - 0.5);  // reference phi up to 1 rad
+    if (u(r) < 0.05) c.th[i] = 40.0 * (u(r) - 0.5);   // unwrapped plant heading
     if (u(r) < 0.05) c.thd[i] = 40.0 * (u(r) - 0.5);
     if (u(r) < 0.05) c.u2[i] = 300.0 * (u(r) - 0.5);
     if (u(r) < 0.002) c.vd[i] = std::numeric_limits<double>::quiet_NaN();
@@ -204,7 +228,8 @@ TEST(ZohSubstepsSimd, BitwiseTheScalarReferenceForEveryIsa) {
   for (const bool limits : {false, true})
     for (const bool resync : {true, false})
       for (const int substeps : {1, 7, 30})
-        for (const std::size_t n : {std::size_t{1}, std::size_t{5}, std::size_t{8}, std::size_t{13}, std::size_t{4099}}) {
+        for (const std::size_t n :
+             {std::size_t{1}, std::size_t{5}, std::size_t{8}, std::size_t{13}, std::size_t{4099}}) {
           const ControlParams p = stiff_params(limits);
           Columns ref(n);
           stress(ref, 100 + n);
@@ -214,8 +239,8 @@ TEST(ZohSubstepsSimd, BitwiseTheScalarReferenceForEveryIsa) {
             Columns c(n);
             stress(c, 100 + n);
             EXPECT_EQ(zoh_substeps_range_isa(isa, p, c.zoh_view(), substeps, resync, 0, n), want);
-            EXPECT_TRUE(c.same_bits(ref)) << "isa " << static_cast<int>(isa) << " n " << n << " substeps "
-                                          << substeps << " limits " << limits << " resync " << resync;
+            EXPECT_TRUE(c.same_bits(ref)) << "isa " << static_cast<int>(isa) << " n " << n << " substeps " << substeps
+                                          << " limits " << limits << " resync " << resync;
           }
         }
 }
@@ -226,30 +251,31 @@ TEST(ZohSubstepsSimd, EveryBlockWidthBitwiseTheScalarReference) {
   // run of 32 (blocks with no pushed or captured lane take the plain loop, the others the general
   // one; stress's NaN, unwrapped and stiff agents in both).
   for (const bool forage_runs : {false, true})
-  for (const bool limits : {false, true})
-    for (const bool resync : {true, false})
-      for (const std::size_t n : {std::size_t{1}, std::size_t{9}, std::size_t{31}, std::size_t{33},
-                                  std::size_t{70}, std::size_t{2053}}) {
-        const ControlParams p = stiff_params(limits);
-        auto setup = [&](Columns& c) {
-          stress(c, 300 + n);
-          if (forage_runs)
-            for (std::size_t i = 0; i < n; ++i)
-              if ((i / 32) % 2 == 0) c.mode[i] = static_cast<std::uint8_t>(Mode::kForage);
-        };
-        Columns ref(n);
-        setup(ref);
-        const int want = zoh_substeps_reference_range(p, ref.zoh_view(), 30, resync, 0, n);
-        for (const int lanes : {8, 16, 32})
-          for (const SimdIsa isa : {SimdIsa::kSse2, SimdIsa::kAvx2, SimdIsa::kAvx512}) {
-            if (!simd_isa_supported(isa)) continue;
-            Columns c(n);
-            setup(c);
-            EXPECT_EQ(zoh_substeps_range_lanes_isa(isa, lanes, p, c.zoh_view(), 30, resync, 0, n), want);
-            EXPECT_TRUE(c.same_bits(ref)) << "lanes " << lanes << " isa " << static_cast<int>(isa) << " n " << n
-                                          << " limits " << limits << " resync " << resync << " forage_runs " << forage_runs;
-          }
-      }
+    for (const bool limits : {false, true})
+      for (const bool resync : {true, false})
+        for (const std::size_t n :
+             {std::size_t{1}, std::size_t{9}, std::size_t{31}, std::size_t{33}, std::size_t{70}, std::size_t{2053}}) {
+          const ControlParams p = stiff_params(limits);
+          auto setup = [&](Columns& c) {
+            stress(c, 300 + n);
+            if (forage_runs)
+              for (std::size_t i = 0; i < n; ++i)
+                if ((i / 32) % 2 == 0) c.mode[i] = static_cast<std::uint8_t>(Mode::kForage);
+          };
+          Columns ref(n);
+          setup(ref);
+          const int want = zoh_substeps_reference_range(p, ref.zoh_view(), 30, resync, 0, n);
+          for (const int lanes : {8, 16, 32})
+            for (const SimdIsa isa : {SimdIsa::kSse2, SimdIsa::kAvx2, SimdIsa::kAvx512}) {
+              if (!simd_isa_supported(isa)) continue;
+              Columns c(n);
+              setup(c);
+              EXPECT_EQ(zoh_substeps_range_lanes_isa(isa, lanes, p, c.zoh_view(), 30, resync, 0, n), want);
+              EXPECT_TRUE(c.same_bits(ref))
+                  << "lanes " << lanes << " isa " << static_cast<int>(isa) << " n " << n << " limits " << limits
+                  << " resync " << resync << " forage_runs " << forage_runs;
+            }
+        }
 }
 
 TEST(ZohSubstepsSimd, HeadingsOfExactlyMinusTwoPiWrapAsTheReference) {
@@ -297,7 +323,10 @@ TEST(ZohSubstepsSimd, BlockBoundariesDoNotMatter) {
 
 TEST(LogPoly, AgreesWithLibmWithinOneUlpOnTheUniforms) {
   std::mt19937_64 r(13);
-  const auto ulp = [](double v) { v = std::fabs(v); return std::nextafter(v, 2.0 * v + 1.0) - v; };
+  const auto ulp = [](double v) {
+    v = std::fabs(v);
+    return std::nextafter(v, 2.0 * v + 1.0) - v;
+  };
   for (int k = 0; k < 200000; ++k) {
     const double x = uniform01(r());
     EXPECT_LE(std::fabs(log_poly(x) - std::log(x)), ulp(std::log(x))) << x;
@@ -326,7 +355,8 @@ TEST(NormalPair, IsBoxMullerToWithinUlpsAndStandardNormal) {
   EXPECT_NEAR(sum2 / m, 1.0, 0.01);
   EXPECT_NEAR(sum4 / m, 3.0, 0.05);
   // The prefix split is the same chain.
-  EXPECT_EQ(random_bits_from(random_prefix(1, 2, 3), Stream::kFoodDistance, 1), random_bits(1, 2, 3, Stream::kFoodDistance, 1));
+  EXPECT_EQ(random_bits_from(random_prefix(1, 2, 3), Stream::kFoodDistance, 1),
+            random_bits(1, 2, 3, Stream::kFoodDistance, 1));
 }
 
 // The state's large columns start on distinct lines of a page (sim::AlignedAllocator), so a loop

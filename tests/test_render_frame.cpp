@@ -56,9 +56,9 @@ TEST_F(RenderFrame, EmptySceneIsOnlyBackground) {
 TEST_F(RenderFrame, AgentsLightTheirPixelsInTheirModeColour) {
   const auto p = test::fixed_scene();
   test::ToyFleet fleet;
-  fleet.add(20, 20, 0.0, 0);                      // forage, bottom left
-  fleet.add(80, 30, std::numbers::pi / 2, 1);     // evade, bottom right
-  fleet.add(50, 80, -std::numbers::pi / 4, 2);    // captured, top
+  fleet.add(20, 20, 0.0, 0);                    // forage, bottom left
+  fleet.add(80, 30, std::numbers::pi / 2, 1);   // evade, bottom right
+  fleet.add(50, 80, -std::numbers::pi / 4, 2);  // captured, top
   const auto rgba = render(p, fleet);
   EXPECT_EQ(at_world(rgba, 20, 20), render::palette::kForage);
   EXPECT_EQ(at_world(rgba, 80, 30), render::palette::kEvade);
@@ -118,7 +118,8 @@ TEST_F(RenderFrame, PredatorRingsAndFood) {
     const auto [c, r] = renderer_->to_pixel(x, y);
     for (int dr = -1; dr <= 1; ++dr)
       for (int dc = -1; dc <= 1; ++dc)
-        if (color_distance(pixel(rgba, 320, static_cast<int>(c) + dc, static_cast<int>(r) + dr), want) <= 8) return true;
+        if (color_distance(pixel(rgba, 320, static_cast<int>(c) + dc, static_cast<int>(r) + dr), want) <= 8)
+          return true;
     return false;
   };
   for (double a : {0.0, 0.5 * std::numbers::pi, std::numbers::pi, 1.5 * std::numbers::pi}) {
@@ -143,8 +144,10 @@ TEST_F(RenderFrame, OverlayTextIsDrawnAndStaysInItsBox) {
     for (int c = 0; c < 640; ++c) {
       const render::Rgba8 px = pixel(rgba, 640, c, r);
       const bool inside = c < box.x1 && r < box.y1;
-      if (inside) bright += px.r > 150 && px.g > 150 && px.b > 150;  // glyph pixels are near white
-      else outside += px != kBackground;
+      if (inside)
+        bright += px.r > 150 && px.g > 150 && px.b > 150;  // glyph pixels are near white
+      else
+        outside += px != kBackground;
     }
   EXPECT_GT(bright, 100);
   EXPECT_EQ(outside, 0);
@@ -229,7 +232,7 @@ TEST_F(RenderFrame, ColourBySpeedAndHeadingFollowTheRamp) {
   test::ToyFleet fleet;
   fleet.add(20, 50, 0.0, 0);
   fleet.add(80, 50, 0.0, 1);
-  fleet.add(50, 80, 0.0, 2);  // captured: grey whatever the colouring
+  fleet.add(50, 80, 0.0, 2);                         // captured: grey whatever the colouring
   const std::vector<double> u1 = {0.0, 100.0, 1.0};  // slowest, beyond the top of the bar
   sim::FrameView v = fleet.view();
   v.u1 = u1;
@@ -271,7 +274,8 @@ TEST_F(RenderFrame, LegendAndScaleBarBesideThePicture) {
   fleet.extra.counts = {10, 10, 10};
   const auto rgba = render(p, fleet, /*overlay=*/true);
   const render::PixelRect box = renderer_->overlay_rect();
-  for (std::size_t i = 0; i < fleet.x.size(); ++i) EXPECT_GT(renderer_->to_pixel(fleet.x[i], fleet.y[i]).first, box.x1 + 4) << i;
+  for (std::size_t i = 0; i < fleet.x.size(); ++i)
+    EXPECT_GT(renderer_->to_pixel(fleet.x[i], fleet.y[i]).first, box.x1 + 4) << i;
   EXPECT_GT(renderer_->to_pixel(fleet.extra.predator_x - fleet.extra.r_p, 0).first, box.x1);
   // Below the box, in the strip, nothing but the background, whatever the camera frames.
   for (int r = box.y1 + 1; r < 450; ++r)
@@ -279,8 +283,9 @@ TEST_F(RenderFrame, LegendAndScaleBarBesideThePicture) {
       ASSERT_EQ(pixel(rgba, 800, c, r), kBackground) << c << "," << r;
     }
   // One swatch per mode, predator and food, each drawn in its colour.
-  const std::vector<render::Rgba8> want = {render::palette::kForage, render::palette::kEvade, render::palette::kCaptured,
-                                           render::palette::kPredator, render::palette::kFood};
+  const std::vector<render::Rgba8> want = {render::palette::kForage, render::palette::kEvade,
+                                           render::palette::kCaptured, render::palette::kPredator,
+                                           render::palette::kFood};
   ASSERT_EQ(renderer_->swatches().size(), want.size());
   for (std::size_t k = 0; k < want.size(); ++k) {
     const auto& s = renderer_->swatches()[k];
@@ -574,11 +579,13 @@ TEST_F(RenderFrame, DensityFieldShowsTheStructurePointsCannot) {
   // colour on the plane (multisampling off: no blended edges).
   const auto [c0, r0] = renderer_->to_pixel(265, 155);
   const auto [c1, r1] = renderer_->to_pixel(335, 85);
-  const std::size_t in_density = distinct(dens, 320, static_cast<int>(c0), static_cast<int>(r0), static_cast<int>(c1), static_cast<int>(r1));
+  const std::size_t in_density =
+      distinct(dens, 320, static_cast<int>(c0), static_cast<int>(r0), static_cast<int>(c1), static_cast<int>(r1));
   p.video.draw = sim::DrawMode::kPoints;
   const auto pts = render(p, fleet);
   ASSERT_FALSE(renderer_->drew_density());
-  const std::size_t in_points = distinct(pts, 320, static_cast<int>(c0), static_cast<int>(r0), static_cast<int>(c1), static_cast<int>(r1));
+  const std::size_t in_points =
+      distinct(pts, 320, static_cast<int>(c0), static_cast<int>(r0), static_cast<int>(c1), static_cast<int>(r1));
   EXPECT_GE(in_density, 12u);
   EXPECT_LE(in_points, 2u);
   EXPECT_GT(in_density, 5 * in_points);
@@ -598,7 +605,8 @@ TEST_F(RenderFrame, AutoDrawPicksDensityForSubPixelFleets) {
   // The legend is the density colour bar: no mode swatches, the bar's ends drawn.
   const auto& s = renderer_->swatches();
   ASSERT_GE(s.size(), 2u);
-  EXPECT_LE(color_distance(pixel(rgba, 320, s[s.size() - 2].col, s[s.size() - 2].row), render::ramp_color(0, false)), 12);
+  EXPECT_LE(color_distance(pixel(rgba, 320, s[s.size() - 2].col, s[s.size() - 2].row), render::ramp_color(0, false)),
+            12);
   EXPECT_LE(color_distance(pixel(rgba, 320, s.back().col, s.back().row), render::ramp_color(1, false)), 12);
   for (const auto& w : s) EXPECT_NE(w.color, render::palette::kForage);
 }
@@ -610,7 +618,8 @@ TEST_F(RenderFrame, FramesAreTheSameForAnyThreadCount) {
   p.video.camera = sim::CameraMode::kAction;
   p.navigation.spacing = 4;
   test::ToyFleet fleet;
-  for (int i = 0; i < 70000; ++i) fleet.add(0.37 * (i % 350), 0.41 * (i / 350), 0.001 * i, static_cast<std::uint8_t>(i % 2));
+  for (int i = 0; i < 70000; ++i)
+    fleet.add(0.37 * (i % 350), 0.41 * (i / 350), 0.001 * i, static_cast<std::uint8_t>(i % 2));
   fleet.extra.has_predator = true;
   fleet.extra.predator_x = 60;
   fleet.extra.predator_y = 40;

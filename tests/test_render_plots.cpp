@@ -3,11 +3,11 @@
 // failing gnuplot or a malformed CSV is one RenderError with no PNG left behind.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
-#include <unistd.h>
 
 #include "render/plots.hpp"
 #include "render/render_error.hpp"
@@ -43,8 +43,8 @@ class RenderPlots : public ::testing::Test {
       for (int i = 0; i < agents; ++i) {
         const double t = 0.3 * s, e = std::exp(-t);
         const double x = 4.0 * (i % 7) + t + 2 * e, y = 4.0 * (i / 7) + 0.5 * t - e, th = 0.4 + 0.3 * e;
-        o << s << ',' << t << ',' << i << ',' << x << ',' << y << ',' << th << ',' << 1 + e << ',' << -e << ','
-          << t << ',' << 0.5 * t << ',' << 0.4 << ",1.0,0.0," << 2 * e << ',' << -e << ',' << 0.3 * e << ','
+        o << s << ',' << t << ',' << i << ',' << x << ',' << y << ',' << th << ',' << 1 + e << ',' << -e << ',' << t
+          << ',' << 0.5 * t << ',' << 0.4 << ",1.0,0.0," << 2 * e << ',' << -e << ',' << 0.3 * e << ','
           << (s > steps / 2 && i % 3 == 0 ? 1 : (i == 5 && s > steps - 3 ? 2 : 0)) << '\n';
       }
   }
@@ -55,9 +55,9 @@ class RenderPlots : public ::testing::Test {
       << (drop_a_column ? "" : ",rms_ztheta") << "\n";
     for (int s = 0; s < steps; ++s) {
       const double t = 0.3 * s;
-      o << s << ',' << t << ',' << 100 - 3 * t << ',' << std::min(1.0, t / 10) << ',' << 2 + std::sin(t) << ','
-        << s % 3 << ',' << 0.5 * std::exp(-t) << ',' << 1 + (s > 10) << ',' << 0.9 << ',' << 40 - s / 4 << ','
-        << s / 4 << ',' << s / 10 << ',' << 20 - 0.1 * s << ',' << s / 10 << ',' << 0.1 << ',' << 0.2;
+      o << s << ',' << t << ',' << 100 - 3 * t << ',' << std::min(1.0, t / 10) << ',' << 2 + std::sin(t) << ',' << s % 3
+        << ',' << 0.5 * std::exp(-t) << ',' << 1 + (s > 10) << ',' << 0.9 << ',' << 40 - s / 4 << ',' << s / 4 << ','
+        << s / 10 << ',' << 20 - 0.1 * s << ',' << s / 10 << ',' << 0.1 << ',' << 0.2;
       if (!drop_a_column) o << ',' << 0.05;
       o << '\n';
     }

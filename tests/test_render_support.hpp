@@ -5,8 +5,8 @@
 #include <vector>
 
 #include "render/renderer.hpp"
-#include "sim/frame.hpp"
 #include "scene/scene.hpp"
+#include "sim/frame.hpp"
 
 namespace shoal::test {
 
@@ -57,7 +57,8 @@ inline sim::SceneParams fixed_scene(int w = 320, int h = 240) {
 
 /// Pixel (col, row) of a top-row-first RGBA frame.
 inline render::Rgba8 pixel(const std::vector<std::uint8_t>& rgba, int width, int col, int row) {
-  const std::size_t i = (static_cast<std::size_t>(row) * static_cast<std::size_t>(width) + static_cast<std::size_t>(col)) * 4;
+  const std::size_t i =
+      (static_cast<std::size_t>(row) * static_cast<std::size_t>(width) + static_cast<std::size_t>(col)) * 4;
   return {rgba[i], rgba[i + 1], rgba[i + 2], rgba[i + 3]};
 }
 

@@ -3,13 +3,13 @@
 // failure (missing ffmpeg, dying ffmpeg, unwritable path, abort) is one RenderError and no file.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <string>
-#include <unistd.h>
 
 #include "render/render_error.hpp"
 #include "render/video_encoder.hpp"
@@ -89,9 +89,10 @@ TEST_F(RenderVideo, Mp4HasCodecSizeFrameCountAndMatchesTheRenderersFrames) {
   ASSERT_TRUE(fs::exists(mp4));
   EXPECT_FALSE(fs::exists(render::partial_name(mp4)));
 
-  const std::string probe = capture("ffprobe -v error -select_streams v:0 -count_frames -show_entries "
-                                    "stream=codec_name,width,height,pix_fmt,nb_read_frames -of csv=p=0 '" +
-                                    mp4.string() + "'");
+  const std::string probe = capture(
+      "ffprobe -v error -select_streams v:0 -count_frames -show_entries "
+      "stream=codec_name,width,height,pix_fmt,nb_read_frames -of csv=p=0 '" +
+      mp4.string() + "'");
   EXPECT_EQ(probe, "h264,320,240,yuv420p," + std::to_string(kFrames) + "\n");
 
   // The renderer's own frames, drawn again by a second renderer with the same options.
@@ -118,9 +119,11 @@ TEST_F(RenderVideo, Mp4HasCodecSizeFrameCountAndMatchesTheRenderersFrames) {
 
   // Decoded MP4 frames: within codec tolerance of the renderer's (PSNR over RGB).
   const fs::path raw = dir_ / "decoded.rgba";
-  ASSERT_EQ(std::system(("ffmpeg -v error -i '" + mp4.string() +
-                         "' -vf scale=in_color_matrix=bt709:in_range=tv -f rawvideo -pix_fmt rgba -y '" +
-                         raw.string() + "'").c_str()), 0);
+  ASSERT_EQ(
+      std::system(("ffmpeg -v error -i '" + mp4.string() +
+                   "' -vf scale=in_color_matrix=bt709:in_range=tv -f rawvideo -pix_fmt rgba -y '" + raw.string() + "'")
+                      .c_str()),
+      0);
   std::ifstream in(raw, std::ios::binary);
   std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   const std::size_t frame_bytes = 320u * 240u * 4u;
@@ -173,7 +176,8 @@ TEST_F(RenderVideo, FfmpegThatDiesIsOneClearErrorNotACrash) {
   } catch (const render::RenderError& e) {
     const std::string what = e.what();
     EXPECT_TRUE(what.find("ffmpeg stopped reading frames") != std::string::npos ||
-                what.find("ffmpeg failed (exit status 1)") != std::string::npos) << what;
+                what.find("ffmpeg failed (exit status 1)") != std::string::npos)
+        << what;
   }
   EXPECT_TRUE(fs::is_empty(dir_));
 }

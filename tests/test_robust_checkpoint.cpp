@@ -8,8 +8,8 @@
 #include <string_view>
 
 #include "io/checkpoint.hpp"
-#include "sim/memory_estimate.hpp"
 #include "scene/scene_schema.hpp"
+#include "sim/memory_estimate.hpp"
 #include "sim/simulation.hpp"
 #include "sim/state_hash.hpp"
 #include "support.hpp"
@@ -63,7 +63,8 @@ TEST(Checkpoint, RegistryListsEveryColumnOfFleetState) {
     EXPECT_TRUE(names.insert(c.name).second) << c.name;
   });
   static_assert(sizeof(sim::Column<double>) == sizeof(sim::Column<std::uint8_t>));
-  const std::size_t members = (sizeof(sim::FleetState) - sizeof(s.n) - sizeof(s.predator)) / sizeof(sim::Column<double>);
+  const std::size_t members =
+      (sizeof(sim::FleetState) - sizeof(s.n) - sizeof(s.predator)) / sizeof(sim::Column<double>);
   EXPECT_EQ(seen.size(), members);
   // Resize sizes what the registry lists: navigation columns only with navigation.
   for (bool nav : {false, true}) {

@@ -67,8 +67,8 @@ int run_and_signal(const std::vector<std::string>& args, const fs::path& wait_fo
 }
 
 std::vector<std::string> run_args(const fs::path& out, const std::string& threads) {
-  return {"run", kPredator, "--out", out.string(), "--no-plots", "--quiet", "--threads", threads,
-          "--set", "scene.duration=240", "--checkpoint-every", "25"};
+  return {"run",       kPredator, "--out", out.string(),         "--no-plots",         "--quiet",
+          "--threads", threads,   "--set", "scene.duration=240", "--checkpoint-every", "25"};
 }
 
 void expect_interrupted_outputs_valid(const fs::path& d, const fs::path& reference, const std::string& signal) {
@@ -136,7 +136,7 @@ TEST(RobustCli, MalformedScenesAndSetValuesGiveTheirExactError) {
 TEST(RobustCli, SigintMidwayThenResumeIsBitwiseTheUninterruptedRun) {
   const fs::path ref = temp_dir("ref"), d = temp_dir("int");
   const Result whole = shoal_cli("run " + kPredator + " --out " + ref.string() +
-                             " --no-plots --quiet --threads 1 --set scene.duration=240");
+                                 " --no-plots --quiet --threads 1 --set scene.duration=240");
   ASSERT_EQ(whole.code, 0) << whole.out;
 
   const int code = run_and_signal(run_args(d, "2"), d / "checkpoint.bin", SIGINT, d.string() + ".log");
@@ -173,8 +173,11 @@ TEST(RobustCli, SigintMidwayThenResumeIsBitwiseTheUninterruptedRun) {
 // cuts back to the checkpoint and completes bitwise.
 TEST(RobustCli, SigtermAndHardKillResumeFromTheLastCheckpoint) {
   const fs::path ref = temp_dir("ref2"), d = temp_dir("term"), k = temp_dir("kill");
-  ASSERT_EQ(shoal_cli("run " + kPredator + " --out " + ref.string() + " --no-plots --quiet --threads 1 "
-                  "--set scene.duration=240").code, 0);
+  ASSERT_EQ(shoal_cli("run " + kPredator + " --out " + ref.string() +
+                      " --no-plots --quiet --threads 1 "
+                      "--set scene.duration=240")
+                .code,
+            0);
   const int code = run_and_signal(run_args(d, "1"), d / "checkpoint.bin", SIGTERM, d.string() + ".log");
   ASSERT_EQ(code, 143) << slurp(d.string() + ".log");
   expect_interrupted_outputs_valid(d, ref, "SIGTERM");
@@ -189,8 +192,7 @@ TEST(RobustCli, SigtermAndHardKillResumeFromTheLastCheckpoint) {
   EXPECT_TRUE(fs::exists(k / "agents.csv.partial"));
   const Result resumed = shoal_cli("resume " + k.string() + " --no-plots --quiet --threads 1");
   ASSERT_EQ(resumed.code, 0) << resumed.out;
-  for (const char* f : {"agents.csv", "metrics.csv", "predator.csv"})
-    EXPECT_TRUE(slurp(k / f) == slurp(ref / f)) << f;
+  for (const char* f : {"agents.csv", "metrics.csv", "predator.csv"}) EXPECT_TRUE(slurp(k / f) == slurp(ref / f)) << f;
   for (const fs::path& p : {ref, d, k}) {
     fs::remove_all(p);
     fs::remove(p.string() + ".log");
@@ -211,8 +213,8 @@ TEST(RobustCli, CorruptOrForeignCheckpointIsRefused) {
   std::ofstream(d / "checkpoint.bin", std::ios::binary) << "PK\x03\x04 not ours";
   r = shoal_cli("resume " + d.string());
   EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.out, "shoal: error: " + (d / "checkpoint.bin").string() +
-                       ": not a shoal checkpoint (wrong magic bytes)\n");
+  EXPECT_EQ(r.out,
+            "shoal: error: " + (d / "checkpoint.bin").string() + ": not a shoal checkpoint (wrong magic bytes)\n");
   fs::remove_all(d);
   fs::remove(d.string() + ".log");
 }
@@ -220,8 +222,8 @@ TEST(RobustCli, CorruptOrForeignCheckpointIsRefused) {
 // A file-size limit (ulimit -f): one line naming the file, exit 1, and no output left under its
 // final name (a half-written file never looks complete).
 TEST(RobustCli, FullDiskIsOneLineNamingTheFileAndLeavesNothingComplete) {
-  for (const std::string& extra : {std::string(), std::string(" --checkpoint-every 5"),
-                                   std::string(" --set output.format=hdf5")}) {
+  for (const std::string& extra :
+       {std::string(), std::string(" --checkpoint-every 5"), std::string(" --set output.format=hdf5")}) {
     const fs::path d = temp_dir("full");
     const Result r = sh("ulimit -f 512; " + std::string(SHOAL_BINARY) + " run " + kPredator + " --out " + d.string() +
                         " --no-plots --quiet --threads 1 --set scene.duration=240" + extra);
@@ -240,9 +242,10 @@ TEST(RobustCli, FullDiskIsOneLineNamingTheFileAndLeavesNothingComplete) {
 // kept, complete, up to the step before.
 TEST(RobustCli, NonFiniteStateStopsWithAgentStepAndColumn) {
   const fs::path d = temp_dir("nan");
-  const Result r = shoal_cli("run " + kSource + "/scenes/thesis/single_q1.toml --out " + d.string() +
-                         " --no-plots --quiet --set scene.integrator=rk4 --set control.k1=1e6 --set scene.substeps=1 "
-                         "--set output.every=1");
+  const Result r =
+      shoal_cli("run " + kSource + "/scenes/thesis/single_q1.toml --out " + d.string() +
+                " --no-plots --quiet --set scene.integrator=rk4 --set control.k1=1e6 --set scene.substeps=1 "
+                "--set output.every=1");
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
   EXPECT_EQ(r.out.rfind("shoal: error: control failed at t = ", 0), 0u) << r.out;

@@ -32,8 +32,8 @@ struct Pin {
 
 // The scenes and step counts pinned (the file must list exactly these).
 const std::vector<std::pair<std::string, std::int64_t>> kScenes = {
-    {"thesis/single_q1.toml", 100},    {"thesis/single_q2.toml", 100},      {"thesis/single_q3.toml", 100},
-    {"thesis/single_q4.toml", 100},    {"thesis/forage_49.toml", 40},       {"thesis/predator_q1_49.toml", 40},
+    {"thesis/single_q1.toml", 100},     {"thesis/single_q2.toml", 100}, {"thesis/single_q3.toml", 100},
+    {"thesis/single_q4.toml", 100},     {"thesis/forage_49.toml", 40},  {"thesis/predator_q1_49.toml", 40},
     {"thesis/predator_q3_49.toml", 40},
 };
 
@@ -89,8 +89,8 @@ TEST(PinnedHashes, SameOnOneTwoAndSevenThreadsAndAsPinned) {
   for (std::size_t i = 0; i < now.size(); ++i) {
     EXPECT_EQ(pins[i].scene, now[i].scene);
     EXPECT_EQ(pins[i].steps, now[i].steps);
-    EXPECT_EQ(pins[i].hash, now[i].hash)
-        << now[i].scene << ": the state after " << now[i].steps << " steps changed; if on purpose, regenerate "
-        << kFile << " (SHOAL_UPDATE_PINNED_HASHES=1 test_robust_hashes)";
+    EXPECT_EQ(pins[i].hash, now[i].hash) << now[i].scene << ": the state after " << now[i].steps
+                                         << " steps changed; if on purpose, regenerate " << kFile
+                                         << " (SHOAL_UPDATE_PINNED_HASHES=1 test_robust_hashes)";
   }
 }

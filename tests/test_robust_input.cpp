@@ -17,9 +17,9 @@
 #include <vector>
 
 #include "core/alloc_error.hpp"
+#include "core/input_file.hpp"
 #include "io/checkpoint.hpp"
 #include "sim/column.hpp"
-#include "core/input_file.hpp"
 #include "sim/simulation.hpp"
 #include "support.hpp"
 #ifdef SHOAL_TEST_RENDER
@@ -159,7 +159,7 @@ TEST(RobustInput, PlotScriptTakesPathsAsDataNotAsScriptText) {
     const fs::path good = d / "good";
     fs::remove_all(good);
     const Result r = run_shoal({"run", scene == &s ? kForage : kSingle, "--out", good.string(), "--no-plots", "--quiet",
-                            "--set", "scene.duration=3"});
+                                "--set", "scene.duration=3"});
     ASSERT_EQ(r.code, 0) << r.out;
     const fs::path evil = d / name;
     fs::rename(good, evil);
@@ -178,8 +178,10 @@ TEST(RobustInput, PlotScriptTakesPathsAsDataNotAsScriptText) {
   }
   // A newline in the folder's name (the campaign's example) is refused before gnuplot runs.
   const fs::path nl = d / "n'\nsystem 'touch MARK5'\n'";
-  ASSERT_EQ(run_shoal({"run", kSingle, "--out", (d / "good").string(), "--no-plots", "--quiet", "--set",
-                   "scene.duration=3"}).code, 0);
+  ASSERT_EQ(
+      run_shoal({"run", kSingle, "--out", (d / "good").string(), "--no-plots", "--quiet", "--set", "scene.duration=3"})
+          .code,
+      0);
   fs::rename(d / "good", nl);
   try {
     render::write_plots(nl, t.params);
@@ -188,7 +190,8 @@ TEST(RobustInput, PlotScriptTakesPathsAsDataNotAsScriptText) {
     EXPECT_TRUE(contains(e.what(), "control character")) << e.what();
   }
   fs::current_path(cwd);
-  for (const char* m : {"MARK1", "MARK2", "MARK3", "MARK4", "MARK5", "MARK6"}) EXPECT_FALSE(fs::exists(d / m)) << m << " was created";
+  for (const char* m : {"MARK1", "MARK2", "MARK3", "MARK4", "MARK5", "MARK6"})
+    EXPECT_FALSE(fs::exists(d / m)) << m << " was created";
   fs::remove_all(d);
 }
 #endif
@@ -279,8 +282,8 @@ TEST(RobustInput, DeepAndLongKeysAreRefusedBeforeParsing) {
     expect_refused(run_shoal({"validate", (d / name).string()}), 2, (d / name).string() + why, name);
   }
   // Dots inside strings and comments are not key parts.
-  write(d / "fine.toml", "[scene]\ndescription = \"" + std::string(100, '.') + "\" # " + std::string(100, '.') +
-                             "\nname = 'a.b.c'\n");
+  write(d / "fine.toml",
+        "[scene]\ndescription = \"" + std::string(100, '.') + "\" # " + std::string(100, '.') + "\nname = 'a.b.c'\n");
   EXPECT_EQ(run_shoal({"validate", (d / "fine.toml").string()}).code, 0);
   fs::remove_all(d);
 }
@@ -299,8 +302,8 @@ TEST(RobustInput, ControlCharactersInSetValuesAreRefusedWhenTheRunStarts) {
   // The same value without the control character runs, and so does a newline in the scene file's
   // own description (the file is stored whole, not line by line).
   write(d / "scene.toml", "[scene]\nname = \"nl\"\ndescription = \"\"\"two\nlines\"\"\"\nduration = 3\n");
-  const Result r = run_shoal({"run", (d / "scene.toml").string(), "--out", (d / "out").string(), "--quiet", "--no-plots",
-                          "--set", "scene.description=line one, line two"});
+  const Result r = run_shoal({"run", (d / "scene.toml").string(), "--out", (d / "out").string(), "--quiet",
+                              "--no-plots", "--set", "scene.description=line one, line two"});
   EXPECT_EQ(r.code, 0) << r.out;
   fs::remove_all(d);
 }
@@ -514,10 +517,11 @@ TEST(RobustInput, FontsAreValidated) {
   }
   EXPECT_GE(refused, 3);  // a font cut in its last kilobytes may still hold every ASCII glyph
   // Through the command line: one line, exit 1, no crash.
-  for (const std::string& font : {std::string("/dev/null"), std::string("/etc/passwd"), (d / "cut_4096.ttf").string()}) {
+  for (const std::string& font :
+       {std::string("/dev/null"), std::string("/etc/passwd"), (d / "cut_4096.ttf").string()}) {
     const Result r = run_shoal({"run", kForage, "--out", (d / "out").string(), "--video", (d / "v.mp4").string(),
-                            "--no-plots", "--quiet", "--set", "scene.duration=3"},
-                           {"SHOAL_FONT=" + font});
+                                "--no-plots", "--quiet", "--set", "scene.duration=3"},
+                               {"SHOAL_FONT=" + font});
     expect_refused(r, 1, font, font);
     EXPECT_TRUE(contains(r.out, "overlay font")) << r.out;
     EXPECT_FALSE(fs::exists(d / "v.mp4"));
@@ -531,9 +535,9 @@ TEST(RobustInput, VideoNamedLikeAnFfmpegUrlIsAFile) {
   const fs::path d = temp_dir("url");
   EXPECT_EQ(render::ffmpeg_file_url(d / "pipe:1.mp4"), "file:" + (d / "pipe:1.mp4").string());
   for (const std::string& name : {std::string("pipe:1.mp4"), std::string("http:x.mp4")}) {
-    const Result r = run_shoal({"run", kForage, "--out", "o", "--video", name, "--no-plots", "--quiet", "--force", "--set",
-                            "scene.duration=3"},
-                           {}, d);
+    const Result r = run_shoal({"run", kForage, "--out", "o", "--video", name, "--no-plots", "--quiet", "--force",
+                                "--set", "scene.duration=3"},
+                               {}, d);
     ASSERT_EQ(r.code, 0) << r.out;
     std::ifstream f(d / name, std::ios::binary);
     std::string head(8, '\0');

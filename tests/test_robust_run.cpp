@@ -15,11 +15,11 @@
 #include <fstream>
 #include <functional>
 #include <map>
-#include <sstream>
-#include <tuple>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "core/output.hpp"
@@ -45,10 +45,9 @@ Result run_shoal(const std::vector<std::string>& args) {
 }
 
 std::vector<std::string> long_run(const fs::path& out) {
-  return {"run", kPredator, "--out", out.string(), "--no-plots", "--quiet", "--threads", "1",
-          "--set", "scene.duration=600", "--checkpoint-every", "25"};
+  return {"run",       kPredator, "--out", out.string(),         "--no-plots",         "--quiet",
+          "--threads", "1",       "--set", "scene.duration=600", "--checkpoint-every", "25"};
 }
-
 
 }  // namespace
 
@@ -199,8 +198,9 @@ TEST(RobustRun, DiskCheckCountsEveryOutput) {
   const fs::path d = temp_dir("disk");
   for (const std::vector<std::string>& sets :
        {std::vector<std::string>{"output.agents=false"}, std::vector<std::string>{"output.format=hdf5"}}) {
-    std::vector<std::string> args = {"run", kPredator, "--out", d.string(), "--no-plots", "--quiet", "--force",
-                                     "--set", "scene.duration=1e7", "--set", "scene.dt=0.01"};
+    std::vector<std::string> args = {"run",          kPredator, "--out", d.string(),           "--no-plots",
+                                     "--quiet",      "--force", "--set", "scene.duration=1e7", "--set",
+                                     "scene.dt=0.01"};
     for (const std::string& s : sets) args.insert(args.end(), {"--set", s});
     const Result r = run_shoal(args);
     EXPECT_EQ(r.code, 1) << r.out;
@@ -220,8 +220,8 @@ std::map<std::string, std::string> snapshot(const fs::path& d) {
   std::map<std::string, std::string> m;
   for (const auto& e : fs::directory_iterator(d)) {
     const auto st = e.symlink_status();
-    m[e.path().filename().string()] = std::to_string(static_cast<int>(st.type())) + ":" +
-                                      (fs::is_regular_file(st) ? slurp(e.path()) : std::string());
+    m[e.path().filename().string()] =
+        std::to_string(static_cast<int>(st.type())) + ":" + (fs::is_regular_file(st) ? slurp(e.path()) : std::string());
   }
   return m;
 }
@@ -286,8 +286,8 @@ std::map<std::string, std::string> h5_datasets(const fs::path& f, hsize_t* frame
   std::map<std::string, std::string> m;
   const hid_t file = H5Fopen(f.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
   if (file < 0) return m;
-  for (const char* name : {"t", "step", "x", "y", "theta", "u1", "u2", "xd", "yd", "thetad", "vd", "wd", "zx", "zy",
-                           "ztheta", "mode"}) {
+  for (const char* name :
+       {"t", "step", "x", "y", "theta", "u1", "u2", "xd", "yd", "thetad", "vd", "wd", "zx", "zy", "ztheta", "mode"}) {
     const hid_t d = H5Dopen2(file, name, H5P_DEFAULT);
     if (d < 0) continue;
     const hid_t space = H5Dget_space(d), type = H5Dget_type(d);
@@ -334,7 +334,8 @@ TEST(RobustRun, ACheckpointOfAnotherRunIsRefused) {
     fs::copy(a, saved, fs::copy_options::recursive);
     const std::string traj = format == "csv" ? "agents.csv" : "agents.h5";
     const std::vector<std::tuple<std::string, std::function<void()>, std::string>> harms = {
-        {"B's checkpoint", [&] { fs::copy_file(b / "checkpoint.bin", a / "checkpoint.bin", fs::copy_options::overwrite_existing); },
+        {"B's checkpoint",
+         [&] { fs::copy_file(b / "checkpoint.bin", a / "checkpoint.bin", fs::copy_options::overwrite_existing); },
          "run.json: records run " + id_a + ", checkpoint.bin belongs to run " + id_b},
         {"B's checkpoint, no run.json",
          [&] {
@@ -406,8 +407,8 @@ TEST(RobustRun, ForceOverAHardKilledRunNeverResumesTheOldCheckpoint) {
     struct stat st {};
     return ::stat(f.c_str(), &st) == 0 ? static_cast<long long>(st.st_ino) : -1LL;
   };
-  std::vector<std::string> ref_args = {"run", two, "--out", ref.string(), "--no-plots", "--quiet", "--threads", "1",
-                                       "--set", "scene.duration=30000"};
+  std::vector<std::string> ref_args = {"run",     two,         "--out", ref.string(), "--no-plots",
+                                       "--quiet", "--threads", "1",     "--set",      "scene.duration=30000"};
   ASSERT_EQ(run_shoal(ref_args).code, 0);
   for (int trial = 0; trial < 2; ++trial) {
     fs::remove_all(d);  // each trial starts from its own hard-killed run, not the last trial's folder
@@ -468,8 +469,8 @@ TEST(RobustRun, Hdf5HardKillsResumeToTheUninterruptedRun) {
       std::vector<std::string> a = args;
       a[3] = d.string();
       a[11] = "3";  // a checkpoint every 3 steps: kills land during them too
-      const int killed = run_until(a, d / "checkpoint.bin", SIGKILL, d.string() + ".log",
-                                   std::chrono::microseconds(trial * 37000));
+      const int killed =
+          run_until(a, d / "checkpoint.bin", SIGKILL, d.string() + ".log", std::chrono::microseconds(trial * 37000));
       ASSERT_EQ(killed, 128 + SIGKILL) << slurp(d.string() + ".log");
       const Result r = run_shoal({"resume", d.string(), "--no-plots", "--quiet", "--threads", "2"});
       EXPECT_LT(r.code, 128) << "resume crashed: " << r.out;
@@ -579,10 +580,10 @@ TEST(RobustRun, SigtermToShoalAndFfmpegTogetherIsAnOrderlyStop) {
   if (!renderer_available()) GTEST_SKIP() << "no renderer in this build";
   for (int trial = 0; trial < 2; ++trial) {
     const fs::path d = temp_dir("cgroup_stop_" + std::to_string(trial)), mp4 = d / "run.mp4";
-    const pid_t pid = spawn_session({"run", kPredator, "--out", d.string(), "--video", mp4.string(), "--no-plots",
-                                     "--quiet", "--threads", "1", "--set", "scene.duration=600", "--set",
-                                     "video.width=320", "--set", "video.height=240"},
-                                    d.string() + ".log");
+    const pid_t pid = spawn_session(
+        {"run", kPredator, "--out", d.string(), "--video", mp4.string(), "--no-plots", "--quiet", "--threads", "1",
+         "--set", "scene.duration=600", "--set", "video.width=320", "--set", "video.height=240"},
+        d.string() + ".log");
     ASSERT_TRUE(wait_for(pid, d / "run.mp4.partial")) << slurp(d.string() + ".log");
     std::this_thread::sleep_for(std::chrono::milliseconds(trial == 0 ? 1500 : 300));
     const std::vector<pid_t> kids = children_of(pid);

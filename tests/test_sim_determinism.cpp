@@ -47,18 +47,22 @@ TEST(Determinism, SameSeedSameStateOtherSeedOtherState) {
 TEST(Determinism, AgentsCsvIsBitwiseIdenticalAcrossThreadCounts) {
   std::string first;
   for (int threads : {1, 2, 7}) {
-    const fs::path d = fs::temp_directory_path() / ("shoal_det_" + std::to_string(threads) + "_" + std::to_string(getpid()));
+    const fs::path d =
+        fs::temp_directory_path() / ("shoal_det_" + std::to_string(threads) + "_" + std::to_string(getpid()));
     fs::remove_all(d);
-    const std::string cmd = std::string(SHOAL_BINARY) + " run " + SHOAL_SOURCE_DIR +
-                            "/scenes/scale/fleet_10k.toml --quiet --no-plots --threads " + std::to_string(threads) +
-                            " --out " + d.string() +
-                            " --set output.agents=true --set predator.x=200 --set predator.y=200 --set scene.duration=1.5"
-                            " > /dev/null";
+    const std::string cmd =
+        std::string(SHOAL_BINARY) + " run " + SHOAL_SOURCE_DIR +
+        "/scenes/scale/fleet_10k.toml --quiet --no-plots --threads " + std::to_string(threads) + " --out " +
+        d.string() +
+        " --set output.agents=true --set predator.x=200 --set predator.y=200 --set scene.duration=1.5"
+        " > /dev/null";
     ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
     const std::string csv = slurp(d / "agents.csv") + slurp(d / "metrics.csv");
     ASSERT_GT(csv.size(), 1000000u);
-    if (first.empty()) first = csv;
-    else EXPECT_TRUE(csv == first) << threads << " threads differ";
+    if (first.empty())
+      first = csv;
+    else
+      EXPECT_TRUE(csv == first) << threads << " threads differ";
     fs::remove_all(d);
   }
 }
@@ -66,15 +70,19 @@ TEST(Determinism, AgentsCsvIsBitwiseIdenticalAcrossThreadCounts) {
 TEST(Determinism, ThesisSceneCsvRepeatsExactly) {
   std::string first;
   for (int rep = 0; rep < 2; ++rep) {
-    const fs::path d = fs::temp_directory_path() / ("shoal_rep_" + std::to_string(rep) + "_" + std::to_string(getpid()));
+    const fs::path d =
+        fs::temp_directory_path() / ("shoal_rep_" + std::to_string(rep) + "_" + std::to_string(getpid()));
     fs::remove_all(d);
     const std::string cmd = std::string(SHOAL_BINARY) + " run " + SHOAL_SOURCE_DIR +
-                            "/scenes/thesis/predator_q1_49.toml --quiet --no-plots --threads " + std::to_string(1 + 6 * rep) +
-                            " --out " + d.string() + " --set scene.duration=60 > /dev/null";
+                            "/scenes/thesis/predator_q1_49.toml --quiet --no-plots --threads " +
+                            std::to_string(1 + 6 * rep) + " --out " + d.string() +
+                            " --set scene.duration=60 > /dev/null";
     ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
     const std::string csv = slurp(d / "agents.csv") + slurp(d / "metrics.csv") + slurp(d / "predator.csv");
-    if (first.empty()) first = csv;
-    else EXPECT_TRUE(csv == first);
+    if (first.empty())
+      first = csv;
+    else
+      EXPECT_TRUE(csv == first);
     fs::remove_all(d);
   }
 }

@@ -9,10 +9,10 @@
 #include <utility>
 
 #include "kernels/evasion.hpp"
-#include "kernels/unicycle.hpp"
 #include "kernels/types.hpp"
-#include "sim/metrics.hpp"
+#include "kernels/unicycle.hpp"
 #include "scene/scene.hpp"
+#include "sim/metrics.hpp"
 #include "sim/navigator.hpp"
 #include "sim/simulation.hpp"
 #include "support.hpp"
@@ -75,7 +75,8 @@ TEST(ThesisFleet, Forage49ReachesTheFoodAsOneGroupWithoutCloseCalls) {
     EXPECT_GE(st.last.spacing_in_band, 0.0);
     EXPECT_LE(st.last.spacing_in_band, 1.0);
     std::printf("forage_49 seed %d: min pair %.3f m, spacing error %.3f m, in r +- eps %.2f, components %lld\n", seed,
-                st.min_pair, st.last.spacing_error, st.last.spacing_in_band, static_cast<long long>(st.last.components));
+                st.min_pair, st.last.spacing_error, st.last.spacing_in_band,
+                static_cast<long long>(st.last.components));
     RecordProperty("spacing_error_seed" + std::to_string(seed), std::to_string(st.last.spacing_error));
   }
 }
@@ -87,10 +88,10 @@ TEST_P(ThesisPredator, SpreadOutWithoutCollisionsOneChasedTheRestAtTheFood) {
   // pursuit of only one UAV while the others ... are approaching the food".
   for (int seed = 1; seed <= 8; ++seed) {
     const Story st = run(std::string("thesis/") + GetParam() + ".toml", {"scene.seed=" + std::to_string(seed)});
-    std::printf("%s seed %d: min pair %.3f m (t = %.1f s), captures %lld, at food %.3f, evading %lld, components %lld\n",
-                GetParam(), seed, st.min_pair, st.min_pair_t, static_cast<long long>(st.last.captures),
-                st.last.reach_fraction, static_cast<long long>(st.last.evade),
-                static_cast<long long>(st.last.components));
+    std::printf(
+        "%s seed %d: min pair %.3f m (t = %.1f s), captures %lld, at food %.3f, evading %lld, components %lld\n",
+        GetParam(), seed, st.min_pair, st.min_pair_t, static_cast<long long>(st.last.captures), st.last.reach_fraction,
+        static_cast<long long>(st.last.evade), static_cast<long long>(st.last.components));
     EXPECT_GE(st.min_pair, 1.0) << "seed " << seed << " at t = " << st.min_pair_t;
     EXPECT_EQ(st.close_steps, 0) << seed;
     EXPECT_NEAR(st.last.t, 300.0, 1e-9);
@@ -140,10 +141,11 @@ TEST(ThesisFleet, TwoUavsEvadeAtDifferentOrientationsAndTheUnchasedOneRetracksTh
     const auto& p = s.scene().params;
     const double d_other = std::hypot(s.state().x[other] - p.food.x, s.state().y[other] - p.food.y);
     const double d_chased = std::hypot(s.state().x[chased] - p.food.x, s.state().y[chased] - p.food.y);
-    std::printf("two_uav seed %d: headings %.0f and %.0f deg; chased %zu ends %.1f m from the target (mode %d), "
-                "the other %.2f m (mode %d)\n",
-                seed, heading[0] * 180 / std::numbers::pi, heading[1] * 180 / std::numbers::pi, chased, d_chased,
-                s.state().mode[chased], d_other, s.state().mode[other]);
+    std::printf(
+        "two_uav seed %d: headings %.0f and %.0f deg; chased %zu ends %.1f m from the target (mode %d), "
+        "the other %.2f m (mode %d)\n",
+        seed, heading[0] * 180 / std::numbers::pi, heading[1] * 180 / std::numbers::pi, chased, d_chased,
+        s.state().mode[chased], d_other, s.state().mode[other]);
     EXPECT_LT(d_other, 20.0) << seed;
     EXPECT_EQ(s.state().mode[other], kForage) << seed;
     EXPECT_EQ(s.state().mode[chased], kEvade) << seed;
@@ -225,11 +227,13 @@ TEST(Metrics, EpsilonBandCountsNeighbourPairsWithinRPlusMinusEps) {
   // outside r +- 0.1.
   const std::string text =
       "[scene]\nduration = 0.3\n[fleet]\nlayout = \"list\"\n"
-      "[[agents]]\nx = 0.0\ny = 0.0\ntheta_deg = 45.0\nref_x = 0.0\nref_y = 0.0\nref_theta_deg = 45.0\nref_v = 0.0\nref_w = 0.0\n"
+      "[[agents]]\nx = 0.0\ny = 0.0\ntheta_deg = 45.0\nref_x = 0.0\nref_y = 0.0\nref_theta_deg = 45.0\nref_v = "
+      "0.0\nref_w = 0.0\n"
       "[[agents]]\nx = 3.0405591591021546\ny = -3.0405591591021546\ntheta_deg = 45.0\nref_x = 3.0405591591021546\n"
       "ref_y = -3.0405591591021546\nref_theta_deg = 45.0\nref_v = 0.0\nref_w = 0.0\n";
   for (const auto& [eps, want] : {std::pair{0.4, 1.0}, std::pair{0.1, 0.0}}) {
-    sim::Simulation s(sim::parse_scene(text, "eps.toml", {"metrics.epsilon=" + std::to_string(eps), "navigation.gamma=0"}));
+    sim::Simulation s(
+        sim::parse_scene(text, "eps.toml", {"metrics.epsilon=" + std::to_string(eps), "navigation.gamma=0"}));
     s.step();
     const sim::StepMetrics m = sim::compute_metrics(s);
     const double d = std::hypot(s.state().x[1] - s.state().x[0], s.state().y[1] - s.state().y[0]);

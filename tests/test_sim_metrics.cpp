@@ -261,11 +261,11 @@ TEST(SimMetrics, LaneAgentPassesBitwiseTheScalarOnRandomInputs) {
   for (std::size_t i = 0; i < n; ++i) {
     const int kind = pick(rng);
     s.x[i] = 50.0 * u(rng), s.y[i] = 50.0 * u(rng);
-    if (kind == 0) s.x[i] = 1e160 * u(rng);                     // sides beyond 2^500
-    if (kind == 1) s.y[i] = s.y[0], s.x[i] = s.x[0] + 1e-160;   // sides below 2^-500
+    if (kind == 0) s.x[i] = 1e160 * u(rng);                    // sides beyond 2^500
+    if (kind == 1) s.y[i] = s.y[0], s.x[i] = s.x[0] + 1e-160;  // sides below 2^-500
     if (kind == 2) s.x[i] = std::numeric_limits<double>::quiet_NaN();
     if (kind == 3) s.y[i] = std::numeric_limits<double>::infinity();
-    s.theta[i] = kind == 4 ? 3e5 * u(rng) : 4.0 * u(rng);      // beyond kSincosPolyLimit
+    s.theta[i] = kind == 4 ? 3e5 * u(rng) : 4.0 * u(rng);  // beyond kSincosPolyLimit
     s.u1[i] = u(rng), s.xd[i] = s.x[i] + u(rng), s.yd[i] = s.y[i] + u(rng), s.thetad[i] = 4.0 * u(rng);
     s.mode[i] = static_cast<std::uint8_t>(kind < 90 ? kernels::Mode::kForage
                                                     : (kind < 95 ? kernels::Mode::kEvade : kernels::Mode::kCaptured));
@@ -293,4 +293,3 @@ TEST(SimMetrics, LaneAgentPassesBitwiseTheScalarOnRandomInputs) {
 }
 
 }  // namespace
-

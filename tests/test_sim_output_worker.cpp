@@ -25,7 +25,8 @@ TEST(OutputWorker, RunsJobsInOrderAndReportsEachOneDone) {
   std::vector<std::uint64_t> done;
   {
     sim::OutputWorker w([&](std::uint64_t seq) { done.push_back(seq); });
-    for (int i = 0; i < 50; ++i) EXPECT_EQ(w.submit({}, [&ran, i] { ran.push_back(i); }), static_cast<std::uint64_t>(i + 1));
+    for (int i = 0; i < 50; ++i)
+      EXPECT_EQ(w.submit({}, [&ran, i] { ran.push_back(i); }), static_cast<std::uint64_t>(i + 1));
     w.wait_idle();
     EXPECT_EQ(w.submitted(), 50u);
   }
@@ -80,7 +81,8 @@ TEST(RowSnapshot, AHostSnapshotIsACopyOfItsInstant) {
   sim::Simulation s(sim::load_scene(std::string(SHOAL_SOURCE_DIR) + "/scenes/thesis/predator_q1_49.toml"));
   for (int i = 0; i < 3; ++i) s.step();
   const sim::FleetState before = s.state();
-  const sim::RowSnapshot& snap = s.backend().snapshot_rows(s.step_index(), s.time(), {.agents = true, .estimates = true});
+  const sim::RowSnapshot& snap =
+      s.backend().snapshot_rows(s.step_index(), s.time(), {.agents = true, .estimates = true});
   for (int i = 0; i < 3; ++i) s.step();
   ASSERT_EQ(snap.ready.wait_for(0s), std::future_status::ready);
   ASSERT_EQ(snap.n, before.n);

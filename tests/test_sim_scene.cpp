@@ -49,7 +49,8 @@ TEST(Scene, ThesisSingleScenesCarryTheTable) {
 }
 
 TEST(Scene, RejectsUnknownKeysWithFileLineAndKey) {
-  EXPECT_EQ(error_of("[scene]\ndt = 0.3\n\n[control]\nk7 = 1.0\n"), "bad.toml:5: control.k7: unknown key (did you mean control.k1, control.k2 or control.k3?)");
+  EXPECT_EQ(error_of("[scene]\ndt = 0.3\n\n[control]\nk7 = 1.0\n"),
+            "bad.toml:5: control.k7: unknown key (did you mean control.k1, control.k2 or control.k3?)");
   EXPECT_EQ(error_of("[contrl]\nk1 = 1.0\n"), "bad.toml:1: [contrl]: unknown section (did you mean [control]?)");
   EXPECT_EQ(error_of("dt = 0.3\n"), "bad.toml:1: dt: keys belong in a [section]");
 }
@@ -57,7 +58,8 @@ TEST(Scene, RejectsUnknownKeysWithFileLineAndKey) {
 TEST(Scene, RejectsWrongTypes) {
   EXPECT_EQ(error_of("[control]\nk1 = \"fast\"\n"), "bad.toml:2: control.k1: expected a number, got a string");
   EXPECT_EQ(error_of("[scene]\nsubsteps = 2.5\n"), "bad.toml:2: scene.substeps: expected an integer, got a float");
-  EXPECT_EQ(error_of("[predator]\nenabled = 1\n"), "bad.toml:2: predator.enabled: expected true or false, got an integer");
+  EXPECT_EQ(error_of("[predator]\nenabled = 1\n"),
+            "bad.toml:2: predator.enabled: expected true or false, got an integer");
   EXPECT_EQ(error_of("[control]\nlaw = \"pid\"\n"),
             "bad.toml:2: control.law: must be one of backstepping|feedback_linearization, got \"pid\"");
 }
@@ -77,9 +79,11 @@ TEST(Scene, RejectsSyntaxErrorsWithLineAndColumn) {
 }
 
 TEST(Scene, RejectsBadAgents) {
-  EXPECT_EQ(error_of("[fleet]\nlayout = \"list\"\n"), "bad.toml:2: fleet.layout = \"list\" needs at least one [[agents]] table");
-  const std::string agent = "[fleet]\nlayout = \"list\"\n[[agents]]\nx = 0\ny = 0\ntheta_deg = 0\nref_x = 0\nref_y = 0\n"
-                            "ref_theta_deg = 0\nref_v = 1\n";
+  EXPECT_EQ(error_of("[fleet]\nlayout = \"list\"\n"),
+            "bad.toml:2: fleet.layout = \"list\" needs at least one [[agents]] table");
+  const std::string agent =
+      "[fleet]\nlayout = \"list\"\n[[agents]]\nx = 0\ny = 0\ntheta_deg = 0\nref_x = 0\nref_y = 0\n"
+      "ref_theta_deg = 0\nref_v = 1\n";
   EXPECT_EQ(error_of(agent), "bad.toml:3: agents[0].ref_w: missing");
   EXPECT_EQ(error_of(agent + "ref_w = 0\nspeed = 2\n"), "bad.toml:12: agents[0].speed: unknown key");
   EXPECT_EQ(error_of(agent + "ref_w = nan\n"), "bad.toml:11: agents[0].ref_w: must be a finite number");
@@ -89,9 +93,11 @@ TEST(Scene, SetOverridesUseTheSameChecks) {
   EXPECT_EQ(error_of("", {"scene.dt=-1"}), "--set scene.dt=-1: must be in (0, 100], got -1");
   EXPECT_EQ(error_of("", {"scene.dt=abc"}), "--set scene.dt=abc: expected a number");
   EXPECT_EQ(error_of("", {"scene.dt=nan"}), "--set scene.dt=nan: must be a finite number, got nan");
-  EXPECT_EQ(error_of("", {"control.k9=1"}), "--set control.k9=1: unknown key control.k9 (did you mean control.k1, control.k2 or control.k3?)");
+  EXPECT_EQ(error_of("", {"control.k9=1"}),
+            "--set control.k9=1: unknown key control.k9 (did you mean control.k1, control.k2 or control.k3?)");
   EXPECT_EQ(error_of("", {"scene.substeps=3.5"}), "--set scene.substeps=3.5: expected an integer");
-  EXPECT_EQ(error_of("", {"control.law=pid"}), "--set control.law=pid: must be one of backstepping|feedback_linearization");
+  EXPECT_EQ(error_of("", {"control.law=pid"}),
+            "--set control.law=pid: must be one of backstepping|feedback_linearization");
   EXPECT_EQ(error_of("", {"nonsense"}), "--set nonsense: expected KEY=VALUE");
   const sim::Scene s = sim::parse_scene("", "x", {"scene.dt=0.5", "predator.enabled=true", "scene.integrator=rk4"});
   EXPECT_DOUBLE_EQ(s.params.scene.dt, 0.5);
@@ -151,7 +157,8 @@ std::string scene_error(const std::string& text, const std::vector<std::string>&
 
 // A mistyped key names the nearest known ones; one far from every key names none.
 TEST(SceneSuggest, UnknownKeysSuggestTheNearest) {
-  EXPECT_EQ(scene_error("[navigation]\nrp = 3\n"), "s.toml:2: navigation.rp: unknown key (did you mean navigation.r_p?)");
+  EXPECT_EQ(scene_error("[navigation]\nrp = 3\n"),
+            "s.toml:2: navigation.rp: unknown key (did you mean navigation.r_p?)");
   EXPECT_EQ(scene_error("", {"contrl.k1=2"}), "--set contrl.k1=2: unknown key contrl.k1 (did you mean control.k1?)");
   EXPECT_EQ(scene_error("[scene]\nzzzzzz = 1\n"), "s.toml:2: scene.zzzzzz: unknown key");
   EXPECT_EQ(scene_error("[vidoe]\nfps = 1\n"), "s.toml:1: [vidoe]: unknown section (did you mean [video]?)");
@@ -162,10 +169,12 @@ TEST(SceneSuggest, OddVideoSizeAndKeysThatDoNotApplyAreErrors) {
   EXPECT_EQ(scene_error("[video]\nwidth = 1281\n"),
             "s.toml:2: video.width and video.height must be even (got 1281x720)");
   EXPECT_EQ(scene_error("", {"video.height=721"}).find("must be even") != std::string::npos, true);
-  const std::string list = "[fleet]\nlayout = \"list\"\ncount = 10\n[[agents]]\nx = 0\ny = 0\ntheta_deg = 0\nref_x = 0\n"
-                           "ref_y = 0\nref_theta_deg = 0\nref_v = 1\nref_w = 0\n";
-  EXPECT_EQ(scene_error(list), "s.toml:3: fleet.count: does not apply to fleet.layout = \"list\" (the fleet is the "
-                               "[[agents]] tables); remove it or use fleet.layout = \"lattice\"");
+  const std::string list =
+      "[fleet]\nlayout = \"list\"\ncount = 10\n[[agents]]\nx = 0\ny = 0\ntheta_deg = 0\nref_x = 0\n"
+      "ref_y = 0\nref_theta_deg = 0\nref_v = 1\nref_w = 0\n";
+  EXPECT_EQ(scene_error(list),
+            "s.toml:3: fleet.count: does not apply to fleet.layout = \"list\" (the fleet is the "
+            "[[agents]] tables); remove it or use fleet.layout = \"lattice\"");
   std::string without = list;
   without.erase(without.find("count = 10\n"), 11);
   EXPECT_EQ(scene_error(without), "");

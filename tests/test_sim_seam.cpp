@@ -7,8 +7,8 @@
 #include <set>
 #include <vector>
 
-#include "sim/backend.hpp"
 #include "io/checkpoint.hpp"
+#include "sim/backend.hpp"
 #include "sim/simulation.hpp"
 #include "sim/state_hash.hpp"
 #include "sim/step_clock.hpp"
@@ -36,7 +36,15 @@ std::uint64_t run_by_clock(const sim::Scene& scene, std::int64_t* events_served)
     EXPECT_NE(due, 0u) << "the clock stopped at substep " << next << " with nothing due";
     ++*events_served;
     if (due & sim::kEventCheckpoint) {
-      const sim::Checkpoint c = sim::parse_checkpoint(sim::checkpoint_bytes(*s, [] { sim::RunTotals t; t.run_id = std::string(32, '0'); return t; }(), ""), "ck.bin");
+      const sim::Checkpoint c = sim::parse_checkpoint(sim::checkpoint_bytes(
+                                                          *s,
+                                                          [] {
+                                                            sim::RunTotals t;
+                                                            t.run_id = std::string(32, '0');
+                                                            return t;
+                                                          }(),
+                                                          ""),
+                                                      "ck.bin");
       auto resumed = std::make_unique<sim::Simulation>(c.scene("ck.bin"));
       sim::restore_simulation(*resumed, c, "ck.bin");
       s = std::move(resumed);
@@ -63,9 +71,10 @@ TEST(Seam, EventsAtAwkwardCadencesKeepTheBits) {
 }
 
 TEST(Seam, ClockListsEveryEventOnce) {
-  const sim::Scene scene = test::repo_scene("thesis/single_q1.toml", {"scene.substeps=33", "output.every=7",
-                                                                       "video.frames_per_step=3", "scene.duration=45"});
-  const sim::StepClock c = sim::StepClock::of(scene, {.rows = true, .frames = true, .samples = true, .checkpoint_every = 5});
+  const sim::Scene scene = test::repo_scene(
+      "thesis/single_q1.toml", {"scene.substeps=33", "output.every=7", "video.frames_per_step=3", "scene.duration=45"});
+  const sim::StepClock c =
+      sim::StepClock::of(scene, {.rows = true, .frames = true, .samples = true, .checkpoint_every = 5});
   ASSERT_EQ(c.substeps, 33);
   ASSERT_EQ(c.steps, 150);
   EXPECT_EQ(c.total, 150 * 33);
@@ -100,8 +109,8 @@ TEST(Seam, ClockListsEveryEventOnce) {
   EXPECT_EQ(bare.next(0), 33);
   EXPECT_EQ(bare.due(33), sim::kEventStepEnd | sim::kEventMetrics);
   // metrics.every = 10: t = 0, steps 10, 20, ..., and the last step (155 is not a multiple).
-  const sim::StepClock thin = sim::StepClock::of(
-      test::repo_scene("thesis/single_q1.toml", {"metrics.every=10", "scene.duration=46.5"}));
+  const sim::StepClock thin =
+      sim::StepClock::of(test::repo_scene("thesis/single_q1.toml", {"metrics.every=10", "scene.duration=46.5"}));
   ASSERT_EQ(thin.steps, 155);
   std::int64_t metric_rows = 0;
   for (std::int64_t k = 0; k <= thin.total; ++k) metric_rows += (thin.due(k) & sim::kEventMetrics) != 0;
@@ -117,8 +126,8 @@ TEST(Seam, FirstFlaggedIsTheLowestSetIndex) {
   std::vector<std::uint8_t> flags(10000, 0);
   EXPECT_FALSE(sim::first_flagged(flags).has_value());
   EXPECT_FALSE(sim::first_flagged({}).has_value());
-  for (const std::size_t at : {std::size_t{0}, std::size_t{1}, std::size_t{4095}, std::size_t{4096},
-                               std::size_t{8191}, std::size_t{9999}}) {
+  for (const std::size_t at :
+       {std::size_t{0}, std::size_t{1}, std::size_t{4095}, std::size_t{4096}, std::size_t{8191}, std::size_t{9999}}) {
     std::fill(flags.begin(), flags.end(), 0);
     flags[at] = 2;
     if (at + 3 < flags.size()) flags[at + 3] = 1;  // a later one is not the first

@@ -116,10 +116,9 @@ TEST(FeedbackLinearization, ReportsTheSingularityInsteadOfDividingByZero) {
 TEST(Limits, NoInputOrRateExceedsItsBound) {
   const double u1_max = 0.8, u2_max = 1.5, du1 = 0.5, du2 = 5.0;
   for (const char* law : {"backstepping", "feedback_linearization"}) {
-    sim::Simulation s(test::repo_scene(
-        "thesis/single_q2.toml", {std::string("control.law=") + law, "control.limits=true",
-                                  "control.u1_max=0.8", "control.u2_max=1.5", "control.du1_max=0.5",
-                                  "control.du2_max=5"}));
+    sim::Simulation s(test::repo_scene("thesis/single_q2.toml",
+                                       {std::string("control.law=") + law, "control.limits=true", "control.u1_max=0.8",
+                                        "control.u2_max=1.5", "control.du1_max=0.5", "control.du2_max=5"}));
     const double h = s.scene().h();
     double u1p = 0, u2p = 0, worst_u1 = 0, worst_u2 = 0, worst_du1 = 0, worst_du2 = 0;
     bool first = true;

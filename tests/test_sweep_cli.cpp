@@ -81,7 +81,8 @@ void expect_members_equal_runs_one_by_one(const fs::path& dir, const fs::path& p
 }
 
 // Four members of 2000 navigation steps: long enough to be interrupted midway.
-const std::string kLong = "seeds = [1, 2]\n[set]\nscene.duration = 1200.0\n[grid]\npredator.speed_factor = [1.2, 2.0]\n";
+const std::string kLong =
+    "seeds = [1, 2]\n[set]\nscene.duration = 1200.0\n[grid]\npredator.speed_factor = [1.2, 2.0]\n";
 
 // After an interrupted sweep: at least one member stopped with a checkpoint, and every member
 // folder either complete, interrupted (valid so far, with a checkpoint) or absent.
@@ -92,8 +93,10 @@ void expect_interrupted_sweep_consistent(const fs::path& d) {
   for (const char* m : {"member-0000", "member-0001", "member-0002", "member-0003"}) {
     if (!fs::exists(d / m)) continue;
     const auto j = nlohmann::json::parse(std::ifstream(d / m / "run.json"));
-    if (j["status"] == "interrupted") EXPECT_TRUE(fs::exists(d / m / "checkpoint.bin")) << m;
-    else EXPECT_EQ(j["status"], "complete") << m;
+    if (j["status"] == "interrupted")
+      EXPECT_TRUE(fs::exists(d / m / "checkpoint.bin")) << m;
+    else
+      EXPECT_EQ(j["status"], "complete") << m;
   }
 }
 
@@ -169,7 +172,8 @@ TEST(SweepCli, FailedMemberIsRecordedAndTheOthersGoOn) {
 TEST(SweepCli, SigintThenResumeIsBitwiseTheUninterruptedSweep) {
   const fs::path d = temp_dir("sigint");
   const fs::path plan = write_plan(d, "long", kLong);
-  ASSERT_EQ(shoal_cli("sweep " + plan.string() + " --quiet --jobs 2 --threads 1 --out " + (d / "ref").string()).code, 0);
+  ASSERT_EQ(shoal_cli("sweep " + plan.string() + " --quiet --jobs 2 --threads 1 --out " + (d / "ref").string()).code,
+            0);
   const fs::path s = d / "int";
   const pid_t pid = spawn({SHOAL_BINARY, "sweep", plan.string(), "--jobs", "2", "--threads", "1", "--out", s.string()},
                           d / "int.log");
@@ -237,7 +241,8 @@ TEST(SweepMpi, SigintThenResumeOnTwoRanks) {
 #ifdef SHOAL_HAVE_MPI
   const fs::path d = temp_dir("mpiint");
   const fs::path plan = write_plan(d, "long", kLong);
-  ASSERT_EQ(shoal_cli("sweep " + plan.string() + " --quiet --jobs 2 --threads 1 --out " + (d / "ref").string()).code, 0);
+  ASSERT_EQ(shoal_cli("sweep " + plan.string() + " --quiet --jobs 2 --threads 1 --out " + (d / "ref").string()).code,
+            0);
   const fs::path s = d / "int";
   std::vector<std::string> argv = mpirun(2);
   argv.insert(argv.end(), {"sweep", plan.string(), "--out", s.string()});

@@ -48,8 +48,8 @@ TEST(SweepPlan, GridTimesZipTimesSeedsInFileOrder) {
   EXPECT_EQ(m.point, 3);
   EXPECT_EQ(m.seed, 2);
   EXPECT_EQ(m.labels, (std::vector<std::string>{"1.2", "5", "118", "118"}));
-  EXPECT_EQ(m.overrides, (std::vector<std::string>{"scene.duration=3", "predator.speed_factor=1.2", "navigation.n_max=5",
-                                                   "food.x=118", "food.y=118", "scene.seed=2"}));
+  EXPECT_EQ(m.overrides, (std::vector<std::string>{"scene.duration=3", "predator.speed_factor=1.2",
+                                                   "navigation.n_max=5", "food.x=118", "food.y=118", "scene.seed=2"}));
   EXPECT_EQ(p.members.back().labels, (std::vector<std::string>{"2", "6", "118", "118"}));
   EXPECT_EQ(point_label(p, m), "predator.speed_factor=1.2, navigation.n_max=5, food.x=118, food.y=118");
   EXPECT_EQ(member_name(7, 24), "member-0007");
@@ -81,8 +81,9 @@ TEST(SweepPlan, KeysMaySpellTheirSectionThreeWays) {
 }
 
 TEST(SweepPlan, SeedsAsARangeAndStringsQuotedForSet) {
-  const SweepPlan p = parse("[sweep]\nscene = \"predator_q1_49.toml\"\nseeds = { first = 10, count = 3 }\n"
-                            "[grid]\nnavigation.weights = [\"uniform\", \"metropolis\"]\n");
+  const SweepPlan p = parse(
+      "[sweep]\nscene = \"predator_q1_49.toml\"\nseeds = { first = 10, count = 3 }\n"
+      "[grid]\nnavigation.weights = [\"uniform\", \"metropolis\"]\n");
   EXPECT_EQ(p.seeds, (std::vector<std::int64_t>{10, 11, 12}));
   EXPECT_EQ(p.members.size(), 6u);
   EXPECT_EQ(p.members[3].overrides[0], "navigation.weights=\"metropolis\"");
@@ -95,11 +96,13 @@ TEST(SweepPlan, SeedsAsARangeAndStringsQuotedForSet) {
 
 TEST(SweepPlan, BadPlansAreOneLineNamingFileLineAndKey) {
   const std::vector<std::pair<std::string, std::string>> cases = {
-      {kHead + "[grid]\npredator.speed_factr = [1]\n", "plan.toml:5: grid.predator.speed_factr: not a scene key (see shoal keys)"},
+      {kHead + "[grid]\npredator.speed_factr = [1]\n",
+       "plan.toml:5: grid.predator.speed_factr: not a scene key (see shoal keys)"},
       {kHead + "[grid]\npredator.speed_factor = []\n", "plan.toml:5: grid.predator.speed_factor: empty list"},
       {kHead + "[grid]\npredator.speed_factor = [1.5, -1]\n",
        "plan.toml:5: grid.predator.speed_factor[1]: must be in (0, 100], got -1"},
-      {kHead + "[grid]\nnavigation.n_max = [4, 4.5]\n", "plan.toml:5: grid.navigation.n_max[1]: expected an integer, got a float"},
+      {kHead + "[grid]\nnavigation.n_max = [4, 4.5]\n",
+       "plan.toml:5: grid.navigation.n_max[1]: expected an integer, got a float"},
       {kHead + "[grid]\npredator.speed_factor = 1.5\n",
        "plan.toml:5: grid.predator.speed_factor: expected a list of values, got a float"},
       {kHead + "[grid]\npredator.speed_factor = [1.5, 1.5]\n",
@@ -109,16 +112,19 @@ TEST(SweepPlan, BadPlansAreOneLineNamingFileLineAndKey) {
       {kHead + "[grid]\nscene.seed = [1, 2]\n", "plan.toml:5: grid.scene.seed: give the seeds as sweep.seeds"},
       {kHead + "[set]\nfood.x = 1\n[grid]\nfood.x = [1, 2]\n",
        "plan.toml:7: grid.food.x: food.x is already set or varied in this plan"},
-      {kHead + "[set]\nfood.x = [1, 2]\n", "plan.toml:5: set.food.x: a list: vary it in [grid] or [zip]; [set] takes one value"},
+      {kHead + "[set]\nfood.x = [1, 2]\n",
+       "plan.toml:5: set.food.x: a list: vary it in [grid] or [zip]; [set] takes one value"},
       {kHead + "[zip]\nfood.x = [1, 2]\nfood.y = [1, 2, 3]\n",
        "plan.toml:6: zip.food.y: 3 values, but zip.food.x has 2 (zipped lists have equal lengths)"},
-      {kHead + "[grids]\nfood.x = [1]\n", "plan.toml:4: grids: unknown key (a plan has [sweep], [set], [grid] and [zip])"},
+      {kHead + "[grids]\nfood.x = [1]\n",
+       "plan.toml:4: grids: unknown key (a plan has [sweep], [set], [grid] and [zip])"},
       {kHead + "jobs = 2\n", "plan.toml:4: sweep.jobs: unknown key (scene, seeds, name, checkpoint_every)"},
       {"[sweep]\nscene = \"predator_q1_49.toml\"\nseeds = []\n", "plan.toml:3: sweep.seeds: empty list"},
       {"[sweep]\nscene = \"predator_q1_49.toml\"\nseeds = [1, 1]\n", "plan.toml:3: sweep.seeds[1]: seed 1 given twice"},
       {"[sweep]\nscene = \"predator_q1_49.toml\"\nseeds = [-1]\n",
        "plan.toml:3: sweep.seeds[0]: must be in [0, 9007199254740992], got -1"},
-      {"[sweep]\nscene = \"predator_q1_49.toml\"\n", "plan.toml:1: sweep.seeds: missing (a list of seeds, or { first, count })"},
+      {"[sweep]\nscene = \"predator_q1_49.toml\"\n",
+       "plan.toml:1: sweep.seeds: missing (a list of seeds, or { first, count })"},
       {"[sweep]\nseeds = [1]\n", "plan.toml:1: sweep.scene: missing (the base scene file)"},
       {"[sweep]\nscene = \"nope.toml\"\nseeds = [1]\n",
        "plan.toml:2: sweep.scene: " + (kThesis / "nope.toml").string() + ": no such scene file"},
@@ -127,7 +133,8 @@ TEST(SweepPlan, BadPlansAreOneLineNamingFileLineAndKey) {
       {kHead + "[grid]\nvideo.frames_per_step = [1, 7]\n",
        "plan.toml: point 1 (video.frames_per_step=7): --set video.frames_per_step=7: video.frames_per_step (7) "
        "must divide scene.substeps (30)"},
-      {kHead + "[grid]\nfood.x = [1, 2]\nfood.y = { a = [1] }\n", "plan.toml:6: grid.food.y.a: not a scene key (see shoal keys)"},
+      {kHead + "[grid]\nfood.x = [1, 2]\nfood.y = { a = [1] }\n",
+       "plan.toml:6: grid.food.y.a: not a scene key (see shoal keys)"},
       {"[sweep]\nscene = \"predator_q1_49.toml\"\nseeds = [1\n", "plan.toml:3:12: TOML syntax error: ..."},
       {kHead + "[grid]\nfood.x = [1, 2]\n[grid.food]\nz = [1]\n", "plan.toml:6:1: TOML syntax error: ..."},
   };

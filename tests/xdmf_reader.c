@@ -165,9 +165,9 @@ int main(int argc, char** argv) {
     const char* geo = strstr(p, "<Geometry GeometryType=\"X_Y_Z\">");
     if (!geo) die("no X_Y_Z geometry", NULL);
     long row = -1, row_y = -1;
-    const char* q = read_field(argv[1], geo, n, fields[0], &row);     /* x */
-    q = read_field(argv[1], q, n, fields[1], &row_y);                 /* y */
-    q = read_field(argv[1], q, n, fields[2], NULL);                   /* z */
+    const char* q = read_field(argv[1], geo, n, fields[0], &row); /* x */
+    q = read_field(argv[1], q, n, fields[1], &row_y);             /* y */
+    q = read_field(argv[1], q, n, fields[2], NULL);               /* z */
     if (row != row_y) die("x and y from different frames", NULL);
     for (hsize_t i = 0; i < n; ++i)
       if (fields[2][i] != 0.0) die("z is not zero", NULL);
