@@ -36,7 +36,8 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 
-# Determinism by construction: no fused multiply-add contraction, no fast-math (STYLE.md).
+# Determinism by construction: no fused multiply-add contraction, no fast-math: the same bits on every
+# thread count and machine (docs/robustness.md, "Pinned determinism").
 add_library(shoal_options INTERFACE)
 target_compile_options(shoal_options INTERFACE
   -ffp-contract=off -fno-fast-math -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)

@@ -1,7 +1,7 @@
 // The full navigation step (Simulation::step): cell list, neighbours, sensing and diffusion of
 // food and predator estimates, group velocity, fish-prey navigation with evasion and reunion,
 // the predator, and 30 control substeps, on scenes/scale/fleet_1m.toml at fleet.count = n
-// (thesis density, predator present). With and without the per-step metrics (MODEL.md s9) the
+// (thesis density, predator present). With and without the per-step metrics (docs/model.md s9) the
 // CLI computes. items_per_second = agent-steps per second.
 #include <algorithm>
 #include <numeric>

@@ -3,8 +3,10 @@
 // diffusions and the group velocity, fish-prey navigation and evasion, the predator's target and
 // captures) and the fused control substeps run in compute shaders on device-resident columns;
 // only the predator's own reference and substeps (one UAV) run on the host. state() reads the
-// columns back when asked (rows, frames that need host poses, checkpoints, metrics), and the
-// metrics are computed on that readback by the CPU code, so every output is the CPU backend's,
+// columns back when asked (rows, frames that need host poses, checkpoints). A metrics row is
+// reduced on the device to per-block partials (gpu/shaders/metrics.comp) that the CPU's
+// sim::metrics_from_partials combines in a fixed order, falling back to the CPU metrics on a
+// readback where the device pass does not apply; either way every output is the CPU backend's,
 // byte for byte. As sim::DeviceAgents it lets
 // the renderer, in the same GL context, draw the agents from the state buffers with no readback.
 // Scenes on another control law or integrator are refused before the run starts (gpu/preflight.hpp).

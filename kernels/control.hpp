@@ -15,7 +15,7 @@ enum class ControlLaw : std::uint8_t {
 
 /// How feedback linearisation forms its linear feedback.
 enum class FlVariant : std::uint8_t {
-  /// Our reading [choice, MODEL.md s7]: the reference's velocity and acceleration enter the error
+  /// Our reading [choice, docs/model.md s7]: the reference's velocity and acceleration enter the error
   /// dynamics, f = x_d'' - a1 (x' - x_d') - a2 (x - x_d); reduces to (5.10) for a static reference.
   kWithReferenceVelocity = 0,
   /// The thesis's (5.10) literally: f = -a1 x' - a2 (x - x_d); lags a moving reference.

@@ -15,7 +15,7 @@ namespace shoal::kernels {
 
 /// Combination weights a_lk of (4.3).
 enum class Weights : std::uint8_t {
-  kUniform = 0,     ///< [choice, MODEL.md s3] a_lk = 1 / |N_k| over N_k (self included)
+  kUniform = 0,     ///< [choice, docs/model.md s3] a_lk = 1 / |N_k| over N_k (self included)
   kMetropolis = 1,  ///< a_lk = 1 / max(|N_k|, |N_l|) for l != k, a_kk = 1 - sum of the others
 };
 

@@ -1,6 +1,6 @@
 #pragma once
 // Cell list over the fleet, rebuilt each navigation step by a stable counting sort, and the range
-// queries the model runs on it (MODEL.md s3 neighbourhoods, s4 reunion search, s5 predator, s9
+// queries the model runs on it (docs/model.md s3 neighbourhoods, s4 reunion search, s5 predator, s9
 // metrics).
 //
 // Layout [choice, ours]: the plane is cut into square cells of side `cell`; cells are grouped in

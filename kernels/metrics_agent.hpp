@@ -1,6 +1,6 @@
 #ifndef SHOAL_KERNELS_METRICS_AGENT_HPP
 #define SHOAL_KERNELS_METRICS_AGENT_HPP
-// One agent's terms of the metrics' sums (MODEL.md s9), one source for the CPU metrics
+// One agent's terms of the metrics' sums (docs/model.md s9), one source for the CPU metrics
 // (sim/metrics.cpp) and the GPU's (gpu/shaders/metrics.comp), in the common subset of C++ and
 // GLSL of kernels/agent_math.hpp: its velocity u1 (cos, sin) for the polarisation, its tracking
 // errors (5.15), and the spacing error of one neighbour pair. Each side sums the terms in the same

@@ -116,7 +116,7 @@ bool potential_field_lanes(const NavigationView&, std::size_t, double, double&, 
 namespace {
 
 // The sides (nav_sides bits) of agent k's row members within `sense` (m): a subset of what the
-// range-`sense` visit of reunion finds, since the rows are agents of this grid within R (MODEL.md
+// range-`sense` visit of reunion finds, since the rows are agents of this grid within R (docs/model.md
 // s3). Same dx, dy, d2 expressions as for_each_within (positions are those the grid copied), so
 // the test is the visit's own.
 unsigned row_sides(const NavigationView& v, std::size_t k, double fx, double fy, double sense) {

@@ -11,7 +11,7 @@
 
 namespace shoal::kernels {
 
-/// Parameters of the fish-prey rules (Table 6.1 and MODEL.md s4-s5).
+/// Parameters of the fish-prey rules (Table 6.1 and docs/model.md s4-s5).
 struct NavigationParams {
   double dt = 0.3;                                            ///< navigation step, s
   double r_p = 12.0;                                          ///< predator radius, m

@@ -1,5 +1,5 @@
 #pragma once
-// Neighbourhoods N_k of MODEL.md s3: for each agent, up to n_max nearest other agents within the
+// Neighbourhoods N_k of docs/model.md s3: for each agent, up to n_max nearest other agents within the
 // communication range R, ordered by (squared distance, id) so that any sum over them is the same
 // whatever the thread count or memory order. Runs on a GridView built this navigation step.
 #include <cstddef>

@@ -108,7 +108,7 @@ void VideoEncoder::write_frame(std::span<const std::uint8_t> rgba) {
   try {
     ffmpeg_->write_stdin(rgba.data(), rgba.size());
   } catch (const RenderError&) {
-    // issue 15, class 12: a stop that reached ffmpeg and shoal together is not a write error.
+    // A stop that reached ffmpeg and shoal together is not a write error.
     if (!run_is_stopping()) throw;
     stopped_ = true;
     return;

@@ -1,8 +1,9 @@
 #pragma once
 // The backend seam: what runs a step. The run loop (run/run.cpp) and Simulation talk to the
-// fleet only through this interface; a backend owns the state wherever it lives (CPU memory
-// today; GPU buffers or the ranks of an MPI decomposition later) and hands it out as a read-only
-// FleetState (a readback for a backend whose state lives elsewhere). See docs/architecture.md.
+// fleet only through this interface; a backend owns the state wherever it lives (CPU memory for
+// CpuBackend, GPU buffers for gpu::GpuBackend, the ranks of an MPI decomposition for
+// mpi::MpiBackend) and hands it out as a read-only FleetState (a readback for a backend whose
+// state lives elsewhere). See docs/architecture.md.
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -123,7 +124,7 @@ class Backend {
   /// thread before it waits for the output thread. Nothing to do by default.
   virtual void finish_snapshots() {}
 
-  /// Metrics of the current state (MODEL.md s9) at navigation step `step`, time t, with `captures`
+  /// Metrics of the current state (docs/model.md s9) at navigation step `step`, time t, with `captures`
   /// so far; the result does not depend on the thread count.
   virtual StepMetrics metrics(std::int64_t step, double t, std::int64_t captures) = 0;
 

@@ -34,7 +34,7 @@ void initialize_fleet(const SceneParams& p, FleetState& s) {
       s.mode[i] = static_cast<std::uint8_t>(nav ? kernels::Mode::kForage : kernels::Mode::kEvade);
     }
   } else {
-    // [choice, MODEL.md s8] a square lattice of spacing fleet.spacing from the origin corner, with
+    // [choice, docs/model.md s8] a square lattice of spacing fleet.spacing from the origin corner, with
     // a seeded uniform jitter of half-width fleet.jitter.
     const auto n = static_cast<std::size_t>(p.fleet.count);
     s.resize(n, nav);

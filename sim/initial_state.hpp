@@ -1,5 +1,5 @@
 #pragma once
-// The initial state of a scene (MODEL.md s8), the same for every backend.
+// The initial state of a scene (docs/model.md s8), the same for every backend.
 #include "scene/scene.hpp"
 #include "sim/fleet_state.hpp"
 

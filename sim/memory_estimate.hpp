@@ -25,8 +25,8 @@ std::uint64_t estimated_bytes_per_agent(const SceneParams& p);
 /// Bytes the per-agent trajectory file (agents.csv or agents.h5, uncompressed) will need.
 std::uint64_t estimated_trajectory_bytes(const SceneParams& p);
 
-/// Bytes every output of a run will need on disk (issue 15: the up-front check counted only the
-/// trajectory, and a 1e9-step run's metrics.csv alone would have needed 200 GB).
+/// Bytes every output of a run will need on disk, each counted: a 1e9-step run's metrics.csv alone
+/// would need 200 GB, which a check of the trajectory alone would miss.
 struct OutputBytes {
   std::uint64_t trajectory = 0;  ///< agents.csv or agents.h5 (estimated_trajectory_bytes)
   std::uint64_t metrics = 0;     ///< metrics.csv: one row of about 300 characters per navigation step

@@ -27,7 +27,7 @@ class SimulationError : public std::runtime_error {
 /// A scene being simulated.
 class Simulation {
  public:
-  /// Builds the initial state of the scene (MODEL.md s8) on the backend the scene asks for.
+  /// Builds the initial state of the scene (docs/model.md s8) on the backend the scene asks for.
   explicit Simulation(Scene scene);
   ~Simulation();
   Simulation(const Simulation&) = delete;

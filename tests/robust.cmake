@@ -6,13 +6,13 @@ shoal_add_test(test_robust_hashes SOURCES test_robust_hashes.cpp LABELS unit)
 shoal_add_test(test_robust_cli SOURCES test_robust_cli.cpp LABELS unit LIBS nlohmann_json::nlohmann_json HDF5::HDF5)
 add_dependencies(test_robust_cli shoal)
 add_subdirectory(${PROJECT_SOURCE_DIR}/fuzz ${CMAKE_BINARY_DIR}/fuzz)
-# Hostile input (issue 15): special files, control characters, deep keys, fonts, checkpoint contents.
+# Hostile input (docs/robustness.md): special files, control characters, deep keys, fonts, checkpoint contents.
 shoal_add_test(test_robust_input SOURCES test_robust_input.cpp LABELS robust)
 add_dependencies(test_robust_input shoal)
 if(TARGET shoal_render)
   target_link_libraries(test_robust_input PRIVATE shoal_render)
   target_compile_definitions(test_robust_input PRIVATE SHOAL_TEST_RENDER=1)
 endif()
-# Runs under a hostile operator (issue 15): repeated stop signals, two writers, planted links.
+# Runs under a hostile operator (docs/robustness.md): repeated stop signals, two writers, planted links.
 shoal_add_test(test_robust_run SOURCES test_robust_run.cpp LABELS robust LIBS nlohmann_json::nlohmann_json HDF5::HDF5)
 add_dependencies(test_robust_run shoal)

@@ -15,7 +15,7 @@ double deg_wrap(double d) { return wrap_angle(d * kDeg) / kDeg; }
 }  // namespace
 
 TEST(Evasion, SideRuleAgreesWithTheLiteralTableWhereTheTableIsUnambiguous) {
-  // MODEL.md s5: draws where the predator approaches and its heading differs from the bearing
+  // docs/model.md s5: draws where the predator approaches and its heading differs from the bearing
   // predator -> agent by less than 90 deg, without the two straddling the +-180 deg cut.
   std::mt19937_64 rng(42);
   std::uniform_real_distribution<double> pos(-50, 50), ang(-180, 180), speed(0.1, 3);

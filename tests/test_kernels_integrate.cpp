@@ -65,7 +65,7 @@ TEST(Arc, IsTheExactSolutionForConstantInputs) {
 }
 
 TEST(Arc, FollowsAStraightLineExactly) {
-  // MODEL.md s2: the reference point at time t is (x0 + v t cos th, y0 + v t sin th).
+  // docs/model.md s2: the reference point at time t is (x0 + v t cos th, y0 + v t sin th).
   std::vector<double> x{1.1}, y{1.1}, th{1.0471975511965976}, v{1.0}, w{0.0};
   const kernels::ArcView a{x, y, th, v, w};
   for (int k = 0; k < 4000; ++k) kernels::arc(a, 0.01);

@@ -1,4 +1,4 @@
-// Neighbourhoods N_k (MODEL.md s3) from the cell list against the O(N^2) reference.
+// Neighbourhoods N_k (docs/model.md s3) from the cell list against the O(N^2) reference.
 #include <gtest/gtest.h>
 #include <omp.h>
 

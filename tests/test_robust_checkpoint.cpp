@@ -148,7 +148,7 @@ TEST(Checkpoint, RefusesCorruptTruncatedAndForeignFiles) {
   future[8] = 3;  // format version 3
   EXPECT_EQ(error_of(future), "ck.bin: checkpoint format version 3, this shoal reads version 2");
   std::string old = good;
-  old[8] = 1;  // version 1: no run id, no output hashes (issue 15, class 1)
+  old[8] = 1;  // version 1: no run id, no output hashes (the format before runs were bound to their folder)
   EXPECT_EQ(error_of(old), "ck.bin: checkpoint format version 1, this shoal reads version 2");
 }
 

@@ -1,6 +1,6 @@
-// Hostile input (issue 15): paths with control characters (class 4), special, huge, deep or empty
-// input files (classes 5 and 6), control characters in --set values (class 9), checkpoints whose
-// checksum is valid but whose contents are not (class 1, the reader's part), fonts, allocation
+// Hostile input (docs/robustness.md): paths with control characters, special, huge, deep or empty
+// input files, control characters in --set values, checkpoints whose
+// checksum is valid but whose contents are not (the reader's part), fonts, allocation
 // failures, validate against run, ffmpeg URLs and the seed's maximum (the minor items).
 #include <gtest/gtest.h>
 #include <openssl/evp.h>

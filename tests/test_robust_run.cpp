@@ -1,5 +1,5 @@
-// Runs under a hostile operator (issue 15): a second and third stop signal (class 3), two
-// processes writing one folder (class 8), links planted at the temporary names (class 11).
+// Runs under a hostile operator (docs/robustness.md): a second and third stop signal, two
+// processes writing one folder, links planted at the temporary names.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <hdf5.h>

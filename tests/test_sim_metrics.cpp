@@ -1,4 +1,4 @@
-// sim/metrics.cpp against a plain O(N^2) recomputation of MODEL.md s9 on running fleets (counts,
+// sim/metrics.cpp against a plain O(N^2) recomputation of docs/model.md s9 on running fleets (counts,
 // components and the minimum pair distance exactly; the float sums to rounding), and bitwise the
 // same on 1, 2 and 7 threads.
 #include <gtest/gtest.h>

@@ -90,7 +90,7 @@ TEST(FeedbackLinearization, TracksAStraightLineWithExponentialDecay) {
 }
 
 TEST(FeedbackLinearization, LiteralFormLagsTheMovingReference) {
-  // MODEL.md s7: (5.10) drops x_d', so the loop settles at zeta = -a1 x_d' / a2 behind the point.
+  // docs/model.md s7: (5.10) drops x_d', so the loop settles at zeta = -a1 x_d' / a2 behind the point.
   sim::Simulation s(sim::parse_scene(test::single_agent_toml(0, 1, 30, 0, 0, 0, 1.0, ""), "fl",
                                      {"control.law=feedback_linearization", "control.fl_variant=literal"}));
   run_until(s, 40.0, [](const sim::Simulation&) {});
