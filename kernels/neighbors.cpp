@@ -1,3 +1,7 @@
+// The kNN query (kernels/neighbors.hpp): the shared-window candidate walk, the scalar ranks and
+// the AVX2 and AVX-512 lane queries. Over 600 lines on purpose: the three paths share the
+// candidate gathering and the inline helpers of the anonymous namespace below, which a split
+// would have to expose in a header that only this file needs.
 #include "kernels/neighbors.hpp"
 
 #include <algorithm>

@@ -1,5 +1,6 @@
 // Runs under a hostile operator (docs/robustness.md): a second and third stop signal, two
-// processes writing one folder, links planted at the temporary names.
+// processes writing one folder, links planted at the temporary names. Over 600 lines on purpose:
+// one binary per ctest group, its cases sharing the child-process and folder helpers at the top.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <hdf5.h>
