@@ -1,7 +1,7 @@
 // Pixels of rendered frames: agents light the expected pixels in their mode's colour, an empty
 // scene is only background, the overlay is not empty, predator, rings, food, trails and links
 // land where the geometry says. Runs on llvmpipe in CI. Over 600 lines on purpose: every case
-// shares one GL context and the pixel probes at the top, and a context costs a second to make.
+// shares the renderer set-up and the pixel probes at the top.
 #include <gtest/gtest.h>
 
 #include <omp.h>
