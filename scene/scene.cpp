@@ -107,12 +107,12 @@ void read_agents(const toml::node& node, SceneParams& p, const std::string& orig
 
 }  // namespace
 
-std::int64_t Scene::steps() const {
-  return static_cast<std::int64_t>(std::llround(params.scene.duration / params.scene.dt));
+std::int64_t navigation_steps(const SceneParams& p) {
+  return static_cast<std::int64_t>(std::llround(p.scene.duration / p.scene.dt));
 }
 
-std::int64_t Scene::agent_count() const {
-  return params.fleet.layout == Layout::kList ? static_cast<std::int64_t>(params.agents.size()) : params.fleet.count;
+std::int64_t agent_count(const SceneParams& p) {
+  return p.fleet.layout == Layout::kList ? static_cast<std::int64_t>(p.agents.size()) : p.fleet.count;
 }
 
 void check_scene(const SceneParams& p, const std::string& origin) { check_scene(p, origin, KeyLocations{}); }

@@ -164,6 +164,14 @@ struct SceneParams {
   } video;
 };
 
+/// Navigation steps in a run of these parameters: duration / dt, rounded to the nearest integer.
+/// The one definition (Scene::steps, the step clock and the estimates all use it).
+std::int64_t navigation_steps(const SceneParams& p);
+/// Agents in the fleet: the [[agents]] tables of a list, else fleet.count.
+std::int64_t agent_count(const SceneParams& p);
+/// Control substep h = dt / substeps, s: the one definition.
+inline double control_substep(const SceneParams& p) { return p.scene.dt / static_cast<double>(p.scene.substeps); }
+
 /// Where each key was given: "file:line" for a key of the scene file, "--set key=value" for an
 /// override ("agents" for the [[agents]] array).
 using KeyLocations = std::map<std::string, std::string>;
@@ -178,12 +186,12 @@ struct Scene {
   KeyLocations where;                  ///< where each key was given, for checks made after loading
   SceneParams params;
 
-  /// Navigation steps in the run: duration / dt, rounded to the nearest integer.
-  std::int64_t steps() const;
+  /// Navigation steps in the run (navigation_steps).
+  std::int64_t steps() const { return navigation_steps(params); }
   /// Number of agents.
-  std::int64_t agent_count() const;
-  /// Control substep h = dt / substeps, s.
-  double h() const { return params.scene.dt / static_cast<double>(params.scene.substeps); }
+  std::int64_t agent_count() const { return shoal::sim::agent_count(params); }
+  /// Control substep h = dt / substeps, s (control_substep).
+  double h() const { return control_substep(params); }
 };
 
 /// Loads and validates a scene file, then applies the overrides ("key=value", same checks).

@@ -32,7 +32,7 @@ std::uint64_t estimated_bytes_per_agent(const SceneParams& p) {
 }
 
 std::uint64_t estimated_memory_bytes(const SceneParams& p) {
-  const std::uint64_t n = p.fleet.layout == Layout::kList ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
+  const auto n = static_cast<std::uint64_t>(agent_count(p));
   // Plus a fixed allowance for the program itself.
   return n * estimated_bytes_per_agent(p) + (64ull << 20);
 }
@@ -53,7 +53,7 @@ void check_sizes(const Scene& scene) {
     throw SceneError(at_key({"fleet.count", "agents", "navigation.n_max"}) + "the fleet needs about " +
                      std::to_string(need >> 20) + " MiB, more than the address-space limit (ulimit -v) of " +
                      std::to_string(limit >> 20) + " MiB");
-  const std::uint64_t n = p.fleet.layout == Layout::kList ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
+  const auto n = static_cast<std::uint64_t>(agent_count(p));
   if (p.output.agents && p.output.format == OutputFormat::kCsv && n > static_cast<std::uint64_t>(p.output.agents_max))
     throw SceneError(at_key({"fleet.count", "agents", "output.agents_max", "output.format", "output.agents"}) +
                      "output.agents: the fleet has " + std::to_string(n) +
@@ -63,8 +63,8 @@ void check_sizes(const Scene& scene) {
 
 std::uint64_t estimated_trajectory_bytes(const SceneParams& p) {
   if (!p.output.agents) return 0;
-  const std::uint64_t n = p.fleet.layout == Layout::kList ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
-  const double substeps = std::round(p.scene.duration / p.scene.dt) * static_cast<double>(p.scene.substeps);
+  const auto n = static_cast<std::uint64_t>(agent_count(p));
+  const double substeps = static_cast<double>(navigation_steps(p)) * static_cast<double>(p.scene.substeps);
   const double rows = (std::floor(substeps / static_cast<double>(p.output.every)) + 1.0) * static_cast<double>(n);
   // agents.csv: 17 fields, about 300 characters a row; agents.h5: 13 doubles and a byte, uncompressed.
   const double per_row = p.output.format == OutputFormat::kHdf5 ? 105.0 : 300.0;
@@ -89,8 +89,8 @@ std::uint64_t OutputBytes::total() const {
 
 OutputBytes estimated_output_bytes(const SceneParams& p) {
   OutputBytes o;
-  const std::uint64_t n = p.fleet.layout == Layout::kList ? p.agents.size() : static_cast<std::uint64_t>(p.fleet.count);
-  const double steps = std::round(p.scene.duration / p.scene.dt);
+  const auto n = static_cast<std::uint64_t>(agent_count(p));
+  const auto steps = static_cast<double>(navigation_steps(p));
   o.trajectory = estimated_trajectory_bytes(p);
   o.metrics = saturate((steps + 1.0) * 300.0);
   if (p.predator.enabled) {

@@ -2,7 +2,9 @@
 // The step clock: every count and cadence of a run, resolved once when the run starts. Time is
 // counted in control substeps; a navigation step is `substeps` of them. The run loop asks the
 // clock for the next substep at which something is due and what is due there, advances the
-// backend to it and serves it (docs/architecture.md). Nothing else derives h, steps or cadences.
+// backend to it and serves it (docs/architecture.md). The counts themselves have one definition
+// each, beside the parameters (navigation_steps, control_substep: scene/scene.hpp); the cadences
+// are resolved here, and nothing else derives either.
 #include <cstdint>
 #include <vector>
 
