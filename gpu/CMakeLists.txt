@@ -32,6 +32,7 @@ list(TRANSFORM SHOAL_GPU_SHADERS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VAR
 list(APPEND SHOAL_GPU_SHADER_PATHS ${PROJECT_SOURCE_DIR}/kernels/agent_math.hpp
      ${PROJECT_SOURCE_DIR}/kernels/navigation_agent.hpp ${PROJECT_SOURCE_DIR}/kernels/fleet_summary.hpp
      ${PROJECT_SOURCE_DIR}/kernels/metrics_agent.hpp ${PROJECT_SOURCE_DIR}/kernels/density_splat.hpp)
+list(APPEND SHOAL_GPU_SHADER_PATHS ${PROJECT_SOURCE_DIR}/kernels/capture_agent.hpp)
 set(SHOAL_GPU_EMBEDDED ${CMAKE_CURRENT_BINARY_DIR}/shaders_embedded.cpp)
 add_custom_command(
   OUTPUT ${SHOAL_GPU_EMBEDDED}

@@ -20,10 +20,10 @@
 #include "kernels/fleet_summary.hpp"
 #include "kernels/neighbors.hpp"
 #include "kernels/parallel.hpp"
-#include "sim/cpu_backend.hpp"
 #include "sim/grid_buffers.hpp"
 #include "sim/metrics.hpp"
 #include "sim/navigator.hpp"
+#include "sim/substeps.hpp"
 
 namespace shoal::gpu {
 
@@ -261,9 +261,8 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     current_ = 0;
     poll_rows(false);  // the run read its result back: the copies queued before it have landed
     // The predator is one UAV that the fleet's kernels never write: its substeps run here on the
-    // host mirror, as the CPU backend runs them.
-    const int predator_substeps = flagged < 0 ? k : flagged + 1;
-    for (int i = 0; i < predator_substeps; ++i) sim::predator_substep(state_.predator, control_, control_.h);
+    // host mirror, the CPU backend's code.
+    sim::predator_substeps(state_.predator, control_, k, flagged);
     return flagged;
   }
   std::optional<sim::FlaggedAgent> first_flag() override {

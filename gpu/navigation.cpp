@@ -95,7 +95,7 @@ std::int64_t NavigationKernels::captures(const ZohBuffers& zoh, const ColumnBuff
   g.set("r2", radius * radius);
   g.set("remove_captured", static_cast<std::int32_t>(remove));
   zoh.plant.bind(0), active.bind(1), b.caught.bind(2), zoh.modes.bind(3), b.counter.bind(4);
-  g.dispatch(b.n, kLocalSize);
+  g.dispatch((b.n + 3) / 4, kLocalSize);  // an invocation a word: four agents' bytes
   std::uint32_t count = 0;
   b.counter.download(0, std::span<std::uint32_t>(&count, 1));
   return static_cast<std::int64_t>(count);

@@ -12,8 +12,6 @@
 #include <string_view>
 #include <type_traits>
 
-#include "kernels/integrate.hpp"
-#include "sim/cpu_backend.hpp"
 #include "sim/grid_buffers.hpp"
 #include "sim/initial_state.hpp"
 #include "sim/navigator.hpp"
@@ -162,14 +160,51 @@ void command(std::int64_t op, std::int64_t a = 0, std::int64_t b = 0) {
   check(MPI_Bcast(c, 3, MPI_INT64_T, 0, MPI_COMM_WORLD), "MPI_Bcast (command)");
 }
 
+// The reductions of the shared steps (sim::FleetParts) over the ranks, each one collective.
+class RankParts final : public sim::FleetParts {
+ public:
+  explicit RankParts(int size) : size_(static_cast<std::size_t>(size)) {}
+  int first_flagged_substep(int mine) override {
+    int local = mine < 0 ? std::numeric_limits<int>::max() : mine, global = 0;
+    {
+      CommTimer t;
+      check(MPI_Allreduce(&local, &global, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD), "MPI_Allreduce (flags)");
+    }
+    return global == std::numeric_limits<int>::max() ? -1 : global;
+  }
+  sim::PredatorTarget nearest(const sim::PredatorTarget& mine) override {
+    const double local[4] = {mine.d2, static_cast<double>(mine.id), mine.x, mine.y};
+    std::vector<double> all(4 * size_);
+    {
+      CommTimer t;
+      check(MPI_Allgather(local, 4, MPI_DOUBLE, all.data(), 4, MPI_DOUBLE, MPI_COMM_WORLD), "MPI_Allgather (nearest)");
+    }
+    std::size_t best = size_;
+    for (std::size_t r = 0; r < size_; ++r) {
+      if (all[4 * r + 1] < 0) continue;
+      if (best == size_ || all[4 * r] < all[4 * best] ||
+          (all[4 * r] == all[4 * best] && all[4 * r + 1] < all[4 * best + 1]))
+        best = r;
+    }
+    if (best == size_) return {};
+    return {all[4 * best], static_cast<std::int64_t>(all[4 * best + 1]), all[4 * best + 2], all[4 * best + 3]};
+  }
+  std::int64_t captures(std::int64_t mine) override {
+    std::int64_t total = 0;
+    CommTimer t;
+    check(MPI_Allreduce(&mine, &total, 1, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD), "MPI_Allreduce (captures)");
+    return total;
+  }
+
+ private:
+  std::size_t size_;
+};
+
 }  // namespace
 
 // ---- Domain -------------------------------------------------------------------------------------
 
-Domain::Domain(const sim::SceneParams& p, const sim::FleetState& initial)
-    : p_(p),
-      control_(sim::control_params(p)),
-      fused_(control_.law == kernels::ControlLaw::kBackstepping && p.scene.integrator == sim::Integrator::kZoh) {
+Domain::Domain(const sim::SceneParams& p, const sim::FleetState& initial) : p_(p), substeps_(p) {
   MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
   MPI_Comm_size(MPI_COMM_WORLD, &size_);
   n_ = initial.n;
@@ -362,61 +397,20 @@ std::int64_t Domain::navigate(std::int64_t step) {
   stats_.owned_sum += static_cast<double>(n_owned);
   stats_.ghost_sum += static_cast<double>(m - n_owned);
 
-  // 3. The fleet's navigation (steps 1-4 of Navigator::navigate) on owned + ghosts.
+  // 3. The fleet's navigation on owned + ghosts, then the predator: its nearest active agent over
+  // all ranks by (d^2, id), captures of owned agents summed (RankParts); its reference,
+  // replicated on every rank.
   if (!navigator_)
     navigator_ = std::make_unique<sim::Navigator>(p_, m);
   else
     navigator_->resize(m);
   sim::Navigator& navigator = *navigator_;
   navigator.set_agent_ids(lid);
-  const kernels::GridView g = navigator.navigate_fleet(L, step);
-
-  // 4. The predator: its nearest active agent over all ranks by (d^2, id), captures of owned
-  // agents summed; then its reference, replicated on every rank.
   std::int64_t captures = 0;
-  sim::PredatorState& q = L.predator;
-  if (q.active) {
-    const std::int32_t t = kernels::nearest(g, q.x, q.y);
-    double mine[4] = {std::numeric_limits<double>::infinity(), -1.0, 0.0, 0.0};
-    if (t >= 0) {
-      const auto ti = static_cast<std::size_t>(t);
-      const double dx = L.x[ti] - q.x, dy = L.y[ti] - q.y;
-      mine[0] = dx * dx + dy * dy;
-      mine[1] = static_cast<double>(lid[ti]);
-      mine[2] = L.x[ti];
-      mine[3] = L.y[ti];
-    }
-    std::vector<double> all(4 * P);
-    std::int64_t caught = 0;
-    kernels::for_each_within(g, q.x, q.y, p_.predator.capture_radius, [&](std::int32_t id, double, double, double) {
-      const auto i = static_cast<std::size_t>(id);
-      if (!owned[i]) return;  // its owner counts it
-      if (!L.caught[i]) {
-        L.caught[i] = 1;
-        ++caught;
-      }
-      if (p_.predator.remove_captured) L.mode[i] = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
-    });
-    {
-      CommTimer tm;
-      check(MPI_Allgather(mine, 4, MPI_DOUBLE, all.data(), 4, MPI_DOUBLE, MPI_COMM_WORLD), "MPI_Allgather (nearest)");
-      check(MPI_Allreduce(&caught, &captures, 1, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD), "MPI_Allreduce (captures)");
-    }
-    std::size_t best = P;
-    for (std::size_t r = 0; r < P; ++r) {
-      if (all[4 * r + 1] < 0) continue;
-      if (best == P || all[4 * r] < all[4 * best] ||
-          (all[4 * r] == all[4 * best] && all[4 * r + 1] < all[4 * best + 1]))
-        best = r;
-    }
-    if (best == P)
-      sim::predator_reference(p_, step, -1, 0.0, 0.0, q);
-    else
-      sim::predator_reference(p_, step, static_cast<std::int64_t>(all[4 * best + 1]), all[4 * best + 2],
-                              all[4 * best + 3], q);
-  }
+  RankParts parts(size_);
+  navigator.navigate(L, step, captures, owned, &parts);
 
-  // 5. Keep the owned agents (the new ownership), their rows in global ids.
+  // 4. Keep the owned agents (the new ownership), their rows in global ids.
   fit(own_, n_owned, nav_);
   own_.predator = L.predator;
   own_id_.resize(n_owned);
@@ -453,40 +447,8 @@ std::int64_t Domain::navigate(std::int64_t step) {
 int Domain::advance(int k, bool first) {
   g_comm_s = 0;
   const double t_start = MPI_Wtime();
-  sim::FleetState& s = own_;
-  int flagged = -1;
-  if (fused_) {
-    // Per agent: an agent that raises a flag stops there, the others go on (as in one process).
-    const int mine = s.n > 0 ? kernels::zoh_substeps(control_, s.zoh_view(), k, first) : -1;
-    int local = mine < 0 ? std::numeric_limits<int>::max() : mine, global = 0;
-    {
-      CommTimer t;
-      check(MPI_Allreduce(&local, &global, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD), "MPI_Allreduce (flags)");
-    }
-    flagged = global == std::numeric_limits<int>::max() ? -1 : global;
-  } else {
-    // One process stops every agent after the first substep in which any flagged: so do all ranks.
-    for (int i = 0; i < k && flagged < 0; ++i) {
-      if (s.n > 0) {
-        kernels::ControlView cv = s.control_view();
-        if (p_.scene.integrator == sim::Integrator::kRk4) {
-          kernels::closed_loop_rk4(control_, cv, {s.x, s.y, s.theta});
-        } else {
-          kernels::control(control_, cv);
-          kernels::arc(s.plant_view(), control_.h);
-        }
-        kernels::arc(s.reference_view(), control_.h);
-      }
-      int any = sim::first_flagged(s.flags).has_value() ? 1 : 0, all = 0;
-      {
-        CommTimer t;
-        check(MPI_Allreduce(&any, &all, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD), "MPI_Allreduce (flags)");
-      }
-      if (all) flagged = i;
-    }
-  }
-  const int predator_substeps = flagged < 0 ? k : flagged + 1;
-  for (int i = 0; i < predator_substeps; ++i) sim::predator_substep(s.predator, control_, control_.h);
+  RankParts parts(size_);
+  const int flagged = substeps_.advance(own_, k, first, &parts);
   stats_.comm_s += g_comm_s;
   stats_.advance_s += MPI_Wtime() - t_start - g_comm_s;
   return flagged;

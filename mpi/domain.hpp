@@ -12,10 +12,10 @@
 #include <optional>
 #include <vector>
 
-#include "kernels/control.hpp"
 #include "scene/scene.hpp"
 #include "sim/backend.hpp"
 #include "sim/fleet_state.hpp"
+#include "sim/substeps.hpp"
 
 namespace shoal::sim {
 class Navigator;
@@ -84,11 +84,10 @@ class Domain {
   int rank_ = 0, size_ = 1;
   std::size_t n_ = 0, n_max_ = 0;
   bool nav_ = false;
-  double halo_ = 0;  // ghost width W, m
-  kernels::ControlParams control_;
-  bool fused_ = false;
-  std::vector<double> cuts_;  // size_ - 1 ascending cuts; rank r owns [cuts[r-1], cuts[r])
-  sim::FleetState own_;       // owned agents in increasing global id
+  double halo_ = 0;              // ghost width W, m
+  sim::FleetSubsteps substeps_;  // the CPU backend's substeps, the flags reduced over the ranks
+  std::vector<double> cuts_;     // size_ - 1 ascending cuts; rank r owns [cuts[r-1], cuts[r])
+  sim::FleetState own_;          // owned agents in increasing global id
   std::vector<std::uint64_t> own_id_;
   std::vector<std::int32_t> own_rows_;  // n_max global ids per owned agent (-1 = none)
   std::vector<std::uint8_t> own_count_, own_active_;

@@ -14,6 +14,7 @@ add_library(shoal_sim STATIC
   simulation.cpp
   state_hash.cpp
   step_clock.cpp
+  substeps.cpp
 )
 shoal_include_root(shoal_sim sim)
 target_link_libraries(shoal_sim PUBLIC shoal_scene shoal_options)

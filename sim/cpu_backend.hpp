@@ -3,19 +3,12 @@
 // order of a step (docs/architecture.md).
 #include <memory>
 
-#include "kernels/control.hpp"
 #include "sim/backend.hpp"
+#include "sim/substeps.hpp"
 
 namespace shoal::sim {
 
 class Navigator;  // the fleet's navigation step (ch. 4), sim/navigator.hpp
-
-/// Builds the control kernel's parameters from a scene (gains, law, limits, h).
-kernels::ControlParams control_params(const SceneParams& p);
-
-/// One control substep of h seconds of the predator (4.34): backstepping with the evasion gains,
-/// plant and reference on their arcs (no-op when inactive).
-void predator_substep(PredatorState& q, const kernels::ControlParams& control, double h);
 
 /// Today's kernels on the CPU cores.
 class CpuBackend final : public Backend {
@@ -39,8 +32,7 @@ class CpuBackend final : public Backend {
  private:
   const SceneParams& p_;
   FleetState state_;
-  kernels::ControlParams control_;
-  bool fused_;  // backstepping on the zero-order hold: the fused trig-free substep kernel
+  FleetSubsteps substeps_;
   std::unique_ptr<Navigator> navigator_;
 };
 

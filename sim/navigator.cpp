@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "kernels/agent_math.hpp"
+#include "kernels/capture_agent.hpp"
 #include "kernels/neighbors.hpp"
 #include "kernels/parallel.hpp"
 
@@ -112,10 +113,11 @@ void Navigator::diffuse(FleetState& s, const kernels::SensingParams& sp, Column<
   kernels::combine(weights_, cv);
 }
 
-void Navigator::navigate(FleetState& s, std::int64_t step, std::int64_t& captures) {
+void Navigator::navigate(FleetState& s, std::int64_t step, std::int64_t& captures,
+                         std::span<const std::uint8_t> counted, FleetParts* parts) {
   const kernels::GridView g = navigate_fleet(s, step);
-  // 5. The predator: captures, then its reference (4.34).
-  if (s.predator.active) predator_step(s, g, step, captures);
+  // 5. The predator: its target, captures, then its reference (4.34).
+  if (s.predator.active) captures += predator_step(p_, s, g, step, ids_, counted, parts);
 }
 
 kernels::GridView Navigator::navigate_fleet(FleetState& s, std::int64_t step) {
@@ -187,22 +189,44 @@ kernels::GridView Navigator::navigate_fleet(FleetState& s, std::int64_t step) {
   return g;
 }
 
-void Navigator::predator_step(FleetState& s, const kernels::GridView& g, std::int64_t step, std::int64_t& captures) {
+std::int64_t capture_agents(const SceneParams& p, const kernels::GridView& g, double qx, double qy,
+                            std::span<std::uint8_t> caught, std::span<std::uint8_t> mode,
+                            std::span<const std::uint8_t> counted) {
+  const double radius = p.predator.capture_radius, r2 = radius * radius;
+  const int remove = p.predator.remove_captured ? 1 : 0;
+  std::int64_t fresh = 0;
+  // The cell list holds the active agents; its window visits those with d2 <= r2.
+  kernels::for_each_within(g, qx, qy, radius, [&](std::int32_t id, double, double, double d2) {
+    const auto i = static_cast<std::size_t>(id);
+    if (!counted.empty() && counted[i] == 0) return;  // another part's agent: that part counts it
+    int c = caught[i], m = mode[i];
+    fresh += kernels::capture_agent(d2, r2, remove, c, m);
+    caught[i] = static_cast<std::uint8_t>(c);
+    mode[i] = static_cast<std::uint8_t>(m);
+  });
+  return fresh;
+}
+
+std::int64_t predator_step(const SceneParams& p, FleetState& s, const kernels::GridView& g, std::int64_t step,
+                           std::span<const std::uint64_t> ids, std::span<const std::uint8_t> counted,
+                           FleetParts* parts) {
   PredatorState& q = s.predator;
   // [choice] it finds the nearest active agent (ties by id) by the true positions: "it searches for
-  // the closest UAV and tracks only that node at a time".
-  const std::int32_t target = kernels::nearest(g, q.x, q.y);
-  // Captures: every agent within the capture radius counts once; removed only if the scene asks.
-  kernels::for_each_within(g, q.x, q.y, p_.predator.capture_radius, [&](std::int32_t id, double, double, double) {
-    const auto i = static_cast<std::size_t>(id);
-    if (!s.caught[i]) {
-      s.caught[i] = 1;
-      ++captures;
-    }
-    if (p_.predator.remove_captured) s.mode[i] = static_cast<std::uint8_t>(kernels::Mode::kCaptured);
-  });
-  predator_reference(p_, step, target, target < 0 ? 0.0 : s.x[static_cast<std::size_t>(target)],
-                     target < 0 ? 0.0 : s.y[static_cast<std::size_t>(target)], q);
+  // the closest UAV and tracks only that node at a time". This part's nearest first (ties by index,
+  // which is increasing id), then the fleet's by (d2, id).
+  PredatorTarget target;
+  if (const std::int32_t t = kernels::nearest(g, q.x, q.y); t >= 0) {
+    const auto ti = static_cast<std::size_t>(t);
+    const double dx = s.x[ti] - q.x, dy = s.y[ti] - q.y;
+    target = {dx * dx + dy * dy, ids.empty() ? t : static_cast<std::int64_t>(ids[ti]), s.x[ti], s.y[ti]};
+  }
+  std::int64_t captures = capture_agents(p, g, q.x, q.y, s.caught, s.mode, counted);
+  if (parts != nullptr) {
+    target = parts->nearest(target);
+    captures = parts->captures(captures);
+  }
+  predator_reference(p, step, target.id, target.id < 0 ? 0.0 : target.x, target.id < 0 ? 0.0 : target.y, q);
+  return captures;
 }
 
 void predator_reference(const SceneParams& p, std::int64_t step, std::int64_t target, double tx, double ty,

@@ -11,6 +11,7 @@
 #include "kernels/navigation.hpp"
 #include "scene/scene.hpp"
 #include "sim/column.hpp"
+#include "sim/fleet_parts.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/grid_buffers.hpp"
 
@@ -24,9 +25,28 @@ void update_target_estimate(const SceneParams& p, std::int64_t step, double tx, 
 
 /// The predator's reference (4.34) once its target is known: `target` (-1: none) at (tx, ty),
 /// `retarget` when it changed this step; sets q.target, its estimate and its reference. Shared by
-/// Navigator and the MPI domains (mpi/), which find the target by a global reduction.
+/// predator_step and the GPU backend, which finds the target on the device.
 void predator_reference(const SceneParams& p, std::int64_t step, std::int64_t target, double tx, double ty,
                         PredatorState& q);
+
+/// The captures of a predator at (qx, qy) on the cell list g of this step's active agents: the
+/// capture rule (kernels/capture_agent.hpp) for each within predator.capture_radius, on the
+/// columns `caught` and `mode`. `counted` (empty: every agent) marks the agents this part of a
+/// split fleet counts and changes (an MPI rank's owned agents; a ghost is its owner's). Returns
+/// the new captures.
+std::int64_t capture_agents(const SceneParams& p, const kernels::GridView& g, double qx, double qy,
+                            std::span<std::uint8_t> caught, std::span<std::uint8_t> mode,
+                            std::span<const std::uint8_t> counted = {});
+
+/// The predator's part of navigation step `step`, after the fleet's, on the cell list g of s's
+/// active agents: its target (the nearest active agent by the true positions, ties by id), the
+/// captures (capture_agents), then its reference (predator_reference). `ids`: the global ids of
+/// s's agents (empty: the index); `counted` as for capture_agents; `parts` (null: s is the whole
+/// fleet) reduces the target and the captures over the parts of a split fleet. Returns the new
+/// captures of the whole fleet.
+std::int64_t predator_step(const SceneParams& p, FleetState& s, const kernels::GridView& g, std::int64_t step,
+                           std::span<const std::uint64_t> ids = {}, std::span<const std::uint8_t> counted = {},
+                           FleetParts* parts = nullptr);
 
 /// The fish-prey parameters of scene p (predator_theta left 0: the step sets it).
 kernels::NavigationParams navigation_params(const SceneParams& p);
@@ -44,10 +64,13 @@ class Navigator {
   /// changes every step); the neighbour rows are reset (-1, counts 0, all active).
   void resize(std::size_t n);
   /// Navigation step `step`: updates estimates, modes, fish-prey velocities and references in s;
-  /// counts new captures into `captures`.
-  void navigate(FleetState& s, std::int64_t step, std::int64_t& captures);
+  /// counts new captures into `captures`. One part of a split fleet (an MPI domain: its agents
+  /// plus ghosts, their global ids set by set_agent_ids) passes the agents it counts captures of
+  /// and its `parts` (predator_step).
+  void navigate(FleetState& s, std::int64_t step, std::int64_t& captures, std::span<const std::uint8_t> counted = {},
+                FleetParts* parts = nullptr);
   /// Steps 1-4 of navigate (everything but the predator's step); returns the cell list built on
-  /// this step's positions. The MPI domains run it on their agents plus ghosts.
+  /// this step's positions.
   kernels::GridView navigate_fleet(FleetState& s, std::int64_t step);
   /// Global ids of the agents of the state navigate reads (keys their noise); empty: the index.
   void set_agent_ids(std::span<const std::uint64_t> ids) { ids_ = ids; }
@@ -74,7 +97,6 @@ class Navigator {
   // Adapt and combine of one estimate, (wx, wy); the predator's also keeps the estimate it
   // replaces (wp_prev) and the predator velocity (4.33) from the change.
   void diffuse(FleetState& s, const kernels::SensingParams& sp, Column<double>& wx, Column<double>& wy, bool predator);
-  void predator_step(FleetState& s, const kernels::GridView& g, std::int64_t step, std::int64_t& captures);
 
   const SceneParams& p_;
   kernels::Weights weights_;

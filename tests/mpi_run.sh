@@ -49,6 +49,16 @@ case "$case_name" in
     s="$scenes/thesis/predator_q1_49.toml"
     run_base "$s" --set scene.duration=90 --out "$dir/base"
     for np in 2 3 4; do run_np $np "$dir/np$np" "$dir/np$np.log" "$s" --set scene.duration=90; same "$dir/base" "$dir/np$np"; done
+    # Captures: each rank counts and removes only the agents it owns, the counts are summed. A
+    # radius of 6 m takes about half of predator_q3_49's fleet in 150 s (none of the base run's).
+    s="$scenes/thesis/predator_q3_49.toml"
+    cap=(--set scene.duration=150 --set predator.remove_captured=true --set predator.capture_radius=6.0)
+    run_base "$s" "${cap[@]}" --out "$dir/cap-base"
+    caught=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == "captures") c = i } END { print (c ? $c : "none") }' \
+      "$dir/cap-base/metrics.csv")
+    echo "captures in 150 s: $caught"
+    [[ "$caught" =~ ^[0-9]+$ && "$caught" -gt 0 ]] || { echo "FAIL: no captures to compare"; fail=1; }
+    for np in 2 3; do run_np $np "$dir/cap-np$np" "$dir/cap-np$np.log" "$s" "${cap[@]}"; same "$dir/cap-base" "$dir/cap-np$np"; done
     ;;
   fleet)
     # A short fleet_10k with per-agent output: agents cross the strips' borders (counted), and

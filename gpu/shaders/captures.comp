@@ -1,9 +1,11 @@
 #version 430
-// The predator's captures (Navigator::predator_step): every agent of this step's cell list (the
-// active ones) within the capture radius of the predator, d2 = dx*dx + dy*dy <= radius^2 with
-// d = x - q as kernels::for_each_within computes it, is caught once (counted by an atomicAdd of
-// ones: order-free) and, when the scene removes captured agents, its mode becomes kCaptured.
+// The predator's captures (sim::capture_agents): the capture rule of kernels/capture_agent.hpp,
+// the file the CPU includes, for every agent of this step's cell list (the active ones), with
+// d2 = dx*dx + dy*dy and d = x - q as kernels::for_each_within computes it. An invocation owns
+// one word of the byte columns, four agents' caught marks and modes, so it reads and writes them
+// with no atomics; only the count of new captures is an atomicAdd (order-free).
 #include "common.glsl"
+#include "kernels/capture_agent.hpp"
 
 layout(local_size_x = LOCAL_SIZE) in;
 
@@ -20,16 +22,23 @@ uniform double r2;  // radius * radius
 uniform int remove_captured;
 
 void main() {
-  const uint i = item_index();
-  if (i >= n || SHOAL_BYTE(active_bytes, 0u, i) == 0u) return;
-  precise double dx = plant[i] - qx;
-  precise double dy = plant[stride + i] - qy;
-  precise double d2 = dx * dx + dy * dy;
-  if (!(d2 <= r2)) return;
-  const uint sh = (i & 3u) * 8u;
-  if (((atomicOr(caught[i >> 2], 1u << sh) >> sh) & 0xffu) == 0u) atomicAdd(new_captures, 1u);
-  if (remove_captured != 0) {
-    atomicAnd(modes[i >> 2], ~(0xffu << sh));
-    atomicOr(modes[i >> 2], 2u << sh);
+  const uint w = item_index();
+  if (w >= (n + 3u) / 4u) return;
+  const uint in_list = active_bytes[w];
+  uint c_word = caught[w], m_word = modes[w];
+  int fresh = 0;
+  for (uint b = 0u; b < 4u; ++b) {
+    const uint i = 4u * w + b, sh = 8u * b;
+    if (i >= n || ((in_list >> sh) & 0xffu) == 0u) continue;
+    precise double dx = plant[i] - qx;
+    precise double dy = plant[stride + i] - qy;
+    precise double d2 = dx * dx + dy * dy;
+    int c = int((c_word >> sh) & 0xffu), m = int((m_word >> sh) & 0xffu);
+    fresh += capture_agent(d2, r2, remove_captured, c, m);
+    c_word = (c_word & ~(0xffu << sh)) | (uint(c) << sh);
+    m_word = (m_word & ~(0xffu << sh)) | (uint(m) << sh);
   }
+  caught[w] = c_word;
+  modes[w] = m_word;
+  if (fresh > 0) atomicAdd(new_captures, uint(fresh));
 }
