@@ -261,7 +261,7 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     current_ = 0;
     poll_rows(false);  // the run read its result back: the copies queued before it have landed
     // The predator is one UAV that the fleet's kernels never write: its substeps run here on the
-    // host mirror, the CPU backend's code.
+    // host mirror, with the CPU backend's code (sim/substeps.hpp).
     sim::predator_substeps(state_.predator, control_, k, flagged);
     return flagged;
   }
