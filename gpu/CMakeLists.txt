@@ -31,7 +31,8 @@ list(TRANSFORM SHOAL_GPU_SHADERS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VAR
 # C++ headers in the common subset of C++ and GLSL, included by the shaders as they are.
 list(APPEND SHOAL_GPU_SHADER_PATHS ${PROJECT_SOURCE_DIR}/kernels/agent_math.hpp
      ${PROJECT_SOURCE_DIR}/kernels/navigation_agent.hpp ${PROJECT_SOURCE_DIR}/kernels/fleet_summary.hpp
-     ${PROJECT_SOURCE_DIR}/kernels/metrics_agent.hpp ${PROJECT_SOURCE_DIR}/kernels/density_splat.hpp)
+     ${PROJECT_SOURCE_DIR}/kernels/metrics_agent.hpp ${PROJECT_SOURCE_DIR}/kernels/density_splat.hpp
+     ${PROJECT_SOURCE_DIR}/kernels/zoh_agent.hpp)
 set(SHOAL_GPU_EMBEDDED ${CMAKE_CURRENT_BINARY_DIR}/shaders_embedded.cpp)
 add_custom_command(
   OUTPUT ${SHOAL_GPU_EMBEDDED}

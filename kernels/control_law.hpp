@@ -2,9 +2,9 @@
 // The tracking laws for one agent, shared by the control kernel (zero-order hold) and the RK4
 // closed-loop integrator. Inline: each call site is inside a kernel's inner loop.
 #include <Eigen/Dense>
-#include <algorithm>
 #include <cmath>
 
+#include "kernels/agent_math.hpp"  // clamp_to
 #include "kernels/control.hpp"
 #include "kernels/unicycle.hpp"
 
@@ -55,8 +55,5 @@ inline bool feedback_linearization(const ControlParams& p, const Pose& q, double
   out.u2 = u(1);
   return true;
 }
-
-/// Clamps x to [lo, hi].
-inline double clamp_to(double x, double lo, double hi) { return std::min(std::max(x, lo), hi); }
 
 }  // namespace shoal::kernels

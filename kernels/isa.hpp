@@ -1,6 +1,6 @@
 #pragma once
 // The one instruction-set dispatch of the vectorised kernels (the kNN query in neighbors.cpp, the
-// substeps in integrate.cpp, the ATC adapt in diffusion.cpp, the potential field and reunion row in
+// substeps in zoh_lanes.cpp, the ATC adapt in diffusion.cpp, the potential field and reunion row in
 // navigation.cpp, the metrics' pair pass in sim/metrics.cpp): which copies exist, the CPU feature
 // test that picks one, and the target attributes each copy is compiled with. Every copy is the
 // same source compiled for a wider vector unit, or intrinsics doing the same IEEE operations, with

@@ -336,7 +336,8 @@ SHOAL_TARGET_AVX512 inline __m512d neg_lanes(__m512d a) {
 // x != 1 and |y / x| in [2^-29, 2^66), so that atan_poly reduces |y / x| on one of its five
 // intervals. The same IEEE operations in the same order (each interval's quotient is formed from
 // the blended numerator and denominator; the unreduced one is |y / x| / 1). `general` gets the
-// lanes of m that took this path; the others are the caller's to compute in scalar.
+// lanes of m that took this path; the others are the caller's to compute in scalar. The constants
+// are agent_math.hpp's, by name (kAtan*).
 SHOAL_TARGET_AVX512 inline __m512d atan2_lanes(__m512d y, __m512d x, __mmask8 m, __mmask8& general) {
   const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0);
   const __m512d inf = _mm512_set1_pd(std::numeric_limits<double>::infinity());
@@ -346,14 +347,14 @@ SHOAL_TARGET_AVX512 inline __m512d atan2_lanes(__m512d y, __m512d x, __mmask8 m,
   g = _mm512_mask_cmp_pd_mask(g, x, zero, _CMP_NEQ_OQ);
   g = _mm512_mask_cmp_pd_mask(g, y, zero, _CMP_NEQ_OQ);
   g = _mm512_mask_cmp_pd_mask(g, x, one, _CMP_NEQ_OQ);
-  g = _mm512_mask_cmp_pd_mask(g, q, _mm512_set1_pd(1.86264514923095703125e-09), _CMP_GE_OQ);  // 2^-29
-  g = _mm512_mask_cmp_pd_mask(g, q, _mm512_set1_pd(7.3786976294838206464e+19), _CMP_LT_OQ);   // 2^66
+  g = _mm512_mask_cmp_pd_mask(g, q, _mm512_set1_pd(kAtanTiny), _CMP_GE_OQ);
+  g = _mm512_mask_cmp_pd_mask(g, q, _mm512_set1_pd(kAtanHuge), _CMP_LT_OQ);
   general = g;
   // atan_poly(q), q > 0: the interval of s_atan.c's reduction.
-  const __mmask8 r0 = _mm512_cmp_pd_mask(q, _mm512_set1_pd(0.4375), _CMP_LT_OQ);
-  const __mmask8 lt1 = _mm512_cmp_pd_mask(q, _mm512_set1_pd(0.6875), _CMP_LT_OQ);
-  const __mmask8 lt2 = _mm512_cmp_pd_mask(q, _mm512_set1_pd(1.1875), _CMP_LT_OQ);
-  const __mmask8 lt3 = _mm512_cmp_pd_mask(q, _mm512_set1_pd(2.4375), _CMP_LT_OQ);
+  const __mmask8 r0 = _mm512_cmp_pd_mask(q, _mm512_set1_pd(kAtanSplit0), _CMP_LT_OQ);
+  const __mmask8 lt1 = _mm512_cmp_pd_mask(q, _mm512_set1_pd(kAtanSplit1), _CMP_LT_OQ);
+  const __mmask8 lt2 = _mm512_cmp_pd_mask(q, _mm512_set1_pd(kAtanSplit2), _CMP_LT_OQ);
+  const __mmask8 lt3 = _mm512_cmp_pd_mask(q, _mm512_set1_pd(kAtanSplit3), _CMP_LT_OQ);
   const __mmask8 r1 = lt1 & ~r0, r2 = lt2 & ~lt1, r3 = lt3 & ~lt2;
   const __m512d two = _mm512_set1_pd(2.0), one_half = _mm512_set1_pd(1.5);
   __m512d num = _mm512_set1_pd(-1.0), den = q;     // c = infinity: -1 / q
@@ -366,33 +367,30 @@ SHOAL_TARGET_AVX512 inline __m512d atan2_lanes(__m512d y, __m512d x, __mmask8 m,
   num = _mm512_mask_mov_pd(num, r0, q);  // unreduced: q / 1
   den = _mm512_mask_mov_pd(den, r0, one);
   const __m512d t = _mm512_div_pd(num, den);
-  __m512d hi = _mm512_set1_pd(1.57079632679489655800e+00), lo = _mm512_set1_pd(6.12323399573676603587e-17);
-  hi = _mm512_mask_mov_pd(hi, r3, _mm512_set1_pd(9.82793723247329054082e-01));
-  lo = _mm512_mask_mov_pd(lo, r3, _mm512_set1_pd(1.39033110312309984516e-17));
-  hi = _mm512_mask_mov_pd(hi, r2, _mm512_set1_pd(7.85398163397448278999e-01));
-  lo = _mm512_mask_mov_pd(lo, r2, _mm512_set1_pd(3.06161699786838301793e-17));
-  hi = _mm512_mask_mov_pd(hi, r1, _mm512_set1_pd(4.63647609000806093515e-01));
-  lo = _mm512_mask_mov_pd(lo, r1, _mm512_set1_pd(2.26987774529616870924e-17));
+  __m512d hi = _mm512_set1_pd(kAtanHi3), lo = _mm512_set1_pd(kAtanLo3);
+  hi = _mm512_mask_mov_pd(hi, r3, _mm512_set1_pd(kAtanHi2));
+  lo = _mm512_mask_mov_pd(lo, r3, _mm512_set1_pd(kAtanLo2));
+  hi = _mm512_mask_mov_pd(hi, r2, _mm512_set1_pd(kAtanHi1));
+  lo = _mm512_mask_mov_pd(lo, r2, _mm512_set1_pd(kAtanLo1));
+  hi = _mm512_mask_mov_pd(hi, r1, _mm512_set1_pd(kAtanHi0));
+  lo = _mm512_mask_mov_pd(lo, r1, _mm512_set1_pd(kAtanLo0));
   const __m512d z = _mm512_mul_pd(t, t);
   const __m512d w = _mm512_mul_pd(z, z);
-  __m512d s1 = _mm512_add_pd(_mm512_set1_pd(4.97687799461593236017e-02),
-                             _mm512_mul_pd(w, _mm512_set1_pd(1.62858201153657823623e-02)));
-  s1 = _mm512_add_pd(_mm512_set1_pd(6.66107313738753120669e-02), _mm512_mul_pd(w, s1));
-  s1 = _mm512_add_pd(_mm512_set1_pd(9.09088713343650656196e-02), _mm512_mul_pd(w, s1));
-  s1 = _mm512_add_pd(_mm512_set1_pd(1.42857142725034663711e-01), _mm512_mul_pd(w, s1));
-  s1 = _mm512_mul_pd(z, _mm512_add_pd(_mm512_set1_pd(3.33333333333329318027e-01), _mm512_mul_pd(w, s1)));
-  __m512d s2 = _mm512_add_pd(_mm512_set1_pd(-5.83357013379057348645e-02),
-                             _mm512_mul_pd(w, _mm512_set1_pd(-3.65315727442169155270e-02)));
-  s2 = _mm512_add_pd(_mm512_set1_pd(-7.69187620504482999495e-02), _mm512_mul_pd(w, s2));
-  s2 = _mm512_add_pd(_mm512_set1_pd(-1.11111104054623557880e-01), _mm512_mul_pd(w, s2));
-  s2 = _mm512_mul_pd(w, _mm512_add_pd(_mm512_set1_pd(-1.99999999998764832476e-01), _mm512_mul_pd(w, s2)));
+  __m512d s1 = _mm512_add_pd(_mm512_set1_pd(kAtanT8), _mm512_mul_pd(w, _mm512_set1_pd(kAtanT10)));
+  s1 = _mm512_add_pd(_mm512_set1_pd(kAtanT6), _mm512_mul_pd(w, s1));
+  s1 = _mm512_add_pd(_mm512_set1_pd(kAtanT4), _mm512_mul_pd(w, s1));
+  s1 = _mm512_add_pd(_mm512_set1_pd(kAtanT2), _mm512_mul_pd(w, s1));
+  s1 = _mm512_mul_pd(z, _mm512_add_pd(_mm512_set1_pd(kAtanT0), _mm512_mul_pd(w, s1)));
+  __m512d s2 = _mm512_add_pd(_mm512_set1_pd(kAtanT7), _mm512_mul_pd(w, _mm512_set1_pd(kAtanT9)));
+  s2 = _mm512_add_pd(_mm512_set1_pd(kAtanT5), _mm512_mul_pd(w, s2));
+  s2 = _mm512_add_pd(_mm512_set1_pd(kAtanT3), _mm512_mul_pd(w, s2));
+  s2 = _mm512_mul_pd(w, _mm512_add_pd(_mm512_set1_pd(kAtanT1), _mm512_mul_pd(w, s2)));
   const __m512d ts = _mm512_mul_pd(t, _mm512_add_pd(s1, s2));
   const __m512d reduced = _mm512_sub_pd(hi, _mm512_sub_pd(_mm512_sub_pd(ts, lo), t));
   const __m512d at = _mm512_mask_mov_pd(reduced, r0, _mm512_sub_pd(t, ts));
   // atan2_poly's quadrant: x < 0 takes pi - (z - pi_lo), y < 0 the negative.
   const __mmask8 nx = _mm512_cmp_pd_mask(x, zero, _CMP_LT_OQ), ny = _mm512_cmp_pd_mask(y, zero, _CMP_LT_OQ);
-  const __m512d left = _mm512_sub_pd(_mm512_set1_pd(3.14159265358979311600e+00),
-                                     _mm512_sub_pd(at, _mm512_set1_pd(1.22464679914735317720e-16)));
+  const __m512d left = _mm512_sub_pd(_mm512_set1_pd(kAtanPi), _mm512_sub_pd(at, _mm512_set1_pd(kAtanPiLo)));
   const __m512d a = _mm512_mask_mov_pd(at, nx, left);
   return _mm512_mask_mov_pd(a, ny, neg_lanes(a));
 }

@@ -4,6 +4,7 @@
 // the evasion trigger and line (4.25)-(4.31), and the foraging reference (5.1).
 #include <cstddef>
 #include <cstdint>
+#include <numbers>
 #include <span>
 
 #include "kernels/grid.hpp"
@@ -20,10 +21,10 @@ struct NavigationParams {
   double range = 6.0;                                         ///< communication range R, m (edges look this far)
   double alpha = 1.0, beta = 2.0, lambda = 0.5, gamma = 3.0;  ///< weights of (4.24)
   double v_max = 1.0;                                         ///< bound on |v_k|, m/s
-  double food_softening = 20.0;         ///< (4.9) pull is (w^f - x) / max(|w^f - x|, this), m; 0 = unit vector
-  double v_e = 1.0;                     ///< evasion speed, m/s
-  double theta_c = 1.5707963267948966;  ///< evasion angle, rad
-  bool predator = false;                ///< a predator exists (else every agent is in area I)
+  double food_softening = 20.0;           ///< (4.9) pull is (w^f - x) / max(|w^f - x|, this), m; 0 = unit vector
+  double v_e = 1.0;                       ///< evasion speed, m/s
+  double theta_c = std::numbers::pi / 2;  ///< evasion angle, rad (90 deg)
+  bool predator = false;                  ///< a predator exists (else every agent is in area I)
   bool replan = true;  ///< [choice] theta_d(t) of (4.25) re-planned every step while evading (else fixed at entry)
   bool side_from_truth = true;  ///< [choice] side rule on the predator's orientation (Assumption 4), else on v^p (4.33)
   double predator_theta = 0;    ///< predator's true orientation this step, rad (used when side_from_truth)

@@ -3,6 +3,8 @@
 # SHOAL_REQUIRE_GPU=1 turns a skip into a failure (scripts/test.sh sets it).
 if(TARGET shoal_gpu)
   shoal_add_test(test_gpu_kernels SOURCES test_gpu_kernels.cpp LABELS unit LIBS shoal_gpu)
+  # The shader sources as text (no context): one copy of each shared function and constant.
+  shoal_add_test(test_gpu_shader_sources SOURCES test_gpu_shader_sources.cpp LABELS unit LIBS shoal_gpu)
   shoal_add_test(test_gpu_backend SOURCES test_gpu_backend.cpp LABELS unit LIBS shoal_gpu nlohmann_json::nlohmann_json)
   add_dependencies(test_gpu_backend shoal)
   if(TARGET shoal_render)  # the density field's sums on the device against render's splat_sums

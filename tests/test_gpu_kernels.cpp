@@ -4,6 +4,9 @@
 // as equal whatever their payloads (IEEE leaves NaN payloads to the hardware; a NaN state is a
 // flagged error either way). Without a usable GL 4.3 fp64 context every test skips with the
 // reason; SHOAL_REQUIRE_GPU=1 makes that a failure instead (CI on llvmpipe sets it).
+// Longer than 600 lines because every kernel's check shares the fixtures here (the one context,
+// the stress columns, the bitwise comparisons); the shader sources as text are checked apart,
+// in tests/test_gpu_shader_sources.cpp.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,12 +14,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
-#include <iterator>
 #include <limits>
 #include <memory>
 #include <random>
-#include <regex>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -254,43 +254,6 @@ TEST(GpuShader, ACompileErrorNamesTheFileAndLine) {
     EXPECT_NE(what.find("gpu/shaders/broken.comp:4:"), std::string::npos) << what;
     EXPECT_EQ(what.find('\n'), std::string::npos) << what;
   }
-}
-
-TEST(GpuShader, IncludesKeepTheLineNumbersOfTheirOwnFile) {
-  std::vector<std::string> files;
-  const std::string text = gpu::preprocess("zoh_substeps.comp", {"LOCAL_SIZE 64"}, files);
-  ASSERT_EQ(files.size(), 3u);
-  EXPECT_EQ(files[0], "gpu/shaders/zoh_substeps.comp");
-  EXPECT_EQ(files[1], "gpu/shaders/common.glsl");
-  EXPECT_EQ(files[2], "kernels/agent_math.hpp");
-  EXPECT_NE(text.find("#define LOCAL_SIZE 64\n#line 2 0\n"), std::string::npos);
-  EXPECT_NE(text.find("#line 1 1\n"), std::string::npos);
-  // The driver's "1:20(3): error" becomes common.glsl:20, NVIDIA's "0(7) : error" the .comp's line 7.
-  EXPECT_EQ(gpu::describe_log("1:20(3): error: x", files), "gpu/shaders/common.glsl:20: error: x");
-  EXPECT_EQ(gpu::describe_log("0(7) : error C1008: y", files), "gpu/shaders/zoh_substeps.comp:7: error C1008: y");
-  EXPECT_THROW(gpu::preprocess("no_such.comp", {}, files), gpu::GpuError);
-}
-
-TEST(GpuShader, TheShadersIncludeTheCppHeaderOfThePerAgentMath) {
-  // One source: the embedded kernels/agent_math.hpp is the file itself, line for line, with only
-  // SHOAL_D(x) written as xLF and its C++ #include <...> lines blanked (gpu/embed_shaders.cmake).
-  std::ifstream in(source_dir() + "/kernels/agent_math.hpp");
-  ASSERT_TRUE(in) << source_dir();
-  std::string header((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const char* embedded = nullptr;
-  for (const gpu::ShaderSource& s : gpu::embedded_shaders())
-    if (std::string(s.name) == "kernels/agent_math.hpp") embedded = s.text;
-  ASSERT_NE(embedded, nullptr);
-  std::string expect = std::regex_replace(header, std::regex(R"(SHOAL_D\(([^()]*)\))"), "$1LF");
-  expect = std::regex_replace(expect, std::regex("#include <[^>\n]*>"), "// (a C++ header)");
-  EXPECT_EQ(std::string(embedded), expect);
-  EXPECT_FALSE(std::regex_search(std::string(embedded), std::regex(R"(SHOAL_D\([-0-9])"))) << "a literal without LF";
-  // The shaders that take a sine do it through sincos_reduced of that header, not a GLSL copy.
-  std::vector<std::string> files;
-  const std::string text = gpu::preprocess("zoh_substeps.comp", {"LOCAL_SIZE 64"}, files);
-  EXPECT_NE(text.find("SHOAL_FN void sincos_reduced("), std::string::npos);
-  EXPECT_NE(text.find("sincos_reduced(x, ps, pc);"), std::string::npos);
-  EXPECT_EQ(text.find("1.58969099521155010221e-10lf"), text.rfind("1.58969099521155010221e-10lf")) << "two copies";
 }
 
 TEST(GpuZoh, BitwiseTheCpuKernelOnStressInputs) {

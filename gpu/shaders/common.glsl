@@ -1,10 +1,13 @@
 // Shared fp64 code of the compute kernels. The elementary functions (atan_poly, atan2_poly,
-// hypot_poly, sincos_reduced) are kernels/agent_math.hpp itself, included below: one source for
-// C++ and GLSL (gpu/embed_shaders.cmake writes its SHOAL_D(x) literals as xLF). Here: the GLSL
-// versions of kernels/types.hpp (wrap_angle, whose CPU side is std::remainder) and
-// kernels/control_law.hpp (clamp_to, std::min/std::max), operation for operation. Every double is `precise` (no contraction into fma, no reassociation) and every
-// constant carries `lf` (a literal without it is a float). tests/test_gpu_kernels.cpp checks each
-// kernel bitwise against its CPU kernel.
+// hypot_poly, sincos_reduced, their polynomials' constants) and clamp_to (the input limits) are
+// kernels/agent_math.hpp itself, included below: one source for C++ and GLSL
+// (gpu/embed_shaders.cmake writes its SHOAL_D(x) literals as xLF). Here: what each language has
+// its own of, the GLSL side of kernels/types.hpp (wrap_angle, whose CPU side is std::remainder)
+// and of kernels/sincos.hpp (sincos_poly, whose CPU side falls back to libm), operation for
+// operation, and the NaN tests from the bits. Every double is `precise` (no contraction into fma,
+// no reassociation) and every constant carries `lf` (a literal without it is a float).
+// tests/test_gpu_kernels.cpp checks each kernel bitwise against its CPU kernel, and that no shader
+// has a copy of a function or a constant of the shared headers.
 //
 // The CPU kernels call libm in three places the GPU has no copy of: std::sin/std::cos for
 // |x| >= 1e5 in sincos_poly and std::remainder in wrap_angle. remainder is exact in IEEE
@@ -14,7 +17,7 @@
 
 #include "kernels/agent_math.hpp"
 
-const double kPi = 3.141592653589793lf;     // std::numbers::pi
+const double kPi = kAtanPi;                 // std::numbers::pi (agent_math.hpp names that double)
 const double kTwoPi = 6.283185307179586lf;  // 2 pi, exact doubling of kPi
 const double kSincosPolyLimit = 1.0e5lf;
 const double kWrapExactLimit = 1.0e15lf;
@@ -36,13 +39,6 @@ bool is_nan(double x) {
   return (b.y & 0x7ff00000u) == 0x7ff00000u && ((b.y & 0x000fffffu) | b.x) != 0u;
 }
 bool is_finite(double x) { return (unpackDouble2x32(x).y & 0x7ff00000u) != 0x7ff00000u; }
-
-/// std::min(std::max(x, lo), hi) as the C++ library defines it (NaN x stays NaN).
-double clamp_to(double x, double lo, double hi) {
-  precise double m = (x < lo) ? lo : x;
-  precise double r = (hi < m) ? hi : m;
-  return r;
-}
 
 /// The exact product a b = p + e (Dekker's split; exact without fma for |a b| < 2^996).
 void two_prod(double a, double b, out double p, out double e) {
