@@ -144,8 +144,7 @@ SHOAL_FN void zoh_agent_resync(SHOAL_INOUT(ZohAgent) a) {
 /// unit headings, plus the push (5.30); then 5.4's limits, the rate bound relative to the inputs
 /// held over the last substep first, then the magnitude. Zero for a captured agent. Returns
 /// whether an input is not finite (never for a captured agent).
-SHOAL_FN bool zoh_controller(SHOAL_IN(ZohDrive) d, SHOAL_IN(ZohAgent) a, SHOAL_OUT(double) in1,
-                             SHOAL_OUT(double) in2) {
+SHOAL_FN bool zoh_controller(SHOAL_IN(ZohDrive) d, SHOAL_IN(ZohAgent) a, SHOAL_OUT(double) in1, SHOAL_OUT(double) in2) {
   if (d.captured) {
     in1 = SHOAL_D(0.0);
     in2 = SHOAL_D(0.0);

@@ -57,8 +57,9 @@ std::vector<Literal> literals(const std::string& text, int min_digits) {
   for (std::size_t i = 0; i < text.size(); ++i) {
     const char ch = text[i];
     if (ch == '\n') ++line;
-    const bool starts = std::isdigit(static_cast<unsigned char>(ch)) != 0 ||
-                        (ch == '.' && i + 1 < text.size() && std::isdigit(static_cast<unsigned char>(text[i + 1])) != 0);
+    const bool starts =
+        std::isdigit(static_cast<unsigned char>(ch)) != 0 ||
+        (ch == '.' && i + 1 < text.size() && std::isdigit(static_cast<unsigned char>(text[i + 1])) != 0);
     if (!starts) continue;
     if (i > 0) {
       const char prev = text[i - 1];
@@ -155,10 +156,14 @@ TEST(GpuShader, TheShadersIncludeTheCppHeaderOfThePerAgentMath) {
   EXPECT_NE(text.find("sincos_reduced(x, ps, pc);"), std::string::npos);
   EXPECT_NE(text.find("SHOAL_FN int zoh_agent_substeps("), std::string::npos);
   EXPECT_NE(text.find("= zoh_agent_substeps(d, substeps, a, nonfinite);"), std::string::npos);
-  // The polynomial is in the expanded text once, from agent_math.hpp (with the embedder's LF).
-  const std::string coefficient = "1.58969099521155010221e-10LF";
-  EXPECT_NE(text.find(coefficient), std::string::npos);
-  EXPECT_EQ(text.find(coefficient), text.rfind(coefficient)) << "two copies";
+  // The polynomial is in the expanded text once, from agent_math.hpp (with the embedder's LF; a
+  // copy by hand would have lf or LF, hence the search without case).
+  std::string lower = text;
+  std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char ch) { return std::tolower(ch); });
+  const std::string coefficient = "1.58969099521155010221e-10lf";
+  EXPECT_NE(lower.find(coefficient), std::string::npos);
+  EXPECT_EQ(lower.find(coefficient), lower.rfind(coefficient)) << "two copies";
+  EXPECT_NE(text.find("1.58969099521155010221e-10LF"), std::string::npos) << "the header's, as embedded";
 }
 
 TEST(GpuShader, NoShaderOrKernelHasACopyOfASharedFunctionOrConstant) {
