@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <future>
@@ -24,6 +25,7 @@
 #include "sim/grid_buffers.hpp"
 #include "sim/metrics.hpp"
 #include "sim/navigator.hpp"
+#include "sim/output_schema.hpp"
 
 namespace shoal::gpu {
 
@@ -86,8 +88,18 @@ struct DeviceNavigation {
         host_rows(n * n_max, -1),
         host_counts(n, 0),
         host_active(n, 1) {}
+  // metrics.comp packs the partials by name: PART_<FIELD> (its offset) and PART_FIELDS, from the
+  // output schema's list (sim/output_schema.hpp), which metrics_partial_from unpacks by.
   static ComputeProgram metrics_program(int pass) {
-    return ComputeProgram("metrics.comp", {"LOCAL_SIZE 64", "PASS " + std::to_string(pass)});
+    std::vector<std::string> defines = {"LOCAL_SIZE 64", "PASS " + std::to_string(pass)};
+    const auto& fields = sim::kMetricsPartialFields;
+    for (std::size_t k = 0; k < fields.size(); ++k) {
+      std::string name(fields[k].name);
+      for (char& ch : name) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+      defines.push_back("PART_" + name + " " + std::to_string(k) + "u");
+    }
+    defines.push_back("PART_FIELDS " + std::to_string(fields.size()) + "u");
+    return ComputeProgram("metrics.comp", defines);
   }
   GridKernels grid_kernels;
   DiffusionKernels diffusion;
@@ -454,7 +466,7 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     std::uint32_t entries = 0;
     c_.grid.start.download(0, c_.grid.table, std::span<std::uint32_t>(&entries, 1));
     const std::size_t agent_blocks = kernels::block_count(n), entry_blocks = kernels::block_count(entries);
-    constexpr std::size_t kFields = 20;
+    constexpr std::size_t kFields = sim::kMetricsPartialFields.size();
     c_.parts.reshape(1, column_stride((agent_blocks + entry_blocks) * kFields), 8);
     const double safety = p_.metrics.safety_distance, reach = p_.food.reach_radius;
     const sim::PredatorState& q = state_.predator;
@@ -487,15 +499,7 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     std::vector<double> raw((agent_blocks + entry_blocks) * kFields);
     c_.parts.download(0, std::span<double>(raw));
     std::vector<sim::MetricsPartial> parts(agent_blocks + entry_blocks);
-    for (std::size_t b = 0; b < parts.size(); ++b) {
-      const double* f = raw.data() + b * kFields;
-      sim::MetricsPartial& m = parts[b];
-      m.cx = f[0], m.cy = f[1], m.vx = f[2], m.vy = f[3], m.vsum = f[4], m.zx2 = f[5], m.zy2 = f[6], m.zt2 = f[7];
-      m.min_pred2 = f[8], m.min_pair2 = f[9], m.spacing_sum = f[10];
-      const auto count = [&](int k) { return static_cast<std::int64_t>(f[k]); };
-      m.reached = count(11), m.active = count(12), m.forage = count(13), m.evade = count(14), m.captured = count(15);
-      m.close = count(16), m.spacing_pairs = count(17), m.roots = count(18), m.in_band = count(19);
-    }
+    for (std::size_t b = 0; b < parts.size(); ++b) parts[b] = sim::metrics_partial_from(raw.data() + b * kFields);
     const sim::MetricsInput in{
         .p = p_, .s = state_, .neighbors = {}, .grid = {}, .step = step, .t = t, .captures = captures};
     ++device_metrics_;

@@ -9,8 +9,10 @@
 #include <fstream>
 #include <limits>
 #include <string_view>
+#include <vector>
 
-#include "io/trajectory_writer.hpp"
+#include "io/hdf5_columns.hpp"
+#include "sim/output_schema.hpp"
 
 namespace shoal::sim {
 
@@ -18,17 +20,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// The per-agent double columns of a frame in file order (after step, t, id).
-std::array<std::vector<double>*, 13> columns(TrajectoryFrame& f) {
-  return {&f.x, &f.y, &f.theta, &f.u1, &f.u2, &f.xd, &f.yd, &f.thetad, &f.vd, &f.wd, &f.zx, &f.zy, &f.ztheta};
-}
-
-// The estimate columns output.estimates appends (after mode).
-std::array<std::vector<double>*, 4> estimates(TrajectoryFrame& f) { return {&f.wf_x, &f.wf_y, &f.wp_x, &f.wp_y}; }
-
 void clear(TrajectoryFrame& f) {
-  for (std::vector<double>* c : columns(f)) c->clear();
-  for (std::vector<double>* c : estimates(f)) c->clear();
+  for (const AgentColumn& c : kAgentColumns)
+    if (c.frame) (f.*c.frame).clear();
   f.mode.clear();
 }
 
@@ -42,34 +36,37 @@ class CsvTrajectoryReader final : public TrajectoryReader {
     std::string header;
     if (!std::getline(in_, header)) throw TrajectoryError(path_.string() + ": empty");
     if (!header.empty() && header.back() == '\r') header.pop_back();
-    if (header == kAgentsHeader)
-      fields_ = 17;
-    else if (header == std::string(kAgentsHeader) + std::string(kEstimateColumns))
-      fields_ = 21;
+    if (header == agents_csv_header(false))
+      fields_ = agent_columns(false);
+    else if (header == agents_csv_header(true))
+      fields_ = agent_columns(true);
     else
-      throw TrajectoryError(path_.string() + ": not a shoal agents.csv (header is not " + std::string(kAgentsHeader) +
+      throw TrajectoryError(path_.string() + ": not a shoal agents.csv (header is not " + agents_csv_header(false) +
                             ")");
     line_no_ = 1;
     have_pending_ = read_row();
   }
   bool next(TrajectoryFrame& f) override {
+    static constexpr std::size_t kStepField = agent_column("step"), kTimeField = agent_column("t"),
+                                 kIdField = agent_column("id");
     if (!have_pending_) return false;
     clear(f);
-    f.step = static_cast<std::int64_t>(row_[0]);
-    f.t = row_[1];
+    f.step = static_cast<std::int64_t>(row_[kStepField]);
+    f.t = row_[kTimeField];
     do {
-      if (row_[2] != static_cast<double>(f.size()))
+      if (row_[kIdField] != static_cast<double>(f.size()))
         throw TrajectoryError(path_.string() + ":" + std::to_string(line_no_) + ": agent id " +
-                              std::to_string(row_[2]) + " out of order (expected " + std::to_string(f.size()) + ")");
-      auto cols = columns(f);
-      for (std::size_t c = 0; c < cols.size(); ++c) cols[c]->push_back(row_[3 + c]);
-      f.mode.push_back(static_cast<std::uint8_t>(row_[16]));
-      if (fields_ > 17) {
-        auto est = estimates(f);
-        for (std::size_t c = 0; c < est.size(); ++c) est[c]->push_back(row_[17 + c]);
+                              std::to_string(row_[kIdField]) + " out of order (expected " + std::to_string(f.size()) +
+                              ")");
+      for (std::size_t k = 0; k < fields_; ++k) {
+        const AgentColumn& c = kAgentColumns[k];
+        if (c.frame)
+          (f.*c.frame).push_back(row_[k]);
+        else if (c.source == RowSource::kMode)
+          f.mode.push_back(static_cast<std::uint8_t>(row_[k]));
       }
       have_pending_ = read_row();
-    } while (have_pending_ && row_[0] == static_cast<double>(f.step) && row_[1] == f.t);
+    } while (have_pending_ && row_[kStepField] == static_cast<double>(f.step) && row_[kTimeField] == f.t);
     return true;
   }
   std::uint64_t frames() override {
@@ -112,8 +109,8 @@ class CsvTrajectoryReader final : public TrajectoryReader {
   }
   fs::path path_;
   std::ifstream in_;
-  std::array<double, 21> row_{};
-  std::size_t fields_ = 17;  // 21 with the estimate columns
+  std::array<double, kAgentColumns.size()> row_{};
+  std::size_t fields_ = agent_columns(false);  // agent_columns(true) with the estimate columns
   bool have_pending_ = false;
   std::uint64_t line_no_ = 0, frames_ = 0;
 };
@@ -121,22 +118,25 @@ class CsvTrajectoryReader final : public TrajectoryReader {
 // agents.h5: row k of every (frames, agents) dataset.
 class Hdf5TrajectoryReader final : public TrajectoryReader {
  public:
-  explicit Hdf5TrajectoryReader(fs::path path) : path_(std::move(path)) {
+  explicit Hdf5TrajectoryReader(fs::path path) : path_(std::move(path)), sets_(agents_h5_datasets(true)) {
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
     file_ = H5Fopen(path_.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
     if (file_ < 0) throw TrajectoryError(path_.string() + ": not a readable HDF5 file");
-    for (std::size_t d = 0; d < kNames.size(); ++d) {
-      ids_[d] = H5Dopen2(file_, kNames[d], H5P_DEFAULT);
-      if (ids_[d] < 0)
-        throw TrajectoryError(path_.string() + ": no dataset /" + kNames[d] + " (not a shoal agents.h5)");
-    }
-    // The estimates (output.estimates) are optional datasets.
-    for (std::size_t e = 0; e < kEstimateNames.size(); ++e) {
-      if (H5Lexists(file_, kEstimateNames[e], H5P_DEFAULT) <= 0) break;
-      est_ids_[e] = H5Dopen2(file_, kEstimateNames[e], H5P_DEFAULT);
+    ids_.assign(sets_.size(), -1);
+    for (std::size_t d = 0; d < sets_.size(); ++d) {
+      if (sets_[d].column->estimate) {
+        // The estimates (output.estimates) are optional datasets: all of them or none.
+        if (H5Lexists(file_, sets_[d].name(), H5P_DEFAULT) <= 0) break;
+      }
+      ids_[d] = H5Dopen2(file_, sets_[d].name(), H5P_DEFAULT);
+      if (ids_[d] < 0 && !sets_[d].column->estimate)
+        throw TrajectoryError(path_.string() + ": no dataset /" + sets_[d].name() + " (not a shoal agents.h5)");
     }
     H5Eclear2(H5E_DEFAULT);
-    const hid_t space = H5Dget_space(ids_[2]);
+    have_estimates_ = true;
+    for (std::size_t d = 0; d < sets_.size(); ++d)
+      if (sets_[d].column->estimate && ids_[d] < 0) have_estimates_ = false;
+    const hid_t space = H5Dget_space(ids_[2]);  // /x
     hsize_t dims[2] = {0, 0};
     const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
     H5Sclose(space);
@@ -147,8 +147,6 @@ class Hdf5TrajectoryReader final : public TrajectoryReader {
   ~Hdf5TrajectoryReader() override {
     for (hid_t id : ids_)
       if (id >= 0) H5Dclose(id);
-    for (hid_t id : est_ids_)
-      if (id >= 0) H5Dclose(id);
     if (file_ >= 0) H5Fclose(file_);
   }
   void rewind() override { next_ = 0; }
@@ -156,49 +154,45 @@ class Hdf5TrajectoryReader final : public TrajectoryReader {
   const fs::path& path() const override { return path_; }
   bool next(TrajectoryFrame& f) override {
     if (next_ >= frames_) return false;
-    read(0, &f.t, 1, H5T_NATIVE_DOUBLE);
-    read(1, &f.step, 1, H5T_NATIVE_INT64);
-    auto cols = columns(f);
-    for (std::size_t c = 0; c < cols.size(); ++c) {
-      cols[c]->resize(n_);
-      read(2 + c, cols[c]->data(), n_, H5T_NATIVE_DOUBLE);
-    }
-    f.mode.resize(n_);
-    read(15, f.mode.data(), n_, H5T_NATIVE_UINT8);
-    const bool have_estimates = std::all_of(est_ids_.begin(), est_ids_.end(), [](hid_t id) { return id >= 0; });
-    auto est = estimates(f);
-    for (std::size_t e = 0; e < est.size(); ++e) {
-      est[e]->clear();
-      if (!have_estimates) continue;
-      est[e]->resize(n_);
-      read_id(est_ids_[e], kEstimateNames[e], est[e]->data(), n_, H5T_NATIVE_DOUBLE, true);
+    read(0, &f.t, 1);
+    read(1, &f.step, 1);
+    for (std::size_t d = 2; d < sets_.size(); ++d) {
+      const AgentColumn& c = *sets_[d].column;
+      if (c.source == RowSource::kMode) {
+        f.mode.resize(n_);
+        read(d, f.mode.data(), n_);
+        continue;
+      }
+      std::vector<double>& v = f.*c.frame;
+      v.clear();
+      if (c.estimate && !have_estimates_) continue;
+      v.resize(n_);
+      read(d, v.data(), n_);
     }
     ++next_;
     return true;
   }
 
  private:
-  void read(std::size_t d, void* out, hsize_t count, hid_t type) {
-    read_id(ids_[d], kNames[d], out, count, type, d >= 2);
-  }
-  void read_id(hid_t id, const char* name, void* out, hsize_t count, hid_t type, bool) {
+  void read(std::size_t d, void* out, hsize_t count) {
+    const hid_t id = ids_[d];
     const hid_t space = H5Dget_space(id);
     const hsize_t start[2] = {next_, 0}, cnt[2] = {1, count};
     herr_t r = H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, cnt, nullptr);
     const hsize_t mem_dims[1] = {count};
     const hid_t mem = H5Screate_simple(1, mem_dims, nullptr);
-    if (r >= 0) r = H5Dread(id, type, mem, space, H5P_DEFAULT, out);
+    if (r >= 0) r = H5Dread(id, native_type(sets_[d].column->type), mem, space, H5P_DEFAULT, out);
     H5Sclose(mem);
     H5Sclose(space);
-    if (r < 0) throw TrajectoryError(path_.string() + ": cannot read /" + name + " at frame " + std::to_string(next_));
+    if (r < 0)
+      throw TrajectoryError(path_.string() + ": cannot read /" + sets_[d].name() + " at frame " +
+                            std::to_string(next_));
   }
-  static constexpr std::array<const char*, 16> kNames = {"t",  "step",   "x",  "y",  "theta", "u1", "u2",     "xd",
-                                                         "yd", "thetad", "vd", "wd", "zx",    "zy", "ztheta", "mode"};
   fs::path path_;
+  std::vector<H5Column> sets_;  // agents_h5_datasets, the estimates included
   hid_t file_ = -1;
-  std::array<hid_t, 16> ids_{-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1};
-  static constexpr std::array<const char*, 4> kEstimateNames = {"wf_x", "wf_y", "wp_x", "wp_y"};
-  std::array<hid_t, 4> est_ids_{-1, -1, -1, -1};
+  std::vector<hid_t> ids_;  // -1: an estimate the file does not hold
+  bool have_estimates_ = false;
   hsize_t frames_ = 0, n_ = 0, next_ = 0;
 };
 

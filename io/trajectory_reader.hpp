@@ -1,6 +1,7 @@
 #pragma once
 // Reading a stored trajectory back (agents.csv or agents.h5, as trajectory_writer.cpp writes
-// them) frame by frame: what `shoal plot` and `shoal render` replay without simulating.
+// them) frame by frame: what `shoal plot` and `shoal render` replay without simulating. The
+// columns are the output schema's (sim/output_schema.hpp).
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -8,24 +9,14 @@
 #include <string>
 #include <vector>
 
+#include "sim/trajectory_frame.hpp"
+
 namespace shoal::sim {
 
 /// A stored trajectory that cannot be read; the message names the file and the cause.
 class TrajectoryError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
-};
-
-/// Every agent at one written instant; the columns of agents.csv, SI units, angles in radians.
-struct TrajectoryFrame {
-  double t = 0;           ///< s
-  std::int64_t step = 0;  ///< navigation steps completed at t
-  std::vector<double> x, y, theta, u1, u2, xd, yd, thetad, vd, wd, zx, zy, ztheta;
-  std::vector<std::uint8_t> mode;  ///< kernels::Mode
-  /// Food and predator estimates w^f, w^p (4.4), m: stored only with output.estimates (else empty).
-  std::vector<double> wf_x, wf_y, wp_x, wp_y;
-  /// Agents in the frame.
-  std::size_t size() const { return x.size(); }
 };
 
 /// Reads one trajectory file front to back; rewind() starts again.

@@ -2,13 +2,12 @@
 // Per-agent trajectories: agents.csv for small runs, agents.h5 (HDF5, chunked and compressed) for
 // big ones, chosen by output.format. Both are written under a .partial name and renamed when
 // complete, can be cut back to an earlier frame (numerical guard) and continued (resume).
-// Layouts: docs/robustness.md.
+// Layouts: docs/robustness.md; their columns: the output schema (sim/output_schema.hpp).
 #include <cstdint>
 #include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
-#include <string_view>
 
 #include "core/sha256.hpp"
 #include "scene/scene.hpp"
@@ -16,12 +15,6 @@
 namespace shoal::sim {
 
 struct RowSnapshot;
-
-/// Header line of agents.csv.
-inline constexpr std::string_view kAgentsHeader = "step,t,id,x,y,theta,u1,u2,xd,yd,thetad,vd,wd,zx,zy,ztheta,mode";
-/// The columns output.estimates = true appends to agents.csv (and as datasets to agents.h5): each
-/// agent's food estimate w^f_k and predator estimate w^p_k (4.4), m.
-inline constexpr std::string_view kEstimateColumns = ",wf_x,wf_y,wp_x,wp_y";
 
 /// Writes one frame (every agent at one instant) at a time.
 class TrajectoryWriter {

@@ -22,6 +22,7 @@
 #include "render/child_process.hpp"
 #include "render/output_file.hpp"
 #include "render/render_error.hpp"
+#include "sim/output_schema.hpp"
 
 namespace shoal::render {
 
@@ -171,7 +172,7 @@ fs::path trajectory_csv(const fs::path& run_dir, const fs::path& scratch) {
   const std::unique_ptr<sim::TrajectoryReader> reader = sim::open_trajectory(run_dir);
   const fs::path out_path = scratch / "agents.csv";
   std::ofstream out(out_path);
-  out << sim::kAgentsHeader << '\n';
+  out << sim::agents_csv_header(false) << '\n';
   out.precision(17);
   sim::TrajectoryFrame f;
   while (reader->next(f))

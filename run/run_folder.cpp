@@ -13,6 +13,7 @@
 #include "core/output.hpp"
 #include "core/sha256.hpp"
 #include "io/checkpoint.hpp"
+#include "sim/output_schema.hpp"
 
 namespace shoal::sim {
 
@@ -112,7 +113,47 @@ nlohmann::ordered_json file_entry(const fs::path& dir, const OutputFile& f) {
   return e;
 }
 
+namespace {
+
+nlohmann::ordered_json column_entry(const OutputColumn& c) {
+  nlohmann::ordered_json e;
+  e["name"] = c.name;
+  e["type"] = value_type_name(c.type);
+  e["unit"] = c.unit;
+  e["description"] = c.description;
+  return e;
+}
+
+template <class Columns>
+nlohmann::ordered_json columns_entry(const Columns& columns) {
+  nlohmann::ordered_json list = nlohmann::ordered_json::array();
+  for (const auto& c : columns) list.push_back(column_entry(c));
+  return list;
+}
+
+}  // namespace
+
+nlohmann::ordered_json output_schema_record() {
+  nlohmann::ordered_json agents = nlohmann::ordered_json::array();
+  for (const AgentColumn& c : kAgentColumns) {
+    nlohmann::ordered_json e = column_entry(c);
+    // How agents.h5 stores it: /name (frames), /name (frames, agents) or /id (agents).
+    e["hdf5"] = c.source == RowSource::kStep || c.source == RowSource::kTime ? "frame"
+                : c.source == RowSource::kId                                 ? "id"
+                                                                             : "agent";
+    if (c.estimate) e["only_with"] = "output.estimates";
+    if (!c.legend.empty()) e["legend"] = c.legend;
+    agents.push_back(e);
+  }
+  nlohmann::ordered_json s;
+  s["agents"] = agents;
+  s["predator"] = columns_entry(kPredatorColumns);
+  s["metrics"] = columns_entry(kMetricsColumns);
+  return s;
+}
+
 void write_run_record(const fs::path& dir, nlohmann::ordered_json record, const std::vector<OutputFile>& files) {
+  record["schema"] = output_schema_record();
   nlohmann::ordered_json list = nlohmann::ordered_json::array();
   std::set<fs::path> seen;
   for (const OutputFile& f : files) {

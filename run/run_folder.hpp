@@ -29,8 +29,14 @@ std::vector<OutputFile> recorded_files(const std::filesystem::path& dir);
 /// One file of run.json's list: name (relative to the folder when inside it), role, bytes, SHA-256.
 nlohmann::ordered_json file_entry(const std::filesystem::path& dir, const OutputFile& f);
 
-/// Writes `record` as dir/run.json (atomically) after adding "files": every entry of `files`
-/// that exists, as file_entry() describes it.
+/// run.json's "schema" block: the columns of agents.csv / agents.h5, predator.csv and
+/// metrics.csv (name, type, unit, description; for agents also how agents.h5 stores each, the
+/// output.estimates columns and the mode legend), from the output schema (sim/output_schema.hpp).
+/// The Python reader (python/shoal/run.py) loads a run by it.
+nlohmann::ordered_json output_schema_record();
+
+/// Writes `record` as dir/run.json (atomically) after adding "schema" (output_schema_record) and
+/// "files": every entry of `files` that exists, as file_entry() describes it.
 void write_run_record(const std::filesystem::path& dir, nlohmann::ordered_json record,
                       const std::vector<OutputFile>& files);
 

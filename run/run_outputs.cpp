@@ -7,8 +7,10 @@
 #include "core/input_file.hpp"
 #include "core/partial_path.hpp"
 #include "io/checkpoint.hpp"
+#include "io/csv_rows.hpp"
 #include "run/run_folder.hpp"
 #include "sim/backend.hpp"
+#include "sim/output_schema.hpp"
 #include "sim/simulation.hpp"
 
 namespace shoal::sim {
@@ -112,13 +114,13 @@ RunOutputs::RunOutputs(const Scene& scene, const std::filesystem::path& dir, con
       predator_.emplace(dir / "predator.csv", resume->output(ck, "predator.csv"),
                         check->predator ? &*check->predator : nullptr);
     else
-      predator_.emplace(dir / "predator.csv", kPredatorHeader);
+      predator_.emplace(dir / "predator.csv", predator_csv_header());
   }
   if (resume)
     metrics_.emplace(dir / "metrics.csv", resume->output(ck, "metrics.csv"),
                      check->metrics ? &*check->metrics : nullptr);
   else
-    metrics_.emplace(dir / "metrics.csv", kMetricsHeader);
+    metrics_.emplace(dir / "metrics.csv", metrics_csv_header());
   kept_ = resume != nullptr;
   at_job_[0] = lengths();
   worker_ = std::make_unique<OutputWorker>([this](std::uint64_t job) {
@@ -152,21 +154,13 @@ void RunOutputs::write_rows(Simulation& sim) {
   worker_->submit(snap.ready, [this, &snap] {
     if (agents_) agents_->write(snap);
     if (predator_) {
-      const PredatorState& q = snap.predator;
-      *predator_ << snap.step << snap.t << q.x << q.y << q.theta << q.xd << q.yd;
-      predator_->end_row();
+      write_predator_row(*predator_, snap.step, snap.t, snap.predator);
     }
   });
 }
 
 void RunOutputs::write_metrics(const StepMetrics& m) {
-  worker_->submit({}, [this, m] {
-    CsvWriter& w = *metrics_;
-    w << m.step << m.t << m.centroid_food_dist << m.reach_fraction << m.min_pair_dist << m.close_pairs
-      << m.spacing_error << m.spacing_in_band << m.components << m.polarization << m.forage << m.evade << m.captured
-      << m.min_predator_dist << m.captures << m.rms_zx << m.rms_zy << m.rms_ztheta;
-    w.end_row();
-  });
+  worker_->submit({}, [this, m] { write_metrics_row(*metrics_, m); });
 }
 
 RunOutputs::Lengths RunOutputs::lengths() const {

@@ -28,9 +28,6 @@ class Backend;
 class Simulation;
 struct Checkpoint;
 
-/// Header line of predator.csv.
-inline constexpr std::string_view kPredatorHeader = "step,t,x,y,theta,xd,yd";
-
 /// A file a run wrote, as run.json lists it.
 struct OutputFile {
   std::filesystem::path path;  ///< where it is

@@ -10,6 +10,7 @@ add_library(shoal_sim STATIC
   memory_estimate.cpp
   metrics.cpp
   navigator.cpp
+  output_schema.cpp
   row_snapshot.cpp
   simulation.cpp
   state_hash.cpp

@@ -22,7 +22,9 @@ std::uint64_t estimated_bytes_per_agent(const SceneParams& p) {
   if (p.output.agents && p.output.format == OutputFormat::kHdf5) b += 4 * (13 * 8 + 1);
   // The row snapshot the output thread writes from (sim/row_snapshot.hpp): 10 doubles and the mode
   // byte an agent, 4 doubles more with the estimates.
-  if (p.output.agents) b += RowSnapshot::kPlainColumns * 8 + 1 + (p.output.estimates ? 4 * 8 : 0);
+  if (p.output.agents)
+    b += RowSnapshot::kPlainColumns * 8 + 1 +
+         (p.output.estimates ? (RowSnapshot::kColumns - RowSnapshot::kPlainColumns) * 8 : 0);
   if (p.navigation.enabled) {
     constexpr std::size_t kProbe = 1025;  // just above a power of two: the cell-list table is widest
     const Navigator nav(p, kProbe);

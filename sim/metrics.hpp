@@ -12,7 +12,8 @@
 
 namespace shoal::sim {
 
-/// One row of metrics.csv. Distances in m; NaN where a metric does not apply (no food, no pairs).
+/// One row of metrics.csv (its columns: kMetricsColumns, sim/output_schema.hpp). Distances in m; NaN where a metric
+/// does not apply (no food, no pairs).
 struct StepMetrics {
   std::int64_t step = 0;
   double t = 0;                   ///< s
@@ -30,12 +31,6 @@ struct StepMetrics {
   double rms_zx = 0, rms_zy = 0, rms_ztheta = 0;     ///< RMS tracking errors (5.15), m, m, rad
 };
 
-/// Header line of metrics.csv (matches the field order of StepMetrics).
-inline constexpr std::string_view kMetricsHeader =
-    "step,t,centroid_food_dist,reach_fraction,min_pair_dist,close_pairs,spacing_error,spacing_in_band,components,"
-    "polarization,"
-    "forage,evade,captured,min_predator_dist,captures,rms_zx,rms_zy,rms_ztheta";
-
 /// What the CPU metrics read: the state, the neighbour rows of the last navigation step and a
 /// cell list of the current positions (cells of side R, captured agents left out; ok == false
 /// without navigation: pairs then come from the plain double loop).
@@ -52,6 +47,7 @@ struct MetricsInput {
 /// One block's partial results of the metrics' reduction: a block of kernels::kBlock agents (id
 /// order: modes, centroid, reach, polarisation, tracking errors, predator distance, spacing over
 /// the neighbour rows) or of grid entries (cell order: pairs within R, components' roots).
+/// Its fields as the GPU packs them: kMetricsPartialFields (sim/output_schema.hpp).
 struct MetricsPartial {
   double cx = 0, cy = 0, vx = 0, vy = 0, vsum = 0, zx2 = 0, zy2 = 0, zt2 = 0;
   double min_pred2 = std::numeric_limits<double>::infinity(), min_pair2 = std::numeric_limits<double>::infinity();

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "sim/fleet_state.hpp"
+#include "sim/output_schema.hpp"
 
 namespace shoal::sim {
 
@@ -21,17 +22,24 @@ struct RowNeeds {
   bool estimates = false;
 };
 
-/// What the row writers read of one instant: the agents' columns of agents.csv, in its order,
-/// and the predator.
+/// What the row writers read of one instant: the state columns of agents.csv (RowSource::kState,
+/// in its order) and the predator.
 struct RowSnapshot {
-  enum Column : std::size_t { kX, kY, kTheta, kU1, kU2, kXd, kYd, kThetad, kVd, kWd, kWfX, kWfY, kWpX, kWpY, kColumns };
-  /// The columns the snapshot holds without output.estimates (kX..kWd).
-  static constexpr std::size_t kPlainColumns = kWfX;
+  /// The snapshot's columns: agents.csv's kState columns; those without output.estimates first.
+  static constexpr std::size_t kColumns = count_agent_columns(RowSource::kState);
+  static constexpr std::size_t kPlainColumns = kColumns - [] {
+    std::size_t n = 0;
+    for (const AgentColumn& c : kAgentColumns) n += c.source == RowSource::kState && c.estimate;
+    return n;
+  }();
+  /// The index of the column `name` (agents.csv's name) among them.
+  static constexpr std::size_t column(std::string_view name) { return agent_column_of(RowSource::kState, name); }
+  static constexpr std::size_t kX = agent_column_of(RowSource::kState, "x");
 
   std::int64_t step = 0;  ///< navigation steps completed at the instant
   double t = 0;           ///< simulated time, s
   std::size_t n = 0;      ///< agents (0 when RowNeeds::agents is false)
-  /// n values each; the estimates (kWfX..kWpY) are empty unless asked for and the scene navigates.
+  /// n values each; the estimates (from kPlainColumns) are empty unless asked for and the scene navigates.
   std::array<std::span<const double>, kColumns> col;
   std::span<const std::uint8_t> mode;
   PredatorState predator;
@@ -53,6 +61,11 @@ class HostRows {
 
 /// The columns of `s` in RowSnapshot's order (estimates empty unless `estimates`).
 std::array<std::span<const double>, RowSnapshot::kColumns> row_columns(const FleetState& s, bool estimates);
+
+/// Agents.csv's derived columns (RowSource::kDerived, in its order) of agent i: the tracking
+/// errors (5.15) of its pose against its reference.
+inline constexpr std::size_t kDerivedColumns = count_agent_columns(RowSource::kDerived);
+std::array<double, kDerivedColumns> derive_agent_values(const RowSnapshot& r, std::size_t i);
 
 /// A future that is ready now.
 std::shared_future<void> ready_now();

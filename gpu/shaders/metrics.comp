@@ -28,7 +28,7 @@ layout(std430, binding = 6) readonly buffer EntryInt { int entry_int[]; };      
 layout(std430, binding = 7) readonly buffer Rows { int rows[]; };               // n * n_max, by id
 layout(std430, binding = 8) coherent buffer Parent { int parent[]; };           // by entry
 layout(std430, binding = 9) buffer EntryPairs { double entry_pairs[]; };        // min d2, close: by entry
-layout(std430, binding = 10) buffer Parts { double part[]; };                   // kFields per block
+layout(std430, binding = 10) buffer Parts { double part[]; };                   // PART_FIELDS per block
 
 uniform uint n;             // agents
 uniform uint stride;        // of the state columns
@@ -50,10 +50,10 @@ const uint kCaptured = 2u, kEvade = 1u;
 
 // After the buffers and uniforms it reads: the cell rows' walk (scan_row), shared with the queries.
 #include "grid_window.glsl"
-const uint kFields = 20u;
 const double kInf = packDouble2x32(uvec2(0u, 0x7ff00000u));
 
-// MetricsPartial in sim/metrics.hpp's field order.
+// The fields of MetricsPartial (sim/metrics.hpp), stored at the offsets PART_<FIELD> the host
+// defines from the output schema (kMetricsPartialFields, sim/output_schema.hpp).
 precise double cx_ = 0.0lf, cy_ = 0.0lf, vx_ = 0.0lf, vy_ = 0.0lf, vsum_ = 0.0lf, zx2_ = 0.0lf, zy2_ = 0.0lf,
                zt2_ = 0.0lf;
 double min_pred2_ = kInf, min_pair2_ = kInf;
@@ -63,13 +63,15 @@ uint reached_ = 0u, active_ = 0u, forage_ = 0u, evade_ = 0u, captured_ = 0u, clo
 uint roots_ = 0u, in_band_ = 0u;
 
 void store(uint b) {
-  const uint o = kFields * (part_offset + b);
-  part[o] = cx_, part[o + 1u] = cy_, part[o + 2u] = vx_, part[o + 3u] = vy_, part[o + 4u] = vsum_;
-  part[o + 5u] = zx2_, part[o + 6u] = zy2_, part[o + 7u] = zt2_, part[o + 8u] = min_pred2_;
-  part[o + 9u] = min_pair2_, part[o + 10u] = spacing_sum_, part[o + 11u] = double(reached_);
-  part[o + 12u] = double(active_), part[o + 13u] = double(forage_), part[o + 14u] = double(evade_);
-  part[o + 15u] = double(captured_), part[o + 16u] = double(close_), part[o + 17u] = double(spacing_pairs_);
-  part[o + 18u] = double(roots_), part[o + 19u] = double(in_band_);
+  const uint o = PART_FIELDS * (part_offset + b);
+  part[o + PART_CX] = cx_, part[o + PART_CY] = cy_, part[o + PART_VX] = vx_, part[o + PART_VY] = vy_;
+  part[o + PART_VSUM] = vsum_, part[o + PART_ZX2] = zx2_, part[o + PART_ZY2] = zy2_, part[o + PART_ZT2] = zt2_;
+  part[o + PART_MIN_PRED2] = min_pred2_, part[o + PART_MIN_PAIR2] = min_pair2_;
+  part[o + PART_SPACING_SUM] = spacing_sum_, part[o + PART_REACHED] = double(reached_);
+  part[o + PART_ACTIVE] = double(active_), part[o + PART_FORAGE] = double(forage_);
+  part[o + PART_EVADE] = double(evade_), part[o + PART_CAPTURED] = double(captured_);
+  part[o + PART_CLOSE] = double(close_), part[o + PART_SPACING_PAIRS] = double(spacing_pairs_);
+  part[o + PART_ROOTS] = double(roots_), part[o + PART_IN_BAND] = double(in_band_);
 }
 
 // std::min(a, b): b replaces a only when it compares below.
