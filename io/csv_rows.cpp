@@ -34,13 +34,26 @@ class CsvTrajectory final : public TrajectoryWriter {
       const auto derived = derive_agent_values(r, i);
       for (std::size_t k = 0; k < columns_; ++k) {
         switch (kAgentColumns[k].source) {
-          case RowSource::kStep: w << r.step; break;
-          case RowSource::kTime: w << r.t; break;
-          case RowSource::kId: w << static_cast<std::int64_t>(i); break;
-          case RowSource::kState: w << value(r.col[from_[k]], i); break;
-          case RowSource::kDerived: w << derived[from_[k]]; break;
-          case RowSource::kMode: w << static_cast<std::int64_t>(r.mode[i]); break;
-          case RowSource::kPredator: break;
+          case RowSource::kStep:
+            w << r.step;
+            break;
+          case RowSource::kTime:
+            w << r.t;
+            break;
+          case RowSource::kId:
+            w << static_cast<std::int64_t>(i);
+            break;
+          case RowSource::kState:
+            w << value(r.col[from_[k]], i);
+            break;
+          case RowSource::kDerived:
+            w << derived[from_[k]];
+            break;
+          case RowSource::kMode:
+            w << static_cast<std::int64_t>(r.mode[i]);
+            break;
+          case RowSource::kPredator:
+            break;
         }
       }
       w.end_row();
@@ -61,7 +74,7 @@ class CsvTrajectory final : public TrajectoryWriter {
     return i < c.size() ? c[i] : std::numeric_limits<double>::quiet_NaN();
   }
   std::optional<CsvWriter> w_;
-  std::size_t columns_;                                // written: without the estimates, or all
+  std::size_t columns_;                                   // written: without the estimates, or all
   std::array<std::size_t, kAgentColumns.size()> from_{};  // kState: RowSnapshot column; kDerived: index
 };
 

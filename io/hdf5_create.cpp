@@ -14,7 +14,7 @@ namespace shoal::sim {
 namespace fs = std::filesystem;
 
 hid_t Hdf5Trajectory::make_dataset(const char* name, hid_t type, int rank, const hsize_t* dims, const hsize_t* maxdims,
-                   const hsize_t* chunk, bool filters) {
+                                   const hsize_t* chunk, bool filters) {
   const hid_t space = checked(H5Screate_simple(rank, dims, maxdims), "dataspace");
   const hid_t dcpl = checked(H5Pcreate(H5P_DATASET_CREATE), "property list");
   check(H5Pset_chunk(dcpl, rank, chunk), "chunking");

@@ -29,7 +29,7 @@ void Hdf5Trajectory::adopt_layout(hid_t x, const std::function<CheckpointError(c
 }
 
 // A hard kill left agents.h5.partial unclosed: its metadata may be inconsistent (what made
-// writes into it crash, issue 15 class 2), though a child process has read its first `frames`
+// writes into it crash; docs/robustness.md, "After a hard kill"), though a child process has read its first `frames`
 // frames and found them the checkpoint's. Those frames are copied into a fresh file (same
 // layout and filters), which replaces it; the damaged file is only ever read.
 void Hdf5Trajectory::rebuild(const fs::path& dir, std::uint64_t frames, const Chain& expect) {
@@ -93,7 +93,7 @@ void Hdf5Trajectory::rebuild(const fs::path& dir, std::uint64_t frames, const Ch
 
 void Hdf5Trajectory::reopen(std::uint64_t frames) {
   std::error_code ec;
-  // Checked where it lies before it is renamed (issue 15, class 7): a refused resume leaves the
+  // Checked where it lies before it is renamed (docs/robustness.md): a refused resume leaves the
   // folder as it was, and is an input problem (exit 2).
   const bool have_temp = fs::exists(partial_, ec);
   const fs::path& at = have_temp ? partial_ : path_;

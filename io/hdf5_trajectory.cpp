@@ -13,7 +13,7 @@ namespace shoal::sim {
 namespace fs = std::filesystem;
 
 Hdf5Trajectory::Hdf5Trajectory(const Scene& scene, const fs::path& dir, std::size_t agents, int deflate, bool estimates,
-               std::uint64_t expected_frames, const TrajectoryResume* resume, const std::string& run_id)
+                               std::uint64_t expected_frames, const TrajectoryResume* resume, const std::string& run_id)
     : scene_(&scene),
       name_(dir / "agents.h5"),
       path_(name_.final_path()),
@@ -27,9 +27,8 @@ Hdf5Trajectory::Hdf5Trajectory(const Scene& scene, const fs::path& dir, std::siz
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become OutputError, not stderr noise
   for (const H5Column& c : agents_h5_datasets(estimates)) {
     const AgentColumn& a = *c.column;
-    const std::size_t from = a.source == RowSource::kState || a.source == RowSource::kDerived
-                                 ? agent_column_of(a.source, a.name)
-                                 : 0;
+    const std::size_t from =
+        a.source == RowSource::kState || a.source == RowSource::kDerived ? agent_column_of(a.source, a.name) : 0;
     sets_.push_back(
         {c.name(), a.unit.data(), a.description.data(), c.per_agent, native_type(a.type), c.size(), &a, from});
   }
@@ -125,8 +124,7 @@ std::string Hdf5Trajectory::digest() {
     std::vector<hid_t> ids;
     for (const Dataset& d : sets_) ids.push_back(d.id);
     chain_ = chain_datasets(ids, 0, row_start_, chain_);
-    for (std::uint64_t f = row_start_; f < frames_; ++f)
-      chain_ = chain_slot(static_cast<std::size_t>(f - row_start_));
+    for (std::uint64_t f = row_start_; f < frames_; ++f) chain_ = chain_slot(static_cast<std::size_t>(f - row_start_));
     chain_valid_ = true;
   }
   return chain_hex(chain_);

@@ -12,8 +12,8 @@ namespace fs = std::filesystem;
 // agents.xmf: one Uniform grid of n points per frame, in a temporal collection; each frame's
 // geometry and fields are hyperslabs (row `frame`) of the (frames, agents) datasets. Streamed
 // frame by frame into its .partial file.
-void write_agents_xdmf(const fs::path& xmf, const std::string& file, const std::vector<Dataset>& sets, std::uint64_t agents,
-                       std::uint64_t frames, const std::vector<double>& times) {
+void write_agents_xdmf(const fs::path& xmf, const std::string& file, const std::vector<Dataset>& sets,
+                       std::uint64_t agents, std::uint64_t frames, const std::vector<double>& times) {
   AtomicFile out(xmf);
   const std::string n = std::to_string(agents), shape = std::to_string(frames) + " " + n;
   std::string o;

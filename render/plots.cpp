@@ -175,11 +175,25 @@ fs::path trajectory_csv(const fs::path& run_dir, const fs::path& scratch) {
   out << sim::agents_csv_header(false) << '\n';
   out.precision(17);
   sim::TrajectoryFrame f;
+  // The columns of agents.csv without the estimates (sim/output_schema.hpp), whatever the file holds.
   while (reader->next(f))
-    for (std::size_t i = 0; i < f.size(); ++i)
-      out << f.step << ',' << f.t << ',' << i << ',' << f.x[i] << ',' << f.y[i] << ',' << f.theta[i] << ',' << f.u1[i]
-          << ',' << f.u2[i] << ',' << f.xd[i] << ',' << f.yd[i] << ',' << f.thetad[i] << ',' << f.vd[i] << ','
-          << f.wd[i] << ',' << f.zx[i] << ',' << f.zy[i] << ',' << f.ztheta[i] << ',' << int{f.mode[i]} << '\n';
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      for (std::size_t k = 0; k < sim::agent_columns(false); ++k) {
+        const sim::AgentColumn& c = sim::kAgentColumns[k];
+        if (k) out << ',';
+        if (c.source == sim::RowSource::kStep)
+          out << f.step;
+        else if (c.source == sim::RowSource::kTime)
+          out << f.t;
+        else if (c.source == sim::RowSource::kId)
+          out << i;
+        else if (c.source == sim::RowSource::kMode)
+          out << int{f.mode[i]};
+        else
+          out << (f.*c.frame)[i];
+      }
+      out << '\n';
+    }
   if (!out) throw RenderError("cannot write " + out_path.string());
   return out_path;
 }

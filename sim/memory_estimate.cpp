@@ -17,11 +17,19 @@ std::uint64_t estimated_bytes_per_agent(const SceneParams& p) {
   FleetState one;
   one.resize(1, p.navigation.enabled);
   std::uint64_t b = one.bytes() + 32;
-  // agents.h5 keeps one chunk row in memory: 4 frames of 13 doubles and a byte per agent once the
-  // fleet fills a 16384-agent chunk (smaller fleets fit in the fixed allowance).
-  if (p.output.agents && p.output.format == OutputFormat::kHdf5) b += 4 * (13 * 8 + 1);
-  // The row snapshot the output thread writes from (sim/row_snapshot.hpp): 10 doubles and the mode
-  // byte an agent, 4 doubles more with the estimates.
+  // agents.h5 keeps one chunk row in memory: 4 frames of its per-agent datasets (13 doubles and a
+  // byte) per agent once the fleet fills a 16384-agent chunk (smaller fleets fit in the fixed
+  // allowance).
+  constexpr std::size_t kFrameBytes = [] {
+    std::size_t n = 0;
+    for (const AgentColumn& c : kAgentColumns)
+      if (c.source != RowSource::kStep && c.source != RowSource::kTime && c.source != RowSource::kId && !c.estimate)
+        n += value_size(c.type);
+    return n;
+  }();
+  if (p.output.agents && p.output.format == OutputFormat::kHdf5) b += 4 * kFrameBytes;
+  // The row snapshot the output thread writes from (sim/row_snapshot.hpp): its plain columns and
+  // the mode byte an agent, the estimates' doubles more with them.
   if (p.output.agents)
     b += RowSnapshot::kPlainColumns * 8 + 1 +
          (p.output.estimates ? (RowSnapshot::kColumns - RowSnapshot::kPlainColumns) * 8 : 0);

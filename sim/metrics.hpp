@@ -1,5 +1,5 @@
 #pragma once
-// Metrics of one navigation step (MODEL.md s9), written as one row of metrics.csv.
+// Metrics of one navigation step (docs/model.md s9), written as one row of metrics.csv.
 #include <cstdint>
 #include <limits>
 #include <span>

@@ -5,6 +5,7 @@
 #include <omp.h>
 
 #include <bit>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -15,6 +16,7 @@
 #include "kernels/types.hpp"
 #include "sim/grid_buffers.hpp"
 #include "sim/metrics.hpp"
+#include "sim/output_schema.hpp"
 #include "sim/simulation.hpp"
 #include "sim/state_hash.hpp"
 #include "support.hpp"
@@ -293,3 +295,29 @@ TEST(SimMetrics, LaneAgentPassesBitwiseTheScalarOnRandomInputs) {
 }
 
 }  // namespace
+
+// The output schema (sim/output_schema.hpp) is what the files and the GPU's partials follow: the
+// metrics.csv header lists StepMetrics' fields, a partial packed by the schema's offsets comes back
+// field for field (as gpu_backend unpacks metrics.comp's), and metrics.comp stores every field at
+// its PART_<NAME> offset.
+TEST(SimMetrics, OutputSchemaDrivesTheHeaderThePartialsAndTheShaderOffsets) {
+  EXPECT_EQ(sim::metrics_csv_header(),
+            "step,t,centroid_food_dist,reach_fraction,min_pair_dist,close_pairs,spacing_error,spacing_in_band,"
+            "components,polarization,forage,evade,captured,min_predator_dist,captures,rms_zx,rms_zy,rms_ztheta");
+  EXPECT_EQ(sim::predator_csv_header(), "step,t,x,y,theta,xd,yd");
+  const auto& fields = sim::kMetricsPartialFields;
+  std::vector<double> packed(fields.size());
+  for (std::size_t k = 0; k < fields.size(); ++k) packed[k] = static_cast<double>(3 * k + 1);
+  const sim::MetricsPartial m = sim::metrics_partial_from(packed.data());
+  for (std::size_t k = 0; k < fields.size(); ++k) {
+    const double got = fields[k].real ? m.*fields[k].real : static_cast<double>(m.*fields[k].count);
+    EXPECT_EQ(got, packed[k]) << fields[k].name;
+  }
+  const std::string shader = test::slurp(std::string(SHOAL_SOURCE_DIR) + "/gpu/shaders/metrics.comp");
+  for (const auto& f : fields) {
+    std::string name(f.name);
+    for (char& ch : name) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+    EXPECT_NE(shader.find("part[o + PART_" + name + "] = "), std::string::npos)
+        << "metrics.comp does not store " << name;
+  }
+}

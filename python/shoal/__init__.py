@@ -5,6 +5,7 @@
     run.agents          # DataFrame: step, t, id, x, y, theta, u1, u2, xd, ..., mode (one row per agent per frame)
     run.metrics         # DataFrame: one row per navigation step (metrics.csv)
     run.parameters      # dict: every resolved scene key (run.json "parameters")
+    run.units           # dict: unit of every agents column (run.json "schema", as every file's columns)
     shoal.figures.snapshots(run)   # thesis figures 6.30-6.51, see shoal.figures
 
 Only numpy, pandas, h5py and matplotlib (Debian's python3-* packages) are needed.

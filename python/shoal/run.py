@@ -9,20 +9,8 @@ from typing import Optional
 import numpy as np
 import pandas as pd
 
-#: Names of the values of the `mode` column (kernels::Mode).
+#: Names of the values of the `mode` column (kernels::Mode; run.json's schema gives the legend too).
 MODE_NAMES = {0: "forage", 1: "evade", 2: "captured"}
-
-#: Per-agent columns of agents.csv / agents.h5, in file order.
-AGENT_COLUMNS = ["step", "t", "id", "x", "y", "theta", "u1", "u2", "xd", "yd", "thetad", "vd", "wd",
-                 "zx", "zy", "ztheta", "mode"]
-
-#: Units of every column (SI; angles in radians).
-UNITS = {"step": "1", "t": "s", "id": "1", "x": "m", "y": "m", "theta": "rad", "u1": "m/s", "u2": "rad/s",
-         "xd": "m", "yd": "m", "thetad": "rad", "vd": "m/s", "wd": "rad/s", "zx": "m", "zy": "m",
-         "ztheta": "rad", "mode": "1", "wf_x": "m", "wf_y": "m", "wp_x": "m", "wp_y": "m"}
-
-#: Columns written only with output.estimates = true: food and predator estimates w^f, w^p (4.4).
-ESTIMATE_COLUMNS = ["wf_x", "wf_y", "wp_x", "wp_y"]
 
 
 class RunError(Exception):
@@ -43,16 +31,34 @@ class Run:
     _agents: Optional[pd.DataFrame] = None
 
     @property
+    def schema(self) -> dict:
+        """The columns of the run's files as run.json records them ("agents", "predator", "metrics":
+        lists of name, type, unit, description; the agents' also "hdf5", "only_with", "legend")."""
+        schema = self.info.get("schema")
+        if not isinstance(schema, dict) or not isinstance(schema.get("agents"), list):
+            raise RunError(f"{os.path.join(self.path, 'run.json')}: no output schema "
+                           "(written by a shoal before run.json recorded one)")
+        return schema
+
+    @property
+    def units(self) -> dict:
+        """Unit of every column of agents.csv / agents.h5 (SI; angles in radians), from the schema."""
+        return {c["name"]: c["unit"] for c in self.schema["agents"]}
+
+    @property
     def agents(self) -> pd.DataFrame:
         """Every agent at every written frame, in the layout of agents.csv (loaded on first use)."""
         if self._agents is None:
             if self.trajectory_file is None:
                 raise RunError(f"{self.path}: no agents.csv or agents.h5 (output.agents = false)")
             if self.trajectory_file.endswith(".h5"):
-                self._agents = _read_h5(self.trajectory_file)
+                self._agents = _read_h5(self.trajectory_file, self.schema["agents"])
             else:
-                self._agents = pd.read_csv(self.trajectory_file, float_precision="round_trip")
-                self._agents["mode"] = self._agents["mode"].astype(np.uint8)
+                agents = pd.read_csv(self.trajectory_file, float_precision="round_trip")
+                for c in self.schema["agents"]:
+                    if c["type"] == "uint8" and c["name"] in agents:
+                        agents[c["name"]] = agents[c["name"]].astype(np.uint8)
+                self._agents = agents
         return self._agents
 
     @property
@@ -67,7 +73,7 @@ class Run:
     def frame(self, index: int) -> pd.DataFrame:
         """One frame (all agents at one instant); reads only that row of agents.h5."""
         if self.trajectory_file and self.trajectory_file.endswith(".h5") and self._agents is None:
-            return _read_h5(self.trajectory_file, frames=slice(index, index + 1))
+            return _read_h5(self.trajectory_file, self.schema["agents"], frames=slice(index, index + 1))
         t = self.frame_times[index]
         return self.agents[self.agents["t"] == t].reset_index(drop=True)
 
@@ -82,21 +88,33 @@ class Run:
         return not bool(self.parameters.get("navigation.enabled", True))
 
 
-def _read_h5(path: str, frames: slice = slice(None)) -> pd.DataFrame:
+def _read_h5(path: str, columns: list, frames: slice = slice(None)) -> pd.DataFrame:
+    """agents.h5 in the layout of agents.csv: the schema's columns in order, each as its "hdf5" entry
+    says the file stores it (per frame, per frame and agent, or /id per agent)."""
     import h5py
     try:
         f = h5py.File(path, "r")
     except OSError as e:
         raise RunError(f"{path}: not a readable HDF5 file ({e})") from e
     with f:
-        t = np.asarray(f["t"][frames])
-        step = np.asarray(f["step"][frames])
-        k, n = len(t), int(f["x"].shape[1])
-        data = {"step": np.repeat(step, n), "t": np.repeat(t, n), "id": np.tile(np.arange(n, dtype=np.int64), k)}
-        columns = AGENT_COLUMNS + [c for c in ESTIMATE_COLUMNS if c in f]
-        for c in columns[3:]:
-            data[c] = np.asarray(f[c][frames, :]).reshape(-1)
-    return pd.DataFrame(data, columns=columns)
+        first = next(c["name"] for c in columns if c["hdf5"] == "frame")
+        agent = next(c["name"] for c in columns if c["hdf5"] == "agent")
+        k, n = len(f[first][frames]), int(f[agent].shape[1])
+        data, names = {}, []
+        for c in columns:
+            name = c["name"]
+            if c.get("only_with") and name not in f:
+                continue
+            if name not in f:
+                raise RunError(f"{path}: no dataset /{name} (not a shoal agents.h5)")
+            if c["hdf5"] == "frame":
+                data[name] = np.repeat(np.asarray(f[name][frames]), n)
+            elif c["hdf5"] == "id":
+                data[name] = np.tile(np.asarray(f[name][:]), k)
+            else:
+                data[name] = np.asarray(f[name][frames, :]).reshape(-1)
+            names.append(name)
+    return pd.DataFrame(data, columns=names)
 
 
 def _h5_attributes(path: str) -> dict:

@@ -78,6 +78,27 @@ class LoadRun(unittest.TestCase):
                 self.assertEqual(png.read(8), b"\x89PNG\r\n\x1a\n")
             self.assertGreater(os.path.getsize(f), 10000)
 
+    def test_schema_describes_every_file(self):
+        # run.json's schema names the columns of every file in order, with the units agents.h5 carries.
+        for path in (self.csv, self.h5):
+            r = shoal.load_run(path)
+            names = [c["name"] for c in r.schema["agents"] if not c.get("only_with")]
+            self.assertEqual(list(r.agents.columns), names)
+            self.assertEqual(list(r.metrics.columns), [c["name"] for c in r.schema["metrics"]])
+            self.assertEqual(list(r.predator.columns), [c["name"] for c in r.schema["predator"]])
+            self.assertEqual(r.units["u2"], "rad/s")
+        import h5py
+        r = shoal.load_run(self.h5)
+        with h5py.File(r.trajectory_file, "r") as f:
+            for c in r.schema["agents"]:
+                if c["name"] in f:
+                    d = f[c["name"]]
+                    self.assertEqual(d.attrs["units"].decode(), c["unit"], c["name"])
+                    self.assertEqual(d.attrs["description"].decode(), c["description"], c["name"])
+                    self.assertEqual(d.dtype, np.dtype(c["type"]), c["name"])
+            self.assertEqual(f["mode"].attrs["legend"].decode(),
+                             next(c["legend"] for c in r.schema["agents"] if c["name"] == "mode"))
+
     def test_not_a_run_folder(self):
         with self.assertRaises(RunError) as e:
             shoal.load_run(self.tmp)
