@@ -3,7 +3,7 @@
 #include <array>
 #include <limits>
 #include <optional>
-#include <span>
+#include <utility>
 
 #include "sim/output_schema.hpp"
 #include "sim/row_snapshot.hpp"
@@ -14,50 +14,58 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// One field of agents.csv's row: column K of kAgentColumns, chosen at compile time (the rows are
+// the writer's hot loop: no dispatch per field).
+template <std::size_t K>
+void field(CsvWriter& w, const RowSnapshot& r, std::size_t i, const std::array<double, kDerivedColumns>& derived,
+           const std::array<const double*, RowSnapshot::kColumns>& state) {
+  constexpr AgentColumn c = kAgentColumns[K];
+  if constexpr (c.source == RowSource::kStep) {
+    w << r.step;
+  } else if constexpr (c.source == RowSource::kTime) {
+    w << r.t;
+  } else if constexpr (c.source == RowSource::kId) {
+    w << static_cast<std::int64_t>(i);
+  } else if constexpr (c.source == RowSource::kState) {
+    constexpr std::size_t from = agent_column_of(RowSource::kState, c.name);
+    if constexpr (c.estimate)  // NaN (an empty field) when navigation is off and it is not sized
+      w << (state[from] ? state[from][i] : std::numeric_limits<double>::quiet_NaN());
+    else
+      w << state[from][i];
+  } else if constexpr (c.source == RowSource::kDerived) {
+    w << derived[agent_column_of(RowSource::kDerived, c.name)];
+  } else if constexpr (c.source == RowSource::kMode) {
+    w << static_cast<std::int64_t>(r.mode[i]);
+  }
+}
+
+// The rows of one instant with the first N columns.
+template <std::size_t N>
+void rows(CsvWriter& w, const RowSnapshot& r) {
+  std::array<const double*, RowSnapshot::kColumns> state{};  // null: an estimate not sized
+  for (std::size_t c = 0; c < RowSnapshot::kColumns; ++c) state[c] = r.col[c].size() >= r.n ? r.col[c].data() : nullptr;
+  for (std::size_t i = 0; i < r.n; ++i) {
+    const auto derived = derive_agent_values(r, i);
+    [&]<std::size_t... K>(std::index_sequence<K...>) { (field<K>(w, r, i, derived, state), ...); }
+    (std::make_index_sequence<N>{});
+    w.end_row();
+  }
+}
+
 // agents.csv: one row per agent per frame, the columns of kAgentColumns.
 class CsvTrajectory final : public TrajectoryWriter {
  public:
-  CsvTrajectory(const fs::path& dir, bool estimates, const TrajectoryResume* resume)
-      : columns_(agent_columns(estimates)) {
+  CsvTrajectory(const fs::path& dir, bool estimates, const TrajectoryResume* resume) : estimates_(estimates) {
     if (resume)
       w_.emplace(dir / "agents.csv", resume->position, resume->prefix ? &*resume->prefix : nullptr);
     else
       w_.emplace(dir / "agents.csv", agents_csv_header(estimates));
-    for (std::size_t k = 0; k < kAgentColumns.size(); ++k) {
-      const RowSource s = kAgentColumns[k].source;
-      if (s == RowSource::kState || s == RowSource::kDerived) from_[k] = agent_column_of(s, kAgentColumns[k].name);
-    }
   }
   void write(const RowSnapshot& r) override {
-    CsvWriter& w = *w_;
-    for (std::size_t i = 0; i < r.n; ++i) {
-      const auto derived = derive_agent_values(r, i);
-      for (std::size_t k = 0; k < columns_; ++k) {
-        switch (kAgentColumns[k].source) {
-          case RowSource::kStep:
-            w << r.step;
-            break;
-          case RowSource::kTime:
-            w << r.t;
-            break;
-          case RowSource::kId:
-            w << static_cast<std::int64_t>(i);
-            break;
-          case RowSource::kState:
-            w << value(r.col[from_[k]], i);
-            break;
-          case RowSource::kDerived:
-            w << derived[from_[k]];
-            break;
-          case RowSource::kMode:
-            w << static_cast<std::int64_t>(r.mode[i]);
-            break;
-          case RowSource::kPredator:
-            break;
-        }
-      }
-      w.end_row();
-    }
+    if (estimates_)
+      rows<agent_columns(true)>(*w_, r);
+    else
+      rows<agent_columns(false)>(*w_, r);
   }
   std::uint64_t position() const override { return w_->size(); }
   void truncate(std::uint64_t p) override { w_->truncate(p); }
@@ -68,14 +76,8 @@ class CsvTrajectory final : public TrajectoryWriter {
   std::string digest() override { return w_->sha256(); }
 
  private:
-  // A state column's value; NaN (an empty field) for an estimate when navigation is off and it is
-  // not sized.
-  static double value(std::span<const double> c, std::size_t i) {
-    return i < c.size() ? c[i] : std::numeric_limits<double>::quiet_NaN();
-  }
   std::optional<CsvWriter> w_;
-  std::size_t columns_;                                   // written: without the estimates, or all
-  std::array<std::size_t, kAgentColumns.size()> from_{};  // kState: RowSnapshot column; kDerived: index
+  bool estimates_ = false;
 };
 
 }  // namespace

@@ -2,8 +2,6 @@
 
 #include <algorithm>
 
-#include "kernels/unicycle.hpp"
-
 namespace shoal::sim {
 
 std::array<std::span<const double>, RowSnapshot::kColumns> row_columns(const FleetState& s, bool estimates) {
@@ -15,23 +13,6 @@ std::array<std::span<const double>, RowSnapshot::kColumns> row_columns(const Fle
     ++k;
   }
   return c;
-}
-
-std::array<double, kDerivedColumns> derive_agent_values(const RowSnapshot& r, std::size_t i) {
-  using R = RowSnapshot;
-  static constexpr std::size_t x = R::column("x"), y = R::column("y"), theta = R::column("theta");
-  static constexpr std::size_t xd = R::column("xd"), yd = R::column("yd"), thetad = R::column("thetad");
-  static constexpr std::size_t zx = agent_column_of(RowSource::kDerived, "zx"),
-                               zy = agent_column_of(RowSource::kDerived, "zy"),
-                               ztheta = agent_column_of(RowSource::kDerived, "ztheta");
-  const auto& c = r.col;
-  const kernels::TrackingError e =
-      kernels::tracking_error({c[x][i], c[y][i], c[theta][i]}, c[xd][i], c[yd][i], c[thetad][i]);
-  std::array<double, kDerivedColumns> out{};
-  out[zx] = e.zx;
-  out[zy] = e.zy;
-  out[ztheta] = e.ztheta;
-  return out;
 }
 
 std::shared_future<void> ready_now() {

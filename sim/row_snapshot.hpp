@@ -10,6 +10,7 @@
 #include <span>
 #include <vector>
 
+#include "kernels/unicycle.hpp"
 #include "sim/fleet_state.hpp"
 #include "sim/output_schema.hpp"
 
@@ -65,7 +66,22 @@ std::array<std::span<const double>, RowSnapshot::kColumns> row_columns(const Fle
 /// Agents.csv's derived columns (RowSource::kDerived, in its order) of agent i: the tracking
 /// errors (5.15) of its pose against its reference.
 inline constexpr std::size_t kDerivedColumns = count_agent_columns(RowSource::kDerived);
-std::array<double, kDerivedColumns> derive_agent_values(const RowSnapshot& r, std::size_t i);
+inline std::array<double, kDerivedColumns> derive_agent_values(const RowSnapshot& r, std::size_t i) {
+  using R = RowSnapshot;
+  static constexpr std::size_t x = R::column("x"), y = R::column("y"), theta = R::column("theta");
+  static constexpr std::size_t xd = R::column("xd"), yd = R::column("yd"), thetad = R::column("thetad");
+  static constexpr std::size_t zx = agent_column_of(RowSource::kDerived, "zx"),
+                               zy = agent_column_of(RowSource::kDerived, "zy"),
+                               ztheta = agent_column_of(RowSource::kDerived, "ztheta");
+  const auto& c = r.col;
+  const kernels::TrackingError e =
+      kernels::tracking_error({c[x][i], c[y][i], c[theta][i]}, c[xd][i], c[yd][i], c[thetad][i]);
+  std::array<double, kDerivedColumns> out{};
+  out[zx] = e.zx;
+  out[zy] = e.zy;
+  out[ztheta] = e.ztheta;
+  return out;
+}
 
 /// A future that is ready now.
 std::shared_future<void> ready_now();
