@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <array>
-#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <future>
@@ -88,17 +87,10 @@ struct DeviceNavigation {
         host_rows(n * n_max, -1),
         host_counts(n, 0),
         host_active(n, 1) {}
-  // metrics.comp packs the partials by name: PART_<FIELD> (its offset) and PART_FIELDS, from the
-  // output schema's list (sim/output_schema.hpp), which metrics_partial_from unpacks by.
+  // metrics.comp packs the partials at the offsets the output schema defines (PART_<FIELD>).
   static ComputeProgram metrics_program(int pass) {
-    std::vector<std::string> defines = {"LOCAL_SIZE 64", "PASS " + std::to_string(pass)};
-    const auto& fields = sim::kMetricsPartialFields;
-    for (std::size_t k = 0; k < fields.size(); ++k) {
-      std::string name(fields[k].name);
-      for (char& ch : name) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
-      defines.push_back("PART_" + name + " " + std::to_string(k) + "u");
-    }
-    defines.push_back("PART_FIELDS " + std::to_string(fields.size()) + "u");
+    std::vector<std::string> defines = sim::metrics_partial_defines();
+    defines.insert(defines.begin(), {"LOCAL_SIZE 64", "PASS " + std::to_string(pass)});
     return ComputeProgram("metrics.comp", defines);
   }
   GridKernels grid_kernels;

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "sim/fleet_state.hpp"
 #include "sim/metrics.hpp"
@@ -235,6 +236,10 @@ std::string agents_csv_header(bool estimates);
 std::string predator_csv_header();
 /// metrics.csv's header line.
 std::string metrics_csv_header();
+
+/// The GLSL #defines by which gpu/shaders/metrics.comp packs a partial: "PART_<NAME> <k>u", the
+/// offset of each field of kMetricsPartialFields (its name upper case), and "PART_FIELDS <n>u".
+std::vector<std::string> metrics_partial_defines();
 
 /// The metrics partial from the doubles the GPU packed (kMetricsPartialFields' order; counts are
 /// exact in a double).

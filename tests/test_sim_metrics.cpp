@@ -5,7 +5,6 @@
 #include <omp.h>
 
 #include <bit>
-#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -314,10 +313,12 @@ TEST(SimMetrics, OutputSchemaDrivesTheHeaderThePartialsAndTheShaderOffsets) {
     EXPECT_EQ(got, packed[k]) << fields[k].name;
   }
   const std::string shader = test::slurp(std::string(SHOAL_SOURCE_DIR) + "/gpu/shaders/metrics.comp");
-  for (const auto& f : fields) {
-    std::string name(f.name);
-    for (char& ch : name) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
-    EXPECT_NE(shader.find("part[o + PART_" + name + "] = "), std::string::npos)
-        << "metrics.comp does not store " << name;
+  const std::vector<std::string> defines = sim::metrics_partial_defines();
+  ASSERT_EQ(defines.size(), fields.size() + 1);
+  EXPECT_EQ(defines.back(), "PART_FIELDS " + std::to_string(fields.size()) + "u");
+  for (std::size_t k = 0; k < fields.size(); ++k) {
+    const std::string name = defines[k].substr(0, defines[k].find(' '));
+    EXPECT_EQ(defines[k], name + " " + std::to_string(k) + "u");
+    EXPECT_NE(shader.find("part[o + " + name + "] = "), std::string::npos) << "metrics.comp does not store " << name;
   }
 }
