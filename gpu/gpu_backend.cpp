@@ -320,20 +320,14 @@ class GpuBackend final : public sim::Backend, public sim::DeviceAgents {
     const std::size_t n = state_.n, cols = needs.estimates && nav_ ? R::kColumns : R::kPlainColumns;
     const std::size_t mode_bytes = (n + 3) / 4 * 4, bytes = cols * n * 8 + mode_bytes;
     if (!rows_ || rows_->size() != bytes) rows_ = std::make_unique<ReadbackBuffer>(bytes);
-    const std::array<std::pair<const ColumnBuffer*, std::size_t>, R::kColumns> from = {{{&c_.zoh.plant, 0},
-                                                                                        {&c_.zoh.plant, 1},
-                                                                                        {&c_.zoh.plant, 2},
-                                                                                        {&c_.zoh.inputs, 0},
-                                                                                        {&c_.zoh.inputs, 1},
-                                                                                        {&c_.zoh.reference, 0},
-                                                                                        {&c_.zoh.reference, 1},
-                                                                                        {&c_.zoh.reference, 2},
-                                                                                        {&c_.zoh.drive, 0},
-                                                                                        {&c_.zoh.drive, 1},
-                                                                                        {&c_.food.estimate, 0},
-                                                                                        {&c_.food.estimate, 1},
-                                                                                        {&c_.pred.estimate, 0},
-                                                                                        {&c_.pred.estimate, 1}}};
+    // The device column of each row column, in the schema's order (sim/output_schema.hpp): a state
+    // column added there needs its buffer here, or this does not compile.
+    const std::pair<const ColumnBuffer*, std::size_t> from[] = {
+        {&c_.zoh.plant, 0},     {&c_.zoh.plant, 1},     {&c_.zoh.plant, 2},     {&c_.zoh.inputs, 0},
+        {&c_.zoh.inputs, 1},    {&c_.zoh.reference, 0}, {&c_.zoh.reference, 1}, {&c_.zoh.reference, 2},
+        {&c_.zoh.drive, 0},     {&c_.zoh.drive, 1},     {&c_.food.estimate, 0}, {&c_.food.estimate, 1},
+        {&c_.pred.estimate, 0}, {&c_.pred.estimate, 1}};
+    static_assert(std::size(from) == R::kColumns, "a row column without its device buffer");
     snap_ = {};
     for (std::size_t k = 0; k < cols; ++k) {
       from[k].first->copy_to(from[k].second, rows_->id(), k * n * 8, n * 8);

@@ -27,8 +27,8 @@ class CheckpointError : public std::runtime_error {
 };
 
 /// Format version written into every checkpoint; a reader refuses any other.
-/// Version 2 (issue 15, class 1): a run id and, per output, the SHA-256 of its bytes (or of its
-/// frames, for agents.h5) at the checkpoint.
+/// Version 2 (runs bound to their folder, docs/robustness.md): a run id and, per output, the SHA-256 of its bytes (or
+/// of its frames, for agents.h5) at the checkpoint.
 inline constexpr std::uint32_t kCheckpointVersion = 2;
 
 /// File name of a run's checkpoint inside its output folder.

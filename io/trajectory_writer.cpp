@@ -22,7 +22,7 @@ std::unique_ptr<TrajectoryWriter> make_trajectory_writer(const Scene& scene, std
   const SceneParams& p = scene.params;
   if (p.output.format == OutputFormat::kHdf5) {
     // Frames the run writes: every output.every control substeps, and t = 0.
-    const double substeps = std::round(p.scene.duration / p.scene.dt) * static_cast<double>(p.scene.substeps);
+    const double substeps = static_cast<double>(navigation_steps(p)) * static_cast<double>(p.scene.substeps);
     const double frames = std::floor(substeps / static_cast<double>(p.output.every)) + 1.0;
     const auto expected = static_cast<std::uint64_t>(std::min(frames, 1e12));
     return std::make_unique<Hdf5Trajectory>(scene, dir, agents, static_cast<int>(p.output.deflate), p.output.estimates,

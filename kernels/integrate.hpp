@@ -1,7 +1,7 @@
 #pragma once
 // Integration of the unicycle (3.1) over one control substep, as data-parallel kernels.
 //
-// Default scheme [choice, MODEL.md s2]: zero-order hold. The controller runs once per substep h
+// Default scheme [choice, docs/model.md s2]: zero-order hold. The controller runs once per substep h
 // (a digital autopilot) and the plant moves on the exact arc for the held (u1, u2), so the plant
 // integration itself has no truncation error; the sampled loop approaches the continuous-time loop
 // at first order in h. Option: classical RK4 on the continuous closed loop (controller evaluated at

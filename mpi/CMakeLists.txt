@@ -5,7 +5,7 @@ if(SHOAL_WITH_MPI)
   find_package(MPI COMPONENTS C)
 endif()
 if(MPI_C_FOUND)
-  add_library(shoal_mpi STATIC domain.cpp run_session.cpp)
+  add_library(shoal_mpi STATIC comm.cpp domain.cpp mpi_backend.cpp run_session.cpp)
   shoal_include_root(shoal_mpi mpi)
   target_link_libraries(shoal_mpi PUBLIC shoal_sim MPI::MPI_C PRIVATE shoal_options)
   # The C API only: no C++ bindings (libmpi_cxx).

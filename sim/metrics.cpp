@@ -132,7 +132,7 @@ SHOAL_TARGET_AVX512 void agent_sums_avx512(const MetricsInput& in, std::size_t b
 }
 #endif
 
-// MODEL.md s9: | |x_l - x_k| - r | over the neighbour rows (of the last navigation step, at the
+// docs/model.md s9: | |x_l - x_k| - r | over the neighbour rows (of the last navigation step, at the
 // current positions) of the active agents [b, e), in id order, so the rows stream. Slot j of a row
 // adds into accumulator j % kSpacingLanes and the accumulators are summed in lane order at the
 // block's end: the AVX-512 copy then adds a whole row at once, and the sum does not depend on the
@@ -380,7 +380,7 @@ SHOAL_TARGET_AVX512_POPCNT void spacing_rows_avx512(const FleetState& s, std::sp
   const double* __restrict x = s.x.data();
   const double* __restrict y = s.y.data();
   const __m512d vr = _mm512_set1_pd(r), veps = _mm512_set1_pd(eps);
-  const __m512d big = _mm512_set1_pd(3.2733906078961418700e+150), tiny = _mm512_set1_pd(3.0549363634996046820e-151);
+  const __m512d big = _mm512_set1_pd(kernels::kHypotBig), tiny = _mm512_set1_pd(kernels::kHypotSmall);
   __m512d acc = _mm512_setzero_pd();
   std::int64_t in_band = 0, pairs = 0;
   for (std::size_t i = b; i < e; ++i) {

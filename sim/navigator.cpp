@@ -136,7 +136,7 @@ kernels::GridView Navigator::navigate_fleet(FleetState& s, std::int64_t step) {
   }
   const bool mask_changed = changed != 0;
 
-  // 1. Cell list and neighbourhoods N_k (MODEL.md s3), ordered by (distance, id): the one the
+  // 1. Cell list and neighbourhoods N_k (docs/model.md s3), ordered by (distance, id): the one the
   // metrics built on these positions if the mask is the same, else a new one.
   const kernels::GridView g = held_ && !mask_changed ? *held_ : grid_.build(p_.navigation.range, s.x, s.y, active_);
   held_.reset();

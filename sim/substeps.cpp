@@ -50,7 +50,7 @@ kernels::ControlParams control_params(const SceneParams& p) {
   c.fl_min_speed = p.control.fl_min_speed;
   c.gamma2 = p.evasion.gamma2;
   c.limits = {p.control.limits, p.control.u1_max, p.control.u2_max, p.control.du1_max, p.control.du2_max};
-  c.h = p.scene.dt / static_cast<double>(p.scene.substeps);
+  c.h = control_substep(p);
   return c;
 }
 

@@ -38,6 +38,7 @@
 #include "kernels/types.hpp"
 #include "kernels_grid_support.hpp"
 #include "sim/cpu_backend.hpp"
+#include "sim/navigator.hpp"
 #include "sim/simulation.hpp"
 
 using namespace shoal;
@@ -865,8 +866,9 @@ TEST(GpuNavigation, BitwiseTheCpuKernelOnStressInputs) {
   EXPECT_GT(reunions, 100);
 }
 
-// The captures kernel against Navigator's for_each_within: the same agents caught, counted once,
-// removed when the scene asks; inactive agents are not in the cell list and are never caught.
+// The captures kernel against the CPU backend's own routine (sim::capture_agents): the same agents
+// caught, counted once, removed when the scene asks; inactive agents are not in the cell list and
+// are never caught.
 TEST(GpuNavigation, CapturesAreTheCpuCaptures) {
   SHOAL_NEED_GPU();
   gpu::NavigationKernels nav_kernels(*ctx);
@@ -882,12 +884,10 @@ TEST(GpuNavigation, CapturesAreTheCpuCaptures) {
     sim::FleetState cpu = s;
     test::GridBuffers cpu_grid(n);
     const GridView g = build_grid({6.0}, {s.x, s.y, active}, cpu_grid.storage());
-    std::int64_t cpu_new = 0;
-    for_each_within(g, qx, qy, radius, [&](std::int32_t id, double, double, double) {
-      const auto i = static_cast<std::size_t>(id);
-      if (!cpu.caught[i]) cpu.caught[i] = 1, ++cpu_new;
-      if (remove) cpu.mode[i] = static_cast<std::uint8_t>(Mode::kCaptured);
-    });
+    sim::SceneParams p;
+    p.predator.capture_radius = radius;
+    p.predator.remove_captured = remove;
+    const std::int64_t cpu_new = sim::capture_agents(p, g, qx, qy, cpu.caught, cpu.mode);
     gpu::ZohBuffers zb;
     zb.upload(s.zoh_view());
     gpu::NavigationBuffers nb;

@@ -191,13 +191,14 @@ TEST(GpuShader, NoShaderOrKernelHasACopyOfASharedFunctionOrConstant) {
       if (!fresh) problems.push_back(where + " repeats " + it->second + ": give the constant one name");
     }
   ASSERT_GT(constants.size(), 40u);
-  // The sources that must use those names: every shader, and the CPU kernels besides the headers
-  // (the lane kernels broadcast the named constants).
+  // The sources that must use those names: every shader, and the C++ of every layer that runs the
+  // model besides the headers (the lane kernels broadcast the named constants).
   std::map<std::string, std::string> users = shaders;
-  for (const auto& entry : std::filesystem::directory_iterator(source_dir() + "/kernels")) {
-    const std::string rel = "kernels/" + entry.path().filename().string();
-    if ((ends_with(rel, ".cpp") || ends_with(rel, ".hpp")) && headers.count(rel) == 0) users[rel] = read_source(rel);
-  }
+  for (const char* layer : {"kernels", "sim", "mpi", "gpu"})
+    for (const auto& entry : std::filesystem::directory_iterator(source_dir() + "/" + layer)) {
+      const std::string rel = std::string(layer) + "/" + entry.path().filename().string();
+      if ((ends_with(rel, ".cpp") || ends_with(rel, ".hpp")) && headers.count(rel) == 0) users[rel] = read_source(rel);
+    }
   ASSERT_GT(users.size(), shaders.size());
   for (const auto& [name, text] : users) {
     for (const Literal& l : literals(text, 1)) {
