@@ -26,6 +26,7 @@ add_library(shoal_render STATIC
   renderer.cpp
   replay.cpp
   readback.cpp
+  run_observers.cpp
   text_overlay.cpp
   video_encoder.cpp
   video_recorder.cpp

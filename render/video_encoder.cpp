@@ -6,7 +6,7 @@
 #include <thread>
 
 #include "render/render_error.hpp"
-#include "run/run.hpp"
+#include "run/signals.hpp"
 
 namespace shoal::render {
 

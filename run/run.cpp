@@ -1,16 +1,13 @@
+// The run loop: a Run holds the simulation, its outputs and observers and the step clock, and
+// serves each event the clock says is due (rows, frames, samples, metrics, checkpoints) until the
+// end, a stop request or a failing step; then commits and records the run (run.json).
 #include "run/run.hpp"
-
-#include <fcntl.h>
-#include <sys/statvfs.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
-#include <cstdlib>
-#include <cstring>
 #include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -23,6 +20,7 @@
 #include "kernels/unicycle.hpp"
 #include "run/run_folder.hpp"
 #include "run/run_outputs.hpp"
+#include "run/signals.hpp"
 #include "scene/scene_schema.hpp"
 #include "shoal/version.hpp"
 #include "sim/memory_estimate.hpp"
@@ -61,152 +59,12 @@ nlohmann::ordered_json resolved_parameters(const Scene& scene) {
   return j;
 }
 
-volatile std::sig_atomic_t g_stop = 0;
-volatile std::sig_atomic_t g_signals = 0;  // stop signals received so far
-// Where an aborted stop records itself (set before the run; read by the handler only).
-char g_record_dir[4096] = {};
-// The run's id, for the aborted record (set when the run starts).
-char g_run_id[40] = {};
-// Seconds an orderly stop may take before it is aborted (SHOAL_STOP_TIMEOUT overrides).
-unsigned g_stop_seconds = 300;
-
-// Async-signal-safe: writes `s` to fd.
-void put(int fd, const char* s) {
-  std::size_t n = 0;
-  while (s[n] != '\0') ++n;
-  while (n > 0) {
-    const ssize_t w = ::write(fd, s, n);
-    if (w <= 0) return;
-    s += w;
-    n -= static_cast<std::size_t>(w);
-  }
-}
-
-// The orderly stop is abandoned (a third signal, or it took too long): record that in run.json
-// with async-signal-safe calls only (open, write, rename), say so on stderr, and exit at once.
-[[noreturn]] void abort_stop(bool timed_out) {
-  const int first = g_stop != 0 ? static_cast<int>(g_stop) : SIGTERM;
-  const char* sig = first == SIGINT ? "SIGINT" : "SIGTERM";
-  const char* why = timed_out ? "the orderly stop took too long" : "a third signal during the orderly stop";
-  if (g_record_dir[0] != '\0') {
-    char tmp[4200], fin[4200];
-    std::size_t n = 0;
-    while (g_record_dir[n] != '\0' && n < 4096) ++n;
-    for (std::size_t i = 0; i < n; ++i) tmp[i] = fin[i] = g_record_dir[i];
-    const char* t = "/run.json.aborted.partial";
-    const char* f = "/run.json";
-    std::size_t i = 0;
-    for (; t[i] != '\0'; ++i) tmp[n + i] = t[i];
-    tmp[n + i] = '\0';
-    for (i = 0; f[i] != '\0'; ++i) fin[n + i] = f[i];
-    fin[n + i] = '\0';
-    const int fd = ::open(tmp, O_WRONLY | O_CREAT | O_TRUNC | O_NOFOLLOW | O_CLOEXEC, 0644);
-    if (fd >= 0) {
-      put(fd, "{\n  \"status\": \"aborted\",\n  \"signal\": \"");
-      put(fd, sig);
-      put(fd, "\",\n  \"run_id\": \"");
-      put(fd, g_run_id);
-      put(fd, "\",\n  \"abort_reason\": \"");
-      put(fd, why);
-      put(fd,
-          "\",\n  \"note\": \"outputs not completed are left under their .partial names; checkpoint.bin, "
-          "if present, is the last one written before the stop\"\n}\n");
-      ::fsync(fd);
-      ::close(fd);
-      ::rename(tmp, fin);
-    }
-  }
-  put(2, "shoal: error: stop aborted (");
-  put(2, why);
-  put(2, "); run.json records it\n");
-  ::_exit(128 + first);
-}
-
-extern "C" void on_stop_signal(int sig) {
-  const int n = g_signals + 1;
-  g_signals = n;
-  if (n == 1) {
-    g_stop = sig;
-    ::alarm(g_stop_seconds);  // a stop that hangs is aborted, and recorded
-    // Said after the alarm is armed: whoever reads this line knows the stop timer runs.
-    put(2, sig == SIGINT ? "shoal: SIGINT" : "shoal: SIGTERM");
-    put(2, " received: stopping at the next step boundary (a third signal aborts)\n");
-    return;
-  }
-  if (n == 2) return;  // absorbed: GNU timeout, systemd and impatient users send a second one
-  abort_stop(false);
-}
-
-extern "C" void on_stop_timeout(int) {
-  if (g_signals > 0) abort_stop(true);
-}
-
 std::string number(double v) {
   if (std::isnan(v)) return "nan";
   char buf[32];
   std::snprintf(buf, sizeof buf, "%g", v);
   return buf;
 }
-
-void check_disk_space(const Scene& scene, const std::filesystem::path& dir) {
-  // Every output, not only the trajectory (issue 15, class 10).
-  const OutputBytes o = estimated_output_bytes(scene.params);
-  const std::uint64_t need = o.total();
-  struct statvfs fs {};
-  if (need == 0 || ::statvfs(dir.c_str(), &fs) != 0) return;
-  const std::uint64_t free = static_cast<std::uint64_t>(fs.f_bavail) * fs.f_frsize;
-  if (need > free) {
-    auto mib = [](std::uint64_t b) { return std::to_string(b >> 20) + " MiB"; };
-    std::string parts =
-        scene.params.output.agents ? trajectory_file_name(scene.params) + " " + mib(o.trajectory) + ", " : "";
-    parts += "metrics.csv " + mib(o.metrics);
-    if (o.predator) parts += ", predator.csv " + mib(o.predator);
-    parts += ", checkpoints " + mib(o.checkpoint);
-    throw OutputError(dir.string() + ": the outputs would need about " + mib(need) + " (" + parts + "), the disk has " +
-                      mib(free) + " free (shorten scene.duration, raise output.every, set output.format = \"hdf5\" " +
-                      "or output.agents = false)");
-  }
-}
-
-}  // namespace
-
-void install_stop_handlers() {
-  struct sigaction sa {};
-  sa.sa_handler = on_stop_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaddset(&sa.sa_mask, SIGINT);  // one handler at a time: the count stays exact
-  sigaddset(&sa.sa_mask, SIGTERM);
-  // The first SIGINT/SIGTERM asks for an orderly stop, a second is absorbed, a third (or a stop
-  // longer than SHOAL_STOP_TIMEOUT seconds, default 300) aborts and records it in run.json (issue
-  // 15). SA_RESTART: writes in progress are not cut short.
-  sa.sa_flags = SA_RESTART;
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-  struct sigaction alarm_sa {};
-  alarm_sa.sa_handler = on_stop_timeout;
-  sigemptyset(&alarm_sa.sa_mask);
-  alarm_sa.sa_flags = SA_RESTART;
-  sigaction(SIGALRM, &alarm_sa, nullptr);
-  if (const char* t = std::getenv("SHOAL_STOP_TIMEOUT"); t != nullptr && *t != '\0') {
-    const long v = std::strtol(t, nullptr, 10);
-    if (v > 0 && v < 100000) g_stop_seconds = static_cast<unsigned>(v);
-  }
-  std::signal(SIGXFSZ, SIG_IGN);
-}
-
-void set_stop_record_dir(const std::filesystem::path& dir) {
-  std::error_code ec;
-  const std::string d = std::filesystem::absolute(dir, ec).string();
-  if (d.size() < sizeof g_record_dir) {
-    std::memcpy(g_record_dir, d.c_str(), d.size() + 1);
-  }
-}
-
-int stop_signal() { return g_stop; }
-
-void request_stop(int signal) { g_stop = signal; }
-
-namespace {
 
 // A step that produced a non-finite value (the numerical guard found it after the step).
 class NonFiniteState : public SimulationError {
@@ -283,7 +141,7 @@ nlohmann::ordered_json run_record(const Scene& scene, const RunOptions& o, const
   j["run_id"] = r.run_id;
   j["scene_path"] = scene.path.string();
   j["scene_sha256"] = scene.sha256;
-  j["command_line"] = o.resume ? o.resume->command_line : o.command_line;
+  j["command_line"] = o.resume ? o.resume->checkpoint->command_line : o.command_line;
   if (o.resume) {
     j["resumed_from_step"] = first_step;
     j["resume_command_line"] = o.command_line;
@@ -342,10 +200,10 @@ class Run {
         o_(o),
         observers_(observers),
         checkpoint_path_(o.out_dir / kCheckpointName),
-        run_id_(o.resume ? o.resume->progress.run_id : new_run_id()),
+        run_id_(o.resume ? o.resume->checkpoint->progress.run_id : new_run_id()),
         sim_(scene),
         outputs_(prepare(scene, o, sim_, run_id_)),
-        totals_(o.resume ? o.resume->progress : RunTotals{}),
+        totals_(o.resume ? o.resume->checkpoint->progress : RunTotals{}),
         clock_(StepClock::of(scene, {.rows = outputs_.writes_rows(),
                                      .frames = wants_frames(observers),
                                      .samples = !scene.params.navigation.enabled,
@@ -356,8 +214,8 @@ class Run {
     if (totals_.samples.size() != clock_.sample_at.size())
       throw CheckpointError(checkpoint_path_.string() + ": not a usable checkpoint: wrong number of error samples");
     r_.total_steps = clock_.steps;
-    totals_.run_id = r_.run_id = run_id_;  // kept by every resume (issue 15, class 1)
-    std::snprintf(g_run_id, sizeof g_run_id, "%s", run_id_.c_str());
+    totals_.run_id = r_.run_id = run_id_;  // kept by every resume (docs/robustness.md, "Checkpoint and resume")
+    set_stop_record_run_id(run_id_);
     mark_ = outputs_.mark();
   }
 
@@ -373,9 +231,9 @@ class Run {
   // output stands (a failing step is cut back to here).
   bool stop_requested() {
     if (!clock_.at_step_start(sim_.substep_index())) return false;
-    if (g_stop != 0) {
+    if (const int sig = stop_signal(); sig != 0) {
       r_.status = RunStatus::kInterrupted;
-      r_.signal = g_stop;
+      r_.signal = sig;
       return true;
     }
     mark_ = outputs_.mark();
@@ -438,16 +296,16 @@ class Run {
   // Before the outputs open: the disk check (a new run), or the checkpoint's state (a resume).
   static RunOutputs prepare(const Scene& scene, const RunOptions& o, Simulation& sim, const std::string& run_id) {
     if (o.resume)
-      restore_simulation(sim, *o.resume, o.out_dir / kCheckpointName);
+      restore_simulation(sim, *o.resume->checkpoint, o.out_dir / kCheckpointName);
     else
       check_disk_space(scene, o.out_dir);
-    return RunOutputs(scene, o.out_dir, o.resume, run_id, o.verified);
+    return RunOutputs(scene, o.out_dir, o.resume, run_id, sim.backend());
   }
   RunTiming& time_() { return r_.timing; }
 
   // Serves the row, frame, sample and metrics events due at the current substep.
   void serve(std::uint32_t due) {
-    if (due & kEventRow) watch_.time(time_().writing, [&] { outputs_.write_rows(sim_); });
+    if (due & kEventRow) watch_.time(time_().writing, [&] { outputs_.write_rows(sim_.step_index(), sim_.time()); });
     if (due & kEventFrame)
       watch_.time(time_().rendering, [&] {
         // Poses straight from the device when every observer of frames can draw from there.
@@ -473,7 +331,8 @@ class Run {
     watch_.time(time_().writing, [&] {
       totals_.outputs = outputs_.sync_for_checkpoint();
       totals_.wall_seconds = watch_.wall();
-      write_checkpoint(checkpoint_path_, sim_, totals_, o_.resume ? o_.resume->command_line : o_.command_line);
+      write_checkpoint(checkpoint_path_, sim_, totals_,
+                       o_.resume ? o_.resume->checkpoint->command_line : o_.command_line);
     });
   }
 
@@ -497,7 +356,7 @@ class Run {
   const std::vector<RunObserver*>& observers_;
   fs::path checkpoint_path_;
   std::string run_id_;
-  Simulation sim_;
+  Simulation sim_;  // before outputs_: its backend, which the rows are snapshots of, outlives them
   RunOutputs outputs_;
   RunTotals totals_;
   StepClock clock_;
@@ -520,51 +379,6 @@ RunResult run_scene(const Scene& scene, const RunOptions& options, const std::ve
     if (!run.advance_to_next_event()) break;  // a failing step
   }
   return run.finish();
-}
-
-std::vector<std::string> summary_lines(const Scene& scene, const RunResult& r) {
-  std::vector<std::string> out;
-  char line[256];
-  const StepMetrics& m = r.last;
-  const auto count = [](long long n, const char* one, const char* many) {
-    return std::to_string(n) + " " + (n == 1 ? one : many);
-  };
-  std::snprintf(line, sizeof line, "%s: %s, %s (%.1f s simulated) in %.2f s wall", scene.params.scene.name.c_str(),
-                count(scene.agent_count(), "agent", "agents").c_str(), count(r.steps, "step", "steps").c_str(), m.t,
-                r.wall_seconds);
-  out.emplace_back(line);
-  if (scene.params.navigation.enabled) {
-    char reached[48] = "90% of the fleet never reached it";
-    if (r.reach_time >= 0)
-      std::snprintf(reached, sizeof reached, "90%% of the fleet there at t = %.1f s", r.reach_time);
-    std::snprintf(line, sizeof line, "food: centroid %.2f m away, %.1f%% of agents within %.0f m, %s",
-                  m.centroid_food_dist, 100.0 * m.reach_fraction, scene.params.food.reach_radius, reached);
-    out.emplace_back(line);
-    char separation[64];
-    if (std::isnan(r.min_pair_dist))
-      std::snprintf(separation, sizeof separation, "no two agents within %.0f m", scene.params.navigation.range);
-    else
-      std::snprintf(separation, sizeof separation, "min separation %.3f m", r.min_pair_dist);
-    std::snprintf(line, sizeof line,
-                  "fleet: %s over the run, %lld pairs closer than %.2f m now, components %lld (max %lld), "
-                  "polarisation %.3f",
-                  separation, static_cast<long long>(m.close_pairs), scene.params.metrics.safety_distance,
-                  static_cast<long long>(m.components), static_cast<long long>(r.max_components), m.polarization);
-    out.emplace_back(line);
-    if (scene.params.predator.enabled) {
-      std::snprintf(line, sizeof line, "predator: closest approach %.3f m, captures %lld, %lld evading now",
-                    r.min_predator_dist, static_cast<long long>(m.captures), static_cast<long long>(m.evade));
-      out.emplace_back(line);
-    }
-  }
-  std::snprintf(line, sizeof line, "tracking: rms zx %.3e m, zy %.3e m, ztheta %.3e rad", m.rms_zx, m.rms_zy,
-                m.rms_ztheta);
-  out.emplace_back(line);
-  if (scene.params.metrics.every > 1)
-    out.emplace_back("metrics every " + std::to_string(scene.params.metrics.every) +
-                     " navigation steps (and the last): the figures above are over those steps");
-  for (const std::string& n : r.notes) out.push_back(n);
-  return out;
 }
 
 }  // namespace shoal::sim

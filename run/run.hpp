@@ -1,7 +1,7 @@
 #pragma once
 // A whole run: the simulation loop with its outputs (agents.csv, metrics.csv, predator.csv,
-// run.json) and the observers (video) that watch it.
-#include <csignal>
+// run.json) and the observers (video) that watch it. The stop signals are run/signals.hpp, the
+// terminal's lines run/summary.hpp, the command around a run (lock, checks, folder) run/session.hpp.
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -15,33 +15,16 @@
 
 namespace shoal::sim {
 
-struct Checkpoint;
-
-/// Installs the SIGINT/SIGTERM handlers: the first signal asks the run loop to stop at the next
-/// navigation-step boundary, a second one is absorbed, a third one (or a stop that takes longer
-/// than SHOAL_STOP_TIMEOUT seconds, default 300) aborts and records "aborted" in run.json;
-/// SIGXFSZ is ignored so that a file-size limit is a write error naming the file.
-void install_stop_handlers();
-/// The signal that asked the run to stop, or 0.
-int stop_signal();
-
-/// The output folder an aborted stop records itself in (run.json, "status": "aborted"); set
-/// before the run starts.
-void set_stop_record_dir(const std::filesystem::path& dir);
-/// Asks the run to stop as if `signal` had arrived (tests; 0 clears the request).
-void request_stop(int signal);
-
 /// How to run a scene.
 struct RunOptions {
-  std::filesystem::path out_dir;          ///< folder for the outputs (prepare_output_dir already ran for a new run)
-  int threads = 0;                        ///< OpenMP threads recorded in run.json (the caller sets them)
-  std::string command_line;               ///< recorded in run.json
-  std::int64_t checkpoint_every = 0;      ///< navigation steps between checkpoints (0: only when stopped)
-  const Checkpoint* resume = nullptr;     ///< continue this checkpoint's run in out_dir (shoal resume)
-  std::vector<OutputFile> earlier_files;  ///< files of this run written before (a resumed run's first video segment):
-                                          ///< listed in run.json again
-  const ResumeCheck* verified =
-      nullptr;  ///< check_resume_folder's result, when the caller ran it before touching the folder
+  std::filesystem::path out_dir;           ///< folder for the outputs (prepare_output_dir already ran for a new run)
+  int threads = 0;                         ///< OpenMP threads recorded in run.json (the caller sets them)
+  std::string command_line;                ///< recorded in run.json
+  std::int64_t checkpoint_every = 0;       ///< navigation steps between checkpoints (0: only when stopped)
+  const VerifiedResume* resume = nullptr;  ///< continue this checkpoint's run in out_dir (shoal resume), its
+                                           ///< folder checked by check_resume_folder before anything was touched
+  std::vector<OutputFile> earlier_files;   ///< files of this run written before (a resumed run's first video segment):
+                                           ///< listed in run.json again
 };
 
 /// How a run ended.
@@ -65,6 +48,9 @@ class RunObserver {
   /// The run ended with `status`, its row outputs committed: complete this observer's own files
   /// and return them (run.json lists them).
   virtual std::vector<OutputFile> finish(RunStatus status) = 0;
+  /// Lines for the terminal (stdout) once the run has ended and its summary is printed (the
+  /// video's name and frames); none by default.
+  virtual std::vector<std::string> report() const { return {}; }
 };
 
 /// Called after each navigation step with (steps done, steps in all, wall seconds so far).
@@ -106,8 +92,5 @@ struct RunResult {
 /// CheckpointError with one line; nothing half-written is left looking complete.
 RunResult run_scene(const Scene& scene, const RunOptions& options, const std::vector<RunObserver*>& observers,
                     const ProgressFn& progress = {});
-
-/// Lines summarising a run for the terminal.
-std::vector<std::string> summary_lines(const Scene& scene, const RunResult& r);
 
 }  // namespace shoal::sim

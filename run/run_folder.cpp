@@ -2,6 +2,7 @@
 
 #include "core/folder_lock.hpp"
 
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -13,6 +14,8 @@
 #include "core/output.hpp"
 #include "core/sha256.hpp"
 #include "io/checkpoint.hpp"
+#include "io/trajectory_writer.hpp"
+#include "sim/memory_estimate.hpp"
 
 namespace shoal::sim {
 
@@ -122,6 +125,26 @@ void write_run_record(const fs::path& dir, nlohmann::ordered_json record, const 
   }
   record["files"] = list;
   write_file_atomic(dir / kRunRecordName, record.dump(2) + "\n");
+}
+
+void check_disk_space(const Scene& scene, const std::filesystem::path& dir) {
+  // Every output, not only the trajectory (docs/robustness.md, "Scene validation").
+  const OutputBytes o = estimated_output_bytes(scene.params);
+  const std::uint64_t need = o.total();
+  struct statvfs fs {};
+  if (need == 0 || ::statvfs(dir.c_str(), &fs) != 0) return;
+  const std::uint64_t free = static_cast<std::uint64_t>(fs.f_bavail) * fs.f_frsize;
+  if (need > free) {
+    auto mib = [](std::uint64_t b) { return std::to_string(b >> 20) + " MiB"; };
+    std::string parts =
+        scene.params.output.agents ? trajectory_file_name(scene.params) + " " + mib(o.trajectory) + ", " : "";
+    parts += "metrics.csv " + mib(o.metrics);
+    if (o.predator) parts += ", predator.csv " + mib(o.predator);
+    parts += ", checkpoints " + mib(o.checkpoint);
+    throw OutputError(dir.string() + ": the outputs would need about " + mib(need) + " (" + parts + "), the disk has " +
+                      mib(free) + " free (shorten scene.duration, raise output.every, set output.format = \"hdf5\" " +
+                      "or output.agents = false)");
+  }
 }
 
 }  // namespace shoal::sim

@@ -22,6 +22,10 @@ inline constexpr std::string_view kRunRecordName = "run.json";
 /// per kind of thing left behind (empty when none). Throws OutputError with one line.
 std::vector<std::string> prepare_output_dir(const std::filesystem::path& dir, bool force);
 
+/// Refuses a new run whose outputs (every one, estimated by sim::estimated_output_bytes) would not
+/// fit in the free space of `dir`'s disk: throws OutputError with one line naming each share.
+void check_disk_space(const Scene& scene, const std::filesystem::path& dir);
+
 /// The files listed in a folder's run.json (absolute, or relative to `dir` resolved), with
 /// their roles; empty when there is no readable run.json.
 std::vector<OutputFile> recorded_files(const std::filesystem::path& dir);

@@ -9,7 +9,6 @@
 #include "io/checkpoint.hpp"
 #include "run/run_folder.hpp"
 #include "sim/backend.hpp"
-#include "sim/simulation.hpp"
 
 namespace shoal::sim {
 
@@ -39,12 +38,13 @@ void check_run_id(const std::filesystem::path& dir, const Checkpoint& c) {
 
 }  // namespace
 
-ResumeCheck check_resume_folder(const Scene& scene, const std::filesystem::path& dir, const Checkpoint& c) {
+VerifiedResume check_resume_folder(const Scene& scene, const std::filesystem::path& dir, const Checkpoint& c) {
   namespace fs = std::filesystem;
   const SceneParams& p = scene.params;
   const fs::path ck = dir / kCheckpointName;
   check_run_id(dir, c);
-  ResumeCheck out;
+  VerifiedResume out;
+  out.checkpoint = &c;
   std::vector<std::string> names;
   if (p.output.agents) names.push_back(trajectory_file_name(p));
   if (p.predator.enabled) names.emplace_back("predator.csv");
@@ -98,25 +98,23 @@ ResumeCheck check_resume_folder(const Scene& scene, const std::filesystem::path&
   return out;
 }
 
-RunOutputs::RunOutputs(const Scene& scene, const std::filesystem::path& dir, const Checkpoint* resume,
-                       const std::string& run_id, const ResumeCheck* verified)
-    : scene_(scene), dir_(dir) {
+RunOutputs::RunOutputs(const Scene& scene, const std::filesystem::path& dir, const VerifiedResume* resume,
+                       const std::string& run_id, Backend& rows_from)
+    : scene_(scene), dir_(dir), rows_from_(rows_from) {
   const SceneParams& p = scene.params;
   const auto n = static_cast<std::size_t>(scene.agent_count());
   const std::filesystem::path ck = dir / kCheckpointName;
-  std::optional<ResumeCheck> check;
-  if (resume) check = verified ? *verified : check_resume_folder(scene, dir, *resume);
-  if (p.output.agents) agents_ = make_trajectory_writer(scene, n, dir, check ? &check->trajectory : nullptr, run_id);
+  if (p.output.agents) agents_ = make_trajectory_writer(scene, n, dir, resume ? &resume->trajectory : nullptr, run_id);
   if (p.predator.enabled) {
     if (resume)
-      predator_.emplace(dir / "predator.csv", resume->output(ck, "predator.csv"),
-                        check->predator ? &*check->predator : nullptr);
+      predator_.emplace(dir / "predator.csv", resume->checkpoint->output(ck, "predator.csv"),
+                        resume->predator ? &*resume->predator : nullptr);
     else
       predator_.emplace(dir / "predator.csv", kPredatorHeader);
   }
   if (resume)
-    metrics_.emplace(dir / "metrics.csv", resume->output(ck, "metrics.csv"),
-                     check->metrics ? &*check->metrics : nullptr);
+    metrics_.emplace(dir / "metrics.csv", resume->checkpoint->output(ck, "metrics.csv"),
+                     resume->metrics ? &*resume->metrics : nullptr);
   else
     metrics_.emplace(dir / "metrics.csv", kMetricsHeader);
   kept_ = resume != nullptr;
@@ -131,24 +129,23 @@ RunOutputs::RunOutputs(const Scene& scene, const std::filesystem::path& dir, con
 RunOutputs::~RunOutputs() {
   // The output thread may wait on a snapshot the backend completes on this thread.
   try {
-    if (snapshots_) snapshots_->finish_snapshots();
+    if (rows_taken_) rows_from_.finish_snapshots();
   } catch (...) {  // a device lost while the run fails: the snapshot's wait then ends broken
   }
   worker_.reset();
 }
 
 void RunOutputs::wait_idle() {
-  if (snapshots_) snapshots_->finish_snapshots();
+  if (rows_taken_) rows_from_.finish_snapshots();
   worker_->wait_idle();
 }
 
-void RunOutputs::write_rows(Simulation& sim) {
+void RunOutputs::write_rows(std::int64_t step, double t) {
   // One snapshot at a time: the backend refills it, so the last row job must be done with it.
   wait_idle();
-  Backend& b = sim.backend();
-  const RowSnapshot& snap = b.snapshot_rows(
-      sim.step_index(), sim.time(), {.agents = agents_ != nullptr, .estimates = scene_.params.output.estimates});
-  snapshots_ = &b;
+  const RowSnapshot& snap =
+      rows_from_.snapshot_rows(step, t, {.agents = agents_ != nullptr, .estimates = scene_.params.output.estimates});
+  rows_taken_ = true;
   worker_->submit(snap.ready, [this, &snap] {
     if (agents_) agents_->write(snap);
     if (predator_) {

@@ -25,7 +25,6 @@
 namespace shoal::sim {
 
 class Backend;
-class Simulation;
 struct Checkpoint;
 
 /// Header line of predator.csv.
@@ -37,8 +36,10 @@ struct OutputFile {
   std::string role;            ///< trajectory, metrics, predator, video, frame, plot
 };
 
-/// What a resume verified of its folder before touching anything (check_resume_folder).
-struct ResumeCheck {
+/// A checkpoint with what check_resume_folder verified of its folder before anything in it was
+/// touched: the only way a run continues a folder (RunOptions::resume, RunOutputs).
+struct VerifiedResume {
+  const Checkpoint* checkpoint = nullptr;   ///< the checkpoint read from the folder (outlives this)
   TrajectoryResume trajectory;              ///< agents.csv / agents.h5, when the scene writes one
   std::optional<Sha256> predator, metrics;  ///< SHA-256 contexts of the recorded prefixes
 };
@@ -49,7 +50,7 @@ struct ResumeCheck {
 /// least as long as recorded, and its first `length` bytes (frames, for agents.h5: read in a
 /// child process, see verify_hdf5_trajectory) hash to what the checkpoint recorded. Throws
 /// CheckpointError, one line naming the file and what differs; the folder is left as found.
-ResumeCheck check_resume_folder(const Scene& scene, const std::filesystem::path& dir, const Checkpoint& c);
+VerifiedResume check_resume_folder(const Scene& scene, const std::filesystem::path& dir, const Checkpoint& c);
 
 /// The run's row outputs.
 class RunOutputs {
@@ -61,21 +62,22 @@ class RunOutputs {
     std::uint64_t jobs = 0;  ///< output jobs handed in before it
   };
 
-  /// Opens the outputs the scene asks for in `dir` for run `run_id`; with `resume`, continues its
-  /// files cut back to the lengths it recorded, after check_resume_folder (done here unless
-  /// `verified` holds its result). Throws OutputError (or CheckpointError) naming the file.
-  RunOutputs(const Scene& scene, const std::filesystem::path& dir, const Checkpoint* resume, const std::string& run_id,
-             const ResumeCheck* verified = nullptr);
-  /// Waits for the output thread (an error of its is dropped: the run is failing already).
+  /// Opens the outputs the scene asks for in `dir` for run `run_id`, whose rows are snapshots of
+  /// `rows_from` (which outlives this); with `resume`, continues its files cut back to the lengths
+  /// its checkpoint recorded. Throws OutputError (or CheckpointError) naming the file.
+  RunOutputs(const Scene& scene, const std::filesystem::path& dir, const VerifiedResume* resume,
+             const std::string& run_id, Backend& rows_from);
+  /// Completes the snapshot the output thread may still wait on, then waits for the output thread
+  /// (an error of its is dropped: the run is failing already).
   ~RunOutputs();
   RunOutputs(RunOutputs&&) = delete;
 
   /// True when rows (agents or predator) are written at all.
   bool writes_rows() const { return agents_ != nullptr || predator_.has_value(); }
-  /// Takes a snapshot of the simulation's current instant (once the last one is written) and hands
-  /// it to the output thread for the trajectory and predator files. Throws the OutputError of an
-  /// earlier row that failed.
-  void write_rows(Simulation& sim);
+  /// Takes a snapshot of the backend's current instant (navigation step `step`, time t; once the
+  /// last one is written) and hands it to the output thread for the trajectory and predator files.
+  /// Throws the OutputError of an earlier row that failed.
+  void write_rows(std::int64_t step, double t);
   /// Hands one row of metrics.csv to the output thread (after the rows handed in before it).
   void write_metrics(const StepMetrics& m);
 
@@ -102,7 +104,10 @@ class RunOutputs {
   std::optional<CsvWriter> predator_;
   std::optional<CsvWriter> metrics_;
   bool kept_ = false;
-  Backend* snapshots_ = nullptr;  // the backend whose snapshot the last row job reads
+  // The backend the rows are snapshots of: a snapshot handed out (rows_taken_) may be completed
+  // only by it, on this thread (a device's copy), before the output thread can finish its job.
+  Backend& rows_from_;
+  bool rows_taken_ = false;
   std::mutex marks_m_;
   std::map<std::uint64_t, Lengths> at_job_;  // where the files stood after job k (0: at the start)
   std::uint64_t oldest_mark_ = 0;

@@ -29,7 +29,7 @@
 
 #include "core/output.hpp"
 #include "io/checkpoint.hpp"
-#include "run/run.hpp"
+#include "run/signals.hpp"
 #include "shoal/version.hpp"
 #include "sweep/sweep_plan.hpp"
 #include "sweep/sweep_summary.hpp"

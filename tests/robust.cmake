@@ -16,3 +16,6 @@ endif()
 # Runs under a hostile operator (issue 15): repeated stop signals, two writers, planted links.
 shoal_add_test(test_robust_run SOURCES test_robust_run.cpp LABELS robust LIBS nlohmann_json::nlohmann_json HDF5::HDF5)
 add_dependencies(test_robust_run shoal)
+# The session around a run (run/session.hpp), in-process: lock, resume check, hooks, exit codes.
+shoal_add_test(test_run_session SOURCES test_run_session.cpp LABELS robust LIBS nlohmann_json::nlohmann_json)
+add_dependencies(test_run_session shoal)
