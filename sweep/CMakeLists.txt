@@ -1,6 +1,9 @@
-# Ensembles: the plan (seeds x grids x zips over scene keys), the process pool and the MPI farm that
-# run its members, runs.csv / summary.csv and the sweep's plots.
+# Ensembles: the plan (seeds x grids x zips over scene keys), the flow from the plan to the members'
+# records (sweep.cpp), the process pool that runs members as child processes (pool.cpp), the MPI
+# farm that hands them out over ranks (mpi_farm.cpp, only with MPI), runs.csv / summary.csv and the
+# sweep's plots (only with render/).
 add_library(shoal_sweep STATIC
+  pool.cpp
   sweep.cpp
   sweep_plan.cpp
   sweep_summary.cpp
@@ -19,6 +22,7 @@ if(SHOAL_WITH_MPI)
   find_package(MPI COMPONENTS C)
 endif()
 if(MPI_C_FOUND)
+  target_sources(shoal_sweep PRIVATE mpi_farm.cpp)
   target_link_libraries(shoal_sweep PRIVATE MPI::MPI_C)
   # The C API only: no C++ bindings (libmpi_cxx).
   target_compile_definitions(shoal_sweep PRIVATE SHOAL_HAVE_MPI=1 OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)

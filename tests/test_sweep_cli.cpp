@@ -12,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include "core/folder_lock.hpp"
 #include "support.hpp"
 
 namespace fs = std::filesystem;
@@ -122,6 +123,32 @@ TEST(SweepCli, RefusedPlanIsOneLineExitCode2AndStartsNothing) {
   o = shoal_cli("sweep " + changed.string() + " --quiet --out " + (d / "s").string());
   EXPECT_EQ(o.code, 2) << o.out;
   EXPECT_NE(o.out.find("holds a sweep of other members"), std::string::npos) << o.out;
+  fs::remove_all(d);
+}
+
+// The sweep folder's lock is the project's (core/folder_lock.hpp): a sweep leaves no lock file, a
+// folder whose lock is held (by another sweep, or a run) is refused with one line, exit 1, and a
+// link planted at the lock file's name is refused, not followed.
+TEST(SweepCli, AFolderInUseOrALinkAtItsLockIsRefused) {
+  const fs::path d = temp_dir("lock");
+  const fs::path plan = write_plan(d, "one", "seeds = [1]\n[set]\nscene.duration = 1.5\n");
+  const fs::path s = d / "s";
+  const std::string sweep = "sweep " + plan.string() + " --quiet --out " + s.string();
+  ASSERT_EQ(shoal_cli(sweep).code, 0);
+  EXPECT_FALSE(fs::exists(fs::symlink_status(s / shoal::sim::kLockName)));
+  {
+    const shoal::sim::FolderLock held(s);
+    const Result r = shoal_cli(sweep);
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_EQ(r.out, "shoal: error: " + s.string() + ": another shoal sweep is running in this folder\n");
+  }
+  fs::create_symlink(d / "elsewhere", s / shoal::sim::kLockName);
+  const Result r = shoal_cli(sweep);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("cannot open the folder's lock file"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(fs::symlink_status(d / "elsewhere")));
+  fs::remove(s / shoal::sim::kLockName);
+  EXPECT_EQ(shoal_cli(sweep).code, 0);
   fs::remove_all(d);
 }
 
