@@ -33,8 +33,7 @@ class VideoObserver final : public sim::RunObserver {
   }
   std::vector<std::string> report() const override {
     std::vector<std::string> lines;
-    if (!mp4_.empty())
-      lines.push_back("video: " + mp4_.string() + " (" + std::to_string(rec_.frames()) + " frames)");
+    if (!mp4_.empty()) lines.push_back("video: " + mp4_.string() + " (" + std::to_string(rec_.frames()) + " frames)");
     if (!frames_dir_.empty()) lines.push_back("frames: " + frames_dir_.string());
     return lines;
   }

@@ -52,7 +52,7 @@ class Session {
     if (hooks_.before_folder)
       if (const int code = hooks_.before_folder(*scene_); code >= 0) return code;
     if (o_.threads > 0) omp_set_num_threads(o_.threads);
-    opt_.out_dir = checkpoint_        ? fs::path(o_.resume_dir)
+    opt_.out_dir = checkpoint_          ? fs::path(o_.resume_dir)
                    : o_.out_dir.empty() ? fs::path("runs") / scene_->params.scene.name
                                         : fs::path(o_.out_dir);
     opt_.checkpoint_every = o_.checkpoint_every;

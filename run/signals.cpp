@@ -131,6 +131,7 @@ int stop_signal() { return g_stop; }
 void request_stop(int signal) { g_stop = signal; }
 
 void set_stop_record_run_id(const std::string& run_id) {
-  std::snprintf(g_run_id, sizeof g_run_id, "%s", run_id.c_str()); }
+  std::snprintf(g_run_id, sizeof g_run_id, "%s", run_id.c_str());
+}
 
 }  // namespace shoal::sim

@@ -110,9 +110,9 @@ TEST(RunSession, ASecondSessionOnTheSameFolderIsRefusedByTheLock) {
   const int first_code = sim::run_session(first, hooks);
   testing::internal::GetCapturedStdout();
   EXPECT_EQ(second_code, 1);
-  EXPECT_EQ(second_err,
-            "shoal: error: " + d.string() + ": another shoal is writing this folder; wait for it to end or use another "
-                                            "--out\n");
+  EXPECT_EQ(second_err, "shoal: error: " + d.string() +
+                            ": another shoal is writing this folder; wait for it to end or use another "
+                            "--out\n");
   EXPECT_EQ(before, after);
   ASSERT_EQ(first_code, 0);
   EXPECT_EQ(record(d)["status"], "complete");
