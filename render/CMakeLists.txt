@@ -15,6 +15,7 @@ find_package(Freetype REQUIRED)
 
 add_library(shoal_render STATIC
   camera.cpp
+  colors.cpp
   density.cpp
   child_process.cpp
   egl_context.cpp

@@ -12,51 +12,12 @@
 #include "render/density.hpp"
 #include "render/gl_util.hpp"
 #include "render/render_error.hpp"
+#include "render/shaders.hpp"
 #include "sim/backend.hpp"
 
 namespace shoal::render {
 
 namespace {
-
-// World -> screen: positions arrive relative to the view centre (subtracted in double on the
-// CPU, so float keeps millimetres even far from the origin), are scaled to pixels, and mapped to
-// NDC with y negated. The negation puts the world's top at NDC y = -1, which is the first row
-// glReadPixels returns: frames come back in image order and need no flip before encoding.
-const char* kAgentVertex = R"(#version 300 es
-layout(location = 0) in vec2 a_local;   // triangle corner, in triangle lengths
-layout(location = 1) in vec4 a_agent;   // x, y relative to the view centre (m), cos, sin of theta
-layout(location = 2) in vec4 a_color;   // by mode or by value, chosen on the CPU
-uniform float u_scale;                  // px per m
-uniform vec2 u_half;                    // half the frame size, px
-uniform float u_size;                   // triangle length, px
-out vec4 v_color;
-void main() {
-  float c = a_agent.z, s = a_agent.w;
-  vec2 corner = u_size * vec2(c * a_local.x - s * a_local.y, s * a_local.x + c * a_local.y);
-  vec2 p = a_agent.xy * u_scale + corner;
-  gl_Position = vec4(p.x / u_half.x, -p.y / u_half.y, 0.0, 1.0);
-  v_color = a_color;
-}
-)";
-const char* kShapeVertex = R"(#version 300 es
-layout(location = 0) in vec2 a_pos;     // relative to the view centre, m
-layout(location = 1) in vec2 a_offset;  // px, y up
-layout(location = 2) in vec4 a_color;
-uniform float u_scale;
-uniform vec2 u_half;
-out vec4 v_color;
-void main() {
-  vec2 p = a_pos * u_scale + a_offset;
-  gl_Position = vec4(p.x / u_half.x, -p.y / u_half.y, 0.0, 1.0);
-  v_color = a_color;
-}
-)";
-const char* kFlatFragment = R"(#version 300 es
-precision mediump float;
-in vec4 v_color;
-out vec4 o_color;
-void main() { o_color = v_color; }
-)";
 
 // The agent: a dart pointing along +x with its position inside it, near the centroid, so the
 // pixel at an agent's position is always the agent's colour.
@@ -73,19 +34,6 @@ constexpr int kRingSegments = 128;
 constexpr float kRingHalfWidth = 1.25f;  // px
 constexpr float kFoodRadius = 7.0f;      // px
 
-Rgba8 mode_color(std::uint8_t m) {
-  switch (m) {
-    case static_cast<std::uint8_t>(kernels::Mode::kForage):
-      return palette::kForage;
-    case static_cast<std::uint8_t>(kernels::Mode::kEvade):
-      return palette::kEvade;
-    case static_cast<std::uint8_t>(kernels::Mode::kCaptured):
-      return palette::kCaptured;
-    default:
-      return palette::kUnknown;
-  }
-}
-
 std::string format(const char* fmt, auto... args) {
   char buf[256];
   std::snprintf(buf, sizeof buf, fmt, args...);
@@ -93,41 +41,6 @@ std::string format(const char* fmt, auto... args) {
 }
 
 }  // namespace
-
-ColorBy parse_color_by(const std::string& name) {
-  if (name == "mode") return ColorBy::kMode;
-  if (name == "speed") return ColorBy::kSpeed;
-  if (name == "tracking_error") return ColorBy::kTrackingError;
-  if (name == "heading") return ColorBy::kHeading;
-  if (name == "food_estimate_error") return ColorBy::kFoodEstimateError;
-  if (name == "predator_estimate_error") return ColorBy::kPredatorEstimateError;
-  throw RenderError(
-      "video.color_by = '" + name +
-      "' is not one of mode, speed, tracking_error, heading, food_estimate_error, predator_estimate_error");
-}
-
-Rgba8 ramp_color(double s, bool cyclic) {
-  // Linear: five stops of viridis (dark blue-violet to yellow), readable on the dark plane.
-  // Cyclic (heading): red, yellow, green, cyan, blue, magenta and back, so -pi and pi meet.
-  static constexpr std::uint8_t kLinear[5][3] = {
-      {68, 1, 84}, {59, 82, 139}, {33, 145, 140}, {94, 201, 98}, {253, 231, 37}};
-  static constexpr std::uint8_t kCyclic[7][3] = {{230, 60, 60},  {230, 200, 50}, {80, 200, 80}, {60, 200, 220},
-                                                 {70, 100, 235}, {210, 80, 210}, {230, 60, 60}};
-  if (!std::isfinite(s)) s = 0;
-  s = std::clamp(s, 0.0, 1.0);
-  const int stops = cyclic ? 7 : 5;
-  const double at = s * (stops - 1);
-  const int k = std::min(static_cast<int>(at), stops - 2);
-  const double w = at - k;
-  const auto& a = cyclic ? kCyclic[k] : kLinear[k];
-  const auto& b = cyclic ? kCyclic[k + 1] : kLinear[k + 1];
-  auto mix = [w](std::uint8_t x, std::uint8_t y) { return static_cast<std::uint8_t>(std::lround(x + w * (y - x))); };
-  return {mix(a[0], b[0]), mix(a[1], b[1]), mix(a[2], b[2]), 255};
-}
-
-double estimate_error_top(const sim::SceneParams& p, ColorBy by) {
-  return by == ColorBy::kPredatorEstimateError ? p.navigation.r_p : 0.25 * p.navigation.spacing;
-}
 
 RenderOptions render_options(const sim::SceneParams& p) {
   RenderOptions o;
@@ -141,20 +54,7 @@ RenderOptions render_options(const sim::SceneParams& p) {
   o.title = p.scene.name;
   o.color_by = p.video.color_by;
   o.draw = p.video.draw;
-  // Bar tops: the fastest an agent is asked to go (forage or evade) plus a margin; one spacing r
-  // for the tracking error; for an estimate error kEstimateErrorTop (see renderer.hpp).
-  switch (o.color_by) {
-    case ColorBy::kSpeed:
-      o.value_max = 1.25 * std::max(p.navigation.v_max, p.evasion.speed);
-      break;
-    case ColorBy::kFoodEstimateError:
-    case ColorBy::kPredatorEstimateError:
-      o.value_max = estimate_error_top(p, o.color_by);
-      break;
-    default:
-      o.value_max = p.navigation.spacing;
-      break;
-  }
+  o.value_max = color_bar_top(p, o.color_by);
   return o;
 }
 
@@ -189,11 +89,11 @@ Renderer::Renderer(const RenderOptions& options, const sim::SceneParams::Video& 
   }
   check_gl("creating framebuffers");
 
-  agent_program_ = make_program(kAgentVertex, kFlatFragment, "agents");
+  agent_program_ = make_program(shaders::kAgentVertex, shaders::kFlatFragment, "agents");
   ua_scale_ = glGetUniformLocation(agent_program_, "u_scale");
   ua_half_ = glGetUniformLocation(agent_program_, "u_half");
   ua_size_ = glGetUniformLocation(agent_program_, "u_size");
-  shape_program_ = make_program(kShapeVertex, kFlatFragment, "shapes");
+  shape_program_ = make_program(shaders::kShapeVertex, shaders::kFlatFragment, "shapes");
   us_scale_ = glGetUniformLocation(shape_program_, "u_scale");
   us_half_ = glGetUniformLocation(shape_program_, "u_half");
 
@@ -330,25 +230,27 @@ void Renderer::build_shapes(const sim::FrameView& f, double cx, double cy) {
     shapes_.push_back({static_cast<float>(x - cx), static_cast<float>(y - cy), ox, oy, c});
   };
   constexpr double kTwoPi = 2.0 * std::numbers::pi;
+  // A ring of radii ri..ro px about (x, y) as `segments` pairs of triangles: GLES guarantees only
+  // 1 px wide lines.
+  auto annulus = [&](double x, double y, float ri, float ro, int segments, Rgba8 c) {
+    for (int k = 0; k < segments; ++k) {
+      const double a0 = kTwoPi * k / segments, a1 = kTwoPi * (k + 1) / segments;
+      const auto c0 = static_cast<float>(std::cos(a0)), s0 = static_cast<float>(std::sin(a0));
+      const auto c1 = static_cast<float>(std::cos(a1)), s1 = static_cast<float>(std::sin(a1));
+      push(x, y, ri * c0, ri * s0, c);
+      push(x, y, ro * c0, ro * s0, c);
+      push(x, y, ro * c1, ro * s1, c);
+      push(x, y, ri * c0, ri * s0, c);
+      push(x, y, ro * c1, ro * s1, c);
+      push(x, y, ri * c1, ri * s1, c);
+    }
+  };
   // A captured agent gets a white ring round its grey dart (up to kMaxCaptureRings of them).
   if (f.counts.captured > 0 && f.counts.captured <= kMaxCaptureRings && !f.mode.empty()) {
     const float ri = 0.75f * agent_px_, ro = ri + 1.5f;
-    constexpr int kSeg = 16;
-    const Rgba8 c{235, 235, 235, 255};
-    for (std::size_t i = 0; i < f.x.size(); ++i) {
-      if (f.mode[i] != static_cast<std::uint8_t>(kernels::Mode::kCaptured)) continue;
-      for (int k = 0; k < kSeg; ++k) {
-        const double a0 = kTwoPi * k / kSeg, a1 = kTwoPi * (k + 1) / kSeg;
-        const auto c0 = static_cast<float>(std::cos(a0)), s0 = static_cast<float>(std::sin(a0));
-        const auto c1 = static_cast<float>(std::cos(a1)), s1 = static_cast<float>(std::sin(a1));
-        push(f.x[i], f.y[i], ri * c0, ri * s0, c);
-        push(f.x[i], f.y[i], ro * c0, ro * s0, c);
-        push(f.x[i], f.y[i], ro * c1, ro * s1, c);
-        push(f.x[i], f.y[i], ri * c0, ri * s0, c);
-        push(f.x[i], f.y[i], ro * c1, ro * s1, c);
-        push(f.x[i], f.y[i], ri * c1, ri * s1, c);
-      }
-    }
+    for (std::size_t i = 0; i < f.x.size(); ++i)
+      if (f.mode[i] == static_cast<std::uint8_t>(kernels::Mode::kCaptured))
+        annulus(f.x[i], f.y[i], ri, ro, 16, {235, 235, 235, 255});
   }
   if (f.has_food) {
     for (int s = 0; s < 48; ++s) {
@@ -362,22 +264,11 @@ void Renderer::build_shapes(const sim::FrameView& f, double cx, double cy) {
   }
   if (f.has_predator) {
     if (f.r_p > 0) {
-      // Rings as thin annuli of triangles: GLES guarantees only 1 px wide lines.
+      // The rings r_p and 2 r_p.
       for (int ring = 1; ring <= 2; ++ring) {
         const float r = static_cast<float>(ring * f.r_p * ppm_);
-        const Rgba8 c = ring == 1 ? palette::kRingInner : palette::kRingOuter;
-        for (int s = 0; s < kRingSegments; ++s) {
-          const double a0 = kTwoPi * s / kRingSegments, a1 = kTwoPi * (s + 1) / kRingSegments;
-          const auto c0 = static_cast<float>(std::cos(a0)), s0 = static_cast<float>(std::sin(a0));
-          const auto c1 = static_cast<float>(std::cos(a1)), s1 = static_cast<float>(std::sin(a1));
-          const float ri = std::max(r - kRingHalfWidth, 0.0f), ro = r + kRingHalfWidth;
-          push(f.predator_x, f.predator_y, ri * c0, ri * s0, c);
-          push(f.predator_x, f.predator_y, ro * c0, ro * s0, c);
-          push(f.predator_x, f.predator_y, ro * c1, ro * s1, c);
-          push(f.predator_x, f.predator_y, ri * c0, ri * s0, c);
-          push(f.predator_x, f.predator_y, ro * c1, ro * s1, c);
-          push(f.predator_x, f.predator_y, ri * c1, ri * s1, c);
-        }
+        annulus(f.predator_x, f.predator_y, std::max(r - kRingHalfWidth, 0.0f), r + kRingHalfWidth, kRingSegments,
+                ring == 1 ? palette::kRingInner : palette::kRingOuter);
       }
     }
     const float size = std::max(2.0f * agent_px_, 14.0f);
@@ -401,34 +292,7 @@ void Renderer::draw_shapes(unsigned mode, const std::vector<ShapeVertex>& v) {
 }
 
 Rgba8 Renderer::agent_color(const sim::FrameView& f, std::size_t i) const {
-  const std::uint8_t m = f.mode.empty() ? 0 : f.mode[i];
-  // Captured agents stay grey whatever the colouring: out of the game.
-  if (options_.color_by == ColorBy::kMode || m == static_cast<std::uint8_t>(kernels::Mode::kCaptured))
-    return mode_color(m);
-  switch (options_.color_by) {
-    case ColorBy::kSpeed:
-      if (f.u1.size() == f.x.size()) return ramp_color(std::fabs(f.u1[i]) / options_.value_max, false);
-      break;
-    case ColorBy::kTrackingError:
-      if (f.xd.size() == f.x.size() && f.yd.size() == f.x.size())
-        return ramp_color(std::hypot(f.xd[i] - f.x[i], f.yd[i] - f.y[i]) / options_.value_max, false);
-      break;
-    case ColorBy::kHeading: {
-      const double th = std::remainder(f.theta[i], 2.0 * std::numbers::pi);  // [-pi, pi]
-      return ramp_color((th + std::numbers::pi) / (2.0 * std::numbers::pi), true);
-    }
-    case ColorBy::kFoodEstimateError:
-      if (f.has_food && f.wf_x.size() == f.x.size() && f.wf_y.size() == f.x.size())
-        return ramp_color(std::hypot(f.wf_x[i] - f.food_x, f.wf_y[i] - f.food_y) / options_.value_max, false);
-      break;
-    case ColorBy::kPredatorEstimateError:
-      if (f.has_predator && f.wp_x.size() == f.x.size() && f.wp_y.size() == f.x.size())
-        return ramp_color(std::hypot(f.wp_x[i] - f.predator_x, f.wp_y[i] - f.predator_y) / options_.value_max, false);
-      break;
-    case ColorBy::kMode:
-      break;
-  }
-  return mode_color(m);
+  return render::agent_color(options_.color_by, options_.value_max, f, i);
 }
 
 namespace {
@@ -470,39 +334,7 @@ std::vector<std::string> Renderer::overlay_lines(const sim::FrameView& f, double
     text.push_back(format("captures so far  %lld", static_cast<long long>(f.captures)));
   }
   if (f.has_food) text.push_back("     food");
-  if (density) {
-    text.push_back("colour: density, agents per r^2");
-    text.emplace_back();  // the colour bar
-    text.push_back(format("0  ...  %.3g  (1 = spacing r)", kDensityTop));
-  } else {
-    switch (options_.color_by) {
-      case ColorBy::kMode:
-        break;
-      case ColorBy::kSpeed:
-        text.push_back("colour: speed u1");
-        break;
-      case ColorBy::kTrackingError:
-        text.push_back("colour: tracking error |(zx, zy)|");
-        break;
-      case ColorBy::kHeading:
-        text.push_back("colour: heading");
-        break;
-      case ColorBy::kFoodEstimateError:
-        text.push_back("colour: food estimate error |w^f - food|");
-        break;
-      case ColorBy::kPredatorEstimateError:
-        text.push_back("colour: predator estimate error |w^p - predator|");
-        break;
-    }
-    if (options_.color_by != ColorBy::kMode) {
-      text.emplace_back();  // the colour bar
-      if (options_.color_by == ColorBy::kHeading)
-        text.push_back("-180 deg      0      180 deg");
-      else
-        text.push_back(
-            format("0  ...  %.3g %s", options_.value_max, options_.color_by == ColorBy::kSpeed ? "m/s" : "m"));
-    }
-  }
+  for (std::string& l : color_legend(options_.color_by, options_.value_max, density)) text.push_back(std::move(l));
   text.emplace_back();  // the scale bar
   text.push_back(metres_text(bar_metres));
   return text;
@@ -672,13 +504,7 @@ void Renderer::draw(const sim::FrameView& frame) {
     }
     if (f.device != nullptr) {
       // The GPU backend's state buffers fill the instances in this very context: no readback.
-      const auto rgba = [](Rgba8 c) {
-        return static_cast<std::uint32_t>(c.r) | static_cast<std::uint32_t>(c.g) << 8 |
-               static_cast<std::uint32_t>(c.b) << 16 | static_cast<std::uint32_t>(c.a) << 24;
-      };
-      const std::uint32_t colors[4] = {rgba(mode_color(0)), rgba(mode_color(1)), rgba(mode_color(2)),
-                                       rgba(palette::kUnknown)};
-      f.device->write_instances(agent_instance_vbo_, cx, cy, colors);
+      f.device->write_instances(agent_instance_vbo_, cx, cy, packed_mode_colors().data());
       context_.make_current();
       glUseProgram(agent_program_);
       glBindVertexArray(agent_vao_);

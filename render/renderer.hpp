@@ -1,7 +1,8 @@
 #pragma once
 // Draws one frame of a run from the SoA columns into an offscreen framebuffer: agents as
 // instanced oriented triangles coloured by mode, the predator with its r_p and 2 r_p rings, the
-// food, optional fading trails and neighbour links, and a text overlay.
+// food, optional fading trails and neighbour links, and a text overlay. The colours are
+// render/colors.hpp, the shaders render/shaders.hpp.
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -9,33 +10,13 @@
 #include <vector>
 
 #include "render/camera.hpp"
+#include "render/colors.hpp"
 #include "render/egl_context.hpp"
 #include "render/text_overlay.hpp"
 #include "scene/scene.hpp"
 #include "sim/frame.hpp"
 
 namespace shoal::render {
-
-/// An 8-bit RGBA colour.
-struct Rgba8 {
-  std::uint8_t r = 0, g = 0, b = 0, a = 255;
-  /// Equality, for tests.
-  friend bool operator==(const Rgba8&, const Rgba8&) = default;
-};
-
-/// The colours of a frame (tests check pixels against these).
-namespace palette {
-inline constexpr Rgba8 kBackground{16, 20, 28, 255};   ///< the plane
-inline constexpr Rgba8 kForage{70, 160, 255, 255};     ///< kernels::Mode::kForage
-inline constexpr Rgba8 kEvade{255, 165, 30, 255};      ///< kernels::Mode::kEvade
-inline constexpr Rgba8 kCaptured{130, 130, 130, 255};  ///< kernels::Mode::kCaptured
-inline constexpr Rgba8 kUnknown{255, 0, 255, 255};     ///< any other mode byte
-inline constexpr Rgba8 kPredator{240, 40, 40, 255};    ///< the predator's triangle
-inline constexpr Rgba8 kRingInner{240, 70, 70, 255};   ///< circle of radius r_p about the predator
-inline constexpr Rgba8 kRingOuter{170, 80, 120, 255};  ///< circle of radius 2 r_p
-inline constexpr Rgba8 kFood{80, 220, 100, 255};       ///< the food disc
-inline constexpr Rgba8 kLink{90, 110, 150, 160};       ///< neighbour links (blended)
-}  // namespace palette
 
 /// Trails are kept only up to this many agents (their history costs trail_length x 16 bytes each).
 inline constexpr std::size_t kMaxTrailAgents = 50000;
@@ -44,19 +25,11 @@ inline constexpr std::int64_t kMaxCaptureRings = 10000;
 /// Neighbour links are drawn only up to this many agents.
 inline constexpr std::size_t kMaxLinkAgents = 200000;
 
-/// What colours the agents (video.color_by).
-using sim::ColorBy;
 /// How agents are drawn (video.draw).
 using sim::DrawMode;
 
 class DensityLayer;
 struct DensityGrid;
-
-/// Parses video.color_by; throws RenderError for anything else.
-ColorBy parse_color_by(const std::string& name);
-
-/// The colour bar's colour at s in [0, 1] (a viridis-like ramp; heading uses a cyclic one).
-Rgba8 ramp_color(double s, bool cyclic);
 
 /// What to draw; from SceneParams::Video, with the overlay switchable for tests.
 struct RenderOptions {
@@ -72,12 +45,6 @@ struct RenderOptions {
   double spacing = 4.0;               ///< desired inter-agent distance r, m (sets the triangle size)
   std::string title;                  ///< first overlay line (the scene's name)
 };
-
-/// Top of an estimate-error colour bar, m [choice]: r / 4 for the food estimate (1 m at r = 4 m;
-/// predator_q1_49's food errors are 0.10 m median, 0.63 m at the 90th percentile), r_p for the
-/// predator estimate (the evasion radius; that run's are 6 m median, 10 m at the 90th, the
-/// estimate lagging a moving predator).
-double estimate_error_top(const sim::SceneParams& p, ColorBy by);
 
 /// RenderOptions from a scene: video.* keys, navigation.spacing, scene.name.
 RenderOptions render_options(const sim::SceneParams& p);
