@@ -45,7 +45,7 @@ struct VerifiedResume {
 };
 
 /// Checks, before anything in `dir` is touched, that checkpoint `c` belongs to this folder's
-/// outputs (issue 15, classes 1, 2, 7): run.json's run id (when there is one) is the
+/// outputs (docs/robustness.md, "Checkpoint and resume"): run.json's run id (when there is one) is the
 /// checkpoint's, and every output it records is there once (X or X.partial), a regular file, at
 /// least as long as recorded, and its first `length` bytes (frames, for agents.h5: read in a
 /// child process, see verify_hdf5_trajectory) hash to what the checkpoint recorded. Throws

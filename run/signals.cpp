@@ -101,8 +101,8 @@ void install_stop_handlers() {
   sigaddset(&sa.sa_mask, SIGINT);  // one handler at a time: the count stays exact
   sigaddset(&sa.sa_mask, SIGTERM);
   // The first SIGINT/SIGTERM asks for an orderly stop, a second is absorbed, a third (or a stop
-  // longer than SHOAL_STOP_TIMEOUT seconds, default 300) aborts and records it in run.json (issue
-  // 15). SA_RESTART: writes in progress are not cut short.
+  // longer than SHOAL_STOP_TIMEOUT seconds, default 300) aborts and records it in run.json
+  // (docs/robustness.md, "Nothing lost"). SA_RESTART: writes in progress are not cut short.
   sa.sa_flags = SA_RESTART;
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);

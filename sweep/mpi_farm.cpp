@@ -9,7 +9,7 @@
 #include "run/signals.hpp"
 #include "scene/scene.hpp"
 
-namespace shoal::app {
+namespace shoal::sweep {
 
 namespace {
 
@@ -91,7 +91,7 @@ int run_rank0(const Context& c, const Todo& todo, int jobs, int ranks, std::map<
     }
     for (const Finished& f : pool.reap()) record(f);
     if (pool.empty() && open_remote == 0 && (stopping != 0 || next == todo.size())) return stopping;
-    pause();
+    short_pause();
   }
 }
 
@@ -136,7 +136,7 @@ void run_worker(const Context& c, int jobs) {
       ++waiting;
     }
     if (closed && waiting == 0 && pool.empty()) return;
-    pause();
+    short_pause();
   }
 }
 
@@ -206,4 +206,4 @@ int sweep_mpi(const Options& o) {
   return code;
 }
 
-}  // namespace shoal::app
+}  // namespace shoal::sweep

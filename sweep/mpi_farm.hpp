@@ -4,7 +4,7 @@
 // --jobs of them as child processes (sweep/pool.hpp); a stop on any rank stops them all.
 #include "sweep/sweep_run.hpp"
 
-namespace shoal::app {
+namespace shoal::sweep {
 
 /// True when this process was started by an MPI launcher.
 bool under_mpirun();
@@ -13,4 +13,4 @@ bool under_mpirun();
 /// (rank 0's, broadcast).
 int sweep_mpi(const Options& o);
 
-}  // namespace shoal::app
+}  // namespace shoal::sweep

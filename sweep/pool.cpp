@@ -17,7 +17,7 @@
 
 extern char** environ;
 
-namespace shoal::app {
+namespace shoal::sweep {
 
 namespace fs = std::filesystem;
 
@@ -169,4 +169,4 @@ void Pool::forward(int sig) {
   }
 }
 
-}  // namespace shoal::app
+}  // namespace shoal::sweep

@@ -13,7 +13,7 @@
 
 #include "sweep/sweep_plan.hpp"
 
-namespace shoal::app {
+namespace shoal::sweep {
 
 /// What a sweep does with a member: skip it (complete), run it from the start, or resume it.
 enum class Action : std::int32_t { kSkip = 0, kFresh = 1, kResume = 2 };
@@ -81,4 +81,4 @@ class Pool {
   std::vector<Finished> failed_;
 };
 
-}  // namespace shoal::app
+}  // namespace shoal::sweep

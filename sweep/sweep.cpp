@@ -39,7 +39,7 @@
 #include "sweep/mpi_farm.hpp"
 #endif
 
-namespace shoal::app {
+namespace shoal::sweep {
 
 namespace fs = std::filesystem;
 
@@ -173,7 +173,7 @@ int run_local(const Context& c, const Todo& todo, int jobs, std::map<std::int64_
       report(c, f, ran.size(), todo.size());
     }
     if (pool.empty() && (stopping != 0 || next == todo.size())) return stopping;
-    pause();
+    short_pause();
   }
 }
 
@@ -357,10 +357,14 @@ int finish(const Context& c, const std::map<std::int64_t, Finished>& ran, int st
   return complete == all ? 0 : 1;
 }
 
-void pause() { std::this_thread::sleep_for(std::chrono::milliseconds(5)); }
+void short_pause() { std::this_thread::sleep_for(std::chrono::milliseconds(5)); }
+
+}  // namespace shoal::sweep
+
+namespace shoal::app {
 
 CLI::App* add_sweep_command(CLI::App& app) {
-  auto opt = std::make_shared<Options>();
+  auto opt = std::make_shared<sweep::Options>();
   CLI::App* s = app.add_subcommand("sweep", "run an ensemble of runs: seeds and parameter grids of a plan (TOML)");
   s->add_option("plan", opt->plan, "sweep plan file (TOML; docs/sweeps.md)")->required();
   s->add_option("--out", opt->out, "sweep folder (default: sweeps/<plan name>); run again to resume")
@@ -370,7 +374,7 @@ CLI::App* add_sweep_command(CLI::App& app) {
       ->check(CLI::Range(1, 1024));
   s->add_flag("--quiet", opt->quiet, "no progress lines");
   s->callback([opt] {
-    const int code = sweep_main(*opt);
+    const int code = sweep::sweep_main(*opt);
     std::fflush(stdout);
     std::fflush(stderr);
     std::exit(code);

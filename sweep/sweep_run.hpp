@@ -12,7 +12,7 @@
 #include "core/folder_lock.hpp"
 #include "sweep/pool.hpp"
 
-namespace shoal::app {
+namespace shoal::sweep {
 
 /// A refusal before any member starts: one line, exit code `code`.
 struct Refusal {
@@ -56,6 +56,6 @@ void report(const Context& c, const Finished& f, std::size_t done, std::size_t a
 int finish(const Context& c, const std::map<std::int64_t, Finished>& ran, int stop_sig);
 
 /// Waits a little between two looks at the members (and the MPI messages).
-void pause();
+void short_pause();
 
-}  // namespace shoal::app
+}  // namespace shoal::sweep
