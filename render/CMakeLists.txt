@@ -15,6 +15,7 @@ find_package(Freetype REQUIRED)
 
 add_library(shoal_render STATIC
   camera.cpp
+  colors.cpp
   density.cpp
   child_process.cpp
   egl_context.cpp
@@ -26,6 +27,7 @@ add_library(shoal_render STATIC
   renderer.cpp
   replay.cpp
   readback.cpp
+  run_observers.cpp
   text_overlay.cpp
   video_encoder.cpp
   video_recorder.cpp
