@@ -7,7 +7,9 @@
 
 #include "mpi/comm.hpp"
 #include "mpi/domain.hpp"
+#include "sim/grid_buffers.hpp"
 #include "sim/initial_state.hpp"
+#include "sim/metrics.hpp"
 
 namespace shoal::mpi {
 namespace {
