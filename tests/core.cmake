@@ -8,3 +8,4 @@ shoal_add_test(test_cli SOURCES test_cli.cpp LABELS unit LIBS nlohmann_json::nlo
 add_dependencies(test_cli shoal)
 shoal_add_test(test_kernels_agent_math SOURCES test_kernels_agent_math.cpp LABELS unit)
 shoal_add_test(test_sim_output_worker SOURCES test_sim_output_worker.cpp LABELS unit)
+shoal_add_test(test_kernels_soft_fp64 SOURCES test_kernels_soft_fp64.cpp LABELS unit)
