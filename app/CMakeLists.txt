@@ -1,5 +1,5 @@
 # The command line, build/bin/shoal: arguments, dispatch, exit codes.
-add_executable(shoal main.cpp commands_user.cpp alloc.cpp)
+add_executable(shoal main.cpp commands_user.cpp commands_devices.cpp alloc.cpp)
 shoal_include_root(shoal app)
 target_compile_definitions(shoal PRIVATE SHOAL_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenes")
 target_link_libraries(shoal PRIVATE shoal_sweep CLI11::CLI11 shoal_options)

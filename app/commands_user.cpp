@@ -1,6 +1,8 @@
 // shoal plot / render / new / scenes: pictures of finished runs, and scene files for new users.
 #include "app/commands_user.hpp"
 
+#include "app/commands_devices.hpp"
+
 #include <toml++/toml.h>
 #include <algorithm>
 #include <cstdio>
@@ -170,6 +172,7 @@ void add_user_commands(CLI::App& app) {
 
   CLI::App* scenes = app.add_subcommand("scenes", "list the shipped scenes with their descriptions");
   scenes->callback([] { cmd_scenes(); });
+  add_devices_command(app);  // shoal devices (app/commands_devices.cpp)
 }
 
 bool is_user_command(const CLI::App& app) {

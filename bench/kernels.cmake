@@ -17,3 +17,4 @@ target_compile_definitions(perf_memory PRIVATE SHOAL_SOURCE_DIR="${PROJECT_SOURC
 add_executable(perf_workload perf_workload.cpp)
 target_link_libraries(perf_workload PRIVATE shoal_run shoal_options)
 target_compile_definitions(perf_workload PRIVATE SHOAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+shoal_add_bench(bench_soft_fp64 SOURCES bench_soft_fp64.cpp)  # kernels/soft_fp64.hpp against / and sqrt

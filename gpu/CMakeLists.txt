@@ -26,12 +26,14 @@ set(SHOAL_GPU_SHADERS
   shaders/captures.comp
   shaders/first_non_finite.comp
   shaders/first_flag.comp
+  shaders/fp64_probe.comp
 )
 list(TRANSFORM SHOAL_GPU_SHADERS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE SHOAL_GPU_SHADER_PATHS)
 # C++ headers in the common subset of C++ and GLSL, included by the shaders as they are.
 list(APPEND SHOAL_GPU_SHADER_PATHS ${PROJECT_SOURCE_DIR}/kernels/agent_math.hpp
      ${PROJECT_SOURCE_DIR}/kernels/navigation_agent.hpp ${PROJECT_SOURCE_DIR}/kernels/fleet_summary.hpp
-     ${PROJECT_SOURCE_DIR}/kernels/metrics_agent.hpp ${PROJECT_SOURCE_DIR}/kernels/density_splat.hpp)
+     ${PROJECT_SOURCE_DIR}/kernels/metrics_agent.hpp ${PROJECT_SOURCE_DIR}/kernels/density_splat.hpp
+     ${PROJECT_SOURCE_DIR}/kernels/soft_fp64.hpp)
 set(SHOAL_GPU_EMBEDDED ${CMAKE_CURRENT_BINARY_DIR}/shaders_embedded.cpp)
 add_custom_command(
   OUTPUT ${SHOAL_GPU_EMBEDDED}
@@ -43,8 +45,11 @@ add_custom_command(
 
 add_library(shoal_gpu STATIC
   buffer.cpp
+  devices.cpp
   diffusion.cpp
+  fp64_probe.cpp
   gl_context.cpp
+  limits.cpp
   gpu_backend.cpp
   preflight.cpp
   grid.cpp
@@ -56,4 +61,4 @@ add_library(shoal_gpu STATIC
 shoal_include_root(shoal_gpu gpu)
 target_include_directories(shoal_gpu SYSTEM PRIVATE ${SHOAL_GLCOREARB_INCLUDE_DIR} ${SHOAL_EGL_INCLUDE_DIR})
 # libOpenGL (glvnd) exports the GL 4.5 core entry points; libEGL makes the context. No GLX, no X11.
-target_link_libraries(shoal_gpu PUBLIC shoal_sim PRIVATE ${SHOAL_EGL_LIBRARY} ${SHOAL_OPENGL_LIBRARY} shoal_options)
+target_link_libraries(shoal_gpu PUBLIC shoal_sim PRIVATE ${SHOAL_EGL_LIBRARY} ${SHOAL_OPENGL_LIBRARY} nlohmann_json::nlohmann_json shoal_options)

@@ -55,6 +55,9 @@ const char* egl_error_name(int code) {
 
 namespace {
 
+// The surfaceless candidate's name while it is Mesa's EGL that implements it.
+constexpr const char* kSurfacelessName = "Mesa surfaceless platform";
+
 // EGL displays are per-device singletons: two contexts on one device share one EGLDisplay, and
 // eglTerminate would destroy the other's context. Count users and terminate with the last one.
 std::mutex g_mutex;
@@ -204,7 +207,35 @@ std::string gl_string(GLenum name) {
 
 }  // namespace
 
-GlContext::GlContext(ContextNeeds needs) {
+EglPlatforms egl_platforms() {
+  EglPlatforms out;
+  const char* client = eglQueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS);
+  out.client_extensions = client != nullptr ? client : "";
+  // EGL_EXT_device_base is the older extension that EGL_EXT_device_enumeration and
+  // EGL_EXT_device_query were split from: it provides eglQueryDevicesEXT and
+  // eglQueryDeviceStringEXT too (NVIDIA's EGL may list only it).
+  out.can_enumerate = (listed(client, "EGL_EXT_device_enumeration") || listed(client, "EGL_EXT_device_base")) &&
+                      listed(client, "EGL_EXT_platform_device");
+  out.surfaceless = listed(client, "EGL_MESA_platform_surfaceless");
+  if (!out.can_enumerate) return out;
+  auto query_devices = load<PFNEGLQUERYDEVICESEXTPROC>("eglQueryDevicesEXT");
+  auto query_string = load<PFNEGLQUERYDEVICESTRINGEXTPROC>("eglQueryDeviceStringEXT");
+  EGLint count = 0;
+  if (query_devices == nullptr || query_devices(0, nullptr, &count) != EGL_TRUE) return out;
+  std::vector<EGLDeviceEXT> devices(static_cast<std::size_t>(count));
+  if (count > 0 && query_devices(count, devices.data(), &count) != EGL_TRUE) return out;
+  for (EGLint i = 0; i < count; ++i)
+    out.devices.push_back(device_name(devices[static_cast<std::size_t>(i)], query_string));
+  return out;
+}
+
+GlContext::GlContext(ContextNeeds needs)
+    : GlContext(needs, [] {
+        const char* env = std::getenv(kEglDeviceEnv);
+        return std::string(env != nullptr ? env : "");
+      }()) {}
+
+GlContext::GlContext(ContextNeeds needs, const std::string& choice) {
   const std::string prefix = needs == ContextNeeds::kCompute ? "gpu: no usable OpenGL 4.3 core context with fp64"
                                                              : "gpu: no usable OpenGL 4.3 core context";
   const char* client = eglQueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS);
@@ -214,8 +245,6 @@ GlContext::GlContext(ContextNeeds needs) {
   if (get_platform_display == nullptr || !listed(client, "EGL_EXT_platform_base"))
     throw GpuError(prefix + ": eglGetPlatformDisplayEXT unavailable (no EGL_EXT_platform_base)");
 
-  const char* env = std::getenv(kEglDeviceEnv);
-  const std::string choice = env != nullptr ? env : "";
   const bool want_surfaceless = choice == "surfaceless";
   long want = -1;
   if (!choice.empty() && !want_surfaceless) {
@@ -226,7 +255,9 @@ GlContext::GlContext(ContextNeeds needs) {
                      "' is neither a device index nor 'surfaceless'");
   }
   std::vector<Candidate> candidates;
-  const bool can_enumerate = listed(client, "EGL_EXT_device_enumeration") && listed(client, "EGL_EXT_platform_device");
+  // EGL_EXT_device_base implies enumeration and query (see egl_platforms).
+  const bool can_enumerate = (listed(client, "EGL_EXT_device_enumeration") || listed(client, "EGL_EXT_device_base")) &&
+                             listed(client, "EGL_EXT_platform_device");
   if (!want_surfaceless && can_enumerate) {
     auto query_devices = load<PFNEGLQUERYDEVICESEXTPROC>("eglQueryDevicesEXT");
     auto query_string = load<PFNEGLQUERYDEVICESTRINGEXTPROC>("eglQueryDeviceStringEXT");
@@ -247,12 +278,13 @@ GlContext::GlContext(ContextNeeds needs) {
       candidates.push_back({dpy, name});
     }
   } else if (want >= 0) {
-    throw GpuError(std::string("gpu: ") + kEglDeviceEnv + "=" + choice +
-                   " but EGL_EXT_device_enumeration / EGL_EXT_platform_device are unavailable");
+    throw GpuError(
+        std::string("gpu: ") + kEglDeviceEnv + "=" + choice +
+        " but EGL_EXT_device_enumeration (or EGL_EXT_device_base) / EGL_EXT_platform_device are unavailable");
   }
   if (want < 0 && listed(client, "EGL_MESA_platform_surfaceless"))
-    candidates.push_back({get_platform_display(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr),
-                          "Mesa surfaceless platform"});
+    candidates.push_back(
+        {get_platform_display(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr), kSurfacelessName});
   if (candidates.empty())
     throw GpuError(prefix + (want_surfaceless ? ": surfaceless requested but EGL_MESA_platform_surfaceless unavailable"
                                               : ": no EGL device and no Mesa surfaceless platform"));
@@ -276,6 +308,18 @@ GlContext::GlContext(ContextNeeds needs) {
   if (context_ == nullptr) throw GpuError(prefix + ": " + tried);
   const char* egl_vendor = eglQueryString(static_cast<EGLDisplay>(display_), EGL_VENDOR);
   egl_vendor_ = egl_vendor != nullptr ? egl_vendor : "?";
+  const char* egl_version = eglQueryString(static_cast<EGLDisplay>(display_), EGL_VERSION);
+  egl_version_ = egl_version != nullptr ? egl_version : "?";
+  // The surfaceless platform is Mesa's extension, but glvnd may hand it to another vendor's EGL
+  // (NVIDIA's implements it too): name the implementation that answered.
+  if (device_ == kSurfacelessName && egl_vendor_.find("Mesa") == std::string::npos)
+    device_ = "surfaceless platform (EGL_MESA_platform_surfaceless) of " + egl_vendor_ + ", EGL " + egl_version_;
+  GLint major = 0, minor = 0, profile = 0;
+  glGetIntegerv(GL_MAJOR_VERSION, &major);
+  glGetIntegerv(GL_MINOR_VERSION, &minor);
+  glGetIntegerv(GL_CONTEXT_PROFILE_MASK, &profile);
+  version_number_ = major * 10 + minor;
+  core_profile_ = (profile & GL_CONTEXT_CORE_PROFILE_BIT) != 0;
   renderer_ = gl_string(GL_RENDERER);
   version_ = gl_string(GL_VERSION);
   vendor_ = gl_string(GL_VENDOR);

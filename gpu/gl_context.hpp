@@ -8,6 +8,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace shoal::gpu {
 
@@ -44,6 +45,9 @@ class GlContext {
   /// Creates the context and makes it current on this thread. Throws GpuError, one line naming
   /// what is missing (GL 4.3 core, fp64 for kCompute) and every EGL device that was tried.
   explicit GlContext(ContextNeeds needs = ContextNeeds::kCompute);
+  /// The same on the device `choice` names (as kEglDeviceEnv would: an index, "surfaceless", or
+  /// "" for the first that works), whatever the environment says.
+  GlContext(ContextNeeds needs, const std::string& choice);
   ~GlContext();
   GlContext(const GlContext&) = delete;
   GlContext& operator=(const GlContext&) = delete;
@@ -56,10 +60,17 @@ class GlContext {
   const std::string& device() const { return device_; }
   /// EGL_VENDOR of the chosen display, e.g. "Mesa Project" or "NVIDIA".
   const std::string& egl_vendor() const { return egl_vendor_; }
+  /// EGL_VERSION of the chosen display, e.g. "1.5".
+  const std::string& egl_version() const { return egl_version_; }
   /// GL_RENDERER, e.g. "llvmpipe (LLVM 15.0.6, 256 bits)".
   const std::string& renderer() const { return renderer_; }
   /// GL_VERSION, e.g. "4.5 (Core Profile) Mesa 22.3.6".
   const std::string& version() const { return version_; }
+  /// GL_MAJOR_VERSION * 10 + GL_MINOR_VERSION, e.g. 45 (the version by its numbers: drivers word
+  /// GL_VERSION differently, NVIDIA's "4.6.0 NVIDIA 550.54" names no profile).
+  int version_number() const { return version_number_; }
+  /// True when GL_CONTEXT_PROFILE_MASK has the core bit.
+  bool core_profile() const { return core_profile_; }
   /// GL_VENDOR, e.g. "Mesa".
   const std::string& vendor() const { return vendor_; }
   /// True when the context has GL_ARB_gpu_shader_fp64 (always, for a kCompute context).
@@ -78,8 +89,10 @@ class GlContext {
   void* display_ = nullptr;  // EGLDisplay
   void* context_ = nullptr;  // EGLContext
   void* surface_ = nullptr;  // EGLSurface: a 1x1 pbuffer only where surfaceless is unsupported
-  std::string device_, egl_vendor_, renderer_, version_, vendor_;
+  std::string device_, egl_vendor_, egl_version_, renderer_, version_, vendor_;
   bool fp64_ = false;
+  int version_number_ = 0;
+  bool core_profile_ = false;
   ComputeLimits limits_;
 };
 
@@ -87,6 +100,17 @@ class GlContext {
 /// renderer of the same run draw and compute in it): made on the first call, destroyed with the
 /// last holder. A kCompute request on a live context without fp64 throws GpuError.
 std::shared_ptr<GlContext> shared_context(ContextNeeds needs);
+
+/// What EGL offers before any display is opened: the devices eglQueryDevicesEXT lists (each
+/// named by its strongest extension, e.g. "EGL_NV_device_cuda"), whether the surfaceless
+/// platform is there, and the client extensions.
+struct EglPlatforms {
+  std::vector<std::string> devices;
+  bool can_enumerate = false;  ///< EGL_EXT_device_enumeration or _base, with EGL_EXT_platform_device
+  bool surfaceless = false;    ///< EGL_MESA_platform_surfaceless
+  std::string client_extensions;
+};
+EglPlatforms egl_platforms();
 
 /// The symbolic name of an EGL error code, e.g. "EGL_BAD_DISPLAY".
 const char* egl_error_name(int code);

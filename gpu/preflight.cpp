@@ -4,9 +4,11 @@
 #include <fstream>
 #include <sstream>
 
+#include "gpu/fp64_probe.hpp"
 #include "gpu/gl_context.hpp"
 #include "gpu/gpu_backend.hpp"
 #include "gpu/gpu_error.hpp"
+#include "gpu/limits.hpp"
 #include "gpu/navigation.hpp"
 #include "sim/memory_estimate.hpp"
 
@@ -58,6 +60,17 @@ Preflight preflight(const sim::SceneParams& p) {
   out.context = shared_context(ContextNeeds::kCompute);  // GpuError: no GL 4.3 core with fp64
   out.context->make_current();
   if (p.navigation.enabled) check_navigation_limits(*out.context);  // GpuError: a device limit
+  // Every buffer, index range and binding count against the context's limits (GpuError, exit 1).
+  if (const auto why = limits_refusal(p, effective_limits(out.context->limits()), out.context->renderer()))
+    throw GpuError(*why);
+  // The device's double arithmetic against the host's, bit for bit (cached per driver).
+  const Fp64Verdict fp64 = fp64_verdict(*out.context);
+  if (const auto why = fp64_refusal(fp64, out.context->renderer())) throw GpuError(*why);
+  if (needs_soft_division(fp64))  // kernels/soft_fp64.hpp is not yet the kernels' division
+    throw GpuError("gpu: " + out.context->renderer() +
+                   "'s double division or sqrt is not correctly rounded, and the kernels do not use the software "
+                   "routines yet (" +
+                   fp64.first_failure + ")");
   const std::uint64_t need = estimated_device_bytes(p);
   const auto free = free_device_memory(*out.context);
   if (!free) {

@@ -1,8 +1,10 @@
 #pragma once
 // The GPU backend's refusals, each one line, before a run touches its folder: a scene the backend
 // does not run (sim::SceneError, exit 2), no GL 4.3 core context with fp64 on any EGL device
-// (GpuError, exit 1, naming what is missing and every device tried), too little GPU memory for
-// the fleet (sim::SceneError, exit 2, with the estimate and what is free).
+// (GpuError, exit 1, naming what is missing and every device tried), a buffer, index range or
+// binding count past the context's limits (gpu/limits.hpp, GpuError), double arithmetic that is
+// not IEEE on the device (gpu/fp64_probe.hpp, GpuError), too little GPU memory for the fleet
+// (sim::SceneError, exit 2, with the estimate and what is free).
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -40,7 +42,8 @@ struct Preflight {
   std::vector<std::string> notes;      ///< one line each (e.g. the memory check skipped, and why)
 };
 
-/// Runs every refusal of the GPU backend for scene p, in order: the scene, the context, memory.
+/// Runs every refusal of the GPU backend for scene p, in order: the scene, the context, its
+/// limits, its fp64 arithmetic, memory.
 /// Throws sim::SceneError (exit 2) or GpuError (exit 1) with one line.
 Preflight preflight(const sim::SceneParams& p);
 

@@ -52,7 +52,9 @@
 #define SHOAL_SOFT_WORDS(hi, lo) soft_from_words(hi, lo)
 namespace shoal::kernels {
 /// The high and low 32-bit words of a double, and the double of two words (exact).
-inline std::uint32_t soft_hi_word(double x) { return static_cast<std::uint32_t>(std::bit_cast<std::uint64_t>(x) >> 32); }
+inline std::uint32_t soft_hi_word(double x) {
+  return static_cast<std::uint32_t>(std::bit_cast<std::uint64_t>(x) >> 32);
+}
 inline std::uint32_t soft_lo_word(double x) { return static_cast<std::uint32_t>(std::bit_cast<std::uint64_t>(x)); }
 inline double soft_from_words(std::uint32_t hi, std::uint32_t lo) {
   return std::bit_cast<double>(static_cast<std::uint64_t>(hi) << 32 | lo);
@@ -71,8 +73,8 @@ inline double soft_from_words(std::uint32_t hi, std::uint32_t lo) {
 #define SHOAL_PRECISE precise
 #endif
 #define SHOAL_UINT uint
-#define SHOAL_SOFT_HI(x) unpackDouble2x32(x).y
-#define SHOAL_SOFT_LO(x) unpackDouble2x32(x).x
+#define SHOAL_SOFT_HI(value) unpackDouble2x32(value).y
+#define SHOAL_SOFT_LO(value) unpackDouble2x32(value).x
 #define SHOAL_SOFT_WORDS(hi, lo) packDouble2x32(uvec2(lo, hi))
 #endif
 
@@ -122,10 +124,10 @@ SHOAL_FN double soft_remainder(double a, double b, double q) {
 
 /// True when the multiple x of u (0 <= x < 2^53 u, u a power of two) is an even multiple.
 SHOAL_FN bool soft_even(double x, double u) {
-  SHOAL_PRECISE double half = SHOAL_D(0.5) * x;
+  SHOAL_PRECISE double halved = SHOAL_D(0.5) * x;
   SHOAL_PRECISE double c = u * SHOAL_D(4503599627370496.0);  // 2^52 u: (h + c) - c rounds h to a multiple of u
-  SHOAL_PRECISE double rounded = (half + c) - c;
-  return rounded == half;
+  SHOAL_PRECISE double rounded = (halved + c) - c;
+  return rounded == halved;
 }
 
 /// x * 2^k for -1080 <= k <= 1080, by two exact power-of-two multiplications (the second rounds
@@ -139,14 +141,14 @@ SHOAL_FN double soft_scale(double x, int k) {
 /// a / b, correctly rounded (IEEE 754 division, round to nearest even), for every a and b.
 SHOAL_FN double soft_div(double a, double b) {
   const SHOAL_UINT ha = SHOAL_SOFT_HI(a), hb = SHOAL_SOFT_HI(b);
-  const SHOAL_UINT sign = (ha ^ hb) & 0x80000000u;
+  const SHOAL_UINT sign_bit = (ha ^ hb) & 0x80000000u;
   const int fa = soft_exponent_field(a), fb = soft_exponent_field(b);
   if (soft_is_nan(a)) return soft_quiet(a);
   if (soft_is_nan(b)) return soft_quiet(b);
   const bool za = ((ha & 0x7fffffffu) | SHOAL_SOFT_LO(a)) == 0u, zb = ((hb & 0x7fffffffu) | SHOAL_SOFT_LO(b)) == 0u;
   if ((fa == 2047 && fb == 2047) || (za && zb)) return SHOAL_SOFT_WORDS(0xfff80000u, 0u);  // the default NaN
-  if (fa == 2047 || zb) return SHOAL_SOFT_WORDS(sign | 0x7ff00000u, 0u);                  // +-infinity
-  if (fb == 2047 || za) return SHOAL_SOFT_WORDS(sign, 0u);                                // +-0
+  if (fa == 2047 || zb) return SHOAL_SOFT_WORDS(sign_bit | 0x7ff00000u, 0u);               // +-infinity
+  if (fb == 2047 || za) return SHOAL_SOFT_WORDS(sign_bit, 0u);                             // +-0
   // Mantissas ma, mb in [1, 2) and exponents: a = ma 2^ea, b = mb 2^eb.
   SHOAL_PRECISE double xa = SHOAL_SOFT_WORDS(ha & 0x7fffffffu, SHOAL_SOFT_LO(a));
   SHOAL_PRECISE double xb = SHOAL_SOFT_WORDS(hb & 0x7fffffffu, SHOAL_SOFT_LO(b));
@@ -173,8 +175,8 @@ SHOAL_FN double soft_div(double a, double b) {
   q = q + soft_remainder(ma, mb, q) * y;  // within half an ulp plus a hair of ma / mb, in (1/2, 2]
   const int eq = q >= SHOAL_D(2.0) ? 1 : (q >= SHOAL_D(1.0) ? 0 : -1);
   const int big = k + eq;  // the quotient is in [2^big, 2^(big+1)) up to the rounding
-  if (big > 1024) return SHOAL_SOFT_WORDS(sign | 0x7ff00000u, 0u);
-  if (big < -1077) return SHOAL_SOFT_WORDS(sign, 0u);  // below half of 2^-1074
+  if (big > 1024) return SHOAL_SOFT_WORDS(sign_bit | 0x7ff00000u, 0u);
+  if (big < -1077) return SHOAL_SOFT_WORDS(sign_bit, 0u);  // below half of 2^-1074
   SHOAL_PRECISE double qc = q;
   if (big >= -1022) {
     // A normal quotient: q is the candidate, u its ulp, below a power of two the step is u / 2.
@@ -204,7 +206,7 @@ SHOAL_FN double soft_div(double a, double b) {
     }
   }
   SHOAL_PRECISE double mag = soft_scale(qc, k);  // exact, or the overflow to infinity
-  return SHOAL_SOFT_WORDS(SHOAL_SOFT_HI(mag) | sign, SHOAL_SOFT_LO(mag));
+  return SHOAL_SOFT_WORDS(SHOAL_SOFT_HI(mag) | sign_bit, SHOAL_SOFT_LO(mag));
 }
 
 /// sqrt(x), correctly rounded (IEEE 754, round to nearest even), for every x.
@@ -239,9 +241,9 @@ SHOAL_FN double soft_sqrt(double x) {
   // The candidate's ulp u, the step d below it (u / 2 below a power of two) and the exact
   // remainder r = m - s^2: up when m > (s + u/2)^2, i.e. r > s u; down when m < (s - d/2)^2, i.e.
   // r <= -s d (r and s u are multiples of u^2, so the d^2 / 4 terms cannot tip them; no ties).
-  SHOAL_PRECISE double u = s >= SHOAL_D(2.0) ? SHOAL_D(4.4408920985006262e-16)
-                                             : (s >= SHOAL_D(1.0) ? SHOAL_D(2.2204460492503131e-16)
-                                                                  : SHOAL_D(1.1102230246251565e-16));
+  SHOAL_PRECISE double u =
+      s >= SHOAL_D(2.0) ? SHOAL_D(4.4408920985006262e-16)
+                        : (s >= SHOAL_D(1.0) ? SHOAL_D(2.2204460492503131e-16) : SHOAL_D(1.1102230246251565e-16));
   SHOAL_PRECISE double d = (s == SHOAL_D(1.0) || s == SHOAL_D(2.0)) ? SHOAL_D(0.5) * u : u;
   SHOAL_PRECISE double r = soft_remainder(m, s, s);
   if (r > s * u) {

@@ -10,3 +10,8 @@ if(TARGET shoal_gpu)
     target_compile_definitions(test_gpu_backend PRIVATE SHOAL_TEST_RENDER=1)
   endif()
 endif()
+# The fp64 probe, the limits preflight and `shoal devices` (tests/test_gpu_limits.cpp).
+if(TARGET shoal_gpu)
+  shoal_add_test(test_gpu_limits SOURCES test_gpu_limits.cpp LABELS unit LIBS shoal_gpu nlohmann_json::nlohmann_json)
+  add_dependencies(test_gpu_limits shoal)
+endif()

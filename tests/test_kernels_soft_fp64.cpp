@@ -60,11 +60,12 @@ struct Tally {
   void expect_clean(const char* what) const {
     std::printf("%s: %lld cases, %lld mismatches\n", what, static_cast<long long>(cases),
                 static_cast<long long>(failures));
-    EXPECT_EQ(failures, 0) << what << ": first mismatches:\n" << [&] {
-      std::string s;
-      for (const auto& f : first) s += "  " + f + "\n";
-      return s;
-    }();
+    EXPECT_EQ(failures, 0) << what << ": first mismatches:\n"
+                           << [&] {
+                                std::string s;
+                                for (const auto& f : first) s += "  " + f + "\n";
+                                return s;
+                              }();
   }
 };
 
@@ -135,9 +136,26 @@ TEST(SoftFp64, DivisionSmallIntegersAndSpecials) {
   const double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
   const double den = std::numeric_limits<double>::denorm_min(), tiny = std::numeric_limits<double>::min();
   const double big = std::numeric_limits<double>::max();
-  const std::vector<double> specials = {0.0,   -0.0,  inf,   -inf,       nan,        -nan,        den,   -den,
-                                        tiny,  -tiny, big,   -big,       1.0,        -1.0,        3.0,   0.1,
-                                        2 * den, tiny - den, from_bits(0x7ff0000000000001ull), 0x1p-1022 * 1.5};
+  const std::vector<double> specials = {0.0,
+                                        -0.0,
+                                        inf,
+                                        -inf,
+                                        nan,
+                                        -nan,
+                                        den,
+                                        -den,
+                                        tiny,
+                                        -tiny,
+                                        big,
+                                        -big,
+                                        1.0,
+                                        -1.0,
+                                        3.0,
+                                        0.1,
+                                        2 * den,
+                                        tiny - den,
+                                        from_bits(0x7ff0000000000001ull),
+                                        0x1p-1022 * 1.5};
   for (double a : specials)
     for (double b : specials) t.div(a, b);
   t.expect_clean("division, small integers and specials");
