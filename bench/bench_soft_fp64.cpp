@@ -34,14 +34,17 @@ void run(benchmark::State& state, F op, bool binary) {
 }
 
 void BM_HardwareDiv(benchmark::State& s) {
-  run(s, [](double x, double y) { return x / y; }, true);
+  run(
+      s, [](double x, double y) { return x / y; }, true);
 }
 void BM_SoftDiv(benchmark::State& s) { run(s, shoal::kernels::soft_div, true); }
 void BM_HardwareSqrt(benchmark::State& s) {
-  run(s, [](double x, double) { return std::sqrt(x); }, false);
+  run(
+      s, [](double x, double) { return std::sqrt(x); }, false);
 }
 void BM_SoftSqrt(benchmark::State& s) {
-  run(s, [](double x, double) { return shoal::kernels::soft_sqrt(x); }, false);
+  run(
+      s, [](double x, double) { return shoal::kernels::soft_sqrt(x); }, false);
 }
 
 BENCHMARK(BM_HardwareDiv);

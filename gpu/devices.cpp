@@ -62,8 +62,8 @@ std::string devices_text(const std::vector<DeviceReport>& reports) {
     o << "  fp64: " << (r.fp64 ? "yes" : "no (GL_ARB_gpu_shader_fp64 missing)") << "\n";
     o << "  limits: storage block " << r.limits.max_ssbo_bytes << " bytes, " << r.limits.max_compute_ssbo_blocks
       << " storage blocks per compute shader (the backend binds up to " << max_storage_blocks_bound(true)
-      << "), work groups " << r.limits.max_group_count_x << " x " << r.limits.max_group_count_y
-      << ", offset alignment " << r.limits.ssbo_offset_alignment << "\n";
+      << "), work groups " << r.limits.max_group_count_x << " x " << r.limits.max_group_count_y << ", offset alignment "
+      << r.limits.ssbo_offset_alignment << "\n";
     if (r.memory) o << "  memory: " << (r.memory->free_kib >> 10) << " MiB free (" << r.memory->source << ")\n";
     if (r.verdict) o << "  fp64 probe: " << describe_verdict(*r.verdict) << "\n";
     if (!r.error.empty()) o << "  " << r.error << "\n";

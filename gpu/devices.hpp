@@ -13,8 +13,8 @@ namespace shoal::gpu {
 
 /// One EGL device (or the surfaceless platform) as `shoal devices` saw it.
 struct DeviceReport {
-  std::string choice;  ///< what SHOAL_EGL_DEVICE takes to pick it: "0", "1", ..., "surfaceless"
-  std::string name;    ///< GlContext::device(), or the EGL device's extension before a context
+  std::string choice;   ///< what SHOAL_EGL_DEVICE takes to pick it: "0", "1", ..., "surfaceless"
+  std::string name;     ///< GlContext::device(), or the EGL device's extension before a context
   bool usable = false;  ///< a GL 4.3 core context was made
   std::string error;    ///< why not, when !usable
   std::string egl_vendor, egl_version, gl_vendor, gl_renderer, gl_version;

@@ -2,7 +2,6 @@
 
 #include <unistd.h>
 
-#include <nlohmann/json.hpp>
 #include <algorithm>
 #include <bit>
 #include <chrono>
@@ -14,6 +13,7 @@
 #include <limits>
 #include <map>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <span>
 #include <sstream>
@@ -101,7 +101,8 @@ void division_cases(std::vector<Case>& out, Op op) {
     const double half = (std::nextafter(q, 2 * q) - q) * 0.5;
     out.push_back({op, std::fma(q, b, half * b), b, 0});
   }
-  for (int i = 0; i < 4096; ++i) out.push_back({op, mantissa_times(rng, wide(rng)), -mantissa_times(rng, wide(rng)), 0});
+  for (int i = 0; i < 4096; ++i)
+    out.push_back({op, mantissa_times(rng, wide(rng)), -mantissa_times(rng, wide(rng)), 0});
   for (int i = 0; i < 4096; ++i) out.push_back({op, from_bits(rng()), from_bits(rng()), 0});
   for (int i = 0; i < 1024; ++i) {
     const double a = mantissa_times(rng, wide(rng));
@@ -180,8 +181,8 @@ std::string hex(double x) {
 }
 
 std::string describe_case(const Case& k, double device) {
-  static const char* names[] = {"div", "sqrt", "a*b+c", "fma", "rounded multiple", "(a+b)-b", "mul", "add",
-                                "soft div", "soft sqrt"};
+  static const char* names[] = {"div",     "sqrt", "a*b+c", "fma",      "rounded multiple",
+                                "(a+b)-b", "mul",  "add",   "soft div", "soft sqrt"};
   std::string s = std::string(names[k.op]) + " a=" + hex(k.a);
   if (k.op != kSqrt && k.op != kSoftSqrt) s += " b=" + hex(k.b);
   if (k.op == kMulAdd || k.op == kFma) s += " c=" + hex(k.c);
@@ -421,8 +422,8 @@ std::string describe_verdict(const Fp64Verdict& v) {
     << (v.reassociation ? "reassociates" : "no reassociation") << ", "
     << (v.flushes_subnormals ? "flushes subnormals" : "keeps subnormals") << ", fma "
     << (v.fma_fused ? "fused" : "not fused") << ", soft division " << (v.soft_ok ? "matches" : "DIFFERS") << " ("
-    << (v.div_cases + v.sqrt_cases + v.other_cases) << " cases, " << v.probe_ms << " ms"
-    << (v.cached ? ", cached" : "") << ")";
+    << (v.div_cases + v.sqrt_cases + v.other_cases) << " cases, " << v.probe_ms << " ms" << (v.cached ? ", cached" : "")
+    << ")";
   if (!v.first_failure.empty()) o << "; first mismatch: " << v.first_failure;
   return o.str();
 }

@@ -87,7 +87,9 @@ std::string kept_lines(const std::string& text, bool navigation) {
     bool known, taken, parent;
   };
   std::vector<Level> stack;
-  const auto active = [&] { return stack.empty() || (stack.back().parent && (!stack.back().known || stack.back().taken)); };
+  const auto active = [&] {
+    return stack.empty() || (stack.back().parent && (!stack.back().known || stack.back().taken));
+  };
   std::istringstream in(text);
   std::string out, line;
   while (std::getline(in, line)) {
@@ -119,9 +121,9 @@ std::string kept_lines(const std::string& text, bool navigation) {
 
 int max_storage_blocks_bound(bool navigation) {
   static const auto count = [](bool nav) {
-    static const std::set<std::string_view> plain = {"zoh_substeps.comp", "frame_instances.comp",
+    static const std::set<std::string_view> plain = {"zoh_substeps.comp",     "frame_instances.comp",
                                                      "first_non_finite.comp", "first_flag.comp",
-                                                     "fleet_summary.comp", "density_splat.comp"};
+                                                     "fleet_summary.comp",    "density_splat.comp"};
     static const std::regex block_re(
         R"re(layout\s*\(([^)]*)\)\s*(?:(?:readonly|writeonly|restrict|coherent|volatile)\s+)*buffer\b)re");
     static const std::regex binding_re(R"re(binding\s*=\s*([0-9]+))re");
@@ -159,7 +161,8 @@ std::optional<std::string> limits_refusal(const sim::SceneParams& p, const Compu
                                           const std::string& renderer) {
   const std::string head = "scene.backend = \"gpu\": ";
   const std::uint64_t n = agents_of(p);
-  if (p.navigation.enabled && n * static_cast<std::uint64_t>(std::max<std::int64_t>(p.navigation.n_max, 0)) >= (1ull << 32))
+  if (p.navigation.enabled &&
+      n * static_cast<std::uint64_t>(std::max<std::int64_t>(p.navigation.n_max, 0)) >= (1ull << 32))
     return head + "fleet.count x navigation.n_max = " + std::to_string(n * p.navigation.n_max) +
            " neighbour-row entries, past the kernels' 32-bit indices (2^32)";
   for (const BufferNeed& b : device_buffers(p)) {

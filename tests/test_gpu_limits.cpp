@@ -168,15 +168,15 @@ TEST(GpuLimits, PreflightRefusesPastAFakeLimitBeforeTheFolderExists) {
   SHOAL_NEED_GPU();
   TempDir tmp("refuse");
   const fs::path out = tmp.path / "run";
-  for (const std::string& env : {std::string(gpu::kFakeMaxSsboBytesEnv) + "=1000",
-                                std::string(gpu::kFakeMaxSsboBlocksEnv) + "=8"}) {
-    const test::Result r = test::sh(env + " " + shoal_binary() + " run " + source_dir() +
-                                    "/scenes/thesis/forage_49.toml --quiet --no-plots --backend gpu --out " +
-                                    out.string());
+  for (const std::string& env :
+       {std::string(gpu::kFakeMaxSsboBytesEnv) + "=1000", std::string(gpu::kFakeMaxSsboBlocksEnv) + "=8"}) {
+    const test::Result r =
+        test::sh(env + " " + shoal_binary() + " run " + source_dir() +
+                 "/scenes/thesis/forage_49.toml --quiet --no-plots --backend gpu --out " + out.string());
     EXPECT_EQ(r.code, 1) << env << ": " << r.out;
     EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << env << ": " << r.out;
     EXPECT_NE(r.out.find(env.find("BYTES") != std::string::npos ? "GL_MAX_SHADER_STORAGE_BLOCK_SIZE"
-                                                                 : "GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS"),
+                                                                : "GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS"),
               std::string::npos)
         << r.out;
     EXPECT_FALSE(fs::exists(out)) << env;
@@ -251,9 +251,7 @@ TEST(GpuLimits, Fp64ProbeVerdictAndCache) {
   for (const auto& d : second["devices"])
     if (d.value("fp64", false)) any_cached = any_cached || d["fp64_probe"]["cached"].get<bool>();
   EXPECT_TRUE(any_cached) << r.out;
-  {
-    std::ofstream(file, std::ios::trunc) << "{ corrupt";
-  }
+  { std::ofstream(file, std::ios::trunc) << "{ corrupt"; }
   r = devices();
   ASSERT_EQ(r.code, 0) << r.out;
   std::ifstream in(file);
