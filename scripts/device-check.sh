@@ -144,8 +144,8 @@ case "$mode" in
     write_summary
     # Then the bitwise checks, then the benchmark, one process per size (its JSON is written at
     # the end, so a size cut off by its time box leaves the other's).
-    stage test_gpu_limits 45 "$pack/bin/test_gpu_limits" --gtest_output="xml:$out/test_gpu_limits.xml"
-    stage test_gpu_kernels 75 "$pack/bin/test_gpu_kernels" --gtest_output="xml:$out/test_gpu_kernels.xml"
+    stage test_gpu_limits 30 "$pack/bin/test_gpu_limits" --gtest_output="xml:$out/test_gpu_limits.xml"
+    stage test_gpu_kernels 60 "$pack/bin/test_gpu_kernels" --gtest_output="xml:$out/test_gpu_kernels.xml"
     stage test_gpu_backend 150 "$pack/bin/test_gpu_backend" --gtest_output="xml:$out/test_gpu_backend.xml"
     bench() {  # bench NAME SECONDS N
       stage "$1" "$2" env SHOAL_BENCH_MAX_N=10000000 "$pack/bin/bench_gpu" \
