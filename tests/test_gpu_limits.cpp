@@ -259,7 +259,8 @@ TEST(GpuLimits, Fp64ProbeVerdictAndCache) {
   EXPECT_FALSE(rewritten.empty());
   const nlohmann::json third = nlohmann::json::parse(r.out);
   for (const auto& d : third["devices"]) {
-    if (d.value("fp64", false)) EXPECT_FALSE(d["fp64_probe"]["cached"].get<bool>()) << d.dump();
+    if (!d.value("fp64", false)) continue;
+    EXPECT_FALSE(d["fp64_probe"]["cached"].get<bool>()) << d.dump();
   }
   EXPECT_FALSE(first["devices"].empty());
   ::unsetenv(gpu::kFp64CacheEnv);
