@@ -23,6 +23,7 @@
 #include "gpu/gl_context.hpp"
 #include "gpu/gpu_error.hpp"
 #include "gpu/shader.hpp"
+#include "kernels/agent_math.hpp"
 #include "kernels/soft_fp64.hpp"
 
 namespace fs = std::filesystem;
@@ -47,7 +48,7 @@ enum Op : std::uint32_t {
 
 // Bumped whenever the cases change, so an old cache entry is not trusted for a new probe.
 constexpr int kProbeVersion = 1;
-constexpr double kShift = 6755399441055744.0;  // 1.5 * 2^52
+const double kShift = kernels::kRoundShift;  // 1.5 * 2^52, agent_math.hpp's
 constexpr unsigned kLocal = 64;
 
 struct Case {
@@ -151,7 +152,7 @@ void arithmetic_cases(std::vector<Case>& out) {
     out.push_back({kMulAdd, a, b, -(a * b)});
     out.push_back({kFma, a, b, -(a * b)});
   }
-  const double two_over_pi = 6.36619772367581382433e-01;
+  const double two_over_pi = kernels::kInvPio2;
   std::uniform_real_distribution<double> arg(-1e5, 1e5);
   int discriminating = 0;
   for (int i = 0; i < 200000 && discriminating < 128; ++i) {

@@ -78,6 +78,14 @@ inline double soft_from_words(std::uint32_t hi, std::uint32_t lo) {
 #define SHOAL_SOFT_WORDS(hi, lo) packDouble2x32(uvec2(lo, hi))
 #endif
 
+// The constants of the routines, each named once.
+const double kSoftSplitter = SHOAL_D(134217729.0);              // 2^27 + 1: Dekker's split into 26-bit halves
+const double kSoftTwo52 = SHOAL_D(4503599627370496.0);          // 2^52: (h + 2^52 u) - 2^52 u rounds h to u
+const double kSoftTwo54 = SHOAL_D(18014398509481984.0);         // 2^54: a subnormal times it is normal, exactly
+const double kSoftUlpBelow2 = SHOAL_D(2.2204460492503131e-16);  // 2^-52: the ulp in [1, 2)
+const double kSoftUlpBelow4 = SHOAL_D(4.4408920985006262e-16);  // 2^-51: the ulp in [2, 4)
+const double kSoftUlpBelow1 = SHOAL_D(1.1102230246251565e-16);  // 2^-53: the ulp in [0.5, 1)
+
 /// 2^e for -1022 <= e <= 1023, from its bits (exact).
 SHOAL_FN double soft_pow2(int e) { return SHOAL_SOFT_WORDS(SHOAL_UINT(e + 1023) << 20, 0u); }
 
@@ -101,10 +109,10 @@ SHOAL_FN double soft_quiet(double x) { return SHOAL_SOFT_WORDS(SHOAL_SOFT_HI(x) 
 /// stays below 2^996 and above the subnormal range; here the operands are in [0.25, 4]).
 SHOAL_FN void soft_two_prod(double a, double b, SHOAL_OUT(double) p, SHOAL_OUT(double) e) {
   SHOAL_PRECISE double pp = a * b;
-  SHOAL_PRECISE double ta = SHOAL_D(134217729.0) * a;  // 2^27 + 1
+  SHOAL_PRECISE double ta = kSoftSplitter * a;
   SHOAL_PRECISE double ah = ta - (ta - a);
   SHOAL_PRECISE double al = a - ah;
-  SHOAL_PRECISE double tb = SHOAL_D(134217729.0) * b;
+  SHOAL_PRECISE double tb = kSoftSplitter * b;
   SHOAL_PRECISE double bh = tb - (tb - b);
   SHOAL_PRECISE double bl = b - bh;
   SHOAL_PRECISE double ee = ((ah * bh - pp) + ah * bl + al * bh) + al * bl;
@@ -125,7 +133,7 @@ SHOAL_FN double soft_remainder(double a, double b, double q) {
 /// True when the multiple x of u (0 <= x < 2^53 u, u a power of two) is an even multiple.
 SHOAL_FN bool soft_even(double x, double u) {
   SHOAL_PRECISE double halved = SHOAL_D(0.5) * x;
-  SHOAL_PRECISE double c = u * SHOAL_D(4503599627370496.0);  // 2^52 u: (h + c) - c rounds h to a multiple of u
+  SHOAL_PRECISE double c = u * kSoftTwo52;  // (h + c) - c rounds h to a multiple of u
   SHOAL_PRECISE double rounded = (halved + c) - c;
   return rounded == halved;
 }
@@ -154,11 +162,11 @@ SHOAL_FN double soft_div(double a, double b) {
   SHOAL_PRECISE double xb = SHOAL_SOFT_WORDS(hb & 0x7fffffffu, SHOAL_SOFT_LO(b));
   int ea = fa - 1023, eb = fb - 1023;
   if (fa == 0) {
-    xa = xa * SHOAL_D(18014398509481984.0);  // 2^54: a subnormal becomes normal, exactly
+    xa = xa * kSoftTwo54;  // a subnormal becomes normal, exactly
     ea = soft_exponent_field(xa) - 1023 - 54;
   }
   if (fb == 0) {
-    xb = xb * SHOAL_D(18014398509481984.0);
+    xb = xb * kSoftTwo54;
     eb = soft_exponent_field(xb) - 1023 - 54;
   }
   SHOAL_PRECISE double ma = soft_mantissa(xa);
@@ -195,7 +203,7 @@ SHOAL_FN double soft_div(double a, double b) {
     // A subnormal quotient: the grid is u = 2^(-1074 - k) here (at least 2 ulps of q). Round q
     // to it, then compare ma with the grid's midpoints times mb (each midpoint is representable).
     SHOAL_PRECISE double u = soft_pow2(-1074 - k);
-    SHOAL_PRECISE double c = u * SHOAL_D(4503599627370496.0);  // 2^52 u
+    SHOAL_PRECISE double c = u * kSoftTwo52;
     qc = (q + c) - c;
     SHOAL_PRECISE double up = soft_remainder(ma, mb, qc + SHOAL_D(0.5) * u);  // its sign is right
     if (up > SHOAL_D(0.0) || (up == SHOAL_D(0.0) && !soft_even(qc, u))) {
@@ -220,7 +228,7 @@ SHOAL_FN double soft_sqrt(double x) {
   SHOAL_PRECISE double xx = x;
   int e = fx - 1023;
   if (fx == 0) {
-    xx = xx * SHOAL_D(18014398509481984.0);  // 2^54
+    xx = xx * kSoftTwo54;
     e = soft_exponent_field(xx) - 1023 - 54;
   }
   SHOAL_PRECISE double m = soft_mantissa(xx);
@@ -241,9 +249,7 @@ SHOAL_FN double soft_sqrt(double x) {
   // The candidate's ulp u, the step d below it (u / 2 below a power of two) and the exact
   // remainder r = m - s^2: up when m > (s + u/2)^2, i.e. r > s u; down when m < (s - d/2)^2, i.e.
   // r <= -s d (r and s u are multiples of u^2, so the d^2 / 4 terms cannot tip them; no ties).
-  SHOAL_PRECISE double u =
-      s >= SHOAL_D(2.0) ? SHOAL_D(4.4408920985006262e-16)
-                        : (s >= SHOAL_D(1.0) ? SHOAL_D(2.2204460492503131e-16) : SHOAL_D(1.1102230246251565e-16));
+  SHOAL_PRECISE double u = s >= SHOAL_D(2.0) ? kSoftUlpBelow4 : (s >= SHOAL_D(1.0) ? kSoftUlpBelow2 : kSoftUlpBelow1);
   SHOAL_PRECISE double d = (s == SHOAL_D(1.0) || s == SHOAL_D(2.0)) ? SHOAL_D(0.5) * u : u;
   SHOAL_PRECISE double r = soft_remainder(m, s, s);
   if (r > s * u) {

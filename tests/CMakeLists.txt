@@ -9,7 +9,9 @@ function(shoal_add_test name)
   shoal_include_root(${name} tests)
   target_compile_definitions(${name} PRIVATE SHOAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     SHOAL_BINARY="$<TARGET_FILE:shoal>")
-  gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" DISCOVERY_TIMEOUT 60)
+  # The fp64 probe caches its verdict: in the build tree, never in the HOME of whoever runs the tests.
+  gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" ENVIRONMENT
+    "SHOAL_FP64_PROBE_CACHE=${CMAKE_BINARY_DIR}/fp64-probe-cache" DISCOVERY_TIMEOUT 60)
 endfunction()
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/core.cmake)

@@ -70,6 +70,10 @@ std::vector<Literal> literals(const std::string& text, int min_digits) {
     const std::size_t n = static_cast<std::size_t>(end - (text.c_str() + i));
     if (n == 0) continue;
     const std::string spelled = text.substr(i, n);
+    if (spelled.size() > 1 && spelled[0] == '0' && (spelled[1] == 'x' || spelled[1] == 'X')) {
+      i += n - 1;  // a hexadecimal number: a bit mask or a power of two by its bits, not a formula
+      continue;
+    }
     std::string mantissa = spelled.substr(0, spelled.find_first_of("eE"));
     mantissa.erase(std::remove(mantissa.begin(), mantissa.end(), '.'), mantissa.end());
     const std::size_t first = mantissa.find_first_not_of('0'), last = mantissa.find_last_not_of('0');
@@ -122,11 +126,12 @@ std::map<std::string, std::string> embedded(bool headers) {
 TEST(GpuShader, IncludesKeepTheLineNumbersOfTheirOwnFile) {
   std::vector<std::string> files;
   const std::string text = gpu::preprocess("zoh_substeps.comp", {"LOCAL_SIZE 64"}, files);
-  ASSERT_EQ(files.size(), 4u);
+  ASSERT_EQ(files.size(), 5u);
   EXPECT_EQ(files[0], "gpu/shaders/zoh_substeps.comp");
   EXPECT_EQ(files[1], "gpu/shaders/common.glsl");
   EXPECT_EQ(files[2], "kernels/agent_math.hpp");
-  EXPECT_EQ(files[3], "kernels/zoh_agent.hpp");
+  EXPECT_EQ(files[3], "kernels/soft_fp64.hpp");
+  EXPECT_EQ(files[4], "kernels/zoh_agent.hpp");
   EXPECT_NE(text.find("#define LOCAL_SIZE 64\n#line 2 0\n"), std::string::npos);
   EXPECT_NE(text.find("#line 1 1\n"), std::string::npos);
   // The driver's "1:20(3): error" becomes common.glsl:20, NVIDIA's "0(7) : error" the .comp's line 7.

@@ -16,6 +16,8 @@
 // remainder's range) set g_beyond_poly, which the kernels turn into kFlagBeyondPoly.
 
 #include "kernels/agent_math.hpp"
+// soft_two_prod, the exact product (below)
+#include "kernels/soft_fp64.hpp"
 
 const double kPi = kAtanPi;                 // std::numbers::pi (agent_math.hpp names that double)
 const double kTwoPi = 6.283185307179586lf;  // 2 pi, exact doubling of kPi
@@ -40,24 +42,10 @@ bool is_nan(double x) {
 }
 bool is_finite(double x) { return (unpackDouble2x32(x).y & 0x7ff00000u) != 0x7ff00000u; }
 
-/// The exact product a b = p + e (Dekker's split; exact without fma for |a b| < 2^996).
-void two_prod(double a, double b, out double p, out double e) {
-  precise double pp = a * b;
-  precise double ta = 134217729.0lf * a;
-  precise double ah = ta - (ta - a);
-  precise double al = a - ah;
-  precise double tb = 134217729.0lf * b;
-  precise double bh = tb - (tb - b);
-  precise double bl = b - bh;
-  precise double ee = ((ah * bh - pp) + ah * bl + al * bh) + al * bl;
-  p = pp;
-  e = ee;
-}
-
 /// a - n 2pi, exact (the value is representable: |a - n 2pi| <= pi and a, n 2pi share a binade).
 double minus_multiple(double a, double n) {
   double p, e;
-  two_prod(n, kTwoPi, p, e);
+  soft_two_prod(n, kTwoPi, p, e);
   precise double r = (a - p) - e;
   return r;
 }

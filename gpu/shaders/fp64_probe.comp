@@ -4,7 +4,6 @@
 // own IEEE arithmetic. GLSL asks double division and sqrt for "at least single precision" only
 // and lets a compiler fuse a * b + c unless the result is `precise`, so each of those is checked.
 #include "common.glsl"
-#include "kernels/soft_fp64.hpp"
 
 layout(local_size_x = LOCAL_SIZE) in;
 
@@ -18,7 +17,7 @@ uniform uint stride;  // elements per column of arg
 // The rounding to an integer of sincos_reduced (kernels/agent_math.hpp) inside a function, as the
 // kernels have it: (r c + 1.5 2^52) - 1.5 2^52 with both roundings (no fma, no reassociation).
 double rounded_multiple(double r, double c) {
-  precise double t = (r * c + 6755399441055744.0lf) - 6755399441055744.0lf;
+  precise double t = (r * c + kRoundShift) - kRoundShift;
   return t;
 }
 
