@@ -3,7 +3,8 @@
 // same state bits after every call in process (also when the steps are split into calls of a few
 // substeps), a checkpoint taken on one backend resumes on the other with the same bits, and the
 // scenes it does not run are refused with one line. Skips (SHOAL_REQUIRE_GPU=1: fails) without a
-// usable GL 4.3 fp64 context.
+// usable GL 4.3 fp64 context. Over 600 lines on purpose: the cases share one GL context and the
+// CLI-run and file-comparison helpers at the top.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
