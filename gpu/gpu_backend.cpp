@@ -38,6 +38,8 @@ std::optional<std::string> gpu_backend_refusal(const sim::SceneParams& p) {
 std::vector<std::pair<std::string, std::string>> describe_context(const GlContext& ctx) {
   return {{"gl_renderer", ctx.renderer()},
           {"gl_version", ctx.version()},
+          {"gl_version_number", std::to_string(ctx.version_number())},
+          {"gl_profile", ctx.core_profile() ? "core" : "compatibility"},
           {"gl_vendor", ctx.vendor()},
           {"egl_vendor", ctx.egl_vendor()},
           {"egl_device", ctx.device()}};

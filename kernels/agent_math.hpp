@@ -118,16 +118,19 @@ const double kCosC6 = SHOAL_D(-1.13596475577881948265e-11);
 
 /// atan(x), rad, in [-pi/2, pi/2]; within 1 ulp of the true value (fdlibm's s_atan.c). NaN gives NaN.
 SHOAL_FN double atan_poly(double x) {
-  const double ax = SHOAL_FABS(x);
-  if (SHOAL_ISNAN(x)) return x + x;
+  SHOAL_PRECISE const double ax = SHOAL_FABS(x);
+  if (SHOAL_ISNAN(x)) {
+    SHOAL_PRECISE const double nan = x + x;
+    return nan;
+  }
   if (ax >= kAtanHuge) {  // 2^66 and beyond (and infinity): pi/2
-    const double h = kAtanHi3 + kAtanLo3;
+    SHOAL_PRECISE const double h = kAtanHi3 + kAtanLo3;
     return SHOAL_SIGNBIT(x) ? -h : h;
   }
   if (ax < kAtanTiny) return x;
   // The reduction of s_atan.c: t = ax mapped into |t| < 7/16 around a point c with known atan(c).
-  double t = x;
-  double hi = SHOAL_D(0.0), lo = SHOAL_D(0.0);
+  SHOAL_PRECISE double t = x;
+  SHOAL_PRECISE double hi = SHOAL_D(0.0), lo = SHOAL_D(0.0);
   bool reduced = true;
   if (ax < kAtanSplit0) {
     reduced = false;
@@ -148,37 +151,44 @@ SHOAL_FN double atan_poly(double x) {
     hi = kAtanHi3;
     lo = kAtanLo3;
   }
-  const double z = t * t;
-  const double w = z * z;
+  SHOAL_PRECISE const double z = t * t;
+  SHOAL_PRECISE const double w = z * z;
   // Odd and even halves of the degree-11 polynomial in z (Horner in w).
-  const double s1 = z * (kAtanT0 + w * (kAtanT2 + w * (kAtanT4 + w * (kAtanT6 + w * (kAtanT8 + w * kAtanT10)))));
-  const double s2 = w * (kAtanT1 + w * (kAtanT3 + w * (kAtanT5 + w * (kAtanT7 + w * kAtanT9))));
-  if (!reduced) return t - t * (s1 + s2);
-  const double r = hi - ((t * (s1 + s2) - lo) - t);
+  SHOAL_PRECISE const double s1 =
+      z * (kAtanT0 + w * (kAtanT2 + w * (kAtanT4 + w * (kAtanT6 + w * (kAtanT8 + w * kAtanT10)))));
+  SHOAL_PRECISE const double s2 = w * (kAtanT1 + w * (kAtanT3 + w * (kAtanT5 + w * (kAtanT7 + w * kAtanT9))));
+  if (!reduced) {
+    SHOAL_PRECISE const double small = t - t * (s1 + s2);
+    return small;
+  }
+  SHOAL_PRECISE const double r = hi - ((t * (s1 + s2) - lo) - t);
   return SHOAL_SIGNBIT(x) ? -r : r;
 }
 
 /// atan2(y, x), rad, in [-pi, pi]: the angle of the vector (x, y); within 1 ulp of the true value
 /// (fdlibm's e_atan2.c), with C's special cases (signed zeros, infinities; NaN gives NaN).
 SHOAL_FN double atan2_poly(double y, double x) {
-  if (SHOAL_ISNAN(x) || SHOAL_ISNAN(y)) return x + y;
+  if (SHOAL_ISNAN(x) || SHOAL_ISNAN(y)) {
+    SHOAL_PRECISE const double nan = x + y;
+    return nan;
+  }
   if (x == SHOAL_D(1.0)) return atan_poly(y);
   const bool ny = SHOAL_SIGNBIT(y), nx = SHOAL_SIGNBIT(x);
   if (y == SHOAL_D(0.0)) return nx ? (ny ? -kAtanPi : kAtanPi) : y;  // atan2(+-0, +-0 or x) keeps y's sign
   if (x == SHOAL_D(0.0)) return ny ? -kAtanHi3 : kAtanHi3;
   if (SHOAL_ISINF(x)) {
     if (SHOAL_ISINF(y)) {
-      const double a = nx ? SHOAL_D(3.0) * kAtanHi1 : kAtanHi1;
+      SHOAL_PRECISE const double a = nx ? SHOAL_D(3.0) * kAtanHi1 : kAtanHi1;
       return ny ? -a : a;
     }
-    const double a = nx ? kAtanPi : SHOAL_D(0.0);
+    SHOAL_PRECISE const double a = nx ? kAtanPi : SHOAL_D(0.0);
     return ny ? -a : a;
   }
   if (SHOAL_ISINF(y)) return ny ? -kAtanHi3 : kAtanHi3;
   // |y / x| may overflow (atan gives pi/2) or underflow (then the angle is y / x, or pi for x < 0).
-  const double z = atan_poly(SHOAL_FABS(y / x));
+  SHOAL_PRECISE const double z = atan_poly(SHOAL_FABS(y / x));
   if (!nx) return ny ? -z : z;
-  const double a = kAtanPi - (z - kAtanPiLo);
+  SHOAL_PRECISE const double a = kAtanPi - (z - kAtanPiLo);
   return ny ? -a : a;
 }
 
@@ -186,12 +196,15 @@ SHOAL_FN double atan2_poly(double y, double x) {
 /// exact); within about 1 ulp of the true value. An infinite argument gives +infinity (also with
 /// a NaN), otherwise a NaN gives NaN.
 SHOAL_FN double hypot_poly(double x, double y) {
-  const double a = SHOAL_FABS(x), b = SHOAL_FABS(y);
+  SHOAL_PRECISE const double a = SHOAL_FABS(x), b = SHOAL_FABS(y);
   if (SHOAL_ISINF(a)) return a;
   if (SHOAL_ISINF(b)) return b;
-  if (SHOAL_ISNAN(a) || SHOAL_ISNAN(b)) return a + b;
-  const double hi = a > b ? a : b;
-  double scale = SHOAL_D(1.0), down = SHOAL_D(1.0);
+  if (SHOAL_ISNAN(a) || SHOAL_ISNAN(b)) {
+    SHOAL_PRECISE const double nan = a + b;
+    return nan;
+  }
+  SHOAL_PRECISE const double hi = a > b ? a : b;
+  SHOAL_PRECISE double scale = SHOAL_D(1.0), down = SHOAL_D(1.0);
   if (hi > kHypotBig) {
     scale = kHypotUp;
     down = kHypotDown;
@@ -199,8 +212,9 @@ SHOAL_FN double hypot_poly(double x, double y) {
     scale = kHypotDown;
     down = kHypotUp;
   }
-  const double as = a * down, bs = b * down;
-  return SHOAL_SQRT_FN(as * as + bs * bs) * scale;
+  SHOAL_PRECISE const double as = a * down, bs = b * down;
+  SHOAL_PRECISE const double h = SHOAL_SQRT_FN(as * as + bs * bs) * scale;
+  return h;
 }
 
 /// __kernel_sin's polynomial for |y| <= pi/4 (a hair more), z = y^2: sin(y) = y + (z y) q with
@@ -248,8 +262,8 @@ SHOAL_FN void sincos_reduced(double r, SHOAL_OUT(double) s, SHOAL_OUT(double) c)
   // negative int is its residue mod 4 in two's complement, in C++ and GLSL alike).
   // Selects rather than a switch, so that a lane loop over agents stays branch-free (vectorises).
   const int q = SHOAL_INT(fn) & 3;
-  const double ss = (q & 1) == 0 ? sy : cy;
-  const double cc = (q & 1) == 0 ? cy : sy;
+  SHOAL_PRECISE const double ss = (q & 1) == 0 ? sy : cy;
+  SHOAL_PRECISE const double cc = (q & 1) == 0 ? cy : sy;
   s = (q & 2) == 0 ? ss : -ss;
   c = ((q + 1) & 2) == 0 ? cc : -cc;  // q = 0 or 3
 }

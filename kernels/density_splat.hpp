@@ -32,7 +32,7 @@ SHOAL_FN int density_splat_at(double x, double y, double cx, double cy, double p
   SHOAL_PRECISE double v = row * inv_cell - SHOAL_D(0.5);
   c0 = 0, r0 = 0, wu = SHOAL_D(0.0), wv = SHOAL_D(0.0);
   if (!(u > SHOAL_D(-1.0) && v > SHOAL_D(-1.0) && u < double(cols) && v < double(rows))) return 0;
-  const double fu = SHOAL_FLOOR(u), fv = SHOAL_FLOOR(v);
+  SHOAL_PRECISE const double fu = SHOAL_FLOOR(u), fv = SHOAL_FLOOR(v);
   c0 = SHOAL_INT(fu), r0 = SHOAL_INT(fv);
   SHOAL_PRECISE double a = u - fu;
   SHOAL_PRECISE double b = v - fv;

@@ -38,7 +38,7 @@ SHOAL_FN double summary_min(double a, double b) { return b < a ? b : a; }
 SHOAL_FN double summary_max(double a, double b) { return a < b ? b : a; }
 
 SHOAL_FN void summary_start(SHOAL_OUT(SummaryPart) s) {
-  const double inf = SHOAL_SUMMARY_INF;
+  SHOAL_PRECISE const double inf = SHOAL_SUMMARY_INF;
   s.forage = SHOAL_D(0.0), s.evade = SHOAL_D(0.0), s.captured = SHOAL_D(0.0), s.other = SHOAL_D(0.0);
   s.live_x0 = inf, s.live_x1 = -inf, s.live_y0 = inf, s.live_y1 = -inf;
   s.live_sx = SHOAL_D(0.0), s.live_sy = SHOAL_D(0.0);

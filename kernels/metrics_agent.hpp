@@ -36,7 +36,7 @@ SHOAL_FN void metrics_agent_terms_sc(double x, double y, double theta, double sn
 SHOAL_FN void metrics_agent_terms(double x, double y, double theta, double u1, double xd, double yd, double thetad,
                                   SHOAL_OUT(double) vx, SHOAL_OUT(double) vy, SHOAL_OUT(double) zx,
                                   SHOAL_OUT(double) zy, SHOAL_OUT(double) zt) {
-  double sn, c;
+  SHOAL_PRECISE double sn, c;
   sincos_poly(theta, sn, c);
   metrics_agent_terms_sc(x, y, theta, sn, c, u1, xd, yd, thetad, vx, vy, zx, zy, zt);
 }

@@ -202,9 +202,9 @@ SHOAL_FN void nav_begin(SHOAL_IN(NavConstants) p, SHOAL_INOUT(NavAgent) a) {
 /// (bx, by) both vanish, bounded by v_max, and its reference (5.1) [choice]: V_d = |v_k|,
 /// theta_d = atan2(v_k), and w_d turning the reference from its old heading over the step.
 SHOAL_FN void nav_end(SHOAL_IN(NavConstants) p, double bx, double by, SHOAL_INOUT(NavAgent) a) {
-  const double li = (a.ax != SHOAL_D(0.0) || a.ay != SHOAL_D(0.0) || bx != SHOAL_D(0.0) || by != SHOAL_D(0.0))
-                        ? p.lambda
-                        : SHOAL_D(0.0);
+  SHOAL_PRECISE const double li =
+      (a.ax != SHOAL_D(0.0) || a.ay != SHOAL_D(0.0) || bx != SHOAL_D(0.0) || by != SHOAL_D(0.0)) ? p.lambda
+                                                                                                 : SHOAL_D(0.0);
   SHOAL_PRECISE double vx = li * (p.alpha * a.ax + p.beta * bx) + (SHOAL_D(1.0) - li) * a.vg_x + p.gamma * a.dx;
   SHOAL_PRECISE double vy = li * (p.alpha * a.ay + p.beta * by) + (SHOAL_D(1.0) - li) * a.vg_y + p.gamma * a.dy;
   SHOAL_PRECISE double speed = SHOAL_SQRT_FN(vx * vx + vy * vy);

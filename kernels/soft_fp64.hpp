@@ -87,7 +87,10 @@ const double kSoftUlpBelow4 = SHOAL_D(4.4408920985006262e-16);  // 2^-51: the ul
 const double kSoftUlpBelow1 = SHOAL_D(1.1102230246251565e-16);  // 2^-53: the ulp in [0.5, 1)
 
 /// 2^e for -1022 <= e <= 1023, from its bits (exact).
-SHOAL_FN double soft_pow2(int e) { return SHOAL_SOFT_WORDS(SHOAL_UINT(e + 1023) << 20, 0u); }
+SHOAL_FN double soft_pow2(int e) {
+  const SHOAL_UINT high = SHOAL_UINT(e + 1023) << 20;
+  return SHOAL_SOFT_WORDS(high, 0u);
+}
 
 /// The biased exponent field of x (0 for zeros and subnormals, 2047 for infinities and NaN).
 SHOAL_FN int soft_exponent_field(double x) { return int((SHOAL_SOFT_HI(x) >> 20) & 0x7ffu); }

@@ -68,7 +68,7 @@ SHOAL_FN ArcFactors arc_factors(double phi) {
     arc_factors_small(phi, f.sinc, f.cosc, f.cp, f.sp);
     return f;
   }
-  double s, c;
+  SHOAL_PRECISE double s, c;
   sincos_poly(phi, s, c);
   SHOAL_PRECISE double a = s / phi;
   SHOAL_PRECISE double b = (SHOAL_D(1.0) - c) / phi;
@@ -173,7 +173,7 @@ SHOAL_FN bool zoh_controller(SHOAL_IN(ZohDrive) d, SHOAL_IN(ZohAgent) a, SHOAL_O
 /// One substep of agent a: the controller, then the plant on its arc under the new inputs and the
 /// reference on its own. Returns whether an input was not finite.
 SHOAL_FN bool zoh_agent_substep(SHOAL_IN(ZohDrive) d, SHOAL_INOUT(ZohAgent) a) {
-  double in1, in2;
+  SHOAL_PRECISE double in1, in2;
   const bool nonfinite = zoh_controller(d, a, in1, in2);
   a.u1 = in1;
   a.u2 = in2;

@@ -128,12 +128,15 @@ TEST(GpuBackend, ThesisScenesWriteTheCpuBackendsFilesByteForByte) {
       EXPECT_EQ(j["backend"], backend);
       // run.json says which GL implementation ran the gpu backend (and nothing of the sort for cpu).
       if (std::string(backend) == "gpu") {
-        for (const char* key : {"gl_renderer", "gl_version", "gl_vendor", "egl_vendor", "egl_device"}) {
+        for (const char* key : {"gl_renderer", "gl_version", "gl_version_number", "gl_profile", "gl_vendor",
+                                "egl_vendor", "egl_device"}) {
           ASSERT_TRUE(j["backend_device"].contains(key)) << key << " in " << j.dump();
           EXPECT_FALSE(j["backend_device"][key].get<std::string>().empty()) << key;
         }
-        EXPECT_NE(j["backend_device"]["gl_version"].get<std::string>().find("Core Profile"), std::string::npos)
+        // By the numbers and the profile bit, not GL_VERSION's wording (NVIDIA's names no profile).
+        EXPECT_GE(std::stoi(j["backend_device"]["gl_version_number"].get<std::string>()), 43)
             << j["backend_device"].dump();
+        EXPECT_EQ(j["backend_device"]["gl_profile"], "core") << j["backend_device"].dump();
       } else {
         EXPECT_FALSE(j.contains("backend_device")) << j.dump();
       }

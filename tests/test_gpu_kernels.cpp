@@ -191,7 +191,9 @@ ControlParams stiff_params(bool limits) {
 TEST(GpuContext, IsDesktopGl43WithFp64) {
   SHOAL_NEED_GPU();
   EXPECT_FALSE(ctx->renderer().empty());
-  EXPECT_NE(ctx->version().find("Core Profile"), std::string::npos) << ctx->version();
+  // By the numbers and the profile bit: GL_VERSION's wording is the driver's (NVIDIA names no profile).
+  EXPECT_GE(ctx->version_number(), 43) << ctx->version();
+  EXPECT_TRUE(ctx->core_profile()) << ctx->version();
   EXPECT_TRUE(ctx->has_extension("GL_ARB_gpu_shader_fp64"));
   EXPECT_GE(ctx->limits().max_compute_ssbo_blocks, 8);
   std::printf("gpu: %s, %s, GL %s\n", ctx->device().c_str(), ctx->renderer().c_str(), ctx->version().c_str());

@@ -16,6 +16,7 @@
 #include <map>
 #include <regex>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -230,4 +231,54 @@ TEST(GpuShader, NoShaderOrKernelHasACopyOfASharedFunctionOrConstant) {
   std::string all;
   for (const std::string& p : problems) all += "\n  " + p;
   EXPECT_TRUE(problems.empty()) << problems.size() << " copies:" << all;
+}
+
+// GLSL's `precise` reaches only the values computed in the function that declares it (GLSL 4.60
+// section 4.7.1): a shared header whose double local is not SHOAL_PRECISE, or whose double function
+// returns an expression computed in the return itself, leaves a driver free to fuse or reassociate
+// it. Every double local of every shared header's SHOAL_FN body is SHOAL_PRECISE, and a double
+// function returns a precise local, a literal, a call or a selection of those.
+TEST(GpuShader, EveryDoubleOfASharedHeaderIsPrecise) {
+  const std::map<std::string, std::string> headers = embedded(true);
+  ASSERT_FALSE(headers.empty());
+  const std::regex local_re(R"(^\s+(SHOAL_PRECISE\s+)?(const\s+)?double\s+[A-Za-z_]\w*\s*(=|,|;|\[))");
+  const std::regex return_re(R"(\breturn\s+([^;]*);)");
+  const std::regex arith_re(R"([\w)]\s*[-+*/]\s*[\w(.])");  // a binary operator between two operands
+  std::vector<std::string> problems;
+  int locals = 0, returns = 0;
+  for (const auto& [name, text] : headers) {
+    std::istringstream in(without_comments(text));
+    std::string line;
+    int n = 0, depth = 0;
+    bool in_fn = false, double_fn = false;
+    while (std::getline(in, line)) {
+      ++n;
+      if (line.rfind("SHOAL_FN", 0) == 0) in_fn = true, depth = 0, double_fn = line.rfind("SHOAL_FN double", 0) == 0;
+      if (!in_fn) continue;
+      std::smatch m;
+      if (depth > 0 && std::regex_search(line, m, local_re)) {
+        ++locals;
+        if (!m[1].matched)
+          problems.push_back(name + ":" + std::to_string(n) + ": a double local without SHOAL_PRECISE");
+      }
+      if (double_fn && std::regex_search(line, m, return_re)) {
+        ++returns;
+        std::string e = m[1].str();
+        e = std::regex_replace(e, std::regex(R"(SHOAL_D\([^()]*\))"), "1");  // a literal is no operation
+        if (std::regex_search(e, arith_re))
+          problems.push_back(name + ":" + std::to_string(n) + ": returns arithmetic (" + m[1].str() +
+                             "): return a SHOAL_PRECISE local");
+      }
+      depth += static_cast<int>(std::count(line.begin(), line.end(), '{')) -
+               static_cast<int>(std::count(line.begin(), line.end(), '}'));
+      if (depth <= 0 && line.find('}') != std::string::npos) in_fn = false;
+    }
+  }
+  EXPECT_GT(locals, 100);
+  EXPECT_GT(returns, 20);
+  EXPECT_TRUE(problems.empty()) << problems.size() << " imprecise values:\n  " << [&] {
+    std::string s;
+    for (const std::string& p : problems) s += p + "\n  ";
+    return s;
+  }();
 }

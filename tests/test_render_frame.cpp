@@ -692,7 +692,8 @@ TEST_F(RenderFrame, DrawsInTheContextTheGpuBackendComputesIn) {
   }
   render::EglContext draw;
   EXPECT_EQ(&draw.gl(), compute.get());
-  EXPECT_NE(draw.gl().version().find("Core Profile"), std::string::npos) << draw.gl().version();
+  EXPECT_GE(draw.gl().version_number(), 43) << draw.gl().version();
+  EXPECT_TRUE(draw.gl().core_profile()) << draw.gl().version();
   const auto p = test::fixed_scene();
   test::ToyFleet fleet;
   fleet.add(20, 20, 0.0, 0);
