@@ -1,4 +1,5 @@
 #include "scene/scene.hpp"
+#include "scene/toml_names.hpp"
 
 #include <unistd.h>
 
@@ -20,24 +21,7 @@ std::string at(const std::string& origin, const toml::source_region& src) {
   return origin + ":" + std::to_string(src.begin.line) + ": ";
 }
 
-const char* node_type_name(const toml::node& n) {
-  switch (n.type()) {
-    case toml::node_type::table:
-      return "a table";
-    case toml::node_type::array:
-      return "an array";
-    case toml::node_type::string:
-      return "a string";
-    case toml::node_type::integer:
-      return "an integer";
-    case toml::node_type::floating_point:
-      return "a float";
-    case toml::node_type::boolean:
-      return "a boolean";
-    default:
-      return "a date or time";
-  }
-}
+const char* node_type_name(const toml::node& n) { return toml_type_name(n); }
 
 // Stores a TOML value into the key's field, with the type and range checks of the schema.
 void set_from_node(const KeySpec& k, SceneParams& p, const toml::node& n, const std::string& origin) {

@@ -1,4 +1,5 @@
 #include "sweep/sweep_plan.hpp"
+#include "scene/toml_names.hpp"
 
 #include <toml++/toml.h>
 #include <algorithm>
@@ -23,24 +24,7 @@ std::string at(const std::string& origin, const toml::node& n) {
   return b.line == 0 ? origin + ": " : origin + ":" + std::to_string(b.line) + ": ";
 }
 
-const char* type_name(const toml::node& n) {
-  switch (n.type()) {
-    case toml::node_type::table:
-      return "a table";
-    case toml::node_type::array:
-      return "a list";
-    case toml::node_type::string:
-      return "a string";
-    case toml::node_type::integer:
-      return "an integer";
-    case toml::node_type::floating_point:
-      return "a float";
-    case toml::node_type::boolean:
-      return "a boolean";
-    default:
-      return "a date or time";
-  }
-}
+const char* type_name(const toml::node& n) { return toml_type_name(n, "a list"); }
 
 std::string shortest(double v) {
   char buf[64];
